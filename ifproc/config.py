@@ -15,10 +15,9 @@ from functools import cached_property
 from typing import Any
 
 from .errors import ConfigError
+from .fir_design import N_TAPS, TAP_OFFSET  # noqa: F401  (8 taps; tap k multiplies x[m - 3 + k])
 from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant
 
-N_TAPS = 8  # the ATA's 8-tap delay FIR
-TAP_OFFSET = 3  # tap k multiplies input sample m - TAP_OFFSET + k, m = integer part of the position
 INT64_SAFE_BITS = 62  # every intermediate magnitude stays below 2**62: headroom for one rounding add
 MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) stay below 2**53
 
@@ -163,11 +162,23 @@ class FirConfig:
     tap_frac: int = 16  # taps in [-2, 2); unity DC gain = 65536
     passband_fraction: float = 0.9  # usable fraction of the output Nyquist band (the paper's 90%)
     out: Requant = Requant(Format(True, 18, 16))
+    taps: tuple[tuple[int, ...], ...] | None = None  # a user's table instead of the designed one
 
     def validate(self) -> None:
         _need_int(self.n_phases, "fir.n_phases", 1, 4096)
         _need_int(self.tap_bits, "fir.tap_bits", 2, MAX_BITS)
         _need_int(self.tap_frac, "fir.tap_frac", 0, 48)
+        if self.taps is not None:
+            fmt = self.tap_format
+            if not isinstance(self.taps, tuple) or len(self.taps) != self.n_phases:
+                raise ConfigError(f"fir.taps: need fir.n_phases = {self.n_phases} rows, got "
+                                  f"{len(self.taps) if isinstance(self.taps, tuple) else self.taps!r}")
+            for p, row in enumerate(self.taps):
+                if not isinstance(row, tuple) or len(row) != N_TAPS:
+                    raise ConfigError(f"fir.taps[{p}]: need {N_TAPS} taps, got {row!r}")
+                for k, h in enumerate(row):
+                    if not _is_int(h) or not fmt.contains(h):
+                        raise ConfigError(f"fir.taps[{p}][{k}]: {h!r} does not fit the tap format {fmt.describe()}")
         if not isinstance(self.passband_fraction, (int, float)) or isinstance(self.passband_fraction, bool) \
                 or not 0.0 < float(self.passband_fraction) < 1.0:
             raise ConfigError(f"fir.passband_fraction: {self.passband_fraction!r} must be in (0, 1)")
@@ -281,9 +292,11 @@ class Config:
     # -- derived --------------------------------------------------------------------------------
     @cached_property
     def fir_table(self) -> tuple[tuple[int, ...], ...]:
-        """The quantized n_phases x 8 tap table designed by :mod:`ifproc.fir_design`."""
+        """fir.taps if given, else the quantized n_phases x 8 table designed by :mod:`ifproc.fir_design`."""
         from .fir_design import design_table
 
+        if self.fir.taps is not None:
+            return self.fir.taps
         return design_table(self.fir.n_phases, self.fir.tap_bits, self.fir.tap_frac,
                             self.rates.fs_in_hz, self.rates.fs_out_hz, float(self.fir.passband_fraction))
 
@@ -375,9 +388,9 @@ def _build_section(cls: type, data: Any, name: str, source: str) -> Any:
             kw[key] = _build_requant(value, f"{name}.{key}", source, default)
         elif key == "pols":
             kw[key] = tuple(value) if isinstance(value, list) else value
-        elif key == "subsets":
+        elif key in ("subsets", "taps"):
             if not isinstance(value, list) or not all(isinstance(s, list) for s in value):
-                raise ConfigError(f"{source}: {name}.subsets must be a list of antenna lists, got {value!r}")
+                raise ConfigError(f"{source}: {name}.{key} must be a list of lists, got {value!r}")
             kw[key] = tuple(tuple(s) for s in value)
         else:
             kw[key] = value

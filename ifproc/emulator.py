@@ -68,7 +68,7 @@ def load_kernels(device: str = "cpu") -> None:
 
 
 class Emulator(StreamCore):
-    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None, fir_table=None):
+    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None):
         super().__init__(config, start_sample)
         self.device = _warp.device(device)
         try:
@@ -78,9 +78,7 @@ class Emulator(StreamCore):
         load_kernels(self.device)
         cfg = config
         topo = cfg.topology
-        table = fir_table if fir_table is not None else cfg.fir_table
-        self.fir_table = table
-        self._taps = wp.array([list(r) for r in table], dtype=wp.int32, device=self.device)
+        self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=wp.int32, device=self.device)
         self._path_stream = wp.array([topo.stream_index(a, p, t) for a, p, t, _ in topo.paths],
                                      dtype=wp.int32, device=self.device)
         ptr, count = [0], 0

@@ -28,9 +28,8 @@ def _active_load(loads: list, n: int):
 
 
 class ReferenceEmulator(StreamCore):
-    def __init__(self, config: Config, start_sample: int = 0, fir_table=None):
+    def __init__(self, config: Config, start_sample: int = 0):
         super().__init__(config, start_sample)
-        self.fir_table = fir_table if fir_table is not None else config.fir_table
         self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
 
     def _sample(self, stream: int, m: int) -> tuple[int, int]:
@@ -70,7 +69,7 @@ class ReferenceEmulator(StreamCore):
                 tau = delay_register(n, d.n, d.tau0, d.tau1, cfg)
                 m, phase = position(n, tau, cfg)
                 window = [self._sample(stream, m - TAP_OFFSET + k) for k in range(N_TAPS)]
-                x, s_fir = fir_output(window, phase, self.fir_table, cfg)
+                x, s_fir = fir_output(window, phase, cfg.fir_table, cfg)
                 c, s_c = coeff_value(n, _active_load(self._coeff[p], n).regs, cfg)
                 y, s_p = cmul(x, c, cfg)
                 fir_out[p].append(x)

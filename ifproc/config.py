@@ -357,7 +357,7 @@ class Config:
 def _reject_unknown(data: dict, known: set[str], prefix: str, source: str) -> None:
     for key in data:
         if key not in known:
-            raise ConfigError(f"{source}: unknown key {prefix}{key!r} (known: {', '.join(sorted(known))})")
+            raise ConfigError(f"{source}: unknown key '{prefix}{key}' (known: {', '.join(sorted(known))})")
 
 
 def _build_format(data: Any, name: str, source: str, default: Format) -> Format:

@@ -56,6 +56,18 @@ class BlockResult:
     saturation: dict[str, list[int]] = field(default_factory=dict)  # stage -> per path (beam for 'beam')
 
 
+def _first_out_of_range(ld: DelayLoad, start: int, stop: int, tau_max: int, shift: int) -> int | None:
+    """First n in [start, stop] where tau leaves [0, tau_max], or None (tau is monotonic in a load)."""
+    if ld.tau1 == 0:
+        return None if 0 <= ld.tau0 <= tau_max else start
+    if ld.tau1 < 0:  # floor(tau1*dn / 2**shift) < -tau0  <=>  tau1*dn <= -tau0*2**shift - 1
+        dn = -(-((ld.tau0 << shift) + 1) // -ld.tau1)
+    else:  # floor(tau1*dn / 2**shift) > tau_max - tau0  <=>  tau1*dn >= (tau_max - tau0 + 1) * 2**shift
+        dn = -(-((tau_max - ld.tau0 + 1) << shift) // ld.tau1)
+    n = max(start, ld.n + dn)
+    return n if n <= stop else None
+
+
 class StreamCore:
     """Register timelines, validation and block bookkeeping; subclasses implement `_compute`."""
 
@@ -178,14 +190,14 @@ class StreamCore:
                 stop = (act[i + 1].n if i + 1 < len(act) else n_hi) - 1
                 if stop < start:
                     continue
-                for n in (start, stop):  # tau is linear within a load: the ends bound it
-                    tau = delay_register(n, ld.n, ld.tau0, ld.tau1, cfg)
-                    if not 0 <= tau <= tau_max:
-                        name = cfg.topology.path_name(cfg.topology.paths[p])
-                        raise InputError(
-                            f"{name}: delay register {tau / scale:.6f} input samples (code {tau}) at output "
-                            f"sample {n} is outside [0, {tau_max / scale:.6f}] (delay.int_bits = "
-                            f"{cfg.delay.int_bits}); it follows from the delay load at sample {ld.n}")
+                bad = _first_out_of_range(ld, start, stop, tau_max, cfg.delay.rate_shift)
+                if bad is not None:
+                    tau = delay_register(bad, ld.n, ld.tau0, ld.tau1, cfg)
+                    name = cfg.topology.path_name(cfg.topology.paths[p])
+                    raise InputError(
+                        f"{name}: delay register {tau / scale:.6f} input samples (code {tau}) at output "
+                        f"sample {bad} is outside [0, {tau_max / scale:.6f}] (delay.int_bits = "
+                        f"{cfg.delay.int_bits}); it follows from the delay load at sample {ld.n}")
 
     def _sample_shape(self, samples: Any) -> tuple[int, int, int]:
         shape = getattr(samples, "shape", None)

@@ -1,0 +1,82 @@
+"""Shared test utilities: random scenarios fed identically to the warp emulator and the reference."""
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+from ifproc import Config, Emulator, ReferenceEmulator
+
+
+def random_samples(cfg: Config, n: int, rng: random.Random, full_scale: float = 0.3) -> np.ndarray:
+    """int16 samples in the ADC range; a fraction `full_scale` of them at the extremes."""
+    lo, hi = cfg.adc.min_int, cfg.adc.max_int
+    gen = np.random.default_rng(rng.getrandbits(32))
+    x = gen.integers(lo, hi + 1, size=(cfg.topology.n_streams, n, 2), dtype=np.int64)
+    ext = gen.random(x.shape) < full_scale
+    x[ext] = np.where(gen.random(x.shape) < 0.5, lo, hi)[ext]
+    return x.astype(np.int16)
+
+
+def random_loads(cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_delay_loads: int = 3,
+                 saturating: bool = False):
+    """Per path: delay loads that cross integer-sample boundaries and change direction, and
+    coefficient loads on every epoch boundary in [n_lo, n_hi).  Returns (delay_loads, coeff_loads),
+    lists of (path, n, *regs)."""
+    d = cfg.delay
+    tau_max = d.tau0_format.max_int
+    one = 1 << d.frac_bits
+    delays, coeffs = [], []
+    span = max(1, n_hi - n_lo)
+    r1 = cfg.delay.tau1_format
+    for p in range(len(cfg.topology.paths)):
+        starts = sorted({n_lo} | {rng.randrange(n_lo, n_lo + span) for _ in range(n_delay_loads - 1)})
+        for i, n in enumerate(starts):
+            seg_len = (starts[i + 1] if i + 1 < len(starts) else n_hi) - n + 1
+            # tau0 close to an integer sample so that the rate carries it across the boundary
+            whole = rng.randrange(0, max(1, tau_max // one + 1))
+            tau0 = min(tau_max, max(0, whole * one + rng.randrange(-one // 8 - 1, one // 8 + 2)))
+            room = min(tau0, tau_max - tau0)  # keep tau inside [0, tau_max] over the segment
+            lim = min(r1.max_int, (room << d.rate_shift) // seg_len)
+            tau1 = rng.randrange(-lim, lim + 1) * (1 if i % 2 else -1)
+            delays.append((p, n, tau0, tau1))
+        period = cfg.rates.coeff_period_samples
+        c0, c1 = cfg.coeff.c0_format, cfg.coeff.c1_format
+        first = -(-n_lo // period) * period
+        for n in range(first, n_hi, period):
+            if saturating and rng.random() < 0.5:
+                regs = [rng.choice((c0.min_int, c0.max_int)), rng.choice((c1.min_int, c1.max_int)),
+                        rng.choice((c0.min_int, c0.max_int)), rng.choice((c1.min_int, c1.max_int))]
+            else:
+                regs = [rng.randint(c0.min_int, c0.max_int), rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8),
+                        rng.randint(c0.min_int, c0.max_int), rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8)]
+            coeffs.append((p, n, *regs))
+    return delays, coeffs
+
+
+def apply_loads(emu, delays, coeffs) -> None:
+    for p, n, tau0, tau1 in delays:
+        emu.load_delay(p, n, tau0, tau1)
+    for p, n, a0, a1, b0, b1 in coeffs:
+        emu.load_coeff(p, n, a0, a1, b0, b1)
+
+
+def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -> dict[str, np.ndarray]:
+    """Feed `samples` cut at `splits`; return the concatenated beams and taps as int arrays."""
+    out: dict[str, list] = {"beams": [], "fir": [], "coeff": [], "product": []}
+    sat = None
+    bounds = [0, *splits, samples.shape[1]]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        r = emu.process(samples[:, a:b, :], taps=taps)
+        conv = (lambda v: v.numpy()) if isinstance(emu, Emulator) else (lambda v: np.asarray(v, dtype=np.int64).reshape(len(v), -1, 2))
+        out["beams"].append(conv(r.beams))
+        for k in ("fir", "coeff", "product") if taps else ():
+            out[k].append(conv(r.taps[k]))
+        sat = {k: np.add(sat[k], v) for k, v in r.saturation.items()} if sat else {k: np.array(v) for k, v in r.saturation.items()}
+    res = {k: np.concatenate(v, axis=1).astype(np.int64) for k, v in out.items() if v}
+    res["saturation"] = sat
+    return res
+
+
+def both(cfg: Config, start_sample: int = 0):
+    return Emulator(cfg, start_sample), ReferenceEmulator(cfg, start_sample)

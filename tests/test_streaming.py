@@ -1,0 +1,94 @@
+"""Streaming: state persists between calls; bits never depend on block sizes or kernel chunking."""
+from __future__ import annotations
+
+import random
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+import ifproc.emulator as emulator_mod
+from ifproc import Config, Emulator, Rates, Topology
+
+from helpers import apply_loads, both, random_loads, random_samples, run_blocks
+
+# ATA default widths on a small topology with short epochs: several loads inside each run.
+CFG = Config(topology=Topology(n_antennas=3, pols=("X", "Y"), n_tunings=2, beams_per_tuning=2,
+                               subsets=((0, 1, 2), (1, 2), (0,), (0, 2))),
+             rates=Rates(coeff_period_samples=517))
+N_IN = 6000
+
+
+def _scenario(seed: int, start: int = 0):
+    rng = random.Random(seed)
+    emu = Emulator(CFG, start)
+    n_hi = emu.outputs_ready(emu.next_input_sample + N_IN)
+    delays, coeffs = random_loads(CFG, start, n_hi, rng, n_delay_loads=5)
+    return rng, delays, coeffs, random_samples(CFG, N_IN, rng)
+
+
+@given(splits=st.lists(st.integers(0, N_IN), max_size=12).map(sorted))
+def test_block_size_invariance(splits):
+    _, delays, coeffs, x = _scenario(7)
+    whole = Emulator(CFG)
+    apply_loads(whole, delays, coeffs)
+    want = run_blocks(whole, x, [])
+    cut = Emulator(CFG)
+    apply_loads(cut, delays, coeffs)
+    got = run_blocks(cut, x, splits)
+    for k in ("beams", "fir", "coeff", "product"):
+        assert np.array_equal(got[k], want[k]), k
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k])
+    assert cut.saturation_totals == whole.saturation_totals
+
+
+def test_chunk_size_does_not_change_bits(monkeypatch):
+    _, delays, coeffs, x = _scenario(11)
+    results = []
+    for chunk in (4096, 1, 37):
+        monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", chunk)
+        emu = Emulator(CFG)
+        apply_loads(emu, delays, coeffs)
+        results.append(run_blocks(emu, x, [N_IN // 3]))
+    for r in results[1:]:
+        for k in ("beams", "fir", "coeff", "product"):
+            assert np.array_equal(r[k], results[0][k]), k
+
+
+def test_default_widths_against_reference_at_large_index():
+    """ATA widths, a start beyond 2**41, loads updated while the stream runs."""
+    start = 2**41 + 103 * 5 + 1
+    rng, delays, coeffs, x = _scenario(3, start)
+    x = x[:, :1500]
+    emu, ref = both(CFG, start)
+    n_hi = emu.outputs_ready(emu.next_input_sample + 1500)
+    apply_loads(emu, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
+    apply_loads(ref, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
+    got = run_blocks(emu, x, [700])
+    want = run_blocks(ref, x, [200, 1200])
+    for k in ("beams", "fir", "coeff", "product"):
+        assert np.array_equal(got[k], want[k]), k
+    assert got["beams"].shape == (CFG.topology.n_beams, n_hi - start, 2)
+    assert np.any(got["beams"] != 0)
+
+
+def test_outputs_depend_only_on_total_inputs():
+    emu = Emulator(CFG)
+    assert emu.outputs_ready(0) == 0
+    readies = [emu.outputs_ready(m) for m in range(0, 2000)]
+    assert readies == sorted(readies)
+    # output n needs input q(n) + 5
+    for m in range(6, 2000, 97):
+        n_hi = emu.outputs_ready(m)
+        assert (n_hi - 1) * 155 // 103 + 5 <= m - 1 < n_hi * 155 // 103 + 5
+
+
+def test_empty_blocks_and_next_indices():
+    emu = Emulator(CFG)
+    r = emu.process(np.zeros((CFG.topology.n_streams, 0, 2), np.int16))
+    assert r.n_samples == 0 and r.beams.shape == (CFG.topology.n_beams, 0, 2)
+    r = emu.process(np.zeros((CFG.topology.n_streams, 3, 2), np.int16))
+    assert r.n_samples == 0 and emu.next_input_sample == 3
+    r = emu.process(np.zeros((CFG.topology.n_streams, 155, 2), np.int16))
+    assert r.first_sample == 0 and r.n_samples == emu.next_output_sample == emu.outputs_ready(158)

@@ -4,9 +4,9 @@
 
 Figures are output mega-samples per second (MS/s): one output sample of one signal path is one
 "path-sample"; the beam summer is also given per beam-output sample.  Every figure comes from the
-same run, and the warp timings are interleaved round by round (one full-chain block, then one
-launch of each stage), so ratios between rows hold even on a shared, noisy machine.  Each timing
-is repeated; the median and the best are reported.
+same run, and in each warp round the stages and the full chain are timed in the same call, so
+ratios between rows hold even on a shared, noisy machine.  Each timing is repeated over several
+blocks; the median and the best are reported.
 
 How the stages are timed: each timed block goes through ``Emulator.process`` while ``wp.launch``
 is wrapped by a timer that synchronizes the device, launches, synchronizes again and records the
@@ -52,6 +52,7 @@ from ifproc.cmul import cmul_kernel
 from ifproc.coeff import coeff_kernel
 from ifproc.emulator import CHUNK_SAMPLES, append_kernel
 from ifproc.fir import delay_fir_kernel
+from ifproc.stream import StreamCore
 
 DEVICE = "cpu"
 COEFF_PERIOD = 10_300
@@ -59,7 +60,7 @@ LOAD_SEED = 1
 INPUT_SEED = 2
 
 # (output samples per warp block, warp rounds, output samples per reference block, reference rounds)
-FULL = (200_000, 5, 1_500, 3)
+FULL = (200_000, 7, 1_500, 5)
 QUICK = (50_000, 3, 300, 3)
 
 # Stage rows: key, label, kernel, unit.  The beam summer gets a second row per path-sample summed.
@@ -77,7 +78,7 @@ def make_config() -> Config:
     return Config(topology=topology, rates=Rates(coeff_period_samples=COEFF_PERIOD))
 
 
-def queue_loads(emu, n_until: int) -> None:
+def queue_loads(emu: StreamCore, n_until: int) -> None:
     """One delay load per path and random coefficient registers at every epoch in [0, n_until).
 
     The registers depend only on LOAD_SEED and n_until, so two emulators get identical loads.
@@ -88,7 +89,8 @@ def queue_loads(emu, n_until: int) -> None:
     c0, c1 = cfg.coeff.c0_format, cfg.coeff.c1_format
     for p in range(len(cfg.topology.paths)):
         tau0 = round((1000.5 + rng.uniform(-4.0, 4.0)) * scale)
-        tau1 = int(rng.choice((-1, 1)) * rng.integers(100, 5_000))  # ~1e-10 .. 5e-9 samples per sample
+        # tau1 LSB is 2**-40 input samples per output sample: rates of ~1e-10 .. 5e-9
+        tau1 = int(rng.choice((-1, 1)) * rng.integers(100, 5_000))
         emu.load_delay(p, 0, tau0, tau1)
         for n in range(0, n_until, cfg.rates.coeff_period_samples):
             a0, b0 = (int(v) for v in rng.integers(c0.min_int, c0.max_int + 1, 2))
@@ -142,13 +144,17 @@ def timed(fn):
     return time.perf_counter() - t0, result
 
 
-def summarize(label: str, unit: str, runs: list[tuple[int, float]]) -> dict:
-    """Median and best of (samples, seconds) runs, as seconds and MS/s."""
+def summarize(label: str, unit: str, runs: list[tuple[int, float]], chain: list[float] | None = None) -> dict:
+    """Median and best of (samples, seconds) runs, as seconds and MS/s; with the chain's seconds of the
+    same rounds, also the median share of the chain's time."""
     seconds = [t for _, t in runs]
     msps = [n / t / 1e6 for n, t in runs]
-    return {"label": label, "unit": unit, "samples": runs[0][0], "runs": len(runs),
-            "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
-            "msps": {"median": statistics.median(msps), "best": max(msps)}}
+    row = {"label": label, "unit": unit, "samples": runs[0][0], "runs": len(runs),
+           "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
+           "msps": {"median": statistics.median(msps), "best": max(msps)}}
+    if chain is not None:
+        row["share_of_chain_median"] = statistics.median(t / tc for t, tc in zip(seconds, chain))
+    return row
 
 
 def bench_warp(cfg: Config, block_outputs: int, rounds: int, rng: np.random.Generator) -> tuple[dict, float]:
@@ -175,9 +181,10 @@ def bench_warp(cfg: Config, block_outputs: int, rounds: int, rng: np.random.Gene
         runs["chain"].append((n_paths * n, t_chain))
         runs["host"].append((n_paths * n, t_chain - t_launches))
 
-    rows = {key: summarize(label, unit, runs[key]) for key, label, _, unit in STAGES}
+    chain = [t for _, t in runs["chain"]]
+    rows = {key: summarize(label, unit, runs[key], chain) for key, label, _, unit in STAGES}
     rows["beam_paths"] = summarize("beam summer", "path-sample summed", runs["beam_paths"])
-    rows["host"] = summarize("host side of process", "path-sample", runs["host"])
+    rows["host"] = summarize("host side of process", "path-sample", runs["host"], chain)
     rows["chain"] = summarize("full chain (process)", "path-sample", runs["chain"])
     return rows, t_init
 
@@ -222,20 +229,20 @@ def print_report(report: dict) -> None:
           f"coefficient period {s['coeff_period_samples']:,}; CHUNK_SAMPLES {s['chunk_samples']}; "
           f"Emulator set-up {report['emulator_init_s']:.2f} s")
     print()
-    header = f"{'stage':<22} {'per':<20} {'samples':>10} {'median ms':>10} {'best ms':>9} {'median MS/s':>12} " \
-             f"{'best MS/s':>10}"
+    header = (f"{'stage':<22} {'per':<19} {'samples':>10} {'median ms':>10} {'best ms':>9} {'% chain':>8} "
+              f"{'median MS/s':>12} {'best MS/s':>10}")
     print(header)
     print("-" * len(header))
-    rows = report["warp"]
-    for key in ("delay_fir", "coeff", "cmul", "beam", "beam_paths", "append", "chain", "reference"):
-        r = rows[key] if key in rows else report["reference"]
-        print(f"{r['label']:<22} {r['unit']:<20} {r['samples']:>10,} {r['seconds']['median'] * 1e3:>10.2f} "
-              f"{r['seconds']['best'] * 1e3:>9.2f} {r['msps']['median']:>12.4f} {r['msps']['best']:>10.4f}")
+    rows = {**report["warp"], "reference": report["reference"]}
+    for key in ("delay_fir", "coeff", "cmul", "beam", "beam_paths", "append", "host", "chain", "reference"):
+        r = rows[key]
+        share = f"{100 * r['share_of_chain_median']:>7.1f}%" if "share_of_chain_median" in r else ""
+        rate = f"{r['msps']['median']:>12.4f} {r['msps']['best']:>10.4f}" if key != "host" else ""
+        print(f"{r['label']:<22} {r['unit']:<19} {r['samples']:>10,} {r['seconds']['median'] * 1e3:>10.2f} "
+              f"{r['seconds']['best'] * 1e3:>9.2f} {share:>8} {rate}")
     print()
     ratio = report["warp_over_reference"]
     print(f"full chain, warp / reference: {ratio['median']:,.0f}x (medians), {ratio['best']:,.0f}x (bests)")
-    print(f"host-side part of a warp block (chain minus its five launches, medians): "
-          f"{report['host_overhead_s_median'] * 1e3:.2f} ms")
     print(f"reference and warp agree bit for bit on the reference blocks: {report['reference_matches_warp']}")
 
 
@@ -252,7 +259,6 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     warp_rows, t_init = bench_warp(cfg, warp_block, warp_rounds, rng)
     ref_row, same = bench_reference(cfg, ref_block, ref_rounds, rng)
-    launches = ("delay_fir", "coeff", "cmul", "beam", "append")
     topo = cfg.topology
     report = {
         "machine": machine(),
@@ -267,8 +273,6 @@ def main(argv: list[str] | None = None) -> int:
         "warp": warp_rows,
         "reference": ref_row,
         "warp_over_reference": {s: warp_rows["chain"]["msps"][s] / ref_row["msps"][s] for s in ("median", "best")},
-        "host_overhead_s_median": warp_rows["chain"]["seconds"]["median"]
-        - sum(warp_rows[k]["seconds"]["median"] for k in launches),
         "reference_matches_warp": bool(same),
     }
     report["benchmark_wall_s"] = time.perf_counter() - t0

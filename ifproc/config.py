@@ -353,6 +353,30 @@ class Config:
 
         return conv(self)
 
+    def to_toml(self) -> str:
+        """The configuration as a TOML document that :meth:`from_toml` reads back to an equal Config."""
+        lines: list[str] = []
+        for sec, body in self.to_dict().items():
+            scalars = {k: v for k, v in body.items() if not isinstance(v, dict)}
+            lines.append(f"[{sec}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in scalars.items()]
+            for k, v in body.items():
+                if isinstance(v, dict):
+                    lines.append(f"[{sec}.{k}]")
+                    lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in v.items()]
+            lines.append("")
+        return "\n".join(lines)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
 
 def _reject_unknown(data: dict, known: set[str], prefix: str, source: str) -> None:
     for key in data:

@@ -65,28 +65,11 @@ def test_toml_round_trip(tmp_path):
     cfg = Config(topology=Topology(n_antennas=3, n_tunings=2, beams_per_tuning=1, subsets=((0, 2), (1,))),
                  beam=Requant(Format(True, 20, 10), "RND_INF", "WRAP"))
     assert Config.from_dict(cfg.to_dict()) == cfg
-    lines = []
-    for sec, body in cfg.to_dict().items():
-        for k, v in body.items():
-            if isinstance(v, dict):
-                lines.append(f"[{sec}.{k}]")
-                lines += [f"{kk} = {_toml(vv)}" for kk, vv in v.items()]
-        flat = {k: v for k, v in body.items() if not isinstance(v, dict)}
-        lines.append(f"[{sec}]")
-        lines += [f"{k} = {_toml(v)}" for k, v in flat.items()]
     p = tmp_path / "c.toml"
-    p.write_text("\n".join(lines))
+    p.write_text(cfg.to_toml())
     assert Config.from_toml(str(p)) == cfg
-
-
-def _toml(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml(x) for x in v) + "]"
-    return repr(v)
+    p.write_text(Config().to_toml())
+    assert Config.from_toml(str(p)) == Config()
 
 
 def test_bad_shapes_and_dtypes(emu):

@@ -198,7 +198,7 @@ class CoeffConfig:
     reg_bits: int = 18
     reg_frac: int = 16  # a0, b0 in [-2, 2): |c| up to 1 with headroom for nulling weights
     slope_bits: int = 18
-    slope_shift: int = 15  # a1 LSB 2**-31 per sample: <= 3 LSB of drift over a 103,000-sample epoch
+    slope_shift: int = 15  # a1 LSB 2**-31 per sample: <= 1.6 LSB of drift over a 103,000-sample epoch
     out: Requant = Requant(Format(True, 18, 16))
 
     def validate(self) -> None:

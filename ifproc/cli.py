@@ -31,6 +31,22 @@ def cmd_config(args) -> int:
     return 0
 
 
+def table_csv(cfg) -> str:
+    """The FIR table as CSV, with its provenance in '#' comment lines."""
+    from .fir_design import DEFAULT_STOPBAND_WEIGHT
+
+    fir = cfg.fir
+    source = "user table (fir.taps)" if fir.taps is not None else (
+        f"designed: passband_fraction {fir.passband_fraction}, stopband_weight {DEFAULT_STOPBAND_WEIGHT}, unity DC")
+    lines = [f"# FIR taps: n_phases={fir.n_phases}, s{fir.tap_bits}.{fir.tap_frac}, fs {cfg.rates.fs_in_hz} -> "
+             f"{cfg.rates.fs_out_hz} Hz, {source}",
+             f"# made by `ifproc fir --csv` (ifproc {__version__}); row p realizes the delay p/n_phases; "
+             "tap k multiplies x[m - 3 + k]",
+             "phase," + ",".join(f"h{k}" for k in range(len(cfg.fir_table[0])))]
+    lines += [f"{p}," + ",".join(str(h) for h in row) for p, row in enumerate(cfg.fir_table)]
+    return "\n".join(lines) + "\n"
+
+
 def cmd_fir(args) -> int:
     from .fir_design import table_report
 
@@ -41,9 +57,7 @@ def cmd_fir(args) -> int:
         print(f"{k:<28} {v:.6g}" if isinstance(v, float) else f"{k:<28} {v}")
     if args.csv:
         with open(args.csv, "w") as f:
-            f.write("phase," + ",".join(f"h{k}" for k in range(len(cfg.fir_table[0]))) + "\n")
-            for p, row in enumerate(cfg.fir_table):
-                f.write(f"{p}," + ",".join(str(h) for h in row) + "\n")
+            f.write(table_csv(cfg))
     return 0
 
 

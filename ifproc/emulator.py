@@ -19,12 +19,11 @@ from .errors import InputError
 from .fir import delay_fir_kernel
 from .fixed import requant_params
 from .resampler import input_floor
-from .stream import BlockResult, StreamCore
+from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
 CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
 
-_TYPESTR = {"|i1": wp.int8, "<i2": wp.int16, "<i4": wp.int32, "|b1": None}
-_WP_INPUT_TYPES = (wp.int8, wp.int16, wp.int32)
+_WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
 
 
 @wp.kernel(enable_backward=False)
@@ -32,8 +31,8 @@ def append_kernel(
     old: wp.array3d(dtype=wp.int32),
     old_offset: wp.int64,  # old[:, old_offset:] becomes out[:, :n_keep]
     fresh: wp.array3d(dtype=Any),
-    lo: wp.int32,
-    hi: wp.int32,
+    lo: wp.int64,
+    hi: wp.int64,
     out: wp.array3d(dtype=wp.int32),
     n_bad: wp.array(dtype=wp.int32),
     first_bad: wp.array(dtype=wp.int64),  # flat index stream * n_new + j of the earliest bad sample
@@ -46,16 +45,16 @@ def append_kernel(
         out[s, j, 1] = old[s, int(jj + old_offset), 1]
     else:
         k = int(jj - n_keep)
-        vi = wp.int32(fresh[s, k, 0])
-        vq = wp.int32(fresh[s, k, 1])
+        vi = wp.int64(fresh[s, k, 0])  # compare before narrowing: int64 input must not wrap
+        vq = wp.int64(fresh[s, k, 1])
         if vi < lo or vi > hi or vq < lo or vq > hi:
             wp.atomic_add(n_bad, 0, 1)
             wp.atomic_min(first_bad, 0, wp.int64(s) * wp.int64(fresh.shape[1]) + wp.int64(k))
-        out[s, j, 0] = vi
-        out[s, j, 1] = vq
+        out[s, j, 0] = wp.int32(vi)
+        out[s, j, 1] = wp.int32(vq)
 
 
-for _t in _WP_INPUT_TYPES:
+for _t in _WP_INPUT_TYPES.values():
     wp.overload(append_kernel, {"fresh": wp.array3d(dtype=_t)})
 
 _KERNELS = (append_kernel, delay_fir_kernel, coeff_kernel, cmul_kernel, beam_kernel)
@@ -99,21 +98,14 @@ class Emulator(StreamCore):
         return input_floor(n, self.config) - (1 << self.config.delay.int_bits) - 8
 
     def _as_device_array(self, samples: Any) -> wp.array:
+        """Zero-copy where possible; dtypes were checked by StreamCore._sample_shape."""
         if isinstance(samples, wp.array):
-            if samples.dtype not in _WP_INPUT_TYPES:
-                raise InputError(f"samples: dtype {samples.dtype.__name__} is not one of int8, int16, int32")
             return samples if str(samples.device) == self.device else samples.to(self.device)
         iface = getattr(samples, "__array_interface__", None)
         if iface is not None:
-            dtype = _TYPESTR.get(iface["typestr"])
-            if dtype is None:
-                raise InputError(f"samples: dtype {iface['typestr']!r} is not one of int8, int16, int32 "
-                                 "(little-endian signed integers)")
-            return wp.array(samples, dtype=dtype, device=self.device)
-        try:
-            return wp.array(samples, dtype=wp.int32, device=self.device)
-        except (TypeError, ValueError, OverflowError) as e:
-            raise InputError(f"samples: cannot convert to int32 samples ({e})") from None
+            return wp.array(samples, dtype=_WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]], device=self.device)
+        self._check_rows(samples)
+        return wp.array(samples, dtype=wp.int32, device=self.device)
 
     def _csr(self, timelines: list, n_lo: int, n_hi: int, fields: tuple[str, ...]):
         ptr, ns, vals = [0], [], []
@@ -140,12 +132,12 @@ class Emulator(StreamCore):
         first_bad = wp.full(1, 2**62, dtype=wp.int64, device=dev)
         if x.shape[1] > 0:
             wp.launch(append_kernel, dim=(topo.n_streams, n_keep + n_in), device=dev,
-                      inputs=[self._x, wp.int64(offset), new, wp.int32(cfg.adc.min_int), wp.int32(cfg.adc.max_int), x,
+                      inputs=[self._x, wp.int64(offset), new, wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x,
                               n_bad, first_bad])
         if n_bad.list()[0]:
             flat = first_bad.list()[0]
             s, j = divmod(flat, n_in)
-            raise self._bad_sample(s, j, [new[s:s + 1, j:j + 1, :].list()])
+            raise self._bad_sample(s, j, tuple(wp.clone(new[s:s + 1, j:j + 1, :]).list()))
 
         n_paths, n_out = len(topo.paths), n_hi - n_lo
         n_chunks = -(-n_out // CHUNK_SAMPLES)

@@ -48,12 +48,7 @@ class ReferenceEmulator(StreamCore):
         cfg = self.config
         topo = cfg.topology
         rows = self._to_rows(samples)
-        fmt = cfg.adc
-        for s, row in enumerate(rows):
-            for j, iq in enumerate(row):
-                for v in iq:
-                    if isinstance(v, bool) or not isinstance(v, int) or not fmt.contains(v):
-                        raise self._bad_sample(s, j, v)
+        self._check_rows(rows)
         for s, row in enumerate(rows):
             self._x[s].extend((iq[0], iq[1]) for iq in row)
 

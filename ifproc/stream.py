@@ -21,6 +21,8 @@ from .errors import InputError
 from .resampler import delay_register, input_floor
 
 STAGES = ("fir", "coeff", "product", "beam")
+# Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
+INPUT_DTYPES = {"|i1": "int8", "<i2": "int16", "<i4": "int32", "<i8": "int64"}
 # The FIR window reaches input sample m + 4 and m can be q(n) + 1 after rounding to the phase grid.
 LOOKAHEAD_SAMPLES = 5
 
@@ -201,6 +203,13 @@ class StreamCore:
 
     def _sample_shape(self, samples: Any) -> tuple[int, int, int]:
         shape = getattr(samples, "shape", None)
+        iface = getattr(samples, "__array_interface__", None)
+        wp_dtype = getattr(getattr(samples, "dtype", None), "__name__", None)
+        if iface is not None and iface.get("typestr") not in INPUT_DTYPES:
+            raise InputError(f"samples: dtype {iface.get('typestr')!r} is not a little-endian signed integer "
+                             f"({', '.join(INPUT_DTYPES.values())})")
+        if iface is None and shape is not None and wp_dtype not in INPUT_DTYPES.values():
+            raise InputError(f"samples: dtype {wp_dtype} is not one of {', '.join(INPUT_DTYPES.values())}")
         if shape is None:
             if not isinstance(samples, (list, tuple)):
                 raise InputError(f"samples: expected an array of shape (n_streams, n, 2), got {type(samples).__name__}")
@@ -217,6 +226,17 @@ class StreamCore:
         if self._m_end + shape[1] > MAX_SAMPLE_INDEX:
             raise InputError(f"samples: input sample index would pass {MAX_SAMPLE_INDEX}")
         return shape
+
+    def _check_rows(self, rows: list) -> None:
+        """Nested-list input: every component an int within the ADC format."""
+        fmt = self.config.adc
+        for s, row in enumerate(rows):
+            for j, iq in enumerate(row):
+                if len(iq) != 2:
+                    raise InputError(f"samples: stream {s}, block offset {j}: {iq!r} is not an (I, Q) pair")
+                for v in iq:
+                    if isinstance(v, bool) or not isinstance(v, int) or not fmt.contains(v):
+                        raise self._bad_sample(s, j, v)
 
     def _bad_sample(self, stream: int, offset: int, value: Any) -> InputError:
         topo = self.config.topology

@@ -46,7 +46,7 @@ def test_fir_command(tmp_path, capsys):
     csv = tmp_path / "taps.csv"
     assert main(["fir", "--csv", str(csv)]) == 0
     assert "stopband_rejection_db" in capsys.readouterr().out
-    rows = csv.read_text().splitlines()
+    rows = [ln for ln in csv.read_text().splitlines() if not ln.startswith("#")]
     assert len(rows) == 1 + Config().fir.n_phases
     assert [int(v) for v in rows[1].split(",")[1:]] == list(Config().fir_table[0])
 

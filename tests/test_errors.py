@@ -128,3 +128,22 @@ def test_bad_device_and_start():
         Emulator(SMALL, device="tpu")
     with pytest.raises(InputError, match="start_sample: -1"):
         Emulator(SMALL, start_sample=-1)
+
+
+def test_int64_samples_are_range_checked_before_narrowing(emu):
+    x = np.zeros((NS, 50, 2), np.int64)
+    x[1, 3, 0] = 2**32 + 5  # would read as 5 after a 32-bit wrap
+    with pytest.raises(InputError, match=r"stream 1 .*input sample 3 .*4294967301"):
+        emu.process(x)
+
+
+@pytest.mark.parametrize("bad, msg", [
+    (np.zeros((NS, 5, 2), np.float64), "dtype '<f8'"),
+    (np.zeros((NS, 5, 2), ">i2"), "dtype '>i2'"),
+    ([[[0.5, 1]] * 5] * NS, "value 0.5"),
+    ([[[1, 2, 3]] * 5] * NS, "shape"),
+    ("abc", "expected an array"),
+])
+def test_bad_containers(emu, bad, msg):
+    with pytest.raises(InputError, match=msg):
+        emu.process(bad)

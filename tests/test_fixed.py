@@ -82,7 +82,14 @@ def _apy(v: int, bits_in: int, frac_in: int) -> APyFixed:
 
 
 def apy_requantize(v, bits_in, frac_in, bits_out, frac_out, q, o) -> int:
-    y = _apy(v, bits_in, frac_in).cast(
+    x = _apy(v, bits_in, frac_in)
+    if o == O.SAT and frac_out > frac_in and (bits_in - frac_in) + frac_out > 64:
+        # APyTypes 0.5.1 bug: a SAT cast that adds fractional bits, with int_bits_in + frac_out > 64
+        # (the scaled-up value no longer fits one 64-bit limb), saturates to the wrong end or to 0,
+        # e.g. s35.0 max (2**34 - 1) cast to int_bits=-28, frac_bits=30 gives -2 instead of +1.
+        # There, scale first (exact: no bits are dropped), then saturate at the same frac.
+        x = x.cast(int_bits=max(bits_in - frac_in, 0) + 2, frac_bits=frac_out, overflow=ApyOverflow.WRAP)
+    y = x.cast(
         int_bits=bits_out - frac_out, frac_bits=frac_out, quantization=APY_QUANT[q], overflow=APY_OVERFLOW[o]
     )
     assert y.bits == bits_out
@@ -360,7 +367,7 @@ def value_for(draw, frac_in: int, signed: bool, bits: int, frac: int):
 @st.composite
 def definition_case(draw):
     signed, bits, frac = draw(formats())
-    frac_in = draw(st.integers(0, 64))
+    frac_in = draw(st.integers(0, 64) | st.integers(max(frac - 48, 0), frac + 48))
     v = draw(value_for(frac_in, signed, bits, frac))
     q = draw(st.sampled_from(ALL_Q))
     o = draw(st.sampled_from(ALL_O))
@@ -375,7 +382,7 @@ def test_requantize_matches_definition(case):
 
 
 @settings(max_examples=1000, deadline=None)
-@given(st.integers(-(1 << 80), 1 << 80), st.integers(-40, 70), st.sampled_from(ALL_Q))
+@given(st.integers(-(1 << 80), 1 << 80), st.integers(-70, 70), st.sampled_from(ALL_Q))
 def test_quantize_matches_definition(v, shift, q):
     # frac_out = 70, frac_in = 70 + shift: the same shift, with only non-negative fracs.
     assert quantize(v, shift, q) == def_quantize(v, 70 + shift, 70, q)
@@ -459,6 +466,9 @@ def _warp_values(rng: random.Random, frac_in: int, rq: Requant, n: int) -> list[
             else:
                 half = 1 << (shift - 1)
                 tail = half if kind == 2 else rng.choice([rng.randrange(2 * half), half - 1, half + 1, 0])
+                if not -limit < (t << shift) + tail < limit:  # the range scaled up does not fit: any t that does
+                    t_max = (limit >> shift) - 1
+                    t = rng.randint(-t_max, t_max - 1)
                 v = (t << shift) + tail
         if -limit < v < limit:
             out.append(v)

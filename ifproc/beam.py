@@ -27,12 +27,13 @@ def beam_kernel(
     beam_ptr: wp.array(dtype=wp.int32),
     n_out: wp.int32,
     chunk: wp.int32,
+    chunk_offset: wp.int32,
     rq: RequantParams,
     out: wp.array3d(dtype=wp.int32),  # [beam, i, iq]
     sat: wp.array(dtype=wp.int32),
 ):
     j, ch = wp.tid()
-    i0 = ch * chunk
+    i0 = (ch + chunk_offset) * chunk
     i1 = wp.min(i0 + chunk, n_out)
     p0 = beam_ptr[j]
     p1 = beam_ptr[j + 1]

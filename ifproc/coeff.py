@@ -41,37 +41,12 @@ def accumulator_epoch(regs: tuple[int, int, int, int], n_samples: int, cfg: Conf
     return out
 
 
-# -- kernel ------------------------------------------------------------------------------------------
-@wp.kernel(enable_backward=False)
-def coeff_kernel(
-    upd_ptr: wp.array(dtype=wp.int32),  # CSR over paths: register loads overlapping the block
-    upd_n: wp.array(dtype=wp.int64),
-    upd_regs: wp.array2d(dtype=wp.int64),  # [load, (a0, a1, b0, b1)]
-    n_lo: wp.int64,
-    n_out: wp.int32,
-    chunk: wp.int32,
-    period: wp.int64,
-    slope_shift: wp.int64,
-    rq: RequantParams,
-    out: wp.array3d(dtype=wp.int32),  # [path, n - n_lo, (a, b)]
-    sat: wp.array(dtype=wp.int32),
-):
-    p, c = wp.tid()
-    i0 = c * chunk
-    i1 = wp.min(i0 + chunk, n_out)
-    k = upd_ptr[p]
-    k_end = upd_ptr[p + 1]
-    n_sat = wp.int32(0)
-    scale = wp.int64(1) << slope_shift  # a0 * 2**shift as a product: << of negatives is undefined in C
-    for i in range(i0, i1):
-        n = n_lo + wp.int64(i)
-        while k + 1 < k_end and upd_n[k + 1] <= n:
-            k = k + 1
-        t = n - (n / period) * period  # n >= 0
-        a, sa = wp_requantize(upd_regs[k, 0] * scale + upd_regs[k, 1] * t, rq)
-        b, sb = wp_requantize(upd_regs[k, 2] * scale + upd_regs[k, 3] * t, rq)
-        out[p, i, 0] = wp.int32(a)
-        out[p, i, 1] = wp.int32(b)
-        n_sat = n_sat + sa + sb
-    if n_sat > 0:
-        wp.atomic_add(sat, p, n_sat)
+# -- kernel twin ---------------------------------------------------------------------------------
+@wp.func
+def wp_coeff(a0: wp.int64, a1: wp.int64, b0: wp.int64, b1: wp.int64, t: wp.int64, scale: wp.int64,
+             rq: RequantParams):
+    """(a, b, saturations) for registers a0..b1 at t samples into the epoch; scale = 2**slope_shift
+    (a product, because << of negative values is undefined in C)."""
+    a, sa = wp_requantize(a0 * scale + a1 * t, rq)
+    b, sb = wp_requantize(b0 * scale + b1 * t, rq)
+    return a, b, sa + sb

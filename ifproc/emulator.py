@@ -1,23 +1,26 @@
-"""The product: the IF processor datapath as warp kernels, one launch per stage per block.
+"""The product: the IF processor datapath as warp kernels.
 
+Per block: one launch appends the input to the history, the fused path kernel
+(:mod:`ifproc.path`) runs stages b1-d, the beam kernel sums.  Kernel threads each produce a run of
+CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split over `n_threads` host threads
+(warp CPU launches are serial but release the GIL).  No result depends on either number.
 Input history, the register timelines and the saturation totals persist between calls; arrays stay
 on the device.  Results are warp arrays [beam or path][sample][I/Q] of int32 (``.numpy()`` for a
 NumPy view, ``.list()`` for a flat list).
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import warp as wp
 
-from . import _warp
 from .beam import beam_kernel
-from .cmul import cmul_kernel
-from .coeff import coeff_kernel
 from .config import Config
 from .errors import InputError
-from .fir import delay_fir_kernel
 from .fixed import requant_params
+from .path import PathParams, path_kernel
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -57,7 +60,7 @@ def append_kernel(
 for _t in _WP_INPUT_TYPES.values():
     wp.overload(append_kernel, {"fresh": wp.array3d(dtype=_t)})
 
-_KERNELS = (append_kernel, delay_fir_kernel, coeff_kernel, cmul_kernel, beam_kernel)
+_KERNELS = (append_kernel, path_kernel, beam_kernel)
 
 
 def load_kernels(device: str = "cpu") -> None:
@@ -66,14 +69,26 @@ def load_kernels(device: str = "cpu") -> None:
         wp.load_module(k.module, device=device)
 
 
+def default_threads() -> int:
+    env = os.environ.get("IFPROC_THREADS")
+    return int(env) if env and env.isdigit() and int(env) > 0 else (os.cpu_count() or 1)
+
+
 class Emulator(StreamCore):
-    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None):
+    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None,
+                 n_threads: int | None = None):
         super().__init__(config, start_sample)
-        self.device = _warp.device(device)
+        self.device = device or "cpu"
         try:
-            wp.get_device(self.device)
+            self._is_cpu = wp.get_device(self.device).is_cpu
         except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
             raise InputError(f"device: {device!r} is not available ({e})") from None
+        if n_threads is not None and (not isinstance(n_threads, int) or isinstance(n_threads, bool)
+                                      or not 1 <= n_threads <= 256):
+            raise InputError(f"n_threads: {n_threads!r} must be an integer in [1, 256]")
+        # A GPU launch is already parallel; host threads only help warp's serial CPU launches.
+        self.n_threads = (n_threads or default_threads()) if self._is_cpu else 1
+        self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None
         load_kernels(self.device)
         cfg = config
         topo = cfg.topology
@@ -85,10 +100,20 @@ class Emulator(StreamCore):
             count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
             ptr.append(count)
         self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=self.device)
-        self._rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
-        self._rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
-        self._rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+        prm = PathParams()
+        prm.chunk = CHUNK_SAMPLES
+        prm.r_num, prm.r_den = cfg.rates.ratio
+        prm.frac_bits = cfg.delay.frac_bits
+        prm.n_phases = cfg.fir.n_phases
+        prm.rate_shift = cfg.delay.rate_shift
+        prm.period = cfg.rates.coeff_period_samples
+        prm.slope_scale = 1 << cfg.coeff.slope_shift
+        prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
+        prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
+        prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+        self._prm = prm
         self._rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
+        self._no_taps = wp.empty((0, 0, 2), dtype=wp.int32, device=self.device)
         # Input history: samples [x_base, m_end); below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
         self._x = wp.zeros((topo.n_streams, self._m0 - self._x_base, 2), dtype=wp.int32, device=self.device)
@@ -140,32 +165,69 @@ class Emulator(StreamCore):
             raise self._bad_sample(s, j, tuple(wp.clone(new[s:s + 1, j:j + 1, :]).list()))
 
         n_paths, n_out = len(topo.paths), n_hi - n_lo
-        n_chunks = -(-n_out // CHUNK_SAMPLES)
-        fir_out = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev)
-        coeff = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev)
         product = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev)
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
-        sat = {s: wp.zeros(topo.n_beams if s == "beam" else n_paths, dtype=wp.int32, device=dev)
-               for s in ("fir", "coeff", "product", "beam")}
+        fir_out = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) if taps else self._no_taps
+        coeff = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) if taps else self._no_taps
+        parts = self._split(-(-n_out // CHUNK_SAMPLES))
+        path_sat = [wp.zeros((3, n_paths), dtype=wp.int32, device=dev) for _ in parts]
+        beam_sat = [wp.zeros(topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
         if n_out > 0:
             index_error = wp.zeros(1, dtype=wp.int32, device=dev)
-            r_num, r_den = cfg.rates.ratio
             d_ptr, d_n, d_regs = self._csr(self._delay, n_lo, n_hi, ("tau0", "tau1"))
-            wp.launch(delay_fir_kernel, dim=(n_paths, n_chunks), device=dev,
-                      inputs=[x, new_base, self._path_stream, d_ptr, d_n, d_regs, self._taps,
-                              n_lo, n_out, CHUNK_SAMPLES, r_num, r_den, cfg.delay.frac_bits, cfg.fir.n_phases,
-                              cfg.delay.rate_shift, self._rq_fir, fir_out, sat["fir"], index_error])
             c_ptr, c_n, c_regs = self._csr(self._coeff, n_lo, n_hi, ("a0", "a1", "b0", "b1"))
-            wp.launch(coeff_kernel, dim=(n_paths, n_chunks), device=dev,
-                      inputs=[c_ptr, c_n, c_regs, n_lo, n_out, CHUNK_SAMPLES, cfg.rates.coeff_period_samples,
-                              cfg.coeff.slope_shift, self._rq_coeff, coeff, sat["coeff"]])
-            wp.launch(cmul_kernel, dim=(n_paths, n_chunks), device=dev,
-                      inputs=[fir_out, coeff, n_out, CHUNK_SAMPLES, self._rq_product, product, sat["product"]])
-            wp.launch(beam_kernel, dim=(topo.n_beams, n_chunks), device=dev,
-                      inputs=[product, self._beam_ptr, n_out, CHUNK_SAMPLES, self._rq_beam, beams, sat["beam"]])
+            prm = self._prm
+            prm.n_lo, prm.n_out, prm.x_base, prm.store_taps = n_lo, n_out, new_base, int(taps)
+
+            def run(part: int) -> None:
+                first, count = parts[part]
+                prm_t = _copy_params(prm)
+                prm_t.chunk_offset = first
+                wp.launch(path_kernel, dim=(n_paths, count), device=dev,
+                          inputs=[x, self._path_stream, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs, self._taps, prm_t,
+                                  product, fir_out, coeff, path_sat[part], index_error])
+                wp.launch(beam_kernel, dim=(topo.n_beams, count), device=dev,
+                          inputs=[product, self._beam_ptr, n_out, CHUNK_SAMPLES, first, self._rq_beam, beams,
+                                  beam_sat[part]])
+
+            if self._pool is not None and len(parts) > 1:
+                list(self._pool.map(run, range(len(parts))))  # list(): re-raise a thread's exception here
+            else:
+                for part in range(len(parts)):
+                    run(part)
             if index_error.list()[0]:
                 raise RuntimeError("internal error: an FIR window fell outside the input history "
                                    f"(block starting at output sample {n_lo}); please report this")
+        sat = {"fir": [0] * n_paths, "coeff": [0] * n_paths, "product": [0] * n_paths, "beam": [0] * topo.n_beams}
+        for ps, bs in zip(path_sat, beam_sat):
+            flat = ps.list()
+            for k, stage in enumerate(("fir", "coeff", "product")):
+                sat[stage] = [a + b for a, b in zip(sat[stage], flat[k * n_paths:(k + 1) * n_paths])]
+            sat["beam"] = [a + b for a, b in zip(sat["beam"], bs.list())]
         self._x, self._x_base = x, new_base
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
-        return BlockResult(n_lo, n_out, beams, tap_data, {s: a.list() for s, a in sat.items()})
+        return BlockResult(n_lo, n_out, beams, tap_data, sat)
+
+    def _split(self, n_chunks: int) -> list[tuple[int, int]]:
+        """Contiguous (first chunk, count) ranges, one per host thread that has work."""
+        n = max(1, min(self.n_threads, n_chunks))
+        base, extra = divmod(n_chunks, n)
+        out, first = [], 0
+        for t in range(n):
+            count = base + (t < extra)
+            out.append((first, count))
+            first += count
+        return out
+
+    def close(self) -> None:
+        """Stop the host threads (also done when the emulator is garbage collected)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+def _copy_params(prm: PathParams) -> PathParams:
+    out = PathParams()
+    for name in PathParams.vars:
+        setattr(out, name, getattr(prm, name))
+    return out

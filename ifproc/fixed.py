@@ -157,14 +157,19 @@ def requantize(v: int, frac_in: int, rq: Requant) -> tuple[int, bool]:
 
 
 # ---------------------------------------------------------------------------------------------
-# The same arithmetic for the kernels.  Range bounds are precomputed on the host so that the
-# kernel only compares and selects.
+# The same arithmetic for the kernels, without branches on the mode: every quantization mode is
+# floor((v + bias) / 2**shift) with a bias chosen by the sign of v, plus the parity bit of
+# floor(v / 2**shift) for RND_CONV (ties go up exactly when q is odd).  The host precomputes the
+# biases, so a kernel does one add, one select and one shift, and compares for overflow.
 
 
 @wp.struct
 class RequantParams:
-    shift: wp.int64  # frac_in - frac_out
-    quantization: wp.int32
+    mul: wp.int64  # 2**max(0, frac_out - frac_in): growing the fraction is exact
+    shift: wp.int64  # max(0, frac_in - frac_out)
+    bias_pos: wp.int64  # added before the shift when v >= 0
+    bias_neg: wp.int64  # ... when v < 0
+    parity: wp.int64  # 1 for RND_CONV: add bit 0 of floor(v / 2**shift)
     overflow: wp.int32
     lo: wp.int64  # lowest code not counted as saturation (-max for SAT_SYM)
     hi: wp.int64
@@ -172,11 +177,30 @@ class RequantParams:
     wrap_mask: wp.int64  # 2**bits - 1
 
 
+def _biases(shift: int, mode: Quantization) -> tuple[int, int, int]:
+    """(bias for v >= 0, bias for v < 0, parity flag) such that quantize = (v + bias [+ parity]) >> shift."""
+    if shift == 0:
+        return 0, 0, 0
+    h = 1 << (shift - 1)
+    one = (1 << shift) - 1  # rounds any nonzero remainder up
+    return {
+        Quantization.TRN: (0, 0, 0),
+        Quantization.TRN_ZERO: (0, one, 0),
+        Quantization.RND: (h, h, 0),
+        Quantization.RND_ZERO: (h - 1, h, 0),
+        Quantization.RND_INF: (h, h - 1, 0),
+        Quantization.RND_MIN_INF: (h - 1, h - 1, 0),
+        Quantization.RND_CONV: (h - 1, h - 1, 1),
+    }[mode]
+
+
 def requant_params(frac_in: int, rq: Requant) -> RequantParams:
     fmt = rq.format
+    shift = frac_in - fmt.frac
     p = RequantParams()
-    p.shift = frac_in - fmt.frac
-    p.quantization = int(rq.quantization)
+    p.mul = 1 << max(0, -shift)
+    p.shift = max(0, shift)
+    p.bias_pos, p.bias_neg, p.parity = _biases(p.shift, rq.quantization)
     p.overflow = int(rq.overflow)
     p.hi = fmt.max_int
     p.lo = -fmt.max_int if (rq.overflow == Overflow.SAT_SYM and fmt.signed) else fmt.min_int
@@ -186,35 +210,11 @@ def requant_params(frac_in: int, rq: Requant) -> RequantParams:
 
 
 @wp.func
-def wp_quantize(v: wp.int64, shift: wp.int64, mode: wp.int32) -> wp.int64:
-    # Left shifts of negative values are undefined in C: scale by multiplication instead.
-    if shift <= wp.int64(0):
-        return v * (wp.int64(1) << (-shift))
-    q = v >> shift
-    r = v - q * (wp.int64(1) << shift)
-    half = wp.int64(1) << (shift - wp.int64(1))
-    up = False
-    if mode == 1:
-        up = v < wp.int64(0) and r != wp.int64(0)
-    elif mode == 2:
-        up = r >= half
-    elif mode == 3:
-        up = r > half or (r == half and v < wp.int64(0))
-    elif mode == 4:
-        up = r > half or (r == half and v >= wp.int64(0))
-    elif mode == 5:
-        up = r > half
-    elif mode == 6:
-        up = r > half or (r == half and (q & wp.int64(1)) == wp.int64(1))
-    if up:
-        return q + wp.int64(1)
-    return q
-
-
-@wp.func
 def wp_requantize(v: wp.int64, p: RequantParams):
     """(code, 1 if out of range else 0): the kernel twin of :func:`requantize`."""
-    x = wp_quantize(v, p.shift, p.quantization)
+    w = v * p.mul
+    bias = wp.where(w < wp.int64(0), p.bias_neg, p.bias_pos) + ((w >> p.shift) & p.parity)
+    x = (w + bias) >> p.shift
     if x >= p.lo and x <= p.hi:
         return x, wp.int32(0)
     if p.overflow == 1:

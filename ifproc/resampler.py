@@ -48,12 +48,45 @@ def wp_delay_register(n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int
 def wp_position(n: wp.int64, tau: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bits: wp.int64,
                 n_phases: wp.int64):
     """Integer form of :func:`position`: P*S = q*S + e with S = R_den * 2**frac_bits, so
-    U = q*n_phases + floor((2*e*n_phases + S) / (2*S)), all within int64 (see Config._check_widths)."""
+    U = q*n_phases + floor((2*e*n_phases + S) / (2*S)), all within int64 (see Config._check_widths).
+    Returns (m, phase, rem), rem = (2*e*n_phases + S) mod 2*S: the state :func:`wp_step` advances."""
     nr = n * r_num
     q = nr / r_den  # n >= 0: truncation is floor
     r = nr - q * r_den
-    s = r_den << frac_bits
-    e = (r << frac_bits) - r_den * tau
-    uf = floor_div(wp.int64(2) * e * n_phases + s, wp.int64(2) * s)
+    s = r_den * (wp.int64(1) << frac_bits)
+    e = r * (wp.int64(1) << frac_bits) - r_den * tau
+    num = wp.int64(2) * e * n_phases + s
+    uf = floor_div(num, wp.int64(2) * s)
     whole = floor_div(uf, n_phases)
-    return q + whole, uf - whole * n_phases
+    return q + whole, uf - whole * n_phases, num - uf * wp.int64(2) * s
+
+
+@wp.func
+def wp_step_constants(tau1: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bits: wp.int64,
+                      n_phases: wp.int64, rate_shift: wp.int64, carry: wp.int64):
+    """How (m, phase, rem) advance from output n to n + 1 when tau grows by floor(tau1/2**rate_shift) + carry.
+
+    2*S*U + rem grows by 2*n_phases*(R_num*2**frac_bits - R_den*dtau); split that into whole
+    samples, phases and remainder once per delay segment so that each sample step only adds."""
+    t1_hi = tau1 >> rate_shift
+    d = wp.int64(2) * n_phases * (r_num * (wp.int64(1) << frac_bits) - r_den * (t1_hi + carry))
+    two_s = r_den * (wp.int64(2) << frac_bits)
+    qd = floor_div(d, two_s)
+    dm = floor_div(qd, n_phases)
+    return dm, qd - dm * n_phases, d - qd * two_s
+
+
+@wp.func
+def wp_step(m: wp.int64, ph: wp.int64, rem: wp.int64, dm: wp.int64, dph: wp.int64, drem: wp.int64,
+            two_s: wp.int64, n_phases: wp.int64):
+    """(m, phase, rem) of output n + 1 from those of n: adds and compares only."""
+    rem = rem + drem
+    ph = ph + dph
+    if rem >= two_s:
+        rem = rem - two_s
+        ph = ph + wp.int64(1)
+    m = m + dm
+    if ph >= n_phases:
+        ph = ph - n_phases
+        m = m + wp.int64(1)
+    return m, ph, rem

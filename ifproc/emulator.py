@@ -25,6 +25,7 @@ from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
 CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
+NO_BAD = 2**62  # first_bad when every sample is in range
 
 _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
 
@@ -32,29 +33,38 @@ _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
 @wp.kernel(enable_backward=False)
 def append_kernel(
     old: wp.array3d(dtype=wp.int32),
-    old_offset: wp.int64,  # old[:, old_offset:] becomes out[:, :n_keep]
+    old_offset: wp.int32,  # old[:, old_offset:] becomes out[:, :n_keep]
     fresh: wp.array3d(dtype=Any),
     lo: wp.int64,
     hi: wp.int64,
     out: wp.array3d(dtype=wp.int32),
+    chunk: wp.int32,  # columns per kernel thread
+    chunk_offset: wp.int32,  # first chunk of this launch
     n_bad: wp.array(dtype=wp.int32),
     first_bad: wp.array(dtype=wp.int64),  # flat index stream * n_new + j of the earliest bad sample
 ):
-    s, j = wp.tid()
-    n_keep = wp.int64(old.shape[1]) - old_offset
-    jj = wp.int64(j)
-    if jj < n_keep:
-        out[s, j, 0] = old[s, int(jj + old_offset), 0]
-        out[s, j, 1] = old[s, int(jj + old_offset), 1]
-    else:
-        k = int(jj - n_keep)
+    s, c = wp.tid()
+    j0 = (c + chunk_offset) * chunk
+    j1 = wp.min(j0 + chunk, out.shape[1])
+    n_keep = old.shape[1] - old_offset
+    for j in range(j0, wp.min(j1, n_keep)):
+        out[s, j, 0] = old[s, j + old_offset, 0]
+        out[s, j, 1] = old[s, j + old_offset, 1]
+    bad = wp.int32(0)
+    first = wp.int64(NO_BAD)
+    for j in range(wp.max(j0, n_keep), j1):
+        k = j - n_keep
         vi = wp.int64(fresh[s, k, 0])  # compare before narrowing: int64 input must not wrap
         vq = wp.int64(fresh[s, k, 1])
         if vi < lo or vi > hi or vq < lo or vq > hi:
-            wp.atomic_add(n_bad, 0, 1)
-            wp.atomic_min(first_bad, 0, wp.int64(s) * wp.int64(fresh.shape[1]) + wp.int64(k))
+            if bad == 0:
+                first = wp.int64(s) * wp.int64(fresh.shape[1]) + wp.int64(k)
+            bad = bad + 1
         out[s, j, 0] = wp.int32(vi)
         out[s, j, 1] = wp.int32(vq)
+    if bad > 0:
+        wp.atomic_add(n_bad, 0, bad)
+        wp.atomic_min(first_bad, 0, first)
 
 
 for _t in _WP_INPUT_TYPES.values():
@@ -116,6 +126,7 @@ class Emulator(StreamCore):
         self._no_taps = wp.empty((0, 0, 2), dtype=wp.int32, device=self.device)
         # Input history: samples [x_base, m_end); below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
+        self._buffers: dict[str, list] = {}
         self._x = wp.zeros((topo.n_streams, self._m0 - self._x_base, 2), dtype=wp.int32, device=self.device)
 
     def _history_base(self, n: int) -> int:
@@ -128,7 +139,9 @@ class Emulator(StreamCore):
             return samples if str(samples.device) == self.device else samples.to(self.device)
         iface = getattr(samples, "__array_interface__", None)
         if iface is not None:
-            return wp.array(samples, dtype=_WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]], device=self.device)
+            # copy=False: a view of the caller's memory when it is on this device (the CPU)
+            return wp.array(samples, dtype=_WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]], device=self.device,
+                            copy=not self._is_cpu)
         self._check_rows(samples)
         return wp.array(samples, dtype=wp.int32, device=self.device)
 
@@ -152,24 +165,32 @@ class Emulator(StreamCore):
         new_base = self._history_base(n_lo)
         offset = new_base - self._x_base
         n_keep = self._x.shape[1] - offset
-        x = wp.empty((topo.n_streams, n_keep + n_in, 2), dtype=wp.int32, device=dev)
-        n_bad = wp.zeros(1, dtype=wp.int32, device=dev)
-        first_bad = wp.full(1, 2**62, dtype=wp.int64, device=dev)
+        x = self._buffer("x", topo.n_streams, n_keep + n_in, exclude=self._x)
+        parts = self._split(x.shape[1], CHUNK_SAMPLES)
+        n_bad = [wp.zeros(1, dtype=wp.int32, device=dev) for _ in parts]
+        first_bad = [wp.full(1, NO_BAD, dtype=wp.int64, device=dev) for _ in parts]
+
+        def append(part: int) -> None:
+            first, count = parts[part]
+            wp.launch(append_kernel, dim=(topo.n_streams, count), device=dev,
+                      inputs=[self._x, wp.int32(offset), new, wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int),
+                              x, wp.int32(CHUNK_SAMPLES), wp.int32(first), n_bad[part], first_bad[part]])
+
         if x.shape[1] > 0:
-            wp.launch(append_kernel, dim=(topo.n_streams, n_keep + n_in), device=dev,
-                      inputs=[self._x, wp.int64(offset), new, wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x,
-                              n_bad, first_bad])
-        if n_bad.list()[0]:
-            flat = first_bad.list()[0]
-            s, j = divmod(flat, n_in)
+            self._run_parts(append, len(parts))
+        bad = [fb.list()[0] for nb, fb in zip(n_bad, first_bad) if nb.list()[0]]
+        if bad:
+            s, j = divmod(min(bad), n_in)
             raise self._bad_sample(s, j, tuple(wp.clone(new[s:s + 1, j:j + 1, :]).list()))
 
         n_paths, n_out = len(topo.paths), n_hi - n_lo
-        product = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev)
+        # Returned arrays are new; the product is scratch (reused) unless it is returned as a tap.
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
-        fir_out = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) if taps else self._no_taps
-        coeff = wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) if taps else self._no_taps
-        parts = self._split(-(-n_out // CHUNK_SAMPLES))
+        if taps:
+            product, fir_out, coeff = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
+        else:
+            product, fir_out, coeff = self._buffer("product", n_paths, n_out), self._no_taps, self._no_taps
+        parts = self._split(n_out, CHUNK_SAMPLES)
         path_sat = [wp.zeros((3, n_paths), dtype=wp.int32, device=dev) for _ in parts]
         beam_sat = [wp.zeros(topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
         if n_out > 0:
@@ -190,11 +211,7 @@ class Emulator(StreamCore):
                           inputs=[product, self._beam_ptr, n_out, CHUNK_SAMPLES, first, self._rq_beam, beams,
                                   beam_sat[part]])
 
-            if self._pool is not None and len(parts) > 1:
-                list(self._pool.map(run, range(len(parts))))  # list(): re-raise a thread's exception here
-            else:
-                for part in range(len(parts)):
-                    run(part)
+            self._run_parts(run, len(parts))
             if index_error.list()[0]:
                 raise RuntimeError("internal error: an FIR window fell outside the input history "
                                    f"(block starting at output sample {n_lo}); please report this")
@@ -208,8 +225,28 @@ class Emulator(StreamCore):
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat)
 
-    def _split(self, n_chunks: int) -> list[tuple[int, int]]:
-        """Contiguous (first chunk, count) ranges, one per host thread that has work."""
+    def _buffer(self, name: str, rows: int, cols: int, exclude: wp.array | None = None) -> wp.array:
+        """A (rows, cols, 2) int32 view of a buffer kept between blocks (fresh memory costs page faults).
+        Two buffers alternate per name, so the one in `exclude` (still being read) is never handed out."""
+        pair = self._buffers.setdefault(name, [None, None])
+        for i, buf in enumerate(pair):
+            if buf is not None and exclude is not None and buf.ptr == exclude.ptr:
+                continue
+            if buf is None or buf.shape[0] != rows or buf.shape[1] < cols:
+                buf = pair[i] = wp.empty((rows, max(cols, 1), 2), dtype=wp.int32, device=self.device)
+            return buf[:, :cols, :]
+        raise AssertionError("unreachable: one of two buffers is always free")
+
+    def _run_parts(self, fn, n_parts: int) -> None:
+        if self._pool is not None and n_parts > 1:
+            list(self._pool.map(fn, range(n_parts)))  # list(): re-raise a thread's exception here
+        else:
+            for part in range(n_parts):
+                fn(part)
+
+    def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
+        """Contiguous (first, count) ranges in units of `unit` items, one per host thread that has work."""
+        n_chunks = -(-n_items // unit)
         n = max(1, min(self.n_threads, n_chunks))
         base, extra = divmod(n_chunks, n)
         out, first = [], 0

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import ifproc.emulator as emulator_mod
-from ifproc import Config, Emulator, Rates, Topology
+from ifproc import Config, DelayConfig, Emulator, Rates, Topology
 
 from helpers import apply_loads, both, random_loads, random_samples, run_blocks
 
@@ -92,3 +92,29 @@ def test_empty_blocks_and_next_indices():
     assert r.n_samples == 0 and emu.next_input_sample == 3
     r = emu.process(np.zeros((CFG.topology.n_streams, 155, 2), np.int16))
     assert r.first_sample == 0 and r.n_samples == emu.next_output_sample == emu.outputs_ready(158)
+
+
+def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(monkeypatch):
+    """A run of 4096 outputs per kernel thread advances the position by additions; one output per
+    thread evaluates the closed form every time.  Coarse delay codes (1/16 sample, so every carry of
+    the rate accumulator moves the position) and extreme rates (up to 0.03 samples per output
+    sample: hundreds of samples over the run), 60k outputs: same bits."""
+    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                 rates=Rates(coeff_period_samples=7919), delay=DelayConfig(frac_bits=4, rate_bits=8, rate_shift=8))
+    r1 = cfg.delay.tau1_format
+    n_in = 91_000
+    rng = random.Random(5)
+    x = random_samples(cfg, n_in, rng)
+    out = []
+    for chunk in (4096, 1):
+        monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", chunk)
+        emu = Emulator(cfg)
+        emu.load_delay(0, 0, 10 << 4, r1.max_int)  # rising from near zero
+        emu.load_delay(1, 0, 2040 << 4, r1.min_int)  # falling from near the top
+        emu.load_delay(1, 30_001, (1700 << 4) + 5, r1.max_int // 3)  # turn around mid-run
+        for p in range(2):
+            for n in range(0, 61_000, 7919):
+                emu.load_coeff(p, n, 20000, -5000, -3000, 7000)
+        out.append(run_blocks(emu, x, [40_000]))
+    for k in ("beams", "fir", "coeff", "product"):
+        assert np.array_equal(out[0][k], out[1][k]), k

@@ -23,6 +23,7 @@ from .resampler import delay_register, input_floor
 STAGES = ("fir", "coeff", "product", "beam")
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
 INPUT_DTYPES = {"|i1": "int8", "<i2": "int16", "<i4": "int32", "<i8": "int64"}
+MAX_BLOCK_SAMPLES = 1 << 30  # input samples per process() call
 # The FIR window reaches input sample m + 4 and m can be q(n) + 1 after rounding to the phase grid.
 LOOKAHEAD_SAMPLES = 5
 
@@ -223,6 +224,9 @@ class StreamCore:
         if len(shape) != 3 or shape[0] != n_streams or shape[2] != 2:
             raise InputError(f"samples: shape {shape} must be (n_streams = {n_streams}, n, 2): one row per "
                              f"(antenna, pol, tuning), I and Q last")
+        if shape[1] > MAX_BLOCK_SAMPLES:
+            raise InputError(f"samples: {shape[1]} samples in one block; at most {MAX_BLOCK_SAMPLES} "
+                             "(kernels index blocks with 32-bit integers): split the input")
         if self._m_end + shape[1] > MAX_SAMPLE_INDEX:
             raise InputError(f"samples: input sample index would pass {MAX_SAMPLE_INDEX}")
         return shape

@@ -147,3 +147,11 @@ def test_int64_samples_are_range_checked_before_narrowing(emu):
 def test_bad_containers(emu, bad, msg):
     with pytest.raises(InputError, match=msg):
         emu.process(bad)
+
+
+def test_oversized_block_is_refused_before_allocation():
+    class Huge:  # only a shape: the check must come before any data is touched
+        shape = (NS, (1 << 30) + 1, 2)
+        dtype = type("int16", (), {})
+    with pytest.raises(InputError, match="at most 1073741824"):
+        ReferenceEmulator(SMALL).process(Huge())

@@ -1,289 +1,633 @@
-"""Throughput of the ifproc warp kernels, stage by stage, and of the pure-Python reference model.
+"""Throughput of the ifproc emulator on the CPU: full chain, where the time goes, NumPy and reference baselines.
 
     python benchmarks/bench.py [--json out/bench.json] [--quick]
 
-Figures are output mega-samples per second (MS/s): one output sample of one signal path is one
-"path-sample"; the beam summer is also given per beam-output sample.  Every figure comes from the
-same run, and in each warp round the stages and the full chain are timed in the same call, so
-ratios between rows hold even on a shared, noisy machine.  Each timing is repeated over several
-blocks; the median and the best are reported.
+Units.  One output sample (103 MS/s) of one signal path is a "path-sample"; MS/s are millions of
+them per second of wall time (the realtime target for one path is 103 MS/s).  The beam summer is
+also given per beam-output sample.  ns/sample is the inverse of MS/s per path-sample.
 
-How the stages are timed: each timed block goes through ``Emulator.process`` while ``wp.launch``
-is wrapped by a timer that synchronizes the device, launches, synchronizes again and records the
-kernel, its launch dimensions and the wall time; the wrapper is removed when the block is done.  So
-each stage is timed in place, with exactly the arguments ``Emulator._compute`` builds, and the
-stage times and the end-to-end time of the same call add up (the rest is host-side work).  The
-wrapper costs a few microseconds per launch, against blocks of hundreds of milliseconds.  Two
-alternatives were rejected: copying the argument construction of ``_compute`` into this file would
-drift out of date, and replaying recorded launches would time kernels writing into output arrays
-that are already paged in, whereas ``process`` allocates fresh arrays for every block and pays
-their first-touch page faults inside the kernels.
+Noise.  The machine may be shared, so every section runs its variants interleaved in rounds (one
+call of each variant per round, order rotated every round) so that a burst of foreign load hits
+all variants alike; the first WARMUP rounds are dropped (first-touch page faults, the Emulator's
+two alternating buffers), and each figure is the median and the best over the remaining rounds.
+Ratios are per-round ratios (median) and ratios of bests, always between figures of this run.
 
-"Full chain" is ``Emulator.process`` end to end on a fresh input block: the input copy and
-append_kernel, the host-side register tables, the four stage kernels and the read-back of the
-saturation counts.  The reference model (``ReferenceEmulator``) runs the same configuration and
-register loads on small blocks, and those blocks are then run through a fresh Emulator to confirm
-that both give the same bits, so the warp/reference ratio compares equal work.
+Sections (default widths and modes, ``Config()`` apart from the topology):
 
-Scenario: 4 antennas x 2 pols x 1 tuning x 2 beams (16 paths, 8 input streams, 4 beams), a
-coefficient epoch of 10,300 output samples with fresh random registers loaded at every epoch
-(about 19 loads per path inside each 200k-sample block), delays of 1000.5 +- 4 input samples
-with small random rates, and seeded random samples over the full 8-bit ADC range.
+1. Full chain: ``Emulator.process`` end to end on steady-state blocks of 10 ms of input (1.03M
+   outputs per path; the same input array every block), with fresh delay and coefficient loads at
+   every 1 ms epoch, for 1 path and for 16 paths (4 antennas x 2 pols x 1 tuning x 2 beams),
+   n_threads=1 and n_threads=os.cpu_count().
+2a. In place: during the n_threads=1 calls of section 1, ``wp.launch`` is wrapped by a timer (CPU
+   launches are synchronous), giving append_kernel, path_kernel and beam_kernel of the very same
+   calls; "host" is the rest of ``process`` (register tables, buffers, read-back of counters).
+   These rows add up to the chain.
+2b. Micro-kernels (defined below, one host thread, a run of CHUNK_SAMPLES outputs per kernel
+   thread as in path_kernel): each calls the stage wp.funcs alone and stores its result.  "position
+   closed form" evaluates wp_position (two divisions) at every sample; "position stepping" does so
+   once per run and then advances with wp_step, as path_kernel does; "position + FIR" adds wp_fir;
+   "coefficient" is wp_coeff; "complex multiply" is wp_cmul over precomputed FIR/coefficient
+   arrays.  How to read them: they are costs of a stage in isolation, each paying its own loads and
+   stores; they are not exactly additive.  The fused path_kernel keeps the FIR and coefficient
+   values in registers instead of writing and re-reading them, and its loop overlaps the stages'
+   instruction latencies, so it is usually faster than the sum "position + FIR" + "coefficient" +
+   "complex multiply" (printed for comparison); the difference is the memory traffic fusion saves.
+3. NumPy: the same chain vectorized by a user in int64 NumPy (benchmarks/numpy_chain.py), one path,
+   one steady-state block, checked ``==`` against the Emulator's fir/coeff/product taps and
+   saturation counts (the bench exits 1 if they differ).
+4. Reference: ``ReferenceEmulator.process`` on blocks of a few thousand outputs of one path, checked
+   against an Emulator on the same blocks.
+5. Beam summer alone: beam_kernel launched directly (one host thread) on a product array of 42 and
+   350 antennas x 1 beam.
+6. Memory: peak RSS of a fresh process that streams 10 ms and 1 s (quick: 100 ms) of one path in
+   1 ms blocks generated on the fly: bounded if the two are close.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
-import functools
 import json
+import math
 import os
 import platform
+import resource
 import statistics
+import subprocess
 import sys
 import time
+from collections import defaultdict
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import warp as wp
 
-from ifproc import Config, Emulator, Rates, ReferenceEmulator, Topology, __version__
+from ifproc import Config, Emulator, ReferenceEmulator, Topology, __version__
 from ifproc.beam import beam_kernel
-from ifproc.cmul import cmul_kernel
-from ifproc.coeff import coeff_kernel
-from ifproc.emulator import CHUNK_SAMPLES, append_kernel
-from ifproc.fir import delay_fir_kernel
-from ifproc.stream import StreamCore
+from ifproc.cmul import wp_cmul
+from ifproc.coeff import wp_coeff
+from ifproc.emulator import CHUNK_SAMPLES
+from ifproc.fir import wp_fir
+from ifproc.fixed import requant_params
+from ifproc.path import PathParams
+from ifproc.resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
-DEVICE = "cpu"
-COEFF_PERIOD = 10_300
-LOAD_SEED = 1
-INPUT_SEED = 2
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from numpy_chain import path_chain  # noqa: E402
 
-# (output samples per warp block, warp rounds, output samples per reference block, reference rounds)
-FULL = (200_000, 7, 1_500, 5)
-QUICK = (50_000, 3, 300, 3)
-
-# Stage rows: key, label, kernel, unit.  The beam summer gets a second row per path-sample summed.
-STAGES = (
-    ("delay_fir", "delay + FIR", delay_fir_kernel, "path-sample"),
-    ("coeff", "coefficients", coeff_kernel, "path-sample"),
-    ("cmul", "complex multiply", cmul_kernel, "path-sample"),
-    ("beam", "beam summer", beam_kernel, "beam-sample"),
-    ("append", "input append", append_kernel, "stream input sample"),
-)
+WARMUP = 2
+SEED = 1
+REALTIME_MSPS = 103.0
+# block input samples (10 ms / 2.5 ms), timed rounds, reference block input samples, beam (antennas, outputs)
+FULL = {"block_in": 1_550_000, "rounds": 7, "ref_in": 4_650, "beam": ((42, 1 << 18), (350, 1 << 15)),
+        "rss_s": (0.01, 1.0)}
+QUICK = {"block_in": 387_500, "rounds": 3, "ref_in": 1_550, "beam": ((42, 1 << 16), (350, 1 << 13)),
+         "rss_s": (0.01, 0.1)}
+TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
 
 
-def make_config() -> Config:
-    topology = Topology(n_antennas=4, pols=("X", "Y"), n_tunings=1, beams_per_tuning=2)
-    return Config(topology=topology, rates=Rates(coeff_period_samples=COEFF_PERIOD))
+# -- scenario --------------------------------------------------------------------------------------
+def make_config(n_antennas: int = 1, pols: tuple[str, ...] = ("X",), beams_per_tuning: int = 1) -> Config:
+    return Config(topology=Topology(n_antennas=n_antennas, pols=pols, n_tunings=1, beams_per_tuning=beams_per_tuning))
 
 
-def queue_loads(emu: StreamCore, n_until: int) -> None:
-    """One delay load per path and random coefficient registers at every epoch in [0, n_until).
+def epoch_loads(cfg: Config, rng: np.random.Generator) -> tuple[tuple[int, int], tuple[int, int, int, int]]:
+    """One epoch's registers of one path, as a host would load them: ((tau0, tau1), (a0, a1, b0, b1)).
 
-    The registers depend only on LOAD_SEED and n_until, so two emulators get identical loads.
+    Delay 1000.5 +- 4 input samples changing by up to +-6 samples/s; coefficient of amplitude 0.9
+    at a random phase, rotating at up to +-50 Hz (linearized over the epoch, so |c| stays < 2).
     """
-    cfg = emu.config
-    rng = np.random.default_rng(LOAD_SEED)
-    scale = 1 << cfg.delay.frac_bits
-    c0, c1 = cfg.coeff.c0_format, cfg.coeff.c1_format
-    for p in range(len(cfg.topology.paths)):
-        tau0 = round((1000.5 + rng.uniform(-4.0, 4.0)) * scale)
-        # tau1 LSB is 2**-40 input samples per output sample: rates of ~1e-10 .. 5e-9
-        tau1 = int(rng.choice((-1, 1)) * rng.integers(100, 5_000))
-        emu.load_delay(p, 0, tau0, tau1)
-        for n in range(0, n_until, cfg.rates.coeff_period_samples):
-            a0, b0 = (int(v) for v in rng.integers(c0.min_int, c0.max_int + 1, 2))
-            a1, b1 = (int(v) for v in rng.integers(c1.min_int, c1.max_int + 1, 2))
-            emu.load_coeff(p, n, a0, a1, b0, b1)
+    d, c = cfg.delay, cfg.coeff
+    tau0 = round((TAU0_SAMPLES + rng.uniform(-4.0, 4.0)) * (1 << d.frac_bits))
+    tau1 = int(rng.integers(-65_000, 65_001))  # LSB 2**-40 sample/sample: 65,000 ~ 6 samples/s
+    phi = rng.uniform(0.0, 2 * math.pi)
+    w = 2 * math.pi * rng.uniform(-50.0, 50.0) / cfg.rates.fs_out_hz  # rad per output sample
+    one, one_slope = 0.9 * (1 << c.reg_frac), 0.9 * (1 << (c.reg_frac + c.slope_shift))
+    coeff = (round(one * math.cos(phi)), round(-one_slope * w * math.sin(phi)),
+             round(one * math.sin(phi)), round(one_slope * w * math.cos(phi)))
+    return (tau0, tau1), coeff
 
 
-def input_blocks(cfg: Config, n_blocks: int, n_outputs: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """Blocks of int8 ADC samples, each long enough for about n_outputs output samples."""
+def make_loads(cfg: Config, n_until: int) -> tuple[list[list[tuple]], list[list[tuple]]]:
+    """Per path: a delay load and a coefficient load at every epoch boundary in [0, n_until)."""
+    rng = np.random.default_rng(SEED)
+    period = cfg.rates.coeff_period_samples
+    delays, coeffs = [], []
+    for _ in cfg.topology.paths:
+        per_epoch = [(n, *epoch_loads(cfg, rng)) for n in range(0, n_until, period)]
+        delays.append([(n, *d) for n, d, _ in per_epoch])
+        coeffs.append([(n, *c) for n, _, c in per_epoch])
+    return delays, coeffs
+
+
+def queue_loads(emu, loads: tuple[list[list[tuple]], list[list[tuple]]]) -> None:
+    delays, coeffs = loads
+    for p, (dl, cl) in enumerate(zip(delays, coeffs)):
+        for ld in dl:
+            emu.load_delay(p, *ld)
+        for ld in cl:
+            emu.load_coeff(p, *ld)
+
+
+def make_input(cfg: Config, n_in: int, rng: np.random.Generator) -> np.ndarray:
+    """int8 ADC samples, Gaussian with sigma = 40 codes (clipped at the rails: some FIR saturation)."""
+    x = rng.normal(0.0, 40.0, (cfg.topology.n_streams, n_in, 2))
+    return np.clip(np.rint(x), cfg.adc.min_int, cfg.adc.max_int).astype(np.int8)
+
+
+def outputs_per_block(cfg: Config, block_in: int) -> int:
     r_num, r_den = cfg.rates.ratio
-    shape = (cfg.topology.n_streams, -(-n_outputs * r_num // r_den), 2)
-    return [rng.integers(cfg.adc.min_int, cfg.adc.max_int + 1, shape, dtype=np.int8) for _ in range(n_blocks)]
+    return block_in * r_den // r_num
+
+
+# -- timing machinery ------------------------------------------------------------------------------
+Variant = Callable[[], tuple[int, dict[str, float]]]  # one call: (samples, {part: seconds})
+
+
+def interleave(variants: dict[str, Variant], rounds: int) -> dict[str, dict]:
+    """Call every variant once per round (order rotated each round); keep the rounds after WARMUP.
+    Returns name -> {"samples": [per round], "seconds": {part: [per round]}}."""
+    names = list(variants)
+    out = {name: {"samples": [], "seconds": defaultdict(list)} for name in names}
+    for r in range(WARMUP + rounds):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            samples, parts = variants[name]()
+            if r >= WARMUP:
+                out[name]["samples"].append(samples)
+                for part, t in parts.items():
+                    out[name]["seconds"][part].append(t)
+    return out
+
+
+def timed(fn: Callable[[], object]) -> tuple[float, object]:
+    t0 = time.perf_counter()
+    result = fn()
+    return time.perf_counter() - t0, result
 
 
 @contextlib.contextmanager
 def launch_timer():
-    """While active, every wp.launch records (kernel, dim, wall seconds) in the yielded list."""
-    records = []
+    """While active, wp.launch adds its wall time to the yielded dict under the kernel's name.
+    CPU launches are synchronous, so the wall time of the call is the kernel's run time."""
+    seconds: dict[str, float] = defaultdict(float)
     launch = wp.launch
 
     def timed_launch(kernel, *args, **kwargs):
-        wp.synchronize_device(DEVICE)
         t0 = time.perf_counter()
         result = launch(kernel, *args, **kwargs)
-        wp.synchronize_device(DEVICE)
-        records.append((kernel, kwargs["dim"] if "dim" in kwargs else args[0], time.perf_counter() - t0))
+        seconds[kernel.key] += time.perf_counter() - t0
         return result
 
     wp.launch = timed_launch
     try:
-        yield records
+        yield seconds
     finally:
         wp.launch = launch
 
 
-def one_launch(records: list, kernel) -> tuple[tuple[int, ...], float]:
-    """(dim, seconds) of the single launch of `kernel` in one block."""
-    found = [(dim, t) for k, dim, t in records if k is kernel]
-    if len(found) != 1:
-        raise RuntimeError(f"expected one {kernel.key} launch per block, saw {len(found)}: "
-                           "Emulator._compute has changed; update benchmarks/bench.py")
-    return found[0]
-
-
-def timed(fn):
-    """(wall seconds, result) of fn(), with the device idle before and after."""
-    wp.synchronize_device(DEVICE)
-    t0 = time.perf_counter()
-    result = fn()
-    wp.synchronize_device(DEVICE)
-    return time.perf_counter() - t0, result
-
-
-def summarize(label: str, unit: str, runs: list[tuple[int, float]], chain: list[float] | None = None) -> dict:
-    """Median and best of (samples, seconds) runs, as seconds and MS/s; with the chain's seconds of the
-    same rounds, also the median share of the chain's time."""
-    seconds = [t for _, t in runs]
-    msps = [n / t / 1e6 for n, t in runs]
-    row = {"label": label, "unit": unit, "samples": runs[0][0], "runs": len(runs),
-           "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
-           "msps": {"median": statistics.median(msps), "best": max(msps)}}
+def row(label: str, unit: str, samples: list[int], seconds: list[float], chain: list[float] | None = None) -> dict:
+    """Median and best of per-round (samples, seconds): seconds, MS/s, ns per sample, share of chain."""
+    msps = [n / t / 1e6 for n, t in zip(samples, seconds)]
+    r = {"label": label, "unit": unit, "samples_per_round": samples[-1], "rounds": len(seconds),
+         "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
+         "msps": {"median": statistics.median(msps), "best": max(msps)},
+         "ns_per_sample": {"median": 1e3 / statistics.median(msps), "best": 1e3 / max(msps)},
+         "seconds_per_round": seconds, "msps_per_round": msps}
     if chain is not None:
-        row["share_of_chain_median"] = statistics.median(t / tc for t, tc in zip(seconds, chain))
-    return row
+        r["share_of_chain"] = statistics.median(t / c for t, c in zip(seconds, chain))
+    return r
 
 
-def bench_warp(cfg: Config, block_outputs: int, rounds: int, rng: np.random.Generator) -> tuple[dict, float]:
-    """Stage rows, the full chain and its host-side part over `rounds` blocks; also the set-up time."""
-    topo = cfg.topology
-    n_paths = len(topo.paths)
-    blocks = input_blocks(cfg, rounds + 1, block_outputs, rng)
-    t_init, emu = timed(functools.partial(Emulator, cfg, device=DEVICE))  # loads (or compiles) the kernels
-    queue_loads(emu, (rounds + 2) * block_outputs)
-    emu.process(blocks[0])  # warm-up: first-call costs
-
-    runs = {key: [] for key in (*(key for key, *_ in STAGES), "beam_paths", "chain", "host")}
-    for block in blocks[1:]:
-        with launch_timer() as records:
-            t_chain, result = timed(functools.partial(emu.process, block))
-        n = result.n_samples
-        t_launches = 0.0
-        for key, _, kernel, _ in STAGES:
-            dim, t = one_launch(records, kernel)
-            t_launches += t
-            samples = {"beam": topo.n_beams * n, "append": dim[0] * dim[1]}.get(key, n_paths * n)
-            runs[key].append((samples, t))
-        runs["beam_paths"].append((n_paths * n, runs["beam"][-1][1]))
-        runs["chain"].append((n_paths * n, t_chain))
-        runs["host"].append((n_paths * n, t_chain - t_launches))
-
-    chain = [t for _, t in runs["chain"]]
-    rows = {key: summarize(label, unit, runs[key], chain) for key, label, _, unit in STAGES}
-    rows["beam_paths"] = summarize("beam summer", "path-sample summed", runs["beam_paths"])
-    rows["host"] = summarize("host side of process", "path-sample", runs["host"], chain)
-    rows["chain"] = summarize("full chain (process)", "path-sample", runs["chain"])
-    return rows, t_init
+def ratio(a: dict, b: dict) -> dict:
+    """a's rate over b's: median of the per-round ratios, and the ratio of the bests."""
+    per_round = [ra / rb for ra, rb in zip(a["msps_per_round"], b["msps_per_round"])]
+    return {"median": statistics.median(per_round), "best": a["msps"]["best"] / b["msps"]["best"]}
 
 
-def bench_reference(cfg: Config, block_outputs: int, rounds: int, rng: np.random.Generator) -> tuple[dict, bool]:
-    """ReferenceEmulator.process per path-sample, and whether a fresh Emulator gives the same bits."""
+# -- 1, 2a, 3, 4: the chain, in place, NumPy and reference -----------------------------------------
+def emulator_variant(cfg: Config, loads, block: np.ndarray, n_threads: int, in_place: bool) -> Variant:
+    emu = Emulator(cfg, n_threads=n_threads)
+    queue_loads(emu, loads)
     n_paths = len(cfg.topology.paths)
-    blocks = input_blocks(cfg, 1, 16, rng) + input_blocks(cfg, rounds, block_outputs, rng)
-    n_until = (rounds + 1) * block_outputs
+
+    def call():
+        if not in_place:
+            t, result = timed(lambda: emu.process(block))
+            return n_paths * result.n_samples, {"chain": t}
+        with launch_timer() as kernels:
+            t, result = timed(lambda: emu.process(block))
+        parts = {"chain": t, **kernels, "host": t - sum(kernels.values())}
+        return n_paths * result.n_samples, parts
+
+    return call
+
+
+def chain_rows(name: str, timings: dict, threads: int) -> dict:
+    unit = "path-sample"
+    one, many = timings[f"{name}_1"], timings[f"{name}_{threads}"]
+    chain = one["seconds"]["chain"]
+    rows = {f"{name}_1": row(f"{name}, n_threads=1", unit, one["samples"], chain),
+            f"{name}_{threads}": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"])}
+    for part in ("append_kernel", "path_kernel", "beam_kernel", "host"):
+        rows[f"{name}_1_{part}"] = row(f"  {part} (in place, n_threads=1)", unit, one["samples"],
+                                       one["seconds"][part], chain)
+    return rows
+
+
+def check_numpy(cfg: Config, loads, block: np.ndarray) -> tuple[bool, np.ndarray, int, int, dict]:
+    """Two blocks through an Emulator with taps; NumPy on the same outputs must match them bit for bit.
+    Returns (match, x history with its reset zeros, x_base, first output of block 2, block-2 taps)."""
+    emu = Emulator(cfg)
+    queue_loads(emu, loads)
+    results = [emu.process(block, taps=True) for _ in range(2)]
+    pad = (1 << cfg.delay.int_bits) + 8  # reset zeros before input sample 0
+    x = np.concatenate([np.zeros((pad, 2), np.int64), block[0], block[0]]).astype(np.int64)
+    ok = True
+    for res in results:
+        taps, sat = path_chain(cfg, x, -pad, res.first_sample, res.first_sample + res.n_samples, loads[0][0], loads[1][0])
+        ok &= all(np.array_equal(taps[k], res.taps[k].numpy()[0]) for k in taps)
+        ok &= all(sat[k] == res.saturation[k][0] for k in sat)
+    last = results[-1]
+    return ok, x, -pad, last.first_sample, {k: v.numpy()[0] for k, v in last.taps.items()}
+
+
+def reference_variant(cfg: Config, loads, block: np.ndarray, ref_in: int, record: list) -> Variant:
     ref = ReferenceEmulator(cfg)
-    queue_loads(ref, n_until)
-    ref_results = [ref.process(blocks[0])]  # warm-up: first-call costs
-    runs = []
-    for block in blocks[1:]:
-        t, result = timed(functools.partial(ref.process, block))
-        runs.append((n_paths * result.n_samples, t))
-        ref_results.append(result)
+    queue_loads(ref, loads)
+    state = {"m": 0}
 
-    emu = Emulator(cfg, device=DEVICE)
-    queue_loads(emu, n_until)
-    same = True
-    for block, want in zip(blocks, ref_results):
-        got = emu.process(block)
-        same &= (got.n_samples == want.n_samples and got.saturation == want.saturation
-                 and np.array_equal(got.beams.numpy(), np.array(want.beams, dtype=np.int64).reshape(got.beams.shape)))
-    return summarize("reference (process)", "path-sample", runs), same
+    def call():
+        piece = block[:, state["m"]:state["m"] + ref_in]
+        state["m"] += ref_in
+        t, result = timed(lambda: ref.process(piece, taps=True))
+        record.append((piece, result))
+        return result.n_samples, {"chain": t}
+
+    return call
 
 
+def check_reference(cfg: Config, loads, record: list) -> bool:
+    emu = Emulator(cfg)
+    queue_loads(emu, loads)
+    ok = True
+    for piece, want in record:
+        got = emu.process(piece, taps=True)
+        ok &= got.n_samples == want.n_samples and got.saturation == want.saturation
+        for k in ("fir", "coeff", "product"):
+            ok &= np.array_equal(got.taps[k].numpy(), np.array(want.taps[k], dtype=np.int64).reshape(got.taps[k].shape))
+        ok &= np.array_equal(got.beams.numpy(), np.array(want.beams, dtype=np.int64).reshape(got.beams.shape))
+    return ok
+
+
+# -- 2b: stage micro-kernels ------------------------------------------------------------------------
+@wp.kernel(enable_backward=False)
+def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
+                           out: wp.array(dtype=wp.int64)):
+    c = wp.tid()
+    i0 = c * prm.chunk
+    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
+        n = prm.n_lo + wp.int64(i)
+        tau = wp_delay_register(n, n_eff, tau0, tau1, prm.rate_shift)
+        m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases)
+        out[i] = m * prm.n_phases + ph
+
+
+@wp.func
+def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
+    """Stepping state at the first output of a run, exactly as path_kernel sets it up."""
+    one_rs = wp.int64(1) << prm.rate_shift
+    prod = tau1 * (n - n_eff)
+    tau = wp_delay_register(n, n_eff, tau0, tau1, prm.rate_shift)
+    m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases)
+    return m, ph, rem, prod - (prod >> prm.rate_shift) * one_rs, tau1 - (tau1 >> prm.rate_shift) * one_rs
+
+
+@wp.kernel(enable_backward=False)
+def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
+                         out: wp.array(dtype=wp.int64)):
+    c = wp.tid()
+    i0 = c * prm.chunk
+    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+    m, ph, rem, tacc, t1_lo = run_start(prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1)
+    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(0))
+    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(1))
+    one_rs = wp.int64(1) << prm.rate_shift
+    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
+        out[i] = m * prm.n_phases + ph
+        tacc = tacc + t1_lo
+        if tacc >= one_rs:
+            tacc = tacc - one_rs
+            m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
+        else:
+            m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+
+
+@wp.kernel(enable_backward=False)
+def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
+                        x: wp.array3d(dtype=wp.int32), taps: wp.array2d(dtype=wp.int32),
+                        out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+    c = wp.tid()
+    i0 = c * prm.chunk
+    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+    m, ph, rem, tacc, t1_lo = run_start(prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1)
+    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(0))
+    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(1))
+    one_rs = wp.int64(1) << prm.rate_shift
+    n_sat = wp.int32(0)
+    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
+        yi, yq, sf = wp_fir(x, 0, int(m - wp.int64(3) - prm.x_base), taps, int(ph), prm.rq_fir)
+        out[i, 0] = wp.int32(yi)
+        out[i, 1] = wp.int32(yq)
+        n_sat = n_sat + sf
+        tacc = tacc + t1_lo
+        if tacc >= one_rs:
+            tacc = tacc - one_rs
+            m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
+        else:
+            m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+    sat[c] = n_sat
+
+
+@wp.kernel(enable_backward=False)
+def coeff_only_kernel(prm: PathParams, regs: wp.array2d(dtype=wp.int64), first_epoch: wp.int64,
+                      out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+    c = wp.tid()
+    i0 = c * prm.chunk
+    n0 = prm.n_lo + wp.int64(i0)
+    e = int(n0 / prm.period - first_epoch)
+    t = n0 - (n0 / prm.period) * prm.period
+    n_sat = wp.int32(0)
+    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
+        a, b, sc = wp_coeff(regs[e, 0], regs[e, 1], regs[e, 2], regs[e, 3], t, prm.slope_scale, prm.rq_coeff)
+        out[i, 0] = wp.int32(a)
+        out[i, 1] = wp.int32(b)
+        n_sat = n_sat + sc
+        t = t + wp.int64(1)
+        if t == prm.period:
+            t = wp.int64(0)
+            e = e + 1
+    sat[c] = n_sat
+
+
+@wp.kernel(enable_backward=False)
+def cmul_only_kernel(prm: PathParams, fir: wp.array2d(dtype=wp.int32), coeff: wp.array2d(dtype=wp.int32),
+                     out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+    c = wp.tid()
+    i0 = c * prm.chunk
+    n_sat = wp.int32(0)
+    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
+        re, im, sp = wp_cmul(wp.int64(fir[i, 0]), wp.int64(fir[i, 1]), wp.int64(coeff[i, 0]), wp.int64(coeff[i, 1]),
+                             prm.rq_product)
+        out[i, 0] = wp.int32(re)
+        out[i, 1] = wp.int32(im)
+        n_sat = n_sat + sp
+    sat[c] = n_sat
+
+
+def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int) -> PathParams:
+    """The fields of ifproc.path.PathParams that the micro-kernels read, from the configuration."""
+    prm = PathParams()
+    prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset, prm.x_base = n_lo, n_out, CHUNK_SAMPLES, 0, x_base
+    prm.r_num, prm.r_den = cfg.rates.ratio
+    prm.frac_bits, prm.n_phases, prm.rate_shift = cfg.delay.frac_bits, cfg.fir.n_phases, cfg.delay.rate_shift
+    prm.period, prm.slope_scale = cfg.rates.coeff_period_samples, 1 << cfg.coeff.slope_shift
+    prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
+    prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
+    prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+    return prm
+
+
+def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict, rounds: int) -> tuple[dict, bool]:
+    """Stage micro-kernels over the outputs of the NumPy check's second block; one delay segment
+    (its first delay load), that block's coefficient loads.  Also checks stepping == closed form."""
+    n_out = len(taps["fir"])
+    prm = path_params(cfg, n_lo, n_out, x_base)
+    n_chunks = -(-n_out // CHUNK_SAMPLES)
+    period = cfg.rates.coeff_period_samples
+    first_epoch = n_lo // period
+    coeffs = loads[1][0]
+    regs = wp.array([ld[1:] for ld in coeffs[first_epoch:(n_lo + n_out - 1) // period + 1]], dtype=wp.int64)
+    n_eff, tau0, tau1 = [ld for ld in loads[0][0] if ld[0] <= n_lo][-1]
+    seg = [wp.int64(n_eff), wp.int64(tau0), wp.int64(tau1)]
+    x_wp = wp.array(x.astype(np.int32)[None], dtype=wp.int32)
+    table = wp.array([list(r) for r in cfg.fir_table], dtype=wp.int32)
+    fir_in, coeff_in = (wp.array(taps[k].astype(np.int32), dtype=wp.int32) for k in ("fir", "coeff"))
+    u_closed, u_step = wp.empty(n_out, dtype=wp.int64), wp.empty(n_out, dtype=wp.int64)
+    out2, sat = wp.empty((n_out, 2), dtype=wp.int32), wp.empty(n_chunks, dtype=wp.int32)
+    kernels = {
+        "position_closed": (position_closed_kernel, [prm, *seg, u_closed]),
+        "position_step": (position_step_kernel, [prm, *seg, u_step]),
+        "position_fir": (position_fir_kernel, [prm, *seg, x_wp, table, out2, sat]),
+        "coeff": (coeff_only_kernel, [prm, regs, wp.int64(first_epoch), out2, sat]),
+        "cmul": (cmul_only_kernel, [prm, fir_in, coeff_in, out2, sat]),
+    }
+    wp.load_module(position_closed_kernel.module, device="cpu")
+
+    def variant(kernel, inputs) -> Variant:
+        return lambda: (n_out, {"kernel": timed(lambda: wp.launch(kernel, dim=n_chunks, inputs=inputs))[0]})
+
+    timings = interleave({k: variant(*v) for k, v in kernels.items()}, rounds)
+    labels = {"position_closed": "position, closed form (wp_position)", "position_step": "position, stepping (wp_step)",
+              "position_fir": "position stepping + FIR (wp_fir)", "coeff": "coefficient (wp_coeff)",
+              "cmul": "complex multiply (wp_cmul)"}
+    rows = {k: row(labels[k], "path-sample", timings[k]["samples"], timings[k]["seconds"]["kernel"]) for k in kernels}
+    return rows, bool(np.array_equal(u_closed.numpy(), u_step.numpy()))
+
+
+# -- 5: beam summer ----------------------------------------------------------------------------------
+def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> dict:
+    rng = np.random.default_rng(SEED)
+    variants = {}
+    for n_ant, n_out in shapes:
+        cfg = make_config(n_antennas=n_ant)
+        # products of about 0.3 full scale: the sum stays far inside the beam format
+        prod = wp.array(np.rint(rng.normal(0.0, 0.3 * (1 << cfg.product.format.frac), (n_ant, n_out, 2))).astype(np.int32))
+        inputs = [prod, wp.array([0, n_ant], dtype=wp.int32), n_out, CHUNK_SAMPLES, 0,
+                  requant_params(cfg.product.format.frac, cfg.beam), wp.empty((1, n_out, 2), dtype=wp.int32),
+                  wp.zeros(1, dtype=wp.int32)]
+        dim = (1, -(-n_out // CHUNK_SAMPLES))
+        variants[n_ant] = (lambda inputs=inputs, dim=dim, n_out=n_out:
+                           (n_out, {"kernel": timed(lambda: wp.launch(beam_kernel, dim=dim, inputs=inputs))[0]}))
+    timings = interleave(variants, rounds)
+    rows = {}
+    for n_ant, tm in timings.items():
+        secs = tm["seconds"]["kernel"]
+        rows[f"beam_{n_ant}"] = row(f"beam summer, {n_ant} antennas", "beam-sample", tm["samples"], secs)
+        rows[f"beam_{n_ant}_paths"] = row(f"beam summer, {n_ant} antennas", "path-sample summed",
+                                          [n * n_ant for n in tm["samples"]], secs)
+    return rows
+
+
+# -- 6: memory -----------------------------------------------------------------------------------------
+def stream_child(seconds: float) -> None:
+    """Run in a fresh process: stream `seconds` of one path at 155 MS/s in 1 ms blocks generated on the
+    fly, loading each epoch's registers ahead as a host would; print peak RSS and timings as JSON."""
+    cfg = make_config()
+    emu = Emulator(cfg, n_threads=os.cpu_count())
+    rng = np.random.default_rng(SEED)
+    block_in = cfg.rates.fs_in_hz // 1000
+    period = cfg.rates.coeff_period_samples
+    next_load, n_out, rss_first = 0, 0, 0
+    t0 = time.perf_counter()
+    for k in range(round(seconds * 1000)):
+        while next_load < emu.next_output_sample + 2 * period:
+            (tau0, tau1), regs = epoch_loads(cfg, rng)
+            emu.load_delay(0, next_load, tau0, tau1)
+            emu.load_coeff(0, next_load, *regs)
+            next_load += period
+        n_out += emu.process(rng.integers(cfg.adc.min_int, cfg.adc.max_int + 1, (1, block_in, 2), dtype=np.int8)).n_samples
+        if k == 0:
+            rss_first = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    wall = time.perf_counter() - t0
+    print(json.dumps({"seconds": seconds, "outputs": n_out, "wall_s": wall, "msps": n_out / wall / 1e6,
+                      "maxrss_after_first_block_kib": rss_first,
+                      "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+
+
+def bench_rss(durations: tuple[float, ...]) -> dict:
+    out = {}
+    here = str(Path(__file__).resolve().parent)
+    for s in durations:
+        code = f"import sys; sys.path.insert(0, {here!r}); from bench import stream_child; stream_child({s!r})"
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        out[f"{s:g}s"] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out
+
+
+# -- report --------------------------------------------------------------------------------------------
 def machine() -> dict:
-    return {"processor": platform.processor(), "machine": platform.machine(), "cpu_count": os.cpu_count(),
-            "platform": platform.platform(), "python": platform.python_version(), "warp": wp.config.version,
-            "numpy": np.__version__, "ifproc": __version__, "device": DEVICE}
+    model = None
+    with contextlib.suppress(OSError):
+        model = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                      if ln.startswith("model name")), None)
+    return {"cpu_count": os.cpu_count(), "cpu_model": model, "platform": platform.platform(),
+            "python": platform.python_version(), "warp": wp.config.version, "numpy": np.__version__,
+            "ifproc": __version__, "load_average_at_start": os.getloadavg()}
 
 
-def print_report(report: dict) -> None:
-    m, s = report["machine"], report["scenario"]
-    print(f"machine: processor {m['processor'] or '?'} ({m['machine']}), {m['cpu_count']} CPUs, {m['platform']}")
-    print(f"python {m['python']}, warp {m['warp']}, numpy {m['numpy']}, ifproc {m['ifproc']}, device {m['device']}")
-    print(f"scenario: {s['n_paths']} paths, {s['n_beams']} beams, {s['n_streams']} input streams; "
-          f"warp block {s['warp_block_outputs']:,} outputs x {s['warp_rounds']} rounds, "
-          f"reference block {s['reference_block_outputs']:,} outputs x {s['reference_rounds']} rounds; "
-          f"coefficient period {s['coeff_period_samples']:,}; CHUNK_SAMPLES {s['chunk_samples']}; "
-          f"Emulator set-up {report['emulator_init_s']:.2f} s")
-    print()
-    header = (f"{'stage':<22} {'per':<19} {'samples':>10} {'median ms':>10} {'best ms':>9} {'% chain':>8} "
-              f"{'median MS/s':>12} {'best MS/s':>10}")
-    print(header)
-    print("-" * len(header))
-    rows = {**report["warp"], "reference": report["reference"]}
-    for key in ("delay_fir", "coeff", "cmul", "beam", "beam_paths", "append", "host", "chain", "reference"):
-        r = rows[key]
-        share = f"{100 * r['share_of_chain_median']:>7.1f}%" if "share_of_chain_median" in r else ""
-        rate = f"{r['msps']['median']:>12.4f} {r['msps']['best']:>10.4f}" if key != "host" else ""
-        print(f"{r['label']:<22} {r['unit']:<19} {r['samples']:>10,} {r['seconds']['median'] * 1e3:>10.2f} "
-              f"{r['seconds']['best'] * 1e3:>9.2f} {share:>8} {rate}")
-    print()
-    ratio = report["warp_over_reference"]
-    print(f"full chain, warp / reference: {ratio['median']:,.0f}x (medians), {ratio['best']:,.0f}x (bests)")
-    print(f"reference and warp agree bit for bit on the reference blocks: {report['reference_matches_warp']}")
+def print_rows(title: str, rows: list[dict]) -> None:
+    print(f"\n{title}")
+    head = (f"  {'':<44} {'unit':<19} {'samples':>11} {'med ms':>9} {'best ms':>9} {'med MS/s':>9} "
+            f"{'best MS/s':>9} {'ns/sample':>9} {'share':>6}")
+    print(head)
+    for r in rows:
+        share = f"{100 * r['share_of_chain']:5.1f}%" if "share_of_chain" in r else ""
+        print(f"  {r['label']:<44} {r['unit']:<19} {r['samples_per_round']:>11,} {r['seconds']['median'] * 1e3:>9.2f} "
+              f"{r['seconds']['best'] * 1e3:>9.2f} {r['msps']['median']:>9.3f} {r['msps']['best']:>9.3f} "
+              f"{r['ns_per_sample']['median']:>9.2f} {share:>6}")
+
+
+def print_report(rep: dict) -> None:
+    m, ch, mic, ra = rep["machine"], rep["chain"], rep["micro"], rep["ratios"]
+    print(f"machine: {m['cpu_count']} CPUs, {m['cpu_model'] or 'model unknown'}, {m['platform']}; "
+          f"load average at start {m['load_average_at_start'][0]:.2f}")
+    print(f"python {m['python']}, warp {m['warp']}, numpy {m['numpy']}, ifproc {m['ifproc']}")
+    s = rep["scenario"]
+    print(f"default widths and modes; blocks of {s['block_in']:,} input samples ({s['block_outputs']:,} outputs per path), "
+          f"{s['warmup']} warm-up + {s['rounds']} timed rounds; coefficient period {s['coeff_period']:,}; "
+          f"CHUNK_SAMPLES {s['chunk_samples']}; all cores = {s['threads']} host threads")
+    t = s["threads"]
+    for name, title in (("1path", "1. full chain, 1 path (realtime: 103 MS/s)"),
+                        ("16path", "1. full chain, 16 paths (4 ant x 2 pol x 1 tuning x 2 beams)")):
+        keys = [f"{name}_1", f"{name}_{t}", *(f"{name}_1_{p}" for p in ("append_kernel", "path_kernel",
+                                                                          "beam_kernel", "host"))]
+        print_rows(f"{title}; 2a. kernels in place", [ch[k] for k in keys])
+    print_rows("2b. stage micro-kernels (1 host thread, 1 path)", list(mic.values()))
+    fused = ch["1path_1_path_kernel"]["ns_per_sample"]["median"]
+    parts = sum(mic[k]["ns_per_sample"]["median"] for k in ("position_fir", "coeff", "cmul"))
+    print(f"  sum of position+FIR, coefficient and complex multiply: {parts:.2f} ns/sample; "
+          f"fused path_kernel in place: {fused:.2f} ns/sample")
+    print_rows("3./4. baselines, 1 path", [rep["numpy"], rep["reference"]])
+    print_rows("5. beam summer alone (beam_kernel, 1 host thread)", list(rep["beam"].values()))
+    print("\n6. peak RSS, streaming one path in 1 ms blocks (fresh process, all cores)")
+    for key, r in rep["rss"].items():
+        print(f"  {key:>6}: {r['outputs']:>12,} outputs in {r['wall_s']:6.2f} s ({r['msps']:6.2f} MS/s incl. input "
+              f"generation); max RSS {r['maxrss_kib'] / 1024:7.1f} MiB (after the first block "
+              f"{r['maxrss_after_first_block_kib'] / 1024:.1f} MiB)")
+    print("\nratios (median of per-round ratios / ratio of bests):")
+    for key, r in ra.items():
+        print(f"  {key:<44} {r['median']:>10.2f} / {r['best']:.2f}")
+    print(f"\nchecks: numpy == Emulator taps: {rep['checks']['numpy_matches_emulator']}; "
+          f"reference == Emulator: {rep['checks']['reference_matches_emulator']}; "
+          f"stepping == closed form: {rep['checks']['position_step_matches_closed_form']}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
-    parser.add_argument("--quick", action="store_true", help="smaller blocks and fewer rounds")
+    parser.add_argument("--quick", action="store_true", help="smaller blocks, fewer rounds (~30 s)")
     args = parser.parse_args(argv)
-
-    warp_block, warp_rounds, ref_block, ref_rounds = QUICK if args.quick else FULL
+    p = QUICK if args.quick else FULL
+    t_start = time.perf_counter()
     wp.init()
-    cfg = make_config()
-    rng = np.random.default_rng(INPUT_SEED)
-    t0 = time.perf_counter()
-    warp_rows, t_init = bench_warp(cfg, warp_block, warp_rounds, rng)
-    ref_row, same = bench_reference(cfg, ref_block, ref_rounds, rng)
-    topo = cfg.topology
-    report = {
-        "machine": machine(),
-        "scenario": {"n_antennas": topo.n_antennas, "pols": list(topo.pols), "n_tunings": topo.n_tunings,
-                     "beams_per_tuning": topo.beams_per_tuning, "n_paths": len(topo.paths),
-                     "n_beams": topo.n_beams, "n_streams": topo.n_streams,
-                     "coeff_period_samples": cfg.rates.coeff_period_samples, "chunk_samples": CHUNK_SAMPLES,
-                     "warp_block_outputs": warp_rows["chain"]["samples"] // len(topo.paths),
-                     "warp_rounds": warp_rounds, "reference_block_outputs": ref_row["samples"] // len(topo.paths),
-                     "reference_rounds": ref_rounds, "quick": args.quick},
-        "emulator_init_s": t_init,
-        "warp": warp_rows,
-        "reference": ref_row,
-        "warp_over_reference": {s: warp_rows["chain"]["msps"][s] / ref_row["msps"][s] for s in ("median", "best")},
-        "reference_matches_warp": bool(same),
+    host = machine()
+    threads = os.cpu_count() or 1
+    rng = np.random.default_rng(SEED)
+
+    one, sixteen = make_config(), make_config(n_antennas=4, pols=("X", "Y"), beams_per_tuning=2)
+    block_out = outputs_per_block(one, p["block_in"])
+    n_until = (WARMUP + p["rounds"] + 2) * block_out
+    loads1, loads16 = make_loads(one, n_until), make_loads(sixteen, n_until)
+    block1, block16 = make_input(one, p["block_in"], rng), make_input(sixteen, p["block_in"], rng)
+
+    numpy_ok, x, x_base, n_lo2, taps2 = check_numpy(one, loads1, block1)
+    n_np = len(taps2["fir"])
+    ref_record: list = []
+    variants = {
+        "1path_1": emulator_variant(one, loads1, block1, 1, in_place=True),
+        f"1path_{threads}": emulator_variant(one, loads1, block1, threads, in_place=False),
+        "numpy": lambda: (n_np, {"chain": timed(lambda: path_chain(one, x, x_base, n_lo2, n_lo2 + n_np,
+                                                                      loads1[0][0], loads1[1][0]))[0]}),
+        "reference": reference_variant(one, loads1, block1, p["ref_in"], ref_record),
     }
-    report["benchmark_wall_s"] = time.perf_counter() - t0
+    t1 = interleave(variants, p["rounds"])
+    t16 = interleave({"16path_1": emulator_variant(sixteen, loads16, block16, 1, in_place=True),
+                      f"16path_{threads}": emulator_variant(sixteen, loads16, block16, threads, in_place=False)},
+                     p["rounds"])
+    ref_ok = check_reference(one, loads1, ref_record)
+    chain = {**chain_rows("1path", t1, threads), **chain_rows("16path", t16, threads)}
+    micro, step_ok = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
+    np_row = row("numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"], t1["numpy"]["seconds"]["chain"])
+    ref_row = row("ReferenceEmulator (pure Python)", "path-sample", t1["reference"]["samples"],
+                  t1["reference"]["seconds"]["chain"])
+    w1, wt = chain["1path_1"], chain[f"1path_{threads}"]
+    ratios = {
+        "warp 1 thread / numpy (1 path)": ratio(w1, np_row),
+        f"warp {threads} threads / numpy (1 path)": ratio(wt, np_row),
+        "warp 1 thread / reference (1 path)": ratio(w1, ref_row),
+        f"warp {threads} threads / reference (1 path)": ratio(wt, ref_row),
+        f"warp {threads} threads / 1 thread (1 path)": ratio(wt, w1),
+        f"warp {threads} threads / 1 thread (16 paths)": ratio(chain[f"16path_{threads}"], chain["16path_1"]),
+        f"warp {threads} threads, 1 path / realtime 103 MS/s": {k: wt["msps"][k] / REALTIME_MSPS
+                                                               for k in ("median", "best")},
+    }
+    report = {
+        "machine": host,
+        "scenario": {"block_in": p["block_in"], "block_outputs": block_out, "warmup": WARMUP, "rounds": p["rounds"],
+                     "reference_block_in": p["ref_in"], "coeff_period": one.rates.coeff_period_samples,
+                     "chunk_samples": CHUNK_SAMPLES, "threads": threads, "quick": args.quick},
+        "chain": chain, "micro": micro, "numpy": np_row, "reference": ref_row,
+        "beam": bench_beam(p["beam"], p["rounds"]),
+        "rss": bench_rss(p["rss_s"]),
+        "ratios": ratios,
+        "checks": {"numpy_matches_emulator": bool(numpy_ok), "reference_matches_emulator": bool(ref_ok),
+                   "position_step_matches_closed_form": step_ok},
+    }
+    report["machine"]["load_average_at_end"] = os.getloadavg()
+    report["benchmark_wall_s"] = time.perf_counter() - t_start
     print_report(report)
-    print(f"benchmark wall time: {report['benchmark_wall_s']:.1f} s")
+    print(f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
+          f"{report['machine']['load_average_at_end'][0]:.2f}")
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(report, indent=2) + "\n")
         print(f"wrote {path}")
-    return 0 if same else 1
+    return 0 if all(report["checks"].values()) else 1
 
 
 if __name__ == "__main__":

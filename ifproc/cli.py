@@ -61,6 +61,14 @@ def cmd_fir(args) -> int:
     return 0
 
 
+def cmd_paper(args) -> int:
+    from host.paper import main as paper_main
+
+    paper_main(args.out, quick=args.quick)
+    print(f"wrote the paper's figures, tables and numbers to {args.out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ifproc", description="Bit-exact fixed-point emulator of the ATA IF processor.")
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
@@ -82,6 +90,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", metavar="TOML")
     p.add_argument("--csv", metavar="PATH", help="write the quantized table as CSV")
     p.set_defaults(func=cmd_fir)
+
+    p = sub.add_parser("paper", help="the paper's analysis from host/'s own simulations: PNG figures, CSV, JSON")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
+    p.set_defaults(func=cmd_paper)
 
     args = ap.parse_args(argv)
     if not args.command:

@@ -1,0 +1,250 @@
+"""Register streams for the IF processor: the delay and coefficient loads of every path.
+
+For a `Scenario` (array, source, LEO, tunings) and an ifproc `Config`, :func:`register_streams`
+returns per path the delay loads (n, tau0, tau1) and coefficient loads (n, a0, a1, b0, b1) as
+integer codes of the configured formats, each with the output-sample index at which it takes
+effect.  Out-of-range values saturate and are counted, never wrapped.
+
+Time: output sample n is at scenario time t0_s + n / fs_out.  Delay loads and coefficient loads
+both fall on coefficient epoch boundaries (multiples of rates.coeff_period_samples).
+
+Coefficient of path (antenna j, pol, tuning t, beam b):
+    c_j(t) = w_j(t) exp(-2 pi i f_LO,t tau_j(t))
+w_j the steering-plus-null weight (host.weights) and tau_j the delay the IF processor applies
+(the register line, in seconds): multiplying the baseband by exp(-2 pi i f_LO tau) turns the
+baseband delay into a sky-frequency delay (fringe rotation), the coefficient's triple duty.
+Both pols of an antenna get the same coefficient (the geometry is polarization-independent).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
+from .geometry import Array, ata350
+from .sky import CelestialSource, PolarLeo
+from .weights import NullBand, null_weights, steering_weights
+
+FITS = ("endpoint", "lsq")
+LSQ_NODES = 4  # samples per epoch for the least-squares line fit
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What the host tracks and nulls.  One sky frequency (= LO, the band centre) per tuning; each
+    beam of a tuning steers by phase toward `beams[b]` (default: every beam at the pointing centre)."""
+
+    array: Array = field(default_factory=ata350)
+    source: CelestialSource = field(default_factory=CelestialSource)
+    leo: PolarLeo | None = field(default_factory=PolarLeo)
+    t0_s: float = 0.0  # scenario time of output sample 0
+    tuning_freqs_hz: tuple[float, ...] = (1420e6, 4.0e9, 8.0e9, 11.2e9)
+    null_bandwidth_hz: float = 10e6
+    depth_db: float = 60.0
+    method: str = "tikhonov"
+    beams: tuple[CelestialSource, ...] | None = None
+    weight_scale: float = 1.0  # |c| of an un-nulled path: 1.0 uses the [-2, 2) range of a0/b0 with headroom
+    null_spread_s: float | None = None  # delay spread that sets the null points; None: from the time range
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.t0_s):
+            raise ValueError(f"t0_s: {self.t0_s!r} must be finite")
+        for f in self.tuning_freqs_hz:
+            if not (math.isfinite(f) and f > 0):
+                raise ValueError(f"tuning_freqs_hz: {f!r} must be a positive frequency")
+        if not (math.isfinite(self.weight_scale) and self.weight_scale > 0):
+            raise ValueError(f"weight_scale: {self.weight_scale!r} must be positive")
+        NullBand(self.tuning_freqs_hz[0], self.null_bandwidth_hz, self.depth_db, method=self.method)
+
+    def band(self, tuning: int) -> NullBand:
+        return NullBand(self.tuning_freqs_hz[tuning], self.null_bandwidth_hz, self.depth_db, method=self.method)
+
+
+@dataclass
+class RegisterStreams:
+    """The loads, load-major: row i of a0 holds the a0 of every column for the load at coeff_n[i].
+    Delay columns are antennas (every path of an antenna has the same delay); coefficient columns
+    are (tuning, beam, antenna) (both pols share one).  Path p = paths[p] (config.topology.paths
+    order) reads delay column path_antenna[p] and coefficient column path_row[p]."""
+
+    paths: tuple[tuple[int, int, int, int], ...]
+    delay_n: np.ndarray  # (L,) output-sample index of each delay load
+    tau0: np.ndarray  # (L, antennas)
+    tau1: np.ndarray
+    coeff_n: np.ndarray  # (E,) output-sample index of each coefficient load (epoch starts)
+    a0: np.ndarray  # (E, columns)
+    a1: np.ndarray
+    b0: np.ndarray
+    b1: np.ndarray
+    saturations: dict[str, int]  # out-of-range values per register, saturated (counted per path)
+    ideal_c: np.ndarray  # (samples, columns) ideal c_j where the fit sampled it: E + 1 boundaries or E x LSQ_NODES
+    path_row: np.ndarray  # (P,) coefficient column of each path
+    path_antenna: np.ndarray  # (P,) delay column of each path
+
+    def path_loads(self, p: int):
+        """Path p's loads as Python ints: ([(n, tau0, tau1)], [(n, a0, a1, b0, b1)])."""
+        a, r = self.path_antenna[p], self.path_row[p]
+        delay = list(zip(self.delay_n.tolist(), self.tau0[:, a].tolist(), self.tau1[:, a].tolist()))
+        coeff = list(zip(self.coeff_n.tolist(), self.a0[:, r].tolist(), self.a1[:, r].tolist(),
+                         self.b0[:, r].tolist(), self.b1[:, r].tolist()))
+        return delay, coeff
+
+    def load_into(self, emulator) -> None:
+        """Send every load to an ifproc emulator (Emulator or ReferenceEmulator)."""
+        for p, path in enumerate(self.paths):
+            delay, coeff = self.path_loads(p)
+            for n, tau0, tau1 in delay:
+                emulator.load_delay(path, n, tau0, tau1)
+            for n, a0, a1, b0, b1 in coeff:
+                emulator.load_coeff(path, n, a0, a1, b0, b1)
+
+
+def quantize(x, fmt, name: str, saturations: dict[str, int], weight=1) -> np.ndarray:
+    """Round to nearest code of `fmt` (an ifproc Format), saturating and counting out-of-range values
+    (each counted `weight` times: the number of paths that share the value)."""
+    q = np.asarray(x, dtype=float) * 2.0 ** fmt.frac
+    np.rint(q, out=q)
+    over = np.count_nonzero((q < fmt.min_int) | (q > fmt.max_int), axis=0)  # per column
+    saturations[name] = saturations.get(name, 0) + int(np.sum(over * np.broadcast_to(weight, over.shape)))
+    fits32 = fmt.min_int >= -(1 << 31) and fmt.max_int < (1 << 31)
+    return np.clip(q, fmt.min_int, fmt.max_int, out=q).astype(np.int32 if fits32 else np.int64)
+
+
+def _rel_delays(sc: Scenario, t_s: np.ndarray, antennas: np.ndarray):
+    """Per time: pointing direction (T, 3), the pointing centre's g (T, N) and the LEO's residual dg (T, N)."""
+    enu = sc.array.enu_m[antennas]
+    s = sc.source.direction_enu(t_s)
+    g_src = plane_wave_delay_s(enu, s)
+    dg_leo = None if sc.leo is None else spherical_wave_delay_s(enu, sc.leo.position_enu_m(t_s)) - g_src
+    return s, g_src, dg_leo
+
+
+def coefficients(sc: Scenario, t_s, antennas, members, applied_delay_s) -> np.ndarray:
+    """Ideal c_j(t) (T, M, N) for `antennas` and beams members = [(tuning, beam), ...] that use them;
+    applied_delay_s (T, N) is the delay the registers apply."""
+    t_s = np.asarray(t_s, dtype=float)
+    tunings = sorted({t for t, _ in members})
+    freqs = np.array([sc.tuning_freqs_hz[t] for t, _ in members])
+    _, g_src, dg_leo = _rel_delays(sc, t_s, antennas)
+    enu = sc.array.enu_m[antennas]
+    if sc.beams is None:
+        w0 = np.full((1, len(members), len(antennas)), sc.weight_scale, np.complex64)
+    else:
+        if len(sc.beams) < 1 + max(b for _, b in members):
+            raise ValueError(f"beams: {len(sc.beams)} beam directions given, the topology needs "
+                             f"{1 + max(b for _, b in members)} per tuning")
+        dg_beam = {b: plane_wave_delay_s(enu, sc.beams[b].direction_enu(t_s)) - g_src for b in {b for _, b in members}}
+        w0 = np.empty((len(t_s), len(members), len(antennas)), np.complex64)
+        for m, ((_, b), f) in enumerate(zip(members, freqs)):
+            w0[:, m] = steering_weights(dg_beam[b], f, sc.weight_scale)
+    if dg_leo is not None:
+        band = [sc.band(t) for t in tunings][0]  # every tuning's band is validated; they share the width
+        w = null_weights(w0, dg_leo, band, sc.null_spread_s, centres_hz=freqs, dtype=np.complex64).weights
+    else:
+        w = np.repeat(w0, len(t_s), axis=0) if len(w0) == 1 else w0
+    fringe = np.exp(-2j * np.pi * np.array([sc.tuning_freqs_hz[t] for t in tunings])[None, :, None]
+                    * np.asarray(applied_delay_s)[:, None, :]).astype(np.complex64)  # (T, tunings, N)
+    w *= fringe[:, [tunings.index(t) for t, _ in members]]
+    return w
+
+
+def _delay_line_s(tau0_code, tau1_code, dn, cfg, fs_in_hz) -> np.ndarray:
+    """The delay the emulator applies dn output samples after a load, in seconds."""
+    d = cfg.delay
+    return (tau0_code + tau1_code * dn / 2.0 ** d.rate_shift) / 2.0 ** d.frac_bits / fs_in_hz
+
+
+def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: str = "endpoint") -> RegisterStreams:
+    """Delay and coefficient loads of every path of `cfg` for epochs [first_epoch, first_epoch + n_epochs)."""
+    if fit not in FITS:
+        raise ValueError(f"fit: {fit!r} is not one of {FITS}")
+    if not (isinstance(first_epoch, int) and first_epoch >= 0 and isinstance(n_epochs, int) and n_epochs >= 1):
+        raise ValueError(f"first_epoch, n_epochs: ({first_epoch!r}, {n_epochs!r}) must be integers >= 0 and >= 1")
+    topo, rates = cfg.topology, cfg.rates
+    if topo.n_antennas > len(sc.array):
+        raise ValueError(f"topology.n_antennas: {topo.n_antennas} exceeds the scenario array's {len(sc.array)} antennas")
+    if topo.n_tunings > len(sc.tuning_freqs_hz):
+        raise ValueError(f"tuning_freqs_hz: {len(sc.tuning_freqs_hz)} frequencies for {topo.n_tunings} tunings")
+    period = rates.coeff_period_samples
+    fs_in, fs_out = float(rates.fs_in_hz), float(rates.fs_out_hz)
+    sats: dict[str, int] = {}
+
+    # Delay: one line per epoch between the quantized set delays at its ends, so that a line ends
+    # within period / 2**rate_shift LSB of the next tau0 and the applied delay is continuous.
+    n_b = (first_epoch + np.arange(n_epochs + 1)) * period
+    t_b = sc.t0_s + n_b / fs_out
+    ants = np.arange(topo.n_antennas)
+    sub = sc.array.subset([sc.array.names[i] for i in ants])
+    tau_in = set_delay_s(sub, sc.source.direction_enu(t_b), bulk_delay_s(sc.array)) * fs_in  # input samples
+    paths_per_ant = np.bincount([a for a, _, _, _ in topo.paths], minlength=topo.n_antennas)
+    tau0_a = quantize(tau_in[:-1], cfg.delay.tau0_format, "tau0", sats, paths_per_ant)  # (E, N)
+    tau_end = quantize(tau_in[-1:], cfg.delay.tau0_format, "tau0 (end, not loaded)", {})
+    ends = np.concatenate([tau0_a[1:], tau_end]).astype(np.int64)
+    tau1_a = quantize((ends - tau0_a) / 2.0 ** cfg.delay.frac_bits / period, cfg.delay.tau1_format, "tau1",
+                      sats, paths_per_ant)
+
+    # Coefficient samples: the epoch boundaries (endpoint) or LSQ_NODES interior nodes per epoch.
+    if fit == "endpoint":
+        dn = np.zeros(1)
+        rows_n = n_b
+    else:
+        dn = (np.arange(LSQ_NODES) + 0.5) * period / LSQ_NODES
+        rows_n = (n_b[:-1, None] + dn[None, :]).ravel()
+    t_c = sc.t0_s + rows_n / fs_out
+    # The applied delay at those samples, from the delay registers (last epoch's line extended).
+    e_idx = np.minimum((rows_n - n_b[0]) // period, n_epochs - 1).astype(int)
+    dn_in = rows_n - n_b[e_idx]
+    applied = _delay_line_s(tau0_a[e_idx], tau1_a[e_idx], dn_in[:, None], cfg, fs_in)
+
+    # One coefficient column per (tuning, beam, antenna): both pols share it, so fit and quantize once.
+    col_of: dict[tuple[int, int, int], int] = {}
+    for t in range(topo.n_tunings):
+        for b in range(topo.beams_per_tuning):
+            col_of.update({(t, b, a): len(col_of) + i for i, a in enumerate(topo.subset(t, b))})
+    c_all = np.empty((len(rows_n), len(col_of)), np.complex64)  # ~1e-7: far below the 2**-16 register LSB
+    groups: dict[tuple[int, ...], list[tuple[int, int]]] = {}
+    for t in range(topo.n_tunings):
+        for b in range(topo.beams_per_tuning):
+            groups.setdefault(topo.subset(t, b), []).append((t, b))
+    for subset, members in groups.items():  # beams over the same antennas share one Gram matrix
+        idx = np.asarray(subset)
+        c = coefficients(sc, t_c, idx, members, applied[:, idx])  # (T, M, n)
+        for m, (t, b) in enumerate(members):
+            col = col_of[(t, b, subset[0])]
+            c_all[:, col:col + len(subset)] = c[:, m, :]
+    if fit == "endpoint":
+        c0 = c_all[:-1]
+        c1 = (c_all[1:] - c0) / period
+    else:
+        # Least squares line over the nodes of each epoch: slope = cov(t, c) / var(t).
+        cs = c_all.reshape(n_epochs, LSQ_NODES, -1)
+        x = (dn - dn.mean())[None, :, None]
+        c1 = np.sum(cs * x, axis=1) / np.sum(x * x)
+        c0 = cs.mean(axis=1) - c1 * dn.mean()
+    path_row = np.array([col_of[(t, b, a)] for a, _, t, b in topo.paths])
+    reps = np.bincount(path_row, minlength=c_all.shape[1])  # paths per column: saturations count per path
+    codes = {}
+    for name, x, fmt in (("a0", c0.real, cfg.coeff.c0_format), ("a1", c1.real, cfg.coeff.c1_format),
+                         ("b0", c0.imag, cfg.coeff.c0_format), ("b1", c1.imag, cfg.coeff.c1_format)):
+        codes[name] = quantize(x, fmt, name, sats, reps)
+    coeff_n = n_b[:-1].astype(np.int64)
+    return RegisterStreams(paths=topo.paths, delay_n=coeff_n, tau0=tau0_a, tau1=tau1_a, coeff_n=coeff_n,
+                           saturations=sats, ideal_c=c_all, path_row=path_row,
+                           path_antenna=np.array([a for a, _, _, _ in topo.paths]), **codes)
+
+
+def stream_value(streams: RegisterStreams, cfg, n) -> np.ndarray:
+    """The coefficient (len(n), paths) the registers give at output samples n (float, before coeff.out)."""
+    n = np.asarray(n)
+    period = cfg.rates.coeff_period_samples
+    e = np.searchsorted(streams.coeff_n, n, side="right") - 1
+    if np.any(e < 0):
+        raise ValueError("n: a sample precedes the first coefficient load")
+    t = n - streams.coeff_n[e]
+    s0, s1 = 2.0 ** -cfg.coeff.c0_format.frac, 2.0 ** -cfg.coeff.c1_format.frac
+    t = t[:, None]
+    a = streams.a0[e] * s0 + streams.a1[e] * s1 * t
+    b = streams.b0[e] * s0 + streams.b1[e] * s1 * t
+    return (a + 1j * b)[:, streams.path_row]

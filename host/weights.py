@@ -1,0 +1,211 @@
+"""Beamformer weights: steering plus wideband nulls, and the beam response they give.
+
+Narrowband model of the single-tap beamformer after the set delays have aligned the pointing
+centre: a plane or spherical wave whose residual delay at antenna j is dg_j (its g_j minus the
+pointing centre's) reaches the beam sum with response  B(f) = sum_j w_j exp(-2 pi i f dg_j)  at
+sky frequency f.  The coefficient loaded into the IF processor is w_j times the fringe-rotation
+term of the applied delay (host.streams).
+
+Nulls: K point constraints C w = 0, C_kj = exp(-2 pi i f_k dg_j), at frequencies spaced at a
+fraction of 1/(delay spread) across the null band, and the minimum-norm change to the steering
+weights w0 that meets them in the numerically significant subspace.  With the Gram matrix
+G = C C^H = U diag(lam) U^H (Hermitian Toeplitz: equispaced f_k) and u = C w0,
+
+    w = w0 - C^H U diag(h(lam)) U^H u,
+    "tikhonov": h = 1 / (lam + delta^2)     (argmin |w - w0|^2 + |C w|^2 / delta^2: smooth in time)
+    "svd":      h = 1 / lam if lam > delta^2 else 0   (projection onto the significant null space)
+
+delta = 2 N 10^(-depth_db / 20) |w0| / sqrt(N) puts the residual of a marginal constraint at the
+target depth below the beam maximum.  docs/host.md compares this with the paper's iteration.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+METHODS = ("tikhonov", "svd")
+CHUNK_ELEMENTS = 1 << 18  # complex elements per (T, K, N) work block: stays in cache
+
+
+@dataclass(frozen=True)
+class NullBand:
+    """A wideband null: `bandwidth_hz` around `centre_hz` (sky frequency), at `depth_db` below the beam."""
+
+    centre_hz: float
+    bandwidth_hz: float
+    depth_db: float = 60.0
+    points_per_delay_spread: float = 2.0  # null-point spacing = 1 / (this x delay spread)
+    n_points: int | None = None  # force a count (the paper: 9), else from the delay spread
+    method: str = "tikhonov"
+    tuning_bandwidth_hz: float = 0.9 * 103e6  # usable 90% of the 103 MS/s complex band
+    min_source_gain: float = 0.5  # refuse nulls that would cost more than 6 dB toward the source
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.centre_hz) and self.centre_hz > 0):
+            raise ValueError(f"centre_hz: {self.centre_hz!r} must be a positive frequency")
+        if not (math.isfinite(self.bandwidth_hz) and self.bandwidth_hz >= 0):
+            raise ValueError(f"bandwidth_hz: {self.bandwidth_hz!r} must be >= 0")
+        if self.bandwidth_hz > self.tuning_bandwidth_hz:
+            raise ValueError(f"bandwidth_hz: the null band {self.bandwidth_hz / 1e6:g} MHz is wider than the "
+                             f"tuning's usable bandwidth {self.tuning_bandwidth_hz / 1e6:g} MHz")
+        if not (math.isfinite(self.depth_db) and self.depth_db > 0):
+            raise ValueError(f"depth_db: {self.depth_db!r} must be a positive number of dB")
+        if self.method not in METHODS:
+            raise ValueError(f"method: {self.method!r} is not one of {METHODS}")
+        if self.n_points is not None and (not isinstance(self.n_points, int) or self.n_points < 1):
+            raise ValueError(f"n_points: {self.n_points!r} must be a positive integer or None")
+        if not self.points_per_delay_spread > 0:
+            raise ValueError(f"points_per_delay_spread: {self.points_per_delay_spread!r} must be positive")
+
+    def frequencies_hz(self, delay_spread_s: float) -> np.ndarray:
+        """Equispaced null points: the response across the band is a sum of exponentials with delays
+        within `delay_spread_s`, so it varies on a 1/spread frequency scale; sample it finer than that."""
+        if self.n_points is not None:
+            k = self.n_points
+        else:
+            k = max(2, math.ceil(self.points_per_delay_spread * self.bandwidth_hz * delay_spread_s) + 1)
+        if self.bandwidth_hz == 0 or k == 1:
+            return np.array([self.centre_hz])
+        return np.linspace(self.centre_hz - self.bandwidth_hz / 2, self.centre_hz + self.bandwidth_hz / 2, k)
+
+
+def delay_spread_s(rel_delay_s) -> float:
+    d = np.atleast_2d(rel_delay_s)
+    return float(np.max(d.max(axis=-1) - d.min(axis=-1)))
+
+
+def steering_weights(rel_delay_s, freq_hz: float, scale: float = 1.0) -> np.ndarray:
+    """Phase-only weights that point the beam (at freq_hz) where the residual delays are rel_delay_s."""
+    return scale * np.exp(2j * np.pi * freq_hz * np.asarray(rel_delay_s))
+
+
+def beam_response(w, rel_delay_s, freqs_hz) -> np.ndarray:
+    """B(f) = sum_j w_j exp(-2 pi i f dg_j); w (T, B, N), dg (T, N), f (F,) -> (T, B, F)."""
+    w = np.asarray(w, dtype=complex)
+    w = w.reshape((1,) * (3 - w.ndim) + w.shape) if w.ndim < 3 else w
+    dg = np.atleast_2d(rel_delay_s)
+    f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+    t_n = max(len(dg), len(w))
+    out = np.empty((t_n, w.shape[1], len(f)), complex)
+    step = max(1, CHUNK_ELEMENTS // (len(f) * dg.shape[1]))
+    for lo in range(0, t_n, step):
+        sl = slice(lo, lo + step)
+        dgs = np.broadcast_to(dg, (t_n, dg.shape[1]))[sl]
+        ws = np.broadcast_to(w, (t_n,) + w.shape[1:])[sl]
+        a = np.exp(-2j * np.pi * f[None, :, None] * dgs[:, None, :])  # (t, F, N)
+        out[sl] = np.einsum("tbn,tfn->tbf", ws, a)
+    return out
+
+
+@dataclass(frozen=True)
+class Nulled:
+    """Nulled weights (T, B, N), the source gain (T, B) from the closed form, and the constraints used."""
+
+    weights: np.ndarray
+    source_gain: np.ndarray  # voltage gain toward each beam's own direction at the band centre, re w0
+    freqs_hz: np.ndarray
+
+    @property
+    def source_gain_db(self) -> np.ndarray:
+        return 20 * np.log10(self.source_gain)
+
+
+def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = None, centres_hz=None,
+                 dtype=np.complex128) -> Nulled:
+    """Minimum-norm change of steering weights w0 ((B, N) or (T, B, N)) that nulls an emitter with
+    residual delays rfi_rel_delay_s (T, N) over `band`.  Vectorized over time and beams.
+
+    centres_hz (B,): a null-band centre per beam (tunings at different sky frequencies, the same
+    bandwidth); default band.centre_hz.  The null points of beam b are centre_b + o_k with common
+    offsets o_k, so C_b = Z diag(e_b), Z_kj = exp(-2 pi i o_k dg_j), e_bj = exp(-2 pi i centre_b dg_j),
+    and every beam shares the Gram matrix G = Z Z^H: one Toeplitz build and one solve per time.
+
+    dtype: of the (T, K, N) and (T, B, N) work arrays.  complex64 halves the memory traffic and keeps
+    the weights to ~1e-6, 20 dB below the 2**-16 LSB of the registers; the K x K solve stays in
+    complex128, and the regularization delta^2 bounds its sensitivity to the rounding of G."""
+    dg = np.atleast_2d(np.asarray(rfi_rel_delay_s, dtype=float))
+    w0 = np.asarray(w0, dtype=complex)
+    w0 = w0[None] if w0.ndim == 2 else w0
+    if w0.ndim != 3 or w0.shape[-1] != dg.shape[-1]:
+        raise ValueError(f"w0: shape {w0.shape} must be (B, N) or (T, B, N) with N = {dg.shape[-1]} antennas")
+    if not (np.all(np.isfinite(dg)) and np.all(np.isfinite(w0))):
+        raise ValueError("rfi_rel_delay_s/w0: contain non-finite values")
+    n_beam = w0.shape[1]
+    centres = np.full(n_beam, band.centre_hz) if centres_hz is None else np.asarray(centres_hz, dtype=float)
+    if centres.shape != (n_beam,):
+        raise ValueError(f"centres_hz: need one centre per beam ({n_beam}), got shape {centres.shape}")
+    uniq, which = np.unique(centres, return_inverse=True)
+    offsets = band.frequencies_hz(delay_spread_s(dg) if spread_s is None else spread_s) - band.centre_hz
+    t_n, n_ant, k_n = max(len(dg), len(w0)), dg.shape[1], len(offsets)
+    df = offsets[1] - offsets[0] if k_n > 1 else 0.0
+    norm2 = np.sum(np.abs(w0) ** 2, axis=-1)  # (T or 1, B)
+    delta2 = _delta2(band.depth_db, n_ant, norm2)  # (T or 1, B)
+
+    w = np.empty((t_n, n_beam, n_ant), dtype)
+    gain = np.empty((t_n, n_beam))
+    kk = np.arange(k_n)
+    lag = kk[:, None] - kk[None, :]
+    step = max(1, CHUNK_ELEMENTS // (k_n * n_ant))
+    for lo in range(0, t_n, step):
+        sl = slice(lo, min(lo + step, t_n))
+        d = np.broadcast_to(dg, (t_n, n_ant))[sl]
+        ws = np.broadcast_to(w0, (t_n, n_beam, n_ant))[sl].astype(dtype)
+        z = np.exp(-2j * np.pi * df * d).astype(dtype)
+        zk = np.empty((len(d), k_n, n_ant), dtype)
+        zk[:, 0] = np.exp(-2j * np.pi * offsets[0] * d)
+        for k in range(1, k_n):  # exp(-2 pi i o_k dg) by recurrence: one multiply per element, no exp
+            zk[:, k] = zk[:, k - 1] * z
+        r = (zk @ zk[:, 0, :, None].conj())[..., 0].astype(complex)  # G[k, l] = r[k - l]: Toeplitz, O(K N)
+        g = np.where(lag >= 0, r[:, np.abs(lag)], r[:, np.abs(lag)].conj())
+        e = np.exp(-2j * np.pi * uniq[None, :, None] * d[:, None, :]).astype(dtype)[:, which]  # one exp per centre
+        u = (zk @ np.swapaxes(e * ws, 1, 2)).astype(complex)  # (t, K, B) = C_b w0_b
+        d2 = np.broadcast_to(delta2, (t_n, n_beam))[sl]  # (t, B)
+        if band.method == "tikhonov":
+            # Solve (G + delta^2 I) y = u: all beams at once when they share delta (equal |w0|).
+            if np.all(d2 == d2[:, :1]):
+                y = np.linalg.solve(g + d2[:, 0, None, None] * np.eye(k_n), u)
+            else:
+                y = np.concatenate([np.linalg.solve(g + d2[:, b, None, None] * np.eye(k_n), u[:, :, b:b + 1])
+                                    for b in range(n_beam)], axis=-1)
+        else:
+            lam, u_mat = np.linalg.eigh(g)
+            proj = np.swapaxes(u_mat.conj(), 1, 2) @ u  # U^H u
+            keep = lam[:, :, None] > d2[:, None, :]
+            y = u_mat @ (np.where(keep, 1.0 / np.maximum(lam[:, :, None], 1e-300), 0.0) * proj)
+        # C_b^H y_b = conj(e_b * (y_b^H Z)): a product with Z as stored, conjugating only small factors.
+        w[sl] = ws - (e * (np.swapaxes(y.conj().astype(dtype), 1, 2) @ zk)).conj()
+        # Closed form of the source gain: 1 - u^H y / |w0|^2 = 1 - sum_i f_i |v_i^H w0|^2 / |w0|^2, with
+        # v_i the right singular vectors of C and f_i the filter factors (1 or lam_i / (lam_i + delta^2)).
+        gain[sl] = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / np.broadcast_to(norm2, (t_n, n_beam))[sl]
+    if np.min(gain) < band.min_source_gain:
+        t_bad, b_bad = np.unravel_index(np.argmin(gain), gain.shape)
+        raise ValueError(
+            f"rfi_rel_delay_s: nulling this emitter would cut the source gain to "
+            f"{20 * np.log10(max(gain[t_bad, b_bad], 1e-12)):.1f} dB (time index {t_bad}, beam {b_bad}), below the "
+            f"{20 * np.log10(band.min_source_gain):.1f} dB allowed (min_source_gain): the constraints are singular "
+            "with the source (emitter inside the main beam, or a null band the array cannot resolve)")
+    return Nulled(w, gain, band.centre_hz + offsets)
+
+
+def constraint_spectrum(rfi_rel_delay_s, band: NullBand, spread_s: float | None = None) -> np.ndarray:
+    """Eigenvalues of G = C C^H (descending, relative to the largest) at one time: how many of the
+    null constraints are numerically independent; the rest are what a plain projection inverts."""
+    dg = np.atleast_2d(np.asarray(rfi_rel_delay_s, dtype=float))[0]
+    freqs = band.frequencies_hz(delay_spread_s(dg) if spread_s is None else spread_s)
+    c = np.exp(-2j * np.pi * freqs[:, None] * dg[None, :])
+    lam = np.linalg.eigvalsh(c @ c.conj().T)[::-1]
+    return lam / lam[0]
+
+
+def regularization(band: NullBand, w0) -> float:
+    """delta^2 of `null_weights` for steering weights w0 (N,): the eigenvalue level that separates
+    significant constraints from the rest."""
+    w0 = np.asarray(w0)
+    return float(_delta2(band.depth_db, len(w0), np.sum(np.abs(w0) ** 2)))
+
+
+def _delta2(depth_db: float, n_antennas: int, w0_norm2):
+    # A constraint with eigenvalue delta^2 keeps a residual ~ delta |v^H w0| / 2 ~ 10^(-depth/20) N |w0| / sqrt(N)
+    return (2.0 * 10 ** (-depth_db / 20)) ** 2 * n_antennas * w0_norm2

@@ -8,9 +8,11 @@ also given per beam-output sample.  ns/sample is the inverse of MS/s per path-sa
 
 Noise.  The machine may be shared, so every section runs its variants interleaved in rounds (one
 call of each variant per round, order rotated every round) so that a burst of foreign load hits
-all variants alike; the first WARMUP rounds are dropped (first-touch page faults, the Emulator's
-two alternating buffers), and each figure is the median and the best over the remaining rounds.
-Ratios are per-round ratios (median) and ratios of bests, always between figures of this run.
+all variants alike; the first two rounds (WARMUP) are dropped (first-touch page faults, the
+Emulator's two alternating buffers), and each figure is the median and the best over the remaining
+rounds (11; --quick: 5 rounds of 2.5 ms blocks, about 10 s in all).  Ratios are per-round ratios
+(median) and ratios of bests, always between figures of this run.  The exit status is 1 if any
+bit-exactness check fails (NumPy, reference, stepping == closed form).
 
 Sections (default widths and modes, ``Config()`` apart from the topology):
 
@@ -27,20 +29,27 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    closed form" evaluates wp_position (two divisions) at every sample; "position stepping" does so
    once per run and then advances with wp_step, as path_kernel does; "position + FIR" adds wp_fir;
    "coefficient" is wp_coeff; "complex multiply" is wp_cmul over precomputed FIR/coefficient
-   arrays.  How to read them: they are costs of a stage in isolation, each paying its own loads and
-   stores; they are not exactly additive.  The fused path_kernel keeps the FIR and coefficient
-   values in registers instead of writing and re-reading them, and its loop overlaps the stages'
-   instruction latencies, so it is usually faster than the sum "position + FIR" + "coefficient" +
-   "complex multiply" (printed for comparison); the difference is the memory traffic fusion saves.
+   arrays.  How to read them: each is the cost of a stage in isolation, paying its own loop and its
+   own stores (and, for the multiply, loads of what the FIR and coefficient stages produced); the
+   FIR alone is roughly "position + FIR" minus "position, stepping".  They are not exactly
+   additive: the fused path_kernel keeps the FIR and coefficient values in registers instead of
+   storing and re-loading them (the memory traffic fusion saves) and overlaps the stages'
+   latencies, but it also carries per-sample bookkeeping that no micro-kernel has (register-load
+   boundaries, the window bounds check, three saturation counters, the taps branch) and more live
+   state.  Compare the fused kernel in place (2a) with the sum "position + FIR" + "coefficient" +
+   "complex multiply" printed below the micro rows: the same order, not the same number.
 3. NumPy: the same chain vectorized by a user in int64 NumPy (benchmarks/numpy_chain.py), one path,
    one steady-state block, checked ``==`` against the Emulator's fir/coeff/product taps and
-   saturation counts (the bench exits 1 if they differ).
+   saturation counts.
 4. Reference: ``ReferenceEmulator.process`` on blocks of a few thousand outputs of one path, checked
    against an Emulator on the same blocks.
 5. Beam summer alone: beam_kernel launched directly (one host thread) on a product array of 42 and
    350 antennas x 1 beam.
-6. Memory: peak RSS of a fresh process that streams 10 ms and 1 s (quick: 100 ms) of one path in
-   1 ms blocks generated on the fly: bounded if the two are close.
+6. Memory: peak RSS of a fresh process (``python -c``, all cores) that streams 10 ms and 1 s
+   (quick: 100 ms) of one path in 1 ms blocks generated on the fly: bounded if the two are close.
+   The figure is VmHWM from /proc/self/status; ru_maxrss is printed too, but in a child on Linux it
+   also counts the parent's resident set at the fork, so these children run first, while the
+   benchmark process is still small.
 """
 from __future__ import annotations
 
@@ -79,11 +88,12 @@ WARMUP = 2
 SEED = 1
 REALTIME_MSPS = 103.0
 # block input samples (10 ms / 2.5 ms), timed rounds, reference block input samples, beam (antennas, outputs)
-FULL = {"block_in": 1_550_000, "rounds": 7, "ref_in": 4_650, "beam": ((42, 1 << 18), (350, 1 << 15)),
+FULL = {"block_in": 1_550_000, "rounds": 11, "ref_in": 4_650, "beam": ((42, 1 << 18), (350, 1 << 15)),
         "rss_s": (0.01, 1.0)}
-QUICK = {"block_in": 387_500, "rounds": 3, "ref_in": 1_550, "beam": ((42, 1 << 16), (350, 1 << 13)),
+QUICK = {"block_in": 387_500, "rounds": 5, "ref_in": 1_550, "beam": ((42, 1 << 16), (350, 1 << 13)),
          "rss_s": (0.01, 0.1)}
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
+KERNELS = ("append_kernel", "path_kernel", "beam_kernel")  # what Emulator.process launches, in order
 
 
 # -- scenario --------------------------------------------------------------------------------------
@@ -216,6 +226,9 @@ def emulator_variant(cfg: Config, loads, block: np.ndarray, n_threads: int, in_p
             return n_paths * result.n_samples, {"chain": t}
         with launch_timer() as kernels:
             t, result = timed(lambda: emu.process(block))
+        if set(kernels) != set(KERNELS):
+            raise RuntimeError(f"Emulator.process launched {sorted(kernels)}, not {list(KERNELS)}: "
+                               "the emulator has changed; update benchmarks/bench.py")
         parts = {"chain": t, **kernels, "host": t - sum(kernels.values())}
         return n_paths * result.n_samples, parts
 
@@ -224,11 +237,11 @@ def emulator_variant(cfg: Config, loads, block: np.ndarray, n_threads: int, in_p
 
 def chain_rows(name: str, timings: dict, threads: int) -> dict:
     unit = "path-sample"
-    one, many = timings[f"{name}_1"], timings[f"{name}_{threads}"]
+    one, many = timings[f"{name}_1"], timings[f"{name}_all"]
     chain = one["seconds"]["chain"]
     rows = {f"{name}_1": row(f"{name}, n_threads=1", unit, one["samples"], chain),
-            f"{name}_{threads}": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"])}
-    for part in ("append_kernel", "path_kernel", "beam_kernel", "host"):
+            f"{name}_all": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"])}
+    for part in (*KERNELS, "host"):
         rows[f"{name}_1_{part}"] = row(f"  {part} (in place, n_threads=1)", unit, one["samples"],
                                        one["seconds"][part], chain)
     return rows
@@ -241,14 +254,23 @@ def check_numpy(cfg: Config, loads, block: np.ndarray) -> tuple[bool, np.ndarray
     queue_loads(emu, loads)
     results = [emu.process(block, taps=True) for _ in range(2)]
     pad = (1 << cfg.delay.int_bits) + 8  # reset zeros before input sample 0
-    x = np.concatenate([np.zeros((pad, 2), np.int64), block[0], block[0]]).astype(np.int64)
+    x = np.concatenate([np.zeros((pad, 2), np.int64), block[0], block[0]])
     ok = True
     for res in results:
-        taps, sat = path_chain(cfg, x, -pad, res.first_sample, res.first_sample + res.n_samples, loads[0][0], loads[1][0])
+        n_lo, n_hi = res.first_sample, res.first_sample + res.n_samples
+        taps, sat = path_chain(cfg, x, -pad, n_lo, n_hi, loads[0][0], loads[1][0])
         ok &= all(np.array_equal(taps[k], res.taps[k].numpy()[0]) for k in taps)
         ok &= all(sat[k] == res.saturation[k][0] for k in sat)
     last = results[-1]
     return ok, x, -pad, last.first_sample, {k: v.numpy()[0] for k, v in last.taps.items()}
+
+
+def numpy_variant(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, n_out: int) -> Variant:
+    def call():
+        t, _ = timed(lambda: path_chain(cfg, x, x_base, n_lo, n_lo + n_out, loads[0][0], loads[1][0]))
+        return n_out, {"chain": t}
+
+    return call
 
 
 def reference_variant(cfg: Config, loads, block: np.ndarray, ref_in: int, record: list) -> Variant:
@@ -273,9 +295,8 @@ def check_reference(cfg: Config, loads, record: list) -> bool:
     for piece, want in record:
         got = emu.process(piece, taps=True)
         ok &= got.n_samples == want.n_samples and got.saturation == want.saturation
-        for k in ("fir", "coeff", "product"):
-            ok &= np.array_equal(got.taps[k].numpy(), np.array(want.taps[k], dtype=np.int64).reshape(got.taps[k].shape))
-        ok &= np.array_equal(got.beams.numpy(), np.array(want.beams, dtype=np.int64).reshape(got.beams.shape))
+        pairs = [(got.taps[k], want.taps[k]) for k in ("fir", "coeff", "product")] + [(got.beams, want.beams)]
+        ok &= all(np.array_equal(g.numpy(), np.array(w, dtype=np.int64).reshape(g.shape)) for g, w in pairs)
     return ok
 
 
@@ -294,12 +315,33 @@ def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau
 
 @wp.func
 def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
-    """Stepping state at the first output of a run, exactly as path_kernel sets it up."""
+    """Stepping state at the first output n of a run, as path_kernel sets it up: (m, phase, rem),
+    the low part of the delay accumulator and of tau1, and the step constants without/with carry."""
     one_rs = wp.int64(1) << prm.rate_shift
     prod = tau1 * (n - n_eff)
     tau = wp_delay_register(n, n_eff, tau0, tau1, prm.rate_shift)
     m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases)
-    return m, ph, rem, prod - (prod >> prm.rate_shift) * one_rs, tau1 - (tau1 >> prm.rate_shift) * one_rs
+    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(0))
+    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
+                                         wp.int64(1))
+    return (m, ph, rem, prod - (prod >> prm.rate_shift) * one_rs, tau1 - (tau1 >> prm.rate_shift) * one_rs,
+            dm0, dph0, drem0, dm1, dph1, drem1)
+
+
+@wp.func
+def run_advance(prm: PathParams, m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64,
+                dm0: wp.int64, dph0: wp.int64, drem0: wp.int64, dm1: wp.int64, dph1: wp.int64, drem1: wp.int64):
+    """(m, phase, rem, tacc) of the next output, as path_kernel advances them."""
+    one_rs = wp.int64(1) << prm.rate_shift
+    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+    tacc = tacc + t1_lo
+    if tacc >= one_rs:
+        tacc = tacc - one_rs
+        m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
+    else:
+        m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+    return m, ph, rem, tacc
 
 
 @wp.kernel(enable_backward=False)
@@ -307,21 +349,11 @@ def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1:
                          out: wp.array(dtype=wp.int64)):
     c = wp.tid()
     i0 = c * prm.chunk
-    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
-    m, ph, rem, tacc, t1_lo = run_start(prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1)
-    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(0))
-    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(1))
-    one_rs = wp.int64(1) << prm.rate_shift
+    m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0), n_eff,
+                                                                             tau0, tau1)
     for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
         out[i] = m * prm.n_phases + ph
-        tacc = tacc + t1_lo
-        if tacc >= one_rs:
-            tacc = tacc - one_rs
-            m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
-        else:
-            m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+        m, ph, rem, tacc = run_advance(prm, m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1)
 
 
 @wp.kernel(enable_backward=False)
@@ -330,25 +362,15 @@ def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: 
                         out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
     c = wp.tid()
     i0 = c * prm.chunk
-    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
-    m, ph, rem, tacc, t1_lo = run_start(prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1)
-    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(0))
-    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(1))
-    one_rs = wp.int64(1) << prm.rate_shift
+    m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0), n_eff,
+                                                                             tau0, tau1)
     n_sat = wp.int32(0)
     for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
         yi, yq, sf = wp_fir(x, 0, int(m - wp.int64(3) - prm.x_base), taps, int(ph), prm.rq_fir)
         out[i, 0] = wp.int32(yi)
         out[i, 1] = wp.int32(yq)
         n_sat = n_sat + sf
-        tacc = tacc + t1_lo
-        if tacc >= one_rs:
-            tacc = tacc - one_rs
-            m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
-        else:
-            m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+        m, ph, rem, tacc = run_advance(prm, m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1)
     sat[c] = n_sat
 
 
@@ -401,7 +423,8 @@ def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int) -> PathParams:
     return prm
 
 
-def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict, rounds: int) -> tuple[dict, bool]:
+def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict,
+                rounds: int) -> tuple[dict, bool]:
     """Stage micro-kernels over the outputs of the NumPy check's second block; one delay segment
     (its first delay load), that block's coefficient loads.  Also checks stepping == closed form."""
     n_out = len(taps["fir"])
@@ -431,9 +454,9 @@ def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps:
         return lambda: (n_out, {"kernel": timed(lambda: wp.launch(kernel, dim=n_chunks, inputs=inputs))[0]})
 
     timings = interleave({k: variant(*v) for k, v in kernels.items()}, rounds)
-    labels = {"position_closed": "position, closed form (wp_position)", "position_step": "position, stepping (wp_step)",
-              "position_fir": "position stepping + FIR (wp_fir)", "coeff": "coefficient (wp_coeff)",
-              "cmul": "complex multiply (wp_cmul)"}
+    labels = {"position_closed": "position, closed form (wp_position)",
+              "position_step": "position, stepping (wp_step)", "position_fir": "position stepping + FIR (wp_fir)",
+              "coeff": "coefficient (wp_coeff)", "cmul": "complex multiply (wp_cmul)"}
     rows = {k: row(labels[k], "path-sample", timings[k]["samples"], timings[k]["seconds"]["kernel"]) for k in kernels}
     return rows, bool(np.array_equal(u_closed.numpy(), u_step.numpy()))
 
@@ -445,7 +468,8 @@ def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> dict:
     for n_ant, n_out in shapes:
         cfg = make_config(n_antennas=n_ant)
         # products of about 0.3 full scale: the sum stays far inside the beam format
-        prod = wp.array(np.rint(rng.normal(0.0, 0.3 * (1 << cfg.product.format.frac), (n_ant, n_out, 2))).astype(np.int32))
+        prod = rng.normal(0.0, 0.3 * (1 << cfg.product.format.frac), (n_ant, n_out, 2))
+        prod = wp.array(np.rint(prod).astype(np.int32))
         inputs = [prod, wp.array([0, n_ant], dtype=wp.int32), n_out, CHUNK_SAMPLES, 0,
                   requant_params(cfg.product.format.frac, cfg.beam), wp.empty((1, n_out, 2), dtype=wp.int32),
                   wp.zeros(1, dtype=wp.int32)]
@@ -463,6 +487,17 @@ def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> dict:
 
 
 # -- 6: memory -----------------------------------------------------------------------------------------
+def peak_rss_kib() -> dict:
+    """Peak resident set so far: VmHWM (Linux, None elsewhere) and ru_maxrss.  In a subprocess on Linux
+    ru_maxrss also counts the parent's resident set at the fork (the kernel carries it across exec), so
+    VmHWM is the figure that belongs to this process alone."""
+    vmhwm = None
+    with contextlib.suppress(OSError, StopIteration):
+        vmhwm = int(next(ln.split()[1] for ln in Path("/proc/self/status").read_text().splitlines()
+                         if ln.startswith("VmHWM:")))
+    return {"vmhwm": vmhwm, "ru_maxrss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}
+
+
 def stream_child(seconds: float) -> None:
     """Run in a fresh process: stream `seconds` of one path at 155 MS/s in 1 ms blocks generated on the
     fly, loading each epoch's registers ahead as a host would; print peak RSS and timings as JSON."""
@@ -471,7 +506,8 @@ def stream_child(seconds: float) -> None:
     rng = np.random.default_rng(SEED)
     block_in = cfg.rates.fs_in_hz // 1000
     period = cfg.rates.coeff_period_samples
-    next_load, n_out, rss_first = 0, 0, 0
+    rss = {"setup": peak_rss_kib()}
+    next_load, n_out = 0, 0
     t0 = time.perf_counter()
     for k in range(round(seconds * 1000)):
         while next_load < emu.next_output_sample + 2 * period:
@@ -479,13 +515,14 @@ def stream_child(seconds: float) -> None:
             emu.load_delay(0, next_load, tau0, tau1)
             emu.load_coeff(0, next_load, *regs)
             next_load += period
-        n_out += emu.process(rng.integers(cfg.adc.min_int, cfg.adc.max_int + 1, (1, block_in, 2), dtype=np.int8)).n_samples
+        block = rng.integers(cfg.adc.min_int, cfg.adc.max_int + 1, (1, block_in, 2), dtype=np.int8)
+        n_out += emu.process(block).n_samples
         if k == 0:
-            rss_first = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            rss["first_block"] = peak_rss_kib()
     wall = time.perf_counter() - t0
+    rss["end"] = peak_rss_kib()
     print(json.dumps({"seconds": seconds, "outputs": n_out, "wall_s": wall, "msps": n_out / wall / 1e6,
-                      "maxrss_after_first_block_kib": rss_first,
-                      "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+                      "peak_rss_kib": rss}))
 
 
 def bench_rss(durations: tuple[float, ...]) -> dict:
@@ -493,7 +530,9 @@ def bench_rss(durations: tuple[float, ...]) -> dict:
     here = str(Path(__file__).resolve().parent)
     for s in durations:
         code = f"import sys; sys.path.insert(0, {here!r}); from bench import stream_child; stream_child({s!r})"
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"streaming child for {s} s failed:\n{proc.stderr}")
         out[f"{s:g}s"] = json.loads(proc.stdout.strip().splitlines()[-1])
     return out
 
@@ -516,8 +555,9 @@ def print_rows(title: str, rows: list[dict]) -> None:
     print(head)
     for r in rows:
         share = f"{100 * r['share_of_chain']:5.1f}%" if "share_of_chain" in r else ""
-        print(f"  {r['label']:<44} {r['unit']:<19} {r['samples_per_round']:>11,} {r['seconds']['median'] * 1e3:>9.2f} "
-              f"{r['seconds']['best'] * 1e3:>9.2f} {r['msps']['median']:>9.3f} {r['msps']['best']:>9.3f} "
+        print(f"  {r['label']:<44} {r['unit']:<19} {r['samples_per_round']:>11,} "
+              f"{r['seconds']['median'] * 1e3:>9.2f} {r['seconds']['best'] * 1e3:>9.2f} "
+              f"{r['msps']['median']:>9.3f} {r['msps']['best']:>9.3f} "
               f"{r['ns_per_sample']['median']:>9.2f} {share:>6}")
 
 
@@ -527,14 +567,13 @@ def print_report(rep: dict) -> None:
           f"load average at start {m['load_average_at_start'][0]:.2f}")
     print(f"python {m['python']}, warp {m['warp']}, numpy {m['numpy']}, ifproc {m['ifproc']}")
     s = rep["scenario"]
-    print(f"default widths and modes; blocks of {s['block_in']:,} input samples ({s['block_outputs']:,} outputs per path), "
-          f"{s['warmup']} warm-up + {s['rounds']} timed rounds; coefficient period {s['coeff_period']:,}; "
-          f"CHUNK_SAMPLES {s['chunk_samples']}; all cores = {s['threads']} host threads")
-    t = s["threads"]
+    print(f"default widths and modes; blocks of {s['block_in']:,} input samples "
+          f"({s['block_outputs']:,} outputs per path), {s['warmup']} warm-up + {s['rounds']} timed rounds; "
+          f"coefficient period {s['coeff_period']:,}; CHUNK_SAMPLES {s['chunk_samples']}; "
+          f"all cores = {s['threads']} host threads")
     for name, title in (("1path", "1. full chain, 1 path (realtime: 103 MS/s)"),
                         ("16path", "1. full chain, 16 paths (4 ant x 2 pol x 1 tuning x 2 beams)")):
-        keys = [f"{name}_1", f"{name}_{t}", *(f"{name}_1_{p}" for p in ("append_kernel", "path_kernel",
-                                                                          "beam_kernel", "host"))]
+        keys = [f"{name}_1", f"{name}_all", *(f"{name}_1_{part}" for part in (*KERNELS, "host"))]
         print_rows(f"{title}; 2a. kernels in place", [ch[k] for k in keys])
     print_rows("2b. stage micro-kernels (1 host thread, 1 path)", list(mic.values()))
     fused = ch["1path_1_path_kernel"]["ns_per_sample"]["median"]
@@ -543,11 +582,13 @@ def print_report(rep: dict) -> None:
           f"fused path_kernel in place: {fused:.2f} ns/sample")
     print_rows("3./4. baselines, 1 path", [rep["numpy"], rep["reference"]])
     print_rows("5. beam summer alone (beam_kernel, 1 host thread)", list(rep["beam"].values()))
-    print("\n6. peak RSS, streaming one path in 1 ms blocks (fresh process, all cores)")
+    print("\n6. peak RSS (VmHWM) of a fresh process streaming one path in 1 ms blocks (all cores)")
     for key, r in rep["rss"].items():
+        pk = {k: v["vmhwm"] or v["ru_maxrss"] for k, v in r["peak_rss_kib"].items()}
         print(f"  {key:>6}: {r['outputs']:>12,} outputs in {r['wall_s']:6.2f} s ({r['msps']:6.2f} MS/s incl. input "
-              f"generation); max RSS {r['maxrss_kib'] / 1024:7.1f} MiB (after the first block "
-              f"{r['maxrss_after_first_block_kib'] / 1024:.1f} MiB)")
+              f"generation); peak RSS {pk['end'] / 1024:6.1f} MiB (after set-up {pk['setup'] / 1024:.1f}, after the "
+              f"first block {pk['first_block'] / 1024:.1f}); ru_maxrss "
+              f"{r['peak_rss_kib']['end']['ru_maxrss'] / 1024:.1f} MiB")
     print("\nratios (median of per-round ratios / ratio of bests):")
     for key, r in ra.items():
         print(f"  {key:<44} {r['median']:>10.2f} / {r['best']:.2f}")
@@ -565,6 +606,7 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     wp.init()
     host = machine()
+    rss = bench_rss(p["rss_s"])  # first, while this process is small (see peak_rss_kib)
     threads = os.cpu_count() or 1
     rng = np.random.default_rng(SEED)
 
@@ -575,33 +617,29 @@ def main(argv: list[str] | None = None) -> int:
     block1, block16 = make_input(one, p["block_in"], rng), make_input(sixteen, p["block_in"], rng)
 
     numpy_ok, x, x_base, n_lo2, taps2 = check_numpy(one, loads1, block1)
-    n_np = len(taps2["fir"])
     ref_record: list = []
-    variants = {
-        "1path_1": emulator_variant(one, loads1, block1, 1, in_place=True),
-        f"1path_{threads}": emulator_variant(one, loads1, block1, threads, in_place=False),
-        "numpy": lambda: (n_np, {"chain": timed(lambda: path_chain(one, x, x_base, n_lo2, n_lo2 + n_np,
-                                                                      loads1[0][0], loads1[1][0]))[0]}),
-        "reference": reference_variant(one, loads1, block1, p["ref_in"], ref_record),
-    }
-    t1 = interleave(variants, p["rounds"])
+    t1 = interleave({"1path_1": emulator_variant(one, loads1, block1, 1, in_place=True),
+                     "1path_all": emulator_variant(one, loads1, block1, threads, in_place=False),
+                     "numpy": numpy_variant(one, loads1, x, x_base, n_lo2, len(taps2["fir"])),
+                     "reference": reference_variant(one, loads1, block1, p["ref_in"], ref_record)}, p["rounds"])
     t16 = interleave({"16path_1": emulator_variant(sixteen, loads16, block16, 1, in_place=True),
-                      f"16path_{threads}": emulator_variant(sixteen, loads16, block16, threads, in_place=False)},
+                      "16path_all": emulator_variant(sixteen, loads16, block16, threads, in_place=False)},
                      p["rounds"])
     ref_ok = check_reference(one, loads1, ref_record)
     chain = {**chain_rows("1path", t1, threads), **chain_rows("16path", t16, threads)}
     micro, step_ok = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
-    np_row = row("numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"], t1["numpy"]["seconds"]["chain"])
+    np_row = row("numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"],
+                 t1["numpy"]["seconds"]["chain"])
     ref_row = row("ReferenceEmulator (pure Python)", "path-sample", t1["reference"]["samples"],
                   t1["reference"]["seconds"]["chain"])
-    w1, wt = chain["1path_1"], chain[f"1path_{threads}"]
+    w1, wt = chain["1path_1"], chain["1path_all"]
     ratios = {
         "warp 1 thread / numpy (1 path)": ratio(w1, np_row),
         f"warp {threads} threads / numpy (1 path)": ratio(wt, np_row),
         "warp 1 thread / reference (1 path)": ratio(w1, ref_row),
         f"warp {threads} threads / reference (1 path)": ratio(wt, ref_row),
         f"warp {threads} threads / 1 thread (1 path)": ratio(wt, w1),
-        f"warp {threads} threads / 1 thread (16 paths)": ratio(chain[f"16path_{threads}"], chain["16path_1"]),
+        f"warp {threads} threads / 1 thread (16 paths)": ratio(chain["16path_all"], chain["16path_1"]),
         f"warp {threads} threads, 1 path / realtime 103 MS/s": {k: wt["msps"][k] / REALTIME_MSPS
                                                                for k in ("median", "best")},
     }
@@ -612,7 +650,7 @@ def main(argv: list[str] | None = None) -> int:
                      "chunk_samples": CHUNK_SAMPLES, "threads": threads, "quick": args.quick},
         "chain": chain, "micro": micro, "numpy": np_row, "reference": ref_row,
         "beam": bench_beam(p["beam"], p["rounds"]),
-        "rss": bench_rss(p["rss_s"]),
+        "rss": rss,
         "ratios": ratios,
         "checks": {"numpy_matches_emulator": bool(numpy_ok), "reference_matches_emulator": bool(ref_ok),
                    "position_step_matches_closed_form": step_ok},
@@ -627,7 +665,10 @@ def main(argv: list[str] | None = None) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(report, indent=2) + "\n")
         print(f"wrote {path}")
-    return 0 if all(report["checks"].values()) else 1
+    failed = [k for k, ok in report["checks"].items() if not ok]
+    if failed:
+        print(f"bench: FAILED checks: {', '.join(failed)}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ stage one array expression:
   by the integer closed form (no Fraction): q, r from n*R_num, e = r*2**frac_bits - R_den*tau,
   U = floor((2*e*n_phases + S) / 2S), m = q + U // n_phases, phase = U mod n_phases;
 * b2: the 8-sample windows x[m-3 .. m+4] gathered by fancy indexing, the table rows h[phase]
-  likewise, their products summed with ``einsum``;
+  likewise, the 8-tap sums as a batched integer matmul (n, 1, 8) @ (n, 8, 2);
 * c: the active coefficient load by ``searchsorted``, A = a0*2**slope_shift + a1*t, t = n mod P;
 * d: the complex multiply;
 
@@ -80,9 +80,9 @@ def path_chain(cfg: Config, x: np.ndarray, x_base: int, n_lo: int, n_hi: int,
     j = m - TAP_OFFSET - x_base
     if j.min() < 0 or j.max() + N_TAPS > len(x):
         raise ValueError("x does not cover the FIR windows of this block")
-    windows = x[j[:, None] + np.arange(N_TAPS)]  # (n, 8, 2)
+    windows = np.asarray(x, dtype=np.int64)[j[:, None] + np.arange(N_TAPS)]  # (n, 8, 2)
     rows = np.asarray(cfg.fir_table, dtype=np.int64)[phase]  # (n, 8)
-    acc = np.einsum("nk,nkc->nc", rows, windows.astype(np.int64))
+    acc = (rows[:, None, :] @ windows)[:, 0]  # (n, 1, 8) @ (n, 8, 2): exact in int64
     fir, s_fir = requantize(acc, cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
 
     # c: coefficient

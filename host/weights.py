@@ -163,12 +163,14 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
         u = (zk @ np.swapaxes(e * ws, 1, 2)).astype(complex)  # (t, K, B) = C_b w0_b
         d2 = np.broadcast_to(delta2, (t_n, n_beam))[sl]  # (t, B)
         if band.method == "tikhonov":
-            # Solve (G + delta^2 I) y = u: all beams at once when they share delta (equal |w0|).
-            if np.all(d2 == d2[:, :1]):
+            # Solve (G + delta^2 I) y = u: one factorization for all beams when they share delta
+            # (equal |w0|, up to rounding: a 1e-9 relative change of delta moves y by ~1e-9 relative);
+            # otherwise one eigendecomposition of the shared G serves every beam's delta.
+            if np.allclose(d2, d2[:, :1], rtol=1e-9, atol=0.0):
                 y = np.linalg.solve(g + d2[:, 0, None, None] * np.eye(k_n), u)
             else:
-                y = np.concatenate([np.linalg.solve(g + d2[:, b, None, None] * np.eye(k_n), u[:, :, b:b + 1])
-                                    for b in range(n_beam)], axis=-1)
+                lam, u_mat = np.linalg.eigh(g)
+                y = u_mat @ ((np.swapaxes(u_mat.conj(), 1, 2) @ u) / (lam[:, :, None] + d2[:, None, :]))
         else:
             lam, u_mat = np.linalg.eigh(g)
             proj = np.swapaxes(u_mat.conj(), 1, 2) @ u  # U^H u

@@ -20,6 +20,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --json out/bench.json
+	$(BIN)/python -m host.bench_streams --json out/bench_streams.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

@@ -17,7 +17,7 @@ def _position_kernel(n: wp.array(dtype=wp.int64), tau: wp.array(dtype=wp.int64),
                      r_den: wp.int64, frac_bits: wp.int64, n_phases: wp.int64,
                      m_out: wp.array(dtype=wp.int64), ph_out: wp.array(dtype=wp.int64)):
     i = wp.tid()
-    m, ph = wp_position(n[i], tau[i], r_num, r_den, frac_bits, n_phases)
+    m, ph, _rem = wp_position(n[i], tau[i], r_num, r_den, frac_bits, n_phases)
     m_out[i] = m
     ph_out[i] = ph
 

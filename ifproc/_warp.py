@@ -22,6 +22,3 @@ def floor_div(a: wp.int64, b: wp.int64) -> wp.int64:
         q = q - wp.int64(1)
     return q
 
-
-def device(name: str | None = None) -> str:
-    return name or "cpu"

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from . import _warp  # noqa: F401
 from .config import Config, Rates, Topology
 from .emulator import Emulator
 from .reference import ReferenceEmulator

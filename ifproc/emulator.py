@@ -111,7 +111,7 @@ class Emulator(StreamCore):
             ptr.append(count)
         self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=self.device)
         prm = PathParams()
-        prm.chunk = CHUNK_SAMPLES
+        self._chunk = prm.chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
         prm.r_num, prm.r_den = cfg.rates.ratio
         prm.frac_bits = cfg.delay.frac_bits
         prm.n_phases = cfg.fir.n_phases
@@ -166,7 +166,7 @@ class Emulator(StreamCore):
         offset = new_base - self._x_base
         n_keep = self._x.shape[1] - offset
         x = self._buffer("x", topo.n_streams, n_keep + n_in, exclude=self._x)
-        parts = self._split(x.shape[1], CHUNK_SAMPLES)
+        parts = self._split(x.shape[1], self._chunk)
         n_bad = [wp.zeros(1, dtype=wp.int32, device=dev) for _ in parts]
         first_bad = [wp.full(1, NO_BAD, dtype=wp.int64, device=dev) for _ in parts]
 
@@ -174,7 +174,7 @@ class Emulator(StreamCore):
             first, count = parts[part]
             wp.launch(append_kernel, dim=(topo.n_streams, count), device=dev,
                       inputs=[self._x, wp.int32(offset), new, wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int),
-                              x, wp.int32(CHUNK_SAMPLES), wp.int32(first), n_bad[part], first_bad[part]])
+                              x, wp.int32(self._chunk), wp.int32(first), n_bad[part], first_bad[part]])
 
         if x.shape[1] > 0:
             self._run_parts(append, len(parts))
@@ -190,7 +190,7 @@ class Emulator(StreamCore):
             product, fir_out, coeff = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
         else:
             product, fir_out, coeff = self._buffer("product", n_paths, n_out), self._no_taps, self._no_taps
-        parts = self._split(n_out, CHUNK_SAMPLES)
+        parts = self._split(n_out, self._chunk)
         path_sat = [wp.zeros((3, n_paths), dtype=wp.int32, device=dev) for _ in parts]
         beam_sat = [wp.zeros(topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
         if n_out > 0:
@@ -208,7 +208,7 @@ class Emulator(StreamCore):
                           inputs=[x, self._path_stream, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs, self._taps, prm_t,
                                   product, fir_out, coeff, path_sat[part], index_error])
                 wp.launch(beam_kernel, dim=(topo.n_beams, count), device=dev,
-                          inputs=[product, self._beam_ptr, n_out, CHUNK_SAMPLES, first, self._rq_beam, beams,
+                          inputs=[product, self._beam_ptr, n_out, self._chunk, first, self._rq_beam, beams,
                                   beam_sat[part]])
 
             self._run_parts(run, len(parts))

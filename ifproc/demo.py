@@ -18,6 +18,7 @@ import warp as wp
 
 from .config import Config, Rates, Topology
 from .emulator import Emulator
+from .errors import InputError
 from .reference import ReferenceEmulator
 
 
@@ -33,6 +34,12 @@ class DemoScenario:
     beam0_rotation_hz: float = 1000.0
     seed: int = 1
     reference_check_samples: int = 1550  # input samples per stream checked against the reference
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("duration_ms", 0.01, 60_000.0), ("block_ms", 0.01, 1000.0)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not lo <= v <= hi:
+                raise InputError(f"{name}: {v!r} must be a number of milliseconds in [{lo}, {hi}]")
 
 
 def demo_config(base: Config | None = None) -> Config:

@@ -66,3 +66,11 @@ def test_default_emulation():
     bound_db = 20 * math.log10(2 * math.pi * DemoScenario.tone_hz / cfg.rates.fs_in_hz / (2 * cfg.fir.n_phases))
     assert beam1 < bound_db + 1
     assert any("bit-exact" in ln for ln in lines)
+
+
+@pytest.mark.parametrize("argv, msg", [(["run", "--ms", "0"], "duration_ms: 0.0"),
+                                       (["run", "--device", "tpu:7"], "device: 'tpu:7'")])
+def test_run_refuses_bad_options(argv, msg, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err

@@ -25,10 +25,11 @@ import numpy as np
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import Array, ata350
 from .sky import CelestialSource, PolarLeo
-from .weights import NullBand, null_weights, steering_weights
+from .weights import NullBand, null_weights, phasor, steering_weights
 
 FITS = ("endpoint", "lsq")
 LSQ_NODES = 4  # samples per epoch for the least-squares line fit
+QUANTIZE_BLOCK = 1 << 16  # values per quantization block
 
 
 @dataclass(frozen=True)
@@ -104,12 +105,21 @@ class RegisterStreams:
 def quantize(x, fmt, name: str, saturations: dict[str, int], weight=1) -> np.ndarray:
     """Round to nearest code of `fmt` (an ifproc Format), saturating and counting out-of-range values
     (each counted `weight` times: the number of paths that share the value)."""
-    q = np.asarray(x, dtype=float) * 2.0 ** fmt.frac
-    np.rint(q, out=q)
-    over = np.count_nonzero((q < fmt.min_int) | (q > fmt.max_int), axis=0)  # per column
-    saturations[name] = saturations.get(name, 0) + int(np.sum(over * np.broadcast_to(weight, over.shape)))
+    x = np.asarray(x)
+    # float32 values give the same codes in float32 (the scaling is exact, and so is rint) as long as
+    # float32 holds every code exactly; otherwise float64.
+    work = np.float32 if x.dtype == np.float32 and max(-fmt.min_int, fmt.max_int) <= 1 << 24 else float
     fits32 = fmt.min_int >= -(1 << 31) and fmt.max_int < (1 << 31)
-    return np.clip(q, fmt.min_int, fmt.max_int, out=q).astype(np.int32 if fits32 else np.int64)
+    codes = np.empty(x.shape, np.int32 if fits32 else np.int64)
+    over = np.zeros(x.shape[1:], np.int64)  # per column
+    rows = max(1, QUANTIZE_BLOCK // max(1, x[0].size))
+    for lo in range(0, len(x), rows):  # row blocks: the float work array stays in cache, no big temporaries
+        q = np.multiply(x[lo:lo + rows], 2.0 ** fmt.frac, dtype=work)
+        np.rint(q, out=q)
+        over += np.count_nonzero((q < fmt.min_int) | (q > fmt.max_int), axis=0)
+        codes[lo:lo + rows] = np.clip(q, fmt.min_int, fmt.max_int, out=q)
+    saturations[name] = saturations.get(name, 0) + int(np.sum(over * np.broadcast_to(weight, over.shape)))
+    return codes
 
 
 def _rel_delays(sc: Scenario, t_s: np.ndarray, antennas: np.ndarray):
@@ -138,15 +148,17 @@ def coefficients(sc: Scenario, t_s, antennas, members, applied_delay_s) -> np.nd
         dg_beam = {b: plane_wave_delay_s(enu, sc.beams[b].direction_enu(t_s)) - g_src for b in {b for _, b in members}}
         w0 = np.empty((len(t_s), len(members), len(antennas)), np.complex64)
         for m, ((_, b), f) in enumerate(zip(members, freqs)):
-            w0[:, m] = steering_weights(dg_beam[b], f, sc.weight_scale)
+            w0[:, m] = steering_weights(dg_beam[b], f, sc.weight_scale, np.complex64)
     if dg_leo is not None:
         band = [sc.band(t) for t in tunings][0]  # every tuning's band is validated; they share the width
-        w = null_weights(w0, dg_leo, band, sc.null_spread_s, centres_hz=freqs, dtype=np.complex64).weights
+        w = null_weights(w0, dg_leo, band, sc.null_spread_s, centres_hz=freqs, dtype=np.complex64,
+                         out=w0 if len(w0) == len(t_s) else None).weights  # in place: one array fewer to fault in
     else:
         w = np.repeat(w0, len(t_s), axis=0) if len(w0) == 1 else w0
-    fringe = np.exp(-2j * np.pi * np.array([sc.tuning_freqs_hz[t] for t in tunings])[None, :, None]
-                    * np.asarray(applied_delay_s)[:, None, :]).astype(np.complex64)  # (T, tunings, N)
-    w *= fringe[:, [tunings.index(t) for t, _ in members]]
+    applied = np.asarray(applied_delay_s, dtype=float)
+    fringe = {t: phasor(-sc.tuning_freqs_hz[t] * applied, np.complex64) for t in tunings}  # (T, N) each
+    for m, (t, _) in enumerate(members):
+        w[:, m] *= fringe[t]
     return w
 
 
@@ -216,7 +228,8 @@ def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: st
             c_all[:, col:col + len(subset)] = c[:, m, :]
     if fit == "endpoint":
         c0 = c_all[:-1]
-        c1 = (c_all[1:] - c0) / period
+        c1 = c_all[1:] - c0
+        c1 /= period
     else:
         # Least squares line over the nodes of each epoch: slope = cov(t, c) / var(t).
         cs = c_all.reshape(n_epochs, LSQ_NODES, -1)

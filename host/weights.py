@@ -76,9 +76,26 @@ def delay_spread_s(rel_delay_s) -> float:
     return float(np.max(d.max(axis=-1) - d.min(axis=-1)))
 
 
-def steering_weights(rel_delay_s, freq_hz: float, scale: float = 1.0) -> np.ndarray:
+def phasor(cycles, dtype=np.complex128) -> np.ndarray:
+    """exp(2 pi i cycles).  The whole cycles go first, in float64 (phases reach ~1e5 cycles at 11 GHz),
+    so that complex64 can take float32 sin/cos of the fraction: SIMD, ~10x faster than a complex exp,
+    and within ~1e-7 of it."""
+    frac = np.asarray(cycles, dtype=float)
+    frac = frac - np.rint(frac)
+    frac *= 2 * np.pi
+    out = np.empty(frac.shape, dtype)
+    ph = frac.astype(out.real.dtype, copy=False)
+    np.cos(ph, out=out.real)
+    np.sin(ph, out=out.imag)
+    return out
+
+
+def steering_weights(rel_delay_s, freq_hz: float, scale: float = 1.0, dtype=np.complex128) -> np.ndarray:
     """Phase-only weights that point the beam (at freq_hz) where the residual delays are rel_delay_s."""
-    return scale * np.exp(2j * np.pi * freq_hz * np.asarray(rel_delay_s))
+    w = phasor(freq_hz * np.asarray(rel_delay_s, dtype=float), dtype)
+    if scale != 1.0:
+        w *= scale
+    return w
 
 
 def beam_response(w, rel_delay_s, freqs_hz) -> np.ndarray:
@@ -113,7 +130,7 @@ class Nulled:
 
 
 def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = None, centres_hz=None,
-                 dtype=np.complex128) -> Nulled:
+                 dtype=np.complex128, out=None) -> Nulled:
     """Minimum-norm change of steering weights w0 ((B, N) or (T, B, N)) that nulls an emitter with
     residual delays rfi_rel_delay_s (T, N) over `band`.  Vectorized over time and beams.
 
@@ -123,10 +140,15 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
     and every beam shares the Gram matrix G = Z Z^H: one Toeplitz build and one solve per time.
 
     dtype: of the (T, K, N) and (T, B, N) work arrays.  complex64 halves the memory traffic and keeps
-    the weights to ~1e-6, 20 dB below the 2**-16 LSB of the registers; the K x K solve stays in
-    complex128, and the regularization delta^2 bounds its sensitivity to the rounding of G."""
+    the weights to ~1e-6 rms (worst ~3e-5 where the correction is largest), against the 2**-16 LSB
+    of the registers; the K x K solve stays in complex128, and the regularization delta^2 bounds its
+    sensitivity to the rounding of G.
+
+    out: a (T, B, N) array of `dtype` for the weights; it may be w0 itself (each time block of w0 is
+    read before its weights are written)."""
     dg = np.atleast_2d(np.asarray(rfi_rel_delay_s, dtype=float))
-    w0 = np.asarray(w0, dtype=complex)
+    w0 = np.asarray(w0)
+    w0 = w0 if np.iscomplexobj(w0) else w0.astype(dtype)  # complex64 stays so: no (T, B, N) upcast
     w0 = w0[None] if w0.ndim == 2 else w0
     if w0.ndim != 3 or w0.shape[-1] != dg.shape[-1]:
         raise ValueError(f"w0: shape {w0.shape} must be (B, N) or (T, B, N) with N = {dg.shape[-1]} antennas")
@@ -140,10 +162,10 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
     offsets = band.frequencies_hz(delay_spread_s(dg) if spread_s is None else spread_s) - band.centre_hz
     t_n, n_ant, k_n = max(len(dg), len(w0)), dg.shape[1], len(offsets)
     df = offsets[1] - offsets[0] if k_n > 1 else 0.0
-    norm2 = np.sum(np.abs(w0) ** 2, axis=-1)  # (T or 1, B)
-    delta2 = _delta2(band.depth_db, n_ant, norm2)  # (T or 1, B)
 
-    w = np.empty((t_n, n_beam, n_ant), dtype)
+    w = np.empty((t_n, n_beam, n_ant), dtype) if out is None else out
+    if w.shape != (t_n, n_beam, n_ant) or w.dtype != dtype:
+        raise ValueError(f"out: shape {w.shape} and dtype {w.dtype} must be {(t_n, n_beam, n_ant)} and {np.dtype(dtype)}")
     gain = np.empty((t_n, n_beam))
     kk = np.arange(k_n)
     lag = kk[:, None] - kk[None, :]
@@ -151,22 +173,25 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
     for lo in range(0, t_n, step):
         sl = slice(lo, min(lo + step, t_n))
         d = np.broadcast_to(dg, (t_n, n_ant))[sl]
-        ws = np.broadcast_to(w0, (t_n, n_beam, n_ant))[sl].astype(dtype)
-        z = np.exp(-2j * np.pi * df * d).astype(dtype)
+        ws = np.asarray(np.broadcast_to(w0, (t_n, n_beam, n_ant))[sl], dtype)
+        norm2 = np.sum(ws.real ** 2 + ws.imag ** 2, axis=-1, dtype=float)  # (t, B)
+        d2 = _delta2(band.depth_db, n_ant, norm2)
+        z = phasor(-df * d, dtype)
         zk = np.empty((len(d), k_n, n_ant), dtype)
-        zk[:, 0] = np.exp(-2j * np.pi * offsets[0] * d)
+        zk[:, 0] = phasor(-offsets[0] * d, dtype)
         for k in range(1, k_n):  # exp(-2 pi i o_k dg) by recurrence: one multiply per element, no exp
-            zk[:, k] = zk[:, k - 1] * z
+            np.multiply(zk[:, k - 1], z, out=zk[:, k])
         r = (zk @ zk[:, 0, :, None].conj())[..., 0].astype(complex)  # G[k, l] = r[k - l]: Toeplitz, O(K N)
         g = np.where(lag >= 0, r[:, np.abs(lag)], r[:, np.abs(lag)].conj())
-        e = np.exp(-2j * np.pi * uniq[None, :, None] * d[:, None, :]).astype(dtype)[:, which]  # one exp per centre
+        e = phasor(-uniq[None, :, None] * d[:, None, :], dtype)[:, which]  # one phasor per centre
         u = (zk @ np.swapaxes(e * ws, 1, 2)).astype(complex)  # (t, K, B) = C_b w0_b
-        d2 = np.broadcast_to(delta2, (t_n, n_beam))[sl]  # (t, B)
         if band.method == "tikhonov":
-            # Solve (G + delta^2 I) y = u: one factorization for all beams when they share delta
-            # (equal |w0|, up to rounding: a 1e-9 relative change of delta moves y by ~1e-9 relative);
-            # otherwise one eigendecomposition of the shared G serves every beam's delta.
-            if np.allclose(d2, d2[:, :1], rtol=1e-9, atol=0.0):
+            # Solve (G + delta^2 I) y = u: one factorization for all beams when they share delta.  Equal
+            # |w0| agree only to the rounding of the weights (~1e-8 relative in complex64); a relative
+            # change eps of delta^2 moves y by at most eps relative (|(G + delta^2 I)^-1| <= 1 / delta^2),
+            # so 1e-6 stays below the work precision.  Otherwise one eigendecomposition of the shared G
+            # serves every beam's delta.
+            if np.allclose(d2, d2[:, :1], rtol=1e-6, atol=0.0):
                 y = np.linalg.solve(g + d2[:, 0, None, None] * np.eye(k_n), u)
             else:
                 lam, u_mat = np.linalg.eigh(g)
@@ -177,10 +202,12 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
             keep = lam[:, :, None] > d2[:, None, :]
             y = u_mat @ (np.where(keep, 1.0 / np.maximum(lam[:, :, None], 1e-300), 0.0) * proj)
         # C_b^H y_b = conj(e_b * (y_b^H Z)): a product with Z as stored, conjugating only small factors.
-        w[sl] = ws - (e * (np.swapaxes(y.conj().astype(dtype), 1, 2) @ zk)).conj()
+        corr = np.swapaxes(y.conj().astype(dtype), 1, 2) @ zk
+        corr *= e
+        np.subtract(ws, np.conjugate(corr, out=corr), out=w[sl])
         # Closed form of the source gain: 1 - u^H y / |w0|^2 = 1 - sum_i f_i |v_i^H w0|^2 / |w0|^2, with
         # v_i the right singular vectors of C and f_i the filter factors (1 or lam_i / (lam_i + delta^2)).
-        gain[sl] = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / np.broadcast_to(norm2, (t_n, n_beam))[sl]
+        gain[sl] = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / norm2
     if np.min(gain) < band.min_source_gain:
         t_bad, b_bad = np.unravel_index(np.argmin(gain), gain.shape)
         raise ValueError(

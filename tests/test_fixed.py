@@ -28,7 +28,6 @@ from apytypes import QuantizationMode as ApyQuant
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ifproc import _warp
 from ifproc.errors import ConfigError
 from ifproc.fixed import (
     MAX_BITS,
@@ -497,7 +496,7 @@ def warp_case(draw):
 @given(warp_case(), st.integers(0, 2**32 - 1))
 def test_warp_requantize_matches_reference(case, seed):
     frac_in, rq = case
-    _compare_warp(frac_in, rq, seed, 2000, _warp.device())
+    _compare_warp(frac_in, rq, seed, 2000, "cpu")
 
 
 def _devices():

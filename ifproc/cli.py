@@ -69,6 +69,115 @@ def cmd_paper(args) -> int:
     return 0
 
 
+def _selector(args) -> str | None:
+    """--path A/POL/T[/B] or --beam POL/T/B (one of them) for the chosen stage."""
+    from .errors import IfprocError
+
+    if args.path and args.beam:
+        raise IfprocError("--path and --beam: give one of them")
+    if args.beam and args.stage != "beam":
+        raise IfprocError(f"--beam {args.beam}: stage {args.stage} is per path; use --path A/POL/T/B")
+    if args.path and args.stage == "beam":
+        raise IfprocError(f"--path {args.path}: stage beam is per beam; use --beam POL/T/B")
+    return args.path or args.beam
+
+
+def cmd_golden(args) -> int:
+    import dataclasses
+    import os
+    import signal
+
+    from .config import Config
+    from .golden import load_scenario, run_golden
+    from .mcap_schema import TAP_STAGES
+
+    sc, sections = load_scenario(args.scenario)
+    base = _load_config(args.config)
+    if sections:
+        base = Config.from_dict({**base.to_dict(), **sections}, source=args.scenario)
+    if args.ms is not None or args.seed is not None:
+        sc = dataclasses.replace(sc, **{k: v for k, v in (("duration_ms", args.ms), ("seed", args.seed))
+                                        if v is not None})
+    taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
+    stop: list[str] = []
+
+    def on_signal(signum, _frame):  # stop at the next block boundary; the file is then finalized
+        stop.append(signal.Signals(signum).name)
+
+    def progress(done: float) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * round(30 * done)
+            sys.stderr.write(f"\rifproc golden: [{bar:<30}] {done:4.0%}")
+            sys.stderr.flush()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        run = run_golden(args.out, sc, base, taps=taps, compression=args.compression, device=args.device,
+                         should_stop=lambda: stop[0] if stop else None, progress=progress)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    print(f"wrote {run.path}: scenario {sc.name}, {run.blocks} blocks, {run.input_samples} input samples per "
+          f"stream, {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB in "
+          f"{run.seconds:.2f} s")
+    if run.stop_reason != "complete":
+        print(f"ifproc golden: interrupted by {run.stop_reason}: the file is finalized with the "
+              f"{run.blocks} complete blocks", file=sys.stderr)
+        return 130 if run.stop_reason == "SIGINT" else 143
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export
+    from .reader import GoldenFile
+
+    for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, _selector(args)):
+        print(f"wrote {path} ({n} words)")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from .verify import verify
+
+    rep = verify(args.golden, args.result, args.stage, _selector(args), max_report=args.max_report)
+    for m in rep.first:
+        print(f"MISMATCH {m.describe()}")
+    what = f"stage {args.stage}, {len(rep.channels)} channel{'s' if len(rep.channels) != 1 else ''}"
+    if rep.ok:
+        print(f"verify: {what}: {rep.compared} samples bit-exact")
+        return 0
+    print(f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ"
+          + (f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else ""))
+    return 1
+
+
+def cmd_info(args) -> int:
+    from .reader import GoldenFile
+
+    g = GoldenFile(args.file)
+    meta = g.metadata["ifproc-golden"]
+    print(f"{args.file}: ifproc-golden format version {meta['format_version']}, written by {meta['software']} "
+          f"(warp {meta.get('warp')}), compression {meta.get('compression')}")
+    print(f"  {'complete' if g.complete else 'INCOMPLETE'} ({g.stop_reason}); scenario seed {meta.get('seed')}; "
+          f"stages {', '.join(g.stages)}")
+    times = [c for c in g.channels.values() if c.first_time_ns is not None]
+    if times:
+        t0, t1 = min(c.first_time_ns for c in times), max(c.last_time_ns for c in times)
+        print(f"  emulated time {t0} ns .. {t1} ns (log_time of first and last message)")
+    print(f"  {'channel':<28} {'kind':<8} {'format':<8} {'messages':>8} {'samples':>9} {'first':>7}")
+    for c in g.channels.values():
+        fmt = f"s{c.bits}.{c.frac}" if c.ident is not None else "json"
+        samples = str(c.samples) if c.ident is not None else "-"
+        first = str(c.first_sample) if c.first_sample is not None else "-"
+        print(f"  {c.topic:<28} {c.kind:<8} {fmt:<8} {c.messages:>8} {samples:>9} {first:>7}")
+    print("  configuration (attachment config.toml):")
+    for line in g.config.to_toml().splitlines():
+        print(f"    {line}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ifproc", description="Bit-exact fixed-point emulator of the ATA IF processor.")
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
@@ -95,6 +204,41 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
     p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
+    p.add_argument("--out", required=True, metavar="FILE.mcap")
+    p.add_argument("--scenario", default="default", metavar="NAME|FILE.toml",
+                   help="built-in scenario (default, ci) or a TOML file with a [scenario] table")
+    p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
+    p.add_argument("--taps", default="none", metavar="all|none|fir,coeff,product",
+                   help="stage outputs recorded besides the ADC input and the beams (default none)")
+    p.add_argument("--compression", default="zstd", choices=("zstd", "lz4", "none"))
+    p.add_argument("--ms", type=float, help="emulated duration in ms (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
+    p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
+    p.set_defaults(func=cmd_golden)
+
+    p = sub.add_parser("export", help="export a golden file for HDL testbenches: hex, csv, sigmf, coe")
+    p.add_argument("golden", metavar="GOLDEN.mcap")
+    p.add_argument("--format", required=True, choices=("hex", "csv", "sigmf", "coe"))
+    p.add_argument("--stage", choices=("adc", "fir", "coeff", "product", "beam"), help="(not for coe)")
+    p.add_argument("--path", metavar="A/POL/T/B", help="one path (adc: A/POL/T); default all")
+    p.add_argument("--beam", metavar="POL/T/B", help="one beam; default all")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("verify", help="compare an RTL output (hex or MCAP) with a golden file, bit for bit")
+    p.add_argument("golden", metavar="GOLDEN.mcap")
+    p.add_argument("result", metavar="RESULT", help="hex as `export --format hex` writes it, or MCAP")
+    p.add_argument("--stage", required=True, choices=("adc", "fir", "coeff", "product", "beam"))
+    p.add_argument("--path", metavar="A/POL/T/B")
+    p.add_argument("--beam", metavar="POL/T/B")
+    p.add_argument("--max-report", type=int, default=10, metavar="N", help="mismatches listed (default 10)")
+    p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("info", help="channels, message counts, time span, configuration of a golden file")
+    p.add_argument("file", metavar="FILE.mcap")
+    p.set_defaults(func=cmd_info)
 
     args = ap.parse_args(argv)
     if not args.command:

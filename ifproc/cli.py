@@ -16,6 +16,49 @@ def _load_config(path: str | None):
 
 
 def cmd_run(args) -> int:
+    """The end-to-end job: a LEO nulled in the bit-exact beam output (host.scenario)."""
+    import dataclasses
+
+    from .errors import InputError
+
+    try:
+        from host.scenario import ScenarioError, load_scenario, print_table, run_scenario
+    except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
+        raise IfprocError(f"ifproc run needs the host package ({e})") from None
+    try:
+        sc = load_scenario(args.scenario)
+        if args.ms is not None:
+            window = args.ms - sc.settle_ms
+            if not window > 0:
+                raise InputError(f"duration_ms: {float(args.ms)!r} must exceed the scenario's settle_ms "
+                                 f"({sc.settle_ms} ms) by a whole number of microseconds")
+            sc = dataclasses.replace(sc, window_ms=round(window, 3))
+        if args.seed is not None:
+            sc = dataclasses.replace(sc, seed=args.seed)
+        _check_device(args.device)
+        run = run_scenario(sc, out_dir=args.out, record=not args.no_record, record_adc=args.record_adc,
+                           device=args.device, base_config=_load_config(args.config) if args.config else None)
+    except ScenarioError as e:
+        raise InputError(str(e)) from None
+    print_table(run)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(run.figures, f, indent=2, default=float)
+    return 0
+
+
+def _check_device(device: str) -> None:
+    import warp as wp
+
+    from .errors import InputError
+
+    try:
+        wp.get_device(device)
+    except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
+        raise InputError(f"device: {device!r} is not available ({e})") from None
+
+
+def cmd_demo(args) -> int:
     from .demo import DemoScenario, run_demo
 
     sc = DemoScenario(duration_ms=args.ms, seed=args.seed)
@@ -183,13 +226,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("run", help="run the default emulation and print per-stage statistics")
+    p = sub.add_parser("run", help="the end-to-end job: a LEO nulled in the bit-exact beam output (table, plot, MCAP)")
+    p.add_argument("scenario", nargs="?", default="default", metavar="SCENARIO",
+                   help="built-in name (default, ata350, paper-11ghz: fixtures/scenarios/) or a TOML file")
+    p.add_argument("--out", default="out/run", metavar="DIR", help="results.json, rfi_response.png, run.mcap (default out/run)")
+    p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
+    p.add_argument("--ms", type=float, help="emulated duration in ms (settle + measurement window)")
+    p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
+    p.add_argument("--record-adc", action="store_true", help="also record the ADC input in the MCAP file (large)")
+    p.add_argument("--no-record", action="store_true", help="write no MCAP file")
+    p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
+    p.add_argument("--json", metavar="PATH", help="also write the figures as JSON (besides DIR/results.json)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("demo", help="the small demonstration emulation with per-stage statistics")
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the demo's)")
     p.add_argument("--ms", type=float, default=2.0, help="emulated duration in ms (default 2)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
     p.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
-    p.set_defaults(func=cmd_run)
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("config", help="print a configuration (the default, or a file's, validated) as TOML")
     p.add_argument("--config", metavar="TOML")

@@ -81,6 +81,10 @@ def path_kernel(
     if u + 1 < u_end:
         next_upd = upd_n[u + 1]
     t = n_first - (n_first / prm.period) * prm.period  # n >= 0
+    ra0 = upd_regs[u, 0]
+    ra1 = upd_regs[u, 1]
+    rb0 = upd_regs[u, 2]
+    rb1 = upd_regs[u, 3]
 
     # delay-segment state, set from the closed forms at the first sample and at each new segment
     m = wp.int64(0)
@@ -111,6 +115,10 @@ def path_kernel(
             next_upd = wp.int64(NO_MORE)
             if u + 1 < u_end:
                 next_upd = upd_n[u + 1]
+            ra0 = upd_regs[u, 0]
+            ra1 = upd_regs[u, 1]
+            rb0 = upd_regs[u, 2]
+            rb1 = upd_regs[u, 3]
         if fresh == 1:
             tau1 = seg_regs[k, 1]
             prod = tau1 * (n - seg_n[k])
@@ -132,8 +140,7 @@ def path_kernel(
         else:
             yi, yq, sf = wp_fir(x, s, int(j0), taps, int(ph), prm.rq_fir)
             n_fir = n_fir + sf
-        a, b, sc = wp_coeff(upd_regs[u, 0], upd_regs[u, 1], upd_regs[u, 2], upd_regs[u, 3], t, prm.slope_scale,
-                            prm.rq_coeff)
+        a, b, sc = wp_coeff(ra0, ra1, rb0, rb1, t, prm.slope_scale, prm.rq_coeff)
         re, im, sp = wp_cmul(yi, yq, a, b, prm.rq_product)
         n_coeff = n_coeff + sc
         n_prod = n_prod + sp

@@ -471,8 +471,8 @@ def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> dict:
         prod = rng.normal(0.0, 0.3 * (1 << cfg.product.format.frac), (n_ant, n_out, 2))
         prod = wp.array(np.rint(prod).astype(np.int32))
         inputs = [prod, wp.array([0, n_ant], dtype=wp.int32), n_out, CHUNK_SAMPLES, 0,
-                  requant_params(cfg.product.format.frac, cfg.beam), wp.empty((1, n_out, 2), dtype=wp.int32),
-                  wp.zeros(1, dtype=wp.int32)]
+                  requant_params(cfg.product.format.frac, cfg.beam), wp.empty((1, n_out, 2), dtype=wp.int64),
+                  wp.empty((1, n_out, 2), dtype=wp.int32), wp.zeros(1, dtype=wp.int32)]
         dim = (1, -(-n_out // CHUNK_SAMPLES))
         variants[n_ant] = (lambda inputs=inputs, dim=dim, n_out=n_out:
                            (n_out, {"kernel": timed(lambda: wp.launch(beam_kernel, dim=dim, inputs=inputs))[0]}))

@@ -29,6 +29,7 @@ def beam_kernel(
     chunk: wp.int32,
     chunk_offset: wp.int32,
     rq: RequantParams,
+    acc: wp.array3d(dtype=wp.int64),  # [beam, i, iq] scratch for the exact sums
     out: wp.array3d(dtype=wp.int32),  # [beam, i, iq]
     sat: wp.array(dtype=wp.int32),
 ):
@@ -37,15 +38,19 @@ def beam_kernel(
     i1 = wp.min(i0 + chunk, n_out)
     p0 = beam_ptr[j]
     p1 = beam_ptr[j + 1]
+    # Path-major over a run of outputs: each path's products are read sequentially, not one
+    # scattered cache line per path and output (what makes 350-antenna beams slow).
+    for i in range(i0, i1):
+        acc[j, i, 0] = wp.int64(prod[p0, i, 0])
+        acc[j, i, 1] = wp.int64(prod[p0, i, 1])
+    for p in range(p0 + 1, p1):
+        for i in range(i0, i1):
+            acc[j, i, 0] = acc[j, i, 0] + wp.int64(prod[p, i, 0])
+            acc[j, i, 1] = acc[j, i, 1] + wp.int64(prod[p, i, 1])
     n_sat = wp.int32(0)
     for i in range(i0, i1):
-        acc_re = wp.int64(0)
-        acc_im = wp.int64(0)
-        for p in range(p0, p1):
-            acc_re = acc_re + wp.int64(prod[p, i, 0])
-            acc_im = acc_im + wp.int64(prod[p, i, 1])
-        re, s_re = wp_requantize(acc_re, rq)
-        im, s_im = wp_requantize(acc_im, rq)
+        re, s_re = wp_requantize(acc[j, i, 0], rq)
+        im, s_im = wp_requantize(acc[j, i, 1], rq)
         out[j, i, 0] = wp.int32(re)
         out[j, i, 1] = wp.int32(im)
         n_sat = n_sat + s_re + s_im

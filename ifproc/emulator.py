@@ -190,6 +190,7 @@ class Emulator(StreamCore):
             product, fir_out, coeff = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
         else:
             product, fir_out, coeff = self._buffer("product", n_paths, n_out), self._no_taps, self._no_taps
+        beam_acc = self._buffer("beam_acc", topo.n_beams, n_out, dtype=wp.int64)
         parts = self._split(n_out, self._chunk)
         path_sat = [wp.zeros((3, n_paths), dtype=wp.int32, device=dev) for _ in parts]
         beam_sat = [wp.zeros(topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
@@ -208,7 +209,7 @@ class Emulator(StreamCore):
                           inputs=[x, self._path_stream, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs, self._taps, prm_t,
                                   product, fir_out, coeff, path_sat[part], index_error])
                 wp.launch(beam_kernel, dim=(topo.n_beams, count), device=dev,
-                          inputs=[product, self._beam_ptr, n_out, self._chunk, first, self._rq_beam, beams,
+                          inputs=[product, self._beam_ptr, n_out, self._chunk, first, self._rq_beam, beam_acc, beams,
                                   beam_sat[part]])
 
             self._run_parts(run, len(parts))
@@ -225,15 +226,16 @@ class Emulator(StreamCore):
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat)
 
-    def _buffer(self, name: str, rows: int, cols: int, exclude: wp.array | None = None) -> wp.array:
-        """A (rows, cols, 2) int32 view of a buffer kept between blocks (fresh memory costs page faults).
+    def _buffer(self, name: str, rows: int, cols: int, exclude: wp.array | None = None,
+                dtype=wp.int32) -> wp.array:
+        """A (rows, cols, 2) view of a buffer kept between blocks (fresh memory costs page faults).
         Two buffers alternate per name, so the one in `exclude` (still being read) is never handed out."""
         pair = self._buffers.setdefault(name, [None, None])
         for i, buf in enumerate(pair):
             if buf is not None and exclude is not None and buf.ptr == exclude.ptr:
                 continue
             if buf is None or buf.shape[0] != rows or buf.shape[1] < cols:
-                buf = pair[i] = wp.empty((rows, max(cols, 1), 2), dtype=wp.int32, device=self.device)
+                buf = pair[i] = wp.empty((rows, max(cols, 1), 2), dtype=dtype, device=self.device)
             return buf[:, :cols, :]
         raise AssertionError("unreachable: one of two buffers is always free")
 

@@ -112,6 +112,23 @@ def cmd_paper(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """Bit-width sweep (host.sweep): metrics vs the float model per grid point, minimum widths."""
+    try:
+        from host import sweep as sw
+    except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
+        raise IfprocError(f"ifproc sweep needs the host package ({e})") from None
+    spec = sw.load_toml(args.toml) if args.toml else {"params": {}, "thresholds": {}, "scenario": {}}
+    params = dict(spec["params"])
+    for name, vals in sw.parse_cli_params(args.param or []).items():
+        params[name] = vals  # the command line overrides the file
+    th = {**spec["thresholds"], **dict((i.split("=", 1) + [""])[:2] for i in (args.require or []))}
+    sw.sweep(params, out_dir=args.out, thresholds=th, scenario=spec["scenario"], scenario_name=args.scenario,
+             base=_load_config(args.config) if args.config else None, workers=args.workers,
+             scheduler=args.scheduler)
+    return 0
+
+
 def _selector(args) -> str | None:
     """--path A/POL/T[/B] or --beam POL/T/B (one of them) for the chosen stage."""
     from .errors import IfprocError
@@ -184,10 +201,13 @@ def cmd_export(args) -> int:
 def cmd_verify(args) -> int:
     from .verify import verify
 
-    rep = verify(args.golden, args.result, args.stage, _selector(args), max_report=args.max_report)
+    rep = verify(args.golden, args.result, args.stage, _selector(args), max_report=args.max_report,
+                 skip_words=args.skip_words, first_sample=args.first_sample)
     for m in rep.first:
         print(f"MISMATCH {m.describe()}")
     what = f"stage {args.stage}, {len(rep.channels)} channel{'s' if len(rep.channels) != 1 else ''}"
+    if rep.first_compared is not None and (args.skip_words or args.first_sample is not None):
+        what += f", samples [{rep.first_compared}, {rep.first_compared + rep.compared})"
     if rep.ok:
         print(f"verify: {what}: {rep.compared} samples bit-exact")
         return 0
@@ -261,6 +281,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
     p.set_defaults(func=cmd_paper)
 
+    p = sub.add_parser("sweep", help="bit-width sweep: errors vs the float model per width, minimum widths (CSV, JSON, PNG)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUES",
+                   help="e.g. coeff.reg_bits=8:18:2 (inclusive) or fir.n_phases=8,16,32; repeat for a grid")
+    p.add_argument("--toml", metavar="FILE", help="[sweep.params], [sweep.thresholds], [sweep.scenario] tables")
+    p.add_argument("--require", action="append", metavar="NAME=LIMIT",
+                   help="thresholds: phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (paper), snr_db, "
+                        "saturations; LIMIT 'off' drops one")
+    p.add_argument("--scenario", default="default", metavar="NAME|FILE.toml",
+                   help="run scenario, reduced to 8 antennas, one pol, 1.1 ms (override with [sweep.scenario])")
+    p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept fields are replaced)")
+    p.add_argument("--out", default="out/sweep", metavar="DIR",
+                   help="points.jsonl (resume log), sweep.csv, sweep.json, sweep_*.png (default out/sweep)")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask distributed scheduler")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
     p.add_argument("--out", required=True, metavar="FILE.mcap")
     p.add_argument("--scenario", default="default", metavar="NAME|FILE.toml",
@@ -290,6 +326,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--path", metavar="A/POL/T/B")
     p.add_argument("--beam", metavar="POL/T/B")
     p.add_argument("--max-report", type=int, default=10, metavar="N", help="mismatches listed (default 10)")
+    p.add_argument("--skip-words", type=int, default=0, metavar="K",
+                   help="drop the first K words of a hex result (pipeline latency)")
+    p.add_argument("--first-sample", type=int, metavar="N",
+                   help="golden sample index of the hex result's first kept word; with this or --skip-words "
+                        "the result may end early (the compared range is printed)")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("info", help="channels, message counts, time span, configuration of a golden file")

@@ -3,6 +3,11 @@
 The result is either a $readmemh hex file as `ifproc export --format hex` writes it (one channel,
 word k = sample first_sample + k) or an MCAP file in the golden format (every channel of the
 stage, or the selected one).  Both sides are streamed; only the first mismatches are kept.
+
+RTL output usually starts with pipeline-latency words and stops early: `skip_words` drops the
+first words of a hex result and `first_sample` names the golden sample its first kept word is.
+With either, the hex result may end before the golden channel does (the compared range is
+reported); without, the word count must match exactly.
 """
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ class Mismatch:
 @dataclass
 class Report:
     compared: int = 0
+    first_compared: int | None = None  # golden sample index of the first compared sample
     mismatches: int = 0
     first: list[Mismatch] = field(default_factory=list)
     channels: list[str] = field(default_factory=list)
@@ -53,6 +59,8 @@ class Report:
 def _compare(report: Report, ident: Identity, bits: int, expected, got, max_report: int) -> None:
     """expected: (sample, i, q); got: (where, i, q); equal lengths already checked by the caller."""
     for (n, ei, eq), (where, gi, gq) in zip(expected, got):
+        if report.first_compared is None:
+            report.first_compared = n
         report.compared += 1
         if ei != gi or eq != gq:
             report.mismatches += 1
@@ -61,7 +69,9 @@ def _compare(report: Report, ident: Identity, bits: int, expected, got, max_repo
 
 
 def verify(golden_path: str, result_path: str, stage: str, selector: str | None = None,
-           max_report: int = 10) -> Report:
+           max_report: int = 10, skip_words: int = 0, first_sample: int | None = None) -> Report:
+    if skip_words < 0:
+        raise IfprocError(f"skip_words: {skip_words} must be >= 0")
     golden = GoldenFile(golden_path)
     idents = golden.select(stage, selector)
     try:
@@ -71,6 +81,9 @@ def verify(golden_path: str, result_path: str, stage: str, selector: str | None 
         raise IfprocError(f"{result_path}: cannot read ({e.strerror})") from None
     report = Report()
     if is_mcap:
+        if skip_words or first_sample is not None:
+            raise IfprocError(f"{result_path}: skip_words/first_sample apply to hex results only; an MCAP "
+                              "result carries its own sample indices")
         result = GoldenFile(result_path)
         for ident in idents:
             exp, got_info = golden.channels[ident.topic], result.channels.get(ident.topic)
@@ -91,18 +104,27 @@ def verify(golden_path: str, result_path: str, stage: str, selector: str | None 
                           f"{', ...' if len(idents) > 6 else ''})")
     ident = idents[0]
     info = golden.channels[ident.topic]
-    words = read_hex(result_path, info.bits)
-    # Check the word count on the fly: a short or long file is an error, not a partial pass.
-    counted = _counted(words, result_path, info.samples, ident, info.first_sample)
+    words = itertools.islice(read_hex(result_path, info.bits), skip_words, None)
+    expected = golden.samples(ident)
+    if skip_words or first_sample is not None:
+        start = info.first_sample if first_sample is None else first_sample
+        end = info.first_sample + info.samples
+        if not info.first_sample <= start < end:
+            raise IfprocError(f"first_sample: {start} is outside the golden {ident.describe()} "
+                              f"(stage {stage}): samples [{info.first_sample}, {end})")
+        expected = itertools.dropwhile(lambda e: e[0] < start, expected)
+        counted = _counted(words, result_path, end - start, ident, start, allow_short=True)
+    else:  # the word count is checked on the fly: a short or long file is an error, not a partial pass
+        counted = _counted(words, result_path, info.samples, ident, info.first_sample)
     got = ((f"{result_path}:{ln}", i, q) for ln, i, q in counted)
-    _compare(report, ident, info.bits, golden.samples(ident), got, max_report)
+    _compare(report, ident, info.bits, expected, got, max_report)
     for _ in got:  # zip stops at the golden's end: drain, so that extra words are reported
         pass
     report.channels.append(ident.selector)
     return report
 
 
-def _counted(words, path: str, n_expected: int, ident: Identity, first: int):
+def _counted(words, path: str, n_expected: int, ident: Identity, first: int, allow_short: bool = False):
     n = 0
     last_line = 0
     for ln, i, q in itertools.islice(words, n_expected):
@@ -110,7 +132,7 @@ def _counted(words, path: str, n_expected: int, ident: Identity, first: int):
         last_line = ln
         yield ln, i, q
     extra = next(words, None)
-    if n < n_expected or extra is not None:
+    if n == 0 or (n < n_expected and not allow_short) or extra is not None:
         got = f"{n} words (ends at line {last_line})" if extra is None else \
             f"more than {n_expected} words (word {n_expected + 1} at line {extra[0]})"
         raise IfprocError(f"{path}: wrong word count: {got}; the golden file's {ident.describe()} "

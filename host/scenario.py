@@ -186,11 +186,14 @@ class Run:
     config: object
     figures: dict
     tones: dict = field(default_factory=dict)  # per-frequency curves for the plot
+    streams: dict = field(default_factory=dict)  # beam b -> (register-stream config, PointScenario, RegisterStreams)
 
 
 def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool = True, plot: bool = True,
                  record_adc: bool = False, n_threads: int | None = None, device: str = "cpu",
-                 base_config=None) -> Run:
+                 base_config=None, on_block=None) -> Run:
+    """on_block(BlockResult), if given, sees every emulator block with its stage taps (the sweep's
+    coefficient metrics)."""
     from ifproc import Config, Emulator, Rates, Topology
 
     t_start = time.perf_counter()
@@ -263,18 +266,19 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
             if rec:
                 rec.coeff(p, n, a0, a1, b0, b1)
     beams = np.zeros((topo2.n_beams, n_total, 2), np.int32)
-    sat = None
     try:
         for lo in range(0, n_in, BLOCK_IN):
             blk = stim.samples[:, lo:lo + BLOCK_IN]
-            r = emu.process(blk)
+            r = emu.process(blk, taps=on_block is not None)
+            if on_block is not None:
+                on_block(r)
             if rec:
                 rec.input_block(lo, blk)
                 rec.output_block(r)
             hi = min(r.first_sample + r.n_samples, n_total)
             if hi > r.first_sample:
                 beams[:, r.first_sample:hi] = r.beams.numpy()[:, :hi - r.first_sample]
-            sat = r.saturation
+        sat = emu.saturation_totals  # the counters since reset, like the hardware's
     except BaseException:
         if rec:
             rec.abort()
@@ -304,7 +308,7 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
         "emulated_ms": n_total / fs_out * 1e3, "window_ms": rs.window_ms, "output_samples": n_total,
         "coeff_epochs": n_epochs, "leo_elevation_deg": float(leo.elevation_deg(t0_s + (n_w0 + n_w / 2) / fs_out)[0]),
         "adc_clipped_components": stim.clips,
-        "saturation_total": {k: int(sum(v)) for k, v in (sat or {}).items()},
+        "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
         "register_saturations": {b: s.saturations for b, s in streams.items()},
         "fixed": {
             "null_depth_db": depth(fx["p"][0], fx["p"][1]),
@@ -331,7 +335,7 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
               "fixed_on": fx["p"][0] / norm, "fixed_off": fx["p"][1] / norm, "noise_on": fx["noise"][0] / norm,
               "float_on": fl["p"][0] / norm, "float_off": fl["p"][1] / norm,
               "dense_hz": fl["dense_hz"], "dense_on": fl["dense"][0], "dense_off": fl["dense"][1]}
-    run = Run(rs, cfg, fig, curves)
+    run = Run(rs, cfg, fig, curves, {0: (cfg1, sc_on, streams[0]), 1: (cfg1, sc_off, streams[1])})
     if out is not None:
         fig["files"] = {"json": str(out / "results.json")}
         if rec:

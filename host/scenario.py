@@ -298,8 +298,10 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
     inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
     norm = len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2  # beam maximum per tone, pols summed
 
-    def depth(p_on, p_off):
-        return 10 * math.log10(max(np.sum(p_on[inband]), 1e-30) / np.sum(p_off[inband]))
+    def depth(p_on, p_off, floor_on=None):
+        # A residual below the measurement's noise floor is not measured: claim only the floor.
+        resid = np.sum(p_on[inband]) if floor_on is None else max(np.sum(p_on[inband]), np.sum(floor_on[inband]))
+        return 10 * math.log10(max(resid, 1e-30) / np.sum(p_off[inband]))
 
     fig = {
         "scenario": rs.name, "array": rs.array, "antennas": n_ant, "pols": list(rs.pols),
@@ -311,7 +313,8 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
         "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
         "register_saturations": {b: s.saturations for b, s in streams.items()},
         "fixed": {
-            "null_depth_db": depth(fx["p"][0], fx["p"][1]),
+            "null_depth_db": depth(fx["p"][0], fx["p"][1], fx["noise"][0]),
+            "null_depth_floor_limited": bool(np.sum(fx["p"][0][inband]) < np.sum(fx["noise"][0][inband])),
             "inband_on_re_max_db": 10 * math.log10(max(np.mean(fx["p"][0][inband] / norm[inband]), 1e-30)),
             "inband_off_re_max_db": 10 * math.log10(np.mean(fx["p"][1][inband] / norm[inband])),
             "worst_inband_on_re_max_db": 10 * math.log10(max(np.max(fx["p"][0][inband] / norm[inband]), 1e-30)),

@@ -162,12 +162,6 @@ def coefficients(sc: Scenario, t_s, antennas, members, applied_delay_s) -> np.nd
     return w
 
 
-def _delay_line_s(tau0_code, tau1_code, dn, cfg, fs_in_hz) -> np.ndarray:
-    """The delay the emulator applies dn output samples after a load, in seconds."""
-    d = cfg.delay
-    return (tau0_code + tau1_code * dn / 2.0 ** d.rate_shift) / 2.0 ** d.frac_bits / fs_in_hz
-
-
 def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: str = "endpoint") -> RegisterStreams:
     """Delay and coefficient loads of every path of `cfg` for epochs [first_epoch, first_epoch + n_epochs)."""
     if fit not in FITS:
@@ -205,10 +199,10 @@ def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: st
         dn = (np.arange(LSQ_NODES) + 0.5) * period / LSQ_NODES
         rows_n = (n_b[:-1, None] + dn[None, :]).ravel()
     t_c = sc.t0_s + rows_n / fs_out
-    # The applied delay at those samples, from the delay registers (last epoch's line extended).
-    e_idx = np.minimum((rows_n - n_b[0]) // period, n_epochs - 1).astype(int)
-    dn_in = rows_n - n_b[e_idx]
-    applied = _delay_line_s(tau0_a[e_idx], tau1_a[e_idx], dn_in[:, None], cfg, fs_in)
+    # The fringe term uses the model delay, not the quantized register line: the LO phase of each
+    # antenna is set by the physical path (g_j), so exp(-2 pi i f_LO tau_model) cancels it exactly and
+    # the delay registers' rounding then costs phase only at baseband frequencies, not at f_LO.
+    model = set_delay_s(sub, sc.source.direction_enu(t_c), bulk_delay_s(sc.array))
 
     # One coefficient column per (tuning, beam, antenna): both pols share it, so fit and quantize once.
     col_of: dict[tuple[int, int, int], int] = {}
@@ -222,7 +216,7 @@ def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: st
             groups.setdefault(topo.subset(t, b), []).append((t, b))
     for subset, members in groups.items():  # beams over the same antennas share one Gram matrix
         idx = np.asarray(subset)
-        c = coefficients(sc, t_c, idx, members, applied[:, idx])  # (T, M, n)
+        c = coefficients(sc, t_c, idx, members, model[:, idx])  # (T, M, n)
         for m, (t, b) in enumerate(members):
             col = col_of[(t, b, subset[0])]
             c_all[:, col:col + len(subset)] = c[:, m, :]

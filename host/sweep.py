@@ -6,7 +6,7 @@ costs about a second) through the bit-exact emulator, with the emulator's taps c
 measures against the float model:
 
 * coefficient error: the emulator's coeff tap a + ib (after coeff.out) against the ideal c_j(t)
-  that the host computes (host.streams.coefficients at the applied delay), on a grid of samples
+  that the host computes (host.streams.coefficients at the model delay), on a grid of samples
   covering at least one full coefficient epoch, every path: phase error (deg) = |arg(c_fx / c)|,
   amplitude error (%) = 100 (|c_fx| / |c| - 1); max and RMS.
 * delay error (input samples): the delay the datapath applies, i.e. the delay register line
@@ -295,9 +295,9 @@ def evaluate_point(point: Point) -> dict:
         dn = n_s - st.delay_n[e]
         tau_code = st.tau0[e].astype(np.int64) + ((st.tau1[e].astype(np.int64) * dn[:, None]) >> cfg.delay.rate_shift)
         t_abs = sc.t0_s + n_s / fs_out
-        applied_s = tau_code / 2.0 ** cfg.delay.frac_bits / fs_in
         ants = np.arange(topo.n_antennas)
-        c_id = coefficients(sc, t_abs, ants, [(0, 0)], applied_s)[:, 0, :].astype(complex)  # (T, N)
+        model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
+        c_id = coefficients(sc, t_abs, ants, [(0, 0)], model_s)[:, 0, :].astype(complex)  # (T, N)
         for p, (a, pol, tun, bb) in enumerate(topo.paths):
             if bb != b:
                 continue
@@ -306,7 +306,7 @@ def evaluate_point(point: Point) -> dict:
             ph_err.append(np.degrees(np.angle(ratio)))
             amp_err.append(100 * (np.abs(ratio) - 1))
         if b == 0:  # delay: the same registers for both beams
-            ideal = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array)) * fs_in
+            ideal = model_s * fs_in
             pos = n_s[:, None] * (r_num / r_den)
             nph = cfg.fir.n_phases
             u = np.floor((pos - tau_code / 2.0 ** cfg.delay.frac_bits) * nph + 0.5)

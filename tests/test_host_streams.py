@@ -53,21 +53,29 @@ def test_least_squares_fit_beats_endpoint_in_mid_epoch():
     sc = _scenario(tuning_freqs_hz=(11.2e9,))
     ep = S.register_streams(cfg, sc, 0, 3)
     ls = S.register_streams(cfg, sc, 0, 3, fit="lsq")
+    from host.delays import bulk_delay_s, set_delay_s
+
     n = np.arange(0, 3 * 412_000, 4_000)
-    truth = S.coefficients(sc, sc.t0_s + n / 103e6, np.arange(8), [(0, 0)],
-                           S._delay_line_s(ep.tau0[n // 412_000], ep.tau1[n // 412_000],
-                                           (n % 412_000)[:, None], cfg, 155e6))[:, 0, :]
+    t_s = sc.t0_s + n / 103e6
+    model_s = set_delay_s(sc.array.subset(sc.array.names[:8]), sc.source.direction_enu(t_s), bulk_delay_s(sc.array))
+    truth = S.coefficients(sc, t_s, np.arange(8), [(0, 0)], model_s)[:, 0, :]
     err = {k: np.sqrt(np.mean(np.abs(S.stream_value(s, cfg, n)[:, :8] - truth) ** 2)) for k, s in (("ep", ep), ("ls", ls))}
     assert err["ls"] < err["ep"]
 
 
-def test_fringe_term_rotates_with_the_applied_delay():
-    """Without a LEO, c_j = exp(-2 pi i f_LO tau_j): the phase follows the delay register."""
+def test_fringe_term_rotates_with_the_model_delay():
+    """Without a LEO, c_j = exp(-2 pi i f_LO tau_j) with the model (unquantized) set delay: the LO
+    phase of the physical path, which the register line only approximates to its LSB."""
+    from host.delays import bulk_delay_s, set_delay_s
+
     sc = _scenario(leo=None, source=sky.CelestialSource(az_deg=90.0, el_deg=45.0))
     st = S.register_streams(SMALL, sc, 0, 2)
-    tau_s = st.tau0[0] / 2 ** 16 / 155e6
+    sub = sc.array.subset(sc.array.names[:SMALL.topology.n_antennas])
+    tau_s = set_delay_s(sub, sc.source.direction_enu(np.array([sc.t0_s])), bulk_delay_s(sc.array))[0]
     expected = np.exp(-2j * np.pi * 1420e6 * tau_s)[st.path_antenna]
     assert np.allclose(st.ideal_c[0][st.path_row], expected, atol=1e-6)
+    register_s = st.tau0[0] / 2 ** 16 / 155e6  # and the register line is within its LSB of it
+    assert np.max(np.abs(register_s - tau_s)) <= 0.5 / 2 ** 16 / 155e6 * (1 + 1e-9)
 
 
 def test_saturation_is_counted_not_wrapped():

@@ -30,11 +30,12 @@ import dataclasses
 import json
 import math
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ifproc.config import read_toml
 
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import C_M_S, ata42, ata350
@@ -115,10 +116,7 @@ def load_scenario(spec: str | None) -> RunScenario:
         path = SCENARIO_DIR / f"{spec}.toml"
     if not path.exists():
         raise ScenarioError(f"{spec}: no such scenario file or built-in name (built-in: {', '.join(builtin_names())})")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{path}: not valid TOML ({e})") from None
+    data = read_toml(str(path), ScenarioError)
     for key in data:
         if key != "scenario":
             raise ScenarioError(f"{path}: unknown table or key {key!r} (a scenario file has one [scenario] table)")

@@ -37,13 +37,12 @@ import math
 import os
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ifproc.config import Config
+from ifproc.config import Config, read_toml
 from ifproc.errors import ConfigError, IfprocError
 
 SIM_ADC_MAX_BITS = 8  # host.simulate writes int8 ADC codes
@@ -150,12 +149,7 @@ def parse_cli_params(items: list[str]) -> dict[str, list[int]]:
 
 def load_toml(path: str) -> dict:
     """[sweep.params] NAME = "lo:hi:step" | [values]; [sweep.thresholds]; [sweep.scenario] overrides."""
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except OSError as e:
-        raise SweepError(f"{path}: cannot read ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise SweepError(f"{path}: not valid TOML ({e})") from None
+    data = read_toml(path, SweepError)
     sw = data.get("sweep")
     if not isinstance(sw, dict) or set(data) != {"sweep"}:
         raise SweepError(f"{path}: expected one [sweep] table (with [sweep.params])")

@@ -327,14 +327,7 @@ class Config:
 
     @classmethod
     def from_toml(cls, path: str) -> "Config":
-        try:
-            with open(path, "rb") as f:
-                data = tomllib.load(f)
-        except OSError as e:
-            raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"{path}: not valid TOML ({e})") from None
-        return cls.from_dict(data, source=path)
+        return cls.from_dict(read_toml(path), source=path)
 
     def to_dict(self) -> dict:
         """Plain data (TOML/JSON-friendly): ``Config.from_dict(cfg.to_dict()) == cfg``."""
@@ -376,6 +369,17 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)
+
+
+def read_toml(path: str, error: type[Exception] = ConfigError) -> dict:
+    """A TOML file's tables; an unreadable or malformed file raises `error` naming the file."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as e:
+        raise error(f"{path}: cannot read ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise error(f"{path}: not valid TOML ({e})") from None
 
 
 def _reject_unknown(data: dict, known: set[str], prefix: str, source: str) -> None:

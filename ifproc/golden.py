@@ -15,12 +15,11 @@ import dataclasses
 import json
 import math
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .config import Config, Rates, Topology
+from .config import Config, Rates, Topology, read_toml
 from .demo import DemoScenario, stimulus
 from .emulator import Emulator
 from .errors import ConfigError, IfprocError
@@ -71,13 +70,7 @@ def load_scenario(spec: str) -> tuple[GoldenScenario, dict]:
         return SCENARIOS[spec], {}
     if not spec.endswith(".toml"):
         raise IfprocError(f"scenario: {spec!r} is neither a built-in ({', '.join(SCENARIOS)}) nor a .toml file")
-    try:
-        with open(spec, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise IfprocError(f"{spec}: cannot read ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise IfprocError(f"{spec}: not valid TOML ({e})") from None
+    data = read_toml(spec, IfprocError)
     table = data.pop("scenario", {})
     for sec in ("topology", "rates"):
         if sec in data:

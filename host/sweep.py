@@ -282,9 +282,8 @@ def evaluate_point(point: Point) -> dict:
     r_num, r_den = cfg.rates.ratio
     n_s = np.unique(np.linspace(0, n_total - 1, 1024).astype(np.int64))  # covers >= one full epoch
     ph_err, amp_err, d_err = [], [], []
-    idx1 = {b: (cfg1.topology.path_index, sc, st) for b, (cfg1, sc, st) in run.streams.items()}
     cf = 2.0 ** -cfg.coeff.out.format.frac
-    for b, (pidx, sc, st) in idx1.items():
+    for b, (_, sc, st) in run.streams.items():
         e = np.searchsorted(st.delay_n, n_s, side="right") - 1
         dn = n_s - st.delay_n[e]
         tau_code = st.tau0[e].astype(np.int64) + ((st.tau1[e].astype(np.int64) * dn[:, None]) >> cfg.delay.rate_shift)

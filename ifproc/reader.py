@@ -25,7 +25,6 @@ from .errors import IfprocError
 from .mcap_schema import (BLOCK_ENCODING, FORMAT_NAME, FORMAT_VERSION, PROFILE, SAMPLE_STAGES, Block, Identity,
                           decode_block, stage_identities)
 
-FOOTER_BYTES = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offset_start, summary_crc
 MAGIC_BYTES = 8
 
 

@@ -98,3 +98,18 @@ def test_nu_max_doubles_with_frequency_and_with_array_scale():
     assert _nu(a.scaled(2.0), 5.6e9) / base == pytest.approx(2.0, rel=0.15)
     # and it stays below Eq. 9's bound for the longest baseline at this elevation
     assert base < analysis.eq9_nu_hz(a.radius_m, 5.6e9, LEO, 50.0)
+
+
+def test_many_null_points_make_the_constraints_rank_deficient(ata350):
+    """Why a plain projection fails: 44 points across 10 MHz at 11.2 GHz leave a third of the Gram
+    matrix's eigenvalues at rounding level (the response over a band B from delays within a spread S
+    has only ~B*S + a few degrees of freedom), while 9 points over 3 MHz at 1420 MHz stay well
+    conditioned."""
+    _, dg = _geometry(ata350)
+    dense = W.constraint_spectrum(dg, W.NullBand(11.2e9, 10e6, n_points=44))
+    sparse = W.constraint_spectrum(dg, W.NullBand(1420e6, 3e6, n_points=9))
+    assert dense[0] == sparse[0] == 1.0
+    dof = 10e6 * W.delay_spread_s(dg)
+    significant = int(np.sum(dense > 1e-10))
+    assert dof < significant < dof + 12 and len(dense) - significant >= 10
+    assert np.min(sparse) > 1e-3

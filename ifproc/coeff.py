@@ -42,11 +42,18 @@ def accumulator_epoch(regs: tuple[int, int, int, int], n_samples: int, cfg: Conf
 
 
 # -- kernel twin ---------------------------------------------------------------------------------
+# The kernel uses the accumulator form: A = a0 * 2**slope_shift + a1 * t where an epoch (or a run of
+# outputs) starts, then A += a1 per sample.
 @wp.func
-def wp_coeff(a0: wp.int64, a1: wp.int64, b0: wp.int64, b1: wp.int64, t: wp.int64, scale: wp.int64,
-             rq: RequantParams):
-    """(a, b, saturations) for registers a0..b1 at t samples into the epoch; scale = 2**slope_shift
-    (a product, because << of negative values is undefined in C)."""
-    a, sa = wp_requantize(a0 * scale + a1 * t, rq)
-    b, sb = wp_requantize(b0 * scale + b1 * t, rq)
+def wp_coeff_start(r0: wp.int64, r1: wp.int64, t: wp.int64, scale: wp.int64) -> wp.int64:
+    """Accumulator at t samples into the epoch; scale = 2**slope_shift (a product, because << of
+    negative values is undefined in C)."""
+    return r0 * scale + r1 * t
+
+
+@wp.func
+def wp_coeff(acc_a: wp.int64, acc_b: wp.int64, rq: RequantParams):
+    """(a, b, saturations) from the two accumulators."""
+    a, sa = wp_requantize(acc_a, rq)
+    b, sb = wp_requantize(acc_b, rq)
     return a, b, sa + sb

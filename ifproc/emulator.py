@@ -1,7 +1,7 @@
 """The product: the IF processor datapath as warp kernels.
 
-Per block: one launch appends the input to the history, the fused path kernel
-(:mod:`ifproc.path`) runs stages b1-d, the beam kernel sums.  Kernel threads each produce a run of
+Per block: one launch appends the input to the packed history, and the fused kernel
+(:mod:`ifproc.path`) runs stages b1-e, from the history to the beams.  Kernel threads each produce a run of
 CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split over `n_threads` host threads
 (warp CPU launches are serial but release the GIL).  No result depends on either number.
 Input history, the register timelines and the saturation totals persist between calls; arrays stay
@@ -16,11 +16,11 @@ from typing import Any
 
 import warp as wp
 
-from .beam import beam_kernel
 from .config import Config
 from .errors import InputError
+from .fir import swar_ok, vec8l, wp_pack_iq
 from .fixed import requant_params
-from .path import PathParams, path_kernel
+from .path import PATH_KERNELS, PathParams
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -32,45 +32,51 @@ _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
 
 @wp.kernel(enable_backward=False)
 def append_kernel(
-    old: wp.array3d(dtype=wp.int32),
-    old_offset: wp.int32,  # old[:, old_offset:] becomes out[:, :n_keep]
-    fresh: wp.array3d(dtype=Any),
+    old: wp.array(dtype=wp.int64),  # the previous history, rows of old_pitch samples
+    old_pitch: wp.int32,
+    old_offset: wp.int32,  # old row column old_offset becomes column 0 of the new row
+    n_keep: wp.int32,  # columns taken from old; the rest come from fresh
+    fresh: wp.array(dtype=Any),  # the caller's block, flat [(stream * n_new + j) * 2 + iq]
+    n_new: wp.int32,
     lo: wp.int64,
     hi: wp.int64,
-    out: wp.array3d(dtype=wp.int32),
+    out: wp.array(dtype=wp.int64),  # packed history, rows of out_pitch samples
+    out_pitch: wp.int32,
+    n_cols: wp.int32,
     chunk: wp.int32,  # columns per kernel thread
     chunk_offset: wp.int32,  # first chunk of this launch
+    n_chunks: wp.int32,  # chunks in this launch: thread t serves stream t / n_chunks
     n_bad: wp.array(dtype=wp.int32),
     first_bad: wp.array(dtype=wp.int64),  # flat index stream * n_new + j of the earliest bad sample
 ):
-    s, c = wp.tid()
-    j0 = (c + chunk_offset) * chunk
-    j1 = wp.min(j0 + chunk, out.shape[1])
-    n_keep = old.shape[1] - old_offset
+    tid = wp.tid()
+    s = tid / n_chunks
+    j0 = (tid - s * n_chunks + chunk_offset) * chunk
+    j1 = wp.min(j0 + chunk, n_cols)
+    o = s * out_pitch
     for j in range(j0, wp.min(j1, n_keep)):
-        out[s, j, 0] = old[s, j + old_offset, 0]
-        out[s, j, 1] = old[s, j + old_offset, 1]
+        out[o + j] = old[s * old_pitch + old_offset + j]
     bad = wp.int32(0)
     first = wp.int64(NO_BAD)
+    f = (s * n_new - n_keep) * 2
     for j in range(wp.max(j0, n_keep), j1):
-        k = j - n_keep
-        vi = wp.int64(fresh[s, k, 0])  # compare before narrowing: int64 input must not wrap
-        vq = wp.int64(fresh[s, k, 1])
+        vi = wp.int64(fresh[f + 2 * j])  # compare before narrowing: int64 input must not wrap
+        vq = wp.int64(fresh[f + 2 * j + 1])
         if vi < lo or vi > hi or vq < lo or vq > hi:
             if bad == 0:
-                first = wp.int64(s) * wp.int64(fresh.shape[1]) + wp.int64(k)
+                first = wp.int64(s) * wp.int64(n_new) + wp.int64(j - n_keep)
             bad = bad + 1
-        out[s, j, 0] = wp.int32(vi)
-        out[s, j, 1] = wp.int32(vq)
+        out[o + j] = wp_pack_iq(vi, vq)
     if bad > 0:
         wp.atomic_add(n_bad, 0, bad)
         wp.atomic_min(first_bad, 0, first)
 
 
 for _t in _WP_INPUT_TYPES.values():
-    wp.overload(append_kernel, {"fresh": wp.array3d(dtype=_t)})
+    wp.overload(append_kernel, {"fresh": wp.array(dtype=_t)})
 
-_KERNELS = (append_kernel, path_kernel, beam_kernel)
+_KERNELS = (append_kernel, *PATH_KERNELS.values())
+INDEX_LIMIT = 2**31 - 1  # kernels index flat arrays with 32-bit integers
 
 
 def load_kernels(device: str = "cpu") -> None:
@@ -102,14 +108,15 @@ class Emulator(StreamCore):
         load_kernels(self.device)
         cfg = config
         topo = cfg.topology
-        self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=wp.int32, device=self.device)
+        dev = self.device
+        self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l, device=dev)
         self._path_stream = wp.array([topo.stream_index(a, p, t) for a, p, t, _ in topo.paths],
-                                     dtype=wp.int32, device=self.device)
+                                     dtype=wp.int32, device=dev)
         ptr, count = [0], 0
         for j in range(topo.n_beams):
             count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
             ptr.append(count)
-        self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=self.device)
+        self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
         prm = PathParams()
         self._chunk = prm.chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
         prm.r_num, prm.r_den = cfg.rates.ratio
@@ -118,125 +125,148 @@ class Emulator(StreamCore):
         prm.rate_shift = cfg.delay.rate_shift
         prm.period = cfg.rates.coeff_period_samples
         prm.slope_scale = 1 << cfg.coeff.slope_shift
+        self._swar = swar_ok(cfg)
+        prm.n_paths = len(topo.paths)
         prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
         prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
         prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+        prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
         self._prm = prm
-        self._rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
-        self._no_taps = wp.empty((0, 0, 2), dtype=wp.int32, device=self.device)
-        # Input history: samples [x_base, m_end); below m0 the reset state is zeros.
+        self._no_taps = wp.empty(0, dtype=wp.int32, device=dev)
+        self._no_acc = wp.empty(0, dtype=wp.int64, device=dev)
+        self._multi_path_beams = any(ptr[j + 1] - ptr[j] != 1 for j in range(topo.n_beams))
+        # Packed input history (ifproc.fir.wp_pack_iq): rows of samples [x_base, m_end) with a pitch;
+        # below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
         self._buffers: dict[str, list] = {}
-        self._x = wp.zeros((topo.n_streams, self._m0 - self._x_base, 2), dtype=wp.int32, device=self.device)
+        self._x_len = self._m0 - self._x_base
+        self._x, self._x_pitch = self._buffer("x", topo.n_streams * self._x_len, wp.int64), self._x_len
+        self._x.zero_()
 
     def _history_base(self, n: int) -> int:
         """Lowest input sample any output >= n can touch: |tau| < 2**int_bits, window starts at m - 3."""
         return input_floor(n, self.config) - (1 << self.config.delay.int_bits) - 8
 
     def _as_device_array(self, samples: Any) -> wp.array:
-        """Zero-copy where possible; dtypes were checked by StreamCore._sample_shape."""
+        """A flat, contiguous array of the block; zero-copy where possible (dtypes were checked by
+        StreamCore._sample_shape)."""
         if isinstance(samples, wp.array):
-            return samples if str(samples.device) == self.device else samples.to(self.device)
-        iface = getattr(samples, "__array_interface__", None)
-        if iface is not None:
+            arr = samples if str(samples.device) == self.device else samples.to(self.device)
+        elif getattr(samples, "__array_interface__", None) is not None:
             # copy=False: a view of the caller's memory when it is on this device (the CPU)
-            return wp.array(samples, dtype=_WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]], device=self.device,
-                            copy=not self._is_cpu)
-        self._check_rows(samples)
-        return wp.array(samples, dtype=wp.int32, device=self.device)
+            arr = wp.array(samples, dtype=_WP_INPUT_TYPES[INPUT_DTYPES[samples.__array_interface__["typestr"]]],
+                           device=self.device, copy=not self._is_cpu)
+        else:
+            self._check_rows(samples)
+            arr = wp.array(samples, dtype=wp.int32, device=self.device)
+        return (arr if arr.is_contiguous else wp.clone(arr)).flatten()
 
     def _csr(self, timelines: list, n_lo: int, n_hi: int, fields: tuple[str, ...]):
         ptr, ns, vals = [0], [], []
         for loads in timelines:
             act = self._active(loads, n_lo, n_hi)
             ns.extend(ld.n for ld in act)
-            vals.extend([getattr(ld, f) for f in fields] for ld in act)
+            vals.extend(getattr(ld, f) for ld in act for f in fields)
             ptr.append(len(ns))
         dev = self.device
         return (wp.array(ptr, dtype=wp.int32, device=dev), wp.array(ns, dtype=wp.int64, device=dev),
                 wp.array(vals, dtype=wp.int64, device=dev))
 
+    def _check_index_range(self, n_cols: int, n_out: int, taps: bool) -> None:
+        topo = self.config.topology
+        sizes = {"input history": topo.n_streams * n_cols, "beam outputs": 2 * topo.n_beams * n_out}
+        if taps:
+            sizes["taps"] = 2 * len(topo.paths) * n_out
+        for what, size in sizes.items():
+            if size > INDEX_LIMIT:
+                raise InputError(f"samples: this block needs {size:,} elements of {what}, more than the "
+                                 f"{INDEX_LIMIT:,} a kernel indexes with 32-bit integers: split the input into "
+                                 "smaller blocks")
+
     def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
         cfg = self.config
         topo = cfg.topology
         dev = self.device
-        new = self._as_device_array(samples)
         # Keep only the history that outputs >= n_lo can still reach.
         new_base = self._history_base(n_lo)
         offset = new_base - self._x_base
-        n_keep = self._x.shape[1] - offset
-        x = self._buffer("x", topo.n_streams, n_keep + n_in, exclude=self._x)
-        parts = self._split(x.shape[1], self._chunk)
+        n_keep = self._x_len - offset
+        n_cols = n_keep + n_in
+        n_paths, n_out = len(topo.paths), n_hi - n_lo
+        self._check_index_range(n_cols, n_out, taps)
+        new = self._as_device_array(samples)
+        x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
+        parts = self._split(n_cols, self._chunk)
         n_bad = [wp.zeros(1, dtype=wp.int32, device=dev) for _ in parts]
         first_bad = [wp.full(1, NO_BAD, dtype=wp.int64, device=dev) for _ in parts]
 
+        i32 = wp.int32  # the overloads of append_kernel need typed scalars
+
         def append(part: int) -> None:
             first, count = parts[part]
-            wp.launch(append_kernel, dim=(topo.n_streams, count), device=dev,
-                      inputs=[self._x, wp.int32(offset), new, wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int),
-                              x, wp.int32(self._chunk), wp.int32(first), n_bad[part], first_bad[part]])
+            wp.launch(append_kernel, dim=topo.n_streams * count, device=dev,
+                      inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in),
+                              wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols), i32(n_cols),
+                              i32(self._chunk), i32(first), i32(count), n_bad[part], first_bad[part]])
 
-        if x.shape[1] > 0:
+        if n_cols > 0:
             self._run_parts(append, len(parts))
         bad = [fb.list()[0] for nb, fb in zip(n_bad, first_bad) if nb.list()[0]]
         if bad:
             s, j = divmod(min(bad), n_in)
-            raise self._bad_sample(s, j, tuple(wp.clone(new[s:s + 1, j:j + 1, :]).list()))
+            raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
 
-        n_paths, n_out = len(topo.paths), n_hi - n_lo
-        # Returned arrays are new; the product is scratch (reused) unless it is returned as a tap.
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
         if taps:
-            product, fir_out, coeff = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
+            fir_out, coeff, product = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
+            tap_views = [t.flatten() for t in (fir_out, coeff, product)]
         else:
-            product, fir_out, coeff = self._buffer("product", n_paths, n_out), self._no_taps, self._no_taps
-        beam_acc = self._buffer("beam_acc", topo.n_beams, n_out, dtype=wp.int64)
+            tap_views = [self._no_taps] * 3
+        acc = self._buffer("acc", 2 * topo.n_beams * n_out, wp.int64) if self._multi_path_beams else self._no_acc
         parts = self._split(n_out, self._chunk)
-        path_sat = [wp.zeros((3, n_paths), dtype=wp.int32, device=dev) for _ in parts]
-        beam_sat = [wp.zeros(topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
+        sat = [wp.zeros(3 * n_paths + topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
         if n_out > 0:
             index_error = wp.zeros(1, dtype=wp.int32, device=dev)
             d_ptr, d_n, d_regs = self._csr(self._delay, n_lo, n_hi, ("tau0", "tau1"))
             c_ptr, c_n, c_regs = self._csr(self._coeff, n_lo, n_hi, ("a0", "a1", "b0", "b1"))
             prm = self._prm
-            prm.n_lo, prm.n_out, prm.x_base, prm.store_taps = n_lo, n_out, new_base, int(taps)
+            prm.n_lo, prm.n_out = n_lo, n_out
+            kernel = PATH_KERNELS[self._swar, bool(taps)]
+            prm.x_base, prm.x_pitch, prm.x_len = new_base, n_cols, n_cols
+            flat_beams = beams.flatten()
 
             def run(part: int) -> None:
                 first, count = parts[part]
                 prm_t = _copy_params(prm)
-                prm_t.chunk_offset = first
-                wp.launch(path_kernel, dim=(n_paths, count), device=dev,
-                          inputs=[x, self._path_stream, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs, self._taps, prm_t,
-                                  product, fir_out, coeff, path_sat[part], index_error])
-                wp.launch(beam_kernel, dim=(topo.n_beams, count), device=dev,
-                          inputs=[product, self._beam_ptr, n_out, self._chunk, first, self._rq_beam, beam_acc, beams,
-                                  beam_sat[part]])
+                prm_t.chunk_offset, prm_t.n_chunks = first, count
+                wp.launch(kernel, dim=topo.n_beams * count, device=dev,
+                          inputs=[x, self._path_stream, self._beam_ptr, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs,
+                                  self._taps, prm_t, acc, flat_beams, *tap_views, sat[part], index_error])
 
             self._run_parts(run, len(parts))
             if index_error.list()[0]:
                 raise RuntimeError("internal error: an FIR window fell outside the input history "
                                    f"(block starting at output sample {n_lo}); please report this")
-        sat = {"fir": [0] * n_paths, "coeff": [0] * n_paths, "product": [0] * n_paths, "beam": [0] * topo.n_beams}
-        for ps, bs in zip(path_sat, beam_sat):
-            flat = ps.list()
-            for k, stage in enumerate(("fir", "coeff", "product")):
-                sat[stage] = [a + b for a, b in zip(sat[stage], flat[k * n_paths:(k + 1) * n_paths])]
-            sat["beam"] = [a + b for a, b in zip(sat["beam"], bs.list())]
-        self._x, self._x_base = x, new_base
+        totals = [0] * (3 * n_paths + topo.n_beams)
+        for counts in sat:
+            totals = [a + b for a, b in zip(totals, counts.list())]
+        sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
+        sat_by_stage["beam"] = totals[3 * n_paths:]
+        self._x, self._x_base, self._x_len, self._x_pitch = x, new_base, n_cols, n_cols
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
-        return BlockResult(n_lo, n_out, beams, tap_data, sat)
+        return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
 
-    def _buffer(self, name: str, rows: int, cols: int, exclude: wp.array | None = None,
-                dtype=wp.int32) -> wp.array:
-        """A (rows, cols, 2) view of a buffer kept between blocks (fresh memory costs page faults).
-        Two buffers alternate per name, so the one in `exclude` (still being read) is never handed out."""
+    def _buffer(self, name: str, size: int, dtype, exclude: wp.array | None = None) -> wp.array:
+        """A flat view of `size` elements of a buffer kept between blocks (fresh memory costs page
+        faults).  Two buffers alternate per name, so the one in `exclude` (still being read) is never
+        handed out."""
         pair = self._buffers.setdefault(name, [None, None])
         for i, buf in enumerate(pair):
             if buf is not None and exclude is not None and buf.ptr == exclude.ptr:
                 continue
-            if buf is None or buf.shape[0] != rows or buf.shape[1] < cols:
-                buf = pair[i] = wp.empty((rows, max(cols, 1), 2), dtype=dtype, device=self.device)
-            return buf[:, :cols, :]
+            if buf is None or buf.shape[0] < size:
+                buf = pair[i] = wp.empty(max(size, 1), dtype=dtype, device=self.device)
+            return buf[:size]
         raise AssertionError("unreachable: one of two buffers is always free")
 
     def _run_parts(self, fn, n_parts: int) -> None:

@@ -27,19 +27,66 @@ def fir_output(window: list[tuple[int, int]], phase: int, table, cfg: Config) ->
 
 
 # -- kernel twin ---------------------------------------------------------------------------------
+# The kernels keep input samples packed, x = I + Q * 2**32 in one int64 (I and Q are at most 32-bit
+# signed codes), so a window is 8 words.  When every partial sum of a tap row fits 32 bits signed,
+# one int64 multiply-accumulate yields both sums, S = S_I + S_Q * 2**32: S_I is the low word read as
+# signed, S_Q = (S - S_I) / 2**32, both exact.  Otherwise I and Q accumulate separately.
+vec8l = wp.types.vector(length=N_TAPS, dtype=wp.int64)
+PACK_SHIFT = 32
+
+
+def swar_ok(cfg: Config) -> bool:
+    """True when |sum_k h[k] * x[k]| < 2**31 for every tap row and every ADC window."""
+    x_max = 1 << (cfg.adc.bits - 1)  # |min_int|, the largest ADC magnitude
+    return max(sum(abs(h) for h in row) for row in cfg.fir_table) * x_max < 1 << 31
+
+
 @wp.func
-def wp_fir(x: wp.array3d(dtype=wp.int32), s: int, j0: int, taps: wp.array2d(dtype=wp.int32), ph: int,
-           rq: RequantParams):
-    """FIR output for the window x[s, j0 .. j0+7] (j0 = m - 3 - base) and row ph: (I, Q, saturations)."""
-    acc_i = wp.int64(0)
-    acc_q = wp.int64(0)
-    for t in range(8):
-        h = wp.int64(taps[ph, t])
-        acc_i = acc_i + h * wp.int64(x[s, j0 + t, 0])
-        acc_q = acc_q + h * wp.int64(x[s, j0 + t, 1])
+def wp_pack_iq(i: wp.int64, q: wp.int64) -> wp.int64:
+    return i + q * (wp.int64(1) << wp.int64(PACK_SHIFT))
+
+
+@wp.func
+def wp_unpack_iq(v: wp.int64):
+    i = wp.int64(wp.int32(v))  # the low word, sign-extended
+    return i, (v - i) >> wp.int64(PACK_SHIFT)
+
+
+@wp.func
+def _mac(acc_i: wp.int64, acc_q: wp.int64, h: wp.int64, v: wp.int64):
+    xi, xq = wp_unpack_iq(v)
+    return acc_i + h * xi, acc_q + h * xq
+
+
+@wp.func
+def wp_fir_sums(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64, w5: wp.int64,
+                w6: wp.int64, w7: wp.int64):
+    """(sum_I, sum_Q) for tap row h and the packed window w0..w7 = x[m-3 .. m+4], accumulating I and Q
+    separately.  The window comes as scalars: a vector would be kept on the stack."""
+    acc_i, acc_q = _mac(wp.int64(0), wp.int64(0), h[0], w0)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[1], w1)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[2], w2)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[3], w3)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[4], w4)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[5], w5)
+    acc_i, acc_q = _mac(acc_i, acc_q, h[6], w6)
+    return _mac(acc_i, acc_q, h[7], w7)
+
+
+@wp.func
+def wp_fir_sums_swar(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64,
+                     w5: wp.int64, w6: wp.int64, w7: wp.int64):
+    """The same sums with one multiply-accumulate per tap, where :func:`swar_ok` holds."""
+    return wp_unpack_iq(h[0] * w0 + h[1] * w1 + h[2] * w2 + h[3] * w3 + h[4] * w4 + h[5] * w5 + h[6] * w6
+                        + h[7] * w7)
+
+
+@wp.func
+def wp_fir(acc_i: wp.int64, acc_q: wp.int64, rq: RequantParams):
+    """FIR output from the exact sums: (I, Q, saturations)."""
     yi, si = wp_requantize(acc_i, rq)
     yq, sq = wp_requantize(acc_q, rq)
     return yi, yq, si + sq
 
 
-assert N_TAPS == 8 and TAP_OFFSET == 3  # wp_fir's window x[m-3 .. m+4] is written for these
+assert N_TAPS == 8 and TAP_OFFSET == 3  # the kernels' window x[m-3 .. m+4] is written for these

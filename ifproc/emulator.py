@@ -20,7 +20,7 @@ from .config import Config
 from .errors import InputError
 from .fir import swar_ok, vec8l, wp_pack_iq
 from .fixed import requant_params
-from .path import PATH_KERNELS, PathParams
+from .path import MAX_CHUNK_SAMPLES, PATH_KERNELS, PathParams
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -38,6 +38,7 @@ def append_kernel(
     n_keep: wp.int32,  # columns taken from old; the rest come from fresh
     fresh: wp.array(dtype=Any),  # the caller's block, flat [(stream * n_new + j) * 2 + iq]
     n_new: wp.int32,
+    check: wp.int32,  # 0 when the input type cannot hold values outside [lo, hi]
     lo: wp.int64,
     hi: wp.int64,
     out: wp.array(dtype=wp.int64),  # packed history, rows of out_pitch samples
@@ -53,20 +54,27 @@ def append_kernel(
     s = tid / n_chunks
     j0 = (tid - s * n_chunks + chunk_offset) * chunk
     j1 = wp.min(j0 + chunk, n_cols)
+    # while loops: warp's range() loops carry a step sign test and compile to about twice the code
     o = s * out_pitch
-    for j in range(j0, wp.min(j1, n_keep)):
-        out[o + j] = old[s * old_pitch + old_offset + j]
+    d = s * old_pitch + old_offset
+    j = j0
+    j_old = wp.min(j1, n_keep)
+    while j < j_old:
+        out[o + j] = old[d + j]
+        j = j + 1
     bad = wp.int32(0)
     first = wp.int64(NO_BAD)
     f = (s * n_new - n_keep) * 2
-    for j in range(wp.max(j0, n_keep), j1):
+    j = wp.max(j0, n_keep)
+    while j < j1:
         vi = wp.int64(fresh[f + 2 * j])  # compare before narrowing: int64 input must not wrap
         vq = wp.int64(fresh[f + 2 * j + 1])
-        if vi < lo or vi > hi or vq < lo or vq > hi:
+        if check != 0 and (vi < lo or vi > hi or vq < lo or vq > hi):
             if bad == 0:
                 first = wp.int64(s) * wp.int64(n_new) + wp.int64(j - n_keep)
             bad = bad + 1
         out[o + j] = wp_pack_iq(vi, vq)
+        j = j + 1
     if bad > 0:
         wp.atomic_add(n_bad, 0, bad)
         wp.atomic_min(first_bad, 0, first)
@@ -119,6 +127,8 @@ class Emulator(StreamCore):
         self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
         prm = PathParams()
         self._chunk = prm.chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
+        if not 1 <= self._chunk <= MAX_CHUNK_SAMPLES:
+            raise ValueError(f"CHUNK_SAMPLES = {self._chunk} is outside [1, {MAX_CHUNK_SAMPLES}]")
         prm.r_num, prm.r_den = cfg.rates.ratio
         prm.frac_bits = cfg.delay.frac_bits
         prm.n_phases = cfg.fir.n_phases
@@ -201,11 +211,13 @@ class Emulator(StreamCore):
         first_bad = [wp.full(1, NO_BAD, dtype=wp.int64, device=dev) for _ in parts]
 
         i32 = wp.int32  # the overloads of append_kernel need typed scalars
+        type_bits = 8 * wp.types.type_size_in_bytes(new.dtype)
+        check = i32(-(1 << (type_bits - 1)) < cfg.adc.min_int or (1 << (type_bits - 1)) - 1 > cfg.adc.max_int)
 
         def append(part: int) -> None:
             first, count = parts[part]
             wp.launch(append_kernel, dim=topo.n_streams * count, device=dev,
-                      inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in),
+                      inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in), check,
                               wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols), i32(n_cols),
                               i32(self._chunk), i32(first), i32(count), n_bad[part], first_bad[part]])
 

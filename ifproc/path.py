@@ -25,6 +25,7 @@ from .fixed import RequantParams
 from .resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
+MAX_CHUNK_SAMPLES = 16384  # outputs per kernel thread at most: saturation counts use 16-bit fields
 
 # What a path's run does with its products (per thread, so the branch is uniform and predictable).
 TO_BEAM = 0  # the beam has this path only: requantize and store the beam
@@ -77,9 +78,9 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         rq_coeff = prm.rq_coeff
         rq_product = prm.rq_product
         rq_beam = prm.rq_beam
-        x_base = prm.x_base
-        row = path_stream[p] * prm.x_pitch
-        x_len = wp.int64(prm.x_len)
+        m_lo = prm.x_base + wp.int64(3)  # window x[m-3 .. m+4] inside the history row
+        m_hi = prm.x_base + wp.int64(prm.x_len - 5)
+        m_off = m_lo - wp.int64(path_stream[p] * prm.x_pitch)  # history index of x[m - 3] is m - m_off
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
         one_rs = wp.int64(1) << prm.rate_shift
@@ -96,13 +97,13 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         next_seg = wp.int64(NO_MORE)
         if k + 1 < k_end:
             next_seg = seg_n[k + 1]
-        # coefficient epochs: loads only happen at epoch boundaries, so one event covers both
+        # coefficient loads only happen at epoch boundaries, so epochs are the coefficient events
         next_epoch = (n_first / prm.period + wp.int64(1)) * prm.period  # n >= 0: truncation is floor
+        next_event = n_first  # the first sample sets up everything
         acc_a = wp.int64(0)
         acc_b = wp.int64(0)
         ra1 = wp.int64(0)
         rb1 = wp.int64(0)
-        coeff_fresh = int(1)
 
         m = wp.int64(0)
         ph = wp.int64(0)
@@ -115,7 +116,6 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         dm1 = wp.int64(0)
         dph1 = wp.int64(0)
         drem1 = wp.int64(0)
-        fresh = int(1)  # the delay segment changed: closed forms, then a full window load
         reload = int(1)  # the window must be loaded whole (start, new segment, or m moved by 0 or > 2)
         m_prev = wp.int64(0)
         # the window as eight scalars: a vector local would live on the stack
@@ -127,56 +127,55 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         w5 = wp.int64(0)
         w6 = wp.int64(0)
         w7 = wp.int64(0)
-        n_fir = wp.int32(0)
-        n_coeff = wp.int32(0)
-        n_prod = wp.int32(0)
-        n_beam = wp.int32(0)
+        # saturation counts of (fir, coeff, product, beam) in 16-bit fields: fewer live registers
+        # (a run has at most MAX_CHUNK_SAMPLES outputs, two components each)
+        n_sat = wp.int64(0)
         o_beam = (j * prm.n_out + i0) * 2
         o_path = (p * prm.n_out + i0) * 2
         n = n_first
         i = i0
         while i < i1:
-            if n >= next_seg:
-                k = k + 1
-                next_seg = wp.int64(NO_MORE)
-                if k + 1 < k_end:
-                    next_seg = seg_n[k + 1]
-                fresh = 1
-            if n >= next_epoch:
-                next_epoch = next_epoch + prm.period
-                coeff_fresh = 1
-            if coeff_fresh == 1:
-                while u + 1 < u_end and upd_n[u + 1] <= n:
-                    u = u + 1
-                t = n - (n / prm.period) * prm.period
-                ra1 = upd_regs[4 * u + 1]
-                rb1 = upd_regs[4 * u + 3]
-                acc_a = wp_coeff_start(upd_regs[4 * u], ra1, t, prm.slope_scale)
-                acc_b = wp_coeff_start(upd_regs[4 * u + 2], rb1, t, prm.slope_scale)
-                coeff_fresh = 0
-            if fresh == 1:
-                tau1 = seg_regs[2 * k + 1]
-                prod = tau1 * (n - seg_n[k])
-                tau = wp_delay_register(n, seg_n[k], seg_regs[2 * k], tau1, prm.rate_shift)
-                tacc = prod - (prod >> prm.rate_shift) * one_rs
-                t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
-                m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
-                dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph, prm.rate_shift,
-                                                     wp.int64(0))
-                dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph, prm.rate_shift,
-                                                     wp.int64(1))
-                fresh = 0
-                reload = 1
+            if n >= next_event:
+                # a new delay segment, a new coefficient epoch, or the first sample of the run
+                seg_event = n == n_first
+                if n >= next_seg:
+                    k = k + 1
+                    next_seg = wp.int64(NO_MORE)
+                    if k + 1 < k_end:
+                        next_seg = seg_n[k + 1]
+                    seg_event = True
+                if n >= next_epoch or n == n_first:
+                    if n >= next_epoch:
+                        next_epoch = next_epoch + prm.period
+                    while u + 1 < u_end and upd_n[u + 1] <= n:
+                        u = u + 1
+                    t = n - (n / prm.period) * prm.period
+                    ra1 = upd_regs[4 * u + 1]
+                    rb1 = upd_regs[4 * u + 3]
+                    acc_a = wp_coeff_start(upd_regs[4 * u], ra1, t, prm.slope_scale)
+                    acc_b = wp_coeff_start(upd_regs[4 * u + 2], rb1, t, prm.slope_scale)
+                if seg_event:
+                    tau1 = seg_regs[2 * k + 1]
+                    prod = tau1 * (n - seg_n[k])
+                    tau = wp_delay_register(n, seg_n[k], seg_regs[2 * k], tau1, prm.rate_shift)
+                    tacc = prod - (prod >> prm.rate_shift) * one_rs
+                    t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
+                    m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
+                    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
+                                                         prm.rate_shift, wp.int64(0))
+                    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
+                                                         prm.rate_shift, wp.int64(1))
+                    reload = 1
+                next_event = wp.min(next_seg, next_epoch)
 
             # FIR window x[m-3 .. m+4]; every index is checked, though validation makes a miss impossible
-            j0 = m - wp.int64(3) - x_base
             yi = wp.int64(0)
             yq = wp.int64(0)
-            if j0 < wp.int64(0) or j0 + wp.int64(8) > x_len:
+            if m < m_lo or m > m_hi:
                 index_error[0] = 1
                 reload = 1
             else:
-                jj = row + int(j0)
+                jj = int(m - m_off)
                 dm = m - m_prev
                 if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
                     w0 = x[jj]
@@ -202,18 +201,18 @@ def _make_path_kernel(swar: bool, store_taps: bool):
                 else:
                     s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
                 yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
-                n_fir = n_fir + sf
+                n_sat = n_sat + wp.int64(sf)
             m_prev = m
             a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
-            n_coeff = n_coeff + sc
+            n_sat = n_sat + (wp.int64(sc) << wp.int64(16))
             re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
-            n_prod = n_prod + sp
+            n_sat = n_sat + (wp.int64(sp) << wp.int64(32))
 
             if mode == TO_BEAM:
                 bre, bim, sbm = wp_beam(re, im, rq_beam)
                 beams[o_beam] = wp.int32(bre)
                 beams[o_beam + 1] = wp.int32(bim)
-                n_beam = n_beam + sbm
+                n_sat = n_sat + (wp.int64(sbm) << wp.int64(48))
             elif mode == SUM_FIRST:
                 acc[o_beam] = re
                 acc[o_beam + 1] = im
@@ -243,9 +242,11 @@ def _make_path_kernel(swar: bool, store_taps: bool):
             i = i + 1
         # Each host thread launches with its own sat array: CPU launches are serial inside, so the
         # atomics only matter on CUDA, and no two host threads ever add to the same counter.
-        wp.atomic_add(sat, p, n_fir)
-        wp.atomic_add(sat, prm.n_paths + p, n_coeff)
-        wp.atomic_add(sat, 2 * prm.n_paths + p, n_prod)
+        field = wp.int64(0xFFFF)
+        wp.atomic_add(sat, p, wp.int32(n_sat & field))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32((n_sat >> wp.int64(16)) & field))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32((n_sat >> wp.int64(32)) & field))
+        n_beam = wp.int32(n_sat >> wp.int64(48))
         if n_beam > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 

@@ -3,8 +3,8 @@
     python benchmarks/bench.py [--json out/bench.json] [--quick]
 
 Units.  One output sample (103 MS/s) of one signal path is a "path-sample"; MS/s are millions of
-them per second of wall time (the realtime target for one path is 103 MS/s).  The beam summer is
-also given per beam-output sample.  ns/sample is the inverse of MS/s per path-sample.
+them per second of wall time (the realtime target for one path is 103 MS/s).  Section 5 also gives
+the fused kernel per beam-output sample.  ns/sample is the inverse of MS/s per path-sample.
 
 Noise.  The machine may be shared, so every section runs its variants interleaved in rounds (one
 call of each variant per round, order rotated every round) so that a burst of foreign load hits
@@ -12,7 +12,7 @@ all variants alike; the first two rounds (WARMUP) are dropped (first-touch page 
 Emulator's two alternating buffers), and each figure is the median and the best over the remaining
 rounds (11; --quick: 5 rounds of 2.5 ms blocks, about 10 s in all).  Ratios are per-round ratios
 (median) and ratios of bests, always between figures of this run.  The exit status is 1 if any
-bit-exactness check fails (NumPy, reference, stepping == closed form).
+bit-exactness check fails (NumPy, reference, stepping == closed form, micro-kernels == Emulator).
 
 Sections (default widths and modes, ``Config()`` apart from the topology):
 
@@ -21,30 +21,47 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    every 1 ms epoch, for 1 path and for 16 paths (4 antennas x 2 pols x 1 tuning x 2 beams),
    n_threads=1 and n_threads=os.cpu_count().
 2a. In place: during the n_threads=1 calls of section 1, ``wp.launch`` is wrapped by a timer (CPU
-   launches are synchronous), giving append_kernel, path_kernel and beam_kernel of the very same
+   launches are synchronous), giving append_kernel (input -> packed history) and the fused
+   path_kernel (stages b1-e, beam sum included: ``ifproc.path.PATH_KERNELS``) of the very same
    calls; "host" is the rest of ``process`` (register tables, buffers, read-back of counters).
    These rows add up to the chain.
 2b. Micro-kernels (defined below, one host thread, a run of CHUNK_SAMPLES outputs per kernel
-   thread as in path_kernel): each calls the stage wp.funcs alone and stores its result.  "position
-   closed form" evaluates wp_position (two divisions) at every sample; "position stepping" does so
-   once per run and then advances with wp_step, as path_kernel does; "position + FIR" adds wp_fir;
-   "coefficient" is wp_coeff; "complex multiply" is wp_cmul over precomputed FIR/coefficient
-   arrays.  How to read them: each is the cost of a stage in isolation, paying its own loop and its
-   own stores (and, for the multiply, loads of what the FIR and coefficient stages produced); the
-   FIR alone is roughly "position + FIR" minus "position, stepping".  They are not exactly
-   additive: the fused path_kernel keeps the FIR and coefficient values in registers instead of
-   storing and re-loading them (the memory traffic fusion saves) and overlaps the stages'
-   latencies, but it also carries per-sample bookkeeping that no micro-kernel has (register-load
-   boundaries, the window bounds check, three saturation counters, the taps branch) and more live
+   thread as in path_kernel, 1-D arrays and launches as there): each calls the stage wp.funcs alone
+   and stores its result.  "position closed form" evaluates wp_position (two divisions) at every
+   sample; "position stepping" does so once per run and then advances with wp_step, as path_kernel
+   does; "position + FIR" adds the FIR on the packed history (eight loads per sample from a flat
+   int64 array, wp_fir_sums_swar or wp_fir_sums as ``ifproc.fir.swar_ok`` says, then wp_fir);
+   "coefficient" is the accumulator form (wp_coeff_start where a run or epoch starts, += a1 per
+   sample, wp_coeff); "complex multiply" is wp_cmul over precomputed FIR/coefficient arrays.  How
+   to read them: each is the cost of a stage in isolation, paying its own loop and its own stores
+   (and, for the multiply, loads of what the FIR and coefficient stages produced); the FIR alone is
+   roughly "position + FIR" minus "position, stepping".  They are not exactly additive: the fused
+   path_kernel keeps the FIR and coefficient values in registers instead of storing and re-loading
+   them (the memory traffic fusion saves), slides the FIR window through registers (one or two new
+   loads per sample instead of eight) and overlaps the stages' latencies, but it also carries
+   per-sample bookkeeping that no micro-kernel has (delay-segment and epoch events, the window
+   bounds check, three saturation counters, the beam mode branch and the beam store) and more live
    state.  Compare the fused kernel in place (2a) with the sum "position + FIR" + "coefficient" +
-   "complex multiply" printed below the micro rows: the same order, not the same number.
+   "complex multiply" printed below the micro rows: the same order, not the same number.  The
+   micro-kernels' outputs are checked against the Emulator's taps (the FIR over the first delay
+   segment, which is all the micro-kernel models).
 3. NumPy: the same chain vectorized by a user in int64 NumPy (benchmarks/numpy_chain.py), one path,
    one steady-state block, checked ``==`` against the Emulator's fir/coeff/product taps and
    saturation counts.
 4. Reference: ``ReferenceEmulator.process`` on blocks of a few thousand outputs of one path, checked
    against an Emulator on the same blocks.
-5. Beam summer alone: beam_kernel launched directly (one host thread) on a product array of 42 and
-   350 antennas x 1 beam.
+5. Beams of many paths: the beam sum has no kernel of its own any more (path_kernel adds each
+   path's products into an exact int64 sum per output, path by path over a run, and requantizes
+   the sum at the end of the run).  Its cost is measured as ``Emulator.process`` (1 host thread,
+   kernels timed in place as in 2a) on one beam of 42 and one of 350 antennas (one pol, one
+   tuning) against one beam of 1 antenna, whose products go straight to the beam output: the
+   fused kernel's path-samples/s, and the extra ns per path-sample that a beam of many paths
+   costs over a one-path beam, in the same run.  That difference is the sum's int64 store or
+   read-modify-write per path-sample plus the final pass (one load and one wp_beam per beam-sample,
+   i.e. divided by the number of paths), minus what the one-path beam spends per path-sample on
+   its own wp_beam (two requantizations, int32 stores, a saturation count).  It can be negative:
+   on the development machine (2 cores, Xeon) the one-path beam ran about 4 ns per path-sample
+   slower, so the read-modify-write is cheaper than requantizing every product.
 6. Memory: peak RSS of a fresh process (``python -c``, all cores) that streams 10 ms and 1 s
    (quick: 100 ms) of one path in 1 ms blocks generated on the fly: bounded if the two are close.
    The figure is VmHWM from /proc/self/status; ru_maxrss is printed too, but in a child on Linux it
@@ -72,13 +89,12 @@ import numpy as np
 import warp as wp
 
 from ifproc import Config, Emulator, ReferenceEmulator, Topology, __version__
-from ifproc.beam import beam_kernel
 from ifproc.cmul import wp_cmul
-from ifproc.coeff import wp_coeff
+from ifproc.coeff import wp_coeff, wp_coeff_start
 from ifproc.emulator import CHUNK_SAMPLES
-from ifproc.fir import wp_fir
+from ifproc.fir import swar_ok, vec8l, wp_fir, wp_fir_sums, wp_fir_sums_swar
 from ifproc.fixed import requant_params
-from ifproc.path import PathParams
+from ifproc.path import PATH_KERNELS, PathParams
 from ifproc.resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -87,13 +103,22 @@ from numpy_chain import path_chain  # noqa: E402
 WARMUP = 2
 SEED = 1
 REALTIME_MSPS = 103.0
-# block input samples (10 ms / 2.5 ms), timed rounds, reference block input samples, beam (antennas, outputs)
-FULL = {"block_in": 1_550_000, "rounds": 11, "ref_in": 4_650, "beam": ((42, 1 << 18), (350, 1 << 15)),
-        "rss_s": (0.01, 1.0)}
-QUICK = {"block_in": 387_500, "rounds": 5, "ref_in": 1_550, "beam": ((42, 1 << 16), (350, 1 << 13)),
-         "rss_s": (0.01, 0.1)}
+# block input samples (10 ms / 2.5 ms), timed rounds, reference block input samples, section 5's one-beam
+# topologies (antennas, outputs per block; the first, of 1 antenna, is the baseline), streaming durations.
+FULL = {"block_in": 1_550_000, "rounds": 11, "ref_in": 4_650,
+        "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)), "rss_s": (0.01, 1.0)}
+QUICK = {"block_in": 387_500, "rounds": 5, "ref_in": 1_550,
+         "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)), "rss_s": (0.01, 0.1)}
+# Tiny sizes for tests/test_bench_smoke.py: every section but the streaming children, figures meaningless.
+SMOKE = {"block_in": 15_500, "rounds": 1, "ref_in": 310, "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
+         "rss_s": ()}
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
-KERNELS = ("append_kernel", "path_kernel", "beam_kernel")  # what Emulator.process launches, in order
+# What Emulator.process launches, in order: warp kernel key -> the name used in rows and JSON keys.
+# The four variants of the fused kernel (ifproc.path.PATH_KERNELS) share one key.
+KERNELS = {"append_kernel": "append_kernel", **{k.key: "path_kernel" for k in PATH_KERNELS.values()}}
+PARTS = ("append_kernel", "path_kernel")  # the names, in launch order
+KERNEL_LABELS = {"append_kernel": "append_kernel", "path_kernel": "path_kernel (b1-e fused, incl. beam sum)",
+                 "host": "host (rest of process)"}
 
 
 # -- scenario --------------------------------------------------------------------------------------
@@ -224,15 +249,24 @@ def emulator_variant(cfg: Config, loads, block: np.ndarray, n_threads: int, in_p
         if not in_place:
             t, result = timed(lambda: emu.process(block))
             return n_paths * result.n_samples, {"chain": t}
-        with launch_timer() as kernels:
+        with launch_timer() as launched:
             t, result = timed(lambda: emu.process(block))
-        if set(kernels) != set(KERNELS):
-            raise RuntimeError(f"Emulator.process launched {sorted(kernels)}, not {list(KERNELS)}: "
-                               "the emulator has changed; update benchmarks/bench.py")
-        parts = {"chain": t, **kernels, "host": t - sum(kernels.values())}
-        return n_paths * result.n_samples, parts
+        return n_paths * result.n_samples, {"chain": t, **kernel_parts(launched, t)}
 
     return call
+
+
+def kernel_parts(launched: dict[str, float], chain: float) -> dict[str, float]:
+    """Seconds per kernel name (KERNELS) of one process() call, and "host", the rest of the call."""
+    unknown = set(launched) - set(KERNELS)
+    names = {KERNELS[k] for k in launched if k in KERNELS}
+    if unknown or names != set(PARTS):
+        raise RuntimeError(f"Emulator.process launched {sorted(launched)}, not {sorted(KERNELS)} "
+                           f"(one of each of {list(PARTS)}): the emulator has changed; update benchmarks/bench.py")
+    parts = dict.fromkeys(PARTS, 0.0)
+    for key, t in launched.items():
+        parts[KERNELS[key]] += t
+    return {**parts, "host": chain - sum(parts.values())}
 
 
 def chain_rows(name: str, timings: dict, threads: int) -> dict:
@@ -241,9 +275,8 @@ def chain_rows(name: str, timings: dict, threads: int) -> dict:
     chain = one["seconds"]["chain"]
     rows = {f"{name}_1": row(f"{name}, n_threads=1", unit, one["samples"], chain),
             f"{name}_all": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"])}
-    for part in (*KERNELS, "host"):
-        rows[f"{name}_1_{part}"] = row(f"  {part} (in place, n_threads=1)", unit, one["samples"],
-                                       one["seconds"][part], chain)
+    for part in (*PARTS, "host"):
+        rows[f"{name}_1_{part}"] = row(f"  {KERNEL_LABELS[part]}", unit, one["samples"], one["seconds"][part], chain)
     return rows
 
 
@@ -301,16 +334,29 @@ def check_reference(cfg: Config, loads, record: list) -> bool:
 
 
 # -- 2b: stage micro-kernels ------------------------------------------------------------------------
+# Every array is 1-D and every launch has a 1-D dim, as in ifproc.path: warp then specializes the
+# kernels for unit strides.  Struct fields read in the loops are copied to locals first (otherwise
+# the compiler reloads them after every int64 store), and the loops are while loops, as in
+# ifproc.path (a range() loop also carries a test of the step's sign).
 @wp.kernel(enable_backward=False)
 def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
                            out: wp.array(dtype=wp.int64)):
     c = wp.tid()
     i0 = c * prm.chunk
-    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
-        n = prm.n_lo + wp.int64(i)
-        tau = wp_delay_register(n, n_eff, tau0, tau1, prm.rate_shift)
-        m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases)
-        out[i] = m * prm.n_phases + ph
+    n_lo = prm.n_lo
+    r_num = prm.r_num
+    r_den = prm.r_den
+    frac_bits = prm.frac_bits
+    n_ph = prm.n_phases
+    rate_shift = prm.rate_shift
+    i = i0
+    i1 = wp.min(i0 + prm.chunk, prm.n_out)
+    while i < i1:
+        n = n_lo + wp.int64(i)
+        tau = wp_delay_register(n, n_eff, tau0, tau1, rate_shift)
+        m, ph, rem = wp_position(n, tau, r_num, r_den, frac_bits, n_ph)
+        out[i] = m * n_ph + ph
+        i = i + 1
 
 
 @wp.func
@@ -330,17 +376,16 @@ def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau
 
 
 @wp.func
-def run_advance(prm: PathParams, m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64,
-                dm0: wp.int64, dph0: wp.int64, drem0: wp.int64, dm1: wp.int64, dph1: wp.int64, drem1: wp.int64):
+def run_advance(m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64, one_rs: wp.int64,
+                two_s: wp.int64, n_ph: wp.int64, dm0: wp.int64, dph0: wp.int64, drem0: wp.int64, dm1: wp.int64,
+                dph1: wp.int64, drem1: wp.int64):
     """(m, phase, rem, tacc) of the next output, as path_kernel advances them."""
-    one_rs = wp.int64(1) << prm.rate_shift
-    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
     tacc = tacc + t1_lo
     if tacc >= one_rs:
         tacc = tacc - one_rs
-        m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, prm.n_phases)
+        m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, n_ph)
     else:
-        m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, prm.n_phases)
+        m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, n_ph)
     return m, ph, rem, tacc
 
 
@@ -351,139 +396,225 @@ def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1:
     i0 = c * prm.chunk
     m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0), n_eff,
                                                                              tau0, tau1)
-    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
-        out[i] = m * prm.n_phases + ph
-        m, ph, rem, tacc = run_advance(prm, m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1)
+    n_ph = prm.n_phases
+    one_rs = wp.int64(1) << prm.rate_shift
+    two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+    i = i0
+    i1 = wp.min(i0 + prm.chunk, prm.n_out)
+    while i < i1:
+        out[i] = m * n_ph + ph
+        m, ph, rem, tacc = run_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
+                                       drem1)
+        i = i + 1
+
+
+def _make_position_fir_kernel(swar: bool):
+    """Position stepping + FIR on the packed history (ifproc.fir.wp_pack_iq), one variant per sums function."""
+
+    @wp.kernel(enable_backward=False)
+    def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
+                            x: wp.array(dtype=wp.int64), taps: wp.array(dtype=vec8l),
+                            out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+        c = wp.tid()
+        i0 = c * prm.chunk
+        m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0),
+                                                                                 n_eff, tau0, tau1)
+        n_ph = prm.n_phases
+        one_rs = wp.int64(1) << prm.rate_shift
+        two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+        x_base = prm.x_base
+        rq_fir = prm.rq_fir
+        n_sat = wp.int32(0)
+        i = i0
+        i1 = wp.min(i0 + prm.chunk, prm.n_out)
+        while i < i1:
+            jj = int(m - wp.int64(3) - x_base)
+            if wp.static(swar):
+                s_i, s_q = wp_fir_sums_swar(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4],
+                                            x[jj + 5], x[jj + 6], x[jj + 7])
+            else:
+                s_i, s_q = wp_fir_sums(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4],
+                                       x[jj + 5], x[jj + 6], x[jj + 7])
+            yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
+            out[2 * i] = wp.int32(yi)
+            out[2 * i + 1] = wp.int32(yq)
+            n_sat = n_sat + sf
+            m, ph, rem, tacc = run_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
+                                           drem1)
+            i = i + 1
+        sat[c] = n_sat
+
+    return position_fir_kernel
+
+
+POSITION_FIR_KERNELS = {swar: _make_position_fir_kernel(swar) for swar in (False, True)}
 
 
 @wp.kernel(enable_backward=False)
-def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
-                        x: wp.array3d(dtype=wp.int32), taps: wp.array2d(dtype=wp.int32),
-                        out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+def coeff_only_kernel(prm: PathParams, regs: wp.array(dtype=wp.int64), first_epoch: wp.int64,
+                      out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+    """regs: [4 * (epoch - first_epoch) + (a0, a1, b0, b1)], one row past the last epoch of the block."""
     c = wp.tid()
     i0 = c * prm.chunk
-    m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0), n_eff,
-                                                                             tau0, tau1)
-    n_sat = wp.int32(0)
-    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
-        yi, yq, sf = wp_fir(x, 0, int(m - wp.int64(3) - prm.x_base), taps, int(ph), prm.rq_fir)
-        out[i, 0] = wp.int32(yi)
-        out[i, 1] = wp.int32(yq)
-        n_sat = n_sat + sf
-        m, ph, rem, tacc = run_advance(prm, m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1)
-    sat[c] = n_sat
-
-
-@wp.kernel(enable_backward=False)
-def coeff_only_kernel(prm: PathParams, regs: wp.array2d(dtype=wp.int64), first_epoch: wp.int64,
-                      out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
-    c = wp.tid()
-    i0 = c * prm.chunk
+    period = prm.period
+    scale = prm.slope_scale
+    rq_coeff = prm.rq_coeff
     n0 = prm.n_lo + wp.int64(i0)
-    e = int(n0 / prm.period - first_epoch)
-    t = n0 - (n0 / prm.period) * prm.period
+    e = int(n0 / period - first_epoch)
+    t = n0 - (n0 / period) * period
+    ra1 = regs[4 * e + 1]
+    rb1 = regs[4 * e + 3]
+    acc_a = wp_coeff_start(regs[4 * e], ra1, t, scale)
+    acc_b = wp_coeff_start(regs[4 * e + 2], rb1, t, scale)
     n_sat = wp.int32(0)
-    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
-        a, b, sc = wp_coeff(regs[e, 0], regs[e, 1], regs[e, 2], regs[e, 3], t, prm.slope_scale, prm.rq_coeff)
-        out[i, 0] = wp.int32(a)
-        out[i, 1] = wp.int32(b)
+    i = i0
+    i1 = wp.min(i0 + prm.chunk, prm.n_out)
+    while i < i1:
+        a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
+        out[2 * i] = wp.int32(a)
+        out[2 * i + 1] = wp.int32(b)
         n_sat = n_sat + sc
+        acc_a = acc_a + ra1
+        acc_b = acc_b + rb1
         t = t + wp.int64(1)
-        if t == prm.period:
+        if t == period:
             t = wp.int64(0)
             e = e + 1
+            ra1 = regs[4 * e + 1]
+            rb1 = regs[4 * e + 3]
+            acc_a = wp_coeff_start(regs[4 * e], ra1, t, scale)
+            acc_b = wp_coeff_start(regs[4 * e + 2], rb1, t, scale)
+        i = i + 1
     sat[c] = n_sat
 
 
 @wp.kernel(enable_backward=False)
-def cmul_only_kernel(prm: PathParams, fir: wp.array2d(dtype=wp.int32), coeff: wp.array2d(dtype=wp.int32),
-                     out: wp.array2d(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+def cmul_only_kernel(prm: PathParams, fir: wp.array(dtype=wp.int32), coeff: wp.array(dtype=wp.int32),
+                     out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
     c = wp.tid()
     i0 = c * prm.chunk
+    rq_product = prm.rq_product
     n_sat = wp.int32(0)
-    for i in range(i0, wp.min(i0 + prm.chunk, prm.n_out)):
-        re, im, sp = wp_cmul(wp.int64(fir[i, 0]), wp.int64(fir[i, 1]), wp.int64(coeff[i, 0]), wp.int64(coeff[i, 1]),
-                             prm.rq_product)
-        out[i, 0] = wp.int32(re)
-        out[i, 1] = wp.int32(im)
+    i = i0
+    i1 = wp.min(i0 + prm.chunk, prm.n_out)
+    while i < i1:
+        re, im, sp = wp_cmul(wp.int64(fir[2 * i]), wp.int64(fir[2 * i + 1]), wp.int64(coeff[2 * i]),
+                             wp.int64(coeff[2 * i + 1]), rq_product)
+        out[2 * i] = wp.int32(re)
+        out[2 * i + 1] = wp.int32(im)
         n_sat = n_sat + sp
+        i = i + 1
     sat[c] = n_sat
 
 
-def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int) -> PathParams:
-    """The fields of ifproc.path.PathParams that the micro-kernels read, from the configuration."""
+MICRO_KERNELS = (position_closed_kernel, position_step_kernel, *POSITION_FIR_KERNELS.values(), coeff_only_kernel,
+                 cmul_only_kernel)
+
+
+def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> PathParams:
+    """ifproc.path.PathParams of one path (one stream, one beam) in one launch, from the configuration."""
     prm = PathParams()
-    prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset, prm.x_base = n_lo, n_out, CHUNK_SAMPLES, 0, x_base
+    prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset = n_lo, n_out, CHUNK_SAMPLES, 0
+    prm.n_chunks = -(-n_out // CHUNK_SAMPLES)
+    prm.x_base, prm.x_pitch, prm.x_len, prm.n_paths = x_base, x_len, x_len, 1
     prm.r_num, prm.r_den = cfg.rates.ratio
     prm.frac_bits, prm.n_phases, prm.rate_shift = cfg.delay.frac_bits, cfg.fir.n_phases, cfg.delay.rate_shift
     prm.period, prm.slope_scale = cfg.rates.coeff_period_samples, 1 << cfg.coeff.slope_shift
     prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
     prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
     prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+    prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
     return prm
 
 
 def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict,
-                rounds: int) -> tuple[dict, bool]:
+                rounds: int) -> tuple[dict, dict[str, bool]]:
     """Stage micro-kernels over the outputs of the NumPy check's second block; one delay segment
-    (its first delay load), that block's coefficient loads.  Also checks stepping == closed form."""
+    (the delay load active at the block's first output), that block's coefficient loads.
+    Returns (rows, checks): stepping == closed form at every sample, and the micro-kernels'
+    outputs == the Emulator's taps (FIR up to the next delay load, coefficient and product all)."""
     n_out = len(taps["fir"])
-    prm = path_params(cfg, n_lo, n_out, x_base)
     n_chunks = -(-n_out // CHUNK_SAMPLES)
     period = cfg.rates.coeff_period_samples
     first_epoch = n_lo // period
     coeffs = loads[1][0]
-    regs = wp.array([ld[1:] for ld in coeffs[first_epoch:(n_lo + n_out - 1) // period + 1]], dtype=wp.int64)
-    n_eff, tau0, tau1 = [ld for ld in loads[0][0] if ld[0] <= n_lo][-1]
+    epochs = [ld[1:] for ld in coeffs if first_epoch * period <= ld[0] <= n_lo + n_out - 1]
+    assert len(epochs) == (n_lo + n_out - 1) // period - first_epoch + 1, "one coefficient load per epoch"
+    regs = wp.array(np.array([*epochs, (0, 0, 0, 0)], dtype=np.int64).ravel(), dtype=wp.int64)  # + the row past
+    delay_loads = loads[0][0]
+    kd = max(i for i, ld in enumerate(delay_loads) if ld[0] <= n_lo)
+    n_eff, tau0, tau1 = delay_loads[kd]
+    n_seg = min(n_out, (delay_loads[kd + 1][0] if kd + 1 < len(delay_loads) else n_lo + n_out) - n_lo)
     seg = [wp.int64(n_eff), wp.int64(tau0), wp.int64(tau1)]
-    x_wp = wp.array(x.astype(np.int32)[None], dtype=wp.int32)
-    table = wp.array([list(r) for r in cfg.fir_table], dtype=wp.int32)
-    fir_in, coeff_in = (wp.array(taps[k].astype(np.int32), dtype=wp.int32) for k in ("fir", "coeff"))
+    x = np.asarray(x, dtype=np.int64)
+    x_wp = wp.array(x[:, 0] + (x[:, 1] << 32), dtype=wp.int64)  # packed as ifproc.fir.wp_pack_iq
+    prm = path_params(cfg, n_lo, n_out, x_base, len(x))
+    table = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l)
+    fir_in, coeff_in = (wp.array(taps[k].astype(np.int32).ravel(), dtype=wp.int32) for k in ("fir", "coeff"))
     u_closed, u_step = wp.empty(n_out, dtype=wp.int64), wp.empty(n_out, dtype=wp.int64)
-    out2, sat = wp.empty((n_out, 2), dtype=wp.int32), wp.empty(n_chunks, dtype=wp.int32)
+    outs = {k: wp.empty(2 * n_out, dtype=wp.int32) for k in ("fir", "coeff", "product")}
+    sat = wp.empty(n_chunks, dtype=wp.int32)
     kernels = {
         "position_closed": (position_closed_kernel, [prm, *seg, u_closed]),
         "position_step": (position_step_kernel, [prm, *seg, u_step]),
-        "position_fir": (position_fir_kernel, [prm, *seg, x_wp, table, out2, sat]),
-        "coeff": (coeff_only_kernel, [prm, regs, wp.int64(first_epoch), out2, sat]),
-        "cmul": (cmul_only_kernel, [prm, fir_in, coeff_in, out2, sat]),
+        "position_fir": (POSITION_FIR_KERNELS[swar_ok(cfg)], [prm, *seg, x_wp, table, outs["fir"], sat]),
+        "coeff": (coeff_only_kernel, [prm, regs, wp.int64(first_epoch), outs["coeff"], sat]),
+        "cmul": (cmul_only_kernel, [prm, fir_in, coeff_in, outs["product"], sat]),
     }
-    wp.load_module(position_closed_kernel.module, device="cpu")
+    for kernel in MICRO_KERNELS:  # compile (or load) before timing
+        wp.load_module(kernel.module, device="cpu")
 
     def variant(kernel, inputs) -> Variant:
         return lambda: (n_out, {"kernel": timed(lambda: wp.launch(kernel, dim=n_chunks, inputs=inputs))[0]})
 
     timings = interleave({k: variant(*v) for k, v in kernels.items()}, rounds)
     labels = {"position_closed": "position, closed form (wp_position)",
-              "position_step": "position, stepping (wp_step)", "position_fir": "position stepping + FIR (wp_fir)",
-              "coeff": "coefficient (wp_coeff)", "cmul": "complex multiply (wp_cmul)"}
+              "position_step": "position, stepping (wp_step)",
+              "position_fir": "position stepping + FIR (wp_fir)",
+              "coeff": "coefficient (accumulator, wp_coeff)", "cmul": "complex multiply (wp_cmul)"}
     rows = {k: row(labels[k], "path-sample", timings[k]["samples"], timings[k]["seconds"]["kernel"]) for k in kernels}
-    return rows, bool(np.array_equal(u_closed.numpy(), u_step.numpy()))
+    got = {k: v.numpy().reshape(n_out, 2) for k, v in outs.items()}
+    checks = {"position_step_matches_closed_form": bool(np.array_equal(u_closed.numpy(), u_step.numpy())),
+              "micro_kernels_match_emulator": bool(
+                  n_seg > 0 and np.array_equal(got["fir"][:n_seg], taps["fir"][:n_seg])
+                  and all(np.array_equal(got[k], taps[k]) for k in ("coeff", "product")))}
+    return rows, checks
 
 
-# -- 5: beam summer ----------------------------------------------------------------------------------
-def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> dict:
+# -- 5: beams of many paths --------------------------------------------------------------------------
+def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> tuple[dict, dict]:
+    """Emulator (1 host thread, kernels in place) on one beam of each (antennas, outputs per block) in
+    `shapes`, the first of which must have 1 antenna (the baseline).  Returns (rows, extra ns per
+    path-sample of each many-path beam over the baseline: median of per-round differences, difference
+    of bests)."""
+    if shapes[0][0] != 1:
+        raise ValueError("bench_beam: the first shape is the 1-antenna baseline")
     rng = np.random.default_rng(SEED)
     variants = {}
     for n_ant, n_out in shapes:
         cfg = make_config(n_antennas=n_ant)
-        # products of about 0.3 full scale: the sum stays far inside the beam format
-        prod = rng.normal(0.0, 0.3 * (1 << cfg.product.format.frac), (n_ant, n_out, 2))
-        prod = wp.array(np.rint(prod).astype(np.int32))
-        inputs = [prod, wp.array([0, n_ant], dtype=wp.int32), n_out, CHUNK_SAMPLES, 0,
-                  requant_params(cfg.product.format.frac, cfg.beam), wp.empty((1, n_out, 2), dtype=wp.int64),
-                  wp.empty((1, n_out, 2), dtype=wp.int32), wp.zeros(1, dtype=wp.int32)]
-        dim = (1, -(-n_out // CHUNK_SAMPLES))
-        variants[n_ant] = (lambda inputs=inputs, dim=dim, n_out=n_out:
-                           (n_out, {"kernel": timed(lambda: wp.launch(beam_kernel, dim=dim, inputs=inputs))[0]}))
+        r_num, r_den = cfg.rates.ratio
+        block_in = -(-n_out * r_num // r_den)
+        block = make_input(cfg, block_in, rng)
+        loads = make_loads(cfg, (WARMUP + rounds + 2) * outputs_per_block(cfg, block_in) + 1)
+        variants[n_ant] = emulator_variant(cfg, loads, block, 1, in_place=True)
     timings = interleave(variants, rounds)
     rows = {}
     for n_ant, tm in timings.items():
-        secs = tm["seconds"]["kernel"]
-        rows[f"beam_{n_ant}"] = row(f"beam summer, {n_ant} antennas", "beam-sample", tm["samples"], secs)
-        rows[f"beam_{n_ant}_paths"] = row(f"beam summer, {n_ant} antennas", "path-sample summed",
-                                          [n * n_ant for n in tm["samples"]], secs)
-    return rows
+        secs = tm["seconds"]["path_kernel"]
+        what = "1 path" if n_ant == 1 else f"{n_ant} antennas"
+        rows[f"beam_{n_ant}"] = row(f"path_kernel, 1 beam of {what}", "path-sample", tm["samples"], secs)
+        if n_ant > 1:
+            rows[f"beam_{n_ant}_beam"] = row(f"path_kernel, 1 beam of {what}", "beam-sample",
+                                             [n // n_ant for n in tm["samples"]], secs)
+    base = rows[f"beam_{shapes[0][0]}"]
+    extra = {}
+    for n_ant, _ in shapes[1:]:
+        r = rows[f"beam_{n_ant}"]
+        per_round = [1e3 / a - 1e3 / b for a, b in zip(r["msps_per_round"], base["msps_per_round"])]
+        extra[f"{n_ant} antennas"] = {"median": statistics.median(per_round),
+                                      "best": r["ns_per_sample"]["best"] - base["ns_per_sample"]["best"]}
+    return rows, extra
 
 
 # -- 6: memory -----------------------------------------------------------------------------------------
@@ -573,15 +704,19 @@ def print_report(rep: dict) -> None:
           f"all cores = {s['threads']} host threads")
     for name, title in (("1path", "1. full chain, 1 path (realtime: 103 MS/s)"),
                         ("16path", "1. full chain, 16 paths (4 ant x 2 pol x 1 tuning x 2 beams)")):
-        keys = [f"{name}_1", f"{name}_all", *(f"{name}_1_{part}" for part in (*KERNELS, "host"))]
-        print_rows(f"{title}; 2a. kernels in place", [ch[k] for k in keys])
+        keys = [f"{name}_1", f"{name}_all", *(f"{name}_1_{part}" for part in (*PARTS, "host"))]
+        print_rows(f"{title}; 2a. kernels in place (n_threads=1)", [ch[k] for k in keys])
     print_rows("2b. stage micro-kernels (1 host thread, 1 path)", list(mic.values()))
     fused = ch["1path_1_path_kernel"]["ns_per_sample"]["median"]
     parts = sum(mic[k]["ns_per_sample"]["median"] for k in ("position_fir", "coeff", "cmul"))
     print(f"  sum of position+FIR, coefficient and complex multiply: {parts:.2f} ns/sample; "
           f"fused path_kernel in place: {fused:.2f} ns/sample")
     print_rows("3./4. baselines, 1 path", [rep["numpy"], rep["reference"]])
-    print_rows("5. beam summer alone (beam_kernel, 1 host thread)", list(rep["beam"].values()))
+    print_rows("5. one beam of many paths: fused path_kernel in place (Emulator, 1 host thread)",
+               list(rep["beam"].values()))
+    for key, r in rep["beam_extra_ns_per_path_sample"].items():
+        print(f"  extra cost of a beam of {key} over a one-path beam: {r['median']:+.2f} ns per path-sample "
+              f"(median of per-round differences; of bests: {r['best']:+.2f})")
     print("\n6. peak RSS (VmHWM) of a fresh process streaming one path in 1 ms blocks (all cores)")
     for key, r in rep["rss"].items():
         pk = {k: v["vmhwm"] or v["ru_maxrss"] for k, v in r["peak_rss_kib"].items()}
@@ -594,15 +729,12 @@ def print_report(rep: dict) -> None:
         print(f"  {key:<44} {r['median']:>10.2f} / {r['best']:.2f}")
     print(f"\nchecks: numpy == Emulator taps: {rep['checks']['numpy_matches_emulator']}; "
           f"reference == Emulator: {rep['checks']['reference_matches_emulator']}; "
-          f"stepping == closed form: {rep['checks']['position_step_matches_closed_form']}")
+          f"stepping == closed form: {rep['checks']['position_step_matches_closed_form']}; "
+          f"micro-kernels == Emulator taps: {rep['checks']['micro_kernels_match_emulator']}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
-    parser.add_argument("--quick", action="store_true", help="smaller blocks, fewer rounds (~30 s)")
-    args = parser.parse_args(argv)
-    p = QUICK if args.quick else FULL
+def run_bench(p: dict, quick: bool = False) -> dict:
+    """Every section with the sizes of `p` (FULL, QUICK or SMOKE): the report that main prints."""
     t_start = time.perf_counter()
     wp.init()
     host = machine()
@@ -627,7 +759,8 @@ def main(argv: list[str] | None = None) -> int:
                      p["rounds"])
     ref_ok = check_reference(one, loads1, ref_record)
     chain = {**chain_rows("1path", t1, threads), **chain_rows("16path", t16, threads)}
-    micro, step_ok = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
+    micro, micro_checks = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
+    beam_rows, beam_extra = bench_beam(p["beam"], p["rounds"])
     np_row = row("numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"],
                  t1["numpy"]["seconds"]["chain"])
     ref_row = row("ReferenceEmulator (pure Python)", "path-sample", t1["reference"]["samples"],
@@ -647,16 +780,25 @@ def main(argv: list[str] | None = None) -> int:
         "machine": host,
         "scenario": {"block_in": p["block_in"], "block_outputs": block_out, "warmup": WARMUP, "rounds": p["rounds"],
                      "reference_block_in": p["ref_in"], "coeff_period": one.rates.coeff_period_samples,
-                     "chunk_samples": CHUNK_SAMPLES, "threads": threads, "quick": args.quick},
+                     "chunk_samples": CHUNK_SAMPLES, "threads": threads, "quick": quick},
         "chain": chain, "micro": micro, "numpy": np_row, "reference": ref_row,
-        "beam": bench_beam(p["beam"], p["rounds"]),
+        "beam": beam_rows, "beam_extra_ns_per_path_sample": beam_extra,
         "rss": rss,
         "ratios": ratios,
         "checks": {"numpy_matches_emulator": bool(numpy_ok), "reference_matches_emulator": bool(ref_ok),
-                   "position_step_matches_closed_form": step_ok},
+                   **micro_checks},
     }
     report["machine"]["load_average_at_end"] = os.getloadavg()
     report["benchmark_wall_s"] = time.perf_counter() - t_start
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    parser.add_argument("--quick", action="store_true", help="smaller blocks, fewer rounds (~30 s)")
+    args = parser.parse_args(argv)
+    report = run_bench(QUICK if args.quick else FULL, quick=args.quick)
     print_report(report)
     print(f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
           f"{report['machine']['load_average_at_end'][0]:.2f}")

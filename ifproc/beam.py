@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantParams, requantize, wp_requantize
+from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -28,4 +28,11 @@ def wp_beam(s_re: wp.int64, s_im: wp.int64, rq: RequantParams):
     """(re, im, saturations) of a beam from its exact sums."""
     re, s_r = wp_requantize(s_re, rq)
     im, s_i = wp_requantize(s_im, rq)
+    return re, im, s_r + s_i
+
+
+@wp.func
+def wp_beam8(s_re: vec8l, s_im: vec8l, q: RequantLanes):
+    re, s_r = wp_requantize8(s_re, q)
+    im, s_i = wp_requantize8(s_im, q)
     return re, im, s_r + s_i

@@ -18,9 +18,9 @@ import warp as wp
 
 from .config import Config
 from .errors import InputError
-from .fir import swar_ok, vec8l, wp_pack_iq
-from .fixed import requant_params
-from .path import MAX_CHUNK_SAMPLES, PATH_KERNELS, PathParams
+from .fir import swar_ok, wp_pack_iq
+from .fixed import LANES, clamps, requant_params, vec8l
+from .path import MAX_CHUNK_SAMPLES, PATH_KERNELS, SLOT_ROWS, PathParams
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -135,16 +135,16 @@ class Emulator(StreamCore):
         prm.rate_shift = cfg.delay.rate_shift
         prm.period = cfg.rates.coeff_period_samples
         prm.slope_scale = 1 << cfg.coeff.slope_shift
-        self._swar = swar_ok(cfg)
+        prm.swar = int(swar_ok(cfg))
+        prm.row_len = -(-self._chunk // LANES) * LANES
         prm.n_paths = len(topo.paths)
         prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
         prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
         prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
         prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
         self._prm = prm
+        self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
         self._no_taps = wp.empty(0, dtype=wp.int32, device=dev)
-        self._no_acc = wp.empty(0, dtype=wp.int64, device=dev)
-        self._multi_path_beams = any(ptr[j + 1] - ptr[j] != 1 for j in range(topo.n_beams))
         # Packed input history (ifproc.fir.wp_pack_iq): rows of samples [x_base, m_end) with a pitch;
         # below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
@@ -152,6 +152,13 @@ class Emulator(StreamCore):
         self._x_len = self._m0 - self._x_base
         self._x, self._x_pitch = self._buffer("x", topo.n_streams * self._x_len, wp.int64), self._x_len
         self._x.zero_()
+
+    @property
+    def fast_paths(self) -> dict[str, bool]:
+        """The exact shortcuts this configuration allows: "swar" (one multiply per FIR tap for I and Q,
+        ifproc.fir.swar_ok) and "lanes" (stage 2 in SIMD lanes: every requantization point clamps,
+        ifproc.fixed.clamps).  Both give the same bits as the general code; they only change speed."""
+        return {"swar": bool(self._prm.swar), "lanes": self._lanes}
 
     def _history_base(self, n: int) -> int:
         """Lowest input sample any output >= n can touch: |tau| < 2**int_bits, window starts at m - 3."""
@@ -187,6 +194,8 @@ class Emulator(StreamCore):
         sizes = {"input history": topo.n_streams * n_cols, "beam outputs": 2 * topo.n_beams * n_out}
         if taps:
             sizes["taps"] = 2 * len(topo.paths) * n_out
+        if not self._is_cpu:
+            sizes["kernel-thread scratch"] = topo.n_beams * -(-n_out // self._chunk) * SLOT_ROWS * self._prm.row_len
         for what, size in sizes.items():
             if size > INDEX_LIMIT:
                 raise InputError(f"samples: this block needs {size:,} elements of {what}, more than the "
@@ -234,8 +243,12 @@ class Emulator(StreamCore):
             tap_views = [t.flatten() for t in (fir_out, coeff, product)]
         else:
             tap_views = [self._no_taps] * 3
-        acc = self._buffer("acc", 2 * topo.n_beams * n_out, wp.int64) if self._multi_path_beams else self._no_acc
         parts = self._split(n_out, self._chunk)
+        # Scratch slots (ifproc.path): one per host thread on the CPU, one per kernel thread on a GPU.
+        n_slots = len(parts) if self._is_cpu else topo.n_beams * max(count for _, count in parts)
+        slot_words = SLOT_ROWS * self._prm.row_len
+        scr = self._buffer("scratch", n_slots * slot_words, wp.int64)
+        scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
         sat = [wp.zeros(3 * n_paths + topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
         if n_out > 0:
             index_error = wp.zeros(1, dtype=wp.int32, device=dev)
@@ -243,7 +256,7 @@ class Emulator(StreamCore):
             c_ptr, c_n, c_regs = self._csr(self._coeff, n_lo, n_hi, ("a0", "a1", "b0", "b1"))
             prm = self._prm
             prm.n_lo, prm.n_out = n_lo, n_out
-            kernel = PATH_KERNELS[self._swar, bool(taps)]
+            kernel = PATH_KERNELS[self._lanes, bool(taps)]
             prm.x_base, prm.x_pitch, prm.x_len = new_base, n_cols, n_cols
             flat_beams = beams.flatten()
 
@@ -251,9 +264,10 @@ class Emulator(StreamCore):
                 first, count = parts[part]
                 prm_t = _copy_params(prm)
                 prm_t.chunk_offset, prm_t.n_chunks = first, count
+                prm_t.slot_base, prm_t.slot_step = (part, 0) if self._is_cpu else (0, 1)
                 wp.launch(kernel, dim=topo.n_beams * count, device=dev,
                           inputs=[x, self._path_stream, self._beam_ptr, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs,
-                                  self._taps, prm_t, acc, flat_beams, *tap_views, sat[part], index_error])
+                                  self._taps, prm_t, scr, scr8, flat_beams, *tap_views, sat[part], index_error])
 
             self._run_parts(run, len(parts))
             if index_error.list()[0]:

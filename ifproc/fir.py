@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import N_TAPS, TAP_OFFSET, Config
-from .fixed import RequantParams, requantize, wp_requantize
+from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -31,7 +31,6 @@ def fir_output(window: list[tuple[int, int]], phase: int, table, cfg: Config) ->
 # signed codes), so a window is 8 words.  When every partial sum of a tap row fits 32 bits signed,
 # one int64 multiply-accumulate yields both sums, S = S_I + S_Q * 2**32: S_I is the low word read as
 # signed, S_Q = (S - S_I) / 2**32, both exact.  Otherwise I and Q accumulate separately.
-vec8l = wp.types.vector(length=N_TAPS, dtype=wp.int64)
 PACK_SHIFT = 32
 
 
@@ -86,6 +85,14 @@ def wp_fir(acc_i: wp.int64, acc_q: wp.int64, rq: RequantParams):
     """FIR output from the exact sums: (I, Q, saturations)."""
     yi, si = wp_requantize(acc_i, rq)
     yq, sq = wp_requantize(acc_q, rq)
+    return yi, yq, si + sq
+
+
+@wp.func
+def wp_fir8(acc_i: vec8l, acc_q: vec8l, q: RequantLanes):
+    """Eight FIR outputs from their sums: (I, Q, saturation mask sum)."""
+    yi, si = wp_requantize8(acc_i, q)
+    yq, sq = wp_requantize8(acc_q, q)
     return yi, yq, si + sq
 
 

@@ -224,3 +224,47 @@ def wp_requantize(v: wp.int64, p: RequantParams):
     if x < p.lo:
         return p.lo, wp.int32(1)
     return p.hi, wp.int32(1)
+
+
+# Eight lanes at once, for the modes that clamp (SAT, SAT_SYM) where the fraction does not grow
+# (mul == 1): the same bias and shift, then min/max instead of the range branches, so the compiler
+# emits SIMD code.  Saturation comes back as a mask, -1 in each lane that was clamped.
+LANES = 8
+vec8l = wp.types.vector(length=LANES, dtype=wp.int64)
+
+
+def clamps(p: RequantParams) -> bool:
+    """True when :func:`wp_requantize8` computes what :func:`wp_requantize` does for p."""
+    return p.mul == 1 and p.overflow in (Overflow.SAT, Overflow.SAT_SYM)
+
+
+@wp.struct
+class RequantLanes:
+    shift: vec8l
+    bias_pos: vec8l
+    bias_step: vec8l  # bias_neg - bias_pos, added where v < 0
+    parity: vec8l
+    lo: vec8l
+    hi: vec8l
+
+
+@wp.func
+def wp_requant_lanes(p: RequantParams) -> RequantLanes:
+    q = RequantLanes()
+    q.shift = vec8l(p.shift)
+    q.bias_pos = vec8l(p.bias_pos)
+    q.bias_step = vec8l(p.bias_neg - p.bias_pos)
+    q.parity = vec8l(p.parity)
+    q.lo = vec8l(p.lo)
+    q.hi = vec8l(p.hi)
+    return q
+
+
+@wp.func
+def wp_requantize8(v: vec8l, q: RequantLanes):
+    """(codes, saturation mask) of eight values: the lane-wise twin of :func:`wp_requantize`."""
+    sign = v >> vec8l(wp.int64(63))  # -1 where v < 0
+    x = (v + q.bias_pos + (sign & q.bias_step) + ((v >> q.shift) & q.parity)) >> q.shift
+    c = wp.max(wp.min(x, q.hi), q.lo)
+    d = x - c
+    return c, (d | (vec8l() - d)) >> vec8l(wp.int64(63))

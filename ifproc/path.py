@@ -1,31 +1,43 @@
 """The fused kernel: stages b1 (delay, position), b2 (FIR), c (coefficient), d (multiply), e (beam sum).
 
-One kernel thread owns one beam and a run of consecutive outputs.  It runs the chain of each of the
-beam's paths over the run (path-major, so each path's input is read sequentially) and adds the
-products into an exact int64 sum per output; a beam of one path writes its requantized products
-directly.  Inside a run everything advances by additions: the resampler position and the delay
-accumulator (:func:`ifproc.resampler.wp_step`), the coefficient accumulators (the hardware form of
-:mod:`ifproc.coeff`), and the FIR window, which slides through registers and loads only the new
-samples.  The closed forms (with their divisions) run only where a run, a delay segment or a
-coefficient epoch starts.  The bits are those of the per-stage reference functions; the stage
-arithmetic lives in the stage modules.
+One kernel thread owns one beam and a run of consecutive outputs.  For each of the beam's paths
+(path-major, so each path's input is read sequentially) it makes two passes over the run:
 
-Every array is one-dimensional with explicit row pitches: warp then specializes the kernel for
-unit strides, which removes a multiply per index.
+1. position and FIR sums, scalar: the resampler position and the delay accumulator advance by
+   additions (:func:`ifproc.resampler.wp_step`), the FIR window slides through registers and loads
+   only the new samples, and one multiply-accumulate per tap gives the I and Q sums (ifproc.fir);
+   the sums go to a scratch row of the thread's slot;
+2. everything after, eight outputs per step in SIMD lanes where every requantization point clamps
+   (see :func:`ifproc.fixed.clamps`), one at a time otherwise and around coefficient epochs:
+   FIR requantization, coefficient accumulators (the hardware form of :mod:`ifproc.coeff`), the
+   complex multiply, and either the beam requantization (a beam of one path) or the exact int64
+   beam sum in the slot.
+
+Beams of several paths are requantized after their last path.  The closed forms (with their
+divisions) run only where a run, a delay segment or a coefficient epoch starts.  The bits are those
+of the per-stage reference functions; the stage arithmetic lives in the stage modules.
+
+Every array is one-dimensional with explicit offsets: warp then specializes the kernel for unit
+strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
+on the CPU a launch runs its threads one after another, so each host thread needs one slot; on a
+GPU every kernel thread has its own.
 """
 from __future__ import annotations
 
 import warp as wp
 
-from .beam import wp_beam
-from .cmul import wp_cmul
-from .coeff import wp_coeff, wp_coeff_start
-from .fir import vec8l, wp_fir, wp_fir_sums, wp_fir_sums_swar
-from .fixed import RequantParams
+from .beam import wp_beam, wp_beam8
+from .cmul import wp_cmul, wp_cmul8
+from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
+from .fir import wp_fir, wp_fir8, wp_fir_sums, wp_fir_sums_swar
+from .fixed import LANES, RequantParams, vec8l, wp_requant_lanes
 from .resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 MAX_CHUNK_SAMPLES = 16384  # outputs per kernel thread at most: saturation counts use 16-bit fields
+SLOT_ROWS = 4  # scratch rows per slot: FIR sums I, Q; beam sums re, im
+_ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32 in kernels: plain Python ints become int64
+_L = wp.constant(wp.int32(LANES))
 
 # What a path's run does with its products (per thread, so the branch is uniform and predictable).
 TO_BEAM = 0  # the beam has this path only: requantize and store the beam
@@ -40,6 +52,9 @@ class PathParams:
     chunk: wp.int32  # outputs per kernel thread
     chunk_offset: wp.int32  # first chunk of this launch (launches from several host threads)
     n_chunks: wp.int32  # chunks in this launch: thread t is beam t / n_chunks
+    row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
+    slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
+    slot_step: wp.int32
     r_num: wp.int64
     r_den: wp.int64
     frac_bits: wp.int64
@@ -50,6 +65,7 @@ class PathParams:
     x_len: wp.int32  # valid samples per history row
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
+    swar: wp.int32  # 1 where ifproc.fir.swar_ok: one multiply per tap for I and Q
     n_paths: wp.int32
     rq_fir: RequantParams
     rq_coeff: RequantParams
@@ -57,54 +73,56 @@ class PathParams:
     rq_beam: RequantParams
 
 
-def _make_path_kernel(swar: bool, store_taps: bool):
-    """The kernel for one combination of the compile-time choices: `swar` (ifproc.fir.swar_ok) and
-    `store_taps` (also write the FIR, coefficient and product of every path)."""
+@wp.func
+def _store_pair(arr: wp.array(dtype=wp.int32), o: int, re: vec8l, im: vec8l):
+    """Lanes of (re, im) to arr[o], arr[o + 1], arr[o + 2], ... (interleaved int32)."""
+    for k in range(LANES):
+        arr[o + 2 * k] = wp.int32(re[k])
+        arr[o + 2 * k + 1] = wp.int32(im[k])
+
+
+@wp.func
+def _lane_sum(v: vec8l) -> wp.int64:
+    return -(v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7])  # masks are -1 per saturation
+
+
+def _make_path_kernel(lanes: bool, store_taps: bool):
+    """The kernel for one combination of compile-time choices: `lanes` (stage 2 in SIMD lanes, every
+    requantization point clamps) and `store_taps` (also write the FIR, coefficient and product)."""
 
     @wp.func
     def _path_run(
-        p: int, j: int, i0: int, i1: int, mode: int,
+        p: int, j: int, i0: int, i1: int, mode: int, slot: int,
         x: wp.array(dtype=wp.int64), path_stream: wp.array(dtype=wp.int32),
         seg_ptr: wp.array(dtype=wp.int32), seg_n: wp.array(dtype=wp.int64), seg_regs: wp.array(dtype=wp.int64),
         upd_ptr: wp.array(dtype=wp.int32), upd_n: wp.array(dtype=wp.int64), upd_regs: wp.array(dtype=wp.int64),
         taps: wp.array(dtype=vec8l), prm: PathParams,
-        acc: wp.array(dtype=wp.int64), beams: wp.array(dtype=wp.int32),
+        scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int32),
         fir_out: wp.array(dtype=wp.int32), coeff: wp.array(dtype=wp.int32), product: wp.array(dtype=wp.int32),
         sat: wp.array(dtype=wp.int32), index_error: wp.array(dtype=wp.int32),
     ):
         """Outputs [i0, i1) of path p (of beam j): stages b1-d, then `mode` (TO_BEAM, SUM_FIRST, SUM_ADD)."""
-        # Local copies: the compiler must otherwise reload struct fields after every int64 store.
-        rq_fir = prm.rq_fir
-        rq_coeff = prm.rq_coeff
-        rq_product = prm.rq_product
-        rq_beam = prm.rq_beam
+        n_first = prm.n_lo + wp.int64(i0)
+        n_run = i1 - i0
+        row = prm.row_len
+        r_si = slot * _ROWS * row  # scratch rows of this slot
+        r_sq = r_si + row
+        r_re = r_sq + row
+        r_im = r_re + row
+
+        # -- pass 1: position and FIR sums ----------------------------------------------------------
         m_lo = prm.x_base + wp.int64(3)  # window x[m-3 .. m+4] inside the history row
         m_hi = prm.x_base + wp.int64(prm.x_len - 5)
         m_off = m_lo - wp.int64(path_stream[p] * prm.x_pitch)  # history index of x[m - 3] is m - m_off
+        swar = prm.swar
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
         one_rs = wp.int64(1) << prm.rate_shift
-        n_first = prm.n_lo + wp.int64(i0)
-
         k = seg_ptr[p]
         k_end = seg_ptr[p + 1]
-        u = upd_ptr[p]
-        u_end = upd_ptr[p + 1]
         while k + 1 < k_end and seg_n[k + 1] <= n_first:
             k = k + 1
-        while u + 1 < u_end and upd_n[u + 1] <= n_first:
-            u = u + 1
-        next_seg = wp.int64(NO_MORE)
-        if k + 1 < k_end:
-            next_seg = seg_n[k + 1]
-        # coefficient loads only happen at epoch boundaries, so epochs are the coefficient events
-        next_epoch = (n_first / prm.period + wp.int64(1)) * prm.period  # n >= 0: truncation is floor
-        next_event = n_first  # the first sample sets up everything
-        acc_a = wp.int64(0)
-        acc_b = wp.int64(0)
-        ra1 = wp.int64(0)
-        rb1 = wp.int64(0)
-
+        next_seg = n_first  # the first sample sets up the segment
         m = wp.int64(0)
         ph = wp.int64(0)
         rem = wp.int64(0)
@@ -127,50 +145,31 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         w5 = wp.int64(0)
         w6 = wp.int64(0)
         w7 = wp.int64(0)
-        # saturation counts of (fir, coeff, product, beam) in 16-bit fields: fewer live registers
-        # (a run has at most MAX_CHUNK_SAMPLES outputs, two components each)
-        n_sat = wp.int64(0)
-        o_beam = (j * prm.n_out + i0) * 2
-        o_path = (p * prm.n_out + i0) * 2
         n = n_first
-        i = i0
-        while i < i1:
-            if n >= next_event:
-                # a new delay segment, a new coefficient epoch, or the first sample of the run
-                seg_event = n == n_first
-                if n >= next_seg:
+        r = int(0)
+        # while loops: warp's range() loops carry a step-sign test and compile to more code
+        while r < n_run:
+            if n >= next_seg:
+                if n > n_first:
                     k = k + 1
-                    next_seg = wp.int64(NO_MORE)
-                    if k + 1 < k_end:
-                        next_seg = seg_n[k + 1]
-                    seg_event = True
-                if n >= next_epoch or n == n_first:
-                    if n >= next_epoch:
-                        next_epoch = next_epoch + prm.period
-                    while u + 1 < u_end and upd_n[u + 1] <= n:
-                        u = u + 1
-                    t = n - (n / prm.period) * prm.period
-                    ra1 = upd_regs[4 * u + 1]
-                    rb1 = upd_regs[4 * u + 3]
-                    acc_a = wp_coeff_start(upd_regs[4 * u], ra1, t, prm.slope_scale)
-                    acc_b = wp_coeff_start(upd_regs[4 * u + 2], rb1, t, prm.slope_scale)
-                if seg_event:
-                    tau1 = seg_regs[2 * k + 1]
-                    prod = tau1 * (n - seg_n[k])
-                    tau = wp_delay_register(n, seg_n[k], seg_regs[2 * k], tau1, prm.rate_shift)
-                    tacc = prod - (prod >> prm.rate_shift) * one_rs
-                    t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
-                    m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
-                    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
-                                                         prm.rate_shift, wp.int64(0))
-                    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
-                                                         prm.rate_shift, wp.int64(1))
-                    reload = 1
-                next_event = wp.min(next_seg, next_epoch)
+                next_seg = wp.int64(NO_MORE)
+                if k + 1 < k_end:
+                    next_seg = seg_n[k + 1]
+                tau1 = seg_regs[2 * k + 1]
+                prod = tau1 * (n - seg_n[k])
+                tau = wp_delay_register(n, seg_n[k], seg_regs[2 * k], tau1, prm.rate_shift)
+                tacc = prod - (prod >> prm.rate_shift) * one_rs
+                t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
+                m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
+                dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
+                                                     prm.rate_shift, wp.int64(0))
+                dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
+                                                     prm.rate_shift, wp.int64(1))
+                reload = 1
 
-            # FIR window x[m-3 .. m+4]; every index is checked, though validation makes a miss impossible
-            yi = wp.int64(0)
-            yq = wp.int64(0)
+            # every window index is checked, though validation makes a miss impossible
+            s_i = wp.int64(0)
+            s_q = wp.int64(0)
             if m < m_lo or m > m_hi:
                 index_error[0] = 1
                 reload = 1
@@ -196,64 +195,180 @@ def _make_path_kernel(swar: bool, store_taps: bool):
                     w5 = wp.where(two, w7, w6)
                 w6 = x[jj + 6]
                 w7 = x[jj + 7]
-                if wp.static(swar):
+                if swar != 0:
                     s_i, s_q = wp_fir_sums_swar(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
                 else:
                     s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
-                yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
-                n_sat = n_sat + wp.int64(sf)
             m_prev = m
-            a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
-            n_sat = n_sat + (wp.int64(sc) << wp.int64(16))
-            re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
-            n_sat = n_sat + (wp.int64(sp) << wp.int64(32))
-
-            if mode == TO_BEAM:
-                bre, bim, sbm = wp_beam(re, im, rq_beam)
-                beams[o_beam] = wp.int32(bre)
-                beams[o_beam + 1] = wp.int32(bim)
-                n_sat = n_sat + (wp.int64(sbm) << wp.int64(48))
-            elif mode == SUM_FIRST:
-                acc[o_beam] = re
-                acc[o_beam + 1] = im
-            else:
-                acc[o_beam] = acc[o_beam] + re
-                acc[o_beam + 1] = acc[o_beam + 1] + im
-            if wp.static(store_taps):
-                fir_out[o_path] = wp.int32(yi)
-                fir_out[o_path + 1] = wp.int32(yq)
-                coeff[o_path] = wp.int32(a)
-                coeff[o_path + 1] = wp.int32(b)
-                product[o_path] = wp.int32(re)
-                product[o_path + 1] = wp.int32(im)
-
-            # advance to n + 1
-            acc_a = acc_a + ra1
-            acc_b = acc_b + rb1
+            scr[r_si + r] = s_i
+            scr[r_sq + r] = s_q
             tacc = tacc + t1_lo
             if tacc >= one_rs:
                 tacc = tacc - one_rs
                 m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, n_ph)
             else:
                 m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, n_ph)
-            o_beam = o_beam + 2
-            o_path = o_path + 2
             n = n + wp.int64(1)
-            i = i + 1
+            r = r + 1
+
+        # -- pass 2: FIR requantization, coefficient, multiply, beam ----------------------------------
+        rq_fir = prm.rq_fir  # local copies: struct fields would be reloaded after every store
+        rq_coeff = prm.rq_coeff
+        rq_product = prm.rq_product
+        rq_beam = prm.rq_beam
+        period = prm.period
+        u = upd_ptr[p]
+        u_end = upd_ptr[p + 1]
+        next_epoch = n_first  # coefficient loads happen at epoch boundaries only
+        acc_a = wp.int64(0)
+        acc_b = wp.int64(0)
+        ra1 = wp.int64(0)
+        rb1 = wp.int64(0)
+        # saturation counts of (fir, coeff, product, beam): 16-bit fields of n_sat for single
+        # outputs (a run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
+        n_sat = wp.int64(0)
+        c_fir = vec8l()
+        c_coeff = vec8l()
+        c_prod = vec8l()
+        c_beam = vec8l()
+        if wp.static(lanes):
+            q_fir = wp_requant_lanes(rq_fir)
+            q_coeff = wp_requant_lanes(rq_coeff)
+            q_product = wp_requant_lanes(rq_product)
+            q_beam = wp_requant_lanes(rq_beam)
+            lane = vec8l(wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5),
+                         wp.int64(6), wp.int64(7))
+        o_beam = (j * prm.n_out + i0) * 2
+        o_path = (p * prm.n_out + i0) * 2
+        n = n_first
+        r = int(0)
+        while r < n_run:
+            if n >= next_epoch:
+                while u + 1 < u_end and upd_n[u + 1] <= n:
+                    u = u + 1
+                t = n - (n / period) * period  # n >= 0: truncation is floor
+                next_epoch = n - t + period
+                ra1 = upd_regs[4 * u + 1]
+                rb1 = upd_regs[4 * u + 3]
+                acc_a = wp_coeff_start(upd_regs[4 * u], ra1, t, prm.slope_scale)
+                acc_b = wp_coeff_start(upd_regs[4 * u + 2], rb1, t, prm.slope_scale)
+            group = False
+            if wp.static(lanes):
+                group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
+            if group:
+                g = (r_si + r) / _L
+                gr = (r_re + r) / _L
+                yi8, yq8, sf8 = wp_fir8(scr8[g], scr8[g + row / _L], q_fir)
+                a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane),
+                                       vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), q_coeff)
+                re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, q_product)
+                c_fir = c_fir + sf8
+                c_coeff = c_coeff + sc8
+                c_prod = c_prod + sp8
+                if mode == TO_BEAM:
+                    bre8, bim8, sb8 = wp_beam8(re8, im8, q_beam)
+                    _store_pair(beams, o_beam, bre8, bim8)
+                    c_beam = c_beam + sb8
+                elif mode == SUM_FIRST:
+                    scr8[gr] = re8
+                    scr8[gr + row / _L] = im8
+                else:
+                    scr8[gr] = scr8[gr] + re8
+                    scr8[gr + row / _L] = scr8[gr + row / _L] + im8
+                if wp.static(store_taps):
+                    _store_pair(fir_out, o_path, yi8, yq8)
+                    _store_pair(coeff, o_path, a8, b8)
+                    _store_pair(product, o_path, re8, im8)
+                acc_a = acc_a + wp.int64(LANES) * ra1
+                acc_b = acc_b + wp.int64(LANES) * rb1
+                o_beam = o_beam + 2 * _L
+                o_path = o_path + 2 * _L
+                n = n + wp.int64(LANES)
+                r = r + _L
+            else:
+                yi, yq, sf = wp_fir(scr[r_si + r], scr[r_sq + r], rq_fir)
+                a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
+                re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
+                n_sat = n_sat + wp.int64(sf) + (wp.int64(sc) << wp.int64(16)) + (wp.int64(sp) << wp.int64(32))
+                if mode == TO_BEAM:
+                    bre, bim, sb = wp_beam(re, im, rq_beam)
+                    beams[o_beam] = wp.int32(bre)
+                    beams[o_beam + 1] = wp.int32(bim)
+                    n_sat = n_sat + (wp.int64(sb) << wp.int64(48))
+                elif mode == SUM_FIRST:
+                    scr[r_re + r] = re
+                    scr[r_im + r] = im
+                else:
+                    scr[r_re + r] = scr[r_re + r] + re
+                    scr[r_im + r] = scr[r_im + r] + im
+                if wp.static(store_taps):
+                    fir_out[o_path] = wp.int32(yi)
+                    fir_out[o_path + 1] = wp.int32(yq)
+                    coeff[o_path] = wp.int32(a)
+                    coeff[o_path + 1] = wp.int32(b)
+                    product[o_path] = wp.int32(re)
+                    product[o_path + 1] = wp.int32(im)
+                acc_a = acc_a + ra1
+                acc_b = acc_b + rb1
+                o_beam = o_beam + 2
+                o_path = o_path + 2
+                n = n + wp.int64(1)
+                r = r + 1
         # Each host thread launches with its own sat array: CPU launches are serial inside, so the
         # atomics only matter on CUDA, and no two host threads ever add to the same counter.
         field = wp.int64(0xFFFF)
-        wp.atomic_add(sat, p, wp.int32(n_sat & field))
-        wp.atomic_add(sat, prm.n_paths + p, wp.int32((n_sat >> wp.int64(16)) & field))
-        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32((n_sat >> wp.int64(32)) & field))
-        n_beam = wp.int32(n_sat >> wp.int64(48))
+        wp.atomic_add(sat, p, wp.int32((n_sat & field) + _lane_sum(c_fir)))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _lane_sum(c_coeff)))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(32)) & field) + _lane_sum(c_prod)))
+        n_beam = wp.int32((n_sat >> wp.int64(48)) + _lane_sum(c_beam))
         if n_beam > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 
+    @wp.func
+    def _beam_out(j: int, i0: int, i1: int, has_paths: bool, slot: int, prm: PathParams,
+                  scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int32),
+                  sat: wp.array(dtype=wp.int32)):
+        """Requantize the exact sums of a beam of several paths (or of none: zeros)."""
+        n_run = i1 - i0
+        row = prm.row_len
+        r_re = (slot * _ROWS + 2) * row
+        rq_beam = prm.rq_beam
+        n_beam = wp.int64(0)
+        c_beam = vec8l()
+        if wp.static(lanes):
+            q_beam = wp_requant_lanes(rq_beam)
+        o = (j * prm.n_out + i0) * 2
+        r = int(0)
+        while r < n_run:
+            group = False
+            if wp.static(lanes):
+                group = has_paths and (r & (_L - 1)) == 0 and r + _L <= n_run
+            if group:
+                g = (r_re + r) / _L
+                bre8, bim8, sb8 = wp_beam8(scr8[g], scr8[g + row / _L], q_beam)
+                _store_pair(beams, o, bre8, bim8)
+                c_beam = c_beam + sb8
+                o = o + 2 * _L
+                r = r + _L
+            else:
+                s_re = wp.int64(0)
+                s_im = wp.int64(0)
+                if has_paths:
+                    s_re = scr[r_re + r]
+                    s_im = scr[r_re + row + r]
+                bre, bim, sb = wp_beam(s_re, s_im, rq_beam)
+                beams[o] = wp.int32(bre)
+                beams[o + 1] = wp.int32(bim)
+                n_beam = n_beam + wp.int64(sb)
+                o = o + 2
+                r = r + 1
+        total = wp.int32(n_beam + _lane_sum(c_beam))
+        if total > 0:
+            wp.atomic_add(sat, 3 * prm.n_paths + j, total)
 
     @wp.kernel(enable_backward=False)
     def path_kernel(
-        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_pitch + m - x_base] (ifproc.fir.pack_iq)
+        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_pitch + m - x_base] (ifproc.fir.wp_pack_iq)
         path_stream: wp.array(dtype=wp.int32),
         beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
         seg_ptr: wp.array(dtype=wp.int32),  # CSR over paths: delay loads that govern the block
@@ -264,7 +379,8 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         upd_regs: wp.array(dtype=wp.int64),  # [4 * load + (a0, a1, b0, b1)]
         taps: wp.array(dtype=vec8l),  # [phase]
         prm: PathParams,
-        acc: wp.array(dtype=wp.int64),  # [(beam * n_out + i) * 2 + iq] exact sums, beams of several paths
+        scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
+        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
         beams: wp.array(dtype=wp.int32),  # [(beam * n_out + i) * 2 + iq]
         fir_out: wp.array(dtype=wp.int32),  # [(path * n_out + i) * 2 + iq], written only if store_taps
         coeff: wp.array(dtype=wp.int32),
@@ -276,35 +392,24 @@ def _make_path_kernel(swar: bool, store_taps: bool):
         j = tid / prm.n_chunks
         i0 = (tid - j * prm.n_chunks + prm.chunk_offset) * prm.chunk
         i1 = wp.min(i0 + prm.chunk, prm.n_out)
+        slot = prm.slot_base + tid * prm.slot_step
         p0 = beam_ptr[j]
         p1 = beam_ptr[j + 1]
-        for p in range(p0, p1):
+        p = p0
+        while p < p1:
             mode = SUM_ADD
             if p1 - p0 == 1:
                 mode = TO_BEAM
             elif p == p0:
                 mode = SUM_FIRST
-            _path_run(p, j, i0, i1, mode, x, path_stream, seg_ptr, seg_n, seg_regs, upd_ptr, upd_n, upd_regs, taps,
-                      prm, acc, beams, fir_out, coeff, product, sat, index_error)
+            _path_run(p, j, i0, i1, mode, slot, x, path_stream, seg_ptr, seg_n, seg_regs, upd_ptr, upd_n, upd_regs,
+                      taps, prm, scr, scr8, beams, fir_out, coeff, product, sat, index_error)
+            p = p + 1
         if p1 - p0 != 1:
-            n_beam = wp.int32(0)
-            o = (j * prm.n_out + i0) * 2
-            for i in range(i0, i1):
-                s_re = wp.int64(0)
-                s_im = wp.int64(0)
-                if p1 > p0:
-                    s_re = acc[o]
-                    s_im = acc[o + 1]
-                bre, bim, sbm = wp_beam(s_re, s_im, prm.rq_beam)
-                beams[o] = wp.int32(bre)
-                beams[o + 1] = wp.int32(bim)
-                n_beam = n_beam + sbm
-                o = o + 2
-            if n_beam > 0:
-                wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
+            _beam_out(j, i0, i1, p1 > p0, slot, prm, scr, scr8, beams, sat)
 
     return path_kernel
 
 
 # Every variant is defined at import, before any module loads (a later definition would recompile).
-PATH_KERNELS = {(swar, taps): _make_path_kernel(swar, taps) for swar in (False, True) for taps in (False, True)}
+PATH_KERNELS = {(lanes, taps): _make_path_kernel(lanes, taps) for lanes in (False, True) for taps in (False, True)}

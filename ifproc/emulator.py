@@ -85,6 +85,7 @@ for _t in _WP_INPUT_TYPES.values():
 
 _KERNELS = (append_kernel, *PATH_KERNELS.values())
 INDEX_LIMIT = 2**31 - 1  # kernels index flat arrays with 32-bit integers
+STATUS_BAD, STATUS_INDEX, STATUS_SAT = 0, 1, 2  # per-thread status words (see Emulator._compute)
 
 
 def load_kernels(device: str = "cpu") -> None:
@@ -143,6 +144,20 @@ class Emulator(StreamCore):
         prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
         prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
         self._prm = prm
+        # Per host thread: a parameter struct (its per-block fields set at each launch) and status
+        # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
+        # all threads' words in one array read back once per kernel.
+        self._part_params = [_copy_params(prm) for _ in range(self.n_threads)]
+        n_paths = len(topo.paths)
+        self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
+        self._status = wp.zeros(self.n_threads * width, dtype=wp.int32, device=dev)
+        self._first_bad = wp.full(self.n_threads, NO_BAD, dtype=wp.int64, device=dev)
+        self._status_views = [{STATUS_BAD: self._status[k * width:k * width + 1],
+                               STATUS_INDEX: self._status[k * width + 1:k * width + 2],
+                               STATUS_SAT: self._status[k * width + STATUS_SAT:(k + 1) * width]}
+                              for k in range(self.n_threads)]
+        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
+        self._scr8 = None
         self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
         self._no_taps = wp.empty(0, dtype=wp.int32, device=dev)
         # Packed input history (ifproc.fir.wp_pack_iq): rows of samples [x_base, m_end) with a pitch;
@@ -178,16 +193,25 @@ class Emulator(StreamCore):
             arr = wp.array(samples, dtype=wp.int32, device=self.device)
         return (arr if arr.is_contiguous else wp.clone(arr)).flatten()
 
-    def _csr(self, timelines: list, n_lo: int, n_hi: int, fields: tuple[str, ...]):
-        ptr, ns, vals = [0], [], []
-        for loads in timelines:
-            act = self._active(loads, n_lo, n_hi)
-            ns.extend(ld.n for ld in act)
-            vals.extend(getattr(ld, f) for ld in act for f in fields)
-            ptr.append(len(ns))
-        dev = self.device
-        return (wp.array(ptr, dtype=wp.int32, device=dev), wp.array(ns, dtype=wp.int64, device=dev),
-                wp.array(vals, dtype=wp.int64, device=dev))
+    def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int]:
+        """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer):
+        per path the index of its first delay record, the (n, tau0, tau1) records, per path the index
+        of its first coefficient record, the (n, a0, a1, b0, b1) records.  Returns the array and the
+        offsets of the delay records, the coefficient index and the coefficient records."""
+        data, seg, upd = [0], [], []
+        for loads in self._delay:
+            for ld in self._active(loads, n_lo, n_hi):
+                seg.extend((ld.n, ld.tau0, ld.tau1))
+            data.append(len(seg) // 3)
+        upd_ptr = [0]
+        for loads in self._coeff:
+            for ld in self._active(loads, n_lo, n_hi):
+                upd.extend((ld.n, ld.a0, ld.a1, ld.b0, ld.b1))
+            upd_ptr.append(len(upd) // 5)
+        seg_off = len(data)
+        upd_ptr_off = seg_off + len(seg)
+        data += seg + upd_ptr + upd
+        return wp.array(data, dtype=wp.int64, device=self.device), seg_off, upd_ptr_off, upd_ptr_off + len(upd_ptr)
 
     def _check_index_range(self, n_cols: int, n_out: int, taps: bool) -> None:
         topo = self.config.topology
@@ -216,8 +240,10 @@ class Emulator(StreamCore):
         new = self._as_device_array(samples)
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         parts = self._split(n_cols, self._chunk)
-        n_bad = [wp.zeros(1, dtype=wp.int32, device=dev) for _ in parts]
-        first_bad = [wp.full(1, NO_BAD, dtype=wp.int64, device=dev) for _ in parts]
+        width = self._status_width
+        status, first_bad = self._status, self._first_bad
+        status.zero_()
+        first_bad.fill_(NO_BAD)
 
         i32 = wp.int32  # the overloads of append_kernel need typed scalars
         type_bits = 8 * wp.types.type_size_in_bytes(new.dtype)
@@ -228,13 +254,14 @@ class Emulator(StreamCore):
             wp.launch(append_kernel, dim=topo.n_streams * count, device=dev,
                       inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in), check,
                               wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols), i32(n_cols),
-                              i32(self._chunk), i32(first), i32(count), n_bad[part], first_bad[part]])
+                              i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
+                              self._first_bad_views[part]])
 
         if n_cols > 0:
             self._run_parts(append, len(parts))
-        bad = [fb.list()[0] for nb, fb in zip(n_bad, first_bad) if nb.list()[0]]
-        if bad:
-            s, j = divmod(min(bad), n_in)
+        counts = status.list()
+        if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
+            s, j = divmod(min(first_bad.list()), n_in)
             raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
 
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
@@ -248,34 +275,31 @@ class Emulator(StreamCore):
         n_slots = len(parts) if self._is_cpu else topo.n_beams * max(count for _, count in parts)
         slot_words = SLOT_ROWS * self._prm.row_len
         scr = self._buffer("scratch", n_slots * slot_words, wp.int64)
-        scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
-        sat = [wp.zeros(3 * n_paths + topo.n_beams, dtype=wp.int32, device=dev) for _ in parts]
+        if self._scr8 is None or self._scr8.ptr != scr.ptr or self._scr8.shape[0] * LANES != scr.shape[0]:
+            self._scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
+        scr8 = self._scr8
         if n_out > 0:
-            index_error = wp.zeros(1, dtype=wp.int32, device=dev)
-            d_ptr, d_n, d_regs = self._csr(self._delay, n_lo, n_hi, ("tau0", "tau1"))
-            c_ptr, c_n, c_regs = self._csr(self._coeff, n_lo, n_hi, ("a0", "a1", "b0", "b1"))
-            prm = self._prm
-            prm.n_lo, prm.n_out = n_lo, n_out
+            tl, seg_off, upd_ptr_off, upd_off = self._timeline(n_lo, n_hi)
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
-            prm.x_base, prm.x_pitch, prm.x_len = new_base, n_cols, n_cols
             flat_beams = beams.flatten()
 
             def run(part: int) -> None:
                 first, count = parts[part]
-                prm_t = _copy_params(prm)
-                prm_t.chunk_offset, prm_t.n_chunks = first, count
-                prm_t.slot_base, prm_t.slot_step = (part, 0) if self._is_cpu else (0, 1)
+                prm = self._part_params[part]
+                prm.n_lo, prm.n_out, prm.x_base, prm.x_pitch, prm.x_len = n_lo, n_out, new_base, n_cols, n_cols
+                prm.chunk_offset, prm.n_chunks = first, count
+                prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
+                prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
                 wp.launch(kernel, dim=topo.n_beams * count, device=dev,
-                          inputs=[x, self._path_stream, self._beam_ptr, d_ptr, d_n, d_regs, c_ptr, c_n, c_regs,
-                                  self._taps, prm_t, scr, scr8, flat_beams, *tap_views, sat[part], index_error])
+                          inputs=[x, self._path_stream, self._beam_ptr, tl, self._taps, prm, scr, scr8, flat_beams, *tap_views, self._status_views[part][STATUS_SAT],
+                                  self._status_views[part][STATUS_INDEX]])
 
             self._run_parts(run, len(parts))
-            if index_error.list()[0]:
+            counts = status.list()
+            if any(counts[k * width + STATUS_INDEX] for k in range(self.n_threads)):
                 raise RuntimeError("internal error: an FIR window fell outside the input history "
                                    f"(block starting at output sample {n_lo}); please report this")
-        totals = [0] * (3 * n_paths + topo.n_beams)
-        for counts in sat:
-            totals = [a + b for a, b in zip(totals, counts.list())]
+        totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
         sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
         sat_by_stage["beam"] = totals[3 * n_paths:]
         self._x, self._x_base, self._x_len, self._x_pitch = x, new_base, n_cols, n_cols
@@ -296,11 +320,15 @@ class Emulator(StreamCore):
         raise AssertionError("unreachable: one of two buffers is always free")
 
     def _run_parts(self, fn, n_parts: int) -> None:
-        if self._pool is not None and n_parts > 1:
-            list(self._pool.map(fn, range(n_parts)))  # list(): re-raise a thread's exception here
-        else:
+        """fn(0) on this thread, fn(1..) on the pool's threads (fewer hand-offs than mapping all)."""
+        if self._pool is None or n_parts == 1:
             for part in range(n_parts):
                 fn(part)
+            return
+        futures = [self._pool.submit(fn, part) for part in range(1, n_parts)]
+        fn(0)
+        for f in futures:
+            f.result()  # re-raises a thread's exception here
 
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
         """Contiguous (first, count) ranges in units of `unit` items, one per host thread that has work."""

@@ -66,6 +66,9 @@ class PathParams:
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.fir.swar_ok: one multiply per tap for I and Q
+    seg_off: wp.int32  # timeline layout: [0, n_paths] first delay load of each path, then
+    upd_ptr_off: wp.int32  # delay records from seg_off, [upd_ptr_off, + n_paths] first coefficient
+    upd_off: wp.int32  # load of each path, coefficient records from upd_off
     n_paths: wp.int32
     rq_fir: RequantParams
     rq_coeff: RequantParams
@@ -94,8 +97,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
     def _path_run(
         p: int, j: int, i0: int, i1: int, mode: int, slot: int,
         x: wp.array(dtype=wp.int64), path_stream: wp.array(dtype=wp.int32),
-        seg_ptr: wp.array(dtype=wp.int32), seg_n: wp.array(dtype=wp.int64), seg_regs: wp.array(dtype=wp.int64),
-        upd_ptr: wp.array(dtype=wp.int32), upd_n: wp.array(dtype=wp.int64), upd_regs: wp.array(dtype=wp.int64),
+        tl: wp.array(dtype=wp.int64),
         taps: wp.array(dtype=vec8l), prm: PathParams,
         scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int32),
         fir_out: wp.array(dtype=wp.int32), coeff: wp.array(dtype=wp.int32), product: wp.array(dtype=wp.int32),
@@ -118,9 +120,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
         one_rs = wp.int64(1) << prm.rate_shift
-        k = seg_ptr[p]
-        k_end = seg_ptr[p + 1]
-        while k + 1 < k_end and seg_n[k + 1] <= n_first:
+        seg = prm.seg_off  # delay loads: (n, tau0, tau1) records
+        k = int(tl[p])
+        k_end = int(tl[p + 1])
+        while k + 1 < k_end and tl[seg + 3 * (k + 1)] <= n_first:
             k = k + 1
         next_seg = n_first  # the first sample sets up the segment
         m = wp.int64(0)
@@ -154,10 +157,11 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     k = k + 1
                 next_seg = wp.int64(NO_MORE)
                 if k + 1 < k_end:
-                    next_seg = seg_n[k + 1]
-                tau1 = seg_regs[2 * k + 1]
-                prod = tau1 * (n - seg_n[k])
-                tau = wp_delay_register(n, seg_n[k], seg_regs[2 * k], tau1, prm.rate_shift)
+                    next_seg = tl[seg + 3 * (k + 1)]
+                n_eff = tl[seg + 3 * k]
+                tau1 = tl[seg + 3 * k + 2]
+                prod = tau1 * (n - n_eff)
+                tau = wp_delay_register(n, n_eff, tl[seg + 3 * k + 1], tau1, prm.rate_shift)
                 tacc = prod - (prod >> prm.rate_shift) * one_rs
                 t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
                 m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
@@ -217,8 +221,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         rq_product = prm.rq_product
         rq_beam = prm.rq_beam
         period = prm.period
-        u = upd_ptr[p]
-        u_end = upd_ptr[p + 1]
+        upd = prm.upd_off  # coefficient loads: (n, a0, a1, b0, b1) records
+        u = int(tl[prm.upd_ptr_off + p])
+        u_end = int(tl[prm.upd_ptr_off + p + 1])
         next_epoch = n_first  # coefficient loads happen at epoch boundaries only
         acc_a = wp.int64(0)
         acc_b = wp.int64(0)
@@ -244,14 +249,14 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         r = int(0)
         while r < n_run:
             if n >= next_epoch:
-                while u + 1 < u_end and upd_n[u + 1] <= n:
+                while u + 1 < u_end and tl[upd + 5 * (u + 1)] <= n:
                     u = u + 1
                 t = n - (n / period) * period  # n >= 0: truncation is floor
                 next_epoch = n - t + period
-                ra1 = upd_regs[4 * u + 1]
-                rb1 = upd_regs[4 * u + 3]
-                acc_a = wp_coeff_start(upd_regs[4 * u], ra1, t, prm.slope_scale)
-                acc_b = wp_coeff_start(upd_regs[4 * u + 2], rb1, t, prm.slope_scale)
+                ra1 = tl[upd + 5 * u + 2]
+                rb1 = tl[upd + 5 * u + 4]
+                acc_a = wp_coeff_start(tl[upd + 5 * u + 1], ra1, t, prm.slope_scale)
+                acc_b = wp_coeff_start(tl[upd + 5 * u + 3], rb1, t, prm.slope_scale)
             group = False
             if wp.static(lanes):
                 group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
@@ -371,12 +376,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         x: wp.array(dtype=wp.int64),  # packed input history [stream * x_pitch + m - x_base] (ifproc.fir.wp_pack_iq)
         path_stream: wp.array(dtype=wp.int32),
         beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
-        seg_ptr: wp.array(dtype=wp.int32),  # CSR over paths: delay loads that govern the block
-        seg_n: wp.array(dtype=wp.int64),
-        seg_regs: wp.array(dtype=wp.int64),  # [2 * load + (tau0, tau1)]
-        upd_ptr: wp.array(dtype=wp.int32),  # CSR over paths: coefficient loads that govern the block
-        upd_n: wp.array(dtype=wp.int64),
-        upd_regs: wp.array(dtype=wp.int64),  # [4 * load + (a0, a1, b0, b1)]
+        tl: wp.array(dtype=wp.int64),  # the register loads that govern the block (Emulator._timeline)
         taps: wp.array(dtype=vec8l),  # [phase]
         prm: PathParams,
         scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
@@ -402,8 +402,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 mode = TO_BEAM
             elif p == p0:
                 mode = SUM_FIRST
-            _path_run(p, j, i0, i1, mode, slot, x, path_stream, seg_ptr, seg_n, seg_regs, upd_ptr, upd_n, upd_regs,
-                      taps, prm, scr, scr8, beams, fir_out, coeff, product, sat, index_error)
+            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, fir_out, coeff, product, sat, index_error)
             p = p + 1
         if p1 - p0 != 1:
             _beam_out(j, i0, i1, p1 > p0, slot, prm, scr, scr8, beams, sat)

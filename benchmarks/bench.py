@@ -6,9 +6,11 @@ Units.  One output sample (103 MS/s) of one signal path is a "path-sample"; MS/s
 them per second of wall time (the realtime target for one path is 103 MS/s).  Section 5 also gives
 the fused kernel per beam-output sample.  ns/sample is the inverse of MS/s per path-sample.
 
-Noise.  The machine may be shared, so every section runs its variants interleaved in rounds (one
-call of each variant per round, order rotated every round) so that a burst of foreign load hits
-all variants alike; the first two rounds (WARMUP) are dropped (first-touch page faults, the
+Noise.  The machine may be shared, so every section runs its variants interleaved in rounds (order
+rotated every round) so that a burst of foreign load hits all variants alike.  Each round calls a
+variant twice and times the second call: a streaming emulator finds its buffers in the caches, but
+the first call after another variant (NumPy's temporaries, the reference's lists) pays for what
+that variant evicted, which halved the two-thread figure's median in this run's predecessor; the first two rounds (WARMUP) are dropped (first-touch page faults, the
 Emulator's two alternating buffers), and each figure is the median and the best over the remaining
 rounds (11; --quick: 5 rounds of 2.5 ms blocks, about 10 s in all).  Ratios are per-round ratios
 (median) and ratios of bests, always between figures of this run.  The exit status is 1 if any
@@ -180,12 +182,13 @@ Variant = Callable[[], tuple[int, dict[str, float]]]  # one call: (samples, {par
 
 
 def interleave(variants: dict[str, Variant], rounds: int) -> dict[str, dict]:
-    """Call every variant once per round (order rotated each round); keep the rounds after WARMUP.
-    Returns name -> {"samples": [per round], "seconds": {part: [per round]}}."""
+    """Call every variant twice per round (order rotated each round) and time the second call;
+    keep the rounds after WARMUP.  Returns name -> {"samples": [per round], "seconds": {part: [...]}}."""
     names = list(variants)
     out = {name: {"samples": [], "seconds": defaultdict(list)} for name in names}
     for r in range(WARMUP + rounds):
         for name in names[r % len(names):] + names[:r % len(names)]:
+            variants[name]()  # the caches as a stream finds them: hot with this variant's buffers
             samples, parts = variants[name]()
             if r >= WARMUP:
                 out[name]["samples"].append(samples)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -32,7 +32,7 @@ def wp_beam(s_re: wp.int64, s_im: wp.int64, rq: RequantParams):
 
 
 @wp.func
-def wp_beam8(s_re: vec8l, s_im: vec8l, q: RequantLanes):
+def wp_beam8(s_re: vec8l, s_im: vec8l, q: RequantParams):
     re, s_r = wp_requantize8(s_re, q)
     im, s_i = wp_requantize8(s_im, q)
     return re, im, s_r + s_i

@@ -8,7 +8,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -29,7 +29,7 @@ def wp_cmul(xi: wp.int64, xq: wp.int64, a: wp.int64, b: wp.int64, rq: RequantPar
 
 
 @wp.func
-def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, q: RequantLanes):
+def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, q: RequantParams):
     re, s_re = wp_requantize8(wp.cw_mul(xi, a) - wp.cw_mul(xq, b), q)
     im, s_im = wp_requantize8(wp.cw_mul(xi, b) + wp.cw_mul(xq, a), q)
     return re, im, s_re + s_im

@@ -12,7 +12,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -60,7 +60,7 @@ def wp_coeff(acc_a: wp.int64, acc_b: wp.int64, rq: RequantParams):
 
 
 @wp.func
-def wp_coeff8(acc_a: vec8l, acc_b: vec8l, q: RequantLanes):
+def wp_coeff8(acc_a: vec8l, acc_b: vec8l, q: RequantParams):
     a, sa = wp_requantize8(acc_a, q)
     b, sb = wp_requantize8(acc_b, q)
     return a, b, sa + sb

@@ -159,7 +159,8 @@ class Emulator(StreamCore):
         self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
         self._scr8 = None
         self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
-        self._no_taps = wp.empty(0, dtype=wp.int32, device=dev)
+        self._no_pairs = wp.empty(0, dtype=wp.int64, device=dev)
+        self._no_pairs8 = wp.empty(0, dtype=vec8l, device=dev)
         # Packed input history (ifproc.fir.wp_pack_iq): rows of samples [x_base, m_end) with a pitch;
         # below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
@@ -267,9 +268,9 @@ class Emulator(StreamCore):
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
         if taps:
             fir_out, coeff, product = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
-            tap_views = [t.flatten() for t in (fir_out, coeff, product)]
+            tap_views = [v for t in (fir_out, coeff, product) for v in self._pair_views(t)]
         else:
-            tap_views = [self._no_taps] * 3
+            tap_views = [self._no_pairs, self._no_pairs8] * 3
         parts = self._split(n_out, self._chunk)
         # Scratch slots (ifproc.path): one per host thread on the CPU, one per kernel thread on a GPU.
         n_slots = len(parts) if self._is_cpu else topo.n_beams * max(count for _, count in parts)
@@ -281,7 +282,7 @@ class Emulator(StreamCore):
         if n_out > 0:
             tl, seg_off, upd_ptr_off, upd_off = self._timeline(n_lo, n_hi)
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
-            flat_beams = beams.flatten()
+            beam_views = self._pair_views(beams)
 
             def run(part: int) -> None:
                 first, count = parts[part]
@@ -291,7 +292,7 @@ class Emulator(StreamCore):
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
                 prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
                 wp.launch(kernel, dim=topo.n_beams * count, device=dev,
-                          inputs=[x, self._path_stream, self._beam_ptr, tl, self._taps, prm, scr, scr8, flat_beams, *tap_views, self._status_views[part][STATUS_SAT],
+                          inputs=[x, self._path_stream, self._beam_ptr, tl, self._taps, prm, scr, scr8, *beam_views, *tap_views, self._status_views[part][STATUS_SAT],
                                   self._status_views[part][STATUS_INDEX]])
 
             self._run_parts(run, len(parts))
@@ -305,6 +306,12 @@ class Emulator(StreamCore):
         self._x, self._x_base, self._x_len, self._x_pitch = x, new_base, n_cols, n_cols
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
+
+    def _pair_views(self, arr: wp.array) -> tuple[wp.array, wp.array]:
+        """An int32 (n, m, 2) array as int64 (I, Q) pairs, and as vectors of LANES pairs."""
+        n_pairs = arr.shape[0] * arr.shape[1]
+        return (wp.array(ptr=arr.ptr, dtype=wp.int64, shape=(n_pairs,), device=self.device, copy=False),
+                wp.array(ptr=arr.ptr, dtype=vec8l, shape=(n_pairs // LANES,), device=self.device, copy=False))
 
     def _buffer(self, name: str, size: int, dtype, exclude: wp.array | None = None) -> wp.array:
         """A flat view of `size` elements of a buffer kept between blocks (fresh memory costs page

@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import N_TAPS, TAP_OFFSET, Config
-from .fixed import RequantLanes, RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -89,7 +89,7 @@ def wp_fir(acc_i: wp.int64, acc_q: wp.int64, rq: RequantParams):
 
 
 @wp.func
-def wp_fir8(acc_i: vec8l, acc_q: vec8l, q: RequantLanes):
+def wp_fir8(acc_i: vec8l, acc_q: vec8l, q: RequantParams):
     """Eight FIR outputs from their sums: (I, Q, saturation mask sum)."""
     yi, si = wp_requantize8(acc_i, q)
     yq, sq = wp_requantize8(acc_q, q)

@@ -238,33 +238,12 @@ def clamps(p: RequantParams) -> bool:
     return p.mul == 1 and p.overflow in (Overflow.SAT, Overflow.SAT_SYM)
 
 
-@wp.struct
-class RequantLanes:
-    shift: vec8l
-    bias_pos: vec8l
-    bias_step: vec8l  # bias_neg - bias_pos, added where v < 0
-    parity: vec8l
-    lo: vec8l
-    hi: vec8l
-
-
 @wp.func
-def wp_requant_lanes(p: RequantParams) -> RequantLanes:
-    q = RequantLanes()
-    q.shift = vec8l(p.shift)
-    q.bias_pos = vec8l(p.bias_pos)
-    q.bias_step = vec8l(p.bias_neg - p.bias_pos)
-    q.parity = vec8l(p.parity)
-    q.lo = vec8l(p.lo)
-    q.hi = vec8l(p.hi)
-    return q
-
-
-@wp.func
-def wp_requantize8(v: vec8l, q: RequantLanes):
+def wp_requantize8(v: vec8l, p: RequantParams):
     """(codes, saturation mask) of eight values: the lane-wise twin of :func:`wp_requantize`."""
+    shift = vec8l(p.shift)
     sign = v >> vec8l(wp.int64(63))  # -1 where v < 0
-    x = (v + q.bias_pos + (sign & q.bias_step) + ((v >> q.shift) & q.parity)) >> q.shift
-    c = wp.max(wp.min(x, q.hi), q.lo)
+    x = (v + vec8l(p.bias_pos) + (sign & vec8l(p.bias_neg - p.bias_pos)) + ((v >> shift) & vec8l(p.parity))) >> shift
+    c = wp.max(wp.min(x, vec8l(p.hi)), vec8l(p.lo))
     d = x - c
     return c, (d | (vec8l() - d)) >> vec8l(wp.int64(63))

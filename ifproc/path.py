@@ -30,7 +30,7 @@ from .beam import wp_beam, wp_beam8
 from .cmul import wp_cmul, wp_cmul8
 from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
 from .fir import wp_fir, wp_fir8, wp_fir_sums, wp_fir_sums_swar
-from .fixed import LANES, RequantParams, vec8l, wp_requant_lanes
+from .fixed import LANES, RequantParams, vec8l
 from .resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
@@ -76,12 +76,21 @@ class PathParams:
     rq_beam: RequantParams
 
 
+# Outputs are int32 (I, Q) pairs, written as one little-endian int64 per pair: lo word I, hi word Q.
 @wp.func
-def _store_pair(arr: wp.array(dtype=wp.int32), o: int, re: vec8l, im: vec8l):
-    """Lanes of (re, im) to arr[o], arr[o + 1], arr[o + 2], ... (interleaved int32)."""
-    for k in range(LANES):
-        arr[o + 2 * k] = wp.int32(re[k])
-        arr[o + 2 * k + 1] = wp.int32(im[k])
+def _pair(re: wp.int64, im: wp.int64) -> wp.int64:
+    return (re & wp.int64(0xFFFFFFFF)) + im * wp.int64(4294967296)
+
+
+@wp.func
+def _store8(pairs: wp.array(dtype=wp.int64), pairs8: wp.array(dtype=vec8l), o: int, re: vec8l, im: vec8l):
+    """Eight (re, im) pairs from pair index o: one vector store where o is a multiple of LANES."""
+    v = (re & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(im, vec8l(wp.int64(4294967296)))
+    if (o & (_L - 1)) == 0:
+        pairs8[o / _L] = v
+    else:
+        for k in range(LANES):
+            pairs[o + k] = v[k]
 
 
 @wp.func
@@ -99,8 +108,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         x: wp.array(dtype=wp.int64), path_stream: wp.array(dtype=wp.int32),
         tl: wp.array(dtype=wp.int64),
         taps: wp.array(dtype=vec8l), prm: PathParams,
-        scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int32),
-        fir_out: wp.array(dtype=wp.int32), coeff: wp.array(dtype=wp.int32), product: wp.array(dtype=wp.int32),
+        scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64), beams8: wp.array(dtype=vec8l),
+        fir_out: wp.array(dtype=wp.int64), fir_out8: wp.array(dtype=vec8l), coeff: wp.array(dtype=wp.int64),
+        coeff8: wp.array(dtype=vec8l), product: wp.array(dtype=wp.int64), product8: wp.array(dtype=vec8l),
         sat: wp.array(dtype=wp.int32), index_error: wp.array(dtype=wp.int32),
     ):
         """Outputs [i0, i1) of path p (of beam j): stages b1-d, then `mode` (TO_BEAM, SUM_FIRST, SUM_ADD)."""
@@ -237,14 +247,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         c_prod = vec8l()
         c_beam = vec8l()
         if wp.static(lanes):
-            q_fir = wp_requant_lanes(rq_fir)
-            q_coeff = wp_requant_lanes(rq_coeff)
-            q_product = wp_requant_lanes(rq_product)
-            q_beam = wp_requant_lanes(rq_beam)
             lane = vec8l(wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5),
                          wp.int64(6), wp.int64(7))
-        o_beam = (j * prm.n_out + i0) * 2
-        o_path = (p * prm.n_out + i0) * 2
+        o_beam = j * prm.n_out + i0  # pair indices
+        o_path = p * prm.n_out + i0
         n = n_first
         r = int(0)
         while r < n_run:
@@ -263,16 +269,16 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             if group:
                 g = (r_si + r) / _L
                 gr = (r_re + r) / _L
-                yi8, yq8, sf8 = wp_fir8(scr8[g], scr8[g + row / _L], q_fir)
+                yi8, yq8, sf8 = wp_fir8(scr8[g], scr8[g + row / _L], rq_fir)
                 a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane),
-                                       vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), q_coeff)
-                re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, q_product)
+                                       vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff)
+                re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
                 c_fir = c_fir + sf8
                 c_coeff = c_coeff + sc8
                 c_prod = c_prod + sp8
                 if mode == TO_BEAM:
-                    bre8, bim8, sb8 = wp_beam8(re8, im8, q_beam)
-                    _store_pair(beams, o_beam, bre8, bim8)
+                    bre8, bim8, sb8 = wp_beam8(re8, im8, rq_beam)
+                    _store8(beams, beams8, o_beam, bre8, bim8)
                     c_beam = c_beam + sb8
                 elif mode == SUM_FIRST:
                     scr8[gr] = re8
@@ -281,13 +287,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     scr8[gr] = scr8[gr] + re8
                     scr8[gr + row / _L] = scr8[gr + row / _L] + im8
                 if wp.static(store_taps):
-                    _store_pair(fir_out, o_path, yi8, yq8)
-                    _store_pair(coeff, o_path, a8, b8)
-                    _store_pair(product, o_path, re8, im8)
+                    _store8(fir_out, fir_out8, o_path, yi8, yq8)
+                    _store8(coeff, coeff8, o_path, a8, b8)
+                    _store8(product, product8, o_path, re8, im8)
                 acc_a = acc_a + wp.int64(LANES) * ra1
                 acc_b = acc_b + wp.int64(LANES) * rb1
-                o_beam = o_beam + 2 * _L
-                o_path = o_path + 2 * _L
+                o_beam = o_beam + _L
+                o_path = o_path + _L
                 n = n + wp.int64(LANES)
                 r = r + _L
             else:
@@ -297,8 +303,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 n_sat = n_sat + wp.int64(sf) + (wp.int64(sc) << wp.int64(16)) + (wp.int64(sp) << wp.int64(32))
                 if mode == TO_BEAM:
                     bre, bim, sb = wp_beam(re, im, rq_beam)
-                    beams[o_beam] = wp.int32(bre)
-                    beams[o_beam + 1] = wp.int32(bim)
+                    beams[o_beam] = _pair(bre, bim)
                     n_sat = n_sat + (wp.int64(sb) << wp.int64(48))
                 elif mode == SUM_FIRST:
                     scr[r_re + r] = re
@@ -307,16 +312,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     scr[r_re + r] = scr[r_re + r] + re
                     scr[r_im + r] = scr[r_im + r] + im
                 if wp.static(store_taps):
-                    fir_out[o_path] = wp.int32(yi)
-                    fir_out[o_path + 1] = wp.int32(yq)
-                    coeff[o_path] = wp.int32(a)
-                    coeff[o_path + 1] = wp.int32(b)
-                    product[o_path] = wp.int32(re)
-                    product[o_path + 1] = wp.int32(im)
+                    fir_out[o_path] = _pair(yi, yq)
+                    coeff[o_path] = _pair(a, b)
+                    product[o_path] = _pair(re, im)
                 acc_a = acc_a + ra1
                 acc_b = acc_b + rb1
-                o_beam = o_beam + 2
-                o_path = o_path + 2
+                o_beam = o_beam + 1
+                o_path = o_path + 1
                 n = n + wp.int64(1)
                 r = r + 1
         # Each host thread launches with its own sat array: CPU launches are serial inside, so the
@@ -331,8 +333,8 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
 
     @wp.func
     def _beam_out(j: int, i0: int, i1: int, has_paths: bool, slot: int, prm: PathParams,
-                  scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int32),
-                  sat: wp.array(dtype=wp.int32)):
+                  scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64),
+                  beams8: wp.array(dtype=vec8l), sat: wp.array(dtype=wp.int32)):
         """Requantize the exact sums of a beam of several paths (or of none: zeros)."""
         n_run = i1 - i0
         row = prm.row_len
@@ -340,9 +342,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         rq_beam = prm.rq_beam
         n_beam = wp.int64(0)
         c_beam = vec8l()
-        if wp.static(lanes):
-            q_beam = wp_requant_lanes(rq_beam)
-        o = (j * prm.n_out + i0) * 2
+        o = j * prm.n_out + i0
         r = int(0)
         while r < n_run:
             group = False
@@ -350,10 +350,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 group = has_paths and (r & (_L - 1)) == 0 and r + _L <= n_run
             if group:
                 g = (r_re + r) / _L
-                bre8, bim8, sb8 = wp_beam8(scr8[g], scr8[g + row / _L], q_beam)
-                _store_pair(beams, o, bre8, bim8)
+                bre8, bim8, sb8 = wp_beam8(scr8[g], scr8[g + row / _L], rq_beam)
+                _store8(beams, beams8, o, bre8, bim8)
                 c_beam = c_beam + sb8
-                o = o + 2 * _L
+                o = o + _L
                 r = r + _L
             else:
                 s_re = wp.int64(0)
@@ -362,10 +362,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     s_re = scr[r_re + r]
                     s_im = scr[r_re + row + r]
                 bre, bim, sb = wp_beam(s_re, s_im, rq_beam)
-                beams[o] = wp.int32(bre)
-                beams[o + 1] = wp.int32(bim)
+                beams[o] = _pair(bre, bim)
                 n_beam = n_beam + wp.int64(sb)
-                o = o + 2
+                o = o + 1
                 r = r + 1
         total = wp.int32(n_beam + _lane_sum(c_beam))
         if total > 0:
@@ -381,10 +380,14 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         prm: PathParams,
         scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
         scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
-        beams: wp.array(dtype=wp.int32),  # [(beam * n_out + i) * 2 + iq]
-        fir_out: wp.array(dtype=wp.int32),  # [(path * n_out + i) * 2 + iq], written only if store_taps
-        coeff: wp.array(dtype=wp.int32),
-        product: wp.array(dtype=wp.int32),
+        beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair)
+        beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        fir_out: wp.array(dtype=wp.int64),  # [path * n_out + i], written only if store_taps
+        fir_out8: wp.array(dtype=vec8l),
+        coeff: wp.array(dtype=wp.int64),
+        coeff8: wp.array(dtype=vec8l),
+        product: wp.array(dtype=wp.int64),
+        product8: wp.array(dtype=vec8l),
         sat: wp.array(dtype=wp.int32),  # [(fir, coeff, product) * n_paths + path], then [3 * n_paths + beam]
         index_error: wp.array(dtype=wp.int32),  # [1]: set if a window fell outside x (a bug, never data)
     ):
@@ -402,10 +405,11 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 mode = TO_BEAM
             elif p == p0:
                 mode = SUM_FIRST
-            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, fir_out, coeff, product, sat, index_error)
+            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, beams8, fir_out, fir_out8, coeff, coeff8, product, product8, sat,
+                      index_error)
             p = p + 1
         if p1 - p0 != 1:
-            _beam_out(j, i0, i1, p1 > p0, slot, prm, scr, scr8, beams, sat)
+            _beam_out(j, i0, i1, p1 > p0, slot, prm, scr, scr8, beams, beams8, sat)
 
     return path_kernel
 

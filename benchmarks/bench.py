@@ -10,9 +10,9 @@ Noise.  The machine may be shared, so every section runs its variants interleave
 rotated every round) so that a burst of foreign load hits all variants alike.  Each round calls a
 variant twice and times the second call: a streaming emulator finds its buffers in the caches, but
 the first call after another variant (NumPy's temporaries, the reference's lists) pays for what
-that variant evicted, which halved the two-thread figure's median in this run's predecessor; the first two rounds (WARMUP) are dropped (first-touch page faults, the
-Emulator's two alternating buffers), and each figure is the median and the best over the remaining
-rounds (11; --quick: 5 rounds of 2.5 ms blocks, about 10 s in all).  Ratios are per-round ratios
+that variant evicted.  The first two rounds (WARMUP) are dropped (first-touch page faults, the
+Emulator's two alternating buffers); each figure is the median and the best over the remaining
+rounds (11; --quick: 5 rounds of 2.5 ms blocks, about 15 s in all).  Ratios are per-round ratios
 (median) and ratios of bests, always between figures of this run.  The exit status is 1 if any
 bit-exactness check fails (NumPy, reference, stepping == closed form, micro-kernels == Emulator).
 

@@ -32,7 +32,7 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    and stores its result.  "position closed form" evaluates wp_position (two divisions) at every
    sample; "position stepping" does so once per run and then advances with wp_step, as path_kernel
    does; "position + FIR" adds the FIR on the packed history (eight loads per sample from a flat
-   int64 array, wp_fir_sums_swar or wp_fir_sums as ``ifproc.fir.swar_ok`` says, then wp_fir);
+   int64 array, wp_fir_packed_sum + wp_unpack_iq or wp_fir_sums as ``ifproc.fir.swar_ok`` says, then wp_fir);
    "coefficient" is the accumulator form (wp_coeff_start where a run or epoch starts, += a1 per
    sample, wp_coeff); "complex multiply" is wp_cmul over precomputed FIR/coefficient arrays.  How
    to read them: each is the cost of a stage in isolation, paying its own loop and its own stores
@@ -94,7 +94,7 @@ from ifproc import Config, Emulator, ReferenceEmulator, Topology, __version__
 from ifproc.cmul import wp_cmul
 from ifproc.coeff import wp_coeff, wp_coeff_start
 from ifproc.emulator import CHUNK_SAMPLES
-from ifproc.fir import swar_ok, vec8l, wp_fir, wp_fir_sums, wp_fir_sums_swar
+from ifproc.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
 from ifproc.fixed import requant_params
 from ifproc.path import PATH_KERNELS, PathParams
 from ifproc.resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
@@ -433,8 +433,8 @@ def _make_position_fir_kernel(swar: bool):
         while i < i1:
             jj = int(m - wp.int64(3) - x_base)
             if wp.static(swar):
-                s_i, s_q = wp_fir_sums_swar(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4],
-                                            x[jj + 5], x[jj + 6], x[jj + 7])
+                s_i, s_q = wp_unpack_iq(wp_fir_packed_sum(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3],
+                                                          x[jj + 4], x[jj + 5], x[jj + 6], x[jj + 7]))
             else:
                 s_i, s_q = wp_fir_sums(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4],
                                        x[jj + 5], x[jj + 6], x[jj + 7])

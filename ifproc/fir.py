@@ -73,11 +73,18 @@ def wp_fir_sums(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64
 
 
 @wp.func
-def wp_fir_sums_swar(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64,
-                     w5: wp.int64, w6: wp.int64, w7: wp.int64):
-    """The same sums with one multiply-accumulate per tap, where :func:`swar_ok` holds."""
-    return wp_unpack_iq(h[0] * w0 + h[1] * w1 + h[2] * w2 + h[3] * w3 + h[4] * w4 + h[5] * w5 + h[6] * w6
-                        + h[7] * w7)
+def wp_fir_packed_sum(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64,
+                      w5: wp.int64, w6: wp.int64, w7: wp.int64) -> wp.int64:
+    """Both sums in one word, S_I + S_Q * 2**32 (:func:`wp_unpack_iq` splits it), with one
+    multiply-accumulate per tap, where :func:`swar_ok` holds."""
+    return h[0] * w0 + h[1] * w1 + h[2] * w2 + h[3] * w3 + h[4] * w4 + h[5] * w5 + h[6] * w6 + h[7] * w7
+
+
+@wp.func
+def wp_unpack_iq8(v: vec8l):
+    """:func:`wp_unpack_iq` of eight words."""
+    i = wp.cw_mul(v, vec8l(wp.int64(4294967296))) >> vec8l(wp.int64(PACK_SHIFT))  # low word, sign-extended
+    return i, (v - i) >> vec8l(wp.int64(PACK_SHIFT))
 
 
 @wp.func

@@ -29,7 +29,7 @@ import warp as wp
 from .beam import wp_beam, wp_beam8
 from .cmul import wp_cmul, wp_cmul8
 from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
-from .fir import wp_fir, wp_fir8, wp_fir_sums, wp_fir_sums_swar
+from .fir import wp_fir, wp_fir8, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
 from .fixed import LANES, RequantParams, vec8l
 from .resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
 
@@ -182,7 +182,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 reload = 1
 
             # every window index is checked, though validation makes a miss impossible
-            s_i = wp.int64(0)
+            s_i = wp.int64(0)  # the packed sum where swar
             s_q = wp.int64(0)
             if m < m_lo or m > m_hi:
                 index_error[0] = 1
@@ -210,12 +210,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 w6 = x[jj + 6]
                 w7 = x[jj + 7]
                 if swar != 0:
-                    s_i, s_q = wp_fir_sums_swar(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                    s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
                 else:
                     s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
             m_prev = m
             scr[r_si + r] = s_i
-            scr[r_sq + r] = s_q
+            if swar == 0:
+                scr[r_sq + r] = s_q
             tacc = tacc + t1_lo
             if tacc >= one_rs:
                 tacc = tacc - one_rs
@@ -269,7 +270,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             if group:
                 g = (r_si + r) / _L
                 gr = (r_re + r) / _L
-                yi8, yq8, sf8 = wp_fir8(scr8[g], scr8[g + row / _L], rq_fir)
+                si8 = scr8[g]
+                sq8 = vec8l()
+                if swar != 0:
+                    si8, sq8 = wp_unpack_iq8(si8)
+                else:
+                    sq8 = scr8[g + row / _L]
+                yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
                 a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane),
                                        vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff)
                 re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
@@ -297,7 +304,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 n = n + wp.int64(LANES)
                 r = r + _L
             else:
-                yi, yq, sf = wp_fir(scr[r_si + r], scr[r_sq + r], rq_fir)
+                s_i = scr[r_si + r]
+                s_q = wp.int64(0)
+                if swar != 0:
+                    s_i, s_q = wp_unpack_iq(s_i)
+                else:
+                    s_q = scr[r_sq + r]
+                yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
                 a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
                 re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
                 n_sat = n_sat + wp.int64(sf) + (wp.int64(sc) << wp.int64(16)) + (wp.int64(sp) << wp.int64(32))

@@ -80,8 +80,8 @@ def append_kernel(
         wp.atomic_min(first_bad, 0, first)
 
 
-for _t in _WP_INPUT_TYPES.values():
-    wp.overload(append_kernel, {"fresh": wp.array(dtype=_t)})
+# The concrete overloads, launched directly: resolving the generic kernel costs ~0.2 ms per launch.
+_APPEND = {t: wp.overload(append_kernel, {"fresh": wp.array(dtype=t)}) for t in _WP_INPUT_TYPES.values()}
 
 _KERNELS = (append_kernel, *PATH_KERNELS.values())
 INDEX_LIMIT = 2**31 - 1  # kernels index flat arrays with 32-bit integers
@@ -252,7 +252,7 @@ class Emulator(StreamCore):
 
         def append(part: int) -> None:
             first, count = parts[part]
-            wp.launch(append_kernel, dim=topo.n_streams * count, device=dev,
+            wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
                       inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in), check,
                               wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols), i32(n_cols),
                               i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],

@@ -13,6 +13,7 @@ output is computed, so a failing block changes nothing.
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,6 +47,10 @@ class CoeffLoad:
     @property
     def regs(self) -> tuple[int, int, int, int]:
         return self.a0, self.a1, self.b0, self.b1
+
+
+def _load_n(ld) -> int:
+    return ld.n
 
 
 @dataclass
@@ -175,12 +180,12 @@ class StreamCore:
 
     @staticmethod
     def _active(loads: list, n_lo: int, n_hi: int) -> list:
-        """The loads that govern some sample of [n_lo, n_hi): the one active at n_lo and later ones."""
-        first = 0
-        for i, ld in enumerate(loads):
-            if ld.n <= n_lo:
-                first = i
-        return [ld for ld in loads[first:] if ld.n < n_hi or ld is loads[first]]
+        """The loads that govern some sample of [n_lo, n_hi): the one active at n_lo and later ones.
+        Loads are sorted by n (load_delay/load_coeff enforce it), so this bisects: a long queue of
+        future loads costs nothing per block."""
+        first = max(0, bisect.bisect_right(loads, n_lo, key=_load_n) - 1)
+        end = bisect.bisect_left(loads, n_hi, lo=first + 1, key=_load_n)
+        return loads[first:max(end, first + 1)]
 
     def _check_delay_range(self, n_lo: int, n_hi: int) -> None:
         cfg = self.config
@@ -263,8 +268,7 @@ class StreamCore:
         self._m_end = m_end
         self._n_next = n_hi
         for loads in (*self._delay, *self._coeff):
-            keep = max(i for i, ld in enumerate(loads) if ld.n <= n_hi or i == 0)
-            del loads[:keep]
+            del loads[:max(0, bisect.bisect_right(loads, n_hi, key=_load_n) - 1)]  # the one active at n_hi stays
         for s in STAGES:
             tot = self.saturation_totals[s]
             for i, v in enumerate(result.saturation[s]):

@@ -155,3 +155,16 @@ def test_oversized_block_is_refused_before_allocation():
         dtype = type("int16", (), {})
     with pytest.raises(InputError, match="at most 1073741824"):
         ReferenceEmulator(SMALL).process(Huge())
+
+
+def test_block_beyond_32_bit_kernel_indexing_is_refused_and_keeps_state(monkeypatch):
+    """The kernels index flat arrays with int32: a block that would need more elements is refused
+    with the figure and the remedy, before anything changes (limit lowered to keep the test small)."""
+    import ifproc.emulator as emulator_mod
+    monkeypatch.setattr(emulator_mod, "INDEX_LIMIT", 30_000)
+    emu = Emulator(SMALL)
+    with pytest.raises(InputError, match=r"elements of input history.*split the input into smaller blocks"):
+        emu.process(np.zeros((NS, 9_000, 2), np.int8))
+    assert emu.next_input_sample == 0 and emu.next_output_sample == 0
+    r = emu.process(np.zeros((NS, 3_000, 2), np.int8))  # a smaller block still goes through
+    assert r.n_samples > 0

@@ -25,6 +25,10 @@ from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
 CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
+# Launches per host thread and kernel, claimed dynamically (a core slowed by a neighbour takes
+# fewer).  Results do not depend on it; 2 or 3 measured ~4 % slower than 1 on a quiet machine
+# (launch overhead) and no better on a noisy one.
+PARTS_PER_THREAD = 1
 NO_BAD = 2**62  # first_bad when every sample is in range
 
 _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
@@ -147,16 +151,17 @@ class Emulator(StreamCore):
         # Per host thread: a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
         # all threads' words in one array read back once per kernel.
-        self._part_params = [_copy_params(prm) for _ in range(self.n_threads)]
+        self._n_parts = self.n_threads * PARTS_PER_THREAD if self.n_threads > 1 else 1
+        self._part_params = [_copy_params(prm) for _ in range(self._n_parts)]
         n_paths = len(topo.paths)
         self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
-        self._status = wp.zeros(self.n_threads * width, dtype=wp.int32, device=dev)
-        self._first_bad = wp.full(self.n_threads, NO_BAD, dtype=wp.int64, device=dev)
+        self._status = wp.zeros(self._n_parts * width, dtype=wp.int32, device=dev)
+        self._first_bad = wp.full(self._n_parts, NO_BAD, dtype=wp.int64, device=dev)
         self._status_views = [{STATUS_BAD: self._status[k * width:k * width + 1],
                                STATUS_INDEX: self._status[k * width + 1:k * width + 2],
                                STATUS_SAT: self._status[k * width + STATUS_SAT:(k + 1) * width]}
-                              for k in range(self.n_threads)]
-        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
+                              for k in range(self._n_parts)]
+        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self._n_parts)]
         self._scr8 = None
         self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
         self._no_pairs = wp.empty(0, dtype=wp.int64, device=dev)
@@ -261,7 +266,7 @@ class Emulator(StreamCore):
         if n_cols > 0:
             self._run_parts(append, len(parts))
         counts = status.list()
-        if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
+        if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
             s, j = divmod(min(first_bad.list()), n_in)
             raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
 
@@ -297,10 +302,10 @@ class Emulator(StreamCore):
 
             self._run_parts(run, len(parts))
             counts = status.list()
-            if any(counts[k * width + STATUS_INDEX] for k in range(self.n_threads)):
+            if any(counts[k * width + STATUS_INDEX] for k in range(self._n_parts)):
                 raise RuntimeError("internal error: an FIR window fell outside the input history "
                                    f"(block starting at output sample {n_lo}); please report this")
-        totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
+        totals = [sum(counts[k * width + i] for k in range(self._n_parts)) for i in range(STATUS_SAT, width)]
         sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
         sat_by_stage["beam"] = totals[3 * n_paths:]
         self._x, self._x_base, self._x_len, self._x_pitch = x, new_base, n_cols, n_cols
@@ -327,20 +332,26 @@ class Emulator(StreamCore):
         raise AssertionError("unreachable: one of two buffers is always free")
 
     def _run_parts(self, fn, n_parts: int) -> None:
-        """fn(0) on this thread, fn(1..) on the pool's threads (fewer hand-offs than mapping all)."""
+        """fn(part) for every part: this thread and the pool's threads claim parts in turn."""
         if self._pool is None or n_parts == 1:
             for part in range(n_parts):
                 fn(part)
             return
-        futures = [self._pool.submit(fn, part) for part in range(1, n_parts)]
-        fn(0)
+        claim = iter(range(n_parts))  # next() on a range iterator is atomic under the GIL
+
+        def worker() -> None:
+            for part in claim:
+                fn(part)
+
+        futures = [self._pool.submit(worker) for _ in range(min(self.n_threads, n_parts) - 1)]
+        worker()
         for f in futures:
             f.result()  # re-raises a thread's exception here
 
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
-        """Contiguous (first, count) ranges in units of `unit` items, one per host thread that has work."""
+        """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""
         n_chunks = -(-n_items // unit)
-        n = max(1, min(self.n_threads, n_chunks))
+        n = max(1, min(self._n_parts, n_chunks))
         base, extra = divmod(n_chunks, n)
         out, first = [], 0
         for t in range(n):

@@ -56,6 +56,28 @@ def test_chunk_size_does_not_change_bits(monkeypatch):
             assert np.array_equal(r[k], results[0][k]), k
 
 
+def test_thread_count_and_parts_do_not_change_bits(monkeypatch):
+    """Host threads (1, 2, 3), launch parts claimed dynamically (1 or 3 per thread) and small runs:
+    the same bits and saturation counts; 2 threads on runs of 64 outputs split every block."""
+    _, delays, coeffs, x = _scenario(12)
+    monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
+    results = []
+    for n_threads, parts in ((1, 1), (2, 1), (2, 3), (3, 3)):
+        monkeypatch.setattr(emulator_mod, "PARTS_PER_THREAD", parts)
+        emu = Emulator(CFG, n_threads=n_threads)
+        apply_loads(emu, delays, coeffs)
+        for taps in (True, False):
+            results.append(run_blocks(emu, x[:, (0 if taps else N_IN // 2):(N_IN // 2 if taps else N_IN)],
+                                      [N_IN // 5], taps=taps))
+        emu.close()
+    for r in results[2:]:
+        want = results[0] if "fir" in r else results[1]
+        for k in ("beams", "fir", "coeff", "product") if "fir" in r else ("beams",):
+            assert np.array_equal(r[k], want[k]), k
+        for k in want["saturation"]:
+            assert np.array_equal(r["saturation"][k], want["saturation"][k]), k
+
+
 def test_default_widths_against_reference_at_large_index():
     """ATA widths, a start beyond 2**41, loads updated while the stream runs."""
     start = 2**41 + 103 * 5 + 1

@@ -30,20 +30,19 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
 2b. Micro-kernels (defined below, one host thread, a run of CHUNK_SAMPLES outputs per kernel
    thread as in path_kernel, 1-D arrays and launches as there): each calls the stage wp.funcs alone
    and stores its result.  "position closed form" evaluates wp_position (two divisions) at every
-   sample; "position stepping" does so once per run and then advances with wp_step, as path_kernel
+   sample; "position stepping" does so once per run and then advances with wp_advance, as path_kernel
    does; "position + FIR" adds the FIR on the packed history (eight loads per sample from a flat
    int64 array, wp_fir_packed_sum + wp_unpack_iq or wp_fir_sums as ``ifproc.fir.swar_ok`` says, then wp_fir);
    "coefficient" is the accumulator form (wp_coeff_start where a run or epoch starts, += a1 per
    sample, wp_coeff); "complex multiply" is wp_cmul over precomputed FIR/coefficient arrays.  How
    to read them: each is the cost of a stage in isolation, paying its own loop and its own stores
    (and, for the multiply, loads of what the FIR and coefficient stages produced); the FIR alone is
-   roughly "position + FIR" minus "position, stepping".  They are not exactly additive: the fused
-   path_kernel keeps the FIR and coefficient values in registers instead of storing and re-loading
-   them (the memory traffic fusion saves), slides the FIR window through registers (one or two new
-   loads per sample instead of eight) and overlaps the stages' latencies, but it also carries
-   per-sample bookkeeping that no micro-kernel has (delay-segment and epoch events, the window
-   bounds check, three saturation counters, the beam mode branch and the beam store) and more live
-   state.  Compare the fused kernel in place (2a) with the sum "position + FIR" + "coefficient" +
+   roughly "position + FIR" minus "position, stepping".  They are not additive: the fused
+   path_kernel slides the FIR window through registers (one or two new loads per sample instead of
+   eight) and runs everything after the FIR sums eight outputs at a time in SIMD lanes (its pass
+   2), which these scalar micro-kernels do not; it also carries bookkeeping that no micro-kernel
+   has (delay-segment and epoch events, the window bounds check, saturation counts, the beam mode
+   branch, the beam store, a scratch round trip between its two passes).  Compare the fused kernel in place (2a) with the sum "position + FIR" + "coefficient" +
    "complex multiply" printed below the micro rows: the same order, not the same number.  The
    micro-kernels' outputs are checked against the Emulator's taps (the FIR over the first delay
    segment, which is all the micro-kernel models).
@@ -61,7 +60,7 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    costs over a one-path beam, in the same run.  That difference is the sum's int64 store or
    read-modify-write per path-sample plus the final pass (one load and one wp_beam per beam-sample,
    i.e. divided by the number of paths), minus what the one-path beam spends per path-sample on
-   its own wp_beam (two requantizations, int32 stores, a saturation count).  It can be negative:
+   its own wp_beam (two requantizations, the pair stores, a saturation count).  It can be negative:
    on the development machine (2 cores, Xeon) the one-path beam ran about 4 ns per path-sample
    slower, so the read-modify-write is cheaper than requantizing every product.
 6. Memory: peak RSS of a fresh process (``python -c``, all cores) that streams 10 ms and 1 s
@@ -97,7 +96,7 @@ from ifproc.emulator import CHUNK_SAMPLES
 from ifproc.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
 from ifproc.fixed import requant_params
 from ifproc.path import PATH_KERNELS, PathParams
-from ifproc.resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
+from ifproc.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from numpy_chain import path_chain  # noqa: E402
@@ -364,32 +363,9 @@ def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau
 
 @wp.func
 def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
-    """Stepping state at the first output n of a run, as path_kernel sets it up: (m, phase, rem),
-    the low part of the delay accumulator and of tau1, and the step constants without/with carry."""
-    one_rs = wp.int64(1) << prm.rate_shift
-    prod = tau1 * (n - n_eff)
-    tau = wp_delay_register(n, n_eff, tau0, tau1, prm.rate_shift)
-    m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases)
-    dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(0))
-    dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift,
-                                         wp.int64(1))
-    return (m, ph, rem, prod - (prod >> prm.rate_shift) * one_rs, tau1 - (tau1 >> prm.rate_shift) * one_rs,
-            dm0, dph0, drem0, dm1, dph1, drem1)
-
-
-@wp.func
-def run_advance(m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64, one_rs: wp.int64,
-                two_s: wp.int64, n_ph: wp.int64, dm0: wp.int64, dph0: wp.int64, drem0: wp.int64, dm1: wp.int64,
-                dph1: wp.int64, drem1: wp.int64):
-    """(m, phase, rem, tacc) of the next output, as path_kernel advances them."""
-    tacc = tacc + t1_lo
-    if tacc >= one_rs:
-        tacc = tacc - one_rs
-        m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, n_ph)
-    else:
-        m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, n_ph)
-    return m, ph, rem, tacc
+    """The fused kernel's stepping state at the first output n of a run (ifproc.resampler.wp_segment_start)."""
+    return wp_segment_start(n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases,
+                            prm.rate_shift)
 
 
 @wp.kernel(enable_backward=False)
@@ -406,7 +382,7 @@ def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1:
     i1 = wp.min(i0 + prm.chunk, prm.n_out)
     while i < i1:
         out[i] = m * n_ph + ph
-        m, ph, rem, tacc = run_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
+        m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
                                        drem1)
         i = i + 1
 
@@ -442,7 +418,7 @@ def _make_position_fir_kernel(swar: bool):
             out[2 * i] = wp.int32(yi)
             out[2 * i + 1] = wp.int32(yq)
             n_sat = n_sat + sf
-            m, ph, rem, tacc = run_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
+            m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
                                            drem1)
             i = i + 1
         sat[c] = n_sat
@@ -519,7 +495,7 @@ def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> 
     prm = PathParams()
     prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset = n_lo, n_out, CHUNK_SAMPLES, 0
     prm.n_chunks = -(-n_out // CHUNK_SAMPLES)
-    prm.x_base, prm.x_pitch, prm.x_len, prm.n_paths = x_base, x_len, x_len, 1
+    prm.x_base, prm.x_len, prm.n_paths = x_base, x_len, 1
     prm.r_num, prm.r_den = cfg.rates.ratio
     prm.frac_bits, prm.n_phases, prm.rate_shift = cfg.delay.frac_bits, cfg.fir.n_phases, cfg.delay.rate_shift
     prm.period, prm.slope_scale = cfg.rates.coeff_period_samples, 1 << cfg.coeff.slope_shift
@@ -572,7 +548,7 @@ def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps:
 
     timings = interleave({k: variant(*v) for k, v in kernels.items()}, rounds)
     labels = {"position_closed": "position, closed form (wp_position)",
-              "position_step": "position, stepping (wp_step)",
+              "position_step": "position, stepping (wp_advance)",
               "position_fir": "position stepping + FIR (wp_fir)",
               "coeff": "coefficient (accumulator, wp_coeff)", "cmul": "complex multiply (wp_cmul)"}
     rows = {k: row(labels[k], "path-sample", timings[k]["samples"], timings[k]["seconds"]["kernel"]) for k in kernels}

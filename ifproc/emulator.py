@@ -11,6 +11,7 @@ NumPy view, ``.list()`` for a flat list).
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -45,8 +46,7 @@ def append_kernel(
     check: wp.int32,  # 0 when the input type cannot hold values outside [lo, hi]
     lo: wp.int64,
     hi: wp.int64,
-    out: wp.array(dtype=wp.int64),  # packed history, rows of out_pitch samples
-    out_pitch: wp.int32,
+    out: wp.array(dtype=wp.int64),  # packed history, rows of n_cols samples
     n_cols: wp.int32,
     chunk: wp.int32,  # columns per kernel thread
     chunk_offset: wp.int32,  # first chunk of this launch
@@ -59,7 +59,7 @@ def append_kernel(
     j0 = (tid - s * n_chunks + chunk_offset) * chunk
     j1 = wp.min(j0 + chunk, n_cols)
     # while loops: warp's range() loops carry a step sign test and compile to about twice the code
-    o = s * out_pitch
+    o = s * n_cols
     d = s * old_pitch + old_offset
     j = j0
     j_old = wp.min(j1, n_keep)
@@ -148,9 +148,9 @@ class Emulator(StreamCore):
         prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
         prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
         self._prm = prm
-        # Per host thread: a parameter struct (its per-block fields set at each launch) and status
+        # Per launch part: a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
-        # all threads' words in one array read back once per kernel.
+        # all parts' words in one array read back once per kernel.
         self._n_parts = self.n_threads * PARTS_PER_THREAD if self.n_threads > 1 else 1
         self._part_params = [_copy_params(prm) for _ in range(self._n_parts)]
         n_paths = len(topo.paths)
@@ -171,7 +171,7 @@ class Emulator(StreamCore):
         self._x_base = self._history_base(start_sample)
         self._buffers: dict[str, list] = {}
         self._x_len = self._m0 - self._x_base
-        self._x, self._x_pitch = self._buffer("x", topo.n_streams * self._x_len, wp.int64), self._x_len
+        self._x = self._buffer("x", topo.n_streams * self._x_len, wp.int64)
         self._x.zero_()
 
     @property
@@ -219,11 +219,12 @@ class Emulator(StreamCore):
         data += seg + upd_ptr + upd
         return wp.array(data, dtype=wp.int64, device=self.device), seg_off, upd_ptr_off, upd_ptr_off + len(upd_ptr)
 
-    def _check_index_range(self, n_cols: int, n_out: int, taps: bool) -> None:
+    def _check_index_range(self, n_in: int, n_cols: int, n_out: int, taps: bool) -> None:
         topo = self.config.topology
-        sizes = {"input history": topo.n_streams * n_cols, "beam outputs": 2 * topo.n_beams * n_out}
+        sizes = {"input block": 2 * topo.n_streams * n_in, "input history": topo.n_streams * n_cols,
+                 "beam outputs": topo.n_beams * n_out}  # outputs are indexed as (I, Q) pairs
         if taps:
-            sizes["taps"] = 2 * len(topo.paths) * n_out
+            sizes["taps"] = len(topo.paths) * n_out
         if not self._is_cpu:
             sizes["kernel-thread scratch"] = topo.n_beams * -(-n_out // self._chunk) * SLOT_ROWS * self._prm.row_len
         for what, size in sizes.items():
@@ -242,7 +243,7 @@ class Emulator(StreamCore):
         n_keep = self._x_len - offset
         n_cols = n_keep + n_in
         n_paths, n_out = len(topo.paths), n_hi - n_lo
-        self._check_index_range(n_cols, n_out, taps)
+        self._check_index_range(n_in, n_cols, n_out, taps)
         new = self._as_device_array(samples)
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         parts = self._split(n_cols, self._chunk)
@@ -258,8 +259,8 @@ class Emulator(StreamCore):
         def append(part: int) -> None:
             first, count = parts[part]
             wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
-                      inputs=[self._x, i32(self._x_pitch), i32(offset), i32(n_keep), new, i32(n_in), check,
-                              wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols), i32(n_cols),
+                      inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(n_in), check,
+                              wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
                               i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
                               self._first_bad_views[part]])
 
@@ -277,7 +278,7 @@ class Emulator(StreamCore):
         else:
             tap_views = [self._no_pairs, self._no_pairs8] * 3
         parts = self._split(n_out, self._chunk)
-        # Scratch slots (ifproc.path): one per host thread on the CPU, one per kernel thread on a GPU.
+        # Scratch slots (ifproc.path): one per launch part on the CPU, one per kernel thread on a GPU.
         n_slots = len(parts) if self._is_cpu else topo.n_beams * max(count for _, count in parts)
         slot_words = SLOT_ROWS * self._prm.row_len
         scr = self._buffer("scratch", n_slots * slot_words, wp.int64)
@@ -292,7 +293,7 @@ class Emulator(StreamCore):
             def run(part: int) -> None:
                 first, count = parts[part]
                 prm = self._part_params[part]
-                prm.n_lo, prm.n_out, prm.x_base, prm.x_pitch, prm.x_len = n_lo, n_out, new_base, n_cols, n_cols
+                prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
                 prm.chunk_offset, prm.n_chunks = first, count
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
                 prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
@@ -308,7 +309,7 @@ class Emulator(StreamCore):
         totals = [sum(counts[k * width + i] for k in range(self._n_parts)) for i in range(STATUS_SAT, width)]
         sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
         sat_by_stage["beam"] = totals[3 * n_paths:]
-        self._x, self._x_base, self._x_len, self._x_pitch = x, new_base, n_cols, n_cols
+        self._x, self._x_base, self._x_len = x, new_base, n_cols
         tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
 
@@ -337,16 +338,31 @@ class Emulator(StreamCore):
             for part in range(n_parts):
                 fn(part)
             return
-        claim = iter(range(n_parts))  # next() on a range iterator is atomic under the GIL
+        lock = threading.Lock()  # claiming must not rely on the GIL (free-threaded builds)
+        state = {"next": 0, "failed": False}
 
         def worker() -> None:
-            for part in claim:
-                fn(part)
+            while True:
+                with lock:
+                    if state["failed"] or state["next"] == n_parts:
+                        return
+                    part = state["next"]
+                    state["next"] += 1
+                try:
+                    fn(part)
+                except BaseException:
+                    state["failed"] = True  # the others stop claiming
+                    raise
 
         futures = [self._pool.submit(worker) for _ in range(min(self.n_threads, n_parts) - 1)]
-        worker()
-        for f in futures:
-            f.result()  # re-raises a thread's exception here
+        try:
+            worker()
+        finally:
+            # every launch has ended before process() returns or raises: none writes buffers later
+            errors = [f.exception() for f in futures]
+        for e in errors:
+            if e is not None:
+                raise e
 
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
         """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""

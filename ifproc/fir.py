@@ -47,7 +47,8 @@ def wp_pack_iq(i: wp.int64, q: wp.int64) -> wp.int64:
 
 @wp.func
 def wp_unpack_iq(v: wp.int64):
-    i = wp.int64(wp.int32(v))  # the low word, sign-extended
+    # the low word, sign-extended without overflow (kernels on CUDA have no -fwrapv)
+    i = ((v & wp.int64(0xFFFFFFFF)) ^ wp.int64(0x80000000)) - wp.int64(0x80000000)
     return i, (v - i) >> wp.int64(PACK_SHIFT)
 
 
@@ -83,7 +84,7 @@ def wp_fir_packed_sum(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp
 @wp.func
 def wp_unpack_iq8(v: vec8l):
     """:func:`wp_unpack_iq` of eight words."""
-    i = wp.cw_mul(v, vec8l(wp.int64(4294967296))) >> vec8l(wp.int64(PACK_SHIFT))  # low word, sign-extended
+    i = ((v & vec8l(wp.int64(0xFFFFFFFF))) ^ vec8l(wp.int64(0x80000000))) - vec8l(wp.int64(0x80000000))
     return i, (v - i) >> vec8l(wp.int64(PACK_SHIFT))
 
 

@@ -19,7 +19,7 @@ of the per-stage reference functions; the stage arithmetic lives in the stage mo
 
 Every array is one-dimensional with explicit offsets: warp then specializes the kernel for unit
 strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
-on the CPU a launch runs its threads one after another, so each host thread needs one slot; on a
+on the CPU a launch runs its threads one after another, so each launch (part) needs one slot; on a
 GPU every kernel thread has its own.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ from .cmul import wp_cmul, wp_cmul8
 from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
 from .fir import wp_fir, wp_fir8, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
 from .fixed import LANES, RequantParams, vec8l
-from .resampler import wp_delay_register, wp_position, wp_step, wp_step_constants
+from .resampler import wp_advance, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 MAX_CHUNK_SAMPLES = 16384  # outputs per kernel thread at most: saturation counts use 16-bit fields
@@ -50,7 +50,7 @@ class PathParams:
     n_lo: wp.int64  # output sample index of element 0
     n_out: wp.int32
     chunk: wp.int32  # outputs per kernel thread
-    chunk_offset: wp.int32  # first chunk of this launch (launches from several host threads)
+    chunk_offset: wp.int32  # first chunk of this launch (a block is split into parts, one launch each)
     n_chunks: wp.int32  # chunks in this launch: thread t is beam t / n_chunks
     row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
     slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
@@ -61,8 +61,7 @@ class PathParams:
     n_phases: wp.int64
     rate_shift: wp.int64
     x_base: wp.int64  # input sample index of column 0 of the history
-    x_pitch: wp.int32  # history row pitch (samples)
-    x_len: wp.int32  # valid samples per history row
+    x_len: wp.int32  # samples per history row (its pitch)
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.fir.swar_ok: one multiply per tap for I and Q
@@ -94,8 +93,10 @@ def _store8(pairs: wp.array(dtype=wp.int64), pairs8: wp.array(dtype=vec8l), o: i
 
 
 @wp.func
-def _lane_sum(v: vec8l) -> wp.int64:
-    return -(v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7])  # masks are -1 per saturation
+def _count_set(mask_sum: vec8l) -> wp.int64:
+    """How many lane masks (-1 each) were added up in mask_sum."""
+    v = mask_sum
+    return -(v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7])
 
 
 def _make_path_kernel(lanes: bool, store_taps: bool):
@@ -125,7 +126,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         # -- pass 1: position and FIR sums ----------------------------------------------------------
         m_lo = prm.x_base + wp.int64(3)  # window x[m-3 .. m+4] inside the history row
         m_hi = prm.x_base + wp.int64(prm.x_len - 5)
-        m_off = m_lo - wp.int64(path_stream[p] * prm.x_pitch)  # history index of x[m - 3] is m - m_off
+        m_off = m_lo - wp.int64(path_stream[p] * prm.x_len)  # history index of x[m - 3] is m - m_off
         swar = prm.swar
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
@@ -168,17 +169,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 next_seg = wp.int64(NO_MORE)
                 if k + 1 < k_end:
                     next_seg = tl[seg + 3 * (k + 1)]
-                n_eff = tl[seg + 3 * k]
-                tau1 = tl[seg + 3 * k + 2]
-                prod = tau1 * (n - n_eff)
-                tau = wp_delay_register(n, n_eff, tl[seg + 3 * k + 1], tau1, prm.rate_shift)
-                tacc = prod - (prod >> prm.rate_shift) * one_rs
-                t1_lo = tau1 - (tau1 >> prm.rate_shift) * one_rs
-                m, ph, rem = wp_position(n, tau, prm.r_num, prm.r_den, prm.frac_bits, n_ph)
-                dm0, dph0, drem0 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
-                                                     prm.rate_shift, wp.int64(0))
-                dm1, dph1, drem1 = wp_step_constants(tau1, prm.r_num, prm.r_den, prm.frac_bits, n_ph,
-                                                     prm.rate_shift, wp.int64(1))
+                m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
+                    n, tl[seg + 3 * k], tl[seg + 3 * k + 1], tl[seg + 3 * k + 2], prm.r_num, prm.r_den,
+                    prm.frac_bits, n_ph, prm.rate_shift)
                 reload = 1
 
             # every window index is checked, though validation makes a miss impossible
@@ -217,12 +210,8 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             scr[r_si + r] = s_i
             if swar == 0:
                 scr[r_sq + r] = s_q
-            tacc = tacc + t1_lo
-            if tacc >= one_rs:
-                tacc = tacc - one_rs
-                m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, n_ph)
-            else:
-                m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, n_ph)
+            m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1,
+                                          dph1, drem1)
             n = n + wp.int64(1)
             r = r + 1
 
@@ -251,7 +240,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             lane = vec8l(wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5),
                          wp.int64(6), wp.int64(7))
         o_beam = j * prm.n_out + i0  # pair indices
-        o_path = p * prm.n_out + i0
+        o_path = int(0)
+        if wp.static(store_taps):
+            o_path = p * prm.n_out + i0  # (would overflow int32 without taps: INDEX_LIMIT covers taps only)
         n = n_first
         r = int(0)
         while r < n_run:
@@ -334,21 +325,21 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 o_path = o_path + 1
                 n = n + wp.int64(1)
                 r = r + 1
-        # Each host thread launches with its own sat array: CPU launches are serial inside, so the
-        # atomics only matter on CUDA, and no two host threads ever add to the same counter.
+        # Each launch part has its own status words: CPU launches are serial inside, so the atomics
+        # only matter on CUDA, and no two host threads ever add to the same counter.
         field = wp.int64(0xFFFF)
-        wp.atomic_add(sat, p, wp.int32((n_sat & field) + _lane_sum(c_fir)))
-        wp.atomic_add(sat, prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _lane_sum(c_coeff)))
-        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(32)) & field) + _lane_sum(c_prod)))
-        n_beam = wp.int32((n_sat >> wp.int64(48)) + _lane_sum(c_beam))
+        wp.atomic_add(sat, p, wp.int32((n_sat & field) + _count_set(c_fir)))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _count_set(c_coeff)))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(32)) & field) + _count_set(c_prod)))
+        n_beam = wp.int32(((n_sat >> wp.int64(48)) & field) + _count_set(c_beam))
         if n_beam > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 
     @wp.func
-    def _beam_out(j: int, i0: int, i1: int, has_paths: bool, slot: int, prm: PathParams,
+    def _beam_out(j: int, i0: int, i1: int, slot: int, prm: PathParams,
                   scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64),
                   beams8: wp.array(dtype=vec8l), sat: wp.array(dtype=wp.int32)):
-        """Requantize the exact sums of a beam of several paths (or of none: zeros)."""
+        """Requantize the exact sums of a beam of several paths (Topology refuses empty beams)."""
         n_run = i1 - i0
         row = prm.row_len
         r_re = (slot * _ROWS + 2) * row
@@ -360,7 +351,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         while r < n_run:
             group = False
             if wp.static(lanes):
-                group = has_paths and (r & (_L - 1)) == 0 and r + _L <= n_run
+                group = (r & (_L - 1)) == 0 and r + _L <= n_run
             if group:
                 g = (r_re + r) / _L
                 bre8, bim8, sb8 = wp_beam8(scr8[g], scr8[g + row / _L], rq_beam)
@@ -369,23 +360,18 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 o = o + _L
                 r = r + _L
             else:
-                s_re = wp.int64(0)
-                s_im = wp.int64(0)
-                if has_paths:
-                    s_re = scr[r_re + r]
-                    s_im = scr[r_re + row + r]
-                bre, bim, sb = wp_beam(s_re, s_im, rq_beam)
+                bre, bim, sb = wp_beam(scr[r_re + r], scr[r_re + row + r], rq_beam)
                 beams[o] = _pair(bre, bim)
                 n_beam = n_beam + wp.int64(sb)
                 o = o + 1
                 r = r + 1
-        total = wp.int32(n_beam + _lane_sum(c_beam))
+        total = wp.int32(n_beam + _count_set(c_beam))
         if total > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, total)
 
     @wp.kernel(enable_backward=False)
     def path_kernel(
-        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_pitch + m - x_base] (ifproc.fir.wp_pack_iq)
+        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (ifproc.fir.wp_pack_iq)
         path_stream: wp.array(dtype=wp.int32),
         beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
         tl: wp.array(dtype=wp.int64),  # the register loads that govern the block (Emulator._timeline)
@@ -422,7 +408,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                       index_error)
             p = p + 1
         if p1 - p0 != 1:
-            _beam_out(j, i0, i1, p1 > p0, slot, prm, scr, scr8, beams, beams8, sat)
+            _beam_out(j, i0, i1, slot, prm, scr, scr8, beams, beams8, sat)
 
     return path_kernel
 

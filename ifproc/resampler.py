@@ -90,3 +90,32 @@ def wp_step(m: wp.int64, ph: wp.int64, rem: wp.int64, dm: wp.int64, dph: wp.int6
         ph = ph - n_phases
         m = m + wp.int64(1)
     return m, ph, rem
+
+
+@wp.func
+def wp_segment_start(n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64, r_num: wp.int64,
+                     r_den: wp.int64, frac_bits: wp.int64, n_phases: wp.int64, rate_shift: wp.int64):
+    """Stepping state at output n of the delay segment loaded at n_eff: (m, phase, rem) by the closed
+    form, the low parts of the delay accumulator and of tau1 (below 2**rate_shift), and the step
+    constants without and with the accumulator's carry."""
+    one_rs = wp.int64(1) << rate_shift
+    prod = tau1 * (n - n_eff)
+    m, ph, rem = wp_position(n, wp_delay_register(n, n_eff, tau0, tau1, rate_shift), r_num, r_den, frac_bits,
+                             n_phases)
+    dm0, dph0, drem0 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(0))
+    dm1, dph1, drem1 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(1))
+    return (m, ph, rem, prod - (prod >> rate_shift) * one_rs, tau1 - (tau1 >> rate_shift) * one_rs,
+            dm0, dph0, drem0, dm1, dph1, drem1)
+
+
+@wp.func
+def wp_advance(m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64, one_rs: wp.int64,
+               two_s: wp.int64, n_phases: wp.int64, dm0: wp.int64, dph0: wp.int64, drem0: wp.int64,
+               dm1: wp.int64, dph1: wp.int64, drem1: wp.int64):
+    """(m, phase, rem, tacc) of output n + 1: the delay accumulator's carry picks the step."""
+    tacc = tacc + t1_lo
+    if tacc >= one_rs:
+        m, ph, rem = wp_step(m, ph, rem, dm1, dph1, drem1, two_s, n_phases)
+        return m, ph, rem, tacc - one_rs
+    m, ph, rem = wp_step(m, ph, rem, dm0, dph0, drem0, two_s, n_phases)
+    return m, ph, rem, tacc

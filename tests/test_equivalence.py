@@ -10,6 +10,7 @@ from __future__ import annotations
 import random
 
 import numpy as np
+import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
@@ -62,8 +63,8 @@ def configs(draw):
 
 
 @given(cfg=configs(), seed=st.integers(0, 2**32 - 1), start=st.sampled_from([0, 1, 12345, 2**41 + 7]),
-       n_in=st.integers(0, 400), saturating=st.booleans())
-def test_warp_equals_reference(cfg, seed, start, n_in, saturating):
+       n_in=st.integers(0, 400), saturating=st.booleans(), taps=st.booleans())
+def test_warp_equals_reference(cfg, seed, start, n_in, saturating, taps):
     rng = random.Random(seed)
     emu, ref = both(cfg, start)
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
@@ -72,10 +73,10 @@ def test_warp_equals_reference(cfg, seed, start, n_in, saturating):
         apply_loads(e, delays, coeffs)
     x = random_samples(cfg, n_in, rng)
     splits = sorted(rng.sample(range(n_in + 1), k=min(3, n_in + 1)))
-    got = run_blocks(emu, x, splits)
-    want = run_blocks(ref, x, [])
+    got = run_blocks(emu, x, splits, taps=taps)  # taps or not: different kernel variants
+    want = run_blocks(ref, x, [], taps=taps)
     assert got["beams"].shape[1] == n_hi - start
-    for k in ("fir", "coeff", "product", "beams"):
+    for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
@@ -157,11 +158,13 @@ def _one_row_config(row):
 
 
 def test_swar_bound_is_exact_at_the_edge():
-    """sum |h| * 2**(adc.bits - 1) = 2**31 - 2**15 still packs I and Q in one word; 2**31 does not.
-    Full-scale inputs reach sums of -(2**31) + 2**16 on the packed side: both equal the reference."""
-    fits = _one_row_config((2**15 - 1, -(2**15), 0, 0, 0, 0, 0, 0))
-    over = _one_row_config((2**15, -(2**15), 0, 0, 0, 0, 0, 0))
+    """sum |h| * 2**(adc.bits - 1) = 2**31 - 2**15 still packs I and Q in one word; 2**31 does not
+    (and packing there anyway is wrong).  Full-scale inputs reach the largest sums: both equal the
+    reference."""
+    fits = _one_row_config((-(2**15 - 1), -(2**15), 0, 0, 0, 0, 0, 0))
+    over = _one_row_config((-(2**15), -(2**15), 0, 0, 0, 0, 0, 0))  # two samples of -2**15 sum to +2**31
     assert swar_ok(fits) and not swar_ok(over)
+    _swar_forced_on_the_over_table_differs(over)
     for cfg in (fits, over):
         rng = random.Random(5)
         emu, ref = both(cfg, 0)
@@ -171,3 +174,62 @@ def test_swar_bound_is_exact_at_the_edge():
         for k in ("fir", "beams"):
             assert np.array_equal(got[k], want[k]), k
         assert np.abs(got["fir"]).max() > 2**29  # the sums came near the edge (FIR output has 15 frac bits less)
+
+
+def _swar_forced_on_the_over_table_differs(over):
+    """The bound is needed: packing anyway past it gives wrong bits."""
+    saved = emulator_mod.swar_ok
+    emulator_mod.swar_ok = lambda cfg: True
+    try:
+        forced = Emulator(over)
+    finally:
+        emulator_mod.swar_ok = saved
+    assert forced.fast_paths["swar"]
+    x = random_samples(over, 3000, random.Random(5), full_scale=1.0)
+    ref = run_blocks(both(over, 0)[1], x, [])
+    assert not np.array_equal(run_blocks(forced, x, [])["fir"], ref["fir"])
+
+
+def test_beam_saturation_count_at_the_largest_run():
+    """Runs of MAX_CHUNK_SAMPLES outputs, every beam component saturating, scalar stage 2 (WRAP):
+    the per-run 16-bit count fields hold 2 * 16384 without reading as negative."""
+    from ifproc.path import MAX_CHUNK_SAMPLES
+    cfg = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                 beam=Requant(Format(True, 2, 4), Quantization.TRN, Overflow.WRAP))
+    saved = emulator_mod.CHUNK_SAMPLES
+    emulator_mod.CHUNK_SAMPLES = MAX_CHUNK_SAMPLES
+    try:
+        emu = Emulator(cfg, n_threads=1)
+    finally:
+        emulator_mod.CHUNK_SAMPLES = saved
+    assert not emu.fast_paths["lanes"]
+    emu.load_coeff(0, 0, 2**16 - 1, 0, 0, 0)  # c = 1: every product ~0.78 against a range of +-0.1
+    x = np.full((1, 2 * MAX_CHUNK_SAMPLES, 2), 100, np.int8)
+    r = emu.process(x, taps=True)
+    beam = r.beams.numpy().astype(np.int64)
+    product = r.taps["product"].numpy().astype(np.int64)[0]
+    # the reference count, straight from the definition: components whose product (frac 16) is
+    # outside [-2, 1] after truncation to frac 4
+    q = product >> 12
+    assert r.saturation["beam"][0] == int(((q < -2) | (q > 1)).sum()) > 2 * MAX_CHUNK_SAMPLES
+    assert beam.shape[1] == r.n_samples
+
+
+@pytest.mark.parametrize("ratio", [(1, 1), (7, 3), (2, 1)])
+def test_window_moves_of_zero_one_two_and_three_samples(ratio):
+    """Rates whose window moves by 0 (1/1 with a growing delay), 2 and 3 (7/3) samples per output,
+    which take the full window reload instead of the slide."""
+    fs_in, fs_out = ratio
+    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                 rates=Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=50))
+    rng = random.Random(sum(ratio))
+    emu, ref = both(cfg, 0)
+    n_in = 1500
+    n_hi = emu.outputs_ready(n_in)
+    delays, coeffs = random_loads(cfg, 0, n_hi, rng, n_delay_loads=4)
+    for e in (emu, ref):
+        apply_loads(e, delays, coeffs)
+    x = random_samples(cfg, n_in, rng)
+    got, want = run_blocks(emu, x, [700]), run_blocks(ref, x, [])
+    for k in ("fir", "coeff", "product", "beams"):
+        assert np.array_equal(got[k], want[k]), k

@@ -163,7 +163,7 @@ def test_block_beyond_32_bit_kernel_indexing_is_refused_and_keeps_state(monkeypa
     import ifproc.emulator as emulator_mod
     monkeypatch.setattr(emulator_mod, "INDEX_LIMIT", 30_000)
     emu = Emulator(SMALL)
-    with pytest.raises(InputError, match=r"elements of input history.*split the input into smaller blocks"):
+    with pytest.raises(InputError, match=r"elements of input block.*split the input into smaller blocks"):
         emu.process(np.zeros((NS, 9_000, 2), np.int8))
     assert emu.next_input_sample == 0 and emu.next_output_sample == 0
     r = emu.process(np.zeros((NS, 3_000, 2), np.int8))  # a smaller block still goes through

@@ -36,10 +36,13 @@ from ifproc.fixed import (
     Quantization,
     Requant,
     RequantParams,
+    clamps,
     quantize,
     requant_params,
     requantize,
+    vec8l,
     wp_requantize,
+    wp_requantize8,
 )
 
 Q = Quantization
@@ -516,6 +519,45 @@ def test_warp_requantize_every_mode(device):
                 for frac_in, bits, frac in ((0, 32, 48), (5, 8, 6), (4, 6, 4), (4, 5, 3), (12, 16, 9),
                                             (30, 2 if signed else 1, 0), (48, 32, 0)):
                     _compare_warp(frac_in, _rq(signed, bits, frac, q, o), rng.getrandbits(32), 400, device)
+
+
+@wp.kernel(enable_backward=False)
+def _requant8_kernel(
+    values: wp.array(dtype=vec8l),
+    p: RequantParams,
+    codes: wp.array(dtype=vec8l),
+    masks: wp.array(dtype=vec8l),
+):
+    i = wp.tid()
+    c, m = wp_requantize8(values[i], p)
+    codes[i] = c
+    masks[i] = m
+
+
+@pytest.mark.parametrize("device", _devices())
+def test_lane_requantize_matches_reference_where_it_applies(device):
+    """wp_requantize8 (eight lanes) == requantize for every quantization mode under SAT and SAT_SYM
+    without fraction growth (ifproc.fixed.clamps), on ties of both signs, the format ends, min_int
+    under SAT_SYM and shift 0; the mask is -1 exactly where the value saturated."""
+    rng = random.Random(77)
+    checked = 0
+    for q in ALL_Q:
+        for o in (Overflow.SAT, Overflow.SAT_SYM):
+            for frac_in, bits, frac in ((5, 8, 5), (5, 8, 4), (12, 16, 9), (30, 2, 0), (48, 32, 16), (20, 18, 16)):
+                rq = _rq(True, bits, frac, q, o)
+                p = requant_params(frac_in, rq)
+                assert clamps(p)
+                values = _warp_values(rng, frac_in, rq, 800)
+                vals = wp.array(np.array(values, dtype=np.int64).reshape(-1, 8), dtype=vec8l, device=device)
+                codes = wp.zeros(len(values) // 8, dtype=vec8l, device=device)
+                masks = wp.zeros(len(values) // 8, dtype=vec8l, device=device)
+                wp.launch(_requant8_kernel, dim=len(values) // 8, inputs=[vals, p, codes, masks], device=device)
+                for v, c, m in zip(values, codes.numpy().reshape(-1).tolist(), masks.numpy().reshape(-1).tolist()):
+                    assert (c, m == -1) == requantize(v, frac_in, rq) and m in (0, -1), (v, rq.describe(), c, m)
+                    checked += 1
+    assert checked == len(ALL_Q) * 2 * 6 * 800
+    assert not clamps(requant_params(4, _rq(True, 8, 6, Quantization.RND, Overflow.SAT)))  # fraction grows
+    assert not clamps(requant_params(8, _rq(True, 8, 6, Quantization.RND, Overflow.WRAP)))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -34,7 +34,9 @@ from .fixed import LANES, RequantParams, vec8l
 from .resampler import wp_advance, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
-MAX_CHUNK_SAMPLES = 16384  # outputs per kernel thread at most: saturation counts use 16-bit fields
+# Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
+# most) live in 16-bit fields of one int64, the top one below 2**15 so that the word never overflows.
+MAX_CHUNK_SAMPLES = 8192
 SLOT_ROWS = 4  # scratch rows per slot: FIR sums I, Q; beam sums re, im
 _ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32 in kernels: plain Python ints become int64
 _L = wp.constant(wp.int32(LANES))

@@ -192,7 +192,7 @@ def _swar_forced_on_the_over_table_differs(over):
 
 def test_beam_saturation_count_at_the_largest_run():
     """Runs of MAX_CHUNK_SAMPLES outputs, every beam component saturating, scalar stage 2 (WRAP):
-    the per-run 16-bit count fields hold 2 * 16384 without reading as negative."""
+    the per-run 16-bit count fields hold 2 * MAX_CHUNK_SAMPLES without reading as negative."""
     from ifproc.path import MAX_CHUNK_SAMPLES
     cfg = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
                  beam=Requant(Format(True, 2, 4), Quantization.TRN, Overflow.WRAP))

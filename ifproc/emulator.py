@@ -26,10 +26,6 @@ from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
 CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
-# Launches per host thread and kernel, claimed dynamically (a core slowed by a neighbour takes
-# fewer).  Results do not depend on it; 2 or 3 measured ~4 % slower than 1 on a quiet machine
-# (launch overhead) and no better on a noisy one.
-PARTS_PER_THREAD = 1
 NO_BAD = 2**62  # first_bad when every sample is in range
 
 _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
@@ -151,7 +147,7 @@ class Emulator(StreamCore):
         # Per launch part: a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
         # all parts' words in one array read back once per kernel.
-        self._n_parts = self.n_threads * PARTS_PER_THREAD if self.n_threads > 1 else 1
+        self._n_parts = self.n_threads  # one part per host thread (see _run_parts)
         self._part_params = [_copy_params(prm) for _ in range(self._n_parts)]
         n_paths = len(topo.paths)
         self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
@@ -246,30 +242,15 @@ class Emulator(StreamCore):
         self._check_index_range(n_in, n_cols, n_out, taps)
         new = self._as_device_array(samples)
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
-        parts = self._split(n_cols, self._chunk)
         width = self._status_width
         status, first_bad = self._status, self._first_bad
         status.zero_()
         first_bad.fill_(NO_BAD)
-
         i32 = wp.int32  # the overloads of append_kernel need typed scalars
         type_bits = 8 * wp.types.type_size_in_bytes(new.dtype)
         check = i32(-(1 << (type_bits - 1)) < cfg.adc.min_int or (1 << (type_bits - 1)) - 1 > cfg.adc.max_int)
-
-        def append(part: int) -> None:
-            first, count = parts[part]
-            wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
-                      inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(n_in), check,
-                              wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
-                              i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
-                              self._first_bad_views[part]])
-
-        if n_cols > 0:
-            self._run_parts(append, len(parts))
-        counts = status.list()
-        if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
-            s, j = divmod(min(first_bad.list()), n_in)
-            raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
+        cols = self._split(n_cols, self._chunk)  # append_kernel's parts
+        outs = self._split(n_out, self._chunk)  # the path kernel's parts
 
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
         if taps:
@@ -277,35 +258,49 @@ class Emulator(StreamCore):
             tap_views = [v for t in (fir_out, coeff, product) for v in self._pair_views(t)]
         else:
             tap_views = [self._no_pairs, self._no_pairs8] * 3
-        parts = self._split(n_out, self._chunk)
         # Scratch slots (ifproc.path): one per launch part on the CPU, one per kernel thread on a GPU.
-        n_slots = len(parts) if self._is_cpu else topo.n_beams * max(count for _, count in parts)
-        slot_words = SLOT_ROWS * self._prm.row_len
-        scr = self._buffer("scratch", n_slots * slot_words, wp.int64)
+        n_slots = len(outs) if self._is_cpu else topo.n_beams * max(count for _, count in outs)
+        scr = self._buffer("scratch", n_slots * SLOT_ROWS * self._prm.row_len, wp.int64)
         if self._scr8 is None or self._scr8.ptr != scr.ptr or self._scr8.shape[0] * LANES != scr.shape[0]:
             self._scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
-        scr8 = self._scr8
+        path_inputs = []
         if n_out > 0:
             tl, seg_off, upd_ptr_off, upd_off = self._timeline(n_lo, n_hi)
+            path_inputs = [x, self._path_stream, self._beam_ptr, tl, self._taps]
+            path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
-            beam_views = self._pair_views(beams)
 
-            def run(part: int) -> None:
-                first, count = parts[part]
+        def work(part: int, sync) -> None:
+            """Part `part` of both kernels; sync() waits until every part's history columns exist."""
+            if part < len(cols) and n_cols > 0:
+                first, count = cols[part]
+                wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
+                          inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(n_in), check,
+                                  wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
+                                  i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
+                                  self._first_bad_views[part]])
+            sync()
+            if part < len(outs) and n_out > 0:
+                first, count = outs[part]
                 prm = self._part_params[part]
                 prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
                 prm.chunk_offset, prm.n_chunks = first, count
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
                 prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
                 wp.launch(kernel, dim=topo.n_beams * count, device=dev,
-                          inputs=[x, self._path_stream, self._beam_ptr, tl, self._taps, prm, scr, scr8, *beam_views, *tap_views, self._status_views[part][STATUS_SAT],
+                          inputs=[*path_inputs, prm, *path_arrays, self._status_views[part][STATUS_SAT],
                                   self._status_views[part][STATUS_INDEX]])
 
-            self._run_parts(run, len(parts))
-            counts = status.list()
-            if any(counts[k * width + STATUS_INDEX] for k in range(self._n_parts)):
-                raise RuntimeError("internal error: an FIR window fell outside the input history "
-                                   f"(block starting at output sample {n_lo}); please report this")
+        self._run_parts(work, max(len(cols), len(outs)))
+        # Bad input is reported after both kernels ran on it: nothing they wrote is kept (the state
+        # changes below), and one fork per block is worth more than stopping early on an error.
+        counts = status.list()
+        if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
+            s, j = divmod(min(first_bad.list()), n_in)
+            raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
+        if any(counts[k * width + STATUS_INDEX] for k in range(self._n_parts)):
+            raise RuntimeError("internal error: an FIR window fell outside the input history "
+                               f"(block starting at output sample {n_lo}); please report this")
         totals = [sum(counts[k * width + i] for k in range(self._n_parts)) for i in range(STATUS_SAT, width)]
         sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
         sat_by_stage["beam"] = totals[3 * n_paths:]
@@ -333,30 +328,27 @@ class Emulator(StreamCore):
         raise AssertionError("unreachable: one of two buffers is always free")
 
     def _run_parts(self, fn, n_parts: int) -> None:
-        """fn(part) for every part: this thread and the pool's threads claim parts in turn."""
-        if self._pool is None or n_parts == 1:
-            for part in range(n_parts):
-                fn(part)
+        """fn(part, sync) for every part, each on its own host thread (this one runs part 0); sync()
+        returns once every part has called it.  One fork per block: the two kernels' parts meet at
+        sync() instead of two rounds of hand-offs to the pool."""
+        if n_parts == 1 or self._pool is None:
+            for part in range(n_parts):  # one part (or one thread): nothing to wait for
+                fn(part, lambda: None)
             return
-        lock = threading.Lock()  # claiming must not rely on the GIL (free-threaded builds)
-        state = {"next": 0, "failed": False}
+        barrier = threading.Barrier(n_parts)
 
-        def worker() -> None:
-            while True:
-                with lock:
-                    if state["failed"] or state["next"] == n_parts:
-                        return
-                    part = state["next"]
-                    state["next"] += 1
-                try:
-                    fn(part)
-                except BaseException:
-                    state["failed"] = True  # the others stop claiming
-                    raise
+        def call(part: int) -> None:
+            try:
+                fn(part, barrier.wait)
+            except threading.BrokenBarrierError:
+                return  # another part failed: its exception is the one raised
+            except BaseException:
+                barrier.abort()  # release the parts waiting at sync()
+                raise
 
-        futures = [self._pool.submit(worker) for _ in range(min(self.n_threads, n_parts) - 1)]
+        futures = [self._pool.submit(call, part) for part in range(1, n_parts)]
         try:
-            worker()
+            call(0)
         finally:
             # every launch has ended before process() returns or raises: none writes buffers later
             errors = [f.exception() for f in futures]

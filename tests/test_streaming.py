@@ -56,14 +56,13 @@ def test_chunk_size_does_not_change_bits(monkeypatch):
             assert np.array_equal(r[k], results[0][k]), k
 
 
-def test_thread_count_and_parts_do_not_change_bits(monkeypatch):
-    """Host threads (1, 2, 3), launch parts claimed dynamically (1 or 3 per thread) and small runs:
-    the same bits and saturation counts; 2 threads on runs of 64 outputs split every block."""
+def test_thread_count_does_not_change_bits(monkeypatch):
+    """Host threads 1, 2, 3 and 5 on runs of 64 outputs (every block split, parts of both kernels
+    meeting at the barrier, more threads than cores): the same bits and saturation counts."""
     _, delays, coeffs, x = _scenario(12)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
     results = []
-    for n_threads, parts in ((1, 1), (2, 1), (2, 3), (3, 3)):
-        monkeypatch.setattr(emulator_mod, "PARTS_PER_THREAD", parts)
+    for n_threads in (1, 2, 3, 5):
         emu = Emulator(CFG, n_threads=n_threads)
         apply_loads(emu, delays, coeffs)
         for taps in (True, False):
@@ -140,3 +139,44 @@ def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(monkeypatch
         out.append(run_blocks(emu, x, [40_000]))
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(out[0][k], out[1][k]), k
+
+
+def test_failing_part_raises_without_hanging_and_keeps_state(monkeypatch):
+    """A launch that fails on a pool thread: process() re-raises it (the part waiting at the
+    barrier is released), changes no state, and the emulator works afterwards."""
+    import threading
+
+    import warp as wp
+    _, delays, coeffs, x = _scenario(13)
+    monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
+    emu = Emulator(CFG, n_threads=2)
+    apply_loads(emu, delays, coeffs)
+    real_launch = wp.launch
+
+    def failing(kernel, *args, **kwargs):
+        if threading.current_thread().name.startswith("ThreadPoolExecutor"):  # part 1 only
+            raise RuntimeError("boom")
+        return real_launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(emulator_mod.wp, "launch", failing)
+    outcome = []
+    t = threading.Thread(target=lambda: outcome.append(_raises(lambda: emu.process(x[:, :3000]))), daemon=True)
+    t.start()
+    t.join(timeout=60)
+    assert not t.is_alive() and outcome == ["boom"]
+    assert emu.next_input_sample == 0 and emu.next_output_sample == 0
+    monkeypatch.setattr(emulator_mod.wp, "launch", real_launch)
+    got = run_blocks(emu, x, [N_IN // 2])
+    ref = Emulator(CFG, n_threads=1)
+    apply_loads(ref, delays, coeffs)
+    want = run_blocks(ref, x, [])
+    for k in ("beams", "fir", "coeff", "product"):
+        assert np.array_equal(got[k], want[k]), k
+
+
+def _raises(fn):
+    try:
+        fn()
+    except RuntimeError as e:
+        return str(e)
+    return None

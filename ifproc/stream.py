@@ -66,8 +66,10 @@ class BlockResult:
 
 def _first_out_of_range(ld: DelayLoad, start: int, stop: int, tau_max: int, shift: int) -> int | None:
     """First n in [start, stop] where tau leaves [0, tau_max], or None (tau is monotonic in a load)."""
+    if not 0 <= ld.tau0 + ((ld.tau1 * (start - ld.n)) >> shift) <= tau_max:
+        return start  # already outside at the first sample (tau is monotonic from there on)
     if ld.tau1 == 0:
-        return None if 0 <= ld.tau0 <= tau_max else start
+        return None
     if ld.tau1 < 0:  # floor(tau1*dn / 2**shift) < -tau0  <=>  tau1*dn <= -tau0*2**shift - 1
         dn = -(-((ld.tau0 << shift) + 1) // -ld.tau1)
     else:  # floor(tau1*dn / 2**shift) > tau_max - tau0  <=>  tau1*dn >= (tau_max - tau0 + 1) * 2**shift

@@ -146,7 +146,7 @@ class Emulator(StreamCore):
         self._prm = prm
         # Per launch part: a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
-        # all parts' words in one array read back once per kernel.
+        # all parts' words in one array read back once per block.
         self._n_parts = self.n_threads  # one part per host thread (see _run_parts)
         self._part_params = [_copy_params(prm) for _ in range(self._n_parts)]
         n_paths = len(topo.paths)
@@ -270,17 +270,21 @@ class Emulator(StreamCore):
             path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
 
-        def work(part: int, sync) -> None:
-            """Part `part` of both kernels; sync() waits until every part's history columns exist."""
-            if part < len(cols) and n_cols > 0:
+        def input_ok() -> bool:
+            """Between the kernels: no path work on input that will be refused."""
+            counts = status.list()
+            return not any(counts[k * width + STATUS_BAD] for k in range(self._n_parts))
+
+        def work(part: int, stage: int) -> None:
+            """Part `part` of append_kernel (stage 0) or of the path kernel (stage 1)."""
+            if stage == 0 and part < len(cols) and n_cols > 0:
                 first, count = cols[part]
                 wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
                           inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(n_in), check,
                                   wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
                                   i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
                                   self._first_bad_views[part]])
-            sync()
-            if part < len(outs) and n_out > 0:
+            if stage == 1 and part < len(outs) and n_out > 0:
                 first, count = outs[part]
                 prm = self._part_params[part]
                 prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
@@ -291,9 +295,7 @@ class Emulator(StreamCore):
                           inputs=[*path_inputs, prm, *path_arrays, self._status_views[part][STATUS_SAT],
                                   self._status_views[part][STATUS_INDEX]])
 
-        self._run_parts(work, max(len(cols), len(outs)))
-        # Bad input is reported after both kernels ran on it: nothing they wrote is kept (the state
-        # changes below), and one fork per block is worth more than stopping early on an error.
+        self._run_parts(work, max(len(cols), len(outs)), input_ok)
         counts = status.list()
         if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
             s, j = divmod(min(first_bad.list()), n_in)
@@ -327,34 +329,56 @@ class Emulator(StreamCore):
             return buf[:size]
         raise AssertionError("unreachable: one of two buffers is always free")
 
-    def _run_parts(self, fn, n_parts: int) -> None:
-        """fn(part, sync) for every part, each on its own host thread (this one runs part 0); sync()
-        returns once every part has called it.  One fork per block: the two kernels' parts meet at
-        sync() instead of two rounds of hand-offs to the pool."""
-        if n_parts == 1 or self._pool is None:
-            for part in range(n_parts):  # one part (or one thread): nothing to wait for
-                fn(part, lambda: None)
+    def _run_parts(self, fn, n_parts: int, between) -> None:
+        """fn(part, 0) for every part, then, if between() is true, fn(part, 1) for every part.  With
+        host threads each part runs on its own thread (this one runs part 0) and the two stages meet
+        at a barrier: one hand-off to the pool per block instead of two."""
+        if n_parts == 1 or self._pool is None:  # one thread (or after close()): stage by stage
+            for part in range(n_parts):
+                fn(part, 0)
+            if between():
+                for part in range(n_parts):
+                    fn(part, 1)
             return
-        barrier = threading.Barrier(n_parts)
+        go = [False]
+        barrier = threading.Barrier(n_parts, action=lambda: go.__setitem__(0, between()))
 
         def call(part: int) -> None:
             try:
-                fn(part, barrier.wait)
+                fn(part, 0)
+                barrier.wait()
+                if go[0]:
+                    fn(part, 1)
             except threading.BrokenBarrierError:
-                return  # another part failed: its exception is the one raised
+                return  # another part failed (possibly just after the barrier): its error is raised
             except BaseException:
-                barrier.abort()  # release the parts waiting at sync()
+                barrier.abort()  # release the parts waiting at the barrier
                 raise
 
-        futures = [self._pool.submit(call, part) for part in range(1, n_parts)]
+        futures = []
         try:
+            for part in range(1, n_parts):
+                futures.append(self._pool.submit(call, part))
             call(0)
+        except BaseException:
+            barrier.abort()  # a failed submit (or an interrupt) must not leave parts waiting
+            raise
         finally:
-            # every launch has ended before process() returns or raises: none writes buffers later
-            errors = [f.exception() for f in futures]
-        for e in errors:
-            if e is not None:
-                raise e
+            # Every launch has ended before process() returns or raises: none writes buffers later.
+            # A Ctrl-C during this wait is held until the parts are done.
+            interrupt = None
+            for f in futures:
+                while True:
+                    try:
+                        f.exception()
+                        break
+                    except KeyboardInterrupt as e:
+                        interrupt = e
+            if interrupt is not None:
+                raise interrupt
+        for f in futures:
+            if f.exception() is not None:
+                raise f.exception()
 
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
         """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""

@@ -14,6 +14,7 @@ output is computed, so a failing block changes nothing.
 from __future__ import annotations
 
 import bisect
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,6 +88,7 @@ class StreamCore:
         if not _is_int(start_sample) or not 0 <= start_sample <= MAX_SAMPLE_INDEX:
             raise InputError(f"start_sample: {start_sample!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
         self.config = config
+        self._busy = threading.Lock()
         topo = config.topology
         self._n_next = start_sample
         self._m0 = input_floor(start_sample, config)
@@ -260,7 +262,18 @@ class StreamCore:
                           f"format {fmt.describe()} [{fmt.min_int}, {fmt.max_int}]")
 
     def process(self, samples: Any, taps: bool = False) -> BlockResult:
-        """Consume the next input samples (n_streams, n, 2); return every output now computable."""
+        """Consume the next input samples (n_streams, n, 2); return every output now computable.
+        One block at a time: an emulator is a stream, and a second call while one runs (from
+        another thread) is refused."""
+        if not self._busy.acquire(blocking=False):
+            raise InputError("process: this emulator is already processing a block (called from two threads "
+                             "at once?); use one emulator per thread")
+        try:
+            return self._process(samples, taps)
+        finally:
+            self._busy.release()
+
+    def _process(self, samples: Any, taps: bool) -> BlockResult:
         shape = self._sample_shape(samples)
         n_lo = self._n_next
         m_end = self._m_end + shape[1]

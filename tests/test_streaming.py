@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import random
+import time
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -180,3 +182,62 @@ def _raises(fn):
     except RuntimeError as e:
         return str(e)
     return None
+
+
+def test_process_after_close_and_from_two_threads(monkeypatch):
+    """After close() the emulator runs its parts on the calling thread, still stage by stage (same
+    bits); a second process() while one runs is refused with an InputError."""
+    import threading
+
+    from ifproc import InputError
+    _, delays, coeffs, x = _scenario(14)
+    monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
+    closed = Emulator(CFG, n_threads=3)
+    closed.close()
+    one = Emulator(CFG, n_threads=1)
+    for e in (closed, one):
+        apply_loads(e, delays, coeffs)
+    got, want = run_blocks(closed, x, [N_IN // 3]), run_blocks(one, x, [N_IN // 3])
+    for k in ("beams", "fir", "coeff", "product"):
+        assert np.array_equal(got[k], want[k]), k
+
+    busy = Emulator(CFG, n_threads=2)
+    inside, errors = threading.Event(), []
+    real = busy._compute
+
+    def slow(*args, **kwargs):
+        inside.set()
+        time.sleep(0.3)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(busy, "_compute", slow)
+    t = threading.Thread(target=lambda: busy.process(x[:, :1000]), daemon=True)
+    t.start()
+    assert inside.wait(30)
+    with pytest.raises(InputError, match="already processing a block"):
+        busy.process(x[:, :1000])
+    t.join(30)
+    assert busy.next_input_sample == 1000  # the first call went through
+
+
+def test_bad_input_skips_the_path_kernel(monkeypatch):
+    """Input outside the ADC format is found between the kernels: the path kernel does not run on it,
+    the error names the sample, and nothing changes."""
+    import warp as wp
+
+    from ifproc import InputError
+    emu = Emulator(CFG, n_threads=2)
+    launched = []
+    real_launch = wp.launch
+
+    def spy(kernel, *args, **kwargs):
+        launched.append(kernel.key)
+        return real_launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(emulator_mod.wp, "launch", spy)
+    x = np.zeros((CFG.topology.n_streams, 20_000, 2), np.int16)
+    x[1, 12_345, 0] = 200  # the ADC is 8 bits
+    with pytest.raises(InputError, match=r"stream 1 .*block offset 12345"):
+        emu.process(x)
+    assert launched and all(k == "append_kernel" for k in launched)
+    assert emu.next_input_sample == 0

@@ -37,7 +37,8 @@ def append_kernel(
     old_pitch: wp.int32,
     old_offset: wp.int32,  # old row column old_offset becomes column 0 of the new row
     n_keep: wp.int32,  # columns taken from old; the rest come from fresh
-    fresh: wp.array(dtype=Any),  # the caller's block, flat [(stream * n_new + j) * 2 + iq]
+    fresh: wp.array(dtype=Any),  # the caller's block, flat [stream * fresh_stride + j * 2 + iq]
+    fresh_stride: wp.int32,  # elements from one stream's row to the next (2 * n_new if contiguous)
     n_new: wp.int32,
     check: wp.int32,  # 0 when the input type cannot hold values outside [lo, hi]
     lo: wp.int64,
@@ -64,7 +65,7 @@ def append_kernel(
         j = j + 1
     bad = wp.int32(0)
     first = wp.int64(NO_BAD)
-    f = (s * n_new - n_keep) * 2
+    f = s * fresh_stride - n_keep * 2
     j = wp.max(j0, n_keep)
     while j < j1:
         vi = wp.int64(fresh[f + 2 * j])  # compare before narrowing: int64 input must not wrap
@@ -181,9 +182,12 @@ class Emulator(StreamCore):
         """Lowest input sample any output >= n can touch: |tau| < 2**int_bits, window starts at m - 3."""
         return input_floor(n, self.config) - (1 << self.config.delay.int_bits) - 8
 
-    def _as_device_array(self, samples: Any) -> wp.array:
-        """A flat, contiguous array of the block; zero-copy where possible (dtypes were checked by
-        StreamCore._sample_shape)."""
+    def _as_device_rows(self, samples: Any) -> tuple[wp.array, int, wp.array]:
+        """The block as a flat array and its row stride (elements from one stream to the next), a
+        view of the caller's memory where it is on this device and each row's (sample, I/Q) part is
+        contiguous, as in a slice [:, lo:hi] of a bigger recording.  Also returns the array that
+        owns the memory, to be kept alive while kernels read it.  (Dtypes were checked by
+        StreamCore._sample_shape.)"""
         if isinstance(samples, wp.array):
             arr = samples if str(samples.device) == self.device else samples.to(self.device)
         elif getattr(samples, "__array_interface__", None) is not None:
@@ -193,7 +197,17 @@ class Emulator(StreamCore):
         else:
             self._check_rows(samples)
             arr = wp.array(samples, dtype=wp.int32, device=self.device)
-        return (arr if arr.is_contiguous else wp.clone(arr)).flatten()
+        n_rows, n, _ = arr.shape
+        item = wp.types.type_size_in_bytes(arr.dtype)
+        s_row, s_sample, s_iq = arr.strides
+        stride = s_row // item if s_row % item == 0 else 0
+        if (n > 0 and s_iq == item and s_sample == 2 * item and stride >= 2 * n
+                and (n_rows - 1) * stride + 2 * n <= INDEX_LIMIT):
+            view = wp.array(ptr=arr.ptr, dtype=arr.dtype, shape=((n_rows - 1) * stride + 2 * n,), device=self.device,
+                            copy=False)
+            return view, stride, arr
+        flat = wp.clone(arr).flatten()  # other layouts (and empty blocks): one contiguous copy
+        return flat, 2 * n, flat
 
     def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int]:
         """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer):
@@ -240,7 +254,7 @@ class Emulator(StreamCore):
         n_cols = n_keep + n_in
         n_paths, n_out = len(topo.paths), n_hi - n_lo
         self._check_index_range(n_in, n_cols, n_out, taps)
-        new = self._as_device_array(samples)
+        new, new_stride, new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         width = self._status_width
         status, first_bad = self._status, self._first_bad
@@ -280,7 +294,8 @@ class Emulator(StreamCore):
             if stage == 0 and part < len(cols) and n_cols > 0:
                 first, count = cols[part]
                 wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
-                          inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(n_in), check,
+                          inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(new_stride), i32(n_in),
+                                  check,
                                   wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
                                   i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
                                   self._first_bad_views[part]])
@@ -299,7 +314,7 @@ class Emulator(StreamCore):
         counts = status.list()
         if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
             s, j = divmod(min(first_bad.list()), n_in)
-            raise self._bad_sample(s, j, tuple(new[(s * n_in + j) * 2:(s * n_in + j) * 2 + 2].list()))
+            raise self._bad_sample(s, j, tuple(new[s * new_stride + 2 * j:s * new_stride + 2 * j + 2].list()))
         if any(counts[k * width + STATUS_INDEX] for k in range(self._n_parts)):
             raise RuntimeError("internal error: an FIR window fell outside the input history "
                                f"(block starting at output sample {n_lo}); please report this")

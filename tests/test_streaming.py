@@ -241,3 +241,30 @@ def test_bad_input_skips_the_path_kernel(monkeypatch):
         emu.process(x)
     assert launched and all(k == "append_kernel" for k in launched)
     assert emu.next_input_sample == 0
+
+
+def test_strided_input_blocks_give_the_same_bits():
+    """Blocks sliced out of a longer recording (rows not adjacent: read in place), every other sample
+    and Fortran order (copied once): the same bits as contiguous blocks; a bad sample in a slice is
+    named at its place."""
+    from ifproc import InputError
+    _, delays, coeffs, x = _scenario(15)
+    big = np.zeros((x.shape[0], 3 * N_IN, 2), x.dtype)
+    big[:, N_IN:2 * N_IN] = x
+    every_other = np.zeros((x.shape[0], 2 * N_IN, 2), x.dtype)
+    every_other[:, ::2] = x
+    results = []
+    for blocks in ([x[:, :2500], x[:, 2500:]],
+                   [big[:, N_IN:N_IN + 2500], big[:, N_IN + 2500:2 * N_IN]],
+                   [every_other[:, :5000:2], every_other[:, 5000::2]],
+                   [np.asfortranarray(x[:, :2500]), np.asfortranarray(x[:, 2500:])]):
+        emu = Emulator(CFG)
+        apply_loads(emu, delays, coeffs)
+        results.append(np.concatenate([emu.process(b).beams.numpy() for b in blocks], axis=1))
+    for r in results[1:]:
+        assert np.array_equal(r, results[0])
+    assert x.dtype == np.int16
+    bad = big.copy()
+    bad[2, N_IN + 1234, 1] = 300  # outside the 8-bit ADC
+    with pytest.raises(InputError, match=r"stream 2 .*block offset 1234\): value \(-?\d+, 300\)"):
+        Emulator(CFG).process(bad[:, N_IN:N_IN + 2500])

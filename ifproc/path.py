@@ -4,9 +4,10 @@ One kernel thread owns one beam and a run of consecutive outputs.  For each of t
 (path-major, so each path's input is read sequentially) it makes two passes over the run:
 
 1. position and FIR sums, scalar: the resampler position and the delay accumulator advance by
-   additions (:func:`ifproc.resampler.wp_step`), the FIR window slides through registers and loads
-   only the new samples, and one multiply-accumulate per tap gives the I and Q sums (ifproc.fir);
-   the sums go to a scratch row of the thread's slot;
+   additions (:func:`ifproc.resampler.wp_advance`), the FIR window slides through registers and
+   loads only the new samples, and one multiply-accumulate per tap gives the I and Q sums in one
+   packed word where ifproc.fir.swar_ok holds (two words otherwise); they go to the scratch rows of
+   the thread's slot;
 2. everything after, eight outputs per step in SIMD lanes where every requantization point clamps
    (see :func:`ifproc.fixed.clamps`), one at a time otherwise and around coefficient epochs:
    FIR requantization, coefficient accumulators (the hardware form of :mod:`ifproc.coeff`), the

@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import requantize, wp_requantize8_pair, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -23,16 +23,6 @@ def beam_sum(products: list[tuple[int, int]], cfg: Config) -> tuple[tuple[int, i
 # -- kernel twin -------------------------------------------------------------------------------------
 # The sums themselves are accumulated by the fused kernel (ifproc.path), path by path over a run of
 # outputs, in int64 (Config validation bounds them).
-@wp.func
-def wp_beam(s_re: wp.int64, s_im: wp.int64, rq: RequantParams):
-    """(re, im, saturations) of a beam from its exact sums."""
-    re, s_r = wp_requantize(s_re, rq)
-    im, s_i = wp_requantize(s_im, rq)
-    return re, im, s_r + s_i
-
-
-@wp.func
-def wp_beam8(s_re: vec8l, s_im: vec8l, q: RequantParams):
-    re, s_r = wp_requantize8(s_re, q)
-    im, s_i = wp_requantize8(s_im, q)
-    return re, im, s_r + s_i
+# (re, im, saturations) of a beam from its exact sums requantized to `beam`, one output or eight.
+wp_beam = wp_requantize_pair
+wp_beam8 = wp_requantize8_pair

@@ -8,7 +8,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import RequantParams, requantize, vec8l, wp_requantize8_pair, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -20,16 +20,14 @@ def cmul(x: tuple[int, int], c: tuple[int, int], cfg: Config) -> tuple[tuple[int
     return (re, im), s_re + s_im
 
 
-# -- kernel twin ---------------------------------------------------------------------------------
+# -- kernel twins ---------------------------------------------------------------------------------
 @wp.func
 def wp_cmul(xi: wp.int64, xq: wp.int64, a: wp.int64, b: wp.int64, rq: RequantParams):
-    re, s_re = wp_requantize(xi * a - xq * b, rq)
-    im, s_im = wp_requantize(xi * b + xq * a, rq)
-    return re, im, s_re + s_im
+    """(Re, Im, saturations) of x * c."""
+    return wp_requantize_pair(xi * a - xq * b, xi * b + xq * a, rq)
 
 
 @wp.func
-def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, q: RequantParams):
-    re, s_re = wp_requantize8(wp.cw_mul(xi, a) - wp.cw_mul(xq, b), q)
-    im, s_im = wp_requantize8(wp.cw_mul(xi, b) + wp.cw_mul(xq, a), q)
-    return re, im, s_re + s_im
+def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, rq: RequantParams):
+    """The same for eight outputs."""
+    return wp_requantize8_pair(wp.cw_mul(xi, a) - wp.cw_mul(xq, b), wp.cw_mul(xi, b) + wp.cw_mul(xq, a), rq)

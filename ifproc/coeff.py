@@ -12,7 +12,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import Config
-from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import requantize, wp_requantize8_pair, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -51,16 +51,6 @@ def wp_coeff_start(r0: wp.int64, r1: wp.int64, t: wp.int64, scale: wp.int64) -> 
     return r0 * scale + r1 * t
 
 
-@wp.func
-def wp_coeff(acc_a: wp.int64, acc_b: wp.int64, rq: RequantParams):
-    """(a, b, saturations) from the two accumulators."""
-    a, sa = wp_requantize(acc_a, rq)
-    b, sb = wp_requantize(acc_b, rq)
-    return a, b, sa + sb
-
-
-@wp.func
-def wp_coeff8(acc_a: vec8l, acc_b: vec8l, q: RequantParams):
-    a, sa = wp_requantize8(acc_a, q)
-    b, sb = wp_requantize8(acc_b, q)
-    return a, b, sa + sb
+# (a, b, saturations) from the two accumulators requantized to coeff.out, one output or eight.
+wp_coeff = wp_requantize_pair
+wp_coeff8 = wp_requantize8_pair

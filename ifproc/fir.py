@@ -9,7 +9,7 @@ from __future__ import annotations
 import warp as wp
 
 from .config import N_TAPS, TAP_OFFSET, Config
-from .fixed import RequantParams, requantize, vec8l, wp_requantize, wp_requantize8
+from .fixed import requantize, vec8l, wp_requantize8_pair, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -88,20 +88,9 @@ def wp_unpack_iq8(v: vec8l):
     return i, (v - i) >> vec8l(wp.int64(PACK_SHIFT))
 
 
-@wp.func
-def wp_fir(acc_i: wp.int64, acc_q: wp.int64, rq: RequantParams):
-    """FIR output from the exact sums: (I, Q, saturations)."""
-    yi, si = wp_requantize(acc_i, rq)
-    yq, sq = wp_requantize(acc_q, rq)
-    return yi, yq, si + sq
-
-
-@wp.func
-def wp_fir8(acc_i: vec8l, acc_q: vec8l, q: RequantParams):
-    """Eight FIR outputs from their sums: (I, Q, saturation mask sum)."""
-    yi, si = wp_requantize8(acc_i, q)
-    yq, sq = wp_requantize8(acc_q, q)
-    return yi, yq, si + sq
+# The FIR output is its two exact sums requantized to fir.out: (I, Q, saturations), one output or eight.
+wp_fir = wp_requantize_pair
+wp_fir8 = wp_requantize8_pair
 
 
 assert N_TAPS == 8 and TAP_OFFSET == 3  # the kernels' window x[m-3 .. m+4] is written for these

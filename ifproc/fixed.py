@@ -247,3 +247,20 @@ def wp_requantize8(v: vec8l, p: RequantParams):
     c = wp.max(wp.min(x, vec8l(p.hi)), vec8l(p.lo))
     d = x - c
     return c, (d | (vec8l() - d)) >> vec8l(wp.int64(63))
+
+
+@wp.func
+def wp_requantize_pair(a: wp.int64, b: wp.int64, p: RequantParams):
+    """Both components of a complex value (or I and Q) at one requantization point:
+    (code a, code b, saturations)."""
+    ca, sa = wp_requantize(a, p)
+    cb, sb = wp_requantize(b, p)
+    return ca, cb, sa + sb
+
+
+@wp.func
+def wp_requantize8_pair(a: vec8l, b: vec8l, p: RequantParams):
+    """:func:`wp_requantize_pair` of eight values each: (codes a, codes b, sum of the masks)."""
+    ca, sa = wp_requantize8(a, p)
+    cb, sb = wp_requantize8(b, p)
+    return ca, cb, sa + sb

@@ -245,7 +245,6 @@ def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: st
 def stream_value(streams: RegisterStreams, cfg, n) -> np.ndarray:
     """The coefficient (len(n), paths) the registers give at output samples n (float, before coeff.out)."""
     n = np.asarray(n)
-    period = cfg.rates.coeff_period_samples
     e = np.searchsorted(streams.coeff_n, n, side="right") - 1
     if np.any(e < 0):
         raise ValueError("n: a sample precedes the first coefficient load")

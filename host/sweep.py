@@ -37,7 +37,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -277,7 +277,6 @@ def evaluate_point(point: Point) -> dict:
     fig = run.figures
     topo = cfg.topology
     n_total = fig["output_samples"]
-    period = cfg.rates.coeff_period_samples
     fs_in, fs_out = float(cfg.rates.fs_in_hz), float(cfg.rates.fs_out_hz)
     r_num, r_den = cfg.rates.ratio
     n_s = np.unique(np.linspace(0, n_total - 1, 1024).astype(np.int64))  # covers >= one full epoch

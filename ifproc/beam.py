@@ -6,8 +6,6 @@ of beam j are the contiguous range [beam_ptr[j], beam_ptr[j+1]).
 """
 from __future__ import annotations
 
-import warp as wp
-
 from .config import Config
 from .fixed import requantize, wp_requantize8_pair, wp_requantize_pair
 

@@ -202,7 +202,7 @@ def test_process_after_close_and_from_two_threads(monkeypatch):
         assert np.array_equal(got[k], want[k]), k
 
     busy = Emulator(CFG, n_threads=2)
-    inside, errors = threading.Event(), []
+    inside = threading.Event()
     real = busy._compute
 
     def slow(*args, **kwargs):

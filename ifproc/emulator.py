@@ -145,26 +145,25 @@ class Emulator(StreamCore):
         prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
         prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
         self._prm = prm
-        # Per launch part: a parameter struct (its per-block fields set at each launch) and status
+        # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
         # all parts' words in one array read back once per block.
-        self._n_parts = self.n_threads  # one part per host thread (see _run_parts)
-        self._part_params = [_copy_params(prm) for _ in range(self._n_parts)]
+        self._part_params = [_copy_params(prm) for _ in range(self.n_threads)]
         n_paths = len(topo.paths)
         self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
-        self._status = wp.zeros(self._n_parts * width, dtype=wp.int32, device=dev)
-        self._first_bad = wp.full(self._n_parts, NO_BAD, dtype=wp.int64, device=dev)
+        self._status = wp.zeros(self.n_threads * width, dtype=wp.int32, device=dev)
+        self._first_bad = wp.full(self.n_threads, NO_BAD, dtype=wp.int64, device=dev)
         self._status_views = [{STATUS_BAD: self._status[k * width:k * width + 1],
                                STATUS_INDEX: self._status[k * width + 1:k * width + 2],
                                STATUS_SAT: self._status[k * width + STATUS_SAT:(k + 1) * width]}
-                              for k in range(self._n_parts)]
-        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self._n_parts)]
+                              for k in range(self.n_threads)]
+        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
         self._scr8 = None
         self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
         self._no_pairs = wp.empty(0, dtype=wp.int64, device=dev)
         self._no_pairs8 = wp.empty(0, dtype=vec8l, device=dev)
-        # Packed input history (ifproc.fir.wp_pack_iq): rows of samples [x_base, m_end) with a pitch;
-        # below m0 the reset state is zeros.
+        # Packed input history (ifproc.fir.wp_pack_iq): one row of x_len samples [x_base, m_end) per
+        # stream; below m0 the reset state is zeros.
         self._x_base = self._history_base(start_sample)
         self._buffers: dict[str, list] = {}
         self._x_len = self._m0 - self._x_base
@@ -287,7 +286,7 @@ class Emulator(StreamCore):
         def input_ok() -> bool:
             """Between the kernels: no path work on input that will be refused."""
             counts = status.list()
-            return not any(counts[k * width + STATUS_BAD] for k in range(self._n_parts))
+            return not any(counts[k * width + STATUS_BAD] for k in range(self.n_threads))
 
         def work(part: int, stage: int) -> None:
             """Part `part` of append_kernel (stage 0) or of the path kernel (stage 1)."""
@@ -312,13 +311,13 @@ class Emulator(StreamCore):
 
         self._run_parts(work, max(len(cols), len(outs)), input_ok)
         counts = status.list()
-        if any(counts[k * width + STATUS_BAD] for k in range(self._n_parts)):
+        if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
             s, j = divmod(min(first_bad.list()), n_in)
             raise self._bad_sample(s, j, tuple(new[s * new_stride + 2 * j:s * new_stride + 2 * j + 2].list()))
-        if any(counts[k * width + STATUS_INDEX] for k in range(self._n_parts)):
+        if any(counts[k * width + STATUS_INDEX] for k in range(self.n_threads)):
             raise RuntimeError("internal error: an FIR window fell outside the input history "
                                f"(block starting at output sample {n_lo}); please report this")
-        totals = [sum(counts[k * width + i] for k in range(self._n_parts)) for i in range(STATUS_SAT, width)]
+        totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
         sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
         sat_by_stage["beam"] = totals[3 * n_paths:]
         self._x, self._x_base, self._x_len = x, new_base, n_cols
@@ -398,7 +397,7 @@ class Emulator(StreamCore):
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
         """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""
         n_chunks = -(-n_items // unit)
-        n = max(1, min(self._n_parts, n_chunks))
+        n = max(1, min(self.n_threads, n_chunks))
         base, extra = divmod(n_chunks, n)
         out, first = [], 0
         for t in range(n):

@@ -24,7 +24,7 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    n_threads=1 and n_threads=os.cpu_count().
 2a. In place: during the n_threads=1 calls of section 1, ``wp.launch`` is wrapped by a timer (CPU
    launches are synchronous), giving append_kernel (input -> packed history) and the fused
-   path_kernel (stages b1-e, beam sum included: ``ifproc.path.PATH_KERNELS``) of the very same
+   path_kernel (stages b1-e, beam sum included: ``ifproc.datapath.fused_kernel.PATH_KERNELS``) of the very same
    calls; "host" is the rest of ``process`` (register tables, buffers, read-back of counters).
    These rows add up to the chain.
 2b. Micro-kernels (defined below, one host thread, a run of CHUNK_SAMPLES outputs per kernel
@@ -32,7 +32,7 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    and stores its result.  "position closed form" evaluates wp_position (two divisions) at every
    sample; "position stepping" does so once per run and then advances with wp_advance, as path_kernel
    does; "position + FIR" adds the FIR on the packed history (eight loads per sample from a flat
-   int64 array, wp_fir_packed_sum + wp_unpack_iq or wp_fir_sums as ``ifproc.fir.swar_ok`` says, then wp_fir);
+   int64 array, wp_fir_packed_sum + wp_unpack_iq or wp_fir_sums as ``ifproc.datapath.fir.swar_ok`` says, then wp_fir);
    "coefficient" is the accumulator form (wp_coeff_start where a run or epoch starts, += a1 per
    sample, wp_coeff); "complex multiply" is wp_cmul over precomputed FIR/coefficient arrays.  How
    to read them: each is the cost of a stage in isolation, paying its own loop and its own stores
@@ -90,13 +90,13 @@ import numpy as np
 import warp as wp
 
 from ifproc import Config, Emulator, ReferenceEmulator, Topology, __version__
-from ifproc.cmul import wp_cmul
-from ifproc.coeff import wp_coeff, wp_coeff_start
-from ifproc.emulator import CHUNK_SAMPLES
-from ifproc.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
-from ifproc.fixed import requant_params
-from ifproc.path import PATH_KERNELS, PathParams
-from ifproc.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
+from ifproc.datapath.cmul import wp_cmul
+from ifproc.datapath.coeff import wp_coeff, wp_coeff_start
+from ifproc.datapath.emulator import CHUNK_SAMPLES
+from ifproc.datapath.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
+from ifproc.datapath.requant import requant_params
+from ifproc.datapath.fused_kernel import PATH_KERNELS, PathParams
+from ifproc.datapath.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from numpy_chain import path_chain  # noqa: E402
@@ -115,7 +115,7 @@ SMOKE = {"block_in": 15_500, "rounds": 1, "ref_in": 310, "beam": ((1, 1 << 12), 
          "rss_s": ()}
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
 # What Emulator.process launches, in order: warp kernel key -> the name used in rows and JSON keys.
-# The four variants of the fused kernel (ifproc.path.PATH_KERNELS) share one key.
+# The four variants of the fused kernel (ifproc.datapath.fused_kernel.PATH_KERNELS) share one key.
 KERNELS = {"append_kernel": "append_kernel", **{k.key: "path_kernel" for k in PATH_KERNELS.values()}}
 PARTS = ("append_kernel", "path_kernel")  # the names, in launch order
 KERNEL_LABELS = {"append_kernel": "append_kernel", "path_kernel": "path_kernel (b1-e fused, incl. beam sum)",
@@ -336,10 +336,10 @@ def check_reference(cfg: Config, loads, record: list) -> bool:
 
 
 # -- 2b: stage micro-kernels ------------------------------------------------------------------------
-# Every array is 1-D and every launch has a 1-D dim, as in ifproc.path: warp then specializes the
+# Every array is 1-D and every launch has a 1-D dim, as in ifproc.datapath.fused_kernel: warp then specializes the
 # kernels for unit strides.  Struct fields read in the loops are copied to locals first (otherwise
 # the compiler reloads them after every int64 store), and the loops are while loops, as in
-# ifproc.path (a range() loop also carries a test of the step's sign).
+# ifproc.datapath.fused_kernel (a range() loop also carries a test of the step's sign).
 @wp.kernel(enable_backward=False)
 def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
                            out: wp.array(dtype=wp.int64)):
@@ -363,7 +363,7 @@ def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau
 
 @wp.func
 def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
-    """The fused kernel's stepping state at the first output n of a run (ifproc.resampler.wp_segment_start)."""
+    """The fused kernel's stepping state at the first output n of a run (ifproc.datapath.resampler.wp_segment_start)."""
     return wp_segment_start(n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases,
                             prm.rate_shift)
 
@@ -388,7 +388,7 @@ def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1:
 
 
 def _make_position_fir_kernel(swar: bool):
-    """Position stepping + FIR on the packed history (ifproc.fir.wp_pack_iq), one variant per sums function."""
+    """Position stepping + FIR on the packed history (ifproc.datapath.fir.wp_pack_iq), one variant per sums function."""
 
     @wp.kernel(enable_backward=False)
     def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
@@ -491,7 +491,7 @@ MICRO_KERNELS = (position_closed_kernel, position_step_kernel, *POSITION_FIR_KER
 
 
 def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> PathParams:
-    """ifproc.path.PathParams of one path (one stream, one beam) in one launch, from the configuration."""
+    """ifproc.datapath.fused_kernel.PathParams of one path (one stream, one beam) in one launch, from the configuration."""
     prm = PathParams()
     prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset = n_lo, n_out, CHUNK_SAMPLES, 0
     prm.n_chunks = -(-n_out // CHUNK_SAMPLES)
@@ -526,7 +526,7 @@ def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps:
     n_seg = min(n_out, (delay_loads[kd + 1][0] if kd + 1 < len(delay_loads) else n_lo + n_out) - n_lo)
     seg = [wp.int64(n_eff), wp.int64(tau0), wp.int64(tau1)]
     x = np.asarray(x, dtype=np.int64)
-    x_wp = wp.array(x[:, 0] + (x[:, 1] << 32), dtype=wp.int64)  # packed as ifproc.fir.wp_pack_iq
+    x_wp = wp.array(x[:, 0] + (x[:, 1] << 32), dtype=wp.int64)  # packed as ifproc.datapath.fir.wp_pack_iq
     prm = path_params(cfg, n_lo, n_out, x_base, len(x))
     table = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l)
     fir_in, coeff_in = (wp.array(taps[k].astype(np.int32).ravel(), dtype=wp.int32) for k in ("fir", "coeff"))

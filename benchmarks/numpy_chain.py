@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from ifproc import Config, Overflow, Quantization, Requant
-from ifproc.config import N_TAPS, TAP_OFFSET
+from ifproc.datapath.config import N_TAPS, TAP_OFFSET
 
 
 def requantize(v: np.ndarray, frac_in: int, rq: Requant) -> tuple[np.ndarray, int]:

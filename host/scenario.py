@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ifproc.config import read_toml
+from ifproc.datapath.config import read_toml
 
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import C_M_S, ata42, ata350
@@ -248,9 +248,9 @@ def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool 
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     if record and out is not None:
-        from .run_recorder import RunRecorder
+        from ifproc.formats.recorder import Recorder
 
-        rec = RunRecorder(str(out / "run.mcap"), cfg, record_adc=record_adc, seed=rs.seed,
+        rec = Recorder(str(out / "run.mcap"), cfg, stages=("adc", "beam") if record_adc else ("beam",), seed=rs.seed,
                           scenario={**dataclasses.asdict(rs), "pols": list(rs.pols)})
     idx1 = cfg1.topology.path_index
     for p, (a, pol, tun, b) in enumerate(topo2.paths):

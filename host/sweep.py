@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ifproc.config import Config, read_toml
+from ifproc.datapath.config import Config, read_toml
 from ifproc.errors import ConfigError, IfprocError
 
 SIM_ADC_MAX_BITS = 8  # host.simulate writes int8 ADC codes

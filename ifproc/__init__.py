@@ -6,17 +6,65 @@
 
 Both take the same register loads (`load_delay`, `load_coeff`) and input blocks (`process`) and
 return the same bits.  docs/fixed-point.md specifies every arithmetic step.
+
+Layout and import rules (tests/test_layout.py reads the imports from the source and checks them):
+
+* ``ifproc.datapath``: formats and requantization (`fixed`, `requant`), the configuration
+  (`config`), one module per stage with its reference function and warp twins side by side
+  (`resampler`, `fir`, `coeff`, `cmul`, `beam`), the fused kernel that composes them
+  (`fused_kernel`), the streaming front end (`stream`) and the two emulators (`reference`,
+  `emulator`); `fir_design` designs the default FIR table.  It imports only itself, `errors` and
+  `_version`.
+* ``ifproc.formats``: the golden-vector files (MCAP `schema`, `recorder`, `reader`, `export`,
+  `verify`).  They import `errors`, `_version` and the warp-free part of the datapath
+  (`fixed`, `config`), never warp or a kernel module, and hand out plain buffers
+  (objects with ``__array_interface__``) that the emulators accept.
+* ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc
+  that reaches ``host`` (the geometry, scenarios and analysis, which use numpy), and only inside
+  its command functions.
+* Nothing under ``ifproc/`` imports numpy.
 """
+
 from ._version import __version__
-from .config import Config, CoeffConfig, DelayConfig, FirConfig, Rates, Topology
-from .emulator import Emulator
+from .datapath.config import CoeffConfig, Config, DelayConfig, FirConfig, Rates, Topology
+from .datapath.fixed import Format, Overflow, Quantization, Requant
 from .errors import ConfigError, IfprocError, InputError
-from .fixed import Format, Overflow, Quantization, Requant
-from .reference import ReferenceEmulator
-from .stream import BlockResult
+
+# The emulators and their block result load warp; import them on first use so that the
+# configuration and the file formats work without compiling a kernel.
+_LAZY = {
+    "Emulator": ".datapath.emulator",
+    "ReferenceEmulator": ".datapath.reference",
+    "BlockResult": ".datapath.stream",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ifproc' has no attribute {name!r}")
+
 
 __all__ = [
-    "__version__", "Config", "CoeffConfig", "DelayConfig", "FirConfig", "Rates", "Topology", "Emulator",
-    "ReferenceEmulator", "BlockResult", "ConfigError", "IfprocError", "InputError", "Format", "Overflow",
-    "Quantization", "Requant",
+    "__version__",
+    "BlockResult",
+    "CoeffConfig",
+    "Config",
+    "ConfigError",
+    "DelayConfig",
+    "Emulator",
+    "FirConfig",
+    "Format",
+    "IfprocError",
+    "InputError",
+    "Overflow",
+    "Quantization",
+    "Rates",
+    "ReferenceEmulator",
+    "Requant",
+    "Topology",
 ]

@@ -10,7 +10,7 @@ from .errors import IfprocError
 
 
 def _load_config(path: str | None):
-    from .config import Config
+    from .datapath.config import Config
 
     return Config.from_toml(path) if path else Config()
 
@@ -59,7 +59,7 @@ def _check_device(device: str) -> None:
 
 
 def cmd_demo(args) -> int:
-    from .demo import DemoScenario, run_demo
+    from host.tone import DemoScenario, run_demo
 
     sc = DemoScenario(duration_ms=args.ms, seed=args.seed)
     figures = run_demo(_load_config(args.config), sc, device=args.device)
@@ -76,7 +76,7 @@ def cmd_config(args) -> int:
 
 def table_csv(cfg) -> str:
     """The FIR table as CSV, with its provenance in '#' comment lines."""
-    from .fir_design import DEFAULT_STOPBAND_WEIGHT
+    from .datapath.fir_design import DEFAULT_STOPBAND_WEIGHT
 
     fir = cfg.fir
     source = "user table (fir.taps)" if fir.taps is not None else (
@@ -91,7 +91,7 @@ def table_csv(cfg) -> str:
 
 
 def cmd_fir(args) -> int:
-    from .fir_design import table_report
+    from .datapath.fir_design import table_report
 
     cfg = _load_config(args.config)
     rep = table_report(cfg.fir_table, cfg.fir.tap_frac, cfg.rates.fs_in_hz, cfg.rates.fs_out_hz,
@@ -147,9 +147,9 @@ def cmd_golden(args) -> int:
     import os
     import signal
 
-    from .config import Config
-    from .golden import load_scenario, run_golden
-    from .mcap_schema import TAP_STAGES
+    from .datapath.config import Config
+    from host.golden import load_scenario, run_golden
+    from .formats.schema import TAP_STAGES
 
     sc, sections = load_scenario(args.scenario)
     base = _load_config(args.config)
@@ -190,8 +190,8 @@ def cmd_golden(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export
-    from .reader import GoldenFile
+    from .formats.export import export
+    from .formats.reader import GoldenFile
 
     for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, _selector(args)):
         print(f"wrote {path} ({n} words)")
@@ -199,7 +199,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from .verify import verify
+    from .formats.verify import verify
 
     rep = verify(args.golden, args.result, args.stage, _selector(args), max_report=args.max_report,
                  skip_words=args.skip_words, first_sample=args.first_sample)
@@ -217,7 +217,7 @@ def cmd_verify(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .reader import GoldenFile
+    from .formats.reader import GoldenFile
 
     g = GoldenFile(args.file)
     meta = g.metadata["ifproc-golden"]

@@ -1,0 +1,27 @@
+"""Stage e: the beam summer.
+
+Beam (pol, tuning, beam) = sum of the products of its antenna subset, exact (product.frac
+fractional bits), then requantized to `beam`.  Paths are stored grouped by beam, so the paths
+of beam j are the contiguous range [beam_ptr[j], beam_ptr[j+1]).
+"""
+from __future__ import annotations
+
+from .config import Config
+from .fixed import requantize
+from .requant import wp_requantize8_pair, wp_requantize_pair
+
+
+# -- reference ------------------------------------------------------------------------------------
+def beam_sum(products: list[tuple[int, int]], cfg: Config) -> tuple[tuple[int, int], int]:
+    frac_in = cfg.product.format.frac
+    re, s_re = requantize(sum(p[0] for p in products), frac_in, cfg.beam)
+    im, s_im = requantize(sum(p[1] for p in products), frac_in, cfg.beam)
+    return (re, im), s_re + s_im
+
+
+# -- kernel twin -------------------------------------------------------------------------------------
+# The sums themselves are accumulated by the fused kernel (ifproc.datapath.fused_kernel), path by path over a run of
+# outputs, in int64 (Config validation bounds them).
+# (re, im, saturations) of a beam from its exact sums requantized to `beam`, one output or eight.
+wp_beam = wp_requantize_pair
+wp_beam8 = wp_requantize8_pair

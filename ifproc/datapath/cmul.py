@@ -1,0 +1,34 @@
+"""Stage d: complex multiply of the FIR output x by the coefficient c = a + ib.
+
+p = x * c: Re = xI*a - xQ*b, Im = xI*b + xQ*a, exact (fir.out.frac + coeff.out.frac fractional bits),
+then requantized to `product`.
+"""
+from __future__ import annotations
+
+import warp as wp
+
+from .config import Config
+from .fixed import requantize
+from .requant import RequantParams, vec8l, wp_requantize8_pair, wp_requantize_pair
+
+
+# -- reference ------------------------------------------------------------------------------------
+def cmul(x: tuple[int, int], c: tuple[int, int], cfg: Config) -> tuple[tuple[int, int], int]:
+    (xi, xq), (a, b) = x, c
+    frac_in = cfg.fir.out.format.frac + cfg.coeff.out.format.frac
+    re, s_re = requantize(xi * a - xq * b, frac_in, cfg.product)
+    im, s_im = requantize(xi * b + xq * a, frac_in, cfg.product)
+    return (re, im), s_re + s_im
+
+
+# -- kernel twins ---------------------------------------------------------------------------------
+@wp.func
+def wp_cmul(xi: wp.int64, xq: wp.int64, a: wp.int64, b: wp.int64, rq: RequantParams):
+    """(Re, Im, saturations) of x * c."""
+    return wp_requantize_pair(xi * a - xq * b, xi * b + xq * a, rq)
+
+
+@wp.func
+def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, rq: RequantParams):
+    """The same for eight outputs."""
+    return wp_requantize8_pair(wp.cw_mul(xi, a) - wp.cw_mul(xq, b), wp.cw_mul(xi, b) + wp.cw_mul(xq, a), rq)

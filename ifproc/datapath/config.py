@@ -1,0 +1,426 @@
+"""The one frozen, validated configuration that every datapath stage reads.
+
+Defaults are the ATA IF processor (155 -> 103 MS/s, 1 kHz coefficient updates, 2 pols x 4 tunings
+x 4 beams) with FPGA-natural widths; docs/fixed-point.md gives the one-line rationale of each.
+:meth:`Config.from_toml` loads the same structure from a file and rejects unknown keys.
+Validation also proves that no intermediate of any stage can exceed int64 (see `_check_widths`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+from ..errors import ConfigError
+from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant
+
+N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-point.md)
+TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
+INT64_SAFE_BITS = 62  # every intermediate magnitude stays below 2**62: headroom for one rounding add
+MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) stay below 2**53
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _need_int(v: Any, field_name: str, lo: int, hi: int) -> None:
+    if not _is_int(v) or not lo <= v <= hi:
+        raise ConfigError(f"{field_name}: {v!r} must be an integer in [{lo}, {hi}]")
+
+
+@dataclass(frozen=True)
+class Rates:
+    fs_in_hz: int = 155_000_000  # complex ADC rate
+    fs_out_hz: int = 103_000_000  # FIR decimator output rate
+    coeff_period_samples: int = 103_000  # output samples per coefficient epoch: 1 kHz updates
+
+    def validate(self) -> None:
+        _need_int(self.fs_in_hz, "rates.fs_in_hz", 1, 10**12)
+        _need_int(self.fs_out_hz, "rates.fs_out_hz", 1, self.fs_in_hz)
+        _need_int(self.coeff_period_samples, "rates.coeff_period_samples", 1, 1 << 24)
+        g = math.gcd(self.fs_in_hz, self.fs_out_hz)
+        if self.fs_in_hz // g >= 1 << 9:
+            raise ConfigError(
+                f"rates: fs_in_hz/fs_out_hz = {self.fs_in_hz // g}/{self.fs_out_hz // g} in lowest terms; "
+                "the numerator must be below 512 so that n * numerator fits int64 for every n < 2**53"
+            )
+
+    @property
+    def ratio(self) -> tuple[int, int]:
+        """(R_num, R_den): input samples per output sample = R_num / R_den, in lowest terms."""
+        g = math.gcd(self.fs_in_hz, self.fs_out_hz)
+        return self.fs_in_hz // g, self.fs_out_hz // g
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Which signal paths exist. Beam (tuning t, beam b) sums the antennas in ``subsets[t*beams_per_tuning+b]``."""
+
+    n_antennas: int = 42
+    pols: tuple[str, ...] = ("X", "Y")
+    n_tunings: int = 4
+    beams_per_tuning: int = 4
+    subsets: tuple[tuple[int, ...], ...] | None = None  # None: every beam uses every antenna
+
+    def validate(self) -> None:
+        _need_int(self.n_antennas, "topology.n_antennas", 1, 4096)
+        if not isinstance(self.pols, tuple) or not 1 <= len(self.pols) <= 2 or len(set(self.pols)) != len(self.pols) \
+                or not all(isinstance(p, str) and p for p in self.pols):
+            raise ConfigError(f"topology.pols: {self.pols!r} must be one or two distinct names, e.g. ['X', 'Y']")
+        _need_int(self.n_tunings, "topology.n_tunings", 1, 16)
+        _need_int(self.beams_per_tuning, "topology.beams_per_tuning", 1, 64)
+        if self.subsets is not None:
+            n_beams = self.n_tunings * self.beams_per_tuning
+            if len(self.subsets) != n_beams:
+                raise ConfigError(
+                    f"topology.subsets: {len(self.subsets)} subsets given, need one per (tuning, beam) = {n_beams}"
+                )
+            for i, s in enumerate(self.subsets):
+                name = f"topology.subsets[{i}]"
+                if not s:
+                    raise ConfigError(f"{name}: empty; every beam needs at least one antenna")
+                for a in s:
+                    _need_int(a, f"{name}", 0, self.n_antennas - 1)
+                if len(set(s)) != len(s) or list(s) != sorted(s):
+                    raise ConfigError(f"{name}: {list(s)!r} must list distinct antennas in increasing order")
+
+    def subset(self, tuning: int, beam: int) -> tuple[int, ...]:
+        if self.subsets is None:
+            return tuple(range(self.n_antennas))
+        return self.subsets[tuning * self.beams_per_tuning + beam]
+
+    @property
+    def n_streams(self) -> int:
+        """Digitized input streams: one per (antenna, pol, tuning)."""
+        return self.n_antennas * len(self.pols) * self.n_tunings
+
+    def stream_index(self, antenna: int, pol: int, tuning: int) -> int:
+        return (antenna * len(self.pols) + pol) * self.n_tunings + tuning
+
+    @property
+    def n_beams(self) -> int:
+        """Beam outputs: one per (pol, tuning, beam)."""
+        return len(self.pols) * self.n_tunings * self.beams_per_tuning
+
+    def beam_index(self, pol: int, tuning: int, beam: int) -> int:
+        return (pol * self.n_tunings + tuning) * self.beams_per_tuning + beam
+
+    @cached_property
+    def paths(self) -> tuple[tuple[int, int, int, int], ...]:
+        """Every signal path (antenna, pol, tuning, beam), grouped by beam in beam_index order."""
+        out = []
+        for p in range(len(self.pols)):
+            for t in range(self.n_tunings):
+                for b in range(self.beams_per_tuning):
+                    out.extend((a, p, t, b) for a in self.subset(t, b))
+        return tuple(out)
+
+    @cached_property
+    def path_index(self) -> dict[tuple[int, int, int, int], int]:
+        return {path: i for i, path in enumerate(self.paths)}
+
+    def path_name(self, path: tuple[int, int, int, int]) -> str:
+        a, p, t, b = path
+        return f"path (antenna {a}, pol {self.pols[p]}, tuning {t}, beam {b})"
+
+    @property
+    def max_subset(self) -> int:
+        return max(len(self.subset(t, b)) for t in range(self.n_tunings) for b in range(self.beams_per_tuning))
+
+
+@dataclass(frozen=True)
+class DelayConfig:
+    """Delay register tau0 (unsigned, int_bits.frac_bits input samples) and rate tau1 (signed)."""
+
+    int_bits: int = 11  # 0..2047 input samples: the paper's tau_max ~ 1000 samples with margin
+    frac_bits: int = 16
+    rate_bits: int = 18
+    rate_shift: int = 24  # tau1 has frac_bits + rate_shift fractional bits (input samples per output sample)
+
+    def validate(self) -> None:
+        _need_int(self.int_bits, "delay.int_bits", 1, 16)
+        _need_int(self.frac_bits, "delay.frac_bits", 0, 24)
+        _need_int(self.rate_bits, "delay.rate_bits", 2, MAX_BITS)
+        _need_int(self.rate_shift, "delay.rate_shift", 0, 40)
+
+    @property
+    def tau0_format(self) -> Format:
+        return Format(False, self.int_bits + self.frac_bits, self.frac_bits)
+
+    @property
+    def tau1_format(self) -> Format:
+        return Format(True, self.rate_bits, self.frac_bits + self.rate_shift)
+
+
+@dataclass(frozen=True)
+class FirConfig:
+    n_phases: int = 32  # phase grid 1/32 sample: rounding error <= 1/64 sample, well inside +-0.1
+    tap_bits: int = 18  # the 18-bit port of a DSP48 multiplier
+    tap_frac: int = 16  # taps in [-2, 2); unity DC gain = 65536
+    passband_fraction: float = 0.9  # usable fraction of the output Nyquist band (the paper's 90%)
+    out: Requant = Requant(Format(True, 18, 16))
+    taps: tuple[tuple[int, ...], ...] | None = None  # a user's table instead of the designed one
+
+    def validate(self) -> None:
+        _need_int(self.n_phases, "fir.n_phases", 1, 4096)
+        _need_int(self.tap_bits, "fir.tap_bits", 2, MAX_BITS)
+        _need_int(self.tap_frac, "fir.tap_frac", 0, 48)
+        if self.taps is not None:
+            fmt = self.tap_format
+            if not isinstance(self.taps, tuple) or len(self.taps) != self.n_phases:
+                raise ConfigError(f"fir.taps: need fir.n_phases = {self.n_phases} rows, got "
+                                  f"{len(self.taps) if isinstance(self.taps, tuple) else self.taps!r}")
+            for p, row in enumerate(self.taps):
+                if not isinstance(row, tuple) or len(row) != N_TAPS:
+                    raise ConfigError(f"fir.taps[{p}]: need {N_TAPS} taps, got {row!r}")
+                for k, h in enumerate(row):
+                    if not _is_int(h) or not fmt.contains(h):
+                        raise ConfigError(f"fir.taps[{p}][{k}]: {h!r} does not fit the tap format {fmt.describe()}")
+        if not isinstance(self.passband_fraction, (int, float)) or isinstance(self.passband_fraction, bool) \
+                or not 0.0 < float(self.passband_fraction) < 1.0:
+            raise ConfigError(f"fir.passband_fraction: {self.passband_fraction!r} must be in (0, 1)")
+        self.out.validate("fir.out")
+        if not self.out.format.signed:
+            raise ConfigError("fir.out.format.signed: false; the FIR output is a signed complex sample")
+
+    @property
+    def tap_format(self) -> Format:
+        return Format(True, self.tap_bits, self.tap_frac)
+
+
+@dataclass(frozen=True)
+class CoeffConfig:
+    """Registers a0, b0 (reg format) and a1, b1 (slope_bits, reg_frac + slope_shift fractional bits)."""
+
+    reg_bits: int = 18
+    reg_frac: int = 16  # a0, b0 in [-2, 2): |c| up to 1 with headroom for nulling weights
+    slope_bits: int = 18
+    slope_shift: int = 15  # a1 LSB 2**-31 per sample: <= 1.6 LSB of drift over a 103,000-sample epoch
+    out: Requant = Requant(Format(True, 18, 16))
+
+    def validate(self) -> None:
+        _need_int(self.reg_bits, "coeff.reg_bits", 2, MAX_BITS)
+        _need_int(self.reg_frac, "coeff.reg_frac", 0, 48)
+        _need_int(self.slope_bits, "coeff.slope_bits", 2, MAX_BITS)
+        _need_int(self.slope_shift, "coeff.slope_shift", 0, 40)
+        self.out.validate("coeff.out")
+        if not self.out.format.signed:
+            raise ConfigError("coeff.out.format.signed: false; a and b are signed")
+
+    @property
+    def c0_format(self) -> Format:
+        return Format(True, self.reg_bits, self.reg_frac)
+
+    @property
+    def c1_format(self) -> Format:
+        return Format(True, self.slope_bits, self.reg_frac + self.slope_shift)
+
+
+@dataclass(frozen=True)
+class Config:
+    rates: Rates = field(default_factory=Rates)
+    topology: Topology = field(default_factory=Topology)
+    adc: Format = Format(True, 8, 7)  # 8-bit complex ADC, values in [-1, 1)
+    delay: DelayConfig = field(default_factory=DelayConfig)
+    fir: FirConfig = field(default_factory=FirConfig)
+    coeff: CoeffConfig = field(default_factory=CoeffConfig)
+    product: Requant = Requant(Format(True, 18, 16))
+    beam: Requant = Requant(Format(True, 16, 8))
+
+    def __post_init__(self) -> None:
+        for name, cls in (("rates", Rates), ("topology", Topology), ("delay", DelayConfig),
+                          ("fir", FirConfig), ("coeff", CoeffConfig), ("adc", Format),
+                          ("product", Requant), ("beam", Requant)):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(f"{name}: {getattr(self, name)!r} is not a {cls.__name__}")
+        self.rates.validate()
+        self.topology.validate()
+        self.adc.validate("adc")
+        if not self.adc.signed:
+            raise ConfigError("adc.signed: false; the ADC delivers signed I/Q samples")
+        self.delay.validate()
+        self.fir.validate()
+        self.coeff.validate()
+        self.product.validate("product")
+        self.beam.validate("beam")
+        if not (self.product.format.signed and self.beam.format.signed):
+            raise ConfigError("product/beam: formats must be signed")
+        self._check_widths()
+
+    # -- int64 safety -------------------------------------------------------------------------
+    def _check_widths(self) -> None:
+        """Reject widths whose intermediates could reach 2**62 (the kernels compute in int64)."""
+
+        def need(bits: float, what: str, fields: str) -> None:
+            if bits > INT64_SAFE_BITS:
+                raise ConfigError(
+                    f"{fields}: {what} needs {math.ceil(bits)} bits, more than the {INT64_SAFE_BITS} "
+                    "that int64 intermediates allow; reduce these widths"
+                )
+
+        def rq_bits(acc_bits: float, frac_in: int, rq: Requant) -> float:
+            return acc_bits + max(0, rq.format.frac - frac_in)  # a left shift when frac grows
+
+        fir_frac = self.adc.frac + self.fir.tap_frac
+        fir_acc = self.adc.magnitude_bits + self.fir.tap_bits - 1 + math.log2(N_TAPS)
+        need(rq_bits(fir_acc, fir_frac, self.fir.out), "the FIR accumulator", "adc.bits, fir.tap_bits, fir.out.format.frac")
+
+        c = self.coeff
+        period_bits = math.log2(max(1, self.rates.coeff_period_samples - 1)) if self.rates.coeff_period_samples > 1 else 0
+        coeff_acc = max(c.reg_bits - 1 + c.slope_shift, c.slope_bits - 1 + period_bits) + 1
+        need(rq_bits(coeff_acc, c.reg_frac + c.slope_shift, c.out),
+             "the coefficient accumulator a0*2**slope_shift + a1*t",
+             "coeff.reg_bits, coeff.slope_bits, coeff.slope_shift, rates.coeff_period_samples")
+
+        cm_frac = self.fir.out.format.frac + c.out.format.frac
+        cm_acc = self.fir.out.format.magnitude_bits + c.out.format.magnitude_bits + 1
+        need(rq_bits(cm_acc, cm_frac, self.product), "the complex product", "fir.out.format.bits, coeff.out.format.bits")
+
+        beam_acc = self.product.format.magnitude_bits + math.log2(self.topology.max_subset)
+        need(rq_bits(beam_acc, self.product.format.frac, self.beam), "the beam sum", "product.format.bits, topology")
+
+        d = self.delay
+        need(d.int_bits + d.frac_bits + d.rate_shift + 1, "the delay accumulator tau0*2**rate_shift + tau1*dn",
+             "delay.int_bits, delay.frac_bits, delay.rate_shift")
+        r_num, r_den = self.rates.ratio
+        pos = math.log2(2 * r_den) + d.int_bits + d.frac_bits + math.log2(self.fir.n_phases) + 1
+        need(pos, "the resampler position", "delay.int_bits, delay.frac_bits, fir.n_phases, rates")
+
+    # -- derived --------------------------------------------------------------------------------
+    @cached_property
+    def fir_table(self) -> tuple[tuple[int, ...], ...]:
+        """fir.taps if given, else the quantized n_phases x 8 table designed by :mod:`ifproc.datapath.fir_design`."""
+        from .fir_design import design_table
+
+        if self.fir.taps is not None:
+            return self.fir.taps
+        return design_table(self.fir.n_phases, self.fir.tap_bits, self.fir.tap_frac,
+                            self.rates.fs_in_hz, self.rates.fs_out_hz, float(self.fir.passband_fraction))
+
+    def replace(self, **sections: Any) -> "Config":
+        """A new validated Config with whole sections replaced (``cfg.replace(topology=...)``)."""
+        return dataclasses.replace(self, **sections)
+
+    # -- TOML -----------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "config") -> "Config":
+        if not isinstance(data, dict):
+            raise ConfigError(f"{source}: expected a table, got {type(data).__name__}")
+        _reject_unknown(data, {f.name for f in dataclasses.fields(cls)}, "", source)
+        kw: dict[str, Any] = {}
+        sections = {"rates": Rates, "topology": Topology, "delay": DelayConfig, "fir": FirConfig, "coeff": CoeffConfig}
+        for name, sec_cls in sections.items():
+            if name in data:
+                kw[name] = _build_section(sec_cls, data[name], name, source)
+        if "adc" in data:
+            kw["adc"] = _build_format(data["adc"], "adc", source, default=cls.adc)
+        for name in ("product", "beam"):
+            if name in data:
+                kw[name] = _build_requant(data[name], name, source, default=getattr(cls, name))
+        try:
+            return cls(**kw)
+        except ConfigError as e:
+            raise ConfigError(f"{source}: {e}") from None
+
+    @classmethod
+    def from_toml(cls, path: str) -> "Config":
+        return cls.from_dict(read_toml(path), source=path)
+
+    def to_dict(self) -> dict:
+        """Plain data (TOML/JSON-friendly): ``Config.from_dict(cfg.to_dict()) == cfg``."""
+
+        def conv(v: Any) -> Any:
+            if isinstance(v, (Quantization, Overflow)):
+                return v.name
+            if dataclasses.is_dataclass(v):
+                if isinstance(v, Requant):
+                    return {**conv(v.format), "quantization": v.quantization.name, "overflow": v.overflow.name}
+                return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)
+                        if getattr(v, f.name) is not None}
+            if isinstance(v, tuple):
+                return [conv(x) for x in v]
+            return v
+
+        return conv(self)
+
+    def to_toml(self) -> str:
+        """The configuration as a TOML document that :meth:`from_toml` reads back to an equal Config."""
+        lines: list[str] = []
+        for sec, body in self.to_dict().items():
+            scalars = {k: v for k, v in body.items() if not isinstance(v, dict)}
+            lines.append(f"[{sec}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in scalars.items()]
+            for k, v in body.items():
+                if isinstance(v, dict):
+                    lines.append(f"[{sec}.{k}]")
+                    lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in v.items()]
+            lines.append("")
+        return "\n".join(lines)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def read_toml(path: str, error: type[Exception] = ConfigError) -> dict:
+    """A TOML file's tables; an unreadable or malformed file raises `error` naming the file."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as e:
+        raise error(f"{path}: cannot read ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise error(f"{path}: not valid TOML ({e})") from None
+
+
+def _reject_unknown(data: dict, known: set[str], prefix: str, source: str) -> None:
+    for key in data:
+        if key not in known:
+            raise ConfigError(f"{source}: unknown key '{prefix}{key}' (known: {', '.join(sorted(known))})")
+
+
+def _build_format(data: Any, name: str, source: str, default: Format) -> Format:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: {name} must be a table with signed/bits/frac, got {data!r}")
+    _reject_unknown(data, {"signed", "bits", "frac"}, f"{name}.", source)
+    return Format(data.get("signed", default.signed), data.get("bits", default.bits), data.get("frac", default.frac))
+
+
+def _build_requant(data: Any, name: str, source: str, default: Requant) -> Requant:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: {name} must be a table, got {data!r}")
+    _reject_unknown(data, {"signed", "bits", "frac", "quantization", "overflow"}, f"{name}.", source)
+    fmt = _build_format({k: v for k, v in data.items() if k in ("signed", "bits", "frac")}, name, source,
+                        default.format)
+    return Requant(fmt, data.get("quantization", default.quantization), data.get("overflow", default.overflow))
+
+
+def _build_section(cls: type, data: Any, name: str, source: str) -> Any:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: [{name}] must be a table, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _reject_unknown(data, set(fields), f"{name}.", source)
+    kw: dict[str, Any] = {}
+    for key, value in data.items():
+        default = fields[key].default
+        if isinstance(default, Requant):
+            kw[key] = _build_requant(value, f"{name}.{key}", source, default)
+        elif key == "pols":
+            kw[key] = tuple(value) if isinstance(value, list) else value
+        elif key in ("subsets", "taps"):
+            if not isinstance(value, list) or not all(isinstance(s, list) for s in value):
+                raise ConfigError(f"{source}: {name}.{key} must be a list of lists, got {value!r}")
+            kw[key] = tuple(tuple(s) for s in value)
+        else:
+            kw[key] = value
+    return cls(**kw)

@@ -1,0 +1,426 @@
+"""The product: the IF processor datapath as warp kernels.
+
+Per block: one launch appends the input to the packed history, and the fused kernel
+(:mod:`ifproc.datapath.fused_kernel`) runs stages b1-e, from the history to the beams.  Kernel threads each produce a run of
+CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split over `n_threads` host threads
+(warp CPU launches are serial but release the GIL).  No result depends on either number.
+Input history, the register timelines and the saturation totals persist between calls; arrays stay
+on the device.  Results are warp arrays [beam or path][sample][I/Q] of int32 (``.numpy()`` for a
+NumPy view, ``.list()`` for a flat list).
+"""
+from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import warp as wp
+
+from .config import Config
+from ..errors import InputError
+from .fir import swar_ok, wp_pack_iq
+from .requant import LANES, clamps, requant_params, vec8l
+from .fused_kernel import MAX_CHUNK_SAMPLES, PATH_KERNELS, SLOT_ROWS, PathParams
+from .resampler import input_floor
+from .stream import INPUT_DTYPES, BlockResult, StreamCore
+
+CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
+NO_BAD = 2**62  # first_bad when every sample is in range
+
+_WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
+
+
+@wp.kernel(enable_backward=False)
+def append_kernel(
+    old: wp.array(dtype=wp.int64),  # the previous history, rows of old_pitch samples
+    old_pitch: wp.int32,
+    old_offset: wp.int32,  # old row column old_offset becomes column 0 of the new row
+    n_keep: wp.int32,  # columns taken from old; the rest come from fresh
+    fresh: wp.array(dtype=Any),  # the caller's block, flat [stream * fresh_stride + j * 2 + iq]
+    fresh_stride: wp.int32,  # elements from one stream's row to the next (2 * n_new if contiguous)
+    n_new: wp.int32,
+    check: wp.int32,  # 0 when the input type cannot hold values outside [lo, hi]
+    lo: wp.int64,
+    hi: wp.int64,
+    out: wp.array(dtype=wp.int64),  # packed history, rows of n_cols samples
+    n_cols: wp.int32,
+    chunk: wp.int32,  # columns per kernel thread
+    chunk_offset: wp.int32,  # first chunk of this launch
+    n_chunks: wp.int32,  # chunks in this launch: thread t serves stream t / n_chunks
+    n_bad: wp.array(dtype=wp.int32),
+    first_bad: wp.array(dtype=wp.int64),  # flat index stream * n_new + j of the earliest bad sample
+):
+    tid = wp.tid()
+    s = tid / n_chunks
+    j0 = (tid - s * n_chunks + chunk_offset) * chunk
+    j1 = wp.min(j0 + chunk, n_cols)
+    # while loops: warp's range() loops carry a step sign test and compile to about twice the code
+    o = s * n_cols
+    d = s * old_pitch + old_offset
+    j = j0
+    j_old = wp.min(j1, n_keep)
+    while j < j_old:
+        out[o + j] = old[d + j]
+        j = j + 1
+    bad = wp.int32(0)
+    first = wp.int64(NO_BAD)
+    f = s * fresh_stride - n_keep * 2
+    j = wp.max(j0, n_keep)
+    while j < j1:
+        vi = wp.int64(fresh[f + 2 * j])  # compare before narrowing: int64 input must not wrap
+        vq = wp.int64(fresh[f + 2 * j + 1])
+        if check != 0 and (vi < lo or vi > hi or vq < lo or vq > hi):
+            if bad == 0:
+                first = wp.int64(s) * wp.int64(n_new) + wp.int64(j - n_keep)
+            bad = bad + 1
+        out[o + j] = wp_pack_iq(vi, vq)
+        j = j + 1
+    if bad > 0:
+        wp.atomic_add(n_bad, 0, bad)
+        wp.atomic_min(first_bad, 0, first)
+
+
+# The concrete overloads, launched directly: resolving the generic kernel costs ~0.2 ms per launch.
+_APPEND = {t: wp.overload(append_kernel, {"fresh": wp.array(dtype=t)}) for t in _WP_INPUT_TYPES.values()}
+
+_KERNELS = (append_kernel, *PATH_KERNELS.values())
+INDEX_LIMIT = 2**31 - 1  # kernels index flat arrays with 32-bit integers
+STATUS_BAD, STATUS_INDEX, STATUS_SAT = 0, 1, 2  # per-thread status words (see Emulator._compute)
+
+
+def load_kernels(device: str = "cpu") -> None:
+    """Compile (or load from the cache) every kernel module before the first launch."""
+    for k in _KERNELS:
+        wp.load_module(k.module, device=device)
+
+
+def default_threads() -> int:
+    env = os.environ.get("IFPROC_THREADS")
+    return int(env) if env and env.isdigit() and int(env) > 0 else (os.cpu_count() or 1)
+
+
+class Emulator(StreamCore):
+    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None,
+                 n_threads: int | None = None):
+        super().__init__(config, start_sample)
+        self.device = device or "cpu"
+        try:
+            self._is_cpu = wp.get_device(self.device).is_cpu
+        except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
+            raise InputError(f"device: {device!r} is not available ({e})") from None
+        if n_threads is not None and (not isinstance(n_threads, int) or isinstance(n_threads, bool)
+                                      or not 1 <= n_threads <= 256):
+            raise InputError(f"n_threads: {n_threads!r} must be an integer in [1, 256]")
+        # A GPU launch is already parallel; host threads only help warp's serial CPU launches.
+        self.n_threads = (n_threads or default_threads()) if self._is_cpu else 1
+        self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None
+        load_kernels(self.device)
+        cfg = config
+        topo = cfg.topology
+        dev = self.device
+        self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l, device=dev)
+        self._path_stream = wp.array([topo.stream_index(a, p, t) for a, p, t, _ in topo.paths],
+                                     dtype=wp.int32, device=dev)
+        ptr, count = [0], 0
+        for j in range(topo.n_beams):
+            count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
+            ptr.append(count)
+        self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
+        prm = PathParams()
+        self._chunk = prm.chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
+        if not 1 <= self._chunk <= MAX_CHUNK_SAMPLES:
+            raise ValueError(f"CHUNK_SAMPLES = {self._chunk} is outside [1, {MAX_CHUNK_SAMPLES}]")
+        prm.r_num, prm.r_den = cfg.rates.ratio
+        prm.frac_bits = cfg.delay.frac_bits
+        prm.n_phases = cfg.fir.n_phases
+        prm.rate_shift = cfg.delay.rate_shift
+        prm.period = cfg.rates.coeff_period_samples
+        prm.slope_scale = 1 << cfg.coeff.slope_shift
+        prm.swar = int(swar_ok(cfg))
+        prm.row_len = -(-self._chunk // LANES) * LANES
+        prm.n_paths = len(topo.paths)
+        prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
+        prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
+        prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
+        prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
+        self._prm = prm
+        # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block fields set at each launch) and status
+        # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
+        # all parts' words in one array read back once per block.
+        self._part_params = [_copy_params(prm) for _ in range(self.n_threads)]
+        n_paths = len(topo.paths)
+        self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
+        self._status = wp.zeros(self.n_threads * width, dtype=wp.int32, device=dev)
+        self._first_bad = wp.full(self.n_threads, NO_BAD, dtype=wp.int64, device=dev)
+        self._status_views = [{STATUS_BAD: self._status[k * width:k * width + 1],
+                               STATUS_INDEX: self._status[k * width + 1:k * width + 2],
+                               STATUS_SAT: self._status[k * width + STATUS_SAT:(k + 1) * width]}
+                              for k in range(self.n_threads)]
+        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
+        self._scr8 = None
+        self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
+        self._no_pairs = wp.empty(0, dtype=wp.int64, device=dev)
+        self._no_pairs8 = wp.empty(0, dtype=vec8l, device=dev)
+        # Packed input history (ifproc.datapath.fir.wp_pack_iq): one row of x_len samples [x_base, m_end) per
+        # stream; below m0 the reset state is zeros.
+        self._x_base = self._history_base(start_sample)
+        self._buffers: dict[str, list] = {}
+        self._x_len = self._m0 - self._x_base
+        self._x = self._buffer("x", topo.n_streams * self._x_len, wp.int64)
+        self._x.zero_()
+
+    @property
+    def fast_paths(self) -> dict[str, bool]:
+        """The exact shortcuts this configuration allows: "swar" (one multiply per FIR tap for I and Q,
+        ifproc.datapath.fir.swar_ok) and "lanes" (stage 2 in SIMD lanes: every requantization point clamps,
+        ifproc.datapath.fixed.clamps).  Both give the same bits as the general code; they only change speed."""
+        return {"swar": bool(self._prm.swar), "lanes": self._lanes}
+
+    def _history_base(self, n: int) -> int:
+        """Lowest input sample any output >= n can touch: |tau| < 2**int_bits, window starts at m - 3."""
+        return input_floor(n, self.config) - (1 << self.config.delay.int_bits) - 8
+
+    def _as_device_rows(self, samples: Any) -> tuple[wp.array, int, wp.array]:
+        """The block as a flat array and its row stride (elements from one stream to the next), a
+        view of the caller's memory where it is on this device and each row's (sample, I/Q) part is
+        contiguous, as in a slice [:, lo:hi] of a bigger recording.  Also returns the array that
+        owns the memory, to be kept alive while kernels read it.  (Dtypes were checked by
+        StreamCore._sample_shape.)"""
+        if isinstance(samples, wp.array):
+            arr = samples if str(samples.device) == self.device else samples.to(self.device)
+        elif getattr(samples, "__array_interface__", None) is not None:
+            # A view of the caller's host memory (NumPy, ifproc.formats.schema.Samples, ...),
+            # copied once when the emulator runs on another device.
+            iface = samples.__array_interface__
+            dtype = _WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]]
+            arr = wp.array(ptr=iface["data"][0], dtype=dtype, shape=tuple(iface["shape"]),
+                           strides=tuple(iface["strides"]) if iface.get("strides") else None, device="cpu",
+                           copy=False)
+            if not self._is_cpu:
+                arr = arr.to(self.device)
+        else:
+            self._check_rows(samples)
+            arr = wp.array(samples, dtype=wp.int32, device=self.device)
+        n_rows, n, _ = arr.shape
+        item = wp.types.type_size_in_bytes(arr.dtype)
+        s_row, s_sample, s_iq = arr.strides
+        stride = s_row // item if s_row % item == 0 else 0
+        if (n > 0 and s_iq == item and s_sample == 2 * item and stride >= 2 * n
+                and (n_rows - 1) * stride + 2 * n <= INDEX_LIMIT):
+            view = wp.array(ptr=arr.ptr, dtype=arr.dtype, shape=((n_rows - 1) * stride + 2 * n,), device=self.device,
+                            copy=False)
+            return view, stride, arr
+        flat = wp.clone(arr).flatten()  # other layouts (and empty blocks): one contiguous copy
+        return flat, 2 * n, flat
+
+    def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int]:
+        """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer):
+        per path the index of its first delay record, the (n, tau0, tau1) records, per path the index
+        of its first coefficient record, the (n, a0, a1, b0, b1) records.  Returns the array and the
+        offsets of the delay records, the coefficient index and the coefficient records."""
+        data, seg, upd = [0], [], []
+        for loads in self._delay:
+            for ld in self._active(loads, n_lo, n_hi):
+                seg.extend((ld.n, ld.tau0, ld.tau1))
+            data.append(len(seg) // 3)
+        upd_ptr = [0]
+        for loads in self._coeff:
+            for ld in self._active(loads, n_lo, n_hi):
+                upd.extend((ld.n, ld.a0, ld.a1, ld.b0, ld.b1))
+            upd_ptr.append(len(upd) // 5)
+        seg_off = len(data)
+        upd_ptr_off = seg_off + len(seg)
+        data += seg + upd_ptr + upd
+        return wp.array(data, dtype=wp.int64, device=self.device), seg_off, upd_ptr_off, upd_ptr_off + len(upd_ptr)
+
+    def _check_index_range(self, n_in: int, n_cols: int, n_out: int, taps: bool) -> None:
+        topo = self.config.topology
+        sizes = {"input block": 2 * topo.n_streams * n_in, "input history": topo.n_streams * n_cols,
+                 "beam outputs": topo.n_beams * n_out}  # outputs are indexed as (I, Q) pairs
+        if taps:
+            sizes["taps"] = len(topo.paths) * n_out
+        if not self._is_cpu:
+            sizes["kernel-thread scratch"] = topo.n_beams * -(-n_out // self._chunk) * SLOT_ROWS * self._prm.row_len
+        for what, size in sizes.items():
+            if size > INDEX_LIMIT:
+                raise InputError(f"samples: this block needs {size:,} elements of {what}, more than the "
+                                 f"{INDEX_LIMIT:,} a kernel indexes with 32-bit integers: split the input into "
+                                 "smaller blocks")
+
+    def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
+        cfg = self.config
+        topo = cfg.topology
+        dev = self.device
+        # Keep only the history that outputs >= n_lo can still reach.
+        new_base = self._history_base(n_lo)
+        offset = new_base - self._x_base
+        n_keep = self._x_len - offset
+        n_cols = n_keep + n_in
+        n_paths, n_out = len(topo.paths), n_hi - n_lo
+        self._check_index_range(n_in, n_cols, n_out, taps)
+        new, new_stride, new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
+        x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
+        width = self._status_width
+        status, first_bad = self._status, self._first_bad
+        status.zero_()
+        first_bad.fill_(NO_BAD)
+        i32 = wp.int32  # the overloads of append_kernel need typed scalars
+        type_bits = 8 * wp.types.type_size_in_bytes(new.dtype)
+        check = i32(-(1 << (type_bits - 1)) < cfg.adc.min_int or (1 << (type_bits - 1)) - 1 > cfg.adc.max_int)
+        cols = self._split(n_cols, self._chunk)  # append_kernel's parts
+        outs = self._split(n_out, self._chunk)  # the path kernel's parts
+
+        beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
+        if taps:
+            fir_out, coeff, product = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
+            tap_views = [v for t in (fir_out, coeff, product) for v in self._pair_views(t)]
+        else:
+            tap_views = [self._no_pairs, self._no_pairs8] * 3
+        # Scratch slots (ifproc.datapath.fused_kernel): one per launch part on the CPU, one per kernel thread on a GPU.
+        n_slots = len(outs) if self._is_cpu else topo.n_beams * max(count for _, count in outs)
+        scr = self._buffer("scratch", n_slots * SLOT_ROWS * self._prm.row_len, wp.int64)
+        if self._scr8 is None or self._scr8.ptr != scr.ptr or self._scr8.shape[0] * LANES != scr.shape[0]:
+            self._scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
+        path_inputs = []
+        if n_out > 0:
+            tl, seg_off, upd_ptr_off, upd_off = self._timeline(n_lo, n_hi)
+            path_inputs = [x, self._path_stream, self._beam_ptr, tl, self._taps]
+            path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
+            kernel = PATH_KERNELS[self._lanes, bool(taps)]
+
+        def input_ok() -> bool:
+            """Between the kernels: no path work on input that will be refused."""
+            counts = status.list()
+            return not any(counts[k * width + STATUS_BAD] for k in range(self.n_threads))
+
+        def work(part: int, stage: int) -> None:
+            """Part `part` of append_kernel (stage 0) or of the path kernel (stage 1)."""
+            if stage == 0 and part < len(cols) and n_cols > 0:
+                first, count = cols[part]
+                wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
+                          inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(new_stride), i32(n_in),
+                                  check,
+                                  wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
+                                  i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
+                                  self._first_bad_views[part]])
+            if stage == 1 and part < len(outs) and n_out > 0:
+                first, count = outs[part]
+                prm = self._part_params[part]
+                prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
+                prm.chunk_offset, prm.n_chunks = first, count
+                prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
+                prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
+                wp.launch(kernel, dim=topo.n_beams * count, device=dev,
+                          inputs=[*path_inputs, prm, *path_arrays, self._status_views[part][STATUS_SAT],
+                                  self._status_views[part][STATUS_INDEX]])
+
+        self._run_parts(work, max(len(cols), len(outs)), input_ok)
+        counts = status.list()
+        if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
+            s, j = divmod(min(first_bad.list()), n_in)
+            raise self._bad_sample(s, j, tuple(new[s * new_stride + 2 * j:s * new_stride + 2 * j + 2].list()))
+        if any(counts[k * width + STATUS_INDEX] for k in range(self.n_threads)):
+            raise RuntimeError("internal error: an FIR window fell outside the input history "
+                               f"(block starting at output sample {n_lo}); please report this")
+        totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
+        sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
+        sat_by_stage["beam"] = totals[3 * n_paths:]
+        self._x, self._x_base, self._x_len = x, new_base, n_cols
+        tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
+        return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
+
+    def _pair_views(self, arr: wp.array) -> tuple[wp.array, wp.array]:
+        """An int32 (n, m, 2) array as int64 (I, Q) pairs, and as vectors of LANES pairs."""
+        n_pairs = arr.shape[0] * arr.shape[1]
+        return (wp.array(ptr=arr.ptr, dtype=wp.int64, shape=(n_pairs,), device=self.device, copy=False),
+                wp.array(ptr=arr.ptr, dtype=vec8l, shape=(n_pairs // LANES,), device=self.device, copy=False))
+
+    def _buffer(self, name: str, size: int, dtype, exclude: wp.array | None = None) -> wp.array:
+        """A flat view of `size` elements of a buffer kept between blocks (fresh memory costs page
+        faults).  Two buffers alternate per name, so the one in `exclude` (still being read) is never
+        handed out."""
+        pair = self._buffers.setdefault(name, [None, None])
+        for i, buf in enumerate(pair):
+            if buf is not None and exclude is not None and buf.ptr == exclude.ptr:
+                continue
+            if buf is None or buf.shape[0] < size:
+                buf = pair[i] = wp.empty(max(size, 1), dtype=dtype, device=self.device)
+            return buf[:size]
+        raise AssertionError("unreachable: one of two buffers is always free")
+
+    def _run_parts(self, fn, n_parts: int, between) -> None:
+        """fn(part, 0) for every part, then, if between() is true, fn(part, 1) for every part.  With
+        host threads each part runs on its own thread (this one runs part 0) and the two stages meet
+        at a barrier: one hand-off to the pool per block instead of two."""
+        if n_parts == 1 or self._pool is None:  # one thread (or after close()): stage by stage
+            for part in range(n_parts):
+                fn(part, 0)
+            if between():
+                for part in range(n_parts):
+                    fn(part, 1)
+            return
+        go = [False]
+        barrier = threading.Barrier(n_parts, action=lambda: go.__setitem__(0, between()))
+
+        def call(part: int) -> None:
+            try:
+                fn(part, 0)
+                barrier.wait()
+                if go[0]:
+                    fn(part, 1)
+            except threading.BrokenBarrierError:
+                return  # another part failed (possibly just after the barrier): its error is raised
+            except BaseException:
+                barrier.abort()  # release the parts waiting at the barrier
+                raise
+
+        futures = []
+        try:
+            for part in range(1, n_parts):
+                futures.append(self._pool.submit(call, part))
+            call(0)
+        except BaseException:
+            barrier.abort()  # a failed submit (or an interrupt) must not leave parts waiting
+            raise
+        finally:
+            # Every launch has ended before process() returns or raises: none writes buffers later.
+            # A Ctrl-C during this wait is held until the parts are done.
+            interrupt = None
+            for f in futures:
+                while True:
+                    try:
+                        f.exception()
+                        break
+                    except KeyboardInterrupt as e:
+                        interrupt = e
+            if interrupt is not None:
+                raise interrupt
+        for f in futures:
+            if f.exception() is not None:
+                raise f.exception()
+
+    def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
+        """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""
+        n_chunks = -(-n_items // unit)
+        n = max(1, min(self.n_threads, n_chunks))
+        base, extra = divmod(n_chunks, n)
+        out, first = [], 0
+        for t in range(n):
+            count = base + (t < extra)
+            out.append((first, count))
+            first += count
+        return out
+
+    def close(self) -> None:
+        """Stop the host threads (also done when the emulator is garbage collected)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+def _copy_params(prm: PathParams) -> PathParams:
+    out = PathParams()
+    for name in PathParams.vars:
+        setattr(out, name, getattr(prm, name))
+    return out

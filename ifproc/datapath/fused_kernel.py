@@ -1,0 +1,420 @@
+"""The fused kernel: stages b1 (delay, position), b2 (FIR), c (coefficient), d (multiply), e (beam sum).
+
+One kernel thread owns one beam and a run of consecutive outputs.  For each of the beam's paths
+(path-major, so each path's input is read sequentially) it makes two passes over the run:
+
+1. position and FIR sums, scalar: the resampler position and the delay accumulator advance by
+   additions (:func:`ifproc.datapath.resampler.wp_advance`), the FIR window slides through registers and
+   loads only the new samples, and one multiply-accumulate per tap gives the I and Q sums in one
+   packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the scratch rows of
+   the thread's slot;
+2. everything after, eight outputs per step in SIMD lanes where every requantization point clamps
+   (see :func:`ifproc.datapath.fixed.clamps`), one at a time otherwise and around coefficient epochs:
+   FIR requantization, coefficient accumulators (the hardware form of :mod:`ifproc.datapath.coeff`), the
+   complex multiply, and either the beam requantization (a beam of one path) or the exact int64
+   beam sum in the slot.
+
+Beams of several paths are requantized after their last path.  The closed forms (with their
+divisions) run only where a run, a delay segment or a coefficient epoch starts.  The bits are those
+of the per-stage reference functions; the stage arithmetic lives in the stage modules.
+
+Every array is one-dimensional with explicit offsets: warp then specializes the kernel for unit
+strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
+on the CPU a launch runs its threads one after another, so each launch (part) needs one slot; on a
+GPU every kernel thread has its own.
+"""
+from __future__ import annotations
+
+import warp as wp
+
+from .beam import wp_beam, wp_beam8
+from .cmul import wp_cmul, wp_cmul8
+from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
+from .fir import wp_fir, wp_fir8, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
+from .requant import LANES, RequantParams, vec8l
+from .resampler import wp_advance, wp_segment_start
+
+NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
+# Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
+# most) live in 16-bit fields of one int64, the top one below 2**15 so that the word never overflows.
+MAX_CHUNK_SAMPLES = 8192
+SLOT_ROWS = 4  # scratch rows per slot: FIR sums I, Q; beam sums re, im
+_ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32 in kernels: plain Python ints become int64
+_L = wp.constant(wp.int32(LANES))
+
+# What a path's run does with its products (per thread, so the branch is uniform and predictable).
+TO_BEAM = 0  # the beam has this path only: requantize and store the beam
+SUM_FIRST = 1  # first of several paths: store the exact product into the beam's sum
+SUM_ADD = 2  # later paths: add into the sum
+
+
+@wp.struct
+class PathParams:
+    n_lo: wp.int64  # output sample index of element 0
+    n_out: wp.int32
+    chunk: wp.int32  # outputs per kernel thread
+    chunk_offset: wp.int32  # first chunk of this launch (a block is split into parts, one launch each)
+    n_chunks: wp.int32  # chunks in this launch: thread t is beam t / n_chunks
+    row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
+    slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
+    slot_step: wp.int32
+    r_num: wp.int64
+    r_den: wp.int64
+    frac_bits: wp.int64
+    n_phases: wp.int64
+    rate_shift: wp.int64
+    x_base: wp.int64  # input sample index of column 0 of the history
+    x_len: wp.int32  # samples per history row (its pitch)
+    period: wp.int64  # coeff_period_samples
+    slope_scale: wp.int64  # 2**slope_shift
+    swar: wp.int32  # 1 where ifproc.datapath.fir.swar_ok: one multiply per tap for I and Q
+    seg_off: wp.int32  # timeline layout: [0, n_paths] first delay load of each path, then
+    upd_ptr_off: wp.int32  # delay records from seg_off, [upd_ptr_off, + n_paths] first coefficient
+    upd_off: wp.int32  # load of each path, coefficient records from upd_off
+    n_paths: wp.int32
+    rq_fir: RequantParams
+    rq_coeff: RequantParams
+    rq_product: RequantParams
+    rq_beam: RequantParams
+
+
+# Outputs are int32 (I, Q) pairs, written as one little-endian int64 per pair: lo word I, hi word Q.
+@wp.func
+def _pair(re: wp.int64, im: wp.int64) -> wp.int64:
+    return (re & wp.int64(0xFFFFFFFF)) + im * wp.int64(4294967296)
+
+
+@wp.func
+def _store8(pairs: wp.array(dtype=wp.int64), pairs8: wp.array(dtype=vec8l), o: int, re: vec8l, im: vec8l):
+    """Eight (re, im) pairs from pair index o: one vector store where o is a multiple of LANES."""
+    v = (re & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(im, vec8l(wp.int64(4294967296)))
+    if (o & (_L - 1)) == 0:
+        pairs8[o / _L] = v
+    else:
+        for k in range(LANES):
+            pairs[o + k] = v[k]
+
+
+@wp.func
+def _count_set(mask_sum: vec8l) -> wp.int64:
+    """How many lane masks (-1 each) were added up in mask_sum."""
+    v = mask_sum
+    return -(v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7])
+
+
+def _make_path_kernel(lanes: bool, store_taps: bool):
+    """The kernel for one combination of compile-time choices: `lanes` (stage 2 in SIMD lanes, every
+    requantization point clamps) and `store_taps` (also write the FIR, coefficient and product)."""
+
+    @wp.func
+    def _path_run(
+        p: int, j: int, i0: int, i1: int, mode: int, slot: int,
+        x: wp.array(dtype=wp.int64), path_stream: wp.array(dtype=wp.int32),
+        tl: wp.array(dtype=wp.int64),
+        taps: wp.array(dtype=vec8l), prm: PathParams,
+        scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64), beams8: wp.array(dtype=vec8l),
+        fir_out: wp.array(dtype=wp.int64), fir_out8: wp.array(dtype=vec8l), coeff: wp.array(dtype=wp.int64),
+        coeff8: wp.array(dtype=vec8l), product: wp.array(dtype=wp.int64), product8: wp.array(dtype=vec8l),
+        sat: wp.array(dtype=wp.int32), index_error: wp.array(dtype=wp.int32),
+    ):
+        """Outputs [i0, i1) of path p (of beam j): stages b1-d, then `mode` (TO_BEAM, SUM_FIRST, SUM_ADD)."""
+        n_first = prm.n_lo + wp.int64(i0)
+        n_run = i1 - i0
+        row = prm.row_len
+        r_si = slot * _ROWS * row  # scratch rows of this slot
+        r_sq = r_si + row
+        r_re = r_sq + row
+        r_im = r_re + row
+
+        # -- pass 1: position and FIR sums ----------------------------------------------------------
+        m_lo = prm.x_base + wp.int64(3)  # window x[m-3 .. m+4] inside the history row
+        m_hi = prm.x_base + wp.int64(prm.x_len - 5)
+        m_off = m_lo - wp.int64(path_stream[p] * prm.x_len)  # history index of x[m - 3] is m - m_off
+        swar = prm.swar
+        n_ph = prm.n_phases
+        two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
+        one_rs = wp.int64(1) << prm.rate_shift
+        seg = prm.seg_off  # delay loads: (n, tau0, tau1) records
+        k = int(tl[p])
+        k_end = int(tl[p + 1])
+        while k + 1 < k_end and tl[seg + 3 * (k + 1)] <= n_first:
+            k = k + 1
+        next_seg = n_first  # the first sample sets up the segment
+        m = wp.int64(0)
+        ph = wp.int64(0)
+        rem = wp.int64(0)
+        tacc = wp.int64(0)
+        t1_lo = wp.int64(0)
+        dm0 = wp.int64(0)
+        dph0 = wp.int64(0)
+        drem0 = wp.int64(0)
+        dm1 = wp.int64(0)
+        dph1 = wp.int64(0)
+        drem1 = wp.int64(0)
+        reload = int(1)  # the window must be loaded whole (start, new segment, or m moved by 0 or > 2)
+        m_prev = wp.int64(0)
+        # the window as eight scalars: a vector local would live on the stack
+        w0 = wp.int64(0)
+        w1 = wp.int64(0)
+        w2 = wp.int64(0)
+        w3 = wp.int64(0)
+        w4 = wp.int64(0)
+        w5 = wp.int64(0)
+        w6 = wp.int64(0)
+        w7 = wp.int64(0)
+        n = n_first
+        r = int(0)
+        # while loops: warp's range() loops carry a step-sign test and compile to more code
+        while r < n_run:
+            if n >= next_seg:
+                if n > n_first:
+                    k = k + 1
+                next_seg = wp.int64(NO_MORE)
+                if k + 1 < k_end:
+                    next_seg = tl[seg + 3 * (k + 1)]
+                m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
+                    n, tl[seg + 3 * k], tl[seg + 3 * k + 1], tl[seg + 3 * k + 2], prm.r_num, prm.r_den,
+                    prm.frac_bits, n_ph, prm.rate_shift)
+                reload = 1
+
+            # every window index is checked, though validation makes a miss impossible
+            s_i = wp.int64(0)  # the packed sum where swar
+            s_q = wp.int64(0)
+            if m < m_lo or m > m_hi:
+                index_error[0] = 1
+                reload = 1
+            else:
+                jj = int(m - m_off)
+                dm = m - m_prev
+                if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
+                    w0 = x[jj]
+                    w1 = x[jj + 1]
+                    w2 = x[jj + 2]
+                    w3 = x[jj + 3]
+                    w4 = x[jj + 4]
+                    w5 = x[jj + 5]
+                    reload = 0
+                else:
+                    # slide by one or two samples without a branch on which
+                    two = dm == wp.int64(2)
+                    w0 = wp.where(two, w2, w1)
+                    w1 = wp.where(two, w3, w2)
+                    w2 = wp.where(two, w4, w3)
+                    w3 = wp.where(two, w5, w4)
+                    w4 = wp.where(two, w6, w5)
+                    w5 = wp.where(two, w7, w6)
+                w6 = x[jj + 6]
+                w7 = x[jj + 7]
+                if swar != 0:
+                    s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                else:
+                    s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+            m_prev = m
+            scr[r_si + r] = s_i
+            if swar == 0:
+                scr[r_sq + r] = s_q
+            m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1,
+                                          dph1, drem1)
+            n = n + wp.int64(1)
+            r = r + 1
+
+        # -- pass 2: FIR requantization, coefficient, multiply, beam ----------------------------------
+        rq_fir = prm.rq_fir  # local copies: struct fields would be reloaded after every store
+        rq_coeff = prm.rq_coeff
+        rq_product = prm.rq_product
+        rq_beam = prm.rq_beam
+        period = prm.period
+        upd = prm.upd_off  # coefficient loads: (n, a0, a1, b0, b1) records
+        u = int(tl[prm.upd_ptr_off + p])
+        u_end = int(tl[prm.upd_ptr_off + p + 1])
+        next_epoch = n_first  # coefficient loads happen at epoch boundaries only
+        acc_a = wp.int64(0)
+        acc_b = wp.int64(0)
+        ra1 = wp.int64(0)
+        rb1 = wp.int64(0)
+        # saturation counts of (fir, coeff, product, beam): 16-bit fields of n_sat for single
+        # outputs (a run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
+        n_sat = wp.int64(0)
+        c_fir = vec8l()
+        c_coeff = vec8l()
+        c_prod = vec8l()
+        c_beam = vec8l()
+        if wp.static(lanes):
+            lane = vec8l(wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5),
+                         wp.int64(6), wp.int64(7))
+        o_beam = j * prm.n_out + i0  # pair indices
+        o_path = int(0)
+        if wp.static(store_taps):
+            o_path = p * prm.n_out + i0  # (would overflow int32 without taps: INDEX_LIMIT covers taps only)
+        n = n_first
+        r = int(0)
+        while r < n_run:
+            if n >= next_epoch:
+                while u + 1 < u_end and tl[upd + 5 * (u + 1)] <= n:
+                    u = u + 1
+                t = n - (n / period) * period  # n >= 0: truncation is floor
+                next_epoch = n - t + period
+                ra1 = tl[upd + 5 * u + 2]
+                rb1 = tl[upd + 5 * u + 4]
+                acc_a = wp_coeff_start(tl[upd + 5 * u + 1], ra1, t, prm.slope_scale)
+                acc_b = wp_coeff_start(tl[upd + 5 * u + 3], rb1, t, prm.slope_scale)
+            group = False
+            if wp.static(lanes):
+                group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
+            if group:
+                g = (r_si + r) / _L
+                gr = (r_re + r) / _L
+                si8 = scr8[g]
+                sq8 = vec8l()
+                if swar != 0:
+                    si8, sq8 = wp_unpack_iq8(si8)
+                else:
+                    sq8 = scr8[g + row / _L]
+                yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
+                a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane),
+                                       vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff)
+                re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
+                c_fir = c_fir + sf8
+                c_coeff = c_coeff + sc8
+                c_prod = c_prod + sp8
+                if mode == TO_BEAM:
+                    bre8, bim8, sb8 = wp_beam8(re8, im8, rq_beam)
+                    _store8(beams, beams8, o_beam, bre8, bim8)
+                    c_beam = c_beam + sb8
+                elif mode == SUM_FIRST:
+                    scr8[gr] = re8
+                    scr8[gr + row / _L] = im8
+                else:
+                    scr8[gr] = scr8[gr] + re8
+                    scr8[gr + row / _L] = scr8[gr + row / _L] + im8
+                if wp.static(store_taps):
+                    _store8(fir_out, fir_out8, o_path, yi8, yq8)
+                    _store8(coeff, coeff8, o_path, a8, b8)
+                    _store8(product, product8, o_path, re8, im8)
+                acc_a = acc_a + wp.int64(LANES) * ra1
+                acc_b = acc_b + wp.int64(LANES) * rb1
+                o_beam = o_beam + _L
+                o_path = o_path + _L
+                n = n + wp.int64(LANES)
+                r = r + _L
+            else:
+                s_i = scr[r_si + r]
+                s_q = wp.int64(0)
+                if swar != 0:
+                    s_i, s_q = wp_unpack_iq(s_i)
+                else:
+                    s_q = scr[r_sq + r]
+                yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
+                a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
+                re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
+                n_sat = n_sat + wp.int64(sf) + (wp.int64(sc) << wp.int64(16)) + (wp.int64(sp) << wp.int64(32))
+                if mode == TO_BEAM:
+                    bre, bim, sb = wp_beam(re, im, rq_beam)
+                    beams[o_beam] = _pair(bre, bim)
+                    n_sat = n_sat + (wp.int64(sb) << wp.int64(48))
+                elif mode == SUM_FIRST:
+                    scr[r_re + r] = re
+                    scr[r_im + r] = im
+                else:
+                    scr[r_re + r] = scr[r_re + r] + re
+                    scr[r_im + r] = scr[r_im + r] + im
+                if wp.static(store_taps):
+                    fir_out[o_path] = _pair(yi, yq)
+                    coeff[o_path] = _pair(a, b)
+                    product[o_path] = _pair(re, im)
+                acc_a = acc_a + ra1
+                acc_b = acc_b + rb1
+                o_beam = o_beam + 1
+                o_path = o_path + 1
+                n = n + wp.int64(1)
+                r = r + 1
+        # Each launch part has its own status words: CPU launches are serial inside, so the atomics
+        # only matter on CUDA, and no two host threads ever add to the same counter.
+        field = wp.int64(0xFFFF)
+        wp.atomic_add(sat, p, wp.int32((n_sat & field) + _count_set(c_fir)))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _count_set(c_coeff)))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(32)) & field) + _count_set(c_prod)))
+        n_beam = wp.int32(((n_sat >> wp.int64(48)) & field) + _count_set(c_beam))
+        if n_beam > 0:
+            wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
+
+    @wp.func
+    def _beam_out(j: int, i0: int, i1: int, slot: int, prm: PathParams,
+                  scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64),
+                  beams8: wp.array(dtype=vec8l), sat: wp.array(dtype=wp.int32)):
+        """Requantize the exact sums of a beam of several paths (Topology refuses empty beams)."""
+        n_run = i1 - i0
+        row = prm.row_len
+        r_re = (slot * _ROWS + 2) * row
+        rq_beam = prm.rq_beam
+        n_beam = wp.int64(0)
+        c_beam = vec8l()
+        o = j * prm.n_out + i0
+        r = int(0)
+        while r < n_run:
+            group = False
+            if wp.static(lanes):
+                group = (r & (_L - 1)) == 0 and r + _L <= n_run
+            if group:
+                g = (r_re + r) / _L
+                bre8, bim8, sb8 = wp_beam8(scr8[g], scr8[g + row / _L], rq_beam)
+                _store8(beams, beams8, o, bre8, bim8)
+                c_beam = c_beam + sb8
+                o = o + _L
+                r = r + _L
+            else:
+                bre, bim, sb = wp_beam(scr[r_re + r], scr[r_re + row + r], rq_beam)
+                beams[o] = _pair(bre, bim)
+                n_beam = n_beam + wp.int64(sb)
+                o = o + 1
+                r = r + 1
+        total = wp.int32(n_beam + _count_set(c_beam))
+        if total > 0:
+            wp.atomic_add(sat, 3 * prm.n_paths + j, total)
+
+    @wp.kernel(enable_backward=False)
+    def path_kernel(
+        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (ifproc.datapath.fir.wp_pack_iq)
+        path_stream: wp.array(dtype=wp.int32),
+        beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
+        tl: wp.array(dtype=wp.int64),  # the register loads that govern the block (Emulator._timeline)
+        taps: wp.array(dtype=vec8l),  # [phase]
+        prm: PathParams,
+        scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
+        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
+        beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair)
+        beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        fir_out: wp.array(dtype=wp.int64),  # [path * n_out + i], written only if store_taps
+        fir_out8: wp.array(dtype=vec8l),
+        coeff: wp.array(dtype=wp.int64),
+        coeff8: wp.array(dtype=vec8l),
+        product: wp.array(dtype=wp.int64),
+        product8: wp.array(dtype=vec8l),
+        sat: wp.array(dtype=wp.int32),  # [(fir, coeff, product) * n_paths + path], then [3 * n_paths + beam]
+        index_error: wp.array(dtype=wp.int32),  # [1]: set if a window fell outside x (a bug, never data)
+    ):
+        tid = wp.tid()
+        j = tid / prm.n_chunks
+        i0 = (tid - j * prm.n_chunks + prm.chunk_offset) * prm.chunk
+        i1 = wp.min(i0 + prm.chunk, prm.n_out)
+        slot = prm.slot_base + tid * prm.slot_step
+        p0 = beam_ptr[j]
+        p1 = beam_ptr[j + 1]
+        p = p0
+        while p < p1:
+            mode = SUM_ADD
+            if p1 - p0 == 1:
+                mode = TO_BEAM
+            elif p == p0:
+                mode = SUM_FIRST
+            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, beams8, fir_out, fir_out8, coeff, coeff8, product, product8, sat,
+                      index_error)
+            p = p + 1
+        if p1 - p0 != 1:
+            _beam_out(j, i0, i1, slot, prm, scr, scr8, beams, beams8, sat)
+
+    return path_kernel
+
+
+# Every variant is defined at import, before any module loads (a later definition would recompile).
+PATH_KERNELS = {(lanes, taps): _make_path_kernel(lanes, taps) for lanes in (False, True) for taps in (False, True)}

@@ -1,0 +1,91 @@
+"""The executable specification: the whole datapath as slow, obvious pure-Python integer code.
+
+Same streaming API as :class:`ifproc.datapath.emulator.Emulator`; results are nested lists
+[beam or path][sample] of (I, Q) tuples.  Each output sample is computed from first principles:
+the active register load is found by scanning, the position by exact rational arithmetic
+(:func:`ifproc.datapath.resampler.position`), and every stage by its reference function.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from .beam import beam_sum
+from .cmul import cmul
+from .coeff import coeff_value
+from .config import TAP_OFFSET, N_TAPS, Config
+from ..errors import InputError
+from .fir import fir_output
+from .resampler import delay_register, position
+from .stream import BlockResult, StreamCore
+
+
+def _active_load(loads: list, n: int):
+    active = loads[0]
+    for ld in loads:
+        if ld.n <= n:
+            active = ld
+    return active
+
+
+class ReferenceEmulator(StreamCore):
+    def __init__(self, config: Config, start_sample: int = 0):
+        super().__init__(config, start_sample)
+        self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
+
+    def _sample(self, stream: int, m: int) -> tuple[int, int]:
+        j = m - self._m0
+        return self._x[stream][j] if j >= 0 else (0, 0)  # before the stream started: reset zeros
+
+    def _to_rows(self, samples: Any) -> list:
+        if hasattr(samples, "tolist"):
+            samples = samples.tolist()
+        elif hasattr(samples, "list") and hasattr(samples, "shape"):  # a warp array
+            flat, (s, n, _) = samples.list(), samples.shape
+            samples = [[flat[(i * n + j) * 2:(i * n + j) * 2 + 2] for j in range(n)] for i in range(s)]
+        return samples
+
+    def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
+        cfg = self.config
+        topo = cfg.topology
+        rows = self._to_rows(samples)
+        self._check_rows(rows)
+        for s, row in enumerate(rows):
+            self._x[s].extend((iq[0], iq[1]) for iq in row)
+
+        n_paths = len(topo.paths)
+        fir_out = [[] for _ in range(n_paths)]
+        coeffs = [[] for _ in range(n_paths)]
+        products = [[] for _ in range(n_paths)]
+        sat = {"fir": [0] * n_paths, "coeff": [0] * n_paths, "product": [0] * n_paths, "beam": [0] * topo.n_beams}
+        for p, (a, pol, t, b) in enumerate(topo.paths):
+            stream = topo.stream_index(a, pol, t)
+            for n in range(n_lo, n_hi):
+                d = _active_load(self._delay[p], n)
+                tau = delay_register(n, d.n, d.tau0, d.tau1, cfg)
+                m, phase = position(n, tau, cfg)
+                window = [self._sample(stream, m - TAP_OFFSET + k) for k in range(N_TAPS)]
+                x, s_fir = fir_output(window, phase, cfg.fir_table, cfg)
+                c, s_c = coeff_value(n, _active_load(self._coeff[p], n).regs, cfg)
+                y, s_p = cmul(x, c, cfg)
+                fir_out[p].append(x)
+                coeffs[p].append(c)
+                products[p].append(y)
+                sat["fir"][p] += s_fir
+                sat["coeff"][p] += s_c
+                sat["product"][p] += s_p
+
+        beams = []
+        for j in range(topo.n_beams):
+            members = [p for p, path in enumerate(topo.paths)
+                       if topo.beam_index(path[1], path[2], path[3]) == j]
+            out = []
+            for i in range(n_hi - n_lo):
+                y, s_b = beam_sum([products[p][i] for p in members], cfg)
+                out.append(y)
+                sat["beam"][j] += s_b
+            beams.append(out)
+        tap_data = {"fir": fir_out, "coeff": coeffs, "product": products} if taps else {}
+        return BlockResult(n_lo, n_hi - n_lo, beams, tap_data, sat)
+
+
+__all__ = ["ReferenceEmulator", "InputError"]

@@ -1,0 +1,294 @@
+"""Streaming front end shared by the warp emulator and the pure-Python reference.
+
+Both take blocks of 155 MS/s input samples plus timed register loads and keep all state between
+calls.  Which output samples a block yields depends only on how many input samples have arrived
+in total, never on how they were split into blocks: output n is produced once input sample
+q(n) + 5 is in (the highest sample its FIR window can touch at zero delay), so results are
+identical whatever the block sizes.
+
+Register loads are validated when queued: loads of one path strictly increase in sample index,
+none lies in the past (before the next output sample), values fit their register formats, and
+coefficient loads fall on epoch boundaries.  The delay range is checked for every block before any
+output is computed, so a failing block changes nothing.
+"""
+from __future__ import annotations
+
+import bisect
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+from .config import MAX_SAMPLE_INDEX, Config, _is_int
+from ..errors import InputError
+from .resampler import delay_register, input_floor
+
+STAGES = ("fir", "coeff", "product", "beam")
+# Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
+INPUT_DTYPES = {"|i1": "int8", "<i2": "int16", "<i4": "int32", "<i8": "int64"}
+MAX_BLOCK_SAMPLES = 1 << 30  # input samples per process() call
+# The FIR window reaches input sample m + 4 and m can be q(n) + 1 after rounding to the phase grid.
+LOOKAHEAD_SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class DelayLoad:
+    n: int  # output sample index at which tau0/tau1 take effect
+    tau0: int  # delay.tau0_format code
+    tau1: int  # delay.tau1_format code
+
+
+@dataclass(frozen=True)
+class CoeffLoad:
+    n: int  # output sample index, a multiple of rates.coeff_period_samples
+    a0: int
+    a1: int
+    b0: int
+    b1: int
+
+    @property
+    def regs(self) -> tuple[int, int, int, int]:
+        return self.a0, self.a1, self.b0, self.b1
+
+
+def _load_n(ld) -> int:
+    return ld.n
+
+
+@dataclass
+class BlockResult:
+    """Outputs of one call. Arrays are [beam or path][sample][I/Q] (a, b for 'coeff')."""
+
+    first_sample: int  # output sample index of element 0
+    n_samples: int
+    beams: Any
+    taps: dict[str, Any] = field(default_factory=dict)  # 'fir', 'coeff', 'product' per path, if asked
+    saturation: dict[str, list[int]] = field(default_factory=dict)  # stage -> per path (beam for 'beam')
+
+
+def _first_out_of_range(ld: DelayLoad, start: int, stop: int, tau_max: int, shift: int) -> int | None:
+    """First n in [start, stop] where tau leaves [0, tau_max], or None (tau is monotonic in a load)."""
+    if not 0 <= ld.tau0 + ((ld.tau1 * (start - ld.n)) >> shift) <= tau_max:
+        return start  # already outside at the first sample (tau is monotonic from there on)
+    if ld.tau1 == 0:
+        return None
+    if ld.tau1 < 0:  # floor(tau1*dn / 2**shift) < -tau0  <=>  tau1*dn <= -tau0*2**shift - 1
+        dn = -(-((ld.tau0 << shift) + 1) // -ld.tau1)
+    else:  # floor(tau1*dn / 2**shift) > tau_max - tau0  <=>  tau1*dn >= (tau_max - tau0 + 1) * 2**shift
+        dn = -(-((tau_max - ld.tau0 + 1) << shift) // ld.tau1)
+    n = max(start, ld.n + dn)
+    return n if n <= stop else None
+
+
+class StreamCore:
+    """Register timelines, validation and block bookkeeping; subclasses implement `_compute`."""
+
+    def __init__(self, config: Config, start_sample: int = 0):
+        if not isinstance(config, Config):
+            raise InputError(f"config: expected an ifproc.Config, got {type(config).__name__}")
+        if not _is_int(start_sample) or not 0 <= start_sample <= MAX_SAMPLE_INDEX:
+            raise InputError(f"start_sample: {start_sample!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
+        self.config = config
+        self._busy = threading.Lock()
+        topo = config.topology
+        self._n_next = start_sample
+        self._m0 = input_floor(start_sample, config)
+        self._m_end = self._m0
+        n_paths = len(topo.paths)
+        # Reset state: zero delay, zero coefficients.  A user load at start_sample supersedes it.
+        self._delay = [[DelayLoad(start_sample, 0, 0)] for _ in range(n_paths)]
+        self._coeff = [[CoeffLoad(start_sample, 0, 0, 0, 0)] for _ in range(n_paths)]
+        self._user_loaded = [[False, False] for _ in range(n_paths)]
+        self.saturation_totals = {s: [0] * (topo.n_beams if s == "beam" else n_paths) for s in STAGES}
+
+    # -- addressing -------------------------------------------------------------------------------
+    @property
+    def next_output_sample(self) -> int:
+        return self._n_next
+
+    @property
+    def next_input_sample(self) -> int:
+        """Absolute index of the input sample the next block must start with."""
+        return self._m_end
+
+    def path_index(self, path: Any) -> int:
+        """Accept a path index or (antenna, pol, tuning, beam) with pol as index or name."""
+        topo = self.config.topology
+        if _is_int(path):
+            if not 0 <= path < len(topo.paths):
+                raise InputError(f"path: index {path} is outside [0, {len(topo.paths) - 1}]")
+            return path
+        if isinstance(path, tuple) and len(path) == 4:
+            a, p, t, b = path
+            if isinstance(p, str):
+                if p not in topo.pols:
+                    raise InputError(f"path: pol {p!r} is not one of {list(topo.pols)}")
+                p = topo.pols.index(p)
+            key = (a, p, t, b)
+            if key in topo.path_index:
+                return topo.path_index[key]
+            raise InputError(f"path: {path!r} does not exist in this topology (antenna not in that beam's subset, "
+                             f"or an index out of range)")
+        raise InputError(f"path: {path!r} must be an index or (antenna, pol, tuning, beam)")
+
+    # -- register loads -------------------------------------------------------------------------------
+    def _check_load_time(self, p: int, n: Any, loads: list, kind: str) -> None:
+        name = self.config.topology.path_name(self.config.topology.paths[p])
+        if not _is_int(n) or not 0 <= n <= MAX_SAMPLE_INDEX:
+            raise InputError(f"{name}: {kind} load sample index {n!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
+        if n < self._n_next:
+            raise InputError(f"{name}: {kind} load at output sample {n} is in the past "
+                             f"(next output sample is {self._n_next})")
+        kind_idx = 0 if kind == "delay" else 1
+        if self._user_loaded[p][kind_idx] and n <= loads[-1].n:
+            raise InputError(f"{name}: {kind} load at output sample {n} is out of order "
+                             f"(previous load at {loads[-1].n}; loads must strictly increase)")
+
+    def _check_reg(self, p: int, field_name: str, value: Any, fmt) -> None:
+        if not _is_int(value) or not fmt.contains(value):
+            name = self.config.topology.path_name(self.config.topology.paths[p])
+            raise InputError(f"{name}: {field_name} = {value!r} does not fit {fmt.describe()} "
+                             f"(integer code in [{fmt.min_int}, {fmt.max_int}])")
+
+    def load_delay(self, path: Any, n: int, tau0: int, tau1: int = 0) -> None:
+        """From output sample n on: tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift) (integer codes)."""
+        p = self.path_index(path)
+        self._check_load_time(p, n, self._delay[p], "delay")
+        self._check_reg(p, "tau0", tau0, self.config.delay.tau0_format)
+        self._check_reg(p, "tau1", tau1, self.config.delay.tau1_format)
+        self._delay[p].append(DelayLoad(n, tau0, tau1))
+        self._user_loaded[p][0] = True
+
+    def load_coeff(self, path: Any, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
+        """Registers a0, a1, b0, b1 (integer codes) load at the epoch that starts at output sample n."""
+        p = self.path_index(path)
+        self._check_load_time(p, n, self._coeff[p], "coefficient")
+        period = self.config.rates.coeff_period_samples
+        if n % period:
+            name = self.config.topology.path_name(self.config.topology.paths[p])
+            raise InputError(f"{name}: coefficient load at output sample {n} is not on an epoch boundary "
+                             f"(rates.coeff_period_samples = {period}; next boundary {-(-n // period) * period})")
+        c = self.config.coeff
+        for fname, v, fmt in (("a0", a0, c.c0_format), ("a1", a1, c.c1_format),
+                              ("b0", b0, c.c0_format), ("b1", b1, c.c1_format)):
+            self._check_reg(p, fname, v, fmt)
+        self._coeff[p].append(CoeffLoad(n, a0, a1, b0, b1))
+        self._user_loaded[p][1] = True
+
+    # -- blocks -------------------------------------------------------------------------------------
+    def outputs_ready(self, m_end: int) -> int:
+        """One past the last output sample computable once inputs [.., m_end) have arrived."""
+        r_num, r_den = self.config.rates.ratio
+        # largest n with q(n) + LOOKAHEAD <= m_end - 1  <=>  n * r_num < r_den * (m_end - LOOKAHEAD)
+        n_hi = (r_den * (m_end - LOOKAHEAD_SAMPLES) - 1) // r_num + 1
+        return max(n_hi, self._n_next)
+
+    @staticmethod
+    def _active(loads: list, n_lo: int, n_hi: int) -> list:
+        """The loads that govern some sample of [n_lo, n_hi): the one active at n_lo and later ones.
+        Loads are sorted by n (load_delay/load_coeff enforce it), so this bisects: a long queue of
+        future loads costs nothing per block."""
+        first = max(0, bisect.bisect_right(loads, n_lo, key=_load_n) - 1)
+        end = bisect.bisect_left(loads, n_hi, lo=first + 1, key=_load_n)
+        return loads[first:max(end, first + 1)]
+
+    def _check_delay_range(self, n_lo: int, n_hi: int) -> None:
+        cfg = self.config
+        tau_max = cfg.delay.tau0_format.max_int
+        scale = 1 << cfg.delay.frac_bits
+        for p, loads in enumerate(self._delay):
+            act = self._active(loads, n_lo, n_hi)
+            for i, ld in enumerate(act):
+                start = max(ld.n, n_lo)
+                stop = (act[i + 1].n if i + 1 < len(act) else n_hi) - 1
+                if stop < start:
+                    continue
+                bad = _first_out_of_range(ld, start, stop, tau_max, cfg.delay.rate_shift)
+                if bad is not None:
+                    tau = delay_register(bad, ld.n, ld.tau0, ld.tau1, cfg)
+                    name = cfg.topology.path_name(cfg.topology.paths[p])
+                    raise InputError(
+                        f"{name}: delay register {tau / scale:.6f} input samples (code {tau}) at output "
+                        f"sample {bad} is outside [0, {tau_max / scale:.6f}] (delay.int_bits = "
+                        f"{cfg.delay.int_bits}); it follows from the delay load at sample {ld.n}")
+
+    def _sample_shape(self, samples: Any) -> tuple[int, int, int]:
+        shape = getattr(samples, "shape", None)
+        iface = getattr(samples, "__array_interface__", None)
+        wp_dtype = getattr(getattr(samples, "dtype", None), "__name__", None)
+        if iface is not None and iface.get("typestr") not in INPUT_DTYPES:
+            raise InputError(f"samples: dtype {iface.get('typestr')!r} is not a little-endian signed integer "
+                             f"({', '.join(INPUT_DTYPES.values())})")
+        if iface is None and shape is not None and wp_dtype not in INPUT_DTYPES.values():
+            raise InputError(f"samples: dtype {wp_dtype} is not one of {', '.join(INPUT_DTYPES.values())}")
+        if shape is None:
+            if not isinstance(samples, (list, tuple)):
+                raise InputError(f"samples: expected an array of shape (n_streams, n, 2), got {type(samples).__name__}")
+            try:
+                shape = (len(samples), len(samples[0]) if samples else 0,
+                         len(samples[0][0]) if samples and samples[0] else 2)
+            except TypeError:
+                raise InputError("samples: expected nested lists of shape (n_streams, n, 2)") from None
+        shape = tuple(shape)
+        n_streams = self.config.topology.n_streams
+        if len(shape) != 3 or shape[0] != n_streams or shape[2] != 2:
+            raise InputError(f"samples: shape {shape} must be (n_streams = {n_streams}, n, 2): one row per "
+                             f"(antenna, pol, tuning), I and Q last")
+        if shape[1] > MAX_BLOCK_SAMPLES:
+            raise InputError(f"samples: {shape[1]} samples in one block; at most {MAX_BLOCK_SAMPLES} "
+                             "(kernels index blocks with 32-bit integers): split the input")
+        if self._m_end + shape[1] > MAX_SAMPLE_INDEX:
+            raise InputError(f"samples: input sample index would pass {MAX_SAMPLE_INDEX}")
+        return shape
+
+    def _check_rows(self, rows: list) -> None:
+        """Nested-list input: every component an int within the ADC format."""
+        fmt = self.config.adc
+        for s, row in enumerate(rows):
+            for j, iq in enumerate(row):
+                if len(iq) != 2:
+                    raise InputError(f"samples: stream {s}, block offset {j}: {iq!r} is not an (I, Q) pair")
+                for v in iq:
+                    if isinstance(v, bool) or not isinstance(v, int) or not fmt.contains(v):
+                        raise self._bad_sample(s, j, v)
+
+    def _bad_sample(self, stream: int, offset: int, value: Any) -> InputError:
+        topo = self.config.topology
+        t = stream % topo.n_tunings
+        p = (stream // topo.n_tunings) % len(topo.pols)
+        a = stream // (topo.n_tunings * len(topo.pols))
+        fmt = self.config.adc
+        return InputError(f"samples: stream {stream} (antenna {a}, pol {topo.pols[p]}, tuning {t}), input sample "
+                          f"{self._m_end + offset} (block offset {offset}): value {value!r} is outside the ADC "
+                          f"format {fmt.describe()} [{fmt.min_int}, {fmt.max_int}]")
+
+    def process(self, samples: Any, taps: bool = False) -> BlockResult:
+        """Consume the next input samples (n_streams, n, 2); return every output now computable.
+        One block at a time: an emulator is a stream, and a second call while one runs (from
+        another thread) is refused."""
+        if not self._busy.acquire(blocking=False):
+            raise InputError("process: this emulator is already processing a block (called from two threads "
+                             "at once?); use one emulator per thread")
+        try:
+            return self._process(samples, taps)
+        finally:
+            self._busy.release()
+
+    def _process(self, samples: Any, taps: bool) -> BlockResult:
+        shape = self._sample_shape(samples)
+        n_lo = self._n_next
+        m_end = self._m_end + shape[1]
+        n_hi = self.outputs_ready(m_end)
+        self._check_delay_range(n_lo, n_hi)
+        result = self._compute(samples, shape[1], n_lo, n_hi, taps)  # raises before changing state
+        self._m_end = m_end
+        self._n_next = n_hi
+        for loads in (*self._delay, *self._coeff):
+            del loads[:max(0, bisect.bisect_right(loads, n_hi, key=_load_n) - 1)]  # the one active at n_hi stays
+        for s in STAGES:
+            tot = self.saturation_totals[s]
+            for i, v in enumerate(result.saturation[s]):
+                tot[i] += v
+        return result
+
+    def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
+        raise NotImplementedError

@@ -1,0 +1,188 @@
+"""Exports of a golden file for HDL testbenches: $readmemh hex, Xilinx COE, CSV and SigMF.
+
+Hex words (one per line, no address records): a complex sample of a B-bit format is one 2B-bit
+word, I in the high half and Q in the low half (a, b for stage 'coeff'), each B-bit two's
+complement: {I[B-1:0], Q[B-1:0]}, ceil(2B/4) hex digits.  Line k holds sample first_sample + k.
+`read_hex` is the strict inverse used by `ifproc verify`.
+"""
+from __future__ import annotations
+
+import array
+import json
+import os
+import sys
+from typing import Iterator
+
+from .._version import __version__
+from ..errors import IfprocError
+from .schema import Identity
+from .reader import GoldenFile
+
+SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
+_TYPECODES = {1: "b", 2: "h", 4: "i"}
+
+
+def file_stem(ident: Identity) -> str:
+    """A file name for a channel: the topic without its slashes (beam_X_t0_b0, fir_a0_X_t0_b1)."""
+    return ident.topic.strip("/").replace("/", "_")
+
+
+def hex_digits(bits: int) -> int:
+    return -(-2 * bits // 4)
+
+
+def pack_word(i: int, q: int, bits: int) -> int:
+    mask = (1 << bits) - 1
+    return ((i & mask) << bits) | (q & mask)
+
+
+def to_signed(v: int, bits: int) -> int:
+    return v - (1 << bits) if v >> (bits - 1) else v
+
+
+def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
+    """(bits, frac, first sample) of a channel, from its first block."""
+    info = golden.channels[ident.topic]
+    if not info.samples:
+        raise IfprocError(f"{golden.path}: {ident.topic} holds no samples")
+    return info.bits, info.frac, info.first_sample
+
+
+def _header(golden: GoldenFile, ident: Identity, bits: int, frac: int, first: int, comment: str) -> list[str]:
+    info = golden.channels[ident.topic]
+    names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
+    return [f"{comment} ifproc {__version__} export of {os.path.basename(golden.path)}: stage {ident.stage}, "
+            f"{ident.describe()}, s{bits}.{frac} ({info.metadata.get('requant', '')})",
+            f"{comment} {info.samples} samples from sample index {first} "
+            f"({info.metadata.get('sample_index', '')}) at {info.metadata.get('sample_rate_hz', '?')} Hz; "
+            f"word = {{{names[0]}[{bits - 1}:0], {names[1]}[{bits - 1}:0]}}, two's complement"]
+
+
+def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
+    """Write one channel as $readmemh words; returns the word count."""
+    bits, frac, first = _stream_format(golden, ident)
+    digits = hex_digits(bits)
+    n = 0
+    with open(path, "w") as f:
+        f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
+        for _, i, q in golden.samples(ident):
+            f.write(f"{pack_word(i, q, bits):0{digits}x}\n")
+            n += 1
+    return n
+
+
+def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
+    """(line number, I, Q) of each word of a $readmemh file with {I, Q} packing of `bits` each.
+    '//' comments, blank lines and '_' separators are accepted; anything else is an error naming
+    the file, line and text."""
+    digits = hex_digits(bits)
+    try:
+        f = open(path)
+    except OSError as e:
+        raise IfprocError(f"{path}: cannot read ({e.strerror})") from None
+    with f:
+        for ln, line in enumerate(f, 1):
+            text = line.split("//", 1)[0].strip()
+            if not text:
+                continue
+            for word in text.split():
+                w = word.replace("_", "")
+                if w.startswith("@"):
+                    raise IfprocError(f"{path}:{ln}: address record {word!r}: expected one word per line, "
+                                      "consecutive samples, no addresses")
+                bad = next((c for c in w if c not in "0123456789abcdefABCDEF"), None)
+                if bad is not None:
+                    hint = " (an X or Z from the simulation?)" if bad in "xXzZ?" else ""
+                    raise IfprocError(f"{path}:{ln}: {word!r} has a non-hex character {bad!r}{hint}")
+                v = int(w, 16)
+                if len(w.lstrip("0")) > digits or v >> (2 * bits):
+                    raise IfprocError(f"{path}:{ln}: word {word!r} is wider than {2 * bits} bits "
+                                      f"({digits} hex digits: {{I[{bits - 1}:0], Q[{bits - 1}:0]}} of s{bits})")
+                if len(text.split()) > 1:
+                    raise IfprocError(f"{path}:{ln}: {len(text.split())} words on one line; expected one per line")
+                yield ln, to_signed(v >> bits, bits), to_signed(v & ((1 << bits) - 1), bits)
+
+
+def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
+    bits, frac, first = _stream_format(golden, ident)
+    names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
+    n = 0
+    with open(path, "w") as f:
+        f.write("\n".join(_header(golden, ident, bits, frac, first, "#")) + "\n")
+        f.write(f"sample,{names[0]},{names[1]}\n")
+        for s, i, q in golden.samples(ident):
+            f.write(f"{s},{i},{q}\n")
+            n += 1
+    return n
+
+
+def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
+    """stem.sigmf-data (interleaved I/Q integers: ci8, ci16_le or ci32_le by width) and stem.sigmf-meta."""
+    bits, frac, first = _stream_format(golden, ident)
+    info = golden.channels[ident.topic]
+    width = 1 if bits <= 8 else 2 if bits <= 16 else 4
+    n = 0
+    with open(stem + ".sigmf-data", "wb") as f:
+        for blk in golden.blocks(ident):
+            out = array.array(_TYPECODES[width], blk.values)
+            if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
+                out.byteswap()
+            f.write(out.tobytes())
+            n += blk.n_samples
+    meta = {
+        "global": {
+            "core:datatype": SIGMF_TYPES[width], "core:sample_rate": float(info.metadata["sample_rate_hz"]),
+            "core:version": "1.0.0", "core:recorder": f"ifproc {__version__}",
+            "core:description": f"{'ADC input' if ident.stage == 'adc' else ident.stage + ' output'}, {ident.describe()}, from {os.path.basename(golden.path)}; "
+                                f"integer codes of s{bits}.{frac} (value = code * 2**-{frac})",
+            "core:extensions": [{"name": "ifproc", "version": "1.0.0", "optional": True}],
+            "ifproc:stage": ident.stage, "ifproc:format": f"s{bits}.{frac}",
+            "ifproc:requant": info.metadata.get("requant", ""), "ifproc:selector": ident.selector,
+        },
+        "captures": [{"core:sample_start": 0, "core:global_index": first}],
+        "annotations": [],
+    }
+    with open(stem + ".sigmf-meta", "w") as f:
+        json.dump(meta, f, indent=2)
+        f.write("\n")
+    return n
+
+
+def write_coe(golden: GoldenFile, path: str) -> int:
+    """The FIR table as a Xilinx COE ROM image: address phase * 8 + k, tap_bits two's complement."""
+    cfg = golden.config
+    taps = golden.fir_table
+    bits = cfg.fir.tap_bits
+    digits = -(-bits // 4)
+    mask = (1 << bits) - 1
+    words = [f"{h & mask:0{digits}x}" for row in taps for h in row]
+    with open(path, "w") as f:
+        f.write(f"; ifproc {__version__} FIR table from {os.path.basename(golden.path)}: {cfg.fir.n_phases} phases x "
+                f"{len(taps[0])} taps, s{bits}.{cfg.fir.tap_frac} two's complement\n")
+        f.write("; address = phase * 8 + k; tap k multiplies x[m - 3 + k]; row p realizes the delay p/n_phases\n")
+        f.write("memory_initialization_radix=16;\nmemory_initialization_vector=\n")
+        f.write(",\n".join(words) + ";\n")
+    return len(words)
+
+
+FORMATS = {"hex": (".hex", write_hex), "csv": (".csv", write_csv), "sigmf": ("", write_sigmf)}
+
+
+def export(golden: GoldenFile, fmt: str, out_dir: str, stage: str | None = None,
+           selector: str | None = None) -> list[tuple[str, int]]:
+    """Write `fmt` files for the selected channels (or the FIR table for 'coe') into out_dir;
+    returns (file, words or samples) per file."""
+    os.makedirs(out_dir, exist_ok=True)
+    if fmt == "coe":
+        path = os.path.join(out_dir, "fir_table.coe")
+        return [(path, write_coe(golden, path))]
+    if fmt not in FORMATS:
+        raise IfprocError(f"format: {fmt!r} is not one of hex, csv, sigmf, coe")
+    if stage is None:
+        raise IfprocError(f"--stage is needed for {fmt} (the file holds: {', '.join(golden.stages)})")
+    ext, writer = FORMATS[fmt]
+    written = []
+    for ident in golden.select(stage, selector):
+        path = os.path.join(out_dir, file_stem(ident) + ext)
+        written.append((path + (".sigmf-data" if fmt == "sigmf" else ""), writer(golden, ident, path)))
+    return written

@@ -1,0 +1,269 @@
+"""Streams an emulation to an "ifproc-golden 1" MCAP file while it runs.
+
+Each input block and each BlockResult is written as one message per stream / path / beam and then
+dropped: memory stays bounded by one block plus one MCAP chunk, whatever the run length.  The file
+is written as FILE.part and renamed when `finish` has written the summary and footer, so a file
+under the final name is always complete; a run stopped early (Ctrl-C, SIGTERM: the caller stops
+at a block boundary and calls finish) says so in its end metadata.
+"""
+from __future__ import annotations
+
+import ctypes
+import importlib.metadata
+import json
+import os
+import platform
+from typing import TYPE_CHECKING, Any
+
+from mcap.writer import CompressionType, Writer
+
+from .._version import __version__
+from ..datapath.config import Config
+from ..errors import IfprocError
+from .schema import (BLOCK_ENCODING, BLOCK_LAYOUT_TEXT, BLOCK_SCHEMA_NAME, COEFF_SCHEMA, DELAY_SCHEMA,
+                          FORMAT_NAME, FORMAT_VERSION, PROFILE, SAMPLE_STAGES, Identity, encode_block,
+                          register_topic, schema_bytes, stage_identities, time_ns)
+
+if TYPE_CHECKING:  # the emulators' block result; importing it at run time would load warp
+    from ..datapath.stream import BlockResult
+
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+DEFAULT_COMPRESSION = "zstd"  # measured in docs/mcap.md: ~2.5x smaller than none, writes fast enough
+CHUNK_BYTES = 1 << 20  # MCAP chunk size: what a crash could lose, and the writer's buffer
+
+
+def stage_requant(config: Config, stage: str):
+    """(Format, 'sB.F MODE/MODE' or 'sB.F') of a recorded stage."""
+    if stage == "adc":
+        return config.adc, config.adc.describe()
+    rq = {"fir": config.fir.out, "coeff": config.coeff.out, "product": config.product, "beam": config.beam}[stage]
+    return rq.format, rq.describe()
+
+
+def host_bytes(arr: Any) -> tuple[memoryview, int]:
+    """(raw little-endian bytes in C order, bytes per element) of an array.
+
+    Takes anything with ``__array_interface__`` (warp CPU arrays, NumPy arrays,
+    :class:`~ifproc.formats.schema.Samples`) or a buffer; an array on another device (a warp CUDA
+    array) is first copied to the host with its ``to("cpu")``.
+    """
+    if getattr(arr, "__array_interface__", None) is None and hasattr(arr, "to"):
+        arr = arr.to("cpu")
+    iface = getattr(arr, "__array_interface__", None)
+    if iface is None:
+        mv = memoryview(arr)
+        return (mv.cast("B") if mv.c_contiguous else memoryview(mv.tobytes())), mv.itemsize
+    size = int(iface["typestr"][2:])
+    shape = tuple(iface["shape"])
+    n = size
+    for d in shape:
+        n *= d
+    if n == 0:
+        return memoryview(b""), size
+    ptr = iface["data"][0]
+    strides = iface.get("strides")
+    contiguous = [size]
+    for d in reversed(shape[1:]):
+        contiguous.insert(0, contiguous[0] * d)
+    if strides is None or tuple(strides) == tuple(contiguous):
+        return memoryview(ctypes.string_at(ptr, n)), size
+    # A strided view (a slice of a longer recording): gather its innermost runs.
+    out = bytearray()
+    inner = shape[-1] * size
+    runs_contiguous = strides[-1] == size
+
+    def walk(offset: int, dim: int) -> None:
+        if dim == len(shape) - 1:
+            if runs_contiguous:
+                out.extend(ctypes.string_at(ptr + offset, inner))
+            else:
+                for k in range(shape[-1]):
+                    out.extend(ctypes.string_at(ptr + offset + k * strides[-1], size))
+            return
+        for k in range(shape[dim]):
+            walk(offset + k * strides[dim], dim + 1)
+
+    walk(0, 0)
+    return memoryview(bytes(out)), size
+
+
+class Recorder:
+    """Writes a golden file.  Use as a context manager, or call `finish` yourself.
+
+    Parameters
+    ----------
+    path : str
+        The file to write; it is written as ``path + ".part"`` and renamed by :meth:`finish`.
+    config : Config
+        The configuration of the run (recorded as the attachment ``config.toml``).
+    stages : tuple of str
+        The sample stages to record: 'beam' always is; 'adc' (the input) only when named (leave
+        it out for long runs: the ATA-42's input is ~0.3 GB per ms; :meth:`input_block` then
+        only counts the samples); taps ('fir', 'coeff', 'product') need ``process(..., taps=True)``.
+    compression : {'zstd', 'lz4', 'none'}
+        MCAP chunk compression.
+    scenario : dict, optional
+        Plain data describing how the run was made (recorded as JSON metadata).
+    seed : int, optional
+        The stimulus seed.
+    """
+
+    def __init__(self, path: str, config: Config, stages: tuple[str, ...] = ("adc", "beam"),
+                 compression: str = DEFAULT_COMPRESSION, scenario: dict | None = None, seed: int | None = None):
+        if compression not in COMPRESSIONS:
+            raise IfprocError(f"compression: {compression!r} is not one of {', '.join(COMPRESSIONS)}")
+        bad = [s for s in stages if s not in SAMPLE_STAGES]
+        if bad:
+            raise IfprocError(f"stages: {bad[0]!r} is not a stage ({', '.join(SAMPLE_STAGES)})")
+        self.path = path
+        self.config = config
+        self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
+        self._part = path + ".part"
+        try:
+            self._file = open(self._part, "wb")
+        except OSError as e:
+            raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+        self._w = Writer(self._file, chunk_size=CHUNK_BYTES, compression=COMPRESSIONS[compression],
+                         enable_data_crcs=True)
+        self._w.start(profile=PROFILE, library=f"ifproc {__version__}")
+        self.blocks = 0
+        self.output_samples = 0
+        self.next_output_sample = 0
+        self.input_samples = 0
+        self._finished = False
+        self._seq: dict[int, int] = {}
+        self._write_description(compression, scenario or {}, seed)
+        self._channels: dict[str, dict[int, tuple[Identity, int]]] = {}
+        block_schema = self._w.register_schema(BLOCK_SCHEMA_NAME, BLOCK_ENCODING, BLOCK_LAYOUT_TEXT.encode())
+        rates = config.rates
+        for stage in self.stages:
+            fmt, described = stage_requant(config, stage)
+            rate = rates.fs_in_hz if stage == "adc" else rates.fs_out_hz
+            chans = {}
+            for ident in stage_identities(config, stage):
+                meta = {"stage": stage, "format": fmt.describe(), "requant": described, "index": str(ident.index),
+                        "pol": ident.pol, "tuning": str(ident.tuning), "sample_rate_hz": str(rate),
+                        "sample_index": "input m" if stage == "adc" else "output n"}
+                if ident.antenna is not None:
+                    meta["antenna"] = str(ident.antenna)
+                if ident.beam is not None:
+                    meta["beam"] = str(ident.beam)
+                cid = self._w.register_channel(ident.topic, BLOCK_ENCODING, block_schema, meta)
+                chans[ident.index] = (ident, cid)
+            self._channels[stage] = chans
+        self._paths = stage_identities(config, "fir")  # path identities, for the register messages
+        self._reg_channels: dict[str, list[int]] = {}
+        for kind, schema in (("delay", DELAY_SCHEMA), ("coeff", COEFF_SCHEMA)):
+            sid = self._w.register_schema(schema["title"], "jsonschema", schema_bytes(schema))
+            self._reg_channels[kind] = [
+                self._w.register_channel(register_topic(kind, ident), "json", sid,
+                                         {"kind": kind, "path": str(ident.index)})
+                for ident in self._paths]
+
+    def _write_description(self, compression: str, scenario: dict, seed: int | None) -> None:
+        cfg = self.config
+        self._w.add_metadata(FORMAT_NAME, {
+            "format_version": str(FORMAT_VERSION), "software": f"ifproc {__version__}",
+            "warp": importlib.metadata.version("warp-lang"), "python": platform.python_version(),
+            "stages": ",".join(self.stages), "compression": compression,
+            "seed": "" if seed is None else str(seed), "scenario": json.dumps(scenario, sort_keys=True),
+            "fs_in_hz": str(cfg.rates.fs_in_hz), "fs_out_hz": str(cfg.rates.fs_out_hz),
+        })
+        self._w.add_attachment(0, 0, "config.toml", "application/toml", cfg.to_toml().encode())
+        fir = {"n_phases": cfg.fir.n_phases, "tap_bits": cfg.fir.tap_bits, "tap_frac": cfg.fir.tap_frac,
+               "layout": "taps[phase][k]; tap k multiplies x[m - 3 + k]",
+               "taps": [list(row) for row in cfg.fir_table]}
+        self._w.add_attachment(0, 0, "fir_table.json", "application/json", json.dumps(fir).encode())
+
+    # -- register traffic ---------------------------------------------------------------------
+    def _json(self, cid: int, n: int, msg: dict) -> None:
+        t = time_ns(n, self.config.rates.fs_out_hz)
+        self._w.add_message(cid, t, json.dumps(msg).encode(), t, self._next_seq(cid))
+
+    def _next_seq(self, cid: int) -> int:
+        self._seq[cid] = self._seq.get(cid, -1) + 1
+        return self._seq[cid]
+
+    def _path_fields(self, path: int, n: int) -> dict:
+        ident = self._paths[path]
+        return {"path": path, "antenna": ident.antenna, "pol": ident.pol, "tuning": ident.tuning,
+                "beam": ident.beam, "n": n}
+
+    def delay(self, path: int, n: int, tau0: int, tau1: int) -> None:
+        """Record a delay load (after the emulator accepted it); path is the path index."""
+        d = self.config.delay
+        scale = float(1 << d.frac_bits)
+        self._json(self._reg_channels["delay"][path], n, {
+            **self._path_fields(path, n), "tau0": tau0, "tau1": tau1, "tau0_samples": tau0 / scale,
+            "tau1_samples_per_s": tau1 / scale / (1 << d.rate_shift) * self.config.rates.fs_out_hz})
+
+    def coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
+        """Record a coefficient load (after the emulator accepted it)."""
+        scale = float(1 << self.config.coeff.reg_frac)
+        self._json(self._reg_channels["coeff"][path], n, {
+            **self._path_fields(path, n), "a0": a0, "a1": a1, "b0": b0, "b1": b1, "a": a0 / scale, "b": b0 / scale})
+
+    # -- sample traffic -----------------------------------------------------------------------
+    def _rows(self, stage: str, arr: Any, first: int, n: int, rate: int) -> None:
+        raw, size = host_bytes(arr)
+        fmt = stage_requant(self.config, stage)[0]
+        row_bytes = 2 * n * size
+        t = time_ns(first, rate)
+        for index, (ident, cid) in self._channels[stage].items():
+            data = encode_block(ident, fmt.signed, fmt.bits, fmt.frac, first, n,
+                                raw[index * row_bytes:(index + 1) * row_bytes], size)
+            self._w.add_message(cid, t, data, t, self._next_seq(cid))
+
+    def input_block(self, first_sample: int, samples: Any) -> None:
+        """Record the input block (n_streams, n, 2) that starts at input sample `first_sample`."""
+        n = samples.shape[1]
+        if n and "adc" in self.stages:
+            self._rows("adc", samples, first_sample, n, self.config.rates.fs_in_hz)
+        self.input_samples += n
+
+    def output_block(self, result: BlockResult) -> None:
+        """Record the recorded stages of one BlockResult; completes a block."""
+        n, first = result.n_samples, result.first_sample
+        if n:
+            fs = self.config.rates.fs_out_hz
+            for stage in self.stages:
+                if stage in ("fir", "coeff", "product"):
+                    if stage not in result.taps:
+                        raise IfprocError(f"recorder: stage {stage} is recorded but the block has no taps "
+                                          "(call process(..., taps=True))")
+                    self._rows(stage, result.taps[stage], first, n, fs)
+                elif stage == "beam":
+                    self._rows(stage, result.beams, first, n, fs)
+        self.blocks += 1
+        self.output_samples += n
+        self.next_output_sample = first + n
+
+    def finish(self, stop_reason: str = "complete", saturation: dict | None = None) -> None:
+        """Write the end metadata, summary and footer; rename FILE.part to FILE."""
+        if self._finished:
+            return
+        self._finished = True
+        self._w.add_metadata(FORMAT_NAME + "-end", {
+            "complete": "true" if stop_reason == "complete" else "false", "stop_reason": stop_reason,
+            "blocks": str(self.blocks), "input_samples_per_stream": str(self.input_samples),
+            "output_samples": str(self.output_samples), "next_output_sample": str(self.next_output_sample),
+            "saturation": json.dumps(saturation or {}, sort_keys=True)})
+        self._w.finish()
+        self._file.close()
+        os.replace(self._part, self.path)
+
+    def abort(self) -> None:
+        """Drop the partial file (an error, not an interruption: nothing valid to keep)."""
+        if not self._finished:
+            self._finished = True
+            self._file.close()
+            os.remove(self._part)
+
+    def __enter__(self) -> "Recorder":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.finish()
+        else:
+            self.abort()

@@ -1,0 +1,235 @@
+"""CI equivalence suite: warp kernels == pure-Python reference, bit for bit (== on integers).
+
+Randomized over configurations (widths, rounding and overflow modes, phases, rates, topology),
+inputs (including full scale), delay loads that cross integer-sample boundaries and change
+direction, coefficient epochs inside blocks and saturating coefficients; the warp side is fed in
+random block sizes and the reference in one block, so this also proves block-size invariance.
+"""
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+import ifproc.datapath.emulator as emulator_mod
+from ifproc import (CoeffConfig, Config, ConfigError, DelayConfig, Emulator, FirConfig, Format, Overflow,
+                    Quantization, Rates, Requant, Topology)
+from ifproc.datapath.fir import swar_ok
+
+from _chain_helpers import apply_loads, both, random_loads, random_samples, run_blocks
+
+modes_q = st.sampled_from(list(Quantization))
+modes_o = st.sampled_from(list(Overflow))
+
+
+@st.composite
+def requants(draw, max_bits=24):
+    bits = draw(st.integers(2, max_bits))
+    return Requant(Format(True, bits, draw(st.integers(0, 24))), draw(modes_q), draw(modes_o))
+
+
+@st.composite
+def configs(draw):
+    n_ant = draw(st.integers(1, 3))
+    n_tun = draw(st.integers(1, 2))
+    bpt = draw(st.integers(1, 2))
+    subsets = None
+    if draw(st.booleans()):
+        subsets = tuple(tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant))))
+                        for _ in range(n_tun * bpt))
+    topo = Topology(n_antennas=n_ant, pols=draw(st.sampled_from([("X",), ("X", "Y")])), n_tunings=n_tun,
+                    beams_per_tuning=bpt, subsets=subsets)
+    fs_in, fs_out = draw(st.sampled_from([(155, 103), (155, 103), (2, 1), (5, 4), (1, 1), (7, 3)]))
+    rates = Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000,
+                  coeff_period_samples=draw(st.integers(1, 150)))
+    adc_bits = draw(st.integers(2, 16))
+    adc = Format(True, adc_bits, draw(st.integers(0, adc_bits - 1)))
+    tap_bits = draw(st.integers(4, 20))
+    fir = FirConfig(n_phases=draw(st.sampled_from([1, 2, 3, 8, 32, 64])), tap_bits=tap_bits,
+                    tap_frac=tap_bits - 2, out=draw(requants()))
+    coeff = CoeffConfig(reg_bits=draw(st.integers(4, 20)), reg_frac=draw(st.integers(0, 18)),
+                        slope_bits=draw(st.integers(4, 20)), slope_shift=draw(st.integers(0, 16)),
+                        out=draw(requants()))
+    delay = DelayConfig(int_bits=draw(st.integers(1, 11)), frac_bits=draw(st.integers(0, 16)),
+                        rate_bits=draw(st.integers(4, 18)), rate_shift=draw(st.integers(0, 24)))
+    try:
+        return Config(rates=rates, topology=topo, adc=adc, delay=delay, fir=fir, coeff=coeff,
+                      product=draw(requants()), beam=draw(requants(max_bits=28)))
+    except ConfigError:
+        assume(False)
+
+
+@given(cfg=configs(), seed=st.integers(0, 2**32 - 1), start=st.sampled_from([0, 1, 12345, 2**41 + 7]),
+       n_in=st.integers(0, 400), saturating=st.booleans(), taps=st.booleans())
+def test_warp_equals_reference(cfg, seed, start, n_in, saturating, taps):
+    rng = random.Random(seed)
+    emu, ref = both(cfg, start)
+    n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
+    delays, coeffs = random_loads(cfg, start, n_hi, rng, saturating=saturating)
+    for e in (emu, ref):
+        apply_loads(e, delays, coeffs)
+    x = random_samples(cfg, n_in, rng)
+    splits = sorted(rng.sample(range(n_in + 1), k=min(3, n_in + 1)))
+    got = run_blocks(emu, x, splits, taps=taps)  # taps or not: different kernel variants
+    want = run_blocks(ref, x, [], taps=taps)
+    assert got["beams"].shape[1] == n_hi - start
+    for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
+        assert np.array_equal(got[k], want[k]), k
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+
+
+@st.composite
+def clamping_configs(draw):
+    """Configurations whose every requantization point clamps (SAT, SAT_SYM) without growing the
+    fraction: the kernel runs stage 2 in SIMD lanes (Emulator.fast_paths["lanes"])."""
+    n_ant = draw(st.integers(1, 3))
+    subsets = None
+    if draw(st.booleans()):
+        subsets = tuple(tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant))))
+                        for _ in range(2))
+    topo = Topology(n_antennas=n_ant, pols=("X",), n_tunings=1, beams_per_tuning=2, subsets=subsets)
+    fs_in, fs_out = draw(st.sampled_from([(155, 103), (155, 103), (2, 1), (7, 3)]))
+    rates = Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000,
+                  coeff_period_samples=draw(st.integers(1, 150)))
+    adc_bits = draw(st.integers(2, 16))
+    adc = Format(True, adc_bits, draw(st.integers(0, adc_bits - 1)))
+    tap_bits = draw(st.integers(4, 20))
+    clamp = st.sampled_from([Overflow.SAT, Overflow.SAT_SYM])
+
+    def rq(frac_in, max_bits=24):
+        bits = draw(st.integers(2, max_bits))
+        return Requant(Format(True, bits, draw(st.integers(0, frac_in))), draw(modes_q), draw(clamp))
+
+    fir = FirConfig(n_phases=draw(st.sampled_from([1, 8, 32])), tap_bits=tap_bits, tap_frac=tap_bits - 2,
+                    out=rq(adc.frac + tap_bits - 2))
+    reg_frac, shift = draw(st.integers(0, 18)), draw(st.integers(0, 16))
+    coeff = CoeffConfig(reg_bits=draw(st.integers(4, 20)), reg_frac=reg_frac, slope_bits=draw(st.integers(4, 20)),
+                        slope_shift=shift, out=rq(reg_frac + shift))
+    product = rq(fir.out.format.frac + coeff.out.format.frac)
+    try:
+        return Config(rates=rates, topology=topo, adc=adc, fir=fir, coeff=coeff, product=product,
+                      beam=rq(product.format.frac, max_bits=28))
+    except ConfigError:
+        assume(False)
+
+
+@given(cfg=clamping_configs(), seed=st.integers(0, 2**32 - 1), n_in=st.integers(0, 600),
+       chunk=st.sampled_from([4096, 1, 8, 13, 64]), taps=st.booleans())
+def test_simd_lanes_equal_reference(cfg, seed, n_in, chunk, taps):
+    """The lane-wise stage 2, its scalar fall-back around epochs and run ends, with and without taps."""
+    rng = random.Random(seed)
+    saved = emulator_mod.CHUNK_SAMPLES
+    emulator_mod.CHUNK_SAMPLES = chunk
+    try:
+        emu, ref = both(cfg, 0)
+    finally:
+        emulator_mod.CHUNK_SAMPLES = saved
+    assert emu.fast_paths["lanes"]
+    n_hi = emu.outputs_ready(n_in)
+    delays, coeffs = random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5)
+    for e in (emu, ref):
+        apply_loads(e, delays, coeffs)
+    x = random_samples(cfg, n_in, rng)
+    got = run_blocks(emu, x, sorted(rng.sample(range(n_in + 1), k=min(2, n_in + 1))), taps=taps)
+    want = run_blocks(ref, x, [], taps=taps)
+    for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
+        assert np.array_equal(got[k], want[k]), k
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+
+
+def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
+    assert Emulator(Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1,
+                                             beams_per_tuning=1))).fast_paths == {"swar": True, "lanes": True}
+    wrap = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                  beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP))
+    assert Emulator(wrap).fast_paths["lanes"] is False
+
+
+def _one_row_config(row):
+    return Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                  adc=Format(True, 16, 15),
+                  fir=FirConfig(n_phases=1, tap_bits=17, tap_frac=15, taps=(tuple(row),),
+                                out=Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT)))
+
+
+def test_swar_bound_is_exact_at_the_edge():
+    """sum |h| * 2**(adc.bits - 1) = 2**31 - 2**15 still packs I and Q in one word; 2**31 does not
+    (and packing there anyway is wrong).  Full-scale inputs reach the largest sums: both equal the
+    reference."""
+    fits = _one_row_config((-(2**15 - 1), -(2**15), 0, 0, 0, 0, 0, 0))
+    over = _one_row_config((-(2**15), -(2**15), 0, 0, 0, 0, 0, 0))  # two samples of -2**15 sum to +2**31
+    assert swar_ok(fits) and not swar_ok(over)
+    _swar_forced_on_the_over_table_differs(over)
+    for cfg in (fits, over):
+        rng = random.Random(5)
+        emu, ref = both(cfg, 0)
+        assert emu.fast_paths["swar"] == swar_ok(cfg)
+        x = random_samples(cfg, 3000, rng, full_scale=1.0)
+        got, want = run_blocks(emu, x, [1234]), run_blocks(ref, x, [])
+        for k in ("fir", "beams"):
+            assert np.array_equal(got[k], want[k]), k
+        assert np.abs(got["fir"]).max() > 2**29  # the sums came near the edge (FIR output has 15 frac bits less)
+
+
+def _swar_forced_on_the_over_table_differs(over):
+    """The bound is needed: packing anyway past it gives wrong bits."""
+    saved = emulator_mod.swar_ok
+    emulator_mod.swar_ok = lambda cfg: True
+    try:
+        forced = Emulator(over)
+    finally:
+        emulator_mod.swar_ok = saved
+    assert forced.fast_paths["swar"]
+    x = random_samples(over, 3000, random.Random(5), full_scale=1.0)
+    ref = run_blocks(both(over, 0)[1], x, [])
+    assert not np.array_equal(run_blocks(forced, x, [])["fir"], ref["fir"])
+
+
+def test_beam_saturation_count_at_the_largest_run():
+    """Runs of MAX_CHUNK_SAMPLES outputs, every beam component saturating, scalar stage 2 (WRAP):
+    the per-run 16-bit count fields hold 2 * MAX_CHUNK_SAMPLES without reading as negative."""
+    from ifproc.datapath.fused_kernel import MAX_CHUNK_SAMPLES
+    cfg = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                 beam=Requant(Format(True, 2, 4), Quantization.TRN, Overflow.WRAP))
+    saved = emulator_mod.CHUNK_SAMPLES
+    emulator_mod.CHUNK_SAMPLES = MAX_CHUNK_SAMPLES
+    try:
+        emu = Emulator(cfg, n_threads=1)
+    finally:
+        emulator_mod.CHUNK_SAMPLES = saved
+    assert not emu.fast_paths["lanes"]
+    emu.load_coeff(0, 0, 2**16 - 1, 0, 0, 0)  # c = 1: every product ~0.78 against a range of +-0.1
+    x = np.full((1, 2 * MAX_CHUNK_SAMPLES, 2), 100, np.int8)
+    r = emu.process(x, taps=True)
+    beam = r.beams.numpy().astype(np.int64)
+    product = r.taps["product"].numpy().astype(np.int64)[0]
+    # the reference count, straight from the definition: components whose product (frac 16) is
+    # outside [-2, 1] after truncation to frac 4
+    q = product >> 12
+    assert r.saturation["beam"][0] == int(((q < -2) | (q > 1)).sum()) > 2 * MAX_CHUNK_SAMPLES
+    assert beam.shape[1] == r.n_samples
+
+
+@pytest.mark.parametrize("ratio", [(1, 1), (7, 3), (2, 1)])
+def test_window_moves_of_zero_one_two_and_three_samples(ratio):
+    """Rates whose window moves by 0 (1/1 with a growing delay), 2 and 3 (7/3) samples per output,
+    which take the full window reload instead of the slide."""
+    fs_in, fs_out = ratio
+    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
+                 rates=Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=50))
+    rng = random.Random(sum(ratio))
+    emu, ref = both(cfg, 0)
+    n_in = 1500
+    n_hi = emu.outputs_ready(n_in)
+    delays, coeffs = random_loads(cfg, 0, n_hi, rng, n_delay_loads=4)
+    for e in (emu, ref):
+        apply_loads(e, delays, coeffs)
+    x = random_samples(cfg, n_in, rng)
+    got, want = run_blocks(emu, x, [700]), run_blocks(ref, x, [])
+    for k in ("fir", "coeff", "product", "beams"):
+        assert np.array_equal(got[k], want[k]), k

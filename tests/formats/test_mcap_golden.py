@@ -1,0 +1,130 @@
+"""Golden files: the regression fixtures, the reader as emulator input, the block layout."""
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ifproc import Emulator, IfprocError
+from host.golden import SCENARIOS, rerun, run_golden
+from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_block, time_ns
+from ifproc.formats.reader import GoldenFile
+from ifproc.formats.verify import verify
+
+FIXTURES = sorted((Path(__file__).resolve().parents[2] / "fixtures" / "golden").glob("*.mcap"))
+
+
+def test_fixtures_exist_and_are_small():
+    assert {p.name for p in FIXTURES} >= {"ci.mcap", "ci_modes.mcap"}
+    assert sum(p.stat().st_size for p in FIXTURES) < 4e6
+
+
+@pytest.mark.parametrize("fixture", FIXTURES, ids=lambda p: p.stem)
+def test_fixture_regenerates_bit_identical(fixture, tmp_path):
+    """Any change of arithmetic semantics (or of the scenario's traffic) fails here, naming the
+    first differing sample: regenerate the fixtures only when the change is intended."""
+    old = GoldenFile(str(fixture))
+    new_path = str(tmp_path / "new.mcap")
+    rerun(old, new_path)
+    new = GoldenFile(new_path)
+    assert new.config == old.config
+    assert new.fir_table == old.fir_table
+    for kind in ("delay", "coeff"):
+        assert list(new.register_loads(kind)) == list(old.register_loads(kind)), kind
+    assert new.stages == old.stages == ("adc", "fir", "coeff", "product", "beam")
+    for stage in old.stages:
+        rep = verify(str(fixture), new_path, stage, max_report=3)
+        assert rep.ok, "\n".join(m.describe() for m in rep.first)
+        assert rep.compared == sum(c.samples for c in old.channels.values() if c.kind == stage and c.ident)
+
+
+def test_reader_feeds_the_emulator_and_reproduces_every_stage():
+    g = GoldenFile(str(FIXTURES[0]))
+    emu = Emulator(g.config)
+    g.load_registers(emu)
+    got = {s: [] for s in ("fir", "coeff", "product", "beam")}
+    for m, x in g.input_blocks():
+        assert m == emu.next_input_sample
+        r = emu.process(x, taps=True)
+        for s in ("fir", "coeff", "product"):
+            got[s].append(r.taps[s].numpy())
+        got["beam"].append(r.beams.numpy())
+    for stage, parts in got.items():
+        arr = np.concatenate(parts, axis=1)
+        for ident in g.select(stage):
+            want = np.concatenate([np.asarray(b.values).reshape(-1, 2) for b in g.blocks(ident)])
+            np.testing.assert_array_equal(arr[ident.index], want, err_msg=ident.topic)
+
+
+def test_fixture_exercises_the_register_traffic():
+    g = GoldenFile(str(FIXTURES[0]))
+    cfg = g.config
+    delays = [d for d in g.register_loads("delay") if d["path"] == 0]
+    assert len(delays) == 2 and delays[1]["tau1"] == -delays[0]["tau1"] != 0
+    one, shift = 1 << cfg.delay.frac_bits, cfg.delay.rate_shift
+    d0, d1 = delays
+    tau_before_step = d0["tau0"] + (d0["tau1"] * d1["n"] >> shift)
+    assert d0["tau0"] // one < tau_before_step // one  # the rate crossed an integer sample
+    assert d1["tau0"] // one < tau_before_step // one  # the step goes back across one
+    coeffs = [c for c in g.register_loads("coeff") if c["path"] == 0]
+    period = cfg.rates.coeff_period_samples
+    assert [c["n"] for c in coeffs] == list(range(0, period * len(coeffs), period)) and len(coeffs) >= 5
+    assert any(c["a1"] or c["b1"] for c in coeffs)
+
+
+def test_saturation_is_exercised_by_the_modes_fixture():
+    g = GoldenFile(str(next(p for p in FIXTURES if p.stem == "ci_modes")))
+    sat = json.loads(g.metadata["ifproc-golden-end"]["saturation"])
+    assert sum(sat["fir"]) > 0 and sum(sat["beam"]) > 0
+    assert g.config.beam.overflow.name == "WRAP"
+
+
+def test_block_header_layout_is_as_documented():
+    ident = Identity("fir", 5, 3, 1, "Y", 0, 1)
+    data = encode_block(ident, True, 18, 16, 2**40 + 7, 2, struct.pack("<4i", 1, -1, 131071, -131072), 4)
+    assert BLOCK_HEADER.size == 32 and len(data) == 32 + 16
+    assert data[:4] == b"IFPB" and data[4] == 1 and data[5] == 1  # magic, layout version, stage fir
+    assert tuple(data[6:10]) == (1, 18, 16, 4)  # signed, bits, frac, bytes per component
+    assert struct.unpack_from("<HHBBB", data, 10) == (5, 3, 1, 0, 1)  # index, antenna, pol, tuning, beam
+    assert data[17:20] == b"\0\0\0"
+    assert struct.unpack_from("<IQ", data, 20) == (2, 2**40 + 7)
+    assert struct.unpack_from("<4i", data, 32) == (1, -1, 131071, -131072)
+    blk = decode_block(data, ident, "test")
+    assert list(blk.values) == [1, -1, 131071, -131072] and blk.format == "s18.16"
+    beam = Identity("beam", 0, None, 0, "X", 0, 0)
+    small = encode_block(beam, True, 16, 8, 0, 1, struct.pack("<2i", -2, 3), 4)
+    assert small[9] == 2 and struct.unpack_from("<HH", small, 10) == (0, 0xFFFF) and small[32:] == b"\xfe\xff\x03\x00"
+    with pytest.raises(IfprocError, match="does not match its channel"):
+        decode_block(data, Identity("fir", 4, 3, 1, "Y", 0, 1), "f.mcap: /fir message 1")
+
+
+def test_log_time_is_floor_of_emulated_ns():
+    assert time_ns(103, 103_000_000) == 1000
+    assert time_ns(1, 103_000_000) == 9  # 9.708... ns, floored
+    g = GoldenFile(str(FIXTURES[0]))
+    ident = g.select("beam", "X/0/0")[0]
+    last = list(g.blocks(ident))[-1]
+    info = g.channels[ident.topic]
+    assert info.first_time_ns == 0 and info.last_time_ns == time_ns(last.first_sample, 103_000_000) > 0
+
+
+def test_other_format_version_is_refused(tmp_path, monkeypatch):
+    import ifproc.formats.recorder
+
+    monkeypatch.setattr(ifproc.formats.recorder, "FORMAT_VERSION", 2)
+    path = str(tmp_path / "v2.mcap")
+    run_golden(path, SCENARIOS["ci"].__class__(**{**SCENARIOS["ci"].__dict__, "duration_ms": 0.005}))
+    with pytest.raises(IfprocError, match=r"v2.mcap: ifproc-golden format version '2'; this ifproc reads version 1"):
+        GoldenFile(path)
+
+
+def test_not_a_golden_file(tmp_path):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(b"hello")
+    with pytest.raises(IfprocError, match="x.mcap: not an MCAP file"):
+        GoldenFile(str(p))
+    with pytest.raises(IfprocError, match="cannot read"):
+        GoldenFile(str(tmp_path / "missing.mcap"))

@@ -23,20 +23,71 @@ _TYPECODES = {1: "b", 2: "h", 4: "i"}
 
 
 def file_stem(ident: Identity) -> str:
-    """A file name for a channel: the topic without its slashes (beam_X_t0_b0, fir_a0_X_t0_b1)."""
+    """A file name stem for a channel: its topic without the slashes.
+
+    Parameters
+    ----------
+    ident : Identity
+        The channel.
+
+    Returns
+    -------
+    str
+        E.g. ``beam_X_t0_b0`` for ``/beam/X/t0/b0``, ``fir_a0_X_t0_b1`` for ``/fir/a0/X/t0/b1``.
+    """
     return ident.topic.strip("/").replace("/", "_")
 
 
 def hex_digits(bits: int) -> int:
+    """The number of hex digits of one packed word.
+
+    Parameters
+    ----------
+    bits : int
+        Width B of each of I and Q.
+
+    Returns
+    -------
+    int
+        The digits of a 2B-bit ``{I, Q}`` word: ceil(2B / 4).
+    """
     return -(-2 * bits // 4)
 
 
 def pack_word(i: int, q: int, bits: int) -> int:
+    """Pack one complex sample into a 2B-bit word ``{I[B-1:0], Q[B-1:0]}``.
+
+    Parameters
+    ----------
+    i, q : int
+        The components, signed integer codes (for stage ``'coeff'``: a, b).
+    bits : int
+        Width B of each component; its two's complement low B bits are kept.
+
+    Returns
+    -------
+    int
+        The unsigned word, I in the high half and Q in the low half.
+    """
     mask = (1 << bits) - 1
     return ((i & mask) << bits) | (q & mask)
 
 
 def to_signed(v: int, bits: int) -> int:
+    """Read an unsigned B-bit field as two's complement.
+
+    Parameters
+    ----------
+    v : int
+        The field, in [0, 2**bits).
+    bits : int
+        Its width B.
+
+    Returns
+    -------
+    int
+        The signed value, in [-2**(B-1), 2**(B-1)).
+    """
     return v - (1 << bits) if v >> (bits - 1) else v
 
 
@@ -59,7 +110,33 @@ def _header(golden: GoldenFile, ident: Identity, bits: int, frac: int, first: in
 
 
 def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
-    """Write one channel as $readmemh words; returns the word count."""
+    """Write one channel as a $readmemh hex file, one packed word per sample.
+
+    The file starts with two ``//`` comment lines (source, stage, channel, format, sample range
+    and rate, word layout); line k after them holds sample ``first_sample + k`` as
+    :func:`pack_word` packs it, :func:`hex_digits` digits wide, lower case.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    ident : Identity
+        The channel, as ``golden.select`` returns it.
+    path : str
+        The file to write (replaced if it exists).
+
+    Returns
+    -------
+    int
+        The number of words written (the channel's sample count).
+
+    Raises
+    ------
+    IfprocError
+        If the channel holds no samples, or reading the golden file fails.
+    OSError
+        If `path` cannot be written.
+    """
     bits, frac, first = _stream_format(golden, ident)
     digits = hex_digits(bits)
     n = 0
@@ -72,9 +149,32 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
 
 
 def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
-    """(line number, I, Q) of each word of a $readmemh file with {I, Q} packing of `bits` each.
-    '//' comments, blank lines and '_' separators are accepted; anything else is an error naming
-    the file, line and text."""
+    """Read a $readmemh hex file of ``{I, Q}`` words strictly: the inverse of :func:`write_hex`.
+
+    ``//`` comments, blank lines and ``_`` digit separators are accepted, upper or lower case;
+    anything else is an error that names the file, the line and the text.  The file is read
+    lazily, so errors are raised while iterating.
+
+    Parameters
+    ----------
+    path : str
+        The hex file (e.g. an RTL simulation's ``$writememh`` output).
+    bits : int
+        Width B of each of I and Q: a word has at most ``hex_digits(bits)`` significant digits
+        and 2B bits.
+
+    Yields
+    ------
+    tuple of (int, int, int)
+        ``(line number, I, Q)`` of each word, line numbers from 1, I and Q signed.
+
+    Raises
+    ------
+    IfprocError
+        If the file cannot be read, or a line holds an address record (``@...``), a non-hex
+        character (an X or Z from the simulation, say), a word wider than 2B bits, or more than
+        one word.
+    """
     digits = hex_digits(bits)
     try:
         f = open(path)
@@ -104,6 +204,32 @@ def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
 
 
 def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
+    """Write one channel as CSV: two ``#`` comment lines, a header row, one row per sample.
+
+    The header is ``sample,I,Q`` (``sample,a,b`` for stage ``'coeff'``); the values are the
+    signed integer codes of the channel's sB.F format.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    ident : Identity
+        The channel, as ``golden.select`` returns it.
+    path : str
+        The file to write (replaced if it exists).
+
+    Returns
+    -------
+    int
+        The number of rows of samples written.
+
+    Raises
+    ------
+    IfprocError
+        If the channel holds no samples, or reading the golden file fails.
+    OSError
+        If `path` cannot be written.
+    """
     bits, frac, first = _stream_format(golden, ident)
     names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
     n = 0
@@ -117,7 +243,35 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
 
 
 def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
-    """stem.sigmf-data (interleaved I/Q integers: ci8, ci16_le or ci32_le by width) and stem.sigmf-meta."""
+    """Write one channel as a SigMF recording: ``STEM.sigmf-data`` and ``STEM.sigmf-meta``.
+
+    The data file holds the interleaved I/Q integer codes in the smallest SigMF complex integer
+    type that fits the channel's width (``ci8``, ``ci16_le`` or ``ci32_le``: see
+    :data:`SIGMF_TYPES`), little-endian on any host.  The metadata gives the sample rate, the
+    global index of the first sample, and the ``ifproc:`` stage, format (value = code *
+    2**-frac), requantization and selector.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    ident : Identity
+        The channel, as ``golden.select`` returns it.
+    stem : str
+        The path of both files without their extensions (replaced if they exist).
+
+    Returns
+    -------
+    int
+        The number of complex samples written.
+
+    Raises
+    ------
+    IfprocError
+        If the channel holds no samples, or reading the golden file fails.
+    OSError
+        If the files cannot be written.
+    """
     bits, frac, first = _stream_format(golden, ident)
     info = golden.channels[ident.topic]
     width = 1 if bits <= 8 else 2 if bits <= 16 else 4
@@ -149,7 +303,30 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
 
 
 def write_coe(golden: GoldenFile, path: str) -> int:
-    """The FIR table as a Xilinx COE ROM image: address phase * 8 + k, tap_bits two's complement."""
+    """Write the file's FIR table as a Xilinx COE ROM image.
+
+    Address ``phase * 8 + k`` holds tap k of phase ``phase`` (tap k multiplies x[m - 3 + k]),
+    ``fir.tap_bits`` two's complement in hex, after two ``;`` comment lines.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file (its ``fir_table.json`` attachment and configuration are used).
+    path : str
+        The ``.coe`` file to write (replaced if it exists).
+
+    Returns
+    -------
+    int
+        The number of ROM words written (``n_phases * 8``).
+
+    Raises
+    ------
+    IfprocError
+        If the golden file has no ``fir_table.json`` attachment.
+    OSError
+        If `path` cannot be written.
+    """
     cfg = golden.config
     taps = golden.fir_table
     bits = cfg.fir.tap_bits
@@ -170,8 +347,42 @@ FORMATS = {"hex": (".hex", write_hex), "csv": (".csv", write_csv), "sigmf": ("",
 
 def export(golden: GoldenFile, fmt: str, out_dir: str, stage: str | None = None,
            selector: str | None = None) -> list[tuple[str, int]]:
-    """Write `fmt` files for the selected channels (or the FIR table for 'coe') into out_dir;
-    returns (file, words or samples) per file."""
+    """Export channels of a golden file for an HDL testbench (``ifproc export``).
+
+    One file (two for SigMF) per selected channel, named by :func:`file_stem`, or, for
+    ``'coe'``, the FIR table as ``fir_table.coe``.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    fmt : str
+        ``'hex'`` ($readmemh, :func:`write_hex`), ``'csv'`` (:func:`write_csv`), ``'sigmf'``
+        (:func:`write_sigmf`) or ``'coe'`` (the FIR table, :func:`write_coe`).
+    out_dir : str
+        The directory to write into; created (with its parents) if missing.
+    stage : str, optional
+        The sample stage to export (``'adc'``, ``'fir'``, ``'coeff'``, ``'product'``,
+        ``'beam'``); needed for every format but ``'coe'``, which ignores it.
+    selector : str, optional
+        One channel of `stage`, as :meth:`GoldenFile.select` takes it; None (the default)
+        exports every channel of the stage.
+
+    Returns
+    -------
+    list of tuple of (str, int)
+        ``(file written, count)`` per channel, in row order: the count of words (hex, coe) or
+        samples (csv, sigmf); for SigMF the file is the ``.sigmf-data`` one.
+
+    Raises
+    ------
+    IfprocError
+        If `fmt` is not one of the four, `stage` is missing, the file holds no such stage or
+        channel, a selected channel holds no samples, or the golden file has no FIR table
+        (``'coe'``).
+    OSError
+        If `out_dir` or a file in it cannot be written.
+    """
     os.makedirs(out_dir, exist_ok=True)
     if fmt == "coe":
         path = os.path.join(out_dir, "fir_table.coe")

@@ -28,6 +28,31 @@ MAGIC_BYTES = 8
 
 @dataclass
 class ChannelInfo:
+    """What the open-time scan learned about one channel of a golden file.
+
+    Attributes
+    ----------
+    topic : str
+        The MCAP topic, e.g. ``/beam/X/t0/b0`` or ``/fir/a0/X/t0/b1``.
+    ident : Identity or None
+        The signal a sample channel carries; None for a register-load channel.
+    kind : str
+        The stage of a sample channel (``ident.stage``), or ``'delay'`` / ``'coeff'`` for
+        register loads.
+    messages : int
+        Number of messages on the channel.
+    samples : int
+        Number of complex samples over all blocks (sample channels; 0 otherwise).
+    first_sample : int or None
+        Sample index of the first block (sample channels).
+    bits, frac : int
+        The samples' format sB.F, the same for every block of the channel (sample channels).
+    first_time_ns, last_time_ns : int or None
+        Smallest and largest MCAP log time of the channel's messages.
+    metadata : dict
+        The channel's MCAP metadata (``requant``, ``sample_rate_hz``, ``sample_index``, ...).
+    """
+
     topic: str
     ident: Identity | None  # None for register channels
     kind: str  # the stage of a sample channel (ident set), 'delay' or 'coeff' for register loads
@@ -60,7 +85,51 @@ def _records(path: str, f) -> Iterator:
 
 
 class GoldenFile:
-    """A validated golden file.  `config`, `metadata`, `attachments`, `channels` are read at open."""
+    """A validated "ifproc-golden 1" MCAP file, open for queries.
+
+    Opening reads the whole file once, checking every CRC (chunks, data section, summary), the
+    MCAP profile, the format version, the configuration attachment and the continuity of every
+    sample channel.  Sample data is not kept: the query methods stream it from the file again,
+    one block at a time.
+
+    Parameters
+    ----------
+    path : str
+        The golden file (an MCAP file written by :class:`ifproc.formats.recorder.Recorder`).
+
+    Attributes
+    ----------
+    path : str
+        The file, as given.
+    config : Config
+        The configuration the file was recorded with (its ``config.toml`` attachment).
+    metadata : dict of str to dict of str to str
+        The MCAP metadata records by name: ``'ifproc-golden'`` (format version, software, ...)
+        and ``'ifproc-golden-end'`` (written when the recorder finished).
+    attachments : dict of str to bytes
+        The MCAP attachments by name (``config.toml``, ``fir_table.json``, ...).
+    channels : dict of str to ChannelInfo
+        Every channel by topic, sample and register-load channels alike.
+    complete : bool
+        True when the end record says the run completed; False when it was stopped early
+        (Ctrl-C, SIGTERM) or the end record is missing.
+    stop_reason : str
+        Why the recording ended, from the end record (``'missing end record'`` without one).
+
+    Raises
+    ------
+    IfprocError
+        If the file cannot be read; is not an MCAP file; is truncated (no footer: its writer did
+        not finish it) or corrupt (a CRC mismatch, damaged magic bytes, a record that does not
+        parse); has another MCAP profile, another format version or no ``ifproc-golden``
+        metadata; lacks a valid ``config.toml`` attachment before its first message; has a
+        sample channel that is not a signal of that configuration, a message on an unknown
+        channel, a block in another format than the channel's first or out of sample order, or
+        a register load that is not JSON.
+    ConfigError
+        If the ``config.toml`` attachment is valid TOML but not a valid configuration (a
+        subclass of IfprocError).
+    """
 
     def __init__(self, path: str):
         self.path = path
@@ -174,11 +243,42 @@ class GoldenFile:
     # -- queries ------------------------------------------------------------------------------
     @property
     def stages(self) -> tuple[str, ...]:
+        """The sample stages the file holds, in datapath order.
+
+        Returns
+        -------
+        tuple of str
+            A subsequence of ``('adc', 'fir', 'coeff', 'product', 'beam')``: the stages with at
+            least one channel.
+        """
         held = {c.kind for c in self.channels.values() if c.ident is not None}
         return tuple(s for s in SAMPLE_STAGES if s in held)
 
     def select(self, stage: str, selector: str | None = None) -> list[Identity]:
-        """Identities of `stage` held by the file, all or the one `selector` names (A/POL/T/B ...)."""
+        """The channels of one stage held by the file: all of them, or the one `selector` names.
+
+        Parameters
+        ----------
+        stage : str
+            A sample stage: ``'adc'``, ``'fir'``, ``'coeff'``, ``'product'`` or ``'beam'``.
+        selector : str, optional
+            One channel, by its ``--path`` / ``--beam`` spelling (``A/POL/T`` for ``'adc'``,
+            ``A/POL/T/B`` for a path stage, ``POL/T/B`` for ``'beam'``) or by its topic.  None
+            (the default) selects every channel of the stage.
+
+        Returns
+        -------
+        list of Identity
+            Without a selector, every channel of `stage` in the emulator's row order
+            (``Identity.index``); with one, a list of the single channel it names.
+
+        Raises
+        ------
+        IfprocError
+            If the file holds no channel of `stage` (taps are recorded only with
+            ``ifproc golden --taps``), or no channel of it matches `selector` (the message
+            lists some that do exist).
+        """
         if stage not in self.stages:
             raise IfprocError(f"{self.path}: holds no stage {stage!r} (it holds: {', '.join(self.stages)}; "
                               "record taps with `ifproc golden --taps`)")
@@ -201,32 +301,118 @@ class GoldenFile:
                         yield info, rec
 
     def blocks(self, ident: Identity) -> Iterator[Block]:
-        """The sample blocks of one channel, in sample order."""
+        """Stream the sample blocks of one channel, in sample order.
+
+        The file is read again from its start; memory is bounded by one block.
+
+        Parameters
+        ----------
+        ident : Identity
+            The channel, as :meth:`select` returns it.
+
+        Yields
+        ------
+        Block
+            Each recorded message of the channel, decoded: ``first_sample``, ``n_samples``, the
+            format (``bits``, ``frac``) and ``values`` (I0, Q0, I1, Q1, ... as integer codes).
+
+        Raises
+        ------
+        IfprocError
+            If a message does not decode, or the file no longer reads as it did at open
+            (changed or damaged since).
+        """
         for k, (info, msg) in enumerate(self._messages({ident.topic})):
             yield decode_block(msg.data, ident, f"{self.path}: {info.topic} message {k + 1}")
 
     def samples(self, ident: Identity) -> Iterator[tuple[int, int, int]]:
-        """(sample index, I, Q) of one channel (a, b for 'coeff')."""
+        """Stream the samples of one channel, one complex sample at a time.
+
+        Parameters
+        ----------
+        ident : Identity
+            The channel, as :meth:`select` returns it.
+
+        Yields
+        ------
+        tuple of (int, int, int)
+            ``(sample index, I, Q)``, in sample order; for stage ``'coeff'`` the pair is the
+            coefficient ``(a, b)``.  I and Q are the integer codes of the channel's sB.F format
+            (value = code * 2**-frac).
+
+        Raises
+        ------
+        IfprocError
+            As :meth:`blocks`.
+        """
         for blk in self.blocks(ident):
             v = blk.values
             for j in range(blk.n_samples):
                 yield blk.first_sample + j, v[2 * j], v[2 * j + 1]
 
     def register_loads(self, kind: str) -> Iterator[dict]:
-        """The recorded 'delay' or 'coeff' loads (dicts as in DELAY_SCHEMA / COEFF_SCHEMA), file order."""
+        """Stream the recorded register loads of one kind, in file order.
+
+        Parameters
+        ----------
+        kind : str
+            ``'delay'`` or ``'coeff'``; any other kind yields nothing.
+
+        Yields
+        ------
+        dict
+            One load as recorded, with the fields of
+            :data:`ifproc.formats.schema.DELAY_SCHEMA` (``path``, ``n``, ``tau0``, ``tau1``) or
+            :data:`~ifproc.formats.schema.COEFF_SCHEMA` (``path``, ``n``, ``a0``, ``a1``,
+            ``b0``, ``b1``).
+
+        Raises
+        ------
+        IfprocError
+            If the file no longer reads as it did at open.
+        """
         topics = {c.topic for c in self.channels.values() if c.ident is None and c.kind == kind}
         for _, msg in self._messages(topics):
             yield json.loads(msg.data)
 
     def load_registers(self, emu) -> None:
-        """Queue every recorded register load on an emulator built from `config`."""
+        """Queue every recorded register load on an emulator: the delays first, then the coefficients.
+
+        Parameters
+        ----------
+        emu : Emulator or ReferenceEmulator
+            An emulator built from this file's :attr:`config` (anything with ``load_delay`` and
+            ``load_coeff``), usually a fresh one, before :meth:`input_blocks` is fed to it.
+
+        Raises
+        ------
+        IfprocError
+            If the file no longer reads as it did at open, or the emulator refuses a load
+            (:class:`~ifproc.errors.InputError`, e.g. an emulator of another configuration).
+        """
         for d in self.register_loads("delay"):
             emu.load_delay(d["path"], d["n"], d["tau0"], d["tau1"])
         for c in self.register_loads("coeff"):
             emu.load_coeff(c["path"], c["n"], c["a0"], c["a1"], c["b0"], c["b1"])
 
     def input_blocks(self) -> Iterator[tuple[int, Samples]]:
-        """(first input sample, :class:`Samples` (n_streams, n, 2)) in order: the emulators' input."""
+        """Stream the recorded ADC input, block by block: what the emulators were given.
+
+        Yields
+        ------
+        tuple of (int, Samples)
+            ``(first input sample, block)`` in sample order, where ``block`` is a
+            :class:`~ifproc.formats.schema.Samples` of shape ``(n_streams, n, 2)`` (int32 I/Q
+            codes, streams in the emulator's row order), ready for ``Emulator.process`` or
+            ``ReferenceEmulator.process``.
+
+        Raises
+        ------
+        IfprocError
+            If the file holds no ``'adc'`` stage (recorded without it), holds ADC channels for
+            another number of streams than its configuration, or some input block lacks a
+            stream or differs in length between streams.
+        """
         idents = {i.topic: i for i in self.select("adc")}
         n_streams = self.config.topology.n_streams
         if len(idents) != n_streams:
@@ -244,6 +430,20 @@ class GoldenFile:
 
     @property
     def fir_table(self) -> list[list[int]]:
+        """The FIR table the file was recorded with (its ``fir_table.json`` attachment).
+
+        Returns
+        -------
+        list of list of int
+            ``n_phases`` rows of 8 taps each, as integer codes of the configuration's tap format
+            (``fir.tap_bits``, ``fir.tap_frac``); row p realizes the fractional delay
+            p / n_phases.
+
+        Raises
+        ------
+        IfprocError
+            If the file has no ``fir_table.json`` attachment.
+        """
         data = self.attachments.get("fir_table.json")
         if data is None:
             raise IfprocError(f"{self.path}: no fir_table.json attachment")

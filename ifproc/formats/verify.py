@@ -24,6 +24,24 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 @dataclass(frozen=True)
 class Mismatch:
+    """One sample where the result differs from the golden file.
+
+    Attributes
+    ----------
+    ident : Identity
+        The channel.
+    sample : int
+        The golden sample index.
+    expected, got : tuple of (int, int)
+        The golden and the result's ``(I, Q)`` (``(a, b)`` for stage ``'coeff'``), signed
+        integer codes.
+    bits : int
+        Width of each component, for the hex rendering.
+    where : str
+        Where the result's sample is: ``'FILE:LINE'`` for a hex result, the topic for an MCAP
+        result.
+    """
+
     ident: Identity
     sample: int
     expected: tuple[int, int]
@@ -32,6 +50,14 @@ class Mismatch:
     where: str  # 'FILE:LINE' for hex results, the topic for MCAP results
 
     def describe(self) -> str:
+        """One line for a person: stage, channel, sample, place, and both values in hex and decimal.
+
+        Returns
+        -------
+        str
+            E.g. ``stage beam, beam (pol X, tuning 0, beam 0), sample 17 (out.hex:19):
+            expected I=0x0012 (18) Q=0xfffe (-2), got I=0x0013 (19) Q=0xfffe (-2)``.
+        """
         names = ("a", "b") if self.ident.stage == "coeff" else ("I", "Q")
         digits = -(-self.bits // 4)
         mask = (1 << self.bits) - 1
@@ -45,6 +71,22 @@ class Mismatch:
 
 @dataclass
 class Report:
+    """The outcome of :func:`verify`.
+
+    Attributes
+    ----------
+    compared : int
+        Samples compared, over every channel.
+    first_compared : int or None
+        Golden sample index of the first compared sample (None if none was compared).
+    mismatches : int
+        Samples that differ, over every channel.
+    first : list of Mismatch
+        The first mismatches, at most `max_report` of them, in comparison order.
+    channels : list of str
+        Selectors (``A/POL/T/B``, ``POL/T/B`` ...) of the channels compared, in order.
+    """
+
     compared: int = 0
     first_compared: int | None = None  # golden sample index of the first compared sample
     mismatches: int = 0
@@ -53,6 +95,13 @@ class Report:
 
     @property
     def ok(self) -> bool:
+        """Whether every compared sample matched.
+
+        Returns
+        -------
+        bool
+            True when `mismatches` is 0.
+        """
         return self.mismatches == 0
 
 
@@ -70,6 +119,52 @@ def _compare(report: Report, ident: Identity, bits: int, expected, got, max_repo
 
 def verify(golden_path: str, result_path: str, stage: str, selector: str | None = None,
            max_report: int = 10, skip_words: int = 0, first_sample: int | None = None) -> Report:
+    """Compare an RTL simulation's output with a golden file, sample by sample (``ifproc verify``).
+
+    Both files are streamed; only the first `max_report` mismatches are kept.  A mismatch is
+    reported in the result, not raised; a result of the wrong shape (another channel, sample
+    range or word count) is an error.
+
+    Parameters
+    ----------
+    golden_path : str
+        The golden file.
+    result_path : str
+        The result: a $readmemh hex file of one channel, as ``ifproc export --format hex``
+        writes it (word k = golden sample ``first_sample + k``), or an MCAP file in the golden
+        format, told apart by the MCAP magic bytes.
+    stage : str
+        The stage to compare (``'adc'``, ``'fir'``, ``'coeff'``, ``'product'``, ``'beam'``).
+    selector : str, optional
+        One channel of `stage`, as :meth:`GoldenFile.select` takes it.  A hex result needs it
+        unless the stage has a single channel; for an MCAP result, None (the default) compares
+        every channel of the stage.
+    max_report : int, optional
+        How many mismatches to keep in ``Report.first`` (default 10); all are counted.
+    skip_words : int, optional
+        Hex results only: words to drop from the start of the result (pipeline latency).
+    first_sample : int, optional
+        Hex results only: the golden sample that the first kept word is (default: the
+        channel's first sample).  With `skip_words` or `first_sample`, the result may end
+        before the golden channel does, and the compared range is reported; without, the word
+        count must match exactly.
+
+    Returns
+    -------
+    Report
+        Counts, the first mismatches and the channels compared; ``Report.ok`` is the verdict.
+
+    Raises
+    ------
+    IfprocError
+        If `skip_words` is negative; either file cannot be read or is not valid (see
+        :class:`GoldenFile` and :func:`read_hex`); the golden file lacks `stage` or the selected
+        channel; an MCAP result is given `skip_words` or `first_sample`, lacks a compared
+        channel or holds another sample range; a hex result is compared against a stage of
+        several channels without a selector; `first_sample` is outside the golden channel; or
+        the hex result has no words, more words than the golden range, or (without
+        `skip_words` and `first_sample`) fewer.
+    """
     if skip_words < 0:
         raise IfprocError(f"skip_words: {skip_words} must be >= 0")
     golden = GoldenFile(golden_path)

@@ -24,12 +24,12 @@ def measure(seconds: float = 1.0) -> dict:
 
     from .geometry import ata350
     from .sky import CelestialSource, PolarLeo
-    from .streams import Scenario, register_streams
+    from .streams import Tracking, register_streams
 
     cfg = Config(topology=Topology(n_antennas=350, pols=("X", "Y"), n_tunings=4, beams_per_tuning=4))
     leo = PolarLeo()
     beams = tuple(CelestialSource(az, 89.95) for az in (0.0, 90.0, 180.0, 270.0))
-    sc = Scenario(array=ata350(), leo=leo, t0_s=leo.time_at_elevation_s(50.0), beams=beams,
+    sc = Tracking(array=ata350(), leo=leo, t0_s=leo.time_at_elevation_s(50.0), beams=beams,
                   tuning_freqs_hz=(1.42e9, 4.0e9, 8.0e9, 11.2e9), null_bandwidth_hz=10e6)
     n_epochs = round(seconds * cfg.rates.fs_out_hz / cfg.rates.coeff_period_samples)
     wall, cpu = time.perf_counter(), time.process_time()

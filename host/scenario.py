@@ -1,78 +1,129 @@
-"""`ifproc run [SCENARIO]`: a LEO nulled in the bit-exact beam output, end to end.
+"""Scenarios: what a run emulates, one vocabulary for `ifproc run`, `ifproc golden` and `ifproc sweep`.
 
-    geometry + LEO pass (host)  ->  delay and coefficient register streams (host.streams)
-    antenna voltages (host.simulate)  ->  ifproc.Emulator  ->  beams  ->  measurements, plots, MCAP
+A scenario is one of two kinds, both frozen dataclasses with validated fields:
 
-Each polarization has two beams over the same antennas and the same ADC samples: beam 0 tracks
-the source and nulls the LEO ("nulling on"), beam 1 only tracks ("nulling off").
+* ``kind = "leo"`` (:class:`LeoScenario`): the end-to-end job.  An array (ATA-42 or the
+  ATA-350-like layout) tracks a celestial source and nulls a band on a passing low-earth-orbit
+  satellite; the host computes the geometry, the delay and coefficient register streams and every
+  antenna's ADC samples (host.run).  ``run`` measures the null and the source gain against the
+  float model; ``sweep`` does so per configuration point; ``golden`` records the traffic.
+* ``kind = "tone"`` (:class:`ToneScenario`): register traffic that exercises what RTL gets wrong,
+  on a few ATA-42 antennas fed a tone from (az, el) plus receiver noise (host.tone): coefficient
+  loads at every epoch with non-zero slopes, a delay rate that carries tau across an
+  integer-sample boundary and a load that steps it back and reverses the rate.  ``golden``
+  records it (the regression fixtures are ``ci``); ``run`` prints per-stage statistics and checks
+  a prefix against the pure-Python reference.
 
-Measurements, all from DFTs over the measurement window (the last `window_ms` of the run; the
-first `settle_ms` are skipped: filter history, and the source is periodic over the window so every
-source line and every tone falls exactly on a DFT bin; no taper needed):
-
-* RFI response per tone k: P_k = |X(f_k)|^2 - noise_k, X the beam's DFT (normalized by the window
-  length) at the tone's bin and noise_k the mean |X|^2 of the guard bins beside it (bins 3 ... 39
-  away: no source, no tone there), i.e. the coherent tone power with the noise floor's expectation
-  removed.  Quoted relative to the beam maximum |a_k|^2 (N w)^2 (N antennas of weight w: the tone
-  as it would come through the un-nulled beam pointed at it) and, for the null depth, relative to
-  the un-nulled beam: depth = 10 log10(sum_in-band P_k(on) / sum_in-band P_k(off)).  Pols summed.
-* Source gain: the least-squares complex gain of the beam against the known source waveform,
-  G = sum_b X_b conj(R_b) / sum_b |R_b|^2 over the source's bins, R the source as the ideal aligned
-  beam would deliver it; quoted as 20 log10 |G| / (N w): 0 dB is a perfect sum of N antennas.
-* Float model: the same path with the ideal (unquantized, continuous) c_j(t) of host.streams at
-  the exact set delays tau_j(t) (no registers, no FIR, no rounding), fed the same comb and source:
-  H(f, t) = sum_j c_j(t) exp(-2 pi i [f tau_j(t) + (f_LO + f) D_j(t - tau_j(t))]), averaged over the
-  window on a fine time grid (the DFT bin of a slowly modulated tone is the mean of its envelope).
+Built-in names are the TOML files in host/scenarios/ (package data): ``default``, ``ata350``,
+``paper-11ghz`` (leo) and ``rtl``, ``ci`` (tone).  A name means the same scenario for every
+command.  The TOML form, for built-ins and user files alike: one ``[scenario]`` table with
+``kind`` and any of that kind's fields, and optionally width and mode sections of an ifproc
+configuration (``[adc]``, ``[delay]``, ``[fir]``, ``[coeff]``, ``[product]``, ``[beam]``); the
+topology and the rates come from the scenario.  Unknown tables and keys are refused with the file
+and the key named (:class:`ScenarioError`).
 """
+
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import time
+import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
+from typing import Any, ClassVar
 
-import numpy as np
+from ifproc.datapath.config import Config, Rates, Topology
+from ifproc.errors import ConfigError, IfprocError
 
-from ifproc.datapath.config import read_toml
-
-from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
-from .geometry import C_M_S, ata42, ata350
-from .simulate import GUARD_BINS, NODE_STEP, make_comb, simulate, source_spectrum
-from .sky import CelestialSource, PolarLeo
-from .streams import Scenario, coefficients, register_streams
-from .weights import NullBand
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
-SCENARIO_DIR = REPO_ROOT / "fixtures" / "scenarios"
-FLOAT_TIMES = 64  # float-model time samples over the window
-NOISE_BINS = (3, GUARD_BINS)  # guard bins [3, 40) either side of a tone: the noise floor estimate
-BLOCK_IN = 155 * 500  # input samples per emulator call (0.5 ms)
+CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
+GUARD_BINS = 40  # host.simulate's guard bins either side of a tone (no source power there)
 
 
-class ScenarioError(ValueError):
-    pass
+class ScenarioError(IfprocError):
+    """A scenario that cannot be loaded or run: the message names the file, field and value."""
+
+
+def _number(name: str, v: Any, lo: float, hi: float, lo_open: bool = False) -> None:
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if not ok or v > hi or v < lo or (lo_open and v == lo):
+        raise ScenarioError(f"{name}: {v!r} must be a finite number in {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+
+
+def _integer(name: str, v: Any, lo: int, hi: int) -> None:
+    if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+        raise ScenarioError(f"{name}: {v!r} must be an integer in [{lo}, {hi}]")
+
+
+def _pols(v: Any) -> None:
+    if not isinstance(v, tuple) or not v or len(set(v)) != len(v) or not all(p in ("X", "Y") for p in v):
+        raise ScenarioError(f"pols: {list(v) if isinstance(v, tuple) else v!r} must be distinct names from X, Y")
 
 
 @dataclass(frozen=True)
-class RunScenario:
-    """One end-to-end run.  TOML: a [scenario] table with these keys (all optional)."""
+class Scenario:
+    """Fields every scenario has.  ``config`` holds the width and mode sections of its file."""
 
+    kind: ClassVar[str] = ""
     name: str = "default"
+    pols: tuple[str, ...] = ("X", "Y")
+    coeff_period_samples: int = 103_000  # output samples per coefficient epoch: 1 kHz updates
+    seed: int = 1
+    config: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ScenarioError(f"name: {self.name!r} must be a non-empty string")
+        _pols(self.pols)
+        _integer("coeff_period_samples", self.coeff_period_samples, 1, 1 << 24)
+        _integer("seed", self.seed, 0, 2**31 - 1)
+
+    def topology(self) -> Topology:
+        raise NotImplementedError
+
+    def configure(self, base: Config | None = None) -> Config:
+        """`base`'s widths and modes, then the scenario file's, with the scenario's topology and rates."""
+        base = base or Config()
+        try:
+            if self.config:
+                base = Config.from_dict({**base.to_dict(), **self.config}, source=f"scenario {self.name}")
+            return base.replace(
+                topology=self.topology(),
+                rates=Rates(base.rates.fs_in_hz, base.rates.fs_out_hz, coeff_period_samples=self.coeff_period_samples),
+            )
+        except ConfigError as e:
+            raise ScenarioError(f"scenario {self.name}: {e}") from None
+
+    def with_duration_ms(self, ms: float) -> Scenario:
+        """The same scenario emulated for `ms` milliseconds (``--ms``)."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:
+        """Plain data (recorded in MCAP metadata; :func:`from_dict` reads it back)."""
+        d = {"kind": self.kind}
+        for f in dataclasses.fields(self):
+            if f.name != "config":
+                v = getattr(self, f.name)
+                d[f.name] = list(v) if isinstance(v, tuple) else v
+        return d
+
+
+@dataclass(frozen=True)
+class LeoScenario(Scenario):
+    """The end-to-end LEO nulling run (host.run): per pol, beam 0 nulls the LEO, beam 1 only tracks."""
+
+    kind: ClassVar[str] = "leo"
     array: str = "ata42"  # ata42 | ata350
     n_antennas: int = 0  # the first N antennas of the array; 0: all
-    pols: tuple[str, ...] = ("X", "Y")
     freq_hz: float = 1420e6  # LO = sky frequency of the band centre
     null_bandwidth_hz: float = 3e6
     null_points: int = 9  # point nulls across the band (the paper's 9); 0: from the delay spread
     depth_db: float = 60.0
-    method: str = "tikhonov"
+    method: str = "tikhonov"  # host.weights.NullBand methods
     source_az_deg: float = 0.0
     source_el_deg: float = 90.0
     leo_altitude_m: float = 350e3
     leo_elevation_deg: float = 50.0  # LEO elevation at the middle of the measurement window
-    coeff_period_samples: int = 103_000  # 1 kHz coefficient updates
     settle_ms: float = 0.5
     window_ms: float = 4.0  # measurement window (a whole number of microseconds)
     tone_spacing_hz: float = 250e3
@@ -81,402 +132,226 @@ class RunScenario:
     source_rms: float = 0.05  # per component, of ADC full scale
     source_bandwidth_hz: float = 10e6
     noise_rms: float = 0.01  # receiver noise per component, of ADC full scale
-    seed: int = 1
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.array not in ("ata42", "ata350"):
             raise ScenarioError(f"array: {self.array!r} must be 'ata42' or 'ata350'")
+        _integer("n_antennas", self.n_antennas, 0, 100_000)
+        _number("freq_hz", self.freq_hz, 0, 1e12, lo_open=True)
+        _number("null_bandwidth_hz", self.null_bandwidth_hz, 0, 1e9)
+        _integer("null_points", self.null_points, 0, 1000)
+        _number("depth_db", self.depth_db, 0, 200)
+        _number("source_az_deg", self.source_az_deg, -360, 360)
+        _number("source_el_deg", self.source_el_deg, 0, 90, lo_open=True)
+        _number("leo_altitude_m", self.leo_altitude_m, 0, 1e8, lo_open=True)
+        _number("leo_elevation_deg", self.leo_elevation_deg, 0, 89.999, lo_open=True)
+        _number("settle_ms", self.settle_ms, 0.05, 1000)
+        _number("window_ms", self.window_ms, 0, 1000, lo_open=True)
         us = self.window_ms * 1000
-        if abs(us - round(us)) > 1e-9 or us <= 0:
+        if abs(us - round(us)) > 1e-9:
             raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
+        _number("tone_spacing_hz", self.tone_spacing_hz, 0, 1e9, lo_open=True)
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
         if abs(bins - round(bins)) > 1e-6 or round(bins) <= 2 * GUARD_BINS:
-            raise ScenarioError(f"tone_spacing_hz: {self.tone_spacing_hz!r} must be a multiple of the DFT bin "
-                                f"1/window = {1e3 / self.window_ms:g} Hz and more than {2 * GUARD_BINS} bins")
-        if self.settle_ms < 0.05:
-            raise ScenarioError(f"settle_ms: {self.settle_ms!r} must be at least 0.05 (FIR and delay history)")
-        if not 0 < self.leo_elevation_deg < 90:
-            raise ScenarioError(f"leo_elevation_deg: {self.leo_elevation_deg!r} must be in (0, 90)")
+            raise ScenarioError(
+                f"tone_spacing_hz: {self.tone_spacing_hz!r} must be a multiple of the DFT bin "
+                f"1/window = {1e3 / self.window_ms:g} Hz and more than {2 * GUARD_BINS} bins"
+            )
+        _number("tone_span_hz", self.tone_span_hz, 0, 1e9)
+        for name in ("tone_amplitude", "source_rms", "noise_rms"):
+            _number(name, getattr(self, name), 0, 1)
+        _number("source_bandwidth_hz", self.source_bandwidth_hz, 0, 1e9)
+
+    def topology(self) -> Topology:
+        return Topology(n_antennas=self.antenna_count(), pols=self.pols, n_tunings=1, beams_per_tuning=2)
+
+    def antenna_count(self) -> int:
+        from .geometry import ata42, ata350
+
+        full = len(ata42() if self.array == "ata42" else ata350())
+        n = self.n_antennas or full
+        if n > full:
+            raise ScenarioError(f"n_antennas: {n} must be in [1, {full}] for {self.array}")
+        return n
+
+    def with_duration_ms(self, ms: float) -> LeoScenario:
+        _number("--ms", ms, 0, 1e6, lo_open=True)
+        window = round(ms - self.settle_ms, 3)
+        if not window > 0 or abs((ms - self.settle_ms) - window) > 1e-9:
+            raise ScenarioError(
+                f"duration_ms: {float(ms)!r} must exceed the scenario's settle_ms ({self.settle_ms} ms) "
+                "by a whole number of microseconds"
+            )
+        try:
+            return _replace(self, window_ms=window)
+        except ScenarioError as e:
+            raise ScenarioError(f"--ms {ms:g} (window_ms = {window:g}): {e}") from None
 
     @property
-    def null_band(self) -> NullBand:
-        return NullBand(self.freq_hz, self.null_bandwidth_hz, self.depth_db,
-                        n_points=self.null_points or None, method=self.method)
+    def null_band(self):
+        from .weights import NullBand
+
+        return NullBand(
+            self.freq_hz, self.null_bandwidth_hz, self.depth_db, n_points=self.null_points or None, method=self.method
+        )
+
+
+@dataclass(frozen=True)
+class ToneScenario(Scenario):
+    """Register traffic for RTL verification on a few ATA-42 antennas (host.tone), one tuning."""
+
+    kind: ClassVar[str] = "tone"
+    antennas: tuple[str, ...] = ("1a", "1f", "2b", "4e")  # ATA-42 names
+    beams_per_tuning: int = 2  # beam 0 rotates the phase (a1, b1 non-zero); beam 1 nulls the tone
+    coeff_period_samples: int = 10_300  # 10 kHz epochs
+    duration_ms: float = 2.0
+    block_ms: float = 0.25  # input per emulator block (and per recorded message)
+    source_az_deg: float = 30.0
+    source_el_deg: float = 60.0
+    delay_center_samples: float = 1000.0  # delay registers = center - geometric delay
+    delay_rate_samples_per_s: float = 10.0  # tau1; the register's range is about +-12 samples/s
+    delay_cross_fraction: float = 0.4  # where the rate carries tau across an integer sample
+    delay_step_fraction: float = 0.7  # where a load steps tau back across it and reverses the rate
+    delay_step_samples: float = -0.75
+    tone_hz: float = 12.5e6  # baseband offset of the tone
+    tone_amplitude: float = 0.25  # of ADC full scale
+    noise_rms: float = 0.15  # per component, of ADC full scale
+    beam0_rotation_hz: float = 1000.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        a = self.antennas
+        if not isinstance(a, tuple) or not a or not all(isinstance(x, str) for x in a):
+            raise ScenarioError(f"antennas: {a!r} must be a non-empty list of ATA-42 antenna names")
+        if len(set(a)) != len(a):
+            dup = next(x for x in a if a.count(x) > 1)
+            raise ScenarioError(f"antennas: {dup!r} is listed twice")
+        _integer("beams_per_tuning", self.beams_per_tuning, 1, 64)
+        _number("duration_ms", self.duration_ms, 0, 60_000, lo_open=True)
+        _number("block_ms", self.block_ms, 0.001, 1000)
+        _number("source_az_deg", self.source_az_deg, -360, 360)
+        _number("source_el_deg", self.source_el_deg, 0, 90, lo_open=True)
+        _number("delay_center_samples", self.delay_center_samples, 0, 1e9)
+        _number("delay_rate_samples_per_s", self.delay_rate_samples_per_s, -1e6, 1e6)
+        _number("delay_cross_fraction", self.delay_cross_fraction, 0, 1)
+        _number("delay_step_fraction", self.delay_step_fraction, 0, 1)
+        _number("delay_step_samples", self.delay_step_samples, -1e6, 1e6)
+        _number("tone_hz", self.tone_hz, -1e12, 1e12)
+        _number("tone_amplitude", self.tone_amplitude, 0, 1)
+        _number("noise_rms", self.noise_rms, 0, 1)
+        _number("beam0_rotation_hz", self.beam0_rotation_hz, -1e9, 1e9)
+
+    def topology(self) -> Topology:
+        return Topology(n_antennas=len(self.antennas), pols=self.pols, n_tunings=1, beams_per_tuning=self.beams_per_tuning)
+
+    def with_duration_ms(self, ms: float) -> ToneScenario:
+        _number("--ms", ms, 0, 60_000, lo_open=True)
+        return _replace(self, duration_ms=float(ms))
+
+
+KINDS: dict[str, type[Scenario]] = {"leo": LeoScenario, "tone": ToneScenario}
+
+
+def _replace(sc: Scenario, **kw) -> Any:
+    return dataclasses.replace(sc, **kw)
+
+
+def replace(sc: Scenario, **kw) -> Scenario:
+    """`sc` with fields changed (validated; a bad value raises ScenarioError naming the field)."""
+    try:
+        return dataclasses.replace(sc, **kw)
+    except TypeError as e:
+        raise ScenarioError(f"scenario {sc.name}: {e}") from None
+
+
+def _builtin_dir():
+    return resources.files("host") / "scenarios"
 
 
 def builtin_names() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    """The built-in scenario names (host/scenarios/NAME.toml)."""
+    return sorted(p.name[: -len(".toml")] for p in _builtin_dir().iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(spec: str | None) -> RunScenario:
-    """A built-in name (fixtures/scenarios/NAME.toml) or a TOML file path; unknown keys are refused."""
-    spec = spec or "default"
-    path = Path(spec)
-    if not path.suffix and (SCENARIO_DIR / f"{spec}.toml").exists():
-        path = SCENARIO_DIR / f"{spec}.toml"
-    if not path.exists():
-        raise ScenarioError(f"{spec}: no such scenario file or built-in name (built-in: {', '.join(builtin_names())})")
-    data = read_toml(str(path), ScenarioError)
-    for key in data:
-        if key != "scenario":
-            raise ScenarioError(f"{path}: unknown table or key {key!r} (a scenario file has one [scenario] table)")
-    table = data.get("scenario", {})
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{path}: 'scenario' must be a table")
-    fields = {f.name: f for f in dataclasses.fields(RunScenario)}
-    kw = {}
-    for key, value in table.items():
+def from_dict(data: dict, source: str = "scenario", config: dict | None = None) -> Scenario:
+    """A scenario from plain data: ``kind`` and that kind's fields, type-checked."""
+    data = dict(data)
+    if "kind" not in data:
+        raise ScenarioError(f"{source}: scenario.kind is missing (one of {', '.join(KINDS)})")
+    kind = data.pop("kind")
+    if kind not in KINDS:
+        raise ScenarioError(f"{source}: scenario.kind = {kind!r} must be one of {', '.join(KINDS)}")
+    cls = KINDS[kind]
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "config"}
+    kw: dict[str, Any] = {}
+    for key, value in data.items():
         if key not in fields:
-            raise ScenarioError(f"{path}: unknown key scenario.{key} (known: {', '.join(fields)})")
+            raise ScenarioError(f"{source}: unknown key scenario.{key} for kind {kind!r} (known: {', '.join(fields)})")
         default = fields[key].default
         if isinstance(default, tuple):
-            if not isinstance(value, list):
-                raise ScenarioError(f"{path}: scenario.{key} must be a list, got {value!r}")
+            if not isinstance(value, (list, tuple)):
+                raise ScenarioError(f"{source}: scenario.{key} must be a list, got {value!r}")
             value = tuple(value)
         elif isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if type(value) is not type(default):
-            raise ScenarioError(f"{path}: scenario.{key} = {value!r} must be a {type(default).__name__}")
+            raise ScenarioError(f"{source}: scenario.{key} = {value!r} must be a {type(default).__name__}")
         kw[key] = value
     try:
-        return RunScenario(**kw)
+        return cls(**kw, config=dict(config or {}))
     except ScenarioError as e:
-        raise ScenarioError(f"{path}: scenario.{e}") from None
+        raise ScenarioError(f"{source}: scenario.{e}") from None
 
 
-@dataclass(frozen=True)
-class PointScenario(Scenario):
-    """host.streams.Scenario with a fixed number of null points (the paper's 9 over 3 MHz)."""
-
-    null_points: int | None = None
-
-    def band(self, tuning: int) -> NullBand:
-        return NullBand(self.tuning_freqs_hz[tuning], self.null_bandwidth_hz, self.depth_db,
-                        n_points=self.null_points, method=self.method)
-
-
-def _array(rs: RunScenario):
-    arr = ata42() if rs.array == "ata42" else ata350()
-    n = rs.n_antennas or len(arr)
-    if not 1 <= n <= len(arr):
-        raise ScenarioError(f"n_antennas: {n} must be in [1, {len(arr)}] for {rs.array}")
-    return arr.subset(arr.names[:n])
-
-
-def _leo_delay_at(leo: PolarLeo, enu, t_s) -> np.ndarray:
-    """Near-field delay g_j of antenna j at times t_s[..., j] (any shape ending in N)."""
-    t = np.asarray(t_s, dtype=float)
-    e = leo.position_enu_m(t.ravel()).reshape(t.shape + (3,))
-    r = np.broadcast_to(enu, t.shape + (3,))
-    num = np.sum(r * r, axis=-1) - 2 * np.sum(e * r, axis=-1)
-    return num / (np.linalg.norm(e - r, axis=-1) + np.linalg.norm(e, axis=-1)) / C_M_S
-
-
-def _src_delay_at(src: CelestialSource, enu, t_s) -> np.ndarray:
-    t = np.asarray(t_s, dtype=float)
-    s = src.direction_enu(t.ravel()).reshape(t.shape + (3,))
-    return -np.sum(s * np.broadcast_to(enu, t.shape + (3,)), axis=-1) / C_M_S
-
-
-@dataclass
-class Run:
-    scenario: RunScenario
-    config: object
-    figures: dict
-    tones: dict = field(default_factory=dict)  # per-frequency curves for the plot
-    streams: dict = field(default_factory=dict)  # beam b -> (register-stream config, PointScenario, RegisterStreams)
-
-
-def run_scenario(rs: RunScenario, out_dir: str | None = "out/run", record: bool = True, plot: bool = True,
-                 record_adc: bool = False, n_threads: int | None = None, device: str = "cpu",
-                 base_config=None, on_block=None) -> Run:
-    """on_block(BlockResult), if given, sees every emulator block with its stage taps (the sweep's
-    coefficient metrics)."""
-    from ifproc import Config, Emulator, Rates, Topology
-
-    t_start = time.perf_counter()
-    timing = {}
-    array = _array(rs)
-    n_ant = len(array)
-    src = CelestialSource(rs.source_az_deg, rs.source_el_deg)
-    leo = PolarLeo(rs.leo_altitude_m)
-    topo2 = Topology(n_antennas=n_ant, pols=tuple(rs.pols), n_tunings=1, beams_per_tuning=2)
-    rates = Rates(coeff_period_samples=rs.coeff_period_samples)
-    cfg = (base_config or Config()).replace(topology=topo2, rates=rates)
-    cfg1 = cfg.replace(topology=dataclasses.replace(topo2, beams_per_tuning=1))
-    fs_in, fs_out = float(rates.fs_in_hz), float(rates.fs_out_hz)
-    r_num, r_den = rates.ratio
-    n_w = int(round(rs.window_ms * 1e-3 * fs_out))  # window, output samples
-    n_period = n_w * r_num // r_den  # the same window at the input rate
-    if n_period * r_den != n_w * r_num:
-        raise ScenarioError(f"window_ms: {rs.window_ms} is not a whole number of {r_den}-sample output groups")
-    n_w0 = int(round(rs.settle_ms * 1e-3 * fs_out))
-    n_total = n_w0 + n_w
-    n_in = -(-n_total * r_num // r_den) + 8
-    window_s = n_w / fs_out
-    t_mid = leo.time_at_elevation_s(rs.leo_elevation_deg)
-    t0_s = t_mid - (n_w0 + n_w / 2) / fs_out  # scenario time of output sample 0
-    sc_on = PointScenario(array=array, source=src, leo=leo, t0_s=t0_s, tuning_freqs_hz=(rs.freq_hz,),
-                          null_bandwidth_hz=rs.null_bandwidth_hz, depth_db=rs.depth_db, method=rs.method,
-                          null_points=rs.null_points or None)
-    sc_off = dataclasses.replace(sc_on, leo=None)
-    rng = np.random.default_rng(rs.seed)
-
-    # Register streams: nulled for beam 0, un-nulled for beam 1; both from the same delays.
-    t = time.perf_counter()
-    n_epochs = -(-n_total // rs.coeff_period_samples) + 1
-    streams = {0: register_streams(cfg1, sc_on, 0, n_epochs), 1: register_streams(cfg1, sc_off, 0, n_epochs)}
-    timing["registers_s"] = time.perf_counter() - t
-
-    # Antenna voltages.
-    t = time.perf_counter()
-    comb = make_comb(rs.tone_span_hz, rs.tone_spacing_hz, rs.tone_amplitude, rng)
-    src_bins, src_spec = source_spectrum(len(rs.pols), window_s, rs.source_bandwidth_hz, rs.source_rms, comb, rng)
-    nodes_t = t0_s + np.arange(n_in // NODE_STEP + 3) * NODE_STEP / fs_in
-    fib = array.fibre_delay_s[None, :]
-    leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
-    src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
-    stim = simulate(cfg, n_in, n_period, window_s, leo_d, src_d, rs.freq_hz, comb, src_bins, src_spec,
-                    rs.noise_rms, rs.seed, device=device, n_threads=n_threads)
-    timing["simulate_s"] = time.perf_counter() - t
-
-    # Emulate.
-    t = time.perf_counter()
-    emu = Emulator(cfg, device=device, n_threads=n_threads)
-    rec = None
-    out = Path(out_dir) if out_dir else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    if record and out is not None:
-        from ifproc.formats.recorder import Recorder
-
-        rec = Recorder(str(out / "run.mcap"), cfg, stages=("adc", "beam") if record_adc else ("beam",), seed=rs.seed,
-                          scenario={**dataclasses.asdict(rs), "pols": list(rs.pols)})
-    idx1 = cfg1.topology.path_index
-    for p, (a, pol, tun, b) in enumerate(topo2.paths):
-        delay, coeff = streams[b].path_loads(idx1[(a, pol, tun, 0)])
-        for n, tau0, tau1 in delay:
-            emu.load_delay((a, pol, tun, b), n, tau0, tau1)
-            if rec:
-                rec.delay(p, n, tau0, tau1)
-        for n, a0, a1, b0, b1 in coeff:
-            emu.load_coeff((a, pol, tun, b), n, a0, a1, b0, b1)
-            if rec:
-                rec.coeff(p, n, a0, a1, b0, b1)
-    beams = np.zeros((topo2.n_beams, n_total, 2), np.int32)
+def _read(text_source, label: str) -> dict:
     try:
-        for lo in range(0, n_in, BLOCK_IN):
-            blk = stim.samples[:, lo:lo + BLOCK_IN]
-            r = emu.process(blk, taps=on_block is not None)
-            if on_block is not None:
-                on_block(r)
-            if rec:
-                rec.input_block(lo, blk)
-                rec.output_block(r)
-            hi = min(r.first_sample + r.n_samples, n_total)
-            if hi > r.first_sample:
-                beams[:, r.first_sample:hi] = r.beams.numpy()[:, :hi - r.first_sample]
-        sat = emu.saturation_totals  # the counters since reset, like the hardware's
-    except BaseException:
-        if rec:
-            rec.abort()
-        raise
-    finally:
-        emu.close()
-    if rec:
-        rec.finish(saturation=sat)
-    timing["emulate_s"] = time.perf_counter() - t
-    path_samples = len(topo2.paths) * n_total
-
-    # Measure.
-    t = time.perf_counter()
-    fx = measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s, bulk_delay_s(array))
-    fl = float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out)
-    timing["measure_s"] = time.perf_counter() - t
-    inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
-    norm = len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2  # beam maximum per tone, pols summed
-
-    def depth(p_on, p_off, floor_on=None):
-        # A residual below the measurement's noise floor is not measured: claim only the floor.
-        resid = np.sum(p_on[inband]) if floor_on is None else max(np.sum(p_on[inband]), np.sum(floor_on[inband]))
-        return 10 * math.log10(max(resid, 1e-30) / np.sum(p_off[inband]))
-
-    fig = {
-        "scenario": rs.name, "array": rs.array, "antennas": n_ant, "pols": list(rs.pols),
-        "paths": len(topo2.paths), "null_points": len(rs.null_band.frequencies_hz(1e-6)) if rs.null_points else None,
-        "freq_hz": rs.freq_hz, "null_bandwidth_hz": rs.null_bandwidth_hz,
-        "emulated_ms": n_total / fs_out * 1e3, "window_ms": rs.window_ms, "output_samples": n_total,
-        "coeff_epochs": n_epochs, "leo_elevation_deg": float(leo.elevation_deg(t0_s + (n_w0 + n_w / 2) / fs_out)[0]),
-        "adc_clipped_components": stim.clips,
-        "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
-        "register_saturations": {b: s.saturations for b, s in streams.items()},
-        "fixed": {
-            "null_depth_db": depth(fx["p"][0], fx["p"][1], fx["noise"][0]),
-            "null_depth_floor_limited": bool(np.sum(fx["p"][0][inband]) < np.sum(fx["noise"][0][inband])),
-            "inband_on_re_max_db": 10 * math.log10(max(np.mean(fx["p"][0][inband] / norm[inband]), 1e-30)),
-            "inband_off_re_max_db": 10 * math.log10(np.mean(fx["p"][1][inband] / norm[inband])),
-            "worst_inband_on_re_max_db": 10 * math.log10(max(np.max(fx["p"][0][inband] / norm[inband]), 1e-30)),
-            "noise_floor_re_max_db": 10 * math.log10(np.mean(fx["noise"][0][inband] / norm[inband])),
-            "source_gain_on_db": fx["gain_db"][0], "source_gain_off_db": fx["gain_db"][1],
-        },
-        "float": {
-            "null_depth_db": depth(fl["p"][0], fl["p"][1]),
-            "inband_on_re_max_db": 10 * math.log10(np.mean(fl["p"][0][inband] / norm[inband])),
-            "inband_off_re_max_db": 10 * math.log10(np.mean(fl["p"][1][inband] / norm[inband])),
-            "worst_inband_on_re_max_db": 10 * math.log10(np.max(fl["p"][0][inband] / norm[inband])),
-            "source_gain_on_db": fl["gain_db"][0], "source_gain_off_db": fl["gain_db"][1],
-        },
-    }
-    for k in ("fixed", "float"):
-        fig[k]["null_cost_db"] = fig[k]["source_gain_on_db"] - fig[k]["source_gain_off_db"]
-    timing["total_s"] = time.perf_counter() - t_start
-    fig["timing_s"] = timing
-    fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
-    curves = {"tone_hz": comb.freqs_hz, "inband": inband,
-              "fixed_on": fx["p"][0] / norm, "fixed_off": fx["p"][1] / norm, "noise_on": fx["noise"][0] / norm,
-              "float_on": fl["p"][0] / norm, "float_off": fl["p"][1] / norm,
-              "dense_hz": fl["dense_hz"], "dense_on": fl["dense"][0], "dense_off": fl["dense"][1]}
-    run = Run(rs, cfg, fig, curves, {0: (cfg1, sc_on, streams[0]), 1: (cfg1, sc_off, streams[1])})
-    if out is not None:
-        fig["files"] = {"json": str(out / "results.json")}
-        if rec:
-            fig["files"]["mcap"] = rec.path
-            fig["recorded"] = ("beams (all samples) and every register load" +
-                               (", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"))
-        if plot:
-            fig["files"]["plot"] = str(out / "rfi_response.png")
-            write_plot(run, out / "rfi_response.png")
-        with open(out / "results.json", "w") as f:
-            json.dump(fig, f, indent=2, default=float)
-    return run
+        raw = text_source()
+    except OSError as e:
+        raise ScenarioError(f"{label}: cannot read ({e.strerror or e})") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8") if isinstance(raw, bytes) else raw)
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{label}: not UTF-8 text (byte {e.start})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{label}: invalid TOML ({e})") from None
 
 
-def measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s, t0_bulk_s):
-    """Per beam (0 on, 1 off): tone powers P_k and noise floors (summed over pols), source gain in dB."""
-    topo = cfg.topology
-    scale = 2.0 ** -cfg.beam.format.frac
-    tone_bins = np.rint(comb.freqs_hz * window_s).astype(int)
-    off = np.concatenate([np.arange(-NOISE_BINS[1] + 1, -NOISE_BINS[0] + 1), np.arange(NOISE_BINS[0], NOISE_BINS[1])])
-    t_w0 = n_w0 / cfg.rates.fs_out_hz
-    f_b = src_bins / window_s
-    n_ant = topo.n_antennas
-    p = {0: np.zeros(len(tone_bins)), 1: np.zeros(len(tone_bins))}
-    noise = {0: np.zeros(len(tone_bins)), 1: np.zeros(len(tone_bins))}
-    gains = {0: [], 1: []}
-    for pol in range(len(topo.pols)):
-        ref = src_spec[pol] * np.exp(2j * np.pi * (f_b * (t_w0 - t0_bulk_s) - rs.freq_hz * t0_bulk_s))
-        for b in (0, 1):
-            z = beams[topo.beam_index(pol, 0, b), n_w0:n_w0 + n_w]
-            x = np.fft.fft((z[:, 0] + 1j * z[:, 1]) * scale) / n_w
-            pw = np.abs(x) ** 2
-            nz = np.mean(pw[(tone_bins[:, None] + off[None, :]) % n_w], axis=1)
-            p[b] += pw[tone_bins % n_w] - nz
-            noise[b] += nz
-            xs = x[src_bins % n_w]
-            g = np.sum(xs * ref.conj()) / np.sum(np.abs(ref) ** 2)
-            gains[b].append(abs(g) / n_ant)
-    return {"p": p, "noise": noise, "gain_db": {b: 20 * math.log10(np.mean(gains[b])) for b in (0, 1)}}
+def load_scenario(spec: str | None) -> Scenario:
+    """A built-in name (:func:`builtin_names`) or a path to a ``.toml`` file.
 
-
-def float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out, n_dense: int = 321):
-    """Tone powers |a_k|^2 |<H(f_k, t)>|^2 (pols summed), the dense response re beam max, source gain."""
-    n_pols = len(rs.pols)
-    t_rel = (n_w0 + (np.arange(FLOAT_TIMES) + 0.5) * n_w / FLOAT_TIMES) / fs_out
-    t_abs = sc_on.t0_s + t_rel
-    t0_bulk = bulk_delay_s(array)
-    tau = set_delay_s(array, src.direction_enu(t_abs), t0_bulk)  # (T, N) exact set delays
-    t_arr = t_abs[:, None] - tau
-    fib = array.fibre_delay_s[None, :]
-    d_leo = _leo_delay_at(leo, array.enu_m, t_arr) + fib
-    d_src = _src_delay_at(src, array.enu_m, t_arr) + fib
-    ants = np.arange(len(array))
-    n_ant = len(array)
-    span = max(rs.tone_span_hz, 2 * rs.null_bandwidth_hz) / 2
-    dense = np.linspace(-span, span, n_dense)
-    out_p, out_d, gain = {}, {}, {}
-    for b, sc in ((0, sc_on), (1, sc_off)):
-        c = coefficients(sc, t_abs, ants, [(0, 0)], tau)[:, 0, :].astype(complex)  # (T, N)
-
-        def mean_h(f_bb, d):
-            ph = f_bb[:, None, None] * tau[None] + (rs.freq_hz + f_bb[:, None, None]) * d[None]
-            ph = ph - np.rint(ph)
-            return np.mean(np.sum(c[None] * np.exp(-2j * np.pi * ph), axis=-1), axis=-1)  # (F,)
-
-        h = mean_h(comb.freqs_hz, d_leo)
-        out_p[b] = n_pols * np.abs(comb.amps) ** 2 * np.abs(h) ** 2
-        out_d[b] = np.abs(mean_h(dense, d_leo)) ** 2 / (n_ant * sc.weight_scale) ** 2
-        gain[b] = 20 * math.log10(abs(mean_h(np.zeros(1), d_src)[0]) / (n_ant * sc.weight_scale))
-    return {"p": out_p, "dense_hz": dense, "dense": out_d, "gain_db": gain}
-
-
-def write_plot(run: Run, path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    c, fig_d, rs = run.tones, run.figures, run.scenario
-
-    def db(x):
-        return 10 * np.log10(np.maximum(x, 1e-14))
-
-    f = c["tone_hz"] / 1e6
-    fig, ax = plt.subplots(figsize=(9, 5))
-    ax.axvspan(-rs.null_bandwidth_hz / 2e6, rs.null_bandwidth_hz / 2e6, color="0.92", label="null band")
-    ax.plot(c["dense_hz"] / 1e6, db(c["dense_off"]), color="C0", lw=0.8, alpha=0.6, label="float model, nulling off")
-    ax.plot(c["dense_hz"] / 1e6, db(c["dense_on"]), color="C3", lw=0.8, alpha=0.6, label="float model, nulling on")
-    ax.plot(f, db(c["fixed_off"]), "o", color="C0", ms=5, label="bit-exact emulator, nulling off")
-    ax.plot(f, db(c["fixed_on"]), "s", color="C3", ms=5, label="bit-exact emulator, nulling on")
-    ax.plot(f, db(c["noise_on"]), "_", color="0.4", ms=8, label="noise floor of one DFT bin (subtracted)")
-    ax.set_xlabel(f"baseband frequency (MHz; sky frequency - {rs.freq_hz / 1e6:g} MHz)")
-    ax.set_ylabel("beam response toward the LEO (dB re beam max)")
-    fx, fl = fig_d["fixed"], fig_d["float"]
-    ax.set_title(f"{rs.name}: {rs.array.upper()} ({fig_d['antennas']} ant.), {rs.freq_hz / 1e6:g} MHz, "
-                 f"{rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, LEO at "
-                 f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {fx['null_depth_db']:.1f} dB (float model "
-                 f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB", fontsize=10)
-    ax.set_ylim(max(-110, db(c["noise_on"]).min() - 15), 5)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
-def print_table(run: Run) -> None:
-    f = run.figures
-    fx, fl, tm = f["fixed"], f["float"], f["timing_s"]
-    rs = run.scenario
-    print(f"ifproc run: scenario {rs.name}: {rs.array.upper()} ({f['antennas']} antennas) x {len(rs.pols)} pols, "
-          f"{rs.freq_hz / 1e6:g} MHz, {rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, "
-          f"LEO at {f['leo_elevation_deg']:.1f} deg elevation, source at az {rs.source_az_deg:g} el {rs.source_el_deg:g}")
-    print(f"  {f['paths']} paths (beam 0 nulling on, beam 1 nulling off, per pol), {f['emulated_ms']:.2f} ms "
-          f"emulated ({f['output_samples']} output samples, {f['coeff_epochs']} coefficient epochs), "
-          f"measured over the last {rs.window_ms:g} ms")
-    print(f"  simulate {tm['simulate_s']:.1f} s, registers {tm['registers_s']:.1f} s, emulate {tm['emulate_s']:.1f} s "
-          f"({f['path_ms_per_s']:.0f} path-MS/s), measure {tm['measure_s']:.1f} s; ADC clipped components "
-          f"{f['adc_clipped_components']}, datapath saturations {sum(f['saturation_total'].values())}")
-    print()
-    print(f"  {'':<50} {'fixed point':>12} {'float model':>12} {'difference':>11}")
-    rows = [("null depth in band (dB re nulling off)", "null_depth_db"),
-            ("in-band RFI, nulling on (dB re beam max)", "inband_on_re_max_db"),
-            ("worst in-band tone, nulling on (dB re beam max)", "worst_inband_on_re_max_db"),
-            ("in-band RFI, nulling off (dB re beam max)", "inband_off_re_max_db"),
-            ("source gain, nulling on (dB re N antennas)", "source_gain_on_db"),
-            ("source gain, nulling off (dB re N antennas)", "source_gain_off_db"),
-            ("cost of the nulls to the source (dB)", "null_cost_db")]
-    for label, key in rows:
-        print(f"  {label:<50} {fx[key]:>12.2f} {fl[key]:>12.2f} {fx[key] - fl[key]:>+11.2f}")
-    print(f"  {'noise floor of one DFT bin (dB re beam max)':<50} {fx['noise_floor_re_max_db']:>12.2f}")
-    if "files" in f:
-        print()
-        for k, v in f["files"].items():
-            print(f"  wrote {v}")
-        if "recorded" in f:
-            print(f"  MCAP holds: {f['recorded']}")
-
-
-def main(spec: str | None = None, out_dir: str = "out/run", **kw) -> Run:
-    run = run_scenario(load_scenario(spec), out_dir=out_dir, **kw)
-    print_table(run)
-    return run
+    Raises
+    ------
+    ScenarioError
+        Neither a built-in nor a readable TOML file, an unknown table or key, a value of the wrong
+        type or out of range: the message names the file, the key and the value.
+    """
+    spec = spec or "default"
+    if spec in builtin_names():
+        label = f"scenario {spec} (built-in)"
+        data = _read((_builtin_dir() / f"{spec}.toml").read_bytes, label)
+    else:
+        path = Path(spec)
+        if path.suffix != ".toml" or not path.is_file():
+            raise ScenarioError(
+                f"{spec}: neither a built-in scenario ({', '.join(builtin_names())}) nor a .toml file"
+            )
+        label = str(path)
+        data = _read(path.read_bytes, label)
+    for key in data:
+        if key in ("topology", "rates"):
+            raise ScenarioError(f"{label}: [{key}] is set by the [scenario] table; remove it")
+    table = data.pop("scenario", None)
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{label}: needs a [scenario] table")
+    for key in data:
+        if key not in CONFIG_SECTIONS:
+            raise ScenarioError(
+                f"{label}: unknown table or key {key!r} (a scenario file has [scenario] and optionally "
+                f"{', '.join(f'[{s}]' for s in CONFIG_SECTIONS)})"
+            )
+    sc = from_dict(table, label, config=data)
+    if "name" not in table:
+        sc = _replace(sc, name=Path(spec).stem)
+    sc.configure()  # the width and mode sections are validated now, not at the first block
+    return sc

@@ -1,6 +1,6 @@
 """Register streams for the IF processor: the delay and coefficient loads of every path.
 
-For a `Scenario` (array, source, LEO, tunings) and an ifproc `Config`, :func:`register_streams`
+For a `Tracking` (array, source, LEO, tunings) and an ifproc `Config`, :func:`register_streams`
 returns per path the delay loads (n, tau0, tau1) and coefficient loads (n, a0, a1, b0, b1) as
 integer codes of the configured formats, each with the output-sample index at which it takes
 effect.  Out-of-range values saturate and are counted, never wrapped.
@@ -33,7 +33,7 @@ QUANTIZE_BLOCK = 1 << 16  # values per quantization block
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Tracking:
     """What the host tracks and nulls.  One sky frequency (= LO, the band centre) per tuning; each
     beam of a tuning steers by phase toward `beams[b]` (default: every beam at the pointing centre)."""
 
@@ -48,6 +48,7 @@ class Scenario:
     beams: tuple[CelestialSource, ...] | None = None
     weight_scale: float = 1.0  # |c| of an un-nulled path: 1.0 uses the [-2, 2) range of a0/b0 with headroom
     null_spread_s: float | None = None  # delay spread that sets the null points; None: from the time range
+    null_points: int | None = None  # point nulls per band (the paper's 9 over 3 MHz); None: from the delay spread
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.t0_s):
@@ -60,7 +61,8 @@ class Scenario:
         NullBand(self.tuning_freqs_hz[0], self.null_bandwidth_hz, self.depth_db, method=self.method)
 
     def band(self, tuning: int) -> NullBand:
-        return NullBand(self.tuning_freqs_hz[tuning], self.null_bandwidth_hz, self.depth_db, method=self.method)
+        return NullBand(self.tuning_freqs_hz[tuning], self.null_bandwidth_hz, self.depth_db,
+                        n_points=self.null_points, method=self.method)
 
 
 @dataclass
@@ -122,7 +124,7 @@ def quantize(x, fmt, name: str, saturations: dict[str, int], weight=1) -> np.nda
     return codes
 
 
-def _rel_delays(sc: Scenario, t_s: np.ndarray, antennas: np.ndarray):
+def _rel_delays(sc: Tracking, t_s: np.ndarray, antennas: np.ndarray):
     """Per time: pointing direction (T, 3), the pointing centre's g (T, N) and the LEO's residual dg (T, N)."""
     enu = sc.array.enu_m[antennas]
     s = sc.source.direction_enu(t_s)
@@ -131,7 +133,7 @@ def _rel_delays(sc: Scenario, t_s: np.ndarray, antennas: np.ndarray):
     return s, g_src, dg_leo
 
 
-def coefficients(sc: Scenario, t_s, antennas, members, applied_delay_s) -> np.ndarray:
+def coefficients(sc: Tracking, t_s, antennas, members, applied_delay_s) -> np.ndarray:
     """Ideal c_j(t) (T, M, N) for `antennas` and beams members = [(tuning, beam), ...] that use them;
     applied_delay_s (T, N) is the delay the registers apply."""
     t_s = np.asarray(t_s, dtype=float)
@@ -162,7 +164,7 @@ def coefficients(sc: Scenario, t_s, antennas, members, applied_delay_s) -> np.nd
     return w
 
 
-def register_streams(cfg, sc: Scenario, first_epoch: int, n_epochs: int, fit: str = "endpoint") -> RegisterStreams:
+def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: str = "endpoint") -> RegisterStreams:
     """Delay and coefficient loads of every path of `cfg` for epochs [first_epoch, first_epoch + n_epochs)."""
     if fit not in FITS:
         raise ValueError(f"fit: {fit!r} is not one of {FITS}")

@@ -1,7 +1,7 @@
 """`ifproc sweep`: the smallest register and datapath widths that meet the paper's requirements.
 
 A sweep is a Cartesian grid of configuration points (parameters in :data:`PARAMS`).  Every point
-runs the end-to-end scenario of host.scenario (reduced: 8 antennas, one pol, 1.1 ms, so a point
+runs the end-to-end LEO scenario of host.run (reduced: 8 antennas, one pol, 1.1 ms, so a point
 costs about a second) through the bit-exact emulator, with the emulator's taps captured, and
 measures against the float model:
 
@@ -14,12 +14,12 @@ measures against the float model:
   grid (U = floor(P n_phases + 1/2), docs/fixed-point.md section 4), minus the ideal geometric set
   delay (host.delays.set_delay_s) at the same output sample; max |.| and RMS.
 * beam SNR (dB): 10 log10(sum |y_ref|^2 / sum |y - y_ref|^2) over the measurement window, y_ref the
-  beam output of a wide-width reference, a stand-in for a float model (host.scenario's float model
+  beam output of a wide-width reference, a stand-in for a float model (host.run's float model
   has no time-domain beam): the same scenario and ADC samples through a configuration whose every
   width is at its int64-safe maximum (REFERENCE below: 30-bit coefficients, 1024 FIR phases, 24
   delay fraction bits, 32-bit beams; the same 8-bit ADC).  Its own rounding is not zero, so the SNR
   is a lower bound on the datapath's distance from the ideal, not an absolute figure.
-* null depth (dB): host.scenario's in-band RFI power, nulling on re nulling off (fixed point), and
+* null depth (dB): host.run's in-band RFI power, nulling on re nulling off (fixed point), and
   the float model's for comparison.
 * saturations: datapath saturations (fir, coeff, product, beam), register saturations (the host's
   clipped loads) and ADC clips.
@@ -172,7 +172,7 @@ def load_toml(path: str) -> dict:
 class Point:
     params: dict
     config: dict  # Config.to_dict() of the point
-    scenario: dict  # RunScenario kwargs
+    scenario: dict  # LeoScenario kwargs
     key: str
 
 
@@ -183,7 +183,7 @@ def _hash(obj) -> str:
 def build_points(params: dict[str, list[int]], base: Config | None = None, scenario: dict | None = None,
                  scenario_name: str = "default") -> list[Point]:
     """Every grid point, validated by Config before any work: raises SweepError naming the point."""
-    from .scenario import RunScenario, ScenarioError, load_scenario
+    from .scenario import LeoScenario, ScenarioError, load_scenario
 
     if not params:
         raise SweepError("no parameters to sweep: give --param NAME=VALUES (known: " + ", ".join(PARAMS) + ")")
@@ -192,7 +192,11 @@ def build_points(params: dict[str, list[int]], base: Config | None = None, scena
             raise SweepError(f"{n}: unknown parameter (known: {', '.join(PARAMS)})")
     base_d = (base or Config()).to_dict()
     try:
-        rs0 = dataclasses.replace(load_scenario(scenario_name), **{**SWEEP_SCENARIO, **(scenario or {})})
+        named = load_scenario(scenario_name)
+        if not isinstance(named, LeoScenario):
+            raise SweepError(f"--scenario {scenario_name}: kind {named.kind!r}; the sweep measures null depth "
+                             "and needs a 'leo' scenario")
+        rs0 = dataclasses.replace(named, **{**SWEEP_SCENARIO, **(scenario or {})})
     except (ScenarioError, TypeError) as e:
         raise SweepError(f"scenario: {e}") from None
     rs0_d = {**dataclasses.asdict(rs0), "pols": list(rs0.pols)}
@@ -211,7 +215,7 @@ def build_points(params: dict[str, list[int]], base: Config | None = None, scena
         d["rates"]["coeff_period_samples"] = s["coeff_period_samples"]
         try:
             cfg = Config.from_dict(d, source=f"point ({label})")
-            RunScenario(**{**s, "pols": tuple(s["pols"])})
+            LeoScenario(**{**s, "pols": tuple(s["pols"])})
             Config.from_dict(_reference_dict(cfg.to_dict()), source=f"reference for point ({label})")
         except (ConfigError, ScenarioError) as e:
             raise SweepError(str(e) if str(e).startswith("point") else f"point ({label}): {e}") from None
@@ -234,9 +238,10 @@ def _reference_dict(cd: dict) -> dict:
 # -- one point ---------------------------------------------------------------------------------------
 def _run(cfg_d: dict, sc_d: dict):
     """Run the scenario for one configuration; also return its beams and coefficient taps (int64)."""
-    from .scenario import RunScenario, run_scenario
+    from .run import run_scenario
+    from .scenario import LeoScenario
 
-    rs = RunScenario(**{**sc_d, "pols": tuple(sc_d["pols"])})
+    rs = LeoScenario(**{**sc_d, "pols": tuple(sc_d["pols"])})
     blocks: list = []
 
     def keep(r) -> None:

@@ -1,52 +1,43 @@
-"""The embedded default emulation behind ``ifproc run`` (and ``make run``).
+"""Tone scenarios (host.scenario.ToneScenario): stimulus, register traffic, and the tone run report.
 
-Four antennas, both pols, one tuning, two beams; 2 ms of data with 10 kHz coefficient epochs.
-Each antenna sees the same complex tone (a stand-in for a source) at its own geometric delay, plus
-independent receiver noise.  The delay registers align the antennas; beam 0 weights them equally
-with a slowly rotating phase (exercising a1, b1), beam 1 with phases 2*pi*a/4 so that the aligned
-tone cancels (a null).  The run prints per-stage statistics, saturation counters, the tone power in
-each beam, and checks a prefix against the pure-Python reference.
+A few ATA-42 antennas (host.geometry), both pols, one tuning, beams_per_tuning beams, fed a
+complex tone from (az, el) at each antenna's plane-wave delay (host.delays) plus independent
+receiver noise (a warp kernel).  The register traffic (:class:`Traffic`) exercises what RTL gets
+wrong: coefficient loads at every epoch (beam 0 a rotating phase, so a1 and b1 are non-zero;
+other beams phases 2 pi a / N that cancel the aligned tone: a null), a delay rate that carries
+tau across an integer-sample boundary mid-run, and a delay load that steps tau back across one
+and reverses the rate.  `ifproc golden` records it (host.golden); `ifproc run` on a tone
+scenario prints per-stage statistics and the tone in each beam, and checks a prefix of the
+output against the pure-Python reference (:func:`run_tone`).
 """
+
 from __future__ import annotations
 
 import cmath
 import math
 import time
-from dataclasses import dataclass
 
 import warp as wp
 
-from ifproc.datapath.config import Config, Rates, Topology
-from ifproc.datapath.emulator import Emulator
-from ifproc.errors import InputError
-from ifproc.datapath.reference import ReferenceEmulator
+from ifproc.datapath.config import Config
+
+from .delays import plane_wave_delay_s
+from .geometry import ata42
+from .scenario import ScenarioError, ToneScenario
+from .sky import azel_to_enu
+
+REFERENCE_CHECK_SAMPLES = 1550  # input samples per stream checked against the reference
 
 
-@dataclass(frozen=True)
-class DemoScenario:
-    duration_ms: float = 2.0
-    block_ms: float = 0.5
-    tone_hz: float = 12.5e6  # baseband offset of the tone
-    tone_amplitude: float = 0.25  # of ADC full scale
-    noise_rms: float = 0.15  # per component, of ADC full scale
-    geometric_delays_samples: tuple[float, ...] = (0.0, 250.3, 517.77, 803.125)
-    delay_center_samples: float = 1000.0
-    beam0_rotation_hz: float = 1000.0
-    seed: int = 1
-    reference_check_samples: int = 1550  # input samples per stream checked against the reference
-
-    def __post_init__(self) -> None:
-        for name, lo, hi in (("duration_ms", 0.01, 60_000.0), ("block_ms", 0.01, 1000.0)):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not lo <= v <= hi:
-                raise InputError(f"{name}: {v!r} must be a number of milliseconds in [{lo}, {hi}]")
-
-
-def demo_config(base: Config | None = None) -> Config:
-    base = base or Config()
-    n_ant = len(DemoScenario.geometric_delays_samples)
-    return base.replace(topology=Topology(n_antennas=n_ant, pols=("X", "Y"), n_tunings=1, beams_per_tuning=2),
-                        rates=Rates(base.rates.fs_in_hz, base.rates.fs_out_hz, coeff_period_samples=10_300))
+def geometric_delays_samples(sc: ToneScenario, fs_in_hz: int) -> tuple[float, ...]:
+    """Arrival delay of the source's wavefront at each antenna, input samples, the earliest = 0."""
+    arr = ata42()
+    missing = [a for a in sc.antennas if a not in arr.names]
+    if missing:
+        raise ScenarioError(f"scenario {sc.name}: antennas {missing} are not ATA-42 names ({', '.join(arr.names)})")
+    sub = arr.subset(list(sc.antennas))
+    g = plane_wave_delay_s(sub.enu_m, azel_to_enu(sc.source_az_deg, sc.source_el_deg))[0] * fs_in_hz
+    return tuple(float(x) for x in g - g.min())
 
 
 @wp.kernel(enable_backward=False)
@@ -95,37 +86,89 @@ def tone_kernel(x: wp.array3d(dtype=wp.int32), n0: wp.int64, f_norm: wp.float64,
     im[r] = si / wp.float64(x.shape[1])
 
 
-def _loads(emu, cfg: Config, sc: DemoScenario, n_end: int) -> None:
-    topo = cfg.topology
-    one = 1 << cfg.delay.frac_bits
-    period = cfg.rates.coeff_period_samples
-    c0 = 1 << cfg.coeff.reg_frac
-    c1 = 1 << (cfg.coeff.reg_frac + cfg.coeff.slope_shift)
-    n_ant = topo.n_antennas
-    for p, (a, pol, t, b) in enumerate(topo.paths):
-        tau = sc.delay_center_samples - sc.geometric_delays_samples[a]
-        emu.load_delay(p, 0, round(tau * one), 0)
+class Traffic:
+    """The scenario's register loads, queued on an emulator (and recorded) up to a sample index.
 
-        def weight(n: int) -> complex:
-            if b == 0:
-                return cmath.exp(2j * math.pi * sc.beam0_rotation_hz * n / cfg.rates.fs_out_hz) / n_ant
-            return cmath.exp(2j * math.pi * a / n_ant) / n_ant
+    Loads are queued block by block (:meth:`queue`), so memory does not grow with the run; the
+    traffic depends on the run's total output count `n_total` (where the delay crosses and steps).
+    """
 
-        for n in range(0, n_end, period):
-            w0, w1 = weight(n), weight(n + period)  # endpoint interpolation over the epoch
-            emu.load_coeff(p, n, round(w0.real * c0), round((w1.real - w0.real) / period * c1),
-                           round(w0.imag * c0), round((w1.imag - w0.imag) / period * c1))
+    def __init__(self, cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
+        self.cfg, self.sc, self.emu, self.rec = cfg, sc, emu, rec
+        d = cfg.delay
+        tau1 = round(sc.delay_rate_samples_per_s / cfg.rates.fs_out_hz * (1 << (d.frac_bits + d.rate_shift)))
+        if not d.tau1_format.contains(tau1) or not d.tau1_format.contains(-tau1):
+            raise ScenarioError(f"scenario {sc.name}: delay_rate_samples_per_s = {sc.delay_rate_samples_per_s} "
+                              f"gives tau1 code {tau1}, outside {d.tau1_format.describe()}")
+        geo = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
+        one = 1 << d.frac_bits
+        n_cross = int(sc.delay_cross_fraction * n_total)
+        self.n_step = max(1, int(sc.delay_step_fraction * n_total))
+        self.delays = []  # per path: (tau0 at 0, tau1)
+        for a, *_ in cfg.topology.paths:
+            # tau0 just below the integer nearest to the aligned delay: the rate crosses it at n_cross
+            whole = round(sc.delay_center_samples - geo[a]) * one
+            self.delays.append((whole - (tau1 * n_cross >> d.rate_shift) - 1, tau1))
+        self.geo = geo
+        self.n_queued = 0  # coefficient epochs below this sample are queued
+        self.step_queued = False
+
+    def queue(self, n_until: int) -> None:
+        """Queue every load with an effective sample below n_until."""
+        cfg, emu, rec, d = self.cfg, self.emu, self.rec, self.cfg.delay
+        if self.n_queued == 0:
+            for p, (tau0, tau1) in enumerate(self.delays):
+                emu.load_delay(p, 0, tau0, tau1)
+                if rec:
+                    rec.delay(p, 0, tau0, tau1)
+        if not self.step_queued and self.n_step < n_until:
+            self.step_queued = True
+            step = round(self.sc.delay_step_samples * (1 << d.frac_bits))
+            for p, (tau0, tau1) in enumerate(self.delays):
+                tau = tau0 + (tau1 * self.n_step >> d.rate_shift)
+                emu.load_delay(p, self.n_step, tau + step, -tau1)
+                if rec:
+                    rec.delay(p, self.n_step, tau + step, -tau1)
+        period = cfg.rates.coeff_period_samples
+        c0, c1 = 1 << cfg.coeff.reg_frac, 1 << (cfg.coeff.reg_frac + cfg.coeff.slope_shift)
+        n_ant = cfg.topology.n_antennas
+        fs = cfg.rates.fs_out_hz
+        while self.n_queued < n_until:
+            n = self.n_queued
+            for p, (a, _pol, _t, b) in enumerate(cfg.topology.paths):
+                def weight(k: int) -> complex:
+                    if b == 0:
+                        return cmath.exp(2j * math.pi * self.sc.beam0_rotation_hz * k / fs) / n_ant
+                    return cmath.exp(2j * math.pi * a / n_ant) / n_ant
+
+                w0, w1 = weight(n), weight(n + period)  # endpoint interpolation over the epoch
+                regs = (round(w0.real * c0), round((w1.real - w0.real) / period * c1),
+                        round(w0.imag * c0), round((w1.imag - w0.imag) / period * c1))
+                emu.load_coeff(p, n, *regs)
+                if rec:
+                    rec.coeff(p, n, *regs)
+            self.n_queued += period
 
 
-def stimulus(cfg: Config, sc: DemoScenario, m_first: int, n: int, device: str) -> wp.array:
+def stimulus(cfg: Config, sc: ToneScenario, delays_samples: tuple[float, ...], m_first: int, n: int,
+             device: str) -> wp.array:
+    """Input samples [m_first, m_first + n) of every stream: int16 (n_streams, n, 2)."""
     topo = cfg.topology
     out = wp.empty((topo.n_streams, n, 2), dtype=wp.int16, device=device)
-    delays = wp.array(list(sc.geometric_delays_samples), dtype=wp.float64, device=device)
+    delays = wp.array(list(delays_samples), dtype=wp.float64, device=device)
     wp.launch(stimulus_kernel, dim=(topo.n_streams, n), device=device,
               inputs=[m_first, topo.n_tunings, len(topo.pols), delays, sc.tone_hz / cfg.rates.fs_in_hz,
                       sc.tone_amplitude, sc.noise_rms, sc.seed, float(1 << cfg.adc.frac),
                       float(cfg.adc.min_int), float(cfg.adc.max_int), out])
     return out
+
+
+def input_extent(sc: ToneScenario, fs_in_hz: int) -> tuple[int, int]:
+    """(input samples per stream, input samples per block) of the scenario's run."""
+    n_in_total = round(sc.duration_ms * 1e-3 * fs_in_hz)
+    if n_in_total <= 0:
+        raise ScenarioError(f"scenario {sc.name}: duration_ms = {sc.duration_ms} gives no input samples")
+    return n_in_total, max(8, round(sc.block_ms * 1e-3 * fs_in_hz))
 
 
 def _row_stats(arr: wp.array, device: str) -> tuple[list[float], list[int]]:
@@ -137,17 +180,19 @@ def _row_stats(arr: wp.array, device: str) -> tuple[list[float], list[int]]:
     return sumsq.list(), peak.list()
 
 
-def run_demo(base: Config | None = None, scenario: DemoScenario | None = None, device: str = "cpu",
-             out=print) -> dict:
-    """Run the default emulation; print a report through `out`; return its figures."""
-    sc = scenario or DemoScenario()
-    cfg = demo_config(base)
+def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", out=print) -> dict:
+    """Emulate a tone scenario; print per-stage statistics, the tone in each beam and a reference
+    check of the first block through `out`; return the figures."""
+    from ifproc import Emulator, ReferenceEmulator
+
+    cfg = sc.configure(base)
     topo = cfg.topology
     emu = Emulator(cfg, device=device)
     fs_in = cfg.rates.fs_in_hz
-    n_in_total = round(sc.duration_ms * 1e-3 * fs_in)
-    block = max(1, round(sc.block_ms * 1e-3 * fs_in))
-    _loads(emu, cfg, sc, emu.outputs_ready(n_in_total) + cfg.rates.coeff_period_samples)
+    n_in_total, block = input_extent(sc, fs_in)
+    n_total = emu.outputs_ready(n_in_total)
+    delays = geometric_delays_samples(sc, fs_in)
+    traffic = Traffic(cfg, sc, n_total, emu)
 
     stages = ("fir", "coeff", "product")
     sums = {s: [0.0] * len(topo.paths) for s in stages}
@@ -158,7 +203,9 @@ def run_demo(base: Config | None = None, scenario: DemoScenario | None = None, d
     first_block = None
     t0 = time.perf_counter()
     for m in range(0, n_in_total, block):
-        x = stimulus(cfg, sc, m, min(block, n_in_total - m), device)
+        n = min(block, n_in_total - m)
+        traffic.queue(emu.outputs_ready(m + n) + 1)
+        x = stimulus(cfg, sc, delays, m, n, device)
         r = emu.process(x, taps=True)
         if first_block is None:
             first_block = (x, r)
@@ -176,10 +223,11 @@ def run_demo(base: Config | None = None, scenario: DemoScenario | None = None, d
         tone = [t + complex(a, b) * r.n_samples for t, a, b in zip(tone, re.list(), im.list())]
         n_out += r.n_samples
     elapsed = time.perf_counter() - t0
+    emu.close()
 
     fracs = {"fir": cfg.fir.out.format, "coeff": cfg.coeff.out.format, "product": cfg.product.format,
              "beam": cfg.beam.format}
-    out(f"ifproc default emulation: {topo.n_antennas} antennas x {len(topo.pols)} pols x {topo.n_tunings} tuning x "
+    out(f"ifproc run: tone scenario {sc.name}: {topo.n_antennas} antennas x {len(topo.pols)} pols x {topo.n_tunings} tuning x "
         f"{topo.beams_per_tuning} beams = {len(topo.paths)} paths, {topo.n_beams} beam outputs")
     out(f"  {sc.duration_ms:g} ms: {n_in_total} input samples per stream at {fs_in / 1e6:g} MS/s -> {n_out} output "
         f"samples at {cfg.rates.fs_out_hz / 1e6:g} MS/s, {n_out // cfg.rates.coeff_period_samples + 1} coefficient "
@@ -208,9 +256,9 @@ def run_demo(base: Config | None = None, scenario: DemoScenario | None = None, d
         figures.setdefault("tone_db", []).append(db)
 
     x, r = first_block
-    n_chk = min(sc.reference_check_samples, x.shape[1])
+    n_chk = min(REFERENCE_CHECK_SAMPLES, x.shape[1])
     ref = ReferenceEmulator(cfg)
-    _loads(ref, cfg, sc, ref.outputs_ready(n_chk) + cfg.rates.coeff_period_samples)
+    Traffic(cfg, sc, n_total, ref).queue(ref.outputs_ready(n_chk) + 1)
     rr = ref.process(x[:, :n_chk, :] if n_chk < x.shape[1] else x)
     flat, n_blk = r.beams.list(), r.n_samples
     got = [flat[2 * j * n_blk:2 * (j * n_blk + rr.n_samples)] for j in range(topo.n_beams)]

@@ -15,31 +15,48 @@ def _load_config(path: str | None):
     return Config.from_toml(path) if path else Config()
 
 
-def cmd_run(args) -> int:
-    """The end-to-end job: a LEO nulled in the bit-exact beam output (host.scenario)."""
-    import dataclasses
-
-    from .errors import InputError
-
+def _host(command: str):
+    """The host package (geometry, scenarios, analysis; numpy), imported on first use."""
     try:
-        from host.scenario import ScenarioError, load_scenario, print_table, run_scenario
+        import host.scenario
     except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
-        raise IfprocError(f"ifproc run needs the host package ({e})") from None
-    try:
-        sc = load_scenario(args.scenario)
-        if args.ms is not None:
-            window = args.ms - sc.settle_ms
-            if not window > 0:
-                raise InputError(f"duration_ms: {float(args.ms)!r} must exceed the scenario's settle_ms "
-                                 f"({sc.settle_ms} ms) by a whole number of microseconds")
-            sc = dataclasses.replace(sc, window_ms=round(window, 3))
-        if args.seed is not None:
-            sc = dataclasses.replace(sc, seed=args.seed)
-        _check_device(args.device)
-        run = run_scenario(sc, out_dir=args.out, record=not args.no_record, record_adc=args.record_adc,
-                           device=args.device, base_config=_load_config(args.config) if args.config else None)
-    except ScenarioError as e:
-        raise InputError(str(e)) from None
+        raise IfprocError(f"ifproc {command} needs the host package ({e})") from None
+    return host.scenario
+
+
+def _scenario(args, command: str):
+    """The scenario named by --scenario (or run's positional SCENARIO), with --ms and --seed applied."""
+    sc_mod = _host(command)
+    spec = getattr(args, "scenario", None)
+    pos = getattr(args, "scenario_pos", None)
+    if pos is not None and spec is not None and pos != spec:
+        raise IfprocError(f"scenario: given twice ({pos!r} and --scenario {spec!r}); give one")
+    sc = sc_mod.load_scenario(pos or spec or args.default_scenario)
+    if getattr(args, "ms", None) is not None:
+        sc = sc.with_duration_ms(args.ms)
+    if getattr(args, "seed", None) is not None:
+        sc = sc_mod.replace(sc, seed=args.seed)
+    return sc
+
+
+def cmd_run(args) -> int:
+    """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.run), or a tone
+    scenario's per-stage report with a reference check (host.tone)."""
+    sc = _scenario(args, "run")
+    _check_device(args.device)
+    base = _load_config(args.config) if args.config else None
+    if sc.kind == "tone":
+        from host.tone import run_tone
+
+        figures = run_tone(sc, base, device=args.device)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(figures, f, indent=2)
+        return 0 if figures["reference_bit_exact"] else 1
+    from host.run import print_table, run_scenario
+
+    run = run_scenario(sc, out_dir=args.out, record=not args.no_record, record_adc=args.record_adc,
+                       device=args.device, base_config=base)
     print_table(run)
     if args.json:
         with open(args.json, "w") as f:
@@ -56,17 +73,6 @@ def _check_device(device: str) -> None:
         wp.get_device(device)
     except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
         raise InputError(f"device: {device!r} is not available ({e})") from None
-
-
-def cmd_demo(args) -> int:
-    from host.tone import DemoScenario, run_demo
-
-    sc = DemoScenario(duration_ms=args.ms, seed=args.seed)
-    figures = run_demo(_load_config(args.config), sc, device=args.device)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figures, f, indent=2)
-    return 0 if figures["reference_bit_exact"] else 1
 
 
 def cmd_config(args) -> int:
@@ -123,7 +129,7 @@ def cmd_sweep(args) -> int:
     for name, vals in sw.parse_cli_params(args.param or []).items():
         params[name] = vals  # the command line overrides the file
     th = {**spec["thresholds"], **dict((i.split("=", 1) + [""])[:2] for i in (args.require or []))}
-    sw.sweep(params, out_dir=args.out, thresholds=th, scenario=spec["scenario"], scenario_name=args.scenario,
+    sw.sweep(params, out_dir=args.out, thresholds=th, scenario=spec["scenario"], scenario_name=args.scenario or "default",
              base=_load_config(args.config) if args.config else None, workers=args.workers,
              scheduler=args.scheduler)
     return 0
@@ -143,21 +149,15 @@ def _selector(args) -> str | None:
 
 
 def cmd_golden(args) -> int:
-    import dataclasses
     import os
     import signal
 
-    from .datapath.config import Config
-    from host.golden import load_scenario, run_golden
     from .formats.schema import TAP_STAGES
 
-    sc, sections = load_scenario(args.scenario)
+    sc = _scenario(args, "golden")
+    from host.golden import run_golden
+
     base = _load_config(args.config)
-    if sections:
-        base = Config.from_dict({**base.to_dict(), **sections}, source=args.scenario)
-    if args.ms is not None or args.seed is not None:
-        sc = dataclasses.replace(sc, **{k: v for k, v in (("duration_ms", args.ms), ("seed", args.seed))
-                                        if v is not None})
     taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
     stop: list[str] = []
 
@@ -246,26 +246,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("run", help="the end-to-end job: a LEO nulled in the bit-exact beam output (table, plot, MCAP)")
-    p.add_argument("scenario", nargs="?", default="default", metavar="SCENARIO",
-                   help="built-in name (default, ata350, paper-11ghz: fixtures/scenarios/) or a TOML file")
+    scenario_help = ("built-in scenario ({}) or a TOML file with a [scenario] table (host.scenario)")
+
+    p = sub.add_parser("run", help="the main job on a scenario: a LEO nulled in the bit-exact beam output "
+                                   "(table, plot, MCAP); a tone scenario's per-stage report")
+    p.add_argument("scenario_pos", nargs="?", metavar="SCENARIO", help="the same as --scenario")
+    p.add_argument("--scenario", metavar="NAME|FILE.toml", help=scenario_help.format("default, ata350, paper-11ghz (leo); rtl, ci (tone)") + "; default: default")
     p.add_argument("--out", default="out/run", metavar="DIR", help="results.json, rfi_response.png, run.mcap (default out/run)")
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
-    p.add_argument("--ms", type=float, help="emulated duration in ms (settle + measurement window)")
+    p.add_argument("--ms", type=float, help="emulated duration in ms (LEO: settle + measurement window)")
     p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
     p.add_argument("--record-adc", action="store_true", help="also record the ADC input in the MCAP file (large)")
     p.add_argument("--no-record", action="store_true", help="write no MCAP file")
     p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
     p.add_argument("--json", metavar="PATH", help="also write the figures as JSON (besides DIR/results.json)")
-    p.set_defaults(func=cmd_run)
-
-    p = sub.add_parser("demo", help="the small demonstration emulation with per-stage statistics")
-    p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the demo's)")
-    p.add_argument("--ms", type=float, default=2.0, help="emulated duration in ms (default 2)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
-    p.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
-    p.set_defaults(func=cmd_demo)
+    p.set_defaults(func=cmd_run, default_scenario="default")
 
     p = sub.add_parser("config", help="print a configuration (the default, or a file's, validated) as TOML")
     p.add_argument("--config", metavar="TOML")
@@ -288,8 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--require", action="append", metavar="NAME=LIMIT",
                    help="thresholds: phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (paper), snr_db, "
                         "saturations; LIMIT 'off' drops one")
-    p.add_argument("--scenario", default="default", metavar="NAME|FILE.toml",
-                   help="run scenario, reduced to 8 antennas, one pol, 1.1 ms (override with [sweep.scenario])")
+    p.add_argument("--scenario", metavar="NAME|FILE.toml",
+                   help=scenario_help.format("a leo one: default, ata350, paper-11ghz") + ", reduced to 8 antennas, "
+                        "one pol, 1.1 ms (override with [sweep.scenario]); default: default")
     p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept fields are replaced)")
     p.add_argument("--out", default="out/sweep", metavar="DIR",
                    help="points.jsonl (resume log), sweep.csv, sweep.json, sweep_*.png (default out/sweep)")
@@ -299,8 +295,8 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
     p.add_argument("--out", required=True, metavar="FILE.mcap")
-    p.add_argument("--scenario", default="default", metavar="NAME|FILE.toml",
-                   help="built-in scenario (default, ci) or a TOML file with a [scenario] table")
+    p.add_argument("--scenario", metavar="NAME|FILE.toml",
+                   help=scenario_help.format("rtl, ci (tone); default, ata350, paper-11ghz (leo)") + "; default: rtl")
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
     p.add_argument("--taps", default="none", metavar="all|none|fir,coeff,product",
                    help="stage outputs recorded besides the ADC input and the beams (default none)")
@@ -308,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ms", type=float, help="emulated duration in ms (default: the scenario's)")
     p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
     p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
-    p.set_defaults(func=cmd_golden)
+    p.set_defaults(func=cmd_golden, default_scenario="rtl")
 
     p = sub.add_parser("export", help="export a golden file for HDL testbenches: hex, csv, sigmf, coe")
     p.add_argument("golden", metavar="GOLDEN.mcap")

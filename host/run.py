@@ -143,7 +143,10 @@ def prepare(rs: LeoScenario, base_config=None, device: str = "cpu", n_threads: i
     # Register streams: nulled for beam 0, un-nulled for beam 1; both from the same delays.
     t = time.perf_counter()
     n_epochs = -(-n_total // rs.coeff_period_samples) + 1
-    streams = {0: register_streams(cfg1, on, 0, n_epochs), 1: register_streams(cfg1, off, 0, n_epochs)}
+    try:
+        streams = {0: register_streams(cfg1, on, 0, n_epochs), 1: register_streams(cfg1, off, 0, n_epochs)}
+    except ValueError as e:  # host.weights: nulls the array cannot form, with the value named
+        raise ScenarioError(f"scenario {rs.name}: {e}") from None
     timing["registers_s"] = time.perf_counter() - t
 
     # Antenna voltages.

@@ -37,7 +37,6 @@ from ifproc.datapath.config import Config, Rates, Topology
 from ifproc.errors import ConfigError, IfprocError
 
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
-GUARD_BINS = 40  # host.simulate's guard bins either side of a tone (no source power there)
 
 
 class ScenarioError(IfprocError):
@@ -81,18 +80,24 @@ class Scenario:
     def topology(self) -> Topology:
         raise NotImplementedError
 
-    def configure(self, base: Config | None = None) -> Config:
-        """`base`'s widths and modes, then the scenario file's, with the scenario's topology and rates."""
+    def configure(self, base: Config | None = None, source: str | None = None) -> Config:
+        """`base`'s widths and modes, then the scenario file's, with the scenario's topology and rates.
+
+        Raises ScenarioError naming `source` (default: the scenario) and the configuration field."""
         base = base or Config()
+        source = source or f"scenario {self.name}"
+        if self.config:
+            try:
+                base = Config.from_dict({**base.to_dict(), **self.config}, source=source)
+            except ConfigError as e:
+                raise ScenarioError(str(e)) from None
         try:
-            if self.config:
-                base = Config.from_dict({**base.to_dict(), **self.config}, source=f"scenario {self.name}")
             return base.replace(
                 topology=self.topology(),
                 rates=Rates(base.rates.fs_in_hz, base.rates.fs_out_hz, coeff_period_samples=self.coeff_period_samples),
             )
         except ConfigError as e:
-            raise ScenarioError(f"scenario {self.name}: {e}") from None
+            raise ScenarioError(f"{source}: {e}") from None
 
     def with_duration_ms(self, ms: float) -> Scenario:
         """The same scenario emulated for `ms` milliseconds (``--ms``)."""
@@ -152,6 +157,8 @@ class LeoScenario(Scenario):
         if abs(us - round(us)) > 1e-9:
             raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
         _number("tone_spacing_hz", self.tone_spacing_hz, 0, 1e9, lo_open=True)
+        from .simulate import GUARD_BINS
+
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
         if abs(bins - round(bins)) > 1e-6 or round(bins) <= 2 * GUARD_BINS:
             raise ScenarioError(
@@ -353,5 +360,5 @@ def load_scenario(spec: str | None) -> Scenario:
     sc = from_dict(table, label, config=data)
     if "name" not in table:
         sc = _replace(sc, name=Path(spec).stem)
-    sc.configure()  # the width and mode sections are validated now, not at the first block
+    sc.configure(source=label)  # the width and mode sections are validated now, not at the first block
     return sc

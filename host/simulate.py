@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
+
 NODE_STEP = 1550  # input samples between delay nodes (10 us at 155 MS/s)
 GUARD_BINS = 40  # source-free bins on either side of each tone
 

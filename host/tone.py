@@ -19,6 +19,8 @@ import time
 
 import warp as wp
 
+from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
+
 from ifproc.datapath.config import Config
 
 from .delays import plane_wave_delay_s

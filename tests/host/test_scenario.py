@@ -1,0 +1,145 @@
+"""The scenario vocabulary (host.scenario): built-ins, the TOML form, one loader, one error type."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from host.golden import recorded_scenario, run_golden
+from host.scenario import (
+    KINDS,
+    LeoScenario,
+    ScenarioError,
+    ToneScenario,
+    builtin_names,
+    from_dict,
+    load_scenario,
+)
+from ifproc import Emulator, IfprocError
+from ifproc.cli import main
+from ifproc.formats.reader import GoldenFile
+
+SMALL_LEO = """[scenario]
+kind = "leo"
+name = "small"
+n_antennas = 8
+pols = ["X"]
+settle_ms = 0.1
+window_ms = 0.2
+tone_spacing_hz = 1e6
+tone_span_hz = 4e6
+"""
+
+
+def test_builtins_are_the_documented_names_and_kinds():
+    assert builtin_names() == ["ata350", "ci", "default", "paper-11ghz", "rtl"]
+    kinds = {n: load_scenario(n).kind for n in builtin_names()}
+    assert kinds == {"ata350": "leo", "ci": "tone", "default": "leo", "paper-11ghz": "leo", "rtl": "tone"}
+    for n in builtin_names():  # a built-in's name is its file's name: one name, one scenario
+        assert load_scenario(n).name == n
+
+
+@pytest.mark.parametrize("name", ["ata350", "ci", "default", "paper-11ghz", "rtl"])
+def test_plain_data_round_trip(name):
+    sc = load_scenario(name)
+    assert from_dict(sc.to_dict()) == sc
+    assert isinstance(sc, KINDS[sc.to_dict()["kind"]])
+
+
+def test_scenario_error_is_the_project_error():
+    assert issubclass(ScenarioError, IfprocError)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[scenario]\nname = 'x'\n", "scenario.kind is missing (one of leo, tone)"),
+        ("[scenario]\nkind = 'fm'\n", "scenario.kind = 'fm' must be one of leo, tone"),
+        ("[scenario]\nkind = 'tone'\nwindow_ms = 1.0\n", "unknown key scenario.window_ms for kind 'tone'"),
+        ("[scenario]\nkind = 'leo'\nfreq_hz = 'high'\n", "scenario.freq_hz = 'high' must be a float"),
+        ("[scenario]\nkind = 'leo'\nfreq_hz = nan\n", "scenario.freq_hz: nan must be a finite number"),
+        ("[scenario]\nkind = 'leo'\nsource_el_deg = 200.0\n", "scenario.source_el_deg: 200.0 must be a finite"),
+        ("[scenario]\nkind = 'tone'\nduration_ms = inf\n", "scenario.duration_ms: inf must be a finite number"),
+        ("[scenario]\nkind = 'tone'\nantennas = ['1a', '1a']\n", "scenario.antennas: '1a' is listed twice"),
+        ("[scenario]\nkind = 'tone'\nnoise_rms = -0.5\n", "scenario.noise_rms: -0.5 must be a finite number"),
+        ("[scenario]\nkind = 'tone'\nseed = -1\n", "scenario.seed: -1 must be an integer"),
+        ("[scenario]\nkind = 'tone'\npols = ['X', 'X']\n", "scenario.pols: ['X', 'X'] must be distinct"),
+        ("[scenario]\nkind = 'tone'\n[rates]\nfs_in_hz = 1\n", "[rates] is set by the [scenario] table"),
+        ("[scenario]\nkind = 'tone'\n[extra]\n", "unknown table or key 'extra'"),
+        ("[scenario]\nkind = 'tone'\n[beam]\nbits = 99\n", "beam.format.bits: 99"),
+        ("[scenario\n", "invalid TOML"),
+        ("title = 1\n", "needs a [scenario] table"),
+    ],
+)
+def test_bad_files_are_refused_naming_file_and_key(tmp_path, text, message):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(str(p))
+    assert "s.toml" in str(e.value) and message in str(e.value), str(e.value)
+
+
+def test_non_utf8_and_missing_files(tmp_path):
+    p = tmp_path / "latin.toml"
+    p.write_bytes(b"[scenario]\nkind = 'tone'\nname = '\xe9'\n")
+    with pytest.raises(ScenarioError, match=r"latin\.toml: not UTF-8 text"):
+        load_scenario(str(p))
+    for spec in ("nope", str(tmp_path / "absent.toml"), str(tmp_path)):
+        with pytest.raises(ScenarioError, match="neither a built-in scenario"):
+            load_scenario(spec)
+
+
+@pytest.mark.parametrize("ms", [float("nan"), float("inf"), 0.0, -1.0])
+def test_bad_durations_are_refused(ms):
+    for name in ("rtl", "default"):
+        with pytest.raises(ScenarioError, match="--ms"):
+            load_scenario(name).with_duration_ms(ms)
+
+
+def test_a_file_sets_widths_and_the_scenario_topology_and_rates(tmp_path):
+    p = tmp_path / "mine.toml"
+    p.write_text("[scenario]\nkind = 'tone'\nantennas = ['2b', '3c', '4e']\ncoeff_period_samples = 2060\n"
+                 "[coeff]\nreg_bits = 14\nreg_frac = 12\n")
+    sc = load_scenario(str(p))
+    assert isinstance(sc, ToneScenario) and sc.name == "mine"
+    cfg = sc.configure()
+    assert cfg.coeff.reg_bits == 14 and cfg.topology.n_antennas == 3 and cfg.rates.coeff_period_samples == 2060
+
+
+def test_nulls_the_array_cannot_form_are_a_scenario_error(tmp_path, capsys):
+    p = tmp_path / "tiny.toml"
+    p.write_text(SMALL_LEO.replace("n_antennas = 8", "n_antennas = 4"))
+    assert main(["run", "--scenario", str(p), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "scenario small: rfi_rel_delay_s: nulling this emitter would cut the source gain" in err
+    assert "Traceback" not in err
+
+
+def test_cli_run_and_golden_share_names(tmp_path, capsys):
+    assert main(["run", "--scenario", "ci", "--out", str(tmp_path / "r")]) == 0
+    assert "tone scenario ci" in capsys.readouterr().out
+    assert main(["run", "ci", "--scenario", "rtl"]) == 2
+    assert "given twice" in capsys.readouterr().err
+    assert main(["sweep", "--scenario", "rtl", "--param", "coeff.reg_bits=10"]) == 2
+    assert "needs a 'leo' scenario" in capsys.readouterr().err
+
+
+def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path):
+    """A LEO scenario recorded as golden vectors: its ADC input and register loads, fed back
+    through the emulator, give the recorded beams again, bit for bit."""
+    p = tmp_path / "small.toml"
+    p.write_text(SMALL_LEO)
+    sc = load_scenario(str(p))
+    assert isinstance(sc, LeoScenario)
+    path = str(tmp_path / "leo.mcap")
+    run = run_golden(path, sc, taps=("coeff",))
+    g = GoldenFile(path)
+    assert g.complete and run.stop_reason == "complete" and g.stages == ("adc", "coeff", "beam")
+    assert recorded_scenario(g) == sc
+    emu = Emulator(g.config)
+    g.load_registers(emu)
+    beams = [emu.process(x).beams.numpy() for _, x in g.input_blocks()]
+    got = np.concatenate(beams, axis=1)
+    for ident in g.select("beam"):
+        want = np.concatenate([np.asarray(b.values).reshape(-1, 2) for b in g.blocks(ident)])
+        assert np.array_equal(got[ident.index, : len(want)], want), ident.topic

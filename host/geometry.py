@@ -1,13 +1,15 @@
 """Antenna positions: the ATA-42 from its ITRF coordinates, an ATA-350-like layout, fibre delays.
 
 Positions are local East-North-Up (ENU) metres at the array reference point (the origin); ITRF is
-converted on the WGS84 ellipsoid.  The converted ATA-42 table lives in fixtures/ata42_enu.csv so
-that the package works without ../shared; :func:`write_ata42_fixture` regenerates it.
+converted on the WGS84 ellipsoid.  The converted ATA-42 table is package data,
+host/data/ata42_enu.csv (read through importlib.resources, so it works from an installed wheel
+and without ../shared); :func:`write_ata42_fixture` regenerates it in the source tree.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +20,13 @@ WGS84_F = 1.0 / 298.257223563
 DISH_DIAMETER_M = 6.1
 FIBRE_GROUP_INDEX = 1.468  # SMF-28 at 1310 nm: light in the fibre travels at c / 1.468
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+# The table as installed (a wheel's site-packages or the editable checkout): what ata42() reads.
+ATA42_CSV = files(__package__).joinpath("data", "ata42_enu.csv")
+# Source-tree paths, never run-time data: the shared ITRF table beside the checkout and the file
+# under version control, which write_ata42_fixture() reads and rewrites in a checkout only.
+REPO_ROOT = Path(__file__).resolve().parents[1]  # layout-allow: write_ata42_fixture writes the source tree
 SHARED_ITRF_CSV = REPO_ROOT.parent / "shared" / "data" / "ata_antennas_itrf.csv"
-ATA42_FIXTURE = REPO_ROOT / "fixtures" / "ata42_enu.csv"
+ATA42_SOURCE_CSV = REPO_ROOT / "host" / "data" / "ata42_enu.csv"
 
 
 def _finite(name: str, value) -> np.ndarray:
@@ -75,8 +81,15 @@ def read_itrf_csv(path: Path = SHARED_ITRF_CSV):
     return names, xyz, (lat, lon, alt), comments
 
 
-def write_ata42_fixture(src: Path = SHARED_ITRF_CSV, dst: Path = ATA42_FIXTURE) -> None:
-    """Convert the shared ITRF table to ENU and write it, with its provenance, to fixtures/."""
+def write_ata42_fixture(src: Path = SHARED_ITRF_CSV, dst: Path | None = None) -> None:
+    """Convert the shared ITRF table to ENU and write it, with its provenance, to `dst`: by default
+    the source tree's host/data/ata42_enu.csv, which needs a checkout (pyproject.toml beside host/):
+    from an installed (non-editable) package pass `dst`, rather than rewrite site-packages."""
+    if dst is None:
+        if not (REPO_ROOT / "pyproject.toml").is_file():
+            raise ValueError(f"dst: {ATA42_SOURCE_CSV} is not in a source checkout (host/ is installed "
+                             f"under {REPO_ROOT}); pass dst")
+        dst = ATA42_SOURCE_CSV
     names, xyz, (lat, lon, alt), comments = read_itrf_csv(src)
     enu = ecef_to_enu_m(xyz, lat, lon, alt)
     lines = ["# ATA-42 antenna positions, local East-North-Up metres at the array reference point.",
@@ -152,10 +165,12 @@ class Array:
         return float(np.min(d[np.triu_indices(len(self), 1)]))
 
 
-def ata42(path: Path = ATA42_FIXTURE) -> Array:
-    """The ATA-42 from the fixture (positions converted from the published ITRF table)."""
+def ata42(path: Path | None = None) -> Array:
+    """The ATA-42 from host/data/ata42_enu.csv, or `path` (positions converted from the published
+    ITRF table)."""
     names, rows = [], []
-    for line in Path(path).read_text().splitlines():
+    text = ATA42_CSV.read_text() if path is None else Path(path).read_text()
+    for line in text.splitlines():
         if line.startswith("#") or line.startswith("name,") or not line.strip():
             continue
         f = line.split(",")

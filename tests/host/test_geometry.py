@@ -12,7 +12,7 @@ def test_fixture_matches_the_shared_itrf_table(tmp_path):
         pytest.skip("../shared/data not present")
     out = tmp_path / "enu.csv"
     geo.write_ata42_fixture(dst=out)
-    assert out.read_text() == geo.ATA42_FIXTURE.read_text()
+    assert out.read_text() == geo.ATA42_CSV.read_text() == geo.ATA42_SOURCE_CSV.read_text()
 
 
 def test_enu_conversion_round_trip_and_reference_point():

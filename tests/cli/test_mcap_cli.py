@@ -16,8 +16,6 @@ from ifproc import IfprocError
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile
 
-FIXTURE = str(Path(__file__).resolve().parents[2] / "fixtures" / "golden" / "ci.mcap")
-
 
 @pytest.fixture(scope="module")
 def golden(tmp_path_factory) -> str:
@@ -53,13 +51,13 @@ def test_golden_export_verify_round_trip_and_a_flipped_bit(golden, tmp_path, cap
     assert "expected I=0x" in out and "got I=0x" in out and "stage beam" in out
 
 
-def test_verify_a_tap_stage_and_an_mcap_result(tmp_path, capsys):
-    assert main(["export", FIXTURE, "--format", "hex", "--stage", "coeff", "--path", "1/Y/0/0", "--out",
+def test_verify_a_tap_stage_and_an_mcap_result(ci_mcap, tmp_path, capsys):
+    assert main(["export", ci_mcap, "--format", "hex", "--stage", "coeff", "--path", "1/Y/0/0", "--out",
                  str(tmp_path)]) == 0
     hx = tmp_path / "coeff_a1_Y_t0_b0.hex"
     assert len(_words(hx)[2]) == 9  # 2 x 18 bits = 36 bits = 9 hex digits
-    assert main(["verify", FIXTURE, str(hx), "--stage", "coeff", "--path", "1/Y/0/0"]) == 0
-    assert main(["verify", FIXTURE, FIXTURE, "--stage", "product"]) == 0
+    assert main(["verify", ci_mcap, str(hx), "--stage", "coeff", "--path", "1/Y/0/0"]) == 0
+    assert main(["verify", ci_mcap, ci_mcap, "--stage", "product"]) == 0
     assert "8 channels" in capsys.readouterr().out
 
 
@@ -70,13 +68,13 @@ def test_verify_a_tap_stage_and_an_mcap_result(tmp_path, capsys):
     (lambda ls: ls[:40] + ["1000000000"] + ls[41:], ":41: word '1000000000' is wider than 32 bits"),
     (lambda ls: ls[:40] + ["@10"] + ls[41:], ":41: address record '@10'"),
 ])
-def test_bad_hex_is_refused_naming_file_and_line(tmp_path, capsys, edit, message):
-    assert main(["export", FIXTURE, "--format", "hex", "--stage", "beam", "--beam", "X/0/0", "--out",
+def test_bad_hex_is_refused_naming_file_and_line(ci_mcap, tmp_path, capsys, edit, message):
+    assert main(["export", ci_mcap, "--format", "hex", "--stage", "beam", "--beam", "X/0/0", "--out",
                  str(tmp_path)]) == 0
     hx = tmp_path / "beam_X_t0_b0.hex"
     hx.write_text("\n".join(edit(_words(hx))) + "\n")
     capsys.readouterr()
-    assert main(["verify", FIXTURE, str(hx), "--stage", "beam", "--beam", "X/0/0"]) == 2
+    assert main(["verify", ci_mcap, str(hx), "--stage", "beam", "--beam", "X/0/0"]) == 2
     err = capsys.readouterr().err
     assert str(hx) in err and message in err and "Traceback" not in err
 
@@ -102,8 +100,8 @@ def _damaged(tmp_path, data: bytes, name: str) -> str:
 
 
 @pytest.mark.parametrize("cut", [0.999, 0.9, 0.5, 0.01])
-def test_a_file_cut_short_is_refused(tmp_path, capsys, cut):
-    data = Path(FIXTURE).read_bytes()
+def test_a_file_cut_short_is_refused(ci_mcap, tmp_path, capsys, cut):
+    data = Path(ci_mcap).read_bytes()
     path = _damaged(tmp_path, data[:int(len(data) * cut)], "cut.mcap")
     assert main(["info", path]) == 2
     err = capsys.readouterr().err
@@ -111,9 +109,9 @@ def test_a_file_cut_short_is_refused(tmp_path, capsys, cut):
 
 
 @pytest.mark.parametrize("where", [0.003, 0.01, 0.3, 0.7, 0.97, 0.9995])
-def test_one_corrupted_byte_is_refused(tmp_path, capsys, where):
+def test_one_corrupted_byte_is_refused(ci_mcap, tmp_path, capsys, where):
     """Positions span the header/metadata/attachments, chunks and the summary at the end."""
-    data = bytearray(Path(FIXTURE).read_bytes())
+    data = bytearray(Path(ci_mcap).read_bytes())
     pos = int(len(data) * where)
     data[pos] ^= 0x40
     path = _damaged(tmp_path, bytes(data), "bad.mcap")
@@ -125,9 +123,9 @@ def test_one_corrupted_byte_is_refused(tmp_path, capsys, where):
     assert "Traceback" not in capsys.readouterr().err
 
 
-def test_exports_coe_csv_sigmf(tmp_path):
-    g = GoldenFile(FIXTURE)
-    assert main(["export", FIXTURE, "--format", "coe", "--out", str(tmp_path)]) == 0
+def test_exports_coe_csv_sigmf(ci_mcap, tmp_path):
+    g = GoldenFile(ci_mcap)
+    assert main(["export", ci_mcap, "--format", "coe", "--out", str(tmp_path)]) == 0
     coe = (tmp_path / "fir_table.coe").read_text()
     body = coe.split("memory_initialization_vector=\n", 1)[1].rstrip(";\n").split(",\n")
     bits = g.config.fir.tap_bits
@@ -135,7 +133,7 @@ def test_exports_coe_csv_sigmf(tmp_path):
     assert "memory_initialization_radix=16;" in coe
     assert taps == [h for row in g.config.fir_table for h in row]
 
-    assert main(["export", FIXTURE, "--format", "csv", "--stage", "fir", "--path", "0/X/0/1", "--out",
+    assert main(["export", ci_mcap, "--format", "csv", "--stage", "fir", "--path", "0/X/0/1", "--out",
                  str(tmp_path)]) == 0
     rows = [ln for ln in (tmp_path / "fir_a0_X_t0_b1.csv").read_text().splitlines() if not ln.startswith("#")]
     ident = g.select("fir", "0/X/0/1")[0]
@@ -145,7 +143,7 @@ def test_exports_coe_csv_sigmf(tmp_path):
     for stage, sel, dtype, name in (("adc", "1/Y/0", "ci8", "adc_a1_Y_t0"), ("beam", "X/0/1", "ci16_le", "beam_X_t0_b1"),
                                     ("product", "1/X/0/0", "ci32_le", "product_a1_X_t0_b0")):
         flag = "--beam" if stage == "beam" else "--path"
-        assert main(["export", FIXTURE, "--format", "sigmf", "--stage", stage, flag, sel, "--out", str(tmp_path)]) == 0
+        assert main(["export", ci_mcap, "--format", "sigmf", "--stage", stage, flag, sel, "--out", str(tmp_path)]) == 0
         meta = json.loads((tmp_path / f"{name}.sigmf-meta").read_text())
         assert meta["global"]["core:datatype"] == dtype and meta["captures"][0]["core:global_index"] == 0
         np_type = {"ci8": "<i1", "ci16_le": "<i2", "ci32_le": "<i4"}[dtype]
@@ -154,13 +152,14 @@ def test_exports_coe_csv_sigmf(tmp_path):
         np.testing.assert_array_equal(got, want)
 
 
-def test_info_lists_channels_and_configuration(capsys):
-    assert main(["info", FIXTURE]) == 0
+def test_info_lists_channels_and_configuration(ci_mcap, capsys):
+    assert main(["info", ci_mcap]) == 0
     out = capsys.readouterr().out
     assert "format version 1" in out and "complete (complete)" in out
     assert "/beam/X/t0/b0" in out and "/regs/coeff/a0/X/t0/b0" in out and "[beam]" in out
 
 
+@pytest.mark.slow  # a 200 ms recording in a subprocess, interrupted
 @pytest.mark.parametrize("sig, rc", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_run_leaves_a_readable_file(tmp_path, sig, rc):
     out = tmp_path / "long.mcap"

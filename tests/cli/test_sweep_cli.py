@@ -107,6 +107,7 @@ def test_cli_table_and_minimum(tmp_path, capsys):
     assert rec[4]["metrics"]["delay_max_samples"] > 0.1 and not rec[4]["pass"]  # 1/8-sample rounding
 
 
+@pytest.mark.slow  # starts a two-process dask cluster
 def test_dask_scheduler(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:

@@ -10,31 +10,34 @@ import warp as wp
 from ifproc import Emulator, Format, Overflow, Quantization, Requant
 from ifproc.datapath.fir import swar_ok
 
-from _chain_helpers import apply_loads, random_loads, random_samples, run_blocks
-from test_streaming import CFG
-
 CUDA = [d for d in wp.get_devices() if d.is_cuda]
 
-# the default shortcuts (packed FIR, SIMD lanes), the general stage 2 (WRAP), the general FIR (wide words)
-CONFIGS = {
-    "default": CFG,
-    "wrap": CFG.replace(beam=Requant(Format(True, 12, 4), Quantization.RND, Overflow.WRAP)),
-    "wide": CFG.replace(adc=Format(True, 16, 15)),
-}
+NAMES = ["default", "wrap", "wide"]
+
+
+@pytest.fixture(scope="module")
+def configs(chain):
+    """On chain.cfg: the default shortcuts (packed FIR, SIMD lanes), the general stage 2 (WRAP), the
+    general FIR (wide words)."""
+    return {
+        "default": chain.cfg,
+        "wrap": chain.cfg.replace(beam=Requant(Format(True, 12, 4), Quantization.RND, Overflow.WRAP)),
+        "wide": chain.cfg.replace(adc=Format(True, 16, 15)),
+    }
 
 
 @pytest.mark.skipif(not CUDA, reason="no CUDA device on this machine")
-@pytest.mark.parametrize("name", list(CONFIGS))
-def test_cuda_equals_cpu(name):
-    cfg = CONFIGS[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_cuda_equals_cpu(chain, configs, name):
+    cfg = configs[name]
     rng = random.Random(9)
-    x = random_samples(cfg, 20_000, rng)
+    x = chain.random_samples(cfg, 20_000, rng)
     results = []
     for device in ("cpu", str(CUDA[0])):
         emu = Emulator(cfg, device=device)
-        delays, coeffs = random_loads(cfg, 0, emu.outputs_ready(20_000), random.Random(4))
-        apply_loads(emu, delays, coeffs)
-        results.append((emu.fast_paths, run_blocks(emu, x, [7_777])))
+        delays, coeffs = chain.random_loads(cfg, 0, emu.outputs_ready(20_000), random.Random(4))
+        chain.apply_loads(emu, delays, coeffs)
+        results.append((emu.fast_paths, chain.run_blocks(emu, x, [7_777])))
     assert results[0][0] == results[1][0]
     cpu, gpu = results[0][1], results[1][1]
     for k in ("beams", "fir", "coeff", "product"):
@@ -43,9 +46,10 @@ def test_cuda_equals_cpu(name):
         assert np.array_equal(cpu["saturation"][k], gpu["saturation"][k]), k
 
 
-def test_device_configs_cover_the_kernel_variants():
+def test_device_configs_cover_the_kernel_variants(configs):
     """Runs everywhere: the three configurations above take different code paths."""
-    paths = {name: Emulator(cfg).fast_paths for name, cfg in CONFIGS.items()}
+    assert list(configs) == NAMES  # the CUDA test runs on each of them
+    paths = {name: Emulator(cfg).fast_paths for name, cfg in configs.items()}
     assert paths["default"] == {"swar": True, "lanes": True}
     assert paths["wrap"] == {"swar": True, "lanes": False}
-    assert paths["wide"]["swar"] is False and not swar_ok(CONFIGS["wide"])
+    assert paths["wide"]["swar"] is False and not swar_ok(configs["wide"])

@@ -19,8 +19,6 @@ from ifproc import (CoeffConfig, Config, ConfigError, DelayConfig, Emulator, Fir
                     Quantization, Rates, Requant, Topology)
 from ifproc.datapath.fir import swar_ok
 
-from _chain_helpers import apply_loads, both, random_loads, random_samples, run_blocks
-
 modes_q = st.sampled_from(list(Quantization))
 modes_o = st.sampled_from(list(Overflow))
 
@@ -64,17 +62,17 @@ def configs(draw):
 
 @given(cfg=configs(), seed=st.integers(0, 2**32 - 1), start=st.sampled_from([0, 1, 12345, 2**41 + 7]),
        n_in=st.integers(0, 400), saturating=st.booleans(), taps=st.booleans())
-def test_warp_equals_reference(cfg, seed, start, n_in, saturating, taps):
+def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps):
     rng = random.Random(seed)
-    emu, ref = both(cfg, start)
+    emu, ref = chain.both(cfg, start)
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
-    delays, coeffs = random_loads(cfg, start, n_hi, rng, saturating=saturating)
+    delays, coeffs = chain.random_loads(cfg, start, n_hi, rng, saturating=saturating)
     for e in (emu, ref):
-        apply_loads(e, delays, coeffs)
-    x = random_samples(cfg, n_in, rng)
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng)
     splits = sorted(rng.sample(range(n_in + 1), k=min(3, n_in + 1)))
-    got = run_blocks(emu, x, splits, taps=taps)  # taps or not: different kernel variants
-    want = run_blocks(ref, x, [], taps=taps)
+    got = chain.run_blocks(emu, x, splits, taps=taps)  # taps or not: different kernel variants
+    want = chain.run_blocks(ref, x, [], taps=taps)
     assert got["beams"].shape[1] == n_hi - start
     for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
@@ -119,23 +117,23 @@ def clamping_configs(draw):
 
 @given(cfg=clamping_configs(), seed=st.integers(0, 2**32 - 1), n_in=st.integers(0, 600),
        chunk=st.sampled_from([4096, 1, 8, 13, 64]), taps=st.booleans())
-def test_simd_lanes_equal_reference(cfg, seed, n_in, chunk, taps):
+def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps):
     """The lane-wise stage 2, its scalar fall-back around epochs and run ends, with and without taps."""
     rng = random.Random(seed)
     saved = emulator_mod.CHUNK_SAMPLES
     emulator_mod.CHUNK_SAMPLES = chunk
     try:
-        emu, ref = both(cfg, 0)
+        emu, ref = chain.both(cfg, 0)
     finally:
         emulator_mod.CHUNK_SAMPLES = saved
     assert emu.fast_paths["lanes"]
     n_hi = emu.outputs_ready(n_in)
-    delays, coeffs = random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5)
+    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5)
     for e in (emu, ref):
-        apply_loads(e, delays, coeffs)
-    x = random_samples(cfg, n_in, rng)
-    got = run_blocks(emu, x, sorted(rng.sample(range(n_in + 1), k=min(2, n_in + 1))), taps=taps)
-    want = run_blocks(ref, x, [], taps=taps)
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng)
+    got = chain.run_blocks(emu, x, sorted(rng.sample(range(n_in + 1), k=min(2, n_in + 1))), taps=taps)
+    want = chain.run_blocks(ref, x, [], taps=taps)
     for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
@@ -157,26 +155,26 @@ def _one_row_config(row):
                                 out=Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT)))
 
 
-def test_swar_bound_is_exact_at_the_edge():
+def test_swar_bound_is_exact_at_the_edge(chain):
     """sum |h| * 2**(adc.bits - 1) = 2**31 - 2**15 still packs I and Q in one word; 2**31 does not
     (and packing there anyway is wrong).  Full-scale inputs reach the largest sums: both equal the
     reference."""
     fits = _one_row_config((-(2**15 - 1), -(2**15), 0, 0, 0, 0, 0, 0))
     over = _one_row_config((-(2**15), -(2**15), 0, 0, 0, 0, 0, 0))  # two samples of -2**15 sum to +2**31
     assert swar_ok(fits) and not swar_ok(over)
-    _swar_forced_on_the_over_table_differs(over)
+    _swar_forced_on_the_over_table_differs(chain, over)
     for cfg in (fits, over):
         rng = random.Random(5)
-        emu, ref = both(cfg, 0)
+        emu, ref = chain.both(cfg, 0)
         assert emu.fast_paths["swar"] == swar_ok(cfg)
-        x = random_samples(cfg, 3000, rng, full_scale=1.0)
-        got, want = run_blocks(emu, x, [1234]), run_blocks(ref, x, [])
+        x = chain.random_samples(cfg, 3000, rng, full_scale=1.0)
+        got, want = chain.run_blocks(emu, x, [1234]), chain.run_blocks(ref, x, [])
         for k in ("fir", "beams"):
             assert np.array_equal(got[k], want[k]), k
         assert np.abs(got["fir"]).max() > 2**29  # the sums came near the edge (FIR output has 15 frac bits less)
 
 
-def _swar_forced_on_the_over_table_differs(over):
+def _swar_forced_on_the_over_table_differs(chain, over):
     """The bound is needed: packing anyway past it gives wrong bits."""
     saved = emulator_mod.swar_ok
     emulator_mod.swar_ok = lambda cfg: True
@@ -185,9 +183,9 @@ def _swar_forced_on_the_over_table_differs(over):
     finally:
         emulator_mod.swar_ok = saved
     assert forced.fast_paths["swar"]
-    x = random_samples(over, 3000, random.Random(5), full_scale=1.0)
-    ref = run_blocks(both(over, 0)[1], x, [])
-    assert not np.array_equal(run_blocks(forced, x, [])["fir"], ref["fir"])
+    x = chain.random_samples(over, 3000, random.Random(5), full_scale=1.0)
+    ref = chain.run_blocks(chain.both(over, 0)[1], x, [])
+    assert not np.array_equal(chain.run_blocks(forced, x, [])["fir"], ref["fir"])
 
 
 def test_beam_saturation_count_at_the_largest_run():
@@ -216,20 +214,20 @@ def test_beam_saturation_count_at_the_largest_run():
 
 
 @pytest.mark.parametrize("ratio", [(1, 1), (7, 3), (2, 1)])
-def test_window_moves_of_zero_one_two_and_three_samples(ratio):
+def test_window_moves_of_zero_one_two_and_three_samples(chain, ratio):
     """Rates whose window moves by 0 (1/1 with a growing delay), 2 and 3 (7/3) samples per output,
     which take the full window reload instead of the slide."""
     fs_in, fs_out = ratio
     cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
                  rates=Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=50))
     rng = random.Random(sum(ratio))
-    emu, ref = both(cfg, 0)
+    emu, ref = chain.both(cfg, 0)
     n_in = 1500
     n_hi = emu.outputs_ready(n_in)
-    delays, coeffs = random_loads(cfg, 0, n_hi, rng, n_delay_loads=4)
+    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng, n_delay_loads=4)
     for e in (emu, ref):
-        apply_loads(e, delays, coeffs)
-    x = random_samples(cfg, n_in, rng)
-    got, want = run_blocks(emu, x, [700]), run_blocks(ref, x, [])
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng)
+    got, want = chain.run_blocks(emu, x, [700]), chain.run_blocks(ref, x, [])
     for k in ("fir", "coeff", "product", "beams"):
         assert np.array_equal(got[k], want[k]), k

@@ -1,19 +1,15 @@
 """Regression fixtures and build settings that the bits depend on."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import warp as wp
 
 import ifproc  # noqa: F401  (sets the compiler flags)
 from ifproc import Config
 
-FIXTURES = Path(__file__).resolve().parent.parent.parent / "fixtures"
 
-
-def test_default_fir_table_is_reproduced():
+def test_default_fir_table_is_reproduced(fixtures_dir):
     """The design is float code (libm sin/cos): a platform that rounds differently shows up here."""
-    rows = [ln for ln in (FIXTURES / "fir_table_default.csv").read_text().splitlines() if not ln.startswith("#")]
+    rows = [ln for ln in (fixtures_dir / "fir_table_default.csv").read_text().splitlines() if not ln.startswith("#")]
     table = tuple(tuple(int(v) for v in ln.split(",")[1:]) for ln in rows[1:])
     assert Config().fir_table == table
 

@@ -12,32 +12,28 @@ from hypothesis import strategies as st
 import ifproc.datapath.emulator as emulator_mod
 from ifproc import Config, DelayConfig, Emulator, Rates, Topology
 
-from _chain_helpers import apply_loads, both, random_loads, random_samples, run_blocks
-
-# ATA default widths on a small topology with short epochs: several loads inside each run.
-CFG = Config(topology=Topology(n_antennas=3, pols=("X", "Y"), n_tunings=2, beams_per_tuning=2,
-                               subsets=((0, 1, 2), (1, 2), (0,), (0, 2))),
-             rates=Rates(coeff_period_samples=517))
+# The runs are on chain.cfg: ATA default widths on a small topology with short epochs, several
+# loads inside each run.
 N_IN = 6000
 
 
-def _scenario(seed: int, start: int = 0):
+def _scenario(chain, seed: int, start: int = 0):
     rng = random.Random(seed)
-    emu = Emulator(CFG, start)
+    emu = Emulator(chain.cfg, start)
     n_hi = emu.outputs_ready(emu.next_input_sample + N_IN)
-    delays, coeffs = random_loads(CFG, start, n_hi, rng, n_delay_loads=5)
-    return rng, delays, coeffs, random_samples(CFG, N_IN, rng)
+    delays, coeffs = chain.random_loads(chain.cfg, start, n_hi, rng, n_delay_loads=5)
+    return rng, delays, coeffs, chain.random_samples(chain.cfg, N_IN, rng)
 
 
 @given(splits=st.lists(st.integers(0, N_IN), max_size=12).map(sorted))
-def test_block_size_invariance(splits):
-    _, delays, coeffs, x = _scenario(7)
-    whole = Emulator(CFG)
-    apply_loads(whole, delays, coeffs)
-    want = run_blocks(whole, x, [])
-    cut = Emulator(CFG)
-    apply_loads(cut, delays, coeffs)
-    got = run_blocks(cut, x, splits)
+def test_block_size_invariance(chain, splits):
+    _, delays, coeffs, x = _scenario(chain, 7)
+    whole = Emulator(chain.cfg)
+    chain.apply_loads(whole, delays, coeffs)
+    want = chain.run_blocks(whole, x, [])
+    cut = Emulator(chain.cfg)
+    chain.apply_loads(cut, delays, coeffs)
+    got = chain.run_blocks(cut, x, splits)
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
@@ -45,31 +41,31 @@ def test_block_size_invariance(splits):
     assert cut.saturation_totals == whole.saturation_totals
 
 
-def test_chunk_size_does_not_change_bits(monkeypatch):
-    _, delays, coeffs, x = _scenario(11)
+def test_chunk_size_does_not_change_bits(chain, monkeypatch):
+    _, delays, coeffs, x = _scenario(chain, 11)
     results = []
     for chunk in (4096, 1, 37):
         monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", chunk)
-        emu = Emulator(CFG)
-        apply_loads(emu, delays, coeffs)
-        results.append(run_blocks(emu, x, [N_IN // 3]))
+        emu = Emulator(chain.cfg)
+        chain.apply_loads(emu, delays, coeffs)
+        results.append(chain.run_blocks(emu, x, [N_IN // 3]))
     for r in results[1:]:
         for k in ("beams", "fir", "coeff", "product"):
             assert np.array_equal(r[k], results[0][k]), k
 
 
-def test_thread_count_does_not_change_bits(monkeypatch):
+def test_thread_count_does_not_change_bits(chain, monkeypatch):
     """Host threads 1, 2, 3 and 5 on runs of 64 outputs (every block split, parts of both kernels
     meeting at the barrier, more threads than cores): the same bits and saturation counts."""
-    _, delays, coeffs, x = _scenario(12)
+    _, delays, coeffs, x = _scenario(chain, 12)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
     results = []
     for n_threads in (1, 2, 3, 5):
-        emu = Emulator(CFG, n_threads=n_threads)
-        apply_loads(emu, delays, coeffs)
+        emu = Emulator(chain.cfg, n_threads=n_threads)
+        chain.apply_loads(emu, delays, coeffs)
         for taps in (True, False):
-            results.append(run_blocks(emu, x[:, (0 if taps else N_IN // 2):(N_IN // 2 if taps else N_IN)],
-                                      [N_IN // 5], taps=taps))
+            results.append(chain.run_blocks(emu, x[:, (0 if taps else N_IN // 2):(N_IN // 2 if taps else N_IN)],
+                                            [N_IN // 5], taps=taps))
         emu.close()
     for r in results[2:]:
         want = results[0] if "fir" in r else results[1]
@@ -79,25 +75,25 @@ def test_thread_count_does_not_change_bits(monkeypatch):
             assert np.array_equal(r["saturation"][k], want["saturation"][k]), k
 
 
-def test_default_widths_against_reference_at_large_index():
+def test_default_widths_against_reference_at_large_index(chain):
     """ATA widths, a start beyond 2**41, loads updated while the stream runs."""
     start = 2**41 + 103 * 5 + 1
-    rng, delays, coeffs, x = _scenario(3, start)
+    rng, delays, coeffs, x = _scenario(chain, 3, start)
     x = x[:, :1500]
-    emu, ref = both(CFG, start)
+    emu, ref = chain.both(chain.cfg, start)
     n_hi = emu.outputs_ready(emu.next_input_sample + 1500)
-    apply_loads(emu, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
-    apply_loads(ref, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
-    got = run_blocks(emu, x, [700])
-    want = run_blocks(ref, x, [200, 1200])
+    chain.apply_loads(emu, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
+    chain.apply_loads(ref, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
+    got = chain.run_blocks(emu, x, [700])
+    want = chain.run_blocks(ref, x, [200, 1200])
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
-    assert got["beams"].shape == (CFG.topology.n_beams, n_hi - start, 2)
+    assert got["beams"].shape == (chain.cfg.topology.n_beams, n_hi - start, 2)
     assert np.any(got["beams"] != 0)
 
 
-def test_outputs_depend_only_on_total_inputs():
-    emu = Emulator(CFG)
+def test_outputs_depend_only_on_total_inputs(chain):
+    emu = Emulator(chain.cfg)
     assert emu.outputs_ready(0) == 0
     readies = [emu.outputs_ready(m) for m in range(0, 2000)]
     assert readies == sorted(readies)
@@ -107,17 +103,17 @@ def test_outputs_depend_only_on_total_inputs():
         assert (n_hi - 1) * 155 // 103 + 5 <= m - 1 < n_hi * 155 // 103 + 5
 
 
-def test_empty_blocks_and_next_indices():
-    emu = Emulator(CFG)
-    r = emu.process(np.zeros((CFG.topology.n_streams, 0, 2), np.int16))
-    assert r.n_samples == 0 and r.beams.shape == (CFG.topology.n_beams, 0, 2)
-    r = emu.process(np.zeros((CFG.topology.n_streams, 3, 2), np.int16))
+def test_empty_blocks_and_next_indices(chain):
+    emu = Emulator(chain.cfg)
+    r = emu.process(np.zeros((chain.cfg.topology.n_streams, 0, 2), np.int16))
+    assert r.n_samples == 0 and r.beams.shape == (chain.cfg.topology.n_beams, 0, 2)
+    r = emu.process(np.zeros((chain.cfg.topology.n_streams, 3, 2), np.int16))
     assert r.n_samples == 0 and emu.next_input_sample == 3
-    r = emu.process(np.zeros((CFG.topology.n_streams, 155, 2), np.int16))
+    r = emu.process(np.zeros((chain.cfg.topology.n_streams, 155, 2), np.int16))
     assert r.first_sample == 0 and r.n_samples == emu.next_output_sample == emu.outputs_ready(158)
 
 
-def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(monkeypatch):
+def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(chain, monkeypatch):
     """A run of 4096 outputs per kernel thread advances the position by additions; one output per
     thread evaluates the closed form every time.  Coarse delay codes (1/16 sample, so every carry of
     the rate accumulator moves the position) and extreme rates (up to 0.03 samples per output
@@ -127,7 +123,7 @@ def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(monkeypatch
     r1 = cfg.delay.tau1_format
     n_in = 91_000
     rng = random.Random(5)
-    x = random_samples(cfg, n_in, rng)
+    x = chain.random_samples(cfg, n_in, rng)
     out = []
     for chunk in (4096, 1):
         monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", chunk)
@@ -138,21 +134,21 @@ def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(monkeypatch
         for p in range(2):
             for n in range(0, 61_000, 7919):
                 emu.load_coeff(p, n, 20000, -5000, -3000, 7000)
-        out.append(run_blocks(emu, x, [40_000]))
+        out.append(chain.run_blocks(emu, x, [40_000]))
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(out[0][k], out[1][k]), k
 
 
-def test_failing_part_raises_without_hanging_and_keeps_state(monkeypatch):
+def test_failing_part_raises_without_hanging_and_keeps_state(chain, monkeypatch):
     """A launch that fails on a pool thread: process() re-raises it (the part waiting at the
     barrier is released), changes no state, and the emulator works afterwards."""
     import threading
 
     import warp as wp
-    _, delays, coeffs, x = _scenario(13)
+    _, delays, coeffs, x = _scenario(chain, 13)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
-    emu = Emulator(CFG, n_threads=2)
-    apply_loads(emu, delays, coeffs)
+    emu = Emulator(chain.cfg, n_threads=2)
+    chain.apply_loads(emu, delays, coeffs)
     real_launch = wp.launch
 
     def failing(kernel, *args, **kwargs):
@@ -168,10 +164,10 @@ def test_failing_part_raises_without_hanging_and_keeps_state(monkeypatch):
     assert not t.is_alive() and outcome == ["boom"]
     assert emu.next_input_sample == 0 and emu.next_output_sample == 0
     monkeypatch.setattr(emulator_mod.wp, "launch", real_launch)
-    got = run_blocks(emu, x, [N_IN // 2])
-    ref = Emulator(CFG, n_threads=1)
-    apply_loads(ref, delays, coeffs)
-    want = run_blocks(ref, x, [])
+    got = chain.run_blocks(emu, x, [N_IN // 2])
+    ref = Emulator(chain.cfg, n_threads=1)
+    chain.apply_loads(ref, delays, coeffs)
+    want = chain.run_blocks(ref, x, [])
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
 
@@ -184,24 +180,24 @@ def _raises(fn):
     return None
 
 
-def test_process_after_close_and_from_two_threads(monkeypatch):
+def test_process_after_close_and_from_two_threads(chain, monkeypatch):
     """After close() the emulator runs its parts on the calling thread, still stage by stage (same
     bits); a second process() while one runs is refused with an InputError."""
     import threading
 
     from ifproc import InputError
-    _, delays, coeffs, x = _scenario(14)
+    _, delays, coeffs, x = _scenario(chain, 14)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
-    closed = Emulator(CFG, n_threads=3)
+    closed = Emulator(chain.cfg, n_threads=3)
     closed.close()
-    one = Emulator(CFG, n_threads=1)
+    one = Emulator(chain.cfg, n_threads=1)
     for e in (closed, one):
-        apply_loads(e, delays, coeffs)
-    got, want = run_blocks(closed, x, [N_IN // 3]), run_blocks(one, x, [N_IN // 3])
+        chain.apply_loads(e, delays, coeffs)
+    got, want = chain.run_blocks(closed, x, [N_IN // 3]), chain.run_blocks(one, x, [N_IN // 3])
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
 
-    busy = Emulator(CFG, n_threads=2)
+    busy = Emulator(chain.cfg, n_threads=2)
     inside = threading.Event()
     real = busy._compute
 
@@ -220,13 +216,13 @@ def test_process_after_close_and_from_two_threads(monkeypatch):
     assert busy.next_input_sample == 1000  # the first call went through
 
 
-def test_bad_input_skips_the_path_kernel(monkeypatch):
+def test_bad_input_skips_the_path_kernel(chain, monkeypatch):
     """Input outside the ADC format is found between the kernels: the path kernel does not run on it,
     the error names the sample, and nothing changes."""
     import warp as wp
 
     from ifproc import InputError
-    emu = Emulator(CFG, n_threads=2)
+    emu = Emulator(chain.cfg, n_threads=2)
     launched = []
     real_launch = wp.launch
 
@@ -235,7 +231,7 @@ def test_bad_input_skips_the_path_kernel(monkeypatch):
         return real_launch(kernel, *args, **kwargs)
 
     monkeypatch.setattr(emulator_mod.wp, "launch", spy)
-    x = np.zeros((CFG.topology.n_streams, 20_000, 2), np.int16)
+    x = np.zeros((chain.cfg.topology.n_streams, 20_000, 2), np.int16)
     x[1, 12_345, 0] = 200  # the ADC is 8 bits
     with pytest.raises(InputError, match=r"stream 1 .*block offset 12345"):
         emu.process(x)
@@ -243,12 +239,12 @@ def test_bad_input_skips_the_path_kernel(monkeypatch):
     assert emu.next_input_sample == 0
 
 
-def test_strided_input_blocks_give_the_same_bits():
+def test_strided_input_blocks_give_the_same_bits(chain):
     """Blocks sliced out of a longer recording (rows not adjacent: read in place), every other sample
     and Fortran order (copied once): the same bits as contiguous blocks; a bad sample in a slice is
     named at its place."""
     from ifproc import InputError
-    _, delays, coeffs, x = _scenario(15)
+    _, delays, coeffs, x = _scenario(chain, 15)
     big = np.zeros((x.shape[0], 3 * N_IN, 2), x.dtype)
     big[:, N_IN:2 * N_IN] = x
     every_other = np.zeros((x.shape[0], 2 * N_IN, 2), x.dtype)
@@ -258,8 +254,8 @@ def test_strided_input_blocks_give_the_same_bits():
                    [big[:, N_IN:N_IN + 2500], big[:, N_IN + 2500:2 * N_IN]],
                    [every_other[:, :5000:2], every_other[:, 5000::2]],
                    [np.asfortranarray(x[:, :2500]), np.asfortranarray(x[:, 2500:])]):
-        emu = Emulator(CFG)
-        apply_loads(emu, delays, coeffs)
+        emu = Emulator(chain.cfg)
+        chain.apply_loads(emu, delays, coeffs)
         results.append(np.concatenate([emu.process(b).beams.numpy() for b in blocks], axis=1))
     for r in results[1:]:
         assert np.array_equal(r, results[0])
@@ -267,4 +263,4 @@ def test_strided_input_blocks_give_the_same_bits():
     bad = big.copy()
     bad[2, N_IN + 1234, 1] = 300  # outside the 8-bit ADC
     with pytest.raises(InputError, match=r"stream 2 .*block offset 1234\): value \(-?\d+, 300\)"):
-        Emulator(CFG).process(bad[:, N_IN:N_IN + 2500])
+        Emulator(chain.cfg).process(bad[:, N_IN:N_IN + 2500])

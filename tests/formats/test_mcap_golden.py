@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,19 +13,16 @@ from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_b
 from ifproc.formats.reader import GoldenFile
 from ifproc.formats.verify import verify
 
-FIXTURES = sorted((Path(__file__).resolve().parents[2] / "fixtures" / "golden").glob("*.mcap"))
+
+def test_fixtures_exist_and_are_small(golden_files):
+    assert {p.name for p in golden_files} >= {"ci.mcap", "ci_modes.mcap"}
+    assert sum(p.stat().st_size for p in golden_files) < 4e6
 
 
-def test_fixtures_exist_and_are_small():
-    assert {p.name for p in FIXTURES} >= {"ci.mcap", "ci_modes.mcap"}
-    assert sum(p.stat().st_size for p in FIXTURES) < 4e6
-
-
-@pytest.mark.parametrize("fixture", FIXTURES, ids=lambda p: p.stem)
-def test_fixture_regenerates_bit_identical(fixture, tmp_path):
+def test_fixture_regenerates_bit_identical(golden_file, tmp_path):
     """Any change of arithmetic semantics (or of the scenario's traffic) fails here, naming the
     first differing sample: regenerate the fixtures only when the change is intended."""
-    old = GoldenFile(str(fixture))
+    old = GoldenFile(str(golden_file))
     new_path = str(tmp_path / "new.mcap")
     rerun(old, new_path)
     new = GoldenFile(new_path)
@@ -36,13 +32,13 @@ def test_fixture_regenerates_bit_identical(fixture, tmp_path):
         assert list(new.register_loads(kind)) == list(old.register_loads(kind)), kind
     assert new.stages == old.stages == ("adc", "fir", "coeff", "product", "beam")
     for stage in old.stages:
-        rep = verify(str(fixture), new_path, stage, max_report=3)
+        rep = verify(str(golden_file), new_path, stage, max_report=3)
         assert rep.ok, "\n".join(m.describe() for m in rep.first)
         assert rep.compared == sum(c.samples for c in old.channels.values() if c.kind == stage and c.ident)
 
 
-def test_reader_feeds_the_emulator_and_reproduces_every_stage():
-    g = GoldenFile(str(FIXTURES[0]))
+def test_reader_feeds_the_emulator_and_reproduces_every_stage(golden_files):
+    g = GoldenFile(str(golden_files[0]))
     emu = Emulator(g.config)
     g.load_registers(emu)
     got = {s: [] for s in ("fir", "coeff", "product", "beam")}
@@ -59,8 +55,8 @@ def test_reader_feeds_the_emulator_and_reproduces_every_stage():
             np.testing.assert_array_equal(arr[ident.index], want, err_msg=ident.topic)
 
 
-def test_fixture_exercises_the_register_traffic():
-    g = GoldenFile(str(FIXTURES[0]))
+def test_fixture_exercises_the_register_traffic(golden_files):
+    g = GoldenFile(str(golden_files[0]))
     cfg = g.config
     delays = [d for d in g.register_loads("delay") if d["path"] == 0]
     assert len(delays) == 2 and delays[1]["tau1"] == -delays[0]["tau1"] != 0
@@ -75,8 +71,8 @@ def test_fixture_exercises_the_register_traffic():
     assert any(c["a1"] or c["b1"] for c in coeffs)
 
 
-def test_saturation_is_exercised_by_the_modes_fixture():
-    g = GoldenFile(str(next(p for p in FIXTURES if p.stem == "ci_modes")))
+def test_saturation_is_exercised_by_the_modes_fixture(golden_files):
+    g = GoldenFile(str(next(p for p in golden_files if p.stem == "ci_modes")))
     sat = json.loads(g.metadata["ifproc-golden-end"]["saturation"])
     assert sum(sat["fir"]) > 0 and sum(sat["beam"]) > 0
     assert g.config.beam.overflow.name == "WRAP"
@@ -101,10 +97,10 @@ def test_block_header_layout_is_as_documented():
         decode_block(data, Identity("fir", 4, 3, 1, "Y", 0, 1), "f.mcap: /fir message 1")
 
 
-def test_log_time_is_floor_of_emulated_ns():
+def test_log_time_is_floor_of_emulated_ns(golden_files):
     assert time_ns(103, 103_000_000) == 1000
     assert time_ns(1, 103_000_000) == 9  # 9.708... ns, floored
-    g = GoldenFile(str(FIXTURES[0]))
+    g = GoldenFile(str(golden_files[0]))
     ident = g.select("beam", "X/0/0")[0]
     last = list(g.blocks(ident))[-1]
     info = g.channels[ident.topic]

@@ -1,6 +1,10 @@
 """host.paper quick run: every file is written and the headline numbers hold."""
 import json
 
+import pytest
+
+pytestmark = pytest.mark.slow
+
 
 def test_paper_quick(tmp_path):
     from host.paper import main

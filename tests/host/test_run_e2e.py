@@ -28,6 +28,7 @@ def test_default_is_the_issue_scenario():
         ("ata42", 0, 1420e6, 9, 3e6, 50.0)
 
 
+@pytest.mark.slow  # the default scenario, end to end
 def test_rfi_suppressed_40_db_in_fixed_point(default_run):
     fx = default_run[0].figures["fixed"]
     # In-band tone power of the nulled beam relative to the un-nulled beam, same ADC samples.
@@ -37,6 +38,7 @@ def test_rfi_suppressed_40_db_in_fixed_point(default_run):
     assert fx["noise_floor_re_max_db"] < fx["inband_on_re_max_db"] - 6
 
 
+@pytest.mark.slow  # the default scenario, end to end
 def test_source_gain_matches_float_model(default_run):
     f = default_run[0].figures
     assert abs(f["fixed"]["source_gain_on_db"] - f["float"]["source_gain_on_db"]) <= 0.2
@@ -48,6 +50,7 @@ def test_source_gain_matches_float_model(default_run):
     assert -1.5 < f["fixed"]["null_cost_db"] < -0.3
 
 
+@pytest.mark.slow  # the default scenario, end to end
 def test_null_depth_matches_float_model(default_run):
     f = default_run[0].figures
     assert abs(f["fixed"]["null_depth_db"] - f["float"]["null_depth_db"]) <= 3.0
@@ -55,6 +58,7 @@ def test_null_depth_matches_float_model(default_run):
     assert abs(f["fixed"]["inband_off_re_max_db"] - f["float"]["inband_off_re_max_db"]) <= 0.2
 
 
+@pytest.mark.slow  # the default scenario, end to end
 def test_outputs_written(default_run):
     run, out = default_run
     assert (out / "rfi_response.png").stat().st_size > 10_000

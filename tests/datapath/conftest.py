@@ -1,11 +1,25 @@
-"""Shared test utilities: random scenarios fed identically to the warp emulator and the reference."""
+"""The datapath tests' shared scenario tools, as the session fixture `chain`.
+
+Random scenarios fed identically to the warp emulator and the pure-Python reference: tests take
+`chain` as a parameter and call chain.random_samples, chain.random_loads, chain.apply_loads,
+chain.run_blocks and chain.both; chain.cfg is the small configuration the streaming and device
+tests share.  (Session scope: hypothesis @given tests may use it.)
+"""
 from __future__ import annotations
 
+import itertools
 import random
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
-from ifproc import Config, Emulator, ReferenceEmulator
+from ifproc import Config, Emulator, Rates, ReferenceEmulator, Topology
+
+# ATA default widths on a small topology with short epochs: several loads inside each run.
+SMALL_CFG = Config(topology=Topology(n_antennas=3, pols=("X", "Y"), n_tunings=2, beams_per_tuning=2,
+                                     subsets=((0, 1, 2), (1, 2), (0,), (0, 2))),
+                   rates=Rates(coeff_period_samples=517))
 
 
 def random_samples(cfg: Config, n: int, rng: random.Random, full_scale: float = 0.3) -> np.ndarray:
@@ -66,13 +80,19 @@ def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -
     out: dict[str, list] = {"beams": [], "fir": [], "coeff": [], "product": []}
     sat = None
     bounds = [0, *splits, samples.shape[1]]
-    for a, b in zip(bounds[:-1], bounds[1:]):
+    for a, b in itertools.pairwise(bounds):
         r = emu.process(samples[:, a:b, :], taps=taps)
-        conv = (lambda v: v.numpy()) if isinstance(emu, Emulator) else (lambda v: np.asarray(v, dtype=np.int64).reshape(len(v), -1, 2))
+        if isinstance(emu, Emulator):
+            conv = lambda v: v.numpy()  # noqa: E731
+        else:
+            conv = lambda v: np.asarray(v, dtype=np.int64).reshape(len(v), -1, 2)  # noqa: E731
         out["beams"].append(conv(r.beams))
         for k in ("fir", "coeff", "product") if taps else ():
             out[k].append(conv(r.taps[k]))
-        sat = {k: np.add(sat[k], v) for k, v in r.saturation.items()} if sat else {k: np.array(v) for k, v in r.saturation.items()}
+        if sat:
+            sat = {k: np.add(sat[k], v) for k, v in r.saturation.items()}
+        else:
+            sat = {k: np.array(v) for k, v in r.saturation.items()}
     res = {k: np.concatenate(v, axis=1).astype(np.int64) for k, v in out.items() if v}
     res["saturation"] = sat
     return res
@@ -80,3 +100,10 @@ def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -
 
 def both(cfg: Config, start_sample: int = 0):
     return Emulator(cfg, start_sample), ReferenceEmulator(cfg, start_sample)
+
+
+@pytest.fixture(scope="session")
+def chain() -> SimpleNamespace:
+    """The scenario helpers above and the shared configuration, as attributes."""
+    return SimpleNamespace(random_samples=random_samples, random_loads=random_loads, apply_loads=apply_loads,
+                           run_blocks=run_blocks, both=both, cfg=SMALL_CFG)

@@ -1,7 +1,6 @@
 """The command line and the default emulation behind `make run`."""
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +9,8 @@ import pytest
 
 from ifproc import Config, __version__
 from ifproc.cli import main
-from host.tone import DemoScenario, demo_config, run_demo
+from host.scenario import load_scenario
+from host.tone import run_tone
 
 
 def test_version_and_help(capsys):
@@ -51,24 +51,25 @@ def test_fir_command(tmp_path, capsys):
     assert [int(v) for v in rows[1].split(",")[1:]] == list(Config().fir_table[0])
 
 
-def test_default_emulation():
+def test_tone_run_report_and_reference_check():
     lines = []
-    fig = run_demo(scenario=DemoScenario(duration_ms=0.3), out=lines.append)
+    sc = load_scenario("rtl").with_duration_ms(0.3)
+    fig = run_tone(sc, out=lines.append)
     assert fig["reference_bit_exact"]
     assert all(fig["stages"][s]["saturations"] == 0 for s in fig["stages"])
-    cfg = demo_config()
     beam0, beam1 = fig["tone_db"][0], fig["tone_db"][1]
-    # Beam 0 adds the aligned tone coherently with weights 1/4: unity gain up to the FIR passband
-    # ripple (0.45 dB) and weight rounding (2**-16), so within 0.5 dB.
-    assert abs(beam0) < 0.5
-    # Beam 1's weights (+-1/4, +-i/4) are exact; what is left of the tone comes from the phase grid:
-    # a residual delay <= 1/(2 n_phases) sample, phase 2 pi (12.5/155) / 64 = 0.008 rad -> about -42 dB.
-    bound_db = 20 * math.log10(2 * math.pi * DemoScenario.tone_hz / cfg.rates.fs_in_hz / (2 * cfg.fir.n_phases))
-    assert beam1 < bound_db + 1
+    # Beam 0 adds the tone with weights 1/4 at delays aligned to whole samples only (the traffic
+    # leaves up to 1/2 sample of residual delay on purpose, and a rate carries it across a sample):
+    # a phase error of at most pi * 12.5/155 = 0.25 rad per antenna costs at most 0.3 dB, the FIR
+    # ripple up to 0.45 dB more.  Beam 1's weights sum the aligned tone to zero; the residual
+    # delays leave at most |sum_j exp(i phi_j) / 4| <= 0.25 rad of it: below -12 dB, and the
+    # measured -34 dB is far below; 20 dB under beam 0 is asserted.
+    assert -0.8 < beam0 < 0.5
+    assert beam1 < beam0 - 20
     assert any("bit-exact" in ln for ln in lines)
 
 
-@pytest.mark.parametrize("argv, msg", [(["run", "--ms", "0"], "duration_ms: 0.0"),
+@pytest.mark.parametrize("argv, msg", [(["run", "--ms", "0"], "--ms: 0"),
                                        (["run", "--device", "tpu:7"], "device: 'tpu:7'")])
 def test_run_refuses_bad_options(argv, msg, capsys):
     assert main(argv) == 2

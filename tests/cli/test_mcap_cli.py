@@ -185,14 +185,14 @@ def test_a_signal_mid_run_leaves_a_readable_file(tmp_path, sig, rc):
 
 def test_scenario_file_and_bad_scenario_input(tmp_path, capsys):
     sc = tmp_path / "mine.toml"
-    sc.write_text('[scenario]\nantennas = ["2b", "3c"]\nduration_ms = 0.02\nseed = 5\n[beam]\nbits = 12\nfrac = 6\n')
+    sc.write_text('[scenario]\nkind = "tone"\nantennas = ["2b", "3c"]\nduration_ms = 0.02\nseed = 5\n[beam]\nbits = 12\nfrac = 6\n')
     out = tmp_path / "mine.mcap"
     assert main(["golden", "--out", str(out), "--scenario", str(sc), "--taps", "fir"]) == 0
     g = GoldenFile(str(out))
     assert g.stages == ("adc", "fir", "beam") and g.config.beam.format.bits == 12
     assert json.loads(g.metadata["ifproc-golden"]["scenario"])["antennas"] == ["2b", "3c"]
-    for text, message in (('[scenario]\nduraton_ms = 1.0\n', "unknown key 'scenario.duraton_ms'"),
-                          ('[scenario]\nantennas = ["9z"]\n', "antennas ['9z'] are not ATA-42 names"),
+    for text, message in (('[scenario]\nkind = "tone"\nduraton_ms = 1.0\n', "unknown key scenario.duraton_ms for kind 'tone'"),
+                          ('[scenario]\nkind = "tone"\nantennas = ["9z"]\n', "antennas ['9z'] are not ATA-42 names"),
                           ('[topology]\nn_antennas = 3\n', "[topology] is set by the [scenario] table")):
         sc.write_text(text)
         capsys.readouterr()

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from ifproc import Emulator, IfprocError
-from host.golden import SCENARIOS, rerun, run_golden
+from host.golden import rerun, run_golden
+from host.scenario import load_scenario
 from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_block, time_ns
 from ifproc.formats.reader import GoldenFile
 from ifproc.formats.verify import verify
@@ -112,7 +113,7 @@ def test_other_format_version_is_refused(tmp_path, monkeypatch):
 
     monkeypatch.setattr(ifproc.formats.recorder, "FORMAT_VERSION", 2)
     path = str(tmp_path / "v2.mcap")
-    run_golden(path, SCENARIOS["ci"].__class__(**{**SCENARIOS["ci"].__dict__, "duration_ms": 0.005}))
+    run_golden(path, load_scenario("ci").with_duration_ms(0.005))
     with pytest.raises(IfprocError, match=r"v2.mcap: ifproc-golden format version '2'; this ifproc reads version 1"):
         GoldenFile(path)
 

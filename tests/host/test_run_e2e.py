@@ -11,7 +11,8 @@ import json
 
 import pytest
 
-from host.scenario import RunScenario, ScenarioError, load_scenario, run_scenario
+from host.run import run_scenario
+from host.scenario import LeoScenario, ScenarioError, load_scenario
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile
 
@@ -83,25 +84,25 @@ def test_deterministic_and_small_run_consistent():
 
 def test_scenario_files_refuse_unknown_keys(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text("[scenario]\nname = 'x'\nnul_points = 9\n")
+    p.write_text("[scenario]\nkind = 'leo'\nname = 'x'\nnul_points = 9\n")
     with pytest.raises(ScenarioError, match=r"s\.toml: unknown key scenario\.nul_points"):
         load_scenario(str(p))
     p.write_text("[scenario]\n[extra]\n")
     with pytest.raises(ScenarioError, match=r"s\.toml: unknown table or key 'extra'"):
         load_scenario(str(p))
-    p.write_text("[scenario]\nwindow_ms = 'long'\n")
+    p.write_text("[scenario]\nkind = 'leo'\nwindow_ms = 'long'\n")
     with pytest.raises(ScenarioError, match="window_ms"):
         load_scenario(str(p))
 
 
 @pytest.mark.parametrize("name", ["default", "ata350", "paper-11ghz"])
 def test_builtin_scenarios_load(name):
-    assert isinstance(load_scenario(name), RunScenario)
+    assert isinstance(load_scenario(name), LeoScenario)
 
 
 def test_cli_run_refuses_bad_scenario(tmp_path, capsys):
     p = tmp_path / "bad.toml"
-    p.write_text("[scenario]\nfrequency = 1\n")
+    p.write_text("[scenario]\nkind = 'leo'\nfrequency = 1\n")
     assert main(["run", str(p), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "bad.toml: unknown key scenario.frequency" in err and "Traceback" not in err

@@ -13,7 +13,7 @@ SMALL = Config(topology=Topology(n_antennas=8, pols=("X", "Y"), n_tunings=1, bea
 def _scenario(**kw):
     kw.setdefault("null_bandwidth_hz", 1e6)
     kw.setdefault("t0_s", LEO.time_at_elevation_s(50.0))
-    return S.Scenario(array=geo.ata42(), **kw)
+    return S.Tracking(array=geo.ata42(), **kw)
 
 
 def test_streams_feed_the_emulator():

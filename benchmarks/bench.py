@@ -92,10 +92,10 @@ import warp as wp
 from ifproc import Config, Emulator, ReferenceEmulator, Topology, __version__
 from ifproc.datapath.cmul import wp_cmul
 from ifproc.datapath.coeff import wp_coeff, wp_coeff_start
+from ifproc.datapath.config import TAP_STAGES
 from ifproc.datapath.emulator import CHUNK_SAMPLES
 from ifproc.datapath.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
-from ifproc.datapath.requant import requant_params
-from ifproc.datapath.fused_kernel import PATH_KERNELS, PathParams
+from ifproc.datapath.fused_kernel import PATH_KERNELS, PathParams, path_params
 from ifproc.datapath.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -110,7 +110,7 @@ FULL = {"block_in": 1_550_000, "rounds": 11, "ref_in": 4_650,
         "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)), "rss_s": (0.01, 1.0)}
 QUICK = {"block_in": 387_500, "rounds": 5, "ref_in": 1_550,
          "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)), "rss_s": (0.01, 0.1)}
-# Tiny sizes for tests/test_bench_smoke.py: every section but the streaming children, figures meaningless.
+# Tiny sizes for tests/benchmarks/test_bench_smoke.py: every section but the streaming children, figures meaningless.
 SMOKE = {"block_in": 15_500, "rounds": 1, "ref_in": 310, "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
          "rss_s": ()}
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
@@ -330,7 +330,7 @@ def check_reference(cfg: Config, loads, record: list) -> bool:
     for piece, want in record:
         got = emu.process(piece, taps=True)
         ok &= got.n_samples == want.n_samples and got.saturation == want.saturation
-        pairs = [(got.taps[k], want.taps[k]) for k in ("fir", "coeff", "product")] + [(got.beams, want.beams)]
+        pairs = [(got.taps[k], want.taps[k]) for k in TAP_STAGES] + [(got.beams, want.beams)]
         ok &= all(np.array_equal(g.numpy(), np.array(w, dtype=np.int64).reshape(g.shape)) for g, w in pairs)
     return ok
 
@@ -490,19 +490,13 @@ MICRO_KERNELS = (position_closed_kernel, position_step_kernel, *POSITION_FIR_KER
                  cmul_only_kernel)
 
 
-def path_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> PathParams:
-    """ifproc.datapath.fused_kernel.PathParams of one path (one stream, one beam) in one launch, from the configuration."""
-    prm = PathParams()
-    prm.n_lo, prm.n_out, prm.chunk, prm.chunk_offset = n_lo, n_out, CHUNK_SAMPLES, 0
+def micro_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> PathParams:
+    """PathParams of one path (one stream, one beam) in one launch: the configuration's fields as the
+    Emulator sets them (ifproc.datapath.fused_kernel.path_params), then this launch's."""
+    prm = path_params(cfg, CHUNK_SAMPLES, swar_ok(cfg))
+    prm.n_lo, prm.n_out, prm.chunk_offset = n_lo, n_out, 0
     prm.n_chunks = -(-n_out // CHUNK_SAMPLES)
-    prm.x_base, prm.x_len, prm.n_paths = x_base, x_len, 1
-    prm.r_num, prm.r_den = cfg.rates.ratio
-    prm.frac_bits, prm.n_phases, prm.rate_shift = cfg.delay.frac_bits, cfg.fir.n_phases, cfg.delay.rate_shift
-    prm.period, prm.slope_scale = cfg.rates.coeff_period_samples, 1 << cfg.coeff.slope_shift
-    prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
-    prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
-    prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
-    prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
+    prm.x_base, prm.x_len = x_base, x_len
     return prm
 
 
@@ -527,11 +521,11 @@ def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps:
     seg = [wp.int64(n_eff), wp.int64(tau0), wp.int64(tau1)]
     x = np.asarray(x, dtype=np.int64)
     x_wp = wp.array(x[:, 0] + (x[:, 1] << 32), dtype=wp.int64)  # packed as ifproc.datapath.fir.wp_pack_iq
-    prm = path_params(cfg, n_lo, n_out, x_base, len(x))
+    prm = micro_params(cfg, n_lo, n_out, x_base, len(x))
     table = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l)
     fir_in, coeff_in = (wp.array(taps[k].astype(np.int32).ravel(), dtype=wp.int32) for k in ("fir", "coeff"))
     u_closed, u_step = wp.empty(n_out, dtype=wp.int64), wp.empty(n_out, dtype=wp.int64)
-    outs = {k: wp.empty(2 * n_out, dtype=wp.int32) for k in ("fir", "coeff", "product")}
+    outs = {k: wp.empty(2 * n_out, dtype=wp.int32) for k in TAP_STAGES}
     sat = wp.empty(n_chunks, dtype=wp.int32)
     kernels = {
         "position_closed": (position_closed_kernel, [prm, *seg, u_closed]),

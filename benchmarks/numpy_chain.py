@@ -83,17 +83,18 @@ def path_chain(cfg: Config, x: np.ndarray, x_base: int, n_lo: int, n_hi: int,
     windows = np.asarray(x, dtype=np.int64)[j[:, None] + np.arange(N_TAPS)]  # (n, 8, 2)
     rows = np.asarray(cfg.fir_table, dtype=np.int64)[phase]  # (n, 8)
     acc = (rows[:, None, :] @ windows)[:, 0]  # (n, 1, 8) @ (n, 8, 2): exact in int64
-    fir, s_fir = requantize(acc, cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
+    points = cfg.requant_points
+    fir, s_fir = requantize(acc, points.fir.frac_in, points.fir.requant)
 
     # c: coefficient
     cl = _active(np.asarray(coeff_loads, dtype=np.int64), n)
     t = n % cfg.rates.coeff_period_samples
     scale = 1 << c.slope_shift
     regs = np.stack([cl[:, 1] * scale + cl[:, 2] * t, cl[:, 3] * scale + cl[:, 4] * t], axis=-1)
-    coeff, s_coeff = requantize(regs, c.reg_frac + c.slope_shift, c.out)
+    coeff, s_coeff = requantize(regs, points.coeff.frac_in, points.coeff.requant)
 
     # d: complex multiply
     yi, yq, a, b = fir[:, 0], fir[:, 1], coeff[:, 0], coeff[:, 1]
     prod = np.stack([yi * a - yq * b, yi * b + yq * a], axis=-1)
-    product, s_prod = requantize(prod, cfg.fir.out.format.frac + c.out.format.frac, cfg.product)
+    product, s_prod = requantize(prod, points.product.frac_in, points.product.requant)
     return {"fir": fir, "coeff": coeff, "product": product}, {"fir": s_fir, "coeff": s_coeff, "product": s_prod}

@@ -13,9 +13,9 @@ from .requant import wp_requantize8_pair, wp_requantize_pair
 
 # -- reference ------------------------------------------------------------------------------------
 def beam_sum(products: list[tuple[int, int]], cfg: Config) -> tuple[tuple[int, int], int]:
-    frac_in = cfg.product.format.frac
-    re, s_re = requantize(sum(p[0] for p in products), frac_in, cfg.beam)
-    im, s_im = requantize(sum(p[1] for p in products), frac_in, cfg.beam)
+    point = cfg.requant_points.beam
+    re, s_re = requantize(sum(p[0] for p in products), point.frac_in, point.requant)
+    im, s_im = requantize(sum(p[1] for p in products), point.frac_in, point.requant)
     return (re, im), s_re + s_im
 
 

@@ -15,9 +15,9 @@ from .requant import RequantParams, vec8l, wp_requantize8_pair, wp_requantize_pa
 # -- reference ------------------------------------------------------------------------------------
 def cmul(x: tuple[int, int], c: tuple[int, int], cfg: Config) -> tuple[tuple[int, int], int]:
     (xi, xq), (a, b) = x, c
-    frac_in = cfg.fir.out.format.frac + cfg.coeff.out.format.frac
-    re, s_re = requantize(xi * a - xq * b, frac_in, cfg.product)
-    im, s_im = requantize(xi * b + xq * a, frac_in, cfg.product)
+    point = cfg.requant_points.product
+    re, s_re = requantize(xi * a - xq * b, point.frac_in, point.requant)
+    im, s_im = requantize(xi * b + xq * a, point.frac_in, point.requant)
     return (re, im), s_re + s_im
 
 

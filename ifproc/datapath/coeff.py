@@ -22,9 +22,9 @@ def coeff_value(n: int, regs: tuple[int, int, int, int], cfg: Config) -> tuple[t
     a0, a1, b0, b1 = regs
     t = n % cfg.rates.coeff_period_samples
     shift = cfg.coeff.slope_shift
-    frac_in = cfg.coeff.reg_frac + shift
-    a, sa = requantize((a0 << shift) + a1 * t, frac_in, cfg.coeff.out)
-    b, sb = requantize((b0 << shift) + b1 * t, frac_in, cfg.coeff.out)
+    point = cfg.requant_points.coeff
+    a, sa = requantize((a0 << shift) + a1 * t, point.frac_in, point.requant)
+    b, sb = requantize((b0 << shift) + b1 * t, point.frac_in, point.requant)
     return (a, b), sa + sb
 
 
@@ -32,11 +32,12 @@ def accumulator_epoch(regs: tuple[int, int, int, int], n_samples: int, cfg: Conf
     """The hardware form for one epoch: running accumulators instead of the product a1 * t."""
     a0, a1, b0, b1 = regs
     shift = cfg.coeff.slope_shift
-    frac_in = cfg.coeff.reg_frac + shift
+    point = cfg.requant_points.coeff
     acc_a, acc_b = a0 << shift, b0 << shift
     out = []
     for _ in range(n_samples):
-        out.append((requantize(acc_a, frac_in, cfg.coeff.out)[0], requantize(acc_b, frac_in, cfg.coeff.out)[0]))
+        out.append((requantize(acc_a, point.frac_in, point.requant)[0],
+                    requantize(acc_b, point.frac_in, point.requant)[0]))
         acc_a += a1
         acc_b += b1
     return out

@@ -12,7 +12,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..errors import ConfigError
 from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant
@@ -21,6 +21,11 @@ N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-poi
 TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
 INT64_SAFE_BITS = 62  # every intermediate magnitude stays below 2**62: headroom for one rounding add
 MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) stay below 2**53
+# The requantization points in datapath order, each named by the stage whose output it forms
+# (docs/fixed-point.md sections 5-8).  These names key saturation counts and taps everywhere,
+# and the golden-vector files (ifproc.formats.schema) take their stage names from here.
+STAGES = ("fir", "coeff", "product", "beam")
+TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has one per beam
 
 
 def _is_int(v: Any) -> bool:
@@ -34,6 +39,19 @@ def _need_int(v: Any, field_name: str, lo: int, hi: int) -> None:
 
 @dataclass(frozen=True)
 class Rates:
+    """Section ``[rates]``: the sample rates and the coefficient update period (checked by :class:`Config`).
+
+    Parameters
+    ----------
+    fs_in_hz : int
+        Complex ADC sample rate (155 MS/s).
+    fs_out_hz : int
+        FIR decimator output rate (103 MS/s), at most `fs_in_hz`; ``fs_in_hz / fs_out_hz`` in
+        lowest terms must have a numerator below 512.
+    coeff_period_samples : int
+        Output samples per coefficient epoch (103,000: 1 kHz updates).
+    """
+
     fs_in_hz: int = 155_000_000  # complex ADC rate
     fs_out_hz: int = 103_000_000  # FIR decimator output rate
     coeff_period_samples: int = 103_000  # output samples per coefficient epoch: 1 kHz updates
@@ -58,7 +76,23 @@ class Rates:
 
 @dataclass(frozen=True)
 class Topology:
-    """Which signal paths exist. Beam (tuning t, beam b) sums the antennas in ``subsets[t*beams_per_tuning+b]``."""
+    """Section ``[topology]``: which signal paths exist (checked by :class:`Config`).
+
+    Beam (tuning t, beam b) sums the antennas in ``subsets[t * beams_per_tuning + b]``, for each pol.
+
+    Parameters
+    ----------
+    n_antennas : int
+        Antennas, 1 to 4096.
+    pols : tuple of str
+        One or two distinct polarization names.
+    n_tunings : int
+        Tunings per antenna and pol, 1 to 16.
+    beams_per_tuning : int
+        Beams formed from each tuning, 1 to 64.
+    subsets : tuple of tuple of int, optional
+        Per (tuning, beam), the increasing antenna indices it sums; None: every beam uses every antenna.
+    """
 
     n_antennas: int = 42
     pols: tuple[str, ...] = ("X", "Y")
@@ -134,7 +168,17 @@ class Topology:
 
 @dataclass(frozen=True)
 class DelayConfig:
-    """Delay register tau0 (unsigned, int_bits.frac_bits input samples) and rate tau1 (signed)."""
+    """Section ``[delay]``: delay register tau0 (unsigned, int_bits.frac_bits input samples) and rate tau1 (signed).
+
+    Parameters
+    ----------
+    int_bits, frac_bits : int
+        Integer and fractional bits of tau0, in input samples (u27.16: 0 to 2047 samples).
+    rate_bits : int
+        Width of tau1 (signed).
+    rate_shift : int
+        The fractional bits of tau1 beyond frac_bits (tau1 is in input samples per output sample).
+    """
 
     int_bits: int = 11  # 0..2047 input samples: the paper's tau_max ~ 1000 samples with margin
     frac_bits: int = 16
@@ -158,6 +202,22 @@ class DelayConfig:
 
 @dataclass(frozen=True)
 class FirConfig:
+    """Section ``[fir]``: the 8-tap polyphase FIR (docs/fixed-point.md section 5).
+
+    Parameters
+    ----------
+    n_phases : int
+        Phases per input sample (rows of the tap table).
+    tap_bits, tap_frac : int
+        Tap format, signed (s18.16).
+    passband_fraction : float
+        Fraction of the output Nyquist band that the designed table keeps flat, in (0, 1).
+    out : Requant
+        Requantization of the FIR output (signed).
+    taps : tuple of tuple of int, optional
+        A table of n_phases rows of 8 tap codes to use instead of the designed one.
+    """
+
     n_phases: int = 32  # phase grid 1/32 sample: rounding error <= 1/64 sample, well inside +-0.1
     tap_bits: int = 18  # the 18-bit port of a DSP48 multiplier
     tap_frac: int = 16  # taps in [-2, 2); unity DC gain = 65536
@@ -194,7 +254,21 @@ class FirConfig:
 
 @dataclass(frozen=True)
 class CoeffConfig:
-    """Registers a0, b0 (reg format) and a1, b1 (slope_bits, reg_frac + slope_shift fractional bits)."""
+    """Section ``[coeff]``: the coefficient registers and requantization (docs/fixed-point.md section 6).
+
+    Registers a0, b0 have the reg format; a1, b1 have slope_bits, reg_frac + slope_shift fractional bits.
+
+    Parameters
+    ----------
+    reg_bits, reg_frac : int
+        Format of a0 and b0, signed (s18.16).
+    slope_bits : int
+        Width of a1 and b1, signed.
+    slope_shift : int
+        The fractional bits of a1 and b1 beyond reg_frac (they are per output sample).
+    out : Requant
+        Requantization of the coefficient c = a + ib (signed).
+    """
 
     reg_bits: int = 18
     reg_frac: int = 16  # a0, b0 in [-2, 2): |c| up to 1 with headroom for nulling weights
@@ -221,7 +295,71 @@ class CoeffConfig:
 
 
 @dataclass(frozen=True)
+class RequantPoint:
+    """One requantization point of the datapath, with the precision of the value in front of it.
+
+    The exact value that enters it has `frac_in` fractional bits; `requant` maps it to the stage's
+    output format.
+
+    Parameters
+    ----------
+    frac_in : int
+        Fractional bits of the full-precision value in front of the point (``F_in`` in
+        docs/fixed-point.md section 1).
+    requant : Requant
+        Output format, quantization and overflow modes of the point.
+    """
+
+    frac_in: int
+    requant: Requant
+
+
+class RequantPoints(NamedTuple):
+    """The four requantization points, in datapath order (field names are :data:`STAGES`)."""
+
+    fir: RequantPoint  # acc = sum_k h[k] * x[m - 3 + k]: adc.frac + fir.tap_frac
+    coeff: RequantPoint  # A = a0 * 2**slope_shift + a1 * t: coeff.reg_frac + coeff.slope_shift
+    product: RequantPoint  # y * c: fir.out.frac + coeff.out.frac
+    beam: RequantPoint  # the exact sum of a beam's products: product.frac
+
+
+assert RequantPoints._fields == STAGES
+
+
+@dataclass(frozen=True)
 class Config:
+    """The datapath configuration: rates, topology, every width and every requantization mode.
+
+    Frozen and validated on construction; the defaults are the ATA IF processor
+    (docs/fixed-point.md section 11).  Sections are replaced whole, e.g.
+    ``cfg.replace(topology=Topology(n_antennas=8))``; :meth:`from_toml` reads a file.
+
+    Parameters
+    ----------
+    rates : Rates
+        Sample rates and the coefficient update period.
+    topology : Topology
+        Antennas, pols, tunings and beams: which signal paths exist.
+    adc : Format
+        The complex ADC sample format, signed (s8.7).
+    delay : DelayConfig
+        Widths of the delay register and its rate.
+    fir : FirConfig
+        The polyphase FIR: phases, tap format, output requantization, optional tap table.
+    coeff : CoeffConfig
+        Widths of the coefficient registers and the coefficient requantization.
+    product : Requant
+        Requantization of the complex product (s18.16 RND_CONV/SAT).
+    beam : Requant
+        Requantization of the beam sum (s16.8 RND_CONV/SAT).
+
+    Raises
+    ------
+    ConfigError
+        A section of the wrong type, a value outside its range, or widths whose intermediates
+        could reach 2**62 (docs/fixed-point.md section 9); the message names the fields.
+    """
+
     rates: Rates = field(default_factory=Rates)
     topology: Topology = field(default_factory=Topology)
     adc: Format = Format(True, 8, 7)  # 8-bit complex ADC, values in [-1, 1)
@@ -262,26 +400,25 @@ class Config:
                     "that int64 intermediates allow; reduce these widths"
                 )
 
-        def rq_bits(acc_bits: float, frac_in: int, rq: Requant) -> float:
-            return acc_bits + max(0, rq.format.frac - frac_in)  # a left shift when frac grows
+        def rq_bits(acc_bits: float, point: RequantPoint) -> float:
+            return acc_bits + max(0, point.requant.format.frac - point.frac_in)  # a left shift when frac grows
 
-        fir_frac = self.adc.frac + self.fir.tap_frac
+        points = self.requant_points
         fir_acc = self.adc.magnitude_bits + self.fir.tap_bits - 1 + math.log2(N_TAPS)
-        need(rq_bits(fir_acc, fir_frac, self.fir.out), "the FIR accumulator", "adc.bits, fir.tap_bits, fir.out.format.frac")
+        need(rq_bits(fir_acc, points.fir), "the FIR accumulator", "adc.bits, fir.tap_bits, fir.out.format.frac")
 
         c = self.coeff
         period_bits = math.log2(max(1, self.rates.coeff_period_samples - 1)) if self.rates.coeff_period_samples > 1 else 0
         coeff_acc = max(c.reg_bits - 1 + c.slope_shift, c.slope_bits - 1 + period_bits) + 1
-        need(rq_bits(coeff_acc, c.reg_frac + c.slope_shift, c.out),
+        need(rq_bits(coeff_acc, points.coeff),
              "the coefficient accumulator a0*2**slope_shift + a1*t",
              "coeff.reg_bits, coeff.slope_bits, coeff.slope_shift, rates.coeff_period_samples")
 
-        cm_frac = self.fir.out.format.frac + c.out.format.frac
         cm_acc = self.fir.out.format.magnitude_bits + c.out.format.magnitude_bits + 1
-        need(rq_bits(cm_acc, cm_frac, self.product), "the complex product", "fir.out.format.bits, coeff.out.format.bits")
+        need(rq_bits(cm_acc, points.product), "the complex product", "fir.out.format.bits, coeff.out.format.bits")
 
         beam_acc = self.product.format.magnitude_bits + math.log2(self.topology.max_subset)
-        need(rq_bits(beam_acc, self.product.format.frac, self.beam), "the beam sum", "product.format.bits, topology")
+        need(rq_bits(beam_acc, points.beam), "the beam sum", "product.format.bits, topology")
 
         d = self.delay
         need(d.int_bits + d.frac_bits + d.rate_shift + 1, "the delay accumulator tau0*2**rate_shift + tau1*dn",
@@ -291,6 +428,19 @@ class Config:
         need(pos, "the resampler position", "delay.int_bits, delay.frac_bits, fir.n_phases, rates")
 
     # -- derived --------------------------------------------------------------------------------
+    @cached_property
+    def requant_points(self) -> RequantPoints:
+        """The four requantization points (``cfg.requant_points.fir``, ... in :data:`STAGES` order), each
+        with the fractional bits of the exact value in front of it: the one source of those widths
+        for the reference functions, the kernels' parameters and the benchmarks."""
+        fir, coeff = self.fir, self.coeff
+        return RequantPoints(
+            fir=RequantPoint(self.adc.frac + fir.tap_frac, fir.out),
+            coeff=RequantPoint(coeff.reg_frac + coeff.slope_shift, coeff.out),
+            product=RequantPoint(fir.out.format.frac + coeff.out.format.frac, self.product),
+            beam=RequantPoint(self.product.format.frac, self.beam),
+        )
+
     @cached_property
     def fir_table(self) -> tuple[tuple[int, ...], ...]:
         """fir.taps if given, else the quantized n_phases x 8 table designed by :mod:`ifproc.datapath.fir_design`."""

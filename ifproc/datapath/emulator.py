@@ -13,15 +13,17 @@ from __future__ import annotations
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from operator import attrgetter
 from typing import Any
 
 import warp as wp
 
-from .config import Config
+from .config import TAP_STAGES, Config
 from ..errors import InputError
 from .fir import swar_ok, wp_pack_iq
-from .requant import LANES, clamps, requant_params, vec8l
-from .fused_kernel import MAX_CHUNK_SAMPLES, PATH_KERNELS, SLOT_ROWS, PathParams
+from .requant import LANES, clamps, vec8l
+from .fused_kernel import (COEFF_FIELDS, COEFF_RECORD, DELAY_FIELDS, DELAY_RECORD, PATH_KERNELS, SLOT_ROWS,
+                           PathParams, path_params)
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -101,6 +103,34 @@ def default_threads() -> int:
 
 
 class Emulator(StreamCore):
+    """The IF processor datapath as warp kernels: the product.
+
+    Bit-identical to :class:`~ifproc.datapath.reference.ReferenceEmulator`.  A stream: queue
+    register loads (:meth:`load_delay`, :meth:`load_coeff`), then feed consecutive input blocks to
+    :meth:`process`, which returns every output they complete.  The register loads,
+    :meth:`process`, :meth:`outputs_ready` and :attr:`saturation_totals` are those of
+    :class:`~ifproc.datapath.stream.StreamCore`; results are warp arrays on `device`.
+
+    Parameters
+    ----------
+    config : Config
+        The datapath configuration.
+    start_sample : int, optional
+        Absolute output sample index of the reset (docs/fixed-point.md section 2): the first
+        block starts at input sample q(start_sample); earlier inputs are zeros.
+    device : str, optional
+        The warp device, e.g. "cpu" (the default) or "cuda:0".
+    n_threads : int, optional
+        Host threads that share each CPU launch, 1 to 256; default: $IFPROC_THREADS, else every
+        core.  Always 1 on a GPU.  Results do not depend on it.
+
+    Raises
+    ------
+    InputError
+        `config` is not a Config, `start_sample` is outside [0, 2**53), the device is not
+        available, or `n_threads` is not an integer in [1, 256].
+    """
+
     def __init__(self, config: Config, start_sample: int = 0, device: str | None = None,
                  n_threads: int | None = None):
         super().__init__(config, start_sample)
@@ -127,24 +157,8 @@ class Emulator(StreamCore):
             count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
             ptr.append(count)
         self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
-        prm = PathParams()
-        self._chunk = prm.chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
-        if not 1 <= self._chunk <= MAX_CHUNK_SAMPLES:
-            raise ValueError(f"CHUNK_SAMPLES = {self._chunk} is outside [1, {MAX_CHUNK_SAMPLES}]")
-        prm.r_num, prm.r_den = cfg.rates.ratio
-        prm.frac_bits = cfg.delay.frac_bits
-        prm.n_phases = cfg.fir.n_phases
-        prm.rate_shift = cfg.delay.rate_shift
-        prm.period = cfg.rates.coeff_period_samples
-        prm.slope_scale = 1 << cfg.coeff.slope_shift
-        prm.swar = int(swar_ok(cfg))
-        prm.row_len = -(-self._chunk // LANES) * LANES
-        prm.n_paths = len(topo.paths)
-        prm.rq_fir = requant_params(cfg.adc.frac + cfg.fir.tap_frac, cfg.fir.out)
-        prm.rq_coeff = requant_params(cfg.coeff.reg_frac + cfg.coeff.slope_shift, cfg.coeff.out)
-        prm.rq_product = requant_params(cfg.fir.out.format.frac + cfg.coeff.out.format.frac, cfg.product)
-        prm.rq_beam = requant_params(cfg.product.format.frac, cfg.beam)
-        self._prm = prm
+        self._chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
+        self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg))
         # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block fields set at each launch) and status
         # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
         # all parts' words in one array read back once per block.
@@ -172,9 +186,17 @@ class Emulator(StreamCore):
 
     @property
     def fast_paths(self) -> dict[str, bool]:
-        """The exact shortcuts this configuration allows: "swar" (one multiply per FIR tap for I and Q,
-        ifproc.datapath.fir.swar_ok) and "lanes" (stage 2 in SIMD lanes: every requantization point clamps,
-        ifproc.datapath.fixed.clamps).  Both give the same bits as the general code; they only change speed."""
+        """The exact shortcuts this configuration allows.
+
+        Both give the same bits as the general code; they only change speed (docs/performance.md).
+
+        Returns
+        -------
+        dict of str to bool
+            "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
+            "lanes": stage 2 in SIMD lanes, every requantization point clamps
+            (ifproc.datapath.requant.clamps).
+        """
         return {"swar": bool(self._prm.swar), "lanes": self._lanes}
 
     def _history_base(self, n: int) -> int:
@@ -215,20 +237,21 @@ class Emulator(StreamCore):
         return flat, 2 * n, flat
 
     def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int]:
-        """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer):
-        per path the index of its first delay record, the (n, tau0, tau1) records, per path the index
-        of its first coefficient record, the (n, a0, a1, b0, b1) records.  Returns the array and the
-        offsets of the delay records, the coefficient index and the coefficient records."""
+        """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer), laid out
+        as the fused kernel reads it (ifproc.datapath.fused_kernel, DELAY_RECORD): per path the index
+        of its first delay record, the delay records, per path the index of its first coefficient
+        record, the coefficient records.  Returns the array and the offsets of the delay records, the
+        coefficient index and the coefficient records."""
         data, seg, upd = [0], [], []
         for loads in self._delay:
             for ld in self._active(loads, n_lo, n_hi):
-                seg.extend((ld.n, ld.tau0, ld.tau1))
-            data.append(len(seg) // 3)
+                seg.extend(_delay_record(ld))
+            data.append(len(seg) // DELAY_RECORD)
         upd_ptr = [0]
         for loads in self._coeff:
             for ld in self._active(loads, n_lo, n_hi):
-                upd.extend((ld.n, ld.a0, ld.a1, ld.b0, ld.b1))
-            upd_ptr.append(len(upd) // 5)
+                upd.extend(_coeff_record(ld))
+            upd_ptr.append(len(upd) // COEFF_RECORD)
         seg_off = len(data)
         upd_ptr_off = seg_off + len(seg)
         data += seg + upd_ptr + upd
@@ -324,10 +347,10 @@ class Emulator(StreamCore):
             raise RuntimeError("internal error: an FIR window fell outside the input history "
                                f"(block starting at output sample {n_lo}); please report this")
         totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
-        sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(("fir", "coeff", "product"))}
+        sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(TAP_STAGES)}
         sat_by_stage["beam"] = totals[3 * n_paths:]
         self._x, self._x_base, self._x_len = x, new_base, n_cols
-        tap_data = {"fir": fir_out, "coeff": coeff, "product": product} if taps else {}
+        tap_data = dict(zip(TAP_STAGES, (fir_out, coeff, product))) if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
 
     def _pair_views(self, arr: wp.array) -> tuple[wp.array, wp.array]:
@@ -413,10 +436,17 @@ class Emulator(StreamCore):
         return out
 
     def close(self) -> None:
-        """Stop the host threads (also done when the emulator is garbage collected)."""
+        """Stop the host threads (also done when the emulator is garbage collected).
+
+        The emulator stays usable: later blocks run on the calling thread alone.
+        """
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+_delay_record = attrgetter(*DELAY_FIELDS)  # a load as its timeline record
+_coeff_record = attrgetter(*COEFF_FIELDS)
 
 
 def _copy_params(prm: PathParams) -> PathParams:

@@ -17,11 +17,11 @@ from .requant import vec8l, wp_requantize8_pair, wp_requantize_pair
 def fir_output(window: list[tuple[int, int]], phase: int, table, cfg: Config) -> tuple[tuple[int, int], int]:
     """FIR output for the 8 input samples x[m-3 .. m+4]: ((I, Q), number of saturated components)."""
     row = table[phase]
-    frac_in = cfg.adc.frac + cfg.fir.tap_frac
+    point = cfg.requant_points.fir
     out, sats = [], 0
     for comp in (0, 1):
         acc = sum(row[k] * window[k][comp] for k in range(N_TAPS))
-        v, s = requantize(acc, frac_in, cfg.fir.out)
+        v, s = requantize(acc, point.frac_in, point.requant)
         out.append(v)
         sats += s
     return (out[0], out[1]), sats

@@ -9,7 +9,7 @@ One kernel thread owns one beam and a run of consecutive outputs.  For each of t
    packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the scratch rows of
    the thread's slot;
 2. everything after, eight outputs per step in SIMD lanes where every requantization point clamps
-   (see :func:`ifproc.datapath.fixed.clamps`), one at a time otherwise and around coefficient epochs:
+   (see :func:`ifproc.datapath.requant.clamps`), one at a time otherwise and around coefficient epochs:
    FIR requantization, coefficient accumulators (the hardware form of :mod:`ifproc.datapath.coeff`), the
    complex multiply, and either the beam requantization (a beam of one path) or the exact int64
    beam sum in the slot.
@@ -22,6 +22,31 @@ Every array is one-dimensional with explicit offsets: warp then specializes the 
 strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
 on the CPU a launch runs its threads one after another, so each launch (part) needs one slot; on a
 GPU every kernel thread has its own.
+
+Names in the kernel code (``8`` at the end of a name: the same for eight outputs in SIMD lanes):
+
+===================  ==============================================================================
+p, j                 path index (paths grouped by beam), its beam's index
+i0, i1               the run: outputs [i0, i1) of the block (block-relative; element 0 is n_lo)
+n, n_first           absolute output sample index, the run's first
+r, n_run             output index within the run, the run's length
+m, ph, rem           resampler position: input sample m (tap 3 of the window), FIR phase, remainder
+tacc, t1_lo          delay accumulator's low part, tau1's low part (below 2**rate_shift)
+dm*, dph*, drem*     per-sample steps of (m, ph, rem); 0 or 1: without or with the accumulator's carry
+w0 .. w7             the FIR window x[m-3 .. m+4], packed I + Q * 2**32 (fir.wp_pack_iq)
+s_i, s_q             the FIR's exact sums (s_i alone holds both, packed, where swar)
+k, u                 index of the active delay / coefficient record in the timeline `tl`
+rec_d, rec_c         offset of that record in `tl` (its fields at REC_N, REC_TAU0, ... from there)
+acc_a, acc_b         coefficient accumulators A, B; ra1, rb1 their slopes a1, b1
+yi, yq / a, b        FIR output / coefficient after requantization
+re, im / bre, bim    product / beam after requantization
+sf, sc, sp, sb       saturated components of the FIR, coefficient, product, beam requantization
+n_sat, c_*           a run's saturation counts: 16-bit fields of one int64 (one output at a time),
+                     sums of lane masks (eight at a time)
+slot, r_si .. r_im   the thread's scratch slot; offsets of its rows (FIR sums I, Q; beam sums re, im)
+o_beam, o_path       (I, Q) pair index of the next beam output, of the next tap output
+jj, m_off            history index of x[m - 3], and m - jj
+===================  ==============================================================================
 """
 from __future__ import annotations
 
@@ -30,8 +55,9 @@ import warp as wp
 from .beam import wp_beam, wp_beam8
 from .cmul import wp_cmul, wp_cmul8
 from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
+from .config import Config
 from .fir import wp_fir, wp_fir8, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
-from .requant import LANES, RequantParams, vec8l
+from .requant import LANES, RequantParams, requant_params, vec8l
 from .resampler import wp_advance, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
@@ -39,7 +65,7 @@ NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # most) live in 16-bit fields of one int64, the top one below 2**15 so that the word never overflows.
 MAX_CHUNK_SAMPLES = 8192
 SLOT_ROWS = 4  # scratch rows per slot: FIR sums I, Q; beam sums re, im
-_ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32 in kernels: plain Python ints become int64
+_ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32, like the indices it scales
 _L = wp.constant(wp.int32(LANES))
 
 # What a path's run does with its products (per thread, so the branch is uniform and predictable).
@@ -47,35 +73,79 @@ TO_BEAM = 0  # the beam has this path only: requantize and store the beam
 SUM_FIRST = 1  # first of several paths: store the exact product into the beam's sum
 SUM_ADD = 2  # later paths: add into the sum
 
+# The register timeline `tl`: the register loads that govern one block, in one int64 array written
+# by the host (Emulator._timeline) with these constants and read here through them:
+#   tl[p], p = 0 .. n_paths                 path p's delay records are k = tl[p] .. tl[p + 1] - 1
+#   tl[seg_off + DELAY_RECORD * k + f]       field f of delay record k
+#   tl[upd_ptr_off + p], p = 0 .. n_paths   path p's coefficient records are u = tl[upd_ptr_off + p] ..
+#   tl[upd_off + COEFF_RECORD * u + f]       field f of coefficient record u
+# A record holds these fields of a load (ifproc.datapath.stream.DelayLoad, CoeffLoad), in this order.
+DELAY_FIELDS = ("n", "tau0", "tau1")
+COEFF_FIELDS = ("n", "a0", "a1", "b0", "b1")
+DELAY_RECORD = len(DELAY_FIELDS)  # 3 words
+COEFF_RECORD = len(COEFF_FIELDS)  # 5 words
+REC_N = 0  # both kinds: the output sample index at which the load takes effect
+REC_TAU0, REC_TAU1 = 1, 2
+REC_A0, REC_A1, REC_B0, REC_B1 = 1, 2, 3, 4
+assert [DELAY_FIELDS[f] for f in (REC_N, REC_TAU0, REC_TAU1)] == ["n", "tau0", "tau1"]
+assert [COEFF_FIELDS[f] for f in (REC_N, REC_A0, REC_A1, REC_B0, REC_B1)] == ["n", "a0", "a1", "b0", "b1"]
+
 
 @wp.struct
 class PathParams:
     n_lo: wp.int64  # output sample index of element 0
-    n_out: wp.int32
+    n_out: wp.int32  # outputs in the block
     chunk: wp.int32  # outputs per kernel thread
     chunk_offset: wp.int32  # first chunk of this launch (a block is split into parts, one launch each)
     n_chunks: wp.int32  # chunks in this launch: thread t is beam t / n_chunks
     row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
     slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
     slot_step: wp.int32
-    r_num: wp.int64
+    r_num: wp.int64  # rates.ratio: input samples per output sample = r_num / r_den
     r_den: wp.int64
-    frac_bits: wp.int64
-    n_phases: wp.int64
-    rate_shift: wp.int64
+    frac_bits: wp.int64  # delay.frac_bits
+    n_phases: wp.int64  # fir.n_phases
+    rate_shift: wp.int64  # delay.rate_shift
     x_base: wp.int64  # input sample index of column 0 of the history
     x_len: wp.int32  # samples per history row (its pitch)
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.datapath.fir.swar_ok: one multiply per tap for I and Q
-    seg_off: wp.int32  # timeline layout: [0, n_paths] first delay load of each path, then
-    upd_ptr_off: wp.int32  # delay records from seg_off, [upd_ptr_off, + n_paths] first coefficient
-    upd_off: wp.int32  # load of each path, coefficient records from upd_off
+    seg_off: wp.int32  # the timeline's delay records start at tl[seg_off] (layout above)
+    upd_ptr_off: wp.int32  # its per-path coefficient record indices at tl[upd_ptr_off]
+    upd_off: wp.int32  # its coefficient records at tl[upd_off]
     n_paths: wp.int32
-    rq_fir: RequantParams
+    rq_fir: RequantParams  # the four requantization points (Config.requant_points)
     rq_coeff: RequantParams
     rq_product: RequantParams
     rq_beam: RequantParams
+
+
+def path_params(cfg: Config, chunk: int, swar: bool) -> PathParams:
+    """The fields of :class:`PathParams` that follow from the configuration, for a launch with
+    `chunk` outputs per kernel thread; `swar` says whether the history's I and Q share one
+    multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds).  The caller sets the
+    per-launch fields (n_lo, n_out, chunk_offset, n_chunks, slot_base, slot_step, x_base, x_len and
+    the timeline offsets seg_off, upd_ptr_off, upd_off)."""
+    if not 1 <= chunk <= MAX_CHUNK_SAMPLES:
+        raise ValueError(f"CHUNK_SAMPLES = {chunk} is outside [1, {MAX_CHUNK_SAMPLES}]")
+    prm = PathParams()
+    prm.chunk = chunk
+    prm.row_len = -(-chunk // LANES) * LANES
+    prm.r_num, prm.r_den = cfg.rates.ratio
+    prm.frac_bits = cfg.delay.frac_bits
+    prm.n_phases = cfg.fir.n_phases
+    prm.rate_shift = cfg.delay.rate_shift
+    prm.period = cfg.rates.coeff_period_samples
+    prm.slope_scale = 1 << cfg.coeff.slope_shift
+    prm.swar = int(swar)
+    prm.n_paths = len(cfg.topology.paths)
+    points = cfg.requant_points
+    prm.rq_fir = requant_params(points.fir.frac_in, points.fir.requant)
+    prm.rq_coeff = requant_params(points.coeff.frac_in, points.coeff.requant)
+    prm.rq_product = requant_params(points.product.frac_in, points.product.requant)
+    prm.rq_beam = requant_params(points.beam.frac_in, points.beam.requant)
+    return prm
 
 
 # Outputs are int32 (I, Q) pairs, written as one little-endian int64 per pair: lo word I, hi word Q.
@@ -108,16 +178,38 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
 
     @wp.func
     def _path_run(
-        p: int, j: int, i0: int, i1: int, mode: int, slot: int,
-        x: wp.array(dtype=wp.int64), path_stream: wp.array(dtype=wp.int32),
-        tl: wp.array(dtype=wp.int64),
-        taps: wp.array(dtype=vec8l), prm: PathParams,
-        scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64), beams8: wp.array(dtype=vec8l),
-        fir_out: wp.array(dtype=wp.int64), fir_out8: wp.array(dtype=vec8l), coeff: wp.array(dtype=wp.int64),
-        coeff8: wp.array(dtype=vec8l), product: wp.array(dtype=wp.int64), product8: wp.array(dtype=vec8l),
-        sat: wp.array(dtype=wp.int32), index_error: wp.array(dtype=wp.int32),
+        p: int,  # the path (index into path_stream, the timeline's per-path tables, the tap outputs)
+        j: int,  # its beam
+        i0: int,  # the run: outputs [i0, i1) of the block, block-relative (prm.n_lo is element 0)
+        i1: int,
+        mode: int,  # what to do with the products: TO_BEAM, SUM_FIRST or SUM_ADD
+        slot: int,  # this thread's scratch slot in scr
+        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (fir.wp_pack_iq)
+        path_stream: wp.array(dtype=wp.int32),  # [path]: the stream (history row) the path reads
+        tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
+        taps: wp.array(dtype=vec8l),  # [phase]: the FIR tap row
+        prm: PathParams,  # the launch's parameters
+        scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r]: FIR sums, beam sums
+        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
+        beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair), TO_BEAM only
+        beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        fir_out: wp.array(dtype=wp.int64),  # [path * n_out + i]: FIR output pairs, written only if store_taps
+        fir_out8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        coeff: wp.array(dtype=wp.int64),  # [path * n_out + i]: coefficient (a, b) pairs, if store_taps
+        coeff8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        product: wp.array(dtype=wp.int64),  # [path * n_out + i]: product pairs, if store_taps
+        product8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        sat: wp.array(dtype=wp.int32),  # saturations [(fir, coeff, product) * n_paths + path], [3 * n_paths + beam]
+        index_error: wp.array(dtype=wp.int32),  # [0]: set if a window fell outside x (a bug, never data)
     ):
-        """Outputs [i0, i1) of path p (of beam j): stages b1-d, then `mode` (TO_BEAM, SUM_FIRST, SUM_ADD)."""
+        """Outputs [i0, i1) of path p (of beam j), the fused stages in two passes over the run:
+
+        1. b1 delay register and resampler position (advanced by additions, closed form where a
+           delay segment starts), b2 FIR window and exact sums, stored in the slot's rows;
+        2. b2 FIR requantization, c coefficient accumulators and requantization (reloaded where
+           an epoch starts), d complex multiply, then by `mode` e beam requantization and store
+           (TO_BEAM) or the exact beam sum in the slot (SUM_FIRST, SUM_ADD), eight outputs at a
+           time where `lanes`; the run's saturation counts go to `sat`."""
         n_first = prm.n_lo + wp.int64(i0)
         n_run = i1 - i0
         row = prm.row_len
@@ -134,10 +226,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
         one_rs = wp.int64(1) << prm.rate_shift
-        seg = prm.seg_off  # delay loads: (n, tau0, tau1) records
+        seg = prm.seg_off  # delay records
         k = int(tl[p])
         k_end = int(tl[p + 1])
-        while k + 1 < k_end and tl[seg + 3 * (k + 1)] <= n_first:
+        while k + 1 < k_end and tl[seg + DELAY_RECORD * (k + 1) + REC_N] <= n_first:
             k = k + 1
         next_seg = n_first  # the first sample sets up the segment
         m = wp.int64(0)
@@ -171,9 +263,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     k = k + 1
                 next_seg = wp.int64(NO_MORE)
                 if k + 1 < k_end:
-                    next_seg = tl[seg + 3 * (k + 1)]
+                    next_seg = tl[seg + DELAY_RECORD * (k + 1) + REC_N]
+                rec_d = seg + DELAY_RECORD * k
                 m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
-                    n, tl[seg + 3 * k], tl[seg + 3 * k + 1], tl[seg + 3 * k + 2], prm.r_num, prm.r_den,
+                    n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.r_num, prm.r_den,
                     prm.frac_bits, n_ph, prm.rate_shift)
                 reload = 1
 
@@ -224,7 +317,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         rq_product = prm.rq_product
         rq_beam = prm.rq_beam
         period = prm.period
-        upd = prm.upd_off  # coefficient loads: (n, a0, a1, b0, b1) records
+        upd = prm.upd_off  # coefficient records
         u = int(tl[prm.upd_ptr_off + p])
         u_end = int(tl[prm.upd_ptr_off + p + 1])
         next_epoch = n_first  # coefficient loads happen at epoch boundaries only
@@ -250,14 +343,15 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         r = int(0)
         while r < n_run:
             if n >= next_epoch:
-                while u + 1 < u_end and tl[upd + 5 * (u + 1)] <= n:
+                while u + 1 < u_end and tl[upd + COEFF_RECORD * (u + 1) + REC_N] <= n:
                     u = u + 1
                 t = n - (n / period) * period  # n >= 0: truncation is floor
                 next_epoch = n - t + period
-                ra1 = tl[upd + 5 * u + 2]
-                rb1 = tl[upd + 5 * u + 4]
-                acc_a = wp_coeff_start(tl[upd + 5 * u + 1], ra1, t, prm.slope_scale)
-                acc_b = wp_coeff_start(tl[upd + 5 * u + 3], rb1, t, prm.slope_scale)
+                rec_c = upd + COEFF_RECORD * u
+                ra1 = tl[rec_c + REC_A1]
+                rb1 = tl[rec_c + REC_B1]
+                acc_a = wp_coeff_start(tl[rec_c + REC_A0], ra1, t, prm.slope_scale)
+                acc_b = wp_coeff_start(tl[rec_c + REC_B0], rb1, t, prm.slope_scale)
             group = False
             if wp.static(lanes):
                 group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
@@ -374,10 +468,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
 
     @wp.kernel(enable_backward=False)
     def path_kernel(
-        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (ifproc.datapath.fir.wp_pack_iq)
+        x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (fir.wp_pack_iq)
         path_stream: wp.array(dtype=wp.int32),
         beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
-        tl: wp.array(dtype=wp.int64),  # the register loads that govern the block (Emulator._timeline)
+        tl: wp.array(dtype=wp.int64),  # the register timeline of the block (layout above; Emulator._timeline)
         taps: wp.array(dtype=vec8l),  # [phase]
         prm: PathParams,
         scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
@@ -407,8 +501,8 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 mode = TO_BEAM
             elif p == p0:
                 mode = SUM_FIRST
-            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, beams8, fir_out, fir_out8, coeff, coeff8, product, product8, sat,
-                      index_error)
+            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, beams8,
+                      fir_out, fir_out8, coeff, coeff8, product, product8, sat, index_error)
             p = p + 1
         if p1 - p0 != 1:
             _beam_out(j, i0, i1, slot, prm, scr, scr8, beams, beams8, sat)

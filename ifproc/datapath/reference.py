@@ -12,7 +12,7 @@ from typing import Any
 from .beam import beam_sum
 from .cmul import cmul
 from .coeff import coeff_value
-from .config import TAP_OFFSET, N_TAPS, Config
+from .config import STAGES, TAP_OFFSET, TAP_STAGES, N_TAPS, Config
 from ..errors import InputError
 from .fir import fir_output
 from .resampler import delay_register, position
@@ -28,6 +28,27 @@ def _active_load(loads: list, n: int):
 
 
 class ReferenceEmulator(StreamCore):
+    """The datapath in pure-Python integers: the executable specification (docs/fixed-point.md).
+
+    The same streaming API and the same bits as :class:`~ifproc.datapath.emulator.Emulator`, thousands
+    of times slower; :meth:`process` returns nested lists [beam or path][sample] of (I, Q) tuples.
+    The register loads, :meth:`process`, :meth:`outputs_ready` and :attr:`saturation_totals` are
+    those of :class:`~ifproc.datapath.stream.StreamCore`.
+
+    Parameters
+    ----------
+    config : Config
+        The datapath configuration.
+    start_sample : int, optional
+        Absolute output sample index of the reset (docs/fixed-point.md section 2): the first
+        block starts at input sample q(start_sample); earlier inputs are zeros.
+
+    Raises
+    ------
+    InputError
+        `config` is not a Config, or `start_sample` is outside [0, 2**53).
+    """
+
     def __init__(self, config: Config, start_sample: int = 0):
         super().__init__(config, start_sample)
         self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
@@ -56,7 +77,7 @@ class ReferenceEmulator(StreamCore):
         fir_out = [[] for _ in range(n_paths)]
         coeffs = [[] for _ in range(n_paths)]
         products = [[] for _ in range(n_paths)]
-        sat = {"fir": [0] * n_paths, "coeff": [0] * n_paths, "product": [0] * n_paths, "beam": [0] * topo.n_beams}
+        sat = {s: [0] * (topo.n_beams if s == "beam" else n_paths) for s in STAGES}
         for p, (a, pol, t, b) in enumerate(topo.paths):
             stream = topo.stream_index(a, pol, t)
             for n in range(n_lo, n_hi):
@@ -84,7 +105,7 @@ class ReferenceEmulator(StreamCore):
                 out.append(y)
                 sat["beam"][j] += s_b
             beams.append(out)
-        tap_data = {"fir": fir_out, "coeff": coeffs, "product": products} if taps else {}
+        tap_data = dict(zip(TAP_STAGES, (fir_out, coeffs, products))) if taps else {}
         return BlockResult(n_lo, n_hi - n_lo, beams, tap_data, sat)
 
 

@@ -18,11 +18,10 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config import MAX_SAMPLE_INDEX, Config, _is_int
+from .config import MAX_SAMPLE_INDEX, STAGES, Config, _is_int
 from ..errors import InputError
 from .resampler import delay_register, input_floor
 
-STAGES = ("fir", "coeff", "product", "beam")
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
 INPUT_DTYPES = {"|i1": "int8", "<i2": "int16", "<i4": "int32", "<i8": "int64"}
 MAX_BLOCK_SAMPLES = 1 << 30  # input samples per process() call
@@ -56,13 +55,33 @@ def _load_n(ld) -> int:
 
 @dataclass
 class BlockResult:
-    """Outputs of one call. Arrays are [beam or path][sample][I/Q] (a, b for 'coeff')."""
+    """The outputs of one :meth:`StreamCore.process` call.
 
-    first_sample: int  # output sample index of element 0
+    Arrays are indexed [beam or path][sample][I/Q] (a, b for 'coeff'): int32 warp arrays of shape
+    (rows, n_samples, 2) from :class:`~ifproc.datapath.emulator.Emulator`, nested lists of (I, Q)
+    tuples from :class:`~ifproc.datapath.reference.ReferenceEmulator`.
+
+    Parameters
+    ----------
+    first_sample : int
+        Absolute output sample index of element 0.
+    n_samples : int
+        Output samples in this block (0 when the input did not complete one).
+    beams : array
+        Every beam, in beam index order (``Topology.beam_index``).
+    taps : dict of str to array
+        Only if the call asked for taps: 'fir', 'coeff' and 'product' (config.TAP_STAGES), each
+        per path in path order (``Topology.paths``); empty otherwise.
+    saturation : dict of str to list of int
+        Saturated components in this block per requantization point (config.STAGES): per path
+        for 'fir', 'coeff', 'product', per beam for 'beam'.
+    """
+
+    first_sample: int
     n_samples: int
     beams: Any
-    taps: dict[str, Any] = field(default_factory=dict)  # 'fir', 'coeff', 'product' per path, if asked
-    saturation: dict[str, list[int]] = field(default_factory=dict)  # stage -> per path (beam for 'beam')
+    taps: dict[str, Any] = field(default_factory=dict)
+    saturation: dict[str, list[int]] = field(default_factory=dict)
 
 
 def _first_out_of_range(ld: DelayLoad, start: int, stop: int, tau_max: int, shift: int) -> int | None:
@@ -80,7 +99,19 @@ def _first_out_of_range(ld: DelayLoad, start: int, stop: int, tau_max: int, shif
 
 
 class StreamCore:
-    """Register timelines, validation and block bookkeeping; subclasses implement `_compute`."""
+    """Register timelines, validation and block bookkeeping; subclasses implement `_compute`.
+
+    The public methods below are those of both emulators.
+
+    Attributes
+    ----------
+    config : Config
+        The configuration the emulator was built with.
+    saturation_totals : dict of str to list of int
+        Saturated components since reset per requantization point (config.STAGES), per path for
+        'fir', 'coeff', 'product' and per beam for 'beam', like hardware status registers: the sum
+        of every block's :attr:`BlockResult.saturation`.
+    """
 
     def __init__(self, config: Config, start_sample: int = 0):
         if not isinstance(config, Config):
@@ -103,6 +134,7 @@ class StreamCore:
     # -- addressing -------------------------------------------------------------------------------
     @property
     def next_output_sample(self) -> int:
+        """Absolute index of the next output sample the emulator will produce."""
         return self._n_next
 
     @property
@@ -111,7 +143,23 @@ class StreamCore:
         return self._m_end
 
     def path_index(self, path: Any) -> int:
-        """Accept a path index or (antenna, pol, tuning, beam) with pol as index or name."""
+        """The index of a path (into ``Topology.paths``, the tap arrays and saturation counts).
+
+        Parameters
+        ----------
+        path : int or tuple
+            A path index, or (antenna, pol, tuning, beam) with pol as an index or a name.
+
+        Returns
+        -------
+        int
+            The path index.
+
+        Raises
+        ------
+        InputError
+            An index out of range, or a tuple that names no path of this topology.
+        """
         topo = self.config.topology
         if _is_int(path):
             if not 0 <= path < len(topo.paths):
@@ -150,7 +198,28 @@ class StreamCore:
                              f"(integer code in [{fmt.min_int}, {fmt.max_int}])")
 
     def load_delay(self, path: Any, n: int, tau0: int, tau1: int = 0) -> None:
-        """From output sample n on: tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift) (integer codes)."""
+        """Queue a delay load: from output sample n on, tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift).
+
+        The load holds until the path's next delay load (docs/fixed-point.md sections 3 and 4).
+
+        Parameters
+        ----------
+        path : int or tuple
+            The path, as :meth:`path_index` accepts it.
+        n : int
+            Absolute output sample index at which the load takes effect: not before
+            :attr:`next_output_sample`, and after the path's previous delay load.
+        tau0 : int
+            Delay register code, ``Config.delay.tau0_format`` (input samples, frac_bits fractional bits).
+        tau1 : int, optional
+            Delay rate code, ``Config.delay.tau1_format`` (input samples per output sample); 0: a fixed delay.
+
+        Raises
+        ------
+        InputError
+            An unknown path, a load time in the past, out of order or outside [0, 2**53), or a code that
+            does not fit its register format.  The queue is unchanged.
+        """
         p = self.path_index(path)
         self._check_load_time(p, n, self._delay[p], "delay")
         self._check_reg(p, "tau0", tau0, self.config.delay.tau0_format)
@@ -159,7 +228,34 @@ class StreamCore:
         self._user_loaded[p][0] = True
 
     def load_coeff(self, path: Any, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
-        """Registers a0, a1, b0, b1 (integer codes) load at the epoch that starts at output sample n."""
+        """Queue a coefficient load for the epoch that starts at output sample n.
+
+        From there c = a + ib with a = a0 + a1 * t, b = b0 + b1 * t, t counting output samples since
+        the epoch began; the registers hold until the path's next coefficient load (docs/fixed-point.md
+        sections 3 and 6).
+
+        Parameters
+        ----------
+        path : int or tuple
+            The path, as :meth:`path_index` accepts it.
+        n : int
+            Absolute output sample index, a multiple of ``Config.rates.coeff_period_samples``: not
+            before :attr:`next_output_sample`, and after the path's previous coefficient load.
+        a0 : int
+            Register code of a, ``Config.coeff.c0_format``.
+        a1 : int
+            Slope of a per output sample, ``Config.coeff.c1_format``.
+        b0 : int
+            Register code of b, ``Config.coeff.c0_format``.
+        b1 : int
+            Slope of b per output sample, ``Config.coeff.c1_format``.
+
+        Raises
+        ------
+        InputError
+            An unknown path, a load time in the past, out of order, outside [0, 2**53) or off an
+            epoch boundary, or a code that does not fit its register format.  The queue is unchanged.
+        """
         p = self.path_index(path)
         self._check_load_time(p, n, self._coeff[p], "coefficient")
         period = self.config.rates.coeff_period_samples
@@ -176,7 +272,21 @@ class StreamCore:
 
     # -- blocks -------------------------------------------------------------------------------------
     def outputs_ready(self, m_end: int) -> int:
-        """One past the last output sample computable once inputs [.., m_end) have arrived."""
+        """How far the outputs reach once the input up to a given sample has arrived.
+
+        Output n needs input sample q(n) + 5 (docs/fixed-point.md section 10), whatever the delay.
+
+        Parameters
+        ----------
+        m_end : int
+            One past the last absolute input sample index supplied.
+
+        Returns
+        -------
+        int
+            One past the last output sample computable from inputs [.., m_end), at least
+            :attr:`next_output_sample`.
+        """
         r_num, r_den = self.config.rates.ratio
         # largest n with q(n) + LOOKAHEAD <= m_end - 1  <=>  n * r_num < r_den * (m_end - LOOKAHEAD)
         n_hi = (r_den * (m_end - LOOKAHEAD_SAMPLES) - 1) // r_num + 1
@@ -262,9 +372,34 @@ class StreamCore:
                           f"format {fmt.describe()} [{fmt.min_int}, {fmt.max_int}]")
 
     def process(self, samples: Any, taps: bool = False) -> BlockResult:
-        """Consume the next input samples (n_streams, n, 2); return every output now computable.
-        One block at a time: an emulator is a stream, and a second call while one runs (from
-        another thread) is refused."""
+        """Consume the next block of input samples and return every output now computable.
+
+        Blocks continue one another (the first starts at input sample :attr:`next_input_sample`);
+        the outputs do not depend on how the input is cut into blocks.  One block at a time: an
+        emulator is a stream, and a second call while one runs (from another thread) is refused.
+
+        Parameters
+        ----------
+        samples : array
+            Shape (n_streams, n, 2), stream index ``Topology.stream_index``, I and Q last: int8,
+            int16, int32 or int64 codes of the ADC format, as a NumPy array (or any object with the
+            array interface), a warp array, or nested lists.
+        taps : bool, optional
+            Also return the per-path FIR, coefficient and product outputs.
+
+        Returns
+        -------
+        BlockResult
+            Outputs [:attr:`next_output_sample` before the call, :meth:`outputs_ready`), their
+            saturation counts (also added to :attr:`saturation_totals`) and, if asked, the taps.
+
+        Raises
+        ------
+        InputError
+            A wrong shape or dtype, a sample outside the ADC format, a delay register leaving its
+            range in this block, a block too large to index, or a second concurrent call.  The
+            emulator's state is unchanged.
+        """
         if not self._busy.acquire(blocking=False):
             raise InputError("process: this emulator is already processing a block (called from two threads "
                              "at once?); use one emulator per thread")

@@ -15,6 +15,7 @@ import struct
 import sys
 from dataclasses import dataclass
 
+from ..datapath.config import STAGES, TAP_STAGES  # noqa: F401  (TAP_STAGES: for ifproc.cli)
 from ..errors import IfprocError
 
 FORMAT_NAME = "ifproc-golden"
@@ -31,9 +32,10 @@ BLOCK_HEADER = struct.Struct("<4sBBBBBBHHBBB3xIQ")
 assert BLOCK_HEADER.size == 32
 
 # Stage codes in the header; 'adc' is the input (indexed by input sample m), the rest by output n.
+# The stages are the datapath's (TAP_STAGES: per path); the codes are the file format's, never renumbered.
+SAMPLE_STAGES = ("adc", *STAGES)
 STAGE_CODES = {"adc": 0, "fir": 1, "coeff": 2, "product": 3, "beam": 4}
-SAMPLE_STAGES = tuple(STAGE_CODES)
-TAP_STAGES = ("fir", "coeff", "product")
+assert tuple(STAGE_CODES) == SAMPLE_STAGES, "every datapath stage needs a stage code in the block header"
 NONE_U16, NONE_U8 = 0xFFFF, 0xFF  # identity fields a stage does not have (antenna of a beam, ...)
 _TYPECODES = {1: "b", 2: "h", 4: "i"}
 for _b, _t in _TYPECODES.items():  # the array module's sizes are platform C sizes: check them once

@@ -132,7 +132,7 @@ class Traffic:
                 if rec:
                     rec.delay(p, self.n_step, tau + step, -tau1)
         period = cfg.rates.coeff_period_samples
-        c0, c1 = 1 << cfg.coeff.reg_frac, 1 << (cfg.coeff.reg_frac + cfg.coeff.slope_shift)
+        c0, c1 = 1 << cfg.coeff.c0_format.frac, 1 << cfg.coeff.c1_format.frac  # register scales of a0/b0 and a1/b1
         n_ant = cfg.topology.n_antennas
         fs = cfg.rates.fs_out_hz
         while self.n_queued < n_until:

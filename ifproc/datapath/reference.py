@@ -53,6 +53,9 @@ class ReferenceEmulator(StreamCore):
         super().__init__(config, start_sample)
         self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
 
+    def close(self) -> None:
+        """Nothing to release (the reference holds no threads); here so that either emulator can be closed."""
+
     def _sample(self, stream: int, m: int) -> tuple[int, int]:
         j = m - self._m0
         return self._x[stream][j] if j >= 0 else (0, 0)  # before the stream started: reset zeros

@@ -42,10 +42,11 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    eight) and runs everything after the FIR sums eight outputs at a time in SIMD lanes (its pass
    2), which these scalar micro-kernels do not; it also carries bookkeeping that no micro-kernel
    has (delay-segment and epoch events, the window bounds check, saturation counts, the beam mode
-   branch, the beam store, a scratch round trip between its two passes).  Compare the fused kernel in place (2a) with the sum "position + FIR" + "coefficient" +
-   "complex multiply" printed below the micro rows: the same order, not the same number.  The
-   micro-kernels' outputs are checked against the Emulator's taps (the FIR over the first delay
-   segment, which is all the micro-kernel models).
+   branch, the beam store, a scratch round trip between its two passes).  Compare the fused
+   kernel in place (2a) with the sum "position + FIR" + "coefficient" + "complex multiply"
+   printed below the micro rows: the same order, not the same number.  The micro-kernels' outputs
+   are checked against the Emulator's taps (the FIR over the first delay segment, which is all
+   the micro-kernel models).
 3. NumPy: the same chain vectorized by a user in int64 NumPy (benchmarks/numpy_chain.py), one path,
    one steady-state block, checked ``==`` against the Emulator's fir/coeff/product taps and
    saturation counts.
@@ -69,6 +70,7 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    also counts the parent's resident set at the fork, so these children run first, while the
    benchmark process is still small.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -83,8 +85,8 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import warp as wp
@@ -99,27 +101,45 @@ from ifproc.datapath.fused_kernel import PATH_KERNELS, PathParams, path_params
 from ifproc.datapath.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from numpy_chain import path_chain  # noqa: E402
+from numpy_chain import path_chain
 
 WARMUP = 2
 SEED = 1
 REALTIME_MSPS = 103.0
 # block input samples (10 ms / 2.5 ms), timed rounds, reference block input samples, section 5's one-beam
 # topologies (antennas, outputs per block; the first, of 1 antenna, is the baseline), streaming durations.
-FULL = {"block_in": 1_550_000, "rounds": 11, "ref_in": 4_650,
-        "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)), "rss_s": (0.01, 1.0)}
-QUICK = {"block_in": 387_500, "rounds": 5, "ref_in": 1_550,
-         "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)), "rss_s": (0.01, 0.1)}
+FULL = {
+    "block_in": 1_550_000,
+    "rounds": 11,
+    "ref_in": 4_650,
+    "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)),
+    "rss_s": (0.01, 1.0),
+}
+QUICK = {
+    "block_in": 387_500,
+    "rounds": 5,
+    "ref_in": 1_550,
+    "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)),
+    "rss_s": (0.01, 0.1),
+}
 # Tiny sizes for tests/benchmarks/test_bench_smoke.py: every section but the streaming children, figures meaningless.
-SMOKE = {"block_in": 15_500, "rounds": 1, "ref_in": 310, "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
-         "rss_s": ()}
+SMOKE = {
+    "block_in": 15_500,
+    "rounds": 1,
+    "ref_in": 310,
+    "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
+    "rss_s": (),
+}
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
 # What Emulator.process launches, in order: warp kernel key -> the name used in rows and JSON keys.
 # The four variants of the fused kernel (ifproc.datapath.fused_kernel.PATH_KERNELS) share one key.
 KERNELS = {"append_kernel": "append_kernel", **{k.key: "path_kernel" for k in PATH_KERNELS.values()}}
 PARTS = ("append_kernel", "path_kernel")  # the names, in launch order
-KERNEL_LABELS = {"append_kernel": "append_kernel", "path_kernel": "path_kernel (b1-e fused, incl. beam sum)",
-                 "host": "host (rest of process)"}
+KERNEL_LABELS = {
+    "append_kernel": "append_kernel",
+    "path_kernel": "path_kernel (b1-e fused, incl. beam sum)",
+    "host": "host (rest of process)",
+}
 
 
 # -- scenario --------------------------------------------------------------------------------------
@@ -139,8 +159,12 @@ def epoch_loads(cfg: Config, rng: np.random.Generator) -> tuple[tuple[int, int],
     phi = rng.uniform(0.0, 2 * math.pi)
     w = 2 * math.pi * rng.uniform(-50.0, 50.0) / cfg.rates.fs_out_hz  # rad per output sample
     one, one_slope = 0.9 * (1 << c.reg_frac), 0.9 * (1 << (c.reg_frac + c.slope_shift))
-    coeff = (round(one * math.cos(phi)), round(-one_slope * w * math.sin(phi)),
-             round(one * math.sin(phi)), round(one_slope * w * math.cos(phi)))
+    coeff = (
+        round(one * math.cos(phi)),
+        round(-one_slope * w * math.sin(phi)),
+        round(one * math.sin(phi)),
+        round(one_slope * w * math.cos(phi)),
+    )
     return (tau0, tau1), coeff
 
 
@@ -186,7 +210,7 @@ def interleave(variants: dict[str, Variant], rounds: int) -> dict[str, dict]:
     names = list(variants)
     out = {name: {"samples": [], "seconds": defaultdict(list)} for name in names}
     for r in range(WARMUP + rounds):
-        for name in names[r % len(names):] + names[:r % len(names)]:
+        for name in names[r % len(names) :] + names[: r % len(names)]:
             variants[name]()  # the caches as a stream finds them: hot with this variant's buffers
             samples, parts = variants[name]()
             if r >= WARMUP:
@@ -225,11 +249,17 @@ def launch_timer():
 def row(label: str, unit: str, samples: list[int], seconds: list[float], chain: list[float] | None = None) -> dict:
     """Median and best of per-round (samples, seconds): seconds, MS/s, ns per sample, share of chain."""
     msps = [n / t / 1e6 for n, t in zip(samples, seconds)]
-    r = {"label": label, "unit": unit, "samples_per_round": samples[-1], "rounds": len(seconds),
-         "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
-         "msps": {"median": statistics.median(msps), "best": max(msps)},
-         "ns_per_sample": {"median": 1e3 / statistics.median(msps), "best": 1e3 / max(msps)},
-         "seconds_per_round": seconds, "msps_per_round": msps}
+    r = {
+        "label": label,
+        "unit": unit,
+        "samples_per_round": samples[-1],
+        "rounds": len(seconds),
+        "seconds": {"median": statistics.median(seconds), "best": min(seconds)},
+        "msps": {"median": statistics.median(msps), "best": max(msps)},
+        "ns_per_sample": {"median": 1e3 / statistics.median(msps), "best": 1e3 / max(msps)},
+        "seconds_per_round": seconds,
+        "msps_per_round": msps,
+    }
     if chain is not None:
         r["share_of_chain"] = statistics.median(t / c for t, c in zip(seconds, chain))
     return r
@@ -263,8 +293,10 @@ def kernel_parts(launched: dict[str, float], chain: float) -> dict[str, float]:
     unknown = set(launched) - set(KERNELS)
     names = {KERNELS[k] for k in launched if k in KERNELS}
     if unknown or names != set(PARTS):
-        raise RuntimeError(f"Emulator.process launched {sorted(launched)}, not {sorted(KERNELS)} "
-                           f"(one of each of {list(PARTS)}): the emulator has changed; update benchmarks/bench.py")
+        raise RuntimeError(
+            f"Emulator.process launched {sorted(launched)}, not {sorted(KERNELS)} "
+            f"(one of each of {list(PARTS)}): the emulator has changed; update benchmarks/bench.py"
+        )
     parts = dict.fromkeys(PARTS, 0.0)
     for key, t in launched.items():
         parts[KERNELS[key]] += t
@@ -275,8 +307,10 @@ def chain_rows(name: str, timings: dict, threads: int) -> dict:
     unit = "path-sample"
     one, many = timings[f"{name}_1"], timings[f"{name}_all"]
     chain = one["seconds"]["chain"]
-    rows = {f"{name}_1": row(f"{name}, n_threads=1", unit, one["samples"], chain),
-            f"{name}_all": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"])}
+    rows = {
+        f"{name}_1": row(f"{name}, n_threads=1", unit, one["samples"], chain),
+        f"{name}_all": row(f"{name}, n_threads={threads}", unit, many["samples"], many["seconds"]["chain"]),
+    }
     for part in (*PARTS, "host"):
         rows[f"{name}_1_{part}"] = row(f"  {KERNEL_LABELS[part]}", unit, one["samples"], one["seconds"][part], chain)
     return rows
@@ -314,7 +348,7 @@ def reference_variant(cfg: Config, loads, block: np.ndarray, ref_in: int, record
     state = {"m": 0}
 
     def call():
-        piece = block[:, state["m"]:state["m"] + ref_in]
+        piece = block[:, state["m"] : state["m"] + ref_in]
         state["m"] += ref_in
         t, result = timed(lambda: ref.process(piece, taps=True))
         record.append((piece, result))
@@ -341,8 +375,9 @@ def check_reference(cfg: Config, loads, record: list) -> bool:
 # the compiler reloads them after every int64 store), and the loops are while loops, as in
 # ifproc.datapath.fused_kernel (a range() loop also carries a test of the step's sign).
 @wp.kernel(enable_backward=False)
-def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
-                           out: wp.array(dtype=wp.int64)):
+def position_closed_kernel(
+    prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64, out: wp.array(dtype=wp.int64)
+):
     c = wp.tid()
     i0 = c * prm.chunk
     n_lo = prm.n_lo
@@ -356,7 +391,7 @@ def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau
     while i < i1:
         n = n_lo + wp.int64(i)
         tau = wp_delay_register(n, n_eff, tau0, tau1, rate_shift)
-        m, ph, rem = wp_position(n, tau, r_num, r_den, frac_bits, n_ph)
+        m, ph, _rem = wp_position(n, tau, r_num, r_den, frac_bits, n_ph)
         out[i] = m * n_ph + ph
         i = i + 1
 
@@ -364,17 +399,18 @@ def position_closed_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau
 @wp.func
 def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
     """The fused kernel's stepping state at the first output n of a run (ifproc.datapath.resampler.wp_segment_start)."""
-    return wp_segment_start(n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases,
-                            prm.rate_shift)
+    return wp_segment_start(n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift)
 
 
 @wp.kernel(enable_backward=False)
-def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
-                         out: wp.array(dtype=wp.int64)):
+def position_step_kernel(
+    prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64, out: wp.array(dtype=wp.int64)
+):
     c = wp.tid()
     i0 = c * prm.chunk
-    m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0), n_eff,
-                                                                             tau0, tau1)
+    m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(
+        prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1
+    )
     n_ph = prm.n_phases
     one_rs = wp.int64(1) << prm.rate_shift
     two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
@@ -382,8 +418,7 @@ def position_step_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1:
     i1 = wp.min(i0 + prm.chunk, prm.n_out)
     while i < i1:
         out[i] = m * n_ph + ph
-        m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
-                                       drem1)
+        m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1)
         i = i + 1
 
 
@@ -391,13 +426,21 @@ def _make_position_fir_kernel(swar: bool):
     """Position stepping + FIR on the packed history (ifproc.datapath.fir.wp_pack_iq), one variant per sums function."""
 
     @wp.kernel(enable_backward=False)
-    def position_fir_kernel(prm: PathParams, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64,
-                            x: wp.array(dtype=wp.int64), taps: wp.array(dtype=vec8l),
-                            out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+    def position_fir_kernel(
+        prm: PathParams,
+        n_eff: wp.int64,
+        tau0: wp.int64,
+        tau1: wp.int64,
+        x: wp.array(dtype=wp.int64),
+        taps: wp.array(dtype=vec8l),
+        out: wp.array(dtype=wp.int32),
+        sat: wp.array(dtype=wp.int32),
+    ):
         c = wp.tid()
         i0 = c * prm.chunk
-        m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(prm, prm.n_lo + wp.int64(i0),
-                                                                                 n_eff, tau0, tau1)
+        m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = run_start(
+            prm, prm.n_lo + wp.int64(i0), n_eff, tau0, tau1
+        )
         n_ph = prm.n_phases
         one_rs = wp.int64(1) << prm.rate_shift
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
@@ -409,17 +452,30 @@ def _make_position_fir_kernel(swar: bool):
         while i < i1:
             jj = int(m - wp.int64(3) - x_base)
             if wp.static(swar):
-                s_i, s_q = wp_unpack_iq(wp_fir_packed_sum(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3],
-                                                          x[jj + 4], x[jj + 5], x[jj + 6], x[jj + 7]))
+                s_i, s_q = wp_unpack_iq(
+                    wp_fir_packed_sum(
+                        taps[int(ph)],
+                        x[jj],
+                        x[jj + 1],
+                        x[jj + 2],
+                        x[jj + 3],
+                        x[jj + 4],
+                        x[jj + 5],
+                        x[jj + 6],
+                        x[jj + 7],
+                    )
+                )
             else:
-                s_i, s_q = wp_fir_sums(taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4],
-                                       x[jj + 5], x[jj + 6], x[jj + 7])
+                s_i, s_q = wp_fir_sums(
+                    taps[int(ph)], x[jj], x[jj + 1], x[jj + 2], x[jj + 3], x[jj + 4], x[jj + 5], x[jj + 6], x[jj + 7]
+                )
             yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
             out[2 * i] = wp.int32(yi)
             out[2 * i + 1] = wp.int32(yq)
             n_sat = n_sat + sf
-            m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1,
-                                           drem1)
+            m, ph, rem, tacc = wp_advance(
+                m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
+            )
             i = i + 1
         sat[c] = n_sat
 
@@ -430,8 +486,13 @@ POSITION_FIR_KERNELS = {swar: _make_position_fir_kernel(swar) for swar in (False
 
 
 @wp.kernel(enable_backward=False)
-def coeff_only_kernel(prm: PathParams, regs: wp.array(dtype=wp.int64), first_epoch: wp.int64,
-                      out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+def coeff_only_kernel(
+    prm: PathParams,
+    regs: wp.array(dtype=wp.int64),
+    first_epoch: wp.int64,
+    out: wp.array(dtype=wp.int32),
+    sat: wp.array(dtype=wp.int32),
+):
     """regs: [4 * (epoch - first_epoch) + (a0, a1, b0, b1)], one row past the last epoch of the block."""
     c = wp.tid()
     i0 = c * prm.chunk
@@ -468,8 +529,13 @@ def coeff_only_kernel(prm: PathParams, regs: wp.array(dtype=wp.int64), first_epo
 
 
 @wp.kernel(enable_backward=False)
-def cmul_only_kernel(prm: PathParams, fir: wp.array(dtype=wp.int32), coeff: wp.array(dtype=wp.int32),
-                     out: wp.array(dtype=wp.int32), sat: wp.array(dtype=wp.int32)):
+def cmul_only_kernel(
+    prm: PathParams,
+    fir: wp.array(dtype=wp.int32),
+    coeff: wp.array(dtype=wp.int32),
+    out: wp.array(dtype=wp.int32),
+    sat: wp.array(dtype=wp.int32),
+):
     c = wp.tid()
     i0 = c * prm.chunk
     rq_product = prm.rq_product
@@ -477,8 +543,13 @@ def cmul_only_kernel(prm: PathParams, fir: wp.array(dtype=wp.int32), coeff: wp.a
     i = i0
     i1 = wp.min(i0 + prm.chunk, prm.n_out)
     while i < i1:
-        re, im, sp = wp_cmul(wp.int64(fir[2 * i]), wp.int64(fir[2 * i + 1]), wp.int64(coeff[2 * i]),
-                             wp.int64(coeff[2 * i + 1]), rq_product)
+        re, im, sp = wp_cmul(
+            wp.int64(fir[2 * i]),
+            wp.int64(fir[2 * i + 1]),
+            wp.int64(coeff[2 * i]),
+            wp.int64(coeff[2 * i + 1]),
+            rq_product,
+        )
         out[2 * i] = wp.int32(re)
         out[2 * i + 1] = wp.int32(im)
         n_sat = n_sat + sp
@@ -486,8 +557,13 @@ def cmul_only_kernel(prm: PathParams, fir: wp.array(dtype=wp.int32), coeff: wp.a
     sat[c] = n_sat
 
 
-MICRO_KERNELS = (position_closed_kernel, position_step_kernel, *POSITION_FIR_KERNELS.values(), coeff_only_kernel,
-                 cmul_only_kernel)
+MICRO_KERNELS = (
+    position_closed_kernel,
+    position_step_kernel,
+    *POSITION_FIR_KERNELS.values(),
+    coeff_only_kernel,
+    cmul_only_kernel,
+)
 
 
 def micro_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) -> PathParams:
@@ -500,8 +576,9 @@ def micro_params(cfg: Config, n_lo: int, n_out: int, x_base: int, x_len: int) ->
     return prm
 
 
-def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict,
-                rounds: int) -> tuple[dict, dict[str, bool]]:
+def bench_micro(
+    cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps: dict, rounds: int
+) -> tuple[dict, dict[str, bool]]:
     """Stage micro-kernels over the outputs of the NumPy check's second block; one delay segment
     (the delay load active at the block's first output), that block's coefficient loads.
     Returns (rows, checks): stepping == closed form at every sample, and the micro-kernels'
@@ -541,16 +618,23 @@ def bench_micro(cfg: Config, loads, x: np.ndarray, x_base: int, n_lo: int, taps:
         return lambda: (n_out, {"kernel": timed(lambda: wp.launch(kernel, dim=n_chunks, inputs=inputs))[0]})
 
     timings = interleave({k: variant(*v) for k, v in kernels.items()}, rounds)
-    labels = {"position_closed": "position, closed form (wp_position)",
-              "position_step": "position, stepping (wp_advance)",
-              "position_fir": "position stepping + FIR (wp_fir)",
-              "coeff": "coefficient (accumulator, wp_coeff)", "cmul": "complex multiply (wp_cmul)"}
+    labels = {
+        "position_closed": "position, closed form (wp_position)",
+        "position_step": "position, stepping (wp_advance)",
+        "position_fir": "position stepping + FIR (wp_fir)",
+        "coeff": "coefficient (accumulator, wp_coeff)",
+        "cmul": "complex multiply (wp_cmul)",
+    }
     rows = {k: row(labels[k], "path-sample", timings[k]["samples"], timings[k]["seconds"]["kernel"]) for k in kernels}
     got = {k: v.numpy().reshape(n_out, 2) for k, v in outs.items()}
-    checks = {"position_step_matches_closed_form": bool(np.array_equal(u_closed.numpy(), u_step.numpy())),
-              "micro_kernels_match_emulator": bool(
-                  n_seg > 0 and np.array_equal(got["fir"][:n_seg], taps["fir"][:n_seg])
-                  and all(np.array_equal(got[k], taps[k]) for k in ("coeff", "product")))}
+    checks = {
+        "position_step_matches_closed_form": bool(np.array_equal(u_closed.numpy(), u_step.numpy())),
+        "micro_kernels_match_emulator": bool(
+            n_seg > 0
+            and np.array_equal(got["fir"][:n_seg], taps["fir"][:n_seg])
+            and all(np.array_equal(got[k], taps[k]) for k in ("coeff", "product"))
+        ),
+    }
     return rows, checks
 
 
@@ -578,15 +662,18 @@ def bench_beam(shapes: tuple[tuple[int, int], ...], rounds: int) -> tuple[dict, 
         what = "1 path" if n_ant == 1 else f"{n_ant} antennas"
         rows[f"beam_{n_ant}"] = row(f"path_kernel, 1 beam of {what}", "path-sample", tm["samples"], secs)
         if n_ant > 1:
-            rows[f"beam_{n_ant}_beam"] = row(f"path_kernel, 1 beam of {what}", "beam-sample",
-                                             [n // n_ant for n in tm["samples"]], secs)
+            rows[f"beam_{n_ant}_beam"] = row(
+                f"path_kernel, 1 beam of {what}", "beam-sample", [n // n_ant for n in tm["samples"]], secs
+            )
     base = rows[f"beam_{shapes[0][0]}"]
     extra = {}
     for n_ant, _ in shapes[1:]:
         r = rows[f"beam_{n_ant}"]
         per_round = [1e3 / a - 1e3 / b for a, b in zip(r["msps_per_round"], base["msps_per_round"])]
-        extra[f"{n_ant} antennas"] = {"median": statistics.median(per_round),
-                                      "best": r["ns_per_sample"]["best"] - base["ns_per_sample"]["best"]}
+        extra[f"{n_ant} antennas"] = {
+            "median": statistics.median(per_round),
+            "best": r["ns_per_sample"]["best"] - base["ns_per_sample"]["best"],
+        }
     return rows, extra
 
 
@@ -597,8 +684,9 @@ def peak_rss_kib() -> dict:
     VmHWM is the figure that belongs to this process alone."""
     vmhwm = None
     with contextlib.suppress(OSError, StopIteration):
-        vmhwm = int(next(ln.split()[1] for ln in Path("/proc/self/status").read_text().splitlines()
-                         if ln.startswith("VmHWM:")))
+        vmhwm = int(
+            next(ln.split()[1] for ln in Path("/proc/self/status").read_text().splitlines() if ln.startswith("VmHWM:"))
+        )
     return {"vmhwm": vmhwm, "ru_maxrss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}
 
 
@@ -625,8 +713,11 @@ def stream_child(seconds: float) -> None:
             rss["first_block"] = peak_rss_kib()
     wall = time.perf_counter() - t0
     rss["end"] = peak_rss_kib()
-    print(json.dumps({"seconds": seconds, "outputs": n_out, "wall_s": wall, "msps": n_out / wall / 1e6,
-                      "peak_rss_kib": rss}))
+    print(
+        json.dumps(
+            {"seconds": seconds, "outputs": n_out, "wall_s": wall, "msps": n_out / wall / 1e6, "peak_rss_kib": rss}
+        )
+    )
 
 
 def bench_rss(durations: tuple[float, ...]) -> dict:
@@ -645,65 +736,97 @@ def bench_rss(durations: tuple[float, ...]) -> dict:
 def machine() -> dict:
     model = None
     with contextlib.suppress(OSError):
-        model = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                      if ln.startswith("model name")), None)
-    return {"cpu_count": os.cpu_count(), "cpu_model": model, "platform": platform.platform(),
-            "python": platform.python_version(), "warp": wp.config.version, "numpy": np.__version__,
-            "ifproc": __version__, "load_average_at_start": os.getloadavg()}
+        model = next(
+            (
+                ln.split(":", 1)[1].strip()
+                for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")
+            ),
+            None,
+        )
+    return {
+        "cpu_count": os.cpu_count(),
+        "cpu_model": model,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "warp": wp.config.version,
+        "numpy": np.__version__,
+        "ifproc": __version__,
+        "load_average_at_start": os.getloadavg(),
+    }
 
 
 def print_rows(title: str, rows: list[dict]) -> None:
     print(f"\n{title}")
-    head = (f"  {'':<44} {'unit':<19} {'samples':>11} {'med ms':>9} {'best ms':>9} {'med MS/s':>9} "
-            f"{'best MS/s':>9} {'ns/sample':>9} {'share':>6}")
+    head = (
+        f"  {'':<44} {'unit':<19} {'samples':>11} {'med ms':>9} {'best ms':>9} {'med MS/s':>9} "
+        f"{'best MS/s':>9} {'ns/sample':>9} {'share':>6}"
+    )
     print(head)
     for r in rows:
         share = f"{100 * r['share_of_chain']:5.1f}%" if "share_of_chain" in r else ""
-        print(f"  {r['label']:<44} {r['unit']:<19} {r['samples_per_round']:>11,} "
-              f"{r['seconds']['median'] * 1e3:>9.2f} {r['seconds']['best'] * 1e3:>9.2f} "
-              f"{r['msps']['median']:>9.3f} {r['msps']['best']:>9.3f} "
-              f"{r['ns_per_sample']['median']:>9.2f} {share:>6}")
+        print(
+            f"  {r['label']:<44} {r['unit']:<19} {r['samples_per_round']:>11,} "
+            f"{r['seconds']['median'] * 1e3:>9.2f} {r['seconds']['best'] * 1e3:>9.2f} "
+            f"{r['msps']['median']:>9.3f} {r['msps']['best']:>9.3f} "
+            f"{r['ns_per_sample']['median']:>9.2f} {share:>6}"
+        )
 
 
 def print_report(rep: dict) -> None:
     m, ch, mic, ra = rep["machine"], rep["chain"], rep["micro"], rep["ratios"]
-    print(f"machine: {m['cpu_count']} CPUs, {m['cpu_model'] or 'model unknown'}, {m['platform']}; "
-          f"load average at start {m['load_average_at_start'][0]:.2f}")
+    print(
+        f"machine: {m['cpu_count']} CPUs, {m['cpu_model'] or 'model unknown'}, {m['platform']}; "
+        f"load average at start {m['load_average_at_start'][0]:.2f}"
+    )
     print(f"python {m['python']}, warp {m['warp']}, numpy {m['numpy']}, ifproc {m['ifproc']}")
     s = rep["scenario"]
-    print(f"default widths and modes; blocks of {s['block_in']:,} input samples "
-          f"({s['block_outputs']:,} outputs per path), {s['warmup']} warm-up + {s['rounds']} timed rounds; "
-          f"coefficient period {s['coeff_period']:,}; CHUNK_SAMPLES {s['chunk_samples']}; "
-          f"all cores = {s['threads']} host threads")
-    for name, title in (("1path", "1. full chain, 1 path (realtime: 103 MS/s)"),
-                        ("16path", "1. full chain, 16 paths (4 ant x 2 pol x 1 tuning x 2 beams)")):
+    print(
+        f"default widths and modes; blocks of {s['block_in']:,} input samples "
+        f"({s['block_outputs']:,} outputs per path), {s['warmup']} warm-up + {s['rounds']} timed rounds; "
+        f"coefficient period {s['coeff_period']:,}; CHUNK_SAMPLES {s['chunk_samples']}; "
+        f"all cores = {s['threads']} host threads"
+    )
+    for name, title in (
+        ("1path", "1. full chain, 1 path (realtime: 103 MS/s)"),
+        ("16path", "1. full chain, 16 paths (4 ant x 2 pol x 1 tuning x 2 beams)"),
+    ):
         keys = [f"{name}_1", f"{name}_all", *(f"{name}_1_{part}" for part in (*PARTS, "host"))]
         print_rows(f"{title}; 2a. kernels in place (n_threads=1)", [ch[k] for k in keys])
     print_rows("2b. stage micro-kernels (1 host thread, 1 path)", list(mic.values()))
     fused = ch["1path_1_path_kernel"]["ns_per_sample"]["median"]
     parts = sum(mic[k]["ns_per_sample"]["median"] for k in ("position_fir", "coeff", "cmul"))
-    print(f"  sum of position+FIR, coefficient and complex multiply: {parts:.2f} ns/sample; "
-          f"fused path_kernel in place: {fused:.2f} ns/sample")
+    print(
+        f"  sum of position+FIR, coefficient and complex multiply: {parts:.2f} ns/sample; "
+        f"fused path_kernel in place: {fused:.2f} ns/sample"
+    )
     print_rows("3./4. baselines, 1 path", [rep["numpy"], rep["reference"]])
-    print_rows("5. one beam of many paths: fused path_kernel in place (Emulator, 1 host thread)",
-               list(rep["beam"].values()))
+    print_rows(
+        "5. one beam of many paths: fused path_kernel in place (Emulator, 1 host thread)", list(rep["beam"].values())
+    )
     for key, r in rep["beam_extra_ns_per_path_sample"].items():
-        print(f"  extra cost of a beam of {key} over a one-path beam: {r['median']:+.2f} ns per path-sample "
-              f"(median of per-round differences; of bests: {r['best']:+.2f})")
+        print(
+            f"  extra cost of a beam of {key} over a one-path beam: {r['median']:+.2f} ns per path-sample "
+            f"(median of per-round differences; of bests: {r['best']:+.2f})"
+        )
     print("\n6. peak RSS (VmHWM) of a fresh process streaming one path in 1 ms blocks (all cores)")
     for key, r in rep["rss"].items():
         pk = {k: v["vmhwm"] or v["ru_maxrss"] for k, v in r["peak_rss_kib"].items()}
-        print(f"  {key:>6}: {r['outputs']:>12,} outputs in {r['wall_s']:6.2f} s ({r['msps']:6.2f} MS/s incl. input "
-              f"generation); peak RSS {pk['end'] / 1024:6.1f} MiB (after set-up {pk['setup'] / 1024:.1f}, after the "
-              f"first block {pk['first_block'] / 1024:.1f}); ru_maxrss "
-              f"{r['peak_rss_kib']['end']['ru_maxrss'] / 1024:.1f} MiB")
+        print(
+            f"  {key:>6}: {r['outputs']:>12,} outputs in {r['wall_s']:6.2f} s ({r['msps']:6.2f} MS/s incl. input "
+            f"generation); peak RSS {pk['end'] / 1024:6.1f} MiB (after set-up {pk['setup'] / 1024:.1f}, after the "
+            f"first block {pk['first_block'] / 1024:.1f}); ru_maxrss "
+            f"{r['peak_rss_kib']['end']['ru_maxrss'] / 1024:.1f} MiB"
+        )
     print("\nratios (median of per-round ratios / ratio of bests):")
     for key, r in ra.items():
         print(f"  {key:<44} {r['median']:>10.2f} / {r['best']:.2f}")
-    print(f"\nchecks: numpy == Emulator taps: {rep['checks']['numpy_matches_emulator']}; "
-          f"reference == Emulator: {rep['checks']['reference_matches_emulator']}; "
-          f"stepping == closed form: {rep['checks']['position_step_matches_closed_form']}; "
-          f"micro-kernels == Emulator taps: {rep['checks']['micro_kernels_match_emulator']}")
+    print(
+        f"\nchecks: numpy == Emulator taps: {rep['checks']['numpy_matches_emulator']}; "
+        f"reference == Emulator: {rep['checks']['reference_matches_emulator']}; "
+        f"stepping == closed form: {rep['checks']['position_step_matches_closed_form']}; "
+        f"micro-kernels == Emulator taps: {rep['checks']['micro_kernels_match_emulator']}"
+    )
 
 
 def run_bench(p: dict, quick: bool = False) -> dict:
@@ -723,21 +846,35 @@ def run_bench(p: dict, quick: bool = False) -> dict:
 
     numpy_ok, x, x_base, n_lo2, taps2 = check_numpy(one, loads1, block1)
     ref_record: list = []
-    t1 = interleave({"1path_1": emulator_variant(one, loads1, block1, 1, in_place=True),
-                     "1path_all": emulator_variant(one, loads1, block1, threads, in_place=False),
-                     "numpy": numpy_variant(one, loads1, x, x_base, n_lo2, len(taps2["fir"])),
-                     "reference": reference_variant(one, loads1, block1, p["ref_in"], ref_record)}, p["rounds"])
-    t16 = interleave({"16path_1": emulator_variant(sixteen, loads16, block16, 1, in_place=True),
-                      "16path_all": emulator_variant(sixteen, loads16, block16, threads, in_place=False)},
-                     p["rounds"])
+    t1 = interleave(
+        {
+            "1path_1": emulator_variant(one, loads1, block1, 1, in_place=True),
+            "1path_all": emulator_variant(one, loads1, block1, threads, in_place=False),
+            "numpy": numpy_variant(one, loads1, x, x_base, n_lo2, len(taps2["fir"])),
+            "reference": reference_variant(one, loads1, block1, p["ref_in"], ref_record),
+        },
+        p["rounds"],
+    )
+    t16 = interleave(
+        {
+            "16path_1": emulator_variant(sixteen, loads16, block16, 1, in_place=True),
+            "16path_all": emulator_variant(sixteen, loads16, block16, threads, in_place=False),
+        },
+        p["rounds"],
+    )
     ref_ok = check_reference(one, loads1, ref_record)
     chain = {**chain_rows("1path", t1, threads), **chain_rows("16path", t16, threads)}
     micro, micro_checks = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
     beam_rows, beam_extra = bench_beam(p["beam"], p["rounds"])
-    np_row = row("numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"],
-                 t1["numpy"]["seconds"]["chain"])
-    ref_row = row("ReferenceEmulator (pure Python)", "path-sample", t1["reference"]["samples"],
-                  t1["reference"]["seconds"]["chain"])
+    np_row = row(
+        "numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"], t1["numpy"]["seconds"]["chain"]
+    )
+    ref_row = row(
+        "ReferenceEmulator (pure Python)",
+        "path-sample",
+        t1["reference"]["samples"],
+        t1["reference"]["seconds"]["chain"],
+    )
     w1, wt = chain["1path_1"], chain["1path_all"]
     ratios = {
         "warp 1 thread / numpy (1 path)": ratio(w1, np_row),
@@ -746,20 +883,36 @@ def run_bench(p: dict, quick: bool = False) -> dict:
         f"warp {threads} threads / reference (1 path)": ratio(wt, ref_row),
         f"warp {threads} threads / 1 thread (1 path)": ratio(wt, w1),
         f"warp {threads} threads / 1 thread (16 paths)": ratio(chain["16path_all"], chain["16path_1"]),
-        f"warp {threads} threads, 1 path / realtime 103 MS/s": {k: wt["msps"][k] / REALTIME_MSPS
-                                                               for k in ("median", "best")},
+        f"warp {threads} threads, 1 path / realtime 103 MS/s": {
+            k: wt["msps"][k] / REALTIME_MSPS for k in ("median", "best")
+        },
     }
     report = {
         "machine": host,
-        "scenario": {"block_in": p["block_in"], "block_outputs": block_out, "warmup": WARMUP, "rounds": p["rounds"],
-                     "reference_block_in": p["ref_in"], "coeff_period": one.rates.coeff_period_samples,
-                     "chunk_samples": CHUNK_SAMPLES, "threads": threads, "quick": quick},
-        "chain": chain, "micro": micro, "numpy": np_row, "reference": ref_row,
-        "beam": beam_rows, "beam_extra_ns_per_path_sample": beam_extra,
+        "scenario": {
+            "block_in": p["block_in"],
+            "block_outputs": block_out,
+            "warmup": WARMUP,
+            "rounds": p["rounds"],
+            "reference_block_in": p["ref_in"],
+            "coeff_period": one.rates.coeff_period_samples,
+            "chunk_samples": CHUNK_SAMPLES,
+            "threads": threads,
+            "quick": quick,
+        },
+        "chain": chain,
+        "micro": micro,
+        "numpy": np_row,
+        "reference": ref_row,
+        "beam": beam_rows,
+        "beam_extra_ns_per_path_sample": beam_extra,
         "rss": rss,
         "ratios": ratios,
-        "checks": {"numpy_matches_emulator": bool(numpy_ok), "reference_matches_emulator": bool(ref_ok),
-                   **micro_checks},
+        "checks": {
+            "numpy_matches_emulator": bool(numpy_ok),
+            "reference_matches_emulator": bool(ref_ok),
+            **micro_checks,
+        },
     }
     report["machine"]["load_average_at_end"] = os.getloadavg()
     report["benchmark_wall_s"] = time.perf_counter() - t_start
@@ -773,8 +926,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = run_bench(QUICK if args.quick else FULL, quick=args.quick)
     print_report(report)
-    print(f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
-          f"{report['machine']['load_average_at_end'][0]:.2f}")
+    print(
+        f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
+        f"{report['machine']['load_average_at_end'][0]:.2f}"
+    )
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -15,9 +15,10 @@ with every requantization done by :func:`requantize` (RND_CONV and SAT only, the
 The bits equal the Emulator's taps (bench.py checks ``==``); the speed is what the warp kernels
 are compared with.  Memory: a few (n_out, 8, 2) int64 temporaries, ~130 MB per million outputs.
 """
+
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -50,9 +51,15 @@ def _active(loads: np.ndarray, n: np.ndarray) -> np.ndarray:
     return loads[k]
 
 
-def path_chain(cfg: Config, x: np.ndarray, x_base: int, n_lo: int, n_hi: int,
-               delay_loads: Sequence[tuple[int, int, int]],
-               coeff_loads: Sequence[tuple[int, int, int, int, int]]) -> tuple[dict, dict]:
+def path_chain(
+    cfg: Config,
+    x: np.ndarray,
+    x_base: int,
+    n_lo: int,
+    n_hi: int,
+    delay_loads: Sequence[tuple[int, int, int]],
+    coeff_loads: Sequence[tuple[int, int, int, int, int]],
+) -> tuple[dict, dict]:
     """Outputs n_lo .. n_hi-1 of one path: ({'fir', 'coeff', 'product'}: (n, 2) int64, saturations).
 
     x: (n_in, 2) integer samples of the path's stream, x[j] being input sample x_base + j; it must

@@ -1,6 +1,7 @@
 """The paper's analysis from this package's own simulations: coefficient time series, their
 spectra and cutoff nu_max, the closed forms of Eqs. 1-3, 6, 8, 9, beam responses with errors,
 data rates and stream fidelity.  host.paper turns these into figures and tables."""
+
 from __future__ import annotations
 
 import math
@@ -22,14 +23,21 @@ def pass_geometry(array: Array, t_s, leo: PolarLeo, source: CelestialSource):
     return g_src, spherical_wave_delay_s(array.enu_m, leo.position_enu_m(t_s)) - g_src
 
 
-def coefficient_series(array: Array, freq_hz: float, null_bandwidth_hz: float, t_s, leo: PolarLeo | None = None,
-                       source: CelestialSource | None = None, **band_kw):
+def coefficient_series(
+    array: Array,
+    freq_hz: float,
+    null_bandwidth_hz: float,
+    t_s,
+    leo: PolarLeo | None = None,
+    source: CelestialSource | None = None,
+    **band_kw,
+):
     """Ideal c_j(t) (T, N) tracking `source` (default zenith) and nulling `leo` (default 350 km)
     over the band, fringe term included; returns (c, Nulled)."""
     leo = PolarLeo() if leo is None else leo
     source = CelestialSource() if source is None else source
     t_s = np.asarray(t_s, dtype=float)
-    g_src, dg = pass_geometry(array, t_s, leo, source)
+    _g_src, dg = pass_geometry(array, t_s, leo, source)
     nl = null_weights(np.ones((1, len(array))), dg, NullBand(freq_hz, null_bandwidth_hz, **band_kw))
     tau = set_delay_s(array, source.direction_enu(t_s))
     return nl.weights[:, 0, :] * np.exp(-2j * np.pi * freq_hz * tau), nl
@@ -67,7 +75,7 @@ def equations_table(array: Array, leo: PolarLeo, f_max_hz: float = 11.2e9) -> li
     """Eqs. 1-3, 6, 8, 9 for this geometry beside the paper's values (d = array radius)."""
     d, h, v = array.radius_m, leo.altitude_m, leo.speed_m_s
     w = 2 * math.pi * f_max_hz
-    phi1, phi2, phi3 = w * d * v / (C_M_S * h), 2 * w * d * v ** 2 / (C_M_S * h ** 2), 6 * w * d * v ** 3 / (C_M_S * h ** 3)
+    phi1, phi2, phi3 = w * d * v / (C_M_S * h), 2 * w * d * v**2 / (C_M_S * h**2), 6 * w * d * v**3 / (C_M_S * h**3)
     dphi = math.radians(PHASE_STEP_DEG)
     t_set = np.max(set_delay_s(array, np.array([[0.0, 0.0, 1.0]])))
     rows = [
@@ -91,17 +99,19 @@ def equations_table(array: Array, leo: PolarLeo, f_max_hz: float = 11.2e9) -> li
     return [{"equation": e, "quantity": q, "value": val, "unit": u, "paper": p} for e, q, val, u, p in rows]
 
 
-def perturbed_response_db(w, dg, freqs_hz, phase_rms_deg: float = 0.0, amp_rms: float = 0.0, seed: int = 2,
-                          trials: int = 1) -> np.ndarray:
+def perturbed_response_db(
+    w, dg, freqs_hz, phase_rms_deg: float = 0.0, amp_rms: float = 0.0, seed: int = 2, trials: int = 1
+) -> np.ndarray:
     """Beam response (dB re the unperturbed response toward the source) with Gaussian phase and
     amplitude errors on the weights (Fig. 2); w (N,), dg (N,); mean power over `trials` draws."""
     rng = np.random.default_rng(seed)
     w = np.asarray(w)
     ref = abs(np.sum(w))
-    err = (1 + amp_rms * rng.standard_normal((trials, len(w)))) * \
-        np.exp(1j * np.radians(phase_rms_deg) * rng.standard_normal((trials, len(w))))
+    err = (1 + amp_rms * rng.standard_normal((trials, len(w)))) * np.exp(
+        1j * np.radians(phase_rms_deg) * rng.standard_normal((trials, len(w)))
+    )
     resp = beam_response(w[None, :] * err, dg, freqs_hz)[:, 0, :]  # (trials, F)
-    return 10 * np.log10(np.mean(np.abs(resp) ** 2, axis=0) / ref ** 2)
+    return 10 * np.log10(np.mean(np.abs(resp) ** 2, axis=0) / ref**2)
 
 
 def data_rates(phi_dot_rad_s: float, n_paths_paper: int, n_paths_config: int, cfg) -> dict:
@@ -111,14 +121,30 @@ def data_rates(phi_dot_rad_s: float, n_paths_paper: int, n_paths_config: int, cf
     epoch_hz = cfg.rates.fs_out_hz / cfg.rates.coeff_period_samples
     direct = phi_dot_rad_s / math.radians(PHASE_STEP_DEG) * 8
     linear = epoch_hz * (2 * c.reg_bits + 2 * c.slope_bits)
-    return {"direct_phi_bit_s_per_path": direct, "direct_phi_aggregate_bit_s": direct * n_paths_paper,
-            "linear_model_bit_s_per_path": linear, "linear_model_aggregate_bit_s_paper_paths": linear * n_paths_paper,
-            "linear_model_aggregate_bit_s_config_paths": linear * n_paths_config, "paper_paths": n_paths_paper,
-            "config_paths": n_paths_config, "paper_direct_bit_s_per_path": 1.6e6, "paper_direct_aggregate_bit_s": 9e9}
+    return {
+        "direct_phi_bit_s_per_path": direct,
+        "direct_phi_aggregate_bit_s": direct * n_paths_paper,
+        "linear_model_bit_s_per_path": linear,
+        "linear_model_aggregate_bit_s_paper_paths": linear * n_paths_paper,
+        "linear_model_aggregate_bit_s_config_paths": linear * n_paths_config,
+        "paper_paths": n_paths_paper,
+        "config_paths": n_paths_config,
+        "paper_direct_bit_s_per_path": 1.6e6,
+        "paper_direct_aggregate_bit_s": 9e9,
+    }
 
 
-def stream_fidelity(array: Array, freq_hz: float, null_bandwidth_hz: float, t0_s: float, duration_s: float,
-                    update_hz: float, cfg, dense_hz: float = 32e3, n_freqs: int = 64) -> dict:
+def stream_fidelity(
+    array: Array,
+    freq_hz: float,
+    null_bandwidth_hz: float,
+    t0_s: float,
+    duration_s: float,
+    update_hz: float,
+    cfg,
+    dense_hz: float = 32e3,
+    n_freqs: int = 64,
+) -> dict:
     """Piecewise-linear (endpoint-fitted, register-quantized) c_j against the ideal one at dense times:
     phase and amplitude errors and the worst null depth over the band and the interval."""
     from .streams import quantize
@@ -132,7 +158,7 @@ def stream_fidelity(array: Array, freq_hz: float, null_bandwidth_hz: float, t0_s
     period = cfg.rates.fs_out_hz / update_hz  # output samples per epoch
     ends = c[::n_up]
     slope = (ends[1:] - ends[:-1]) / period
-    q = lambda x, fmt: quantize(x, fmt, "fidelity", sats) * 2.0 ** -fmt.frac  # noqa: E731
+    q = lambda x, fmt: quantize(x, fmt, "fidelity", sats) * 2.0**-fmt.frac  # noqa: E731
     a0 = q(ends[:-1].real, f0) + 1j * q(ends[:-1].imag, f0)
     a1 = q(slope.real, f1) + 1j * q(slope.imag, f1)
     dn = (np.arange(n_up) * period / n_up)[None, :, None]
@@ -146,9 +172,12 @@ def stream_fidelity(array: Array, freq_hz: float, null_bandwidth_hz: float, t0_s
     fringe = np.exp(-2j * np.pi * freq_hz * tau)
     resp = np.abs(beam_response((lin / fringe)[:, None, :], dg, fr)[:, 0, :])
     src_resp = np.abs(np.sum(ideal / fringe, axis=1))
-    return {"update_hz": update_hz, "phase_rms_deg": float(np.degrees(np.sqrt(np.mean(np.angle(ratio) ** 2)))),
-            "phase_max_deg": float(np.degrees(np.max(np.abs(np.angle(ratio))))),
-            "amp_rms_pct": float(100 * np.sqrt(np.mean((np.abs(ratio) - 1) ** 2))),
-            "null_depth_worst_db": float(20 * np.log10(np.max(resp / src_resp[:, None]))),
-            "null_depth_median_db": float(20 * np.log10(np.median(np.max(resp, axis=1) / src_resp))),
-            "saturations": sats.get("fidelity", 0)}
+    return {
+        "update_hz": update_hz,
+        "phase_rms_deg": float(np.degrees(np.sqrt(np.mean(np.angle(ratio) ** 2)))),
+        "phase_max_deg": float(np.degrees(np.max(np.abs(np.angle(ratio))))),
+        "amp_rms_pct": float(100 * np.sqrt(np.mean((np.abs(ratio) - 1) ** 2))),
+        "null_depth_worst_db": float(20 * np.log10(np.max(resp / src_resp[:, None]))),
+        "null_depth_median_db": float(20 * np.log10(np.median(np.max(resp, axis=1) / src_resp))),
+        "saturations": sats.get("fidelity", 0),
+    }

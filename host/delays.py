@@ -5,6 +5,7 @@ Sign convention: g_j is the arrival time at antenna j minus the arrival time at 
 pointing centre: tau_j = T0 - g_j - fibre_j, with one bulk T0 for the whole array chosen so that
 tau_j > 0 for every direction above the horizon (the paper's factor 2 for positivity, Eq. 3).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,7 +33,7 @@ def spherical_wave_delay_s(enu_m, emitter_enu_m) -> np.ndarray:
 
 def fraunhofer_distance_m(aperture_m: float, wavelength_m: float) -> float:
     """2 D^2 / lambda: closer than this an emitter's wavefront is not plane across the aperture."""
-    return 2.0 * aperture_m ** 2 / wavelength_m
+    return 2.0 * aperture_m**2 / wavelength_m
 
 
 def bulk_delay_s(array: Array, margin_s: float = 50e-9) -> float:

@@ -5,6 +5,7 @@ converted on the WGS84 ellipsoid.  The converted ATA-42 table is package data,
 host/data/ata42_enu.csv (read through importlib.resources, so it works from an installed wheel
 and without ../shared); :func:`write_ata42_fixture` regenerates it in the source tree.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,9 +43,13 @@ def geodetic_to_ecef_m(lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarr
     lat, lon = math.radians(lat_deg), math.radians(lon_deg)
     e2 = WGS84_F * (2 - WGS84_F)
     n = WGS84_A_M / math.sqrt(1 - e2 * math.sin(lat) ** 2)  # prime-vertical radius of curvature
-    return np.array([(n + alt_m) * math.cos(lat) * math.cos(lon),
-                     (n + alt_m) * math.cos(lat) * math.sin(lon),
-                     (n * (1 - e2) + alt_m) * math.sin(lat)])
+    return np.array(
+        [
+            (n + alt_m) * math.cos(lat) * math.cos(lon),
+            (n + alt_m) * math.cos(lat) * math.sin(lon),
+            (n * (1 - e2) + alt_m) * math.sin(lat),
+        ]
+    )
 
 
 def ecef_to_enu_m(xyz_m, lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarray:
@@ -52,9 +57,7 @@ def ecef_to_enu_m(xyz_m, lat_deg: float, lon_deg: float, alt_m: float) -> np.nda
     xyz = _finite("xyz_m", xyz_m)
     lat, lon = math.radians(lat_deg), math.radians(lon_deg)
     sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
-    rot = np.array([[-so, co, 0.0],
-                    [-sl * co, -sl * so, cl],
-                    [cl * co, cl * so, sl]])
+    rot = np.array([[-so, co, 0.0], [-sl * co, -sl * so, cl], [cl * co, cl * so, sl]])
     return (xyz - geodetic_to_ecef_m(lat_deg, lon_deg, alt_m)) @ rot.T
 
 
@@ -87,14 +90,17 @@ def write_ata42_fixture(src: Path = SHARED_ITRF_CSV, dst: Path | None = None) ->
     from an installed (non-editable) package pass `dst`, rather than rewrite site-packages."""
     if dst is None:
         if not (REPO_ROOT / "pyproject.toml").is_file():
-            raise ValueError(f"dst: {ATA42_SOURCE_CSV} is not in a source checkout (host/ is installed "
-                             f"under {REPO_ROOT}); pass dst")
+            raise ValueError(
+                f"dst: {ATA42_SOURCE_CSV} is not in a source checkout (host/ is installed under {REPO_ROOT}); pass dst"
+            )
         dst = ATA42_SOURCE_CSV
     names, xyz, (lat, lon, alt), comments = read_itrf_csv(src)
     enu = ecef_to_enu_m(xyz, lat, lon, alt)
-    lines = ["# ATA-42 antenna positions, local East-North-Up metres at the array reference point.",
-             f"# Converted by host.geometry.write_ata42_fixture from {src.name} (WGS84 ellipsoid, "
-             "rotation of the ITRF offset from the reference point), whose header reads:"]
+    lines = [
+        "# ATA-42 antenna positions, local East-North-Up metres at the array reference point.",
+        f"# Converted by host.geometry.write_ata42_fixture from {src.name} (WGS84 ellipsoid, "
+        "rotation of the ITRF offset from the reference point), whose header reads:",
+    ]
     lines += [f"#   {c}" for c in comments]
     lines.append(f"# reference_deg_m: lat {lat:.9f}, lon {lon:.9f}, alt {alt:.3f}")
     lines.append("name,east_m,north_m,up_m")
@@ -143,11 +149,11 @@ class Array:
         except ValueError:
             raise ValueError(f"antenna: {name!r} is not one of this array's {len(self)} antennas") from None
 
-    def subset(self, names) -> "Array":
+    def subset(self, names) -> Array:
         idx = [self.index(n) for n in names]
         return Array(tuple(self.names[i] for i in idx), self.enu_m[idx], self.fibre_delay_s[idx], self.dish_diameter_m)
 
-    def scaled(self, factor: float) -> "Array":
+    def scaled(self, factor: float) -> Array:
         """Separations scaled by `factor` (the paper's array-size experiment); fibres re-routed to match."""
         if not (math.isfinite(factor) and factor > 0):
             raise ValueError(f"factor: {factor!r} must be a positive finite scale")
@@ -180,8 +186,9 @@ def ata42(path: Path | None = None) -> Array:
     return Array(tuple(names), enu, fibre_delays_s(enu))
 
 
-def ata350(seed: int = 350, n_antennas: int = 350, radius_m: float = 500.0,
-           min_spacing_m: float = 2 * DISH_DIAMETER_M) -> Array:
+def ata350(
+    seed: int = 350, n_antennas: int = 350, radius_m: float = 500.0, min_spacing_m: float = 2 * DISH_DIAMETER_M
+) -> Array:
     """An ATA-350-like layout: the ATA-42 plus antennas drawn uniformly over a disc of `radius_m`
     (1 km across: the paper's d = 500 m), none closer than `min_spacing_m` to another (twice the
     dish diameter leaves room to walk around a 6.1 m dish and limits shadowing).  Deterministic."""
@@ -189,8 +196,10 @@ def ata350(seed: int = 350, n_antennas: int = 350, radius_m: float = 500.0,
     if n_antennas < len(core):
         raise ValueError(f"n_antennas: {n_antennas} is fewer than the {len(core)} ATA-42 antennas it must include")
     if not (radius_m > core.radius_m and min_spacing_m > 0):
-        raise ValueError(f"radius_m: {radius_m} must exceed the ATA-42 radius {core.radius_m:.0f} m "
-                         f"and min_spacing_m ({min_spacing_m}) must be positive")
+        raise ValueError(
+            f"radius_m: {radius_m} must exceed the ATA-42 radius {core.radius_m:.0f} m "
+            f"and min_spacing_m ({min_spacing_m}) must be positive"
+        )
     rng = np.random.default_rng(seed)
     xy = list(core.enu_m[:, :2])
     while len(xy) < n_antennas:

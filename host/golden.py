@@ -32,10 +32,16 @@ class GoldenRun:
     seconds: float
 
 
-def run_golden(path: str, sc: Scenario, base: Config | None = None, taps: tuple[str, ...] = (),
-               compression: str = DEFAULT_COMPRESSION, device: str = "cpu",
-               should_stop: Callable[[], str | None] = lambda: None,
-               progress: Callable[[float], None] | None = None) -> GoldenRun:
+def run_golden(
+    path: str,
+    sc: Scenario,
+    base: Config | None = None,
+    taps: tuple[str, ...] = (),
+    compression: str = DEFAULT_COMPRESSION,
+    device: str = "cpu",
+    should_stop: Callable[[], str | None] = lambda: None,
+    progress: Callable[[float], None] | None = None,
+) -> GoldenRun:
     """Emulate `sc` on `base`'s widths and modes and record it to `path`.
 
     Parameters
@@ -64,8 +70,9 @@ def run_golden(path: str, sc: Scenario, base: Config | None = None, taps: tuple[
         rec, reason = _record_leo(path, sc, base, taps, compression, device, should_stop, progress)
     else:
         raise ScenarioError(f"scenario {sc.name}: kind {sc.kind!r} cannot be recorded")
-    return GoldenRun(path, rec.blocks, rec.input_samples, rec.output_samples, reason or "complete",
-                     time.perf_counter() - t0)
+    return GoldenRun(
+        path, rec.blocks, rec.input_samples, rec.output_samples, reason or "complete", time.perf_counter() - t0
+    )
 
 
 def _record_tone(path, sc, base, taps, compression, device, should_stop, progress):
@@ -77,8 +84,9 @@ def _record_tone(path, sc, base, taps, compression, device, should_stop, progres
     n_in_total, block = input_extent(sc, cfg.rates.fs_in_hz)
     delays = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
     emu = Emulator(cfg, device=device)
-    rec = Recorder(path, cfg, stages=("adc", *taps, "beam"), compression=compression, scenario=sc.to_dict(),
-                   seed=sc.seed)
+    rec = Recorder(
+        path, cfg, stages=("adc", *taps, "beam"), compression=compression, scenario=sc.to_dict(), seed=sc.seed
+    )
     reason = None
     try:
         traffic = Traffic(cfg, sc, emu.outputs_ready(n_in_total), emu, rec)
@@ -107,11 +115,11 @@ def _record_leo(path, sc, base, taps, compression, device, should_stop, progress
     from .run import emulate, prepare
 
     prep = prepare(sc, base, device=device)
-    rec = Recorder(path, prep.config, stages=("adc", *taps, "beam"), compression=compression,
-                   scenario=sc.to_dict(), seed=sc.seed)
+    rec = Recorder(
+        path, prep.config, stages=("adc", *taps, "beam"), compression=compression, scenario=sc.to_dict(), seed=sc.seed
+    )
     try:
-        _, sat, reason = emulate(prep, rec, taps=bool(taps), device=device, should_stop=should_stop,
-                                 progress=progress)
+        _, sat, reason = emulate(prep, rec, taps=bool(taps), device=device, should_stop=should_stop, progress=progress)
     except BaseException:
         rec.abort()
         raise

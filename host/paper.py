@@ -5,6 +5,7 @@
 Writes equations.csv, nu_max_scaling.csv, fidelity.csv, summary.json and fig2.png, fig3.png,
 fig4.png (matplotlib, Agg backend).  `quick` shortens the time series (CI smoke run).
 """
+
 from __future__ import annotations
 
 import csv
@@ -47,13 +48,17 @@ def fig2(array, leo, out: Path, trials: int) -> dict:
         ax.set_xlabel("frequency - 1420 MHz (MHz)")
         ax.legend()
     axes[0].set_ylabel("beam response toward the LEO (dB re beam max)")
-    fig.suptitle(f"Fig. 2: ATA-{len(array)}, source at zenith, LEO at 50 deg, {bw / 1e6:g} MHz null "
-                 f"({len(nl.freqs_hz)} points)")
+    fig.suptitle(
+        f"Fig. 2: ATA-{len(array)}, source at zenith, LEO at 50 deg, {bw / 1e6:g} MHz null ({len(nl.freqs_hz)} points)"
+    )
     fig.tight_layout()
     fig.savefig(out / "fig2.png", dpi=110)
     plt.close(fig)
-    return {"null_points": len(nl.freqs_hz), "source_gain_db": float(nl.source_gain_db[0, 0]),
-            "worst_in_band_db": {k: float(v[inband].max()) for k, v in resp.items()}}
+    return {
+        "null_points": len(nl.freqs_hz),
+        "source_gain_db": float(nl.source_gain_db[0, 0]),
+        "worst_in_band_db": {k: float(v[inband].max()) for k, v in resp.items()},
+    }
 
 
 def fig3(array, leo, out: Path, duration_s: float, rate_hz: float) -> dict:
@@ -74,9 +79,12 @@ def fig3(array, leo, out: Path, duration_s: float, rate_hz: float) -> dict:
     fig.savefig(out / "fig3.png", dpi=110)
     plt.close(fig)
     step = np.abs(np.diff(cj))
-    return {"max_step_per_sample": float(step.max()), "median_step_per_sample": float(np.median(step)),
-            "amplitude_range": [float(np.abs(cj).min()), float(np.abs(cj).max())],
-            "source_gain_db_range": [float(nl.source_gain_db.min()), float(nl.source_gain_db.max())]}
+    return {
+        "max_step_per_sample": float(step.max()),
+        "median_step_per_sample": float(np.median(step)),
+        "amplitude_range": [float(np.abs(cj).min()), float(np.abs(cj).max())],
+        "source_gain_db_range": [float(nl.source_gain_db.min()), float(nl.source_gain_db.max())],
+    }
 
 
 def fig4(array, leo, out: Path, duration_s: float, rate_hz: float) -> dict:
@@ -101,15 +109,22 @@ def fig4(array, leo, out: Path, duration_s: float, rate_hz: float) -> dict:
         ax.set_ylim(1e-12, 2)
     for ax in axes[1]:
         ax.set_xlabel("frequency (Hz)")
-    fig.suptitle(f"Fig. 4: power spectra of c_j, antenna {array.names[ANTENNA]}, 11.2 GHz, 10 MHz null, LEO near 50 deg "
-                 f"(red: median nu_max {np.median(per_ant):.0f} Hz)")
+    fig.suptitle(
+        f"Fig. 4: power spectra of c_j, antenna {array.names[ANTENNA]}, 11.2 GHz, 10 MHz null, LEO near 50 deg "
+        f"(red: median nu_max {np.median(per_ant):.0f} Hz)"
+    )
     fig.tight_layout()
     fig.savefig(out / "fig4.png", dpi=110)
     plt.close(fig)
-    return {"nu_max_median_hz": float(np.median(per_ant)), "nu_max_p90_hz": float(np.percentile(per_ant, 90)),
-            "nu_max_max_hz": float(per_ant.max()), "antenna_99_9_hz": nu_enclosing,
-            "eq9_at_50deg_hz": A.eq9_nu_hz(array.radius_m, 11.2e9, leo, 50.0),
-            "eq9_zenith_hz": A.eq9_nu_hz(array.radius_m, 11.2e9, leo, 90.0), "paper_hz": 600.0}
+    return {
+        "nu_max_median_hz": float(np.median(per_ant)),
+        "nu_max_p90_hz": float(np.percentile(per_ant, 90)),
+        "nu_max_max_hz": float(per_ant.max()),
+        "antenna_99_9_hz": nu_enclosing,
+        "eq9_at_50deg_hz": A.eq9_nu_hz(array.radius_m, 11.2e9, leo, 50.0),
+        "eq9_zenith_hz": A.eq9_nu_hz(array.radius_m, 11.2e9, leo, 90.0),
+        "paper_hz": 600.0,
+    }
 
 
 def nu_scaling(array, leo, duration_s: float, rate_hz: float, freqs_hz, scales) -> list[dict]:
@@ -120,8 +135,16 @@ def nu_scaling(array, leo, duration_s: float, rate_hz: float, freqs_hz, scales) 
         arr = array.scaled(s)
         for f in freqs_hz:
             c, _ = A.coefficient_series(arr, f, 10e6, t, leo)
-            rows.append({"scale": s, "radius_m": arr.radius_m, "freq_hz": f, "d_times_f": arr.radius_m * f,
-                         "nu_max_hz": A.nu_max_hz(c, rate_hz), "eq9_50deg_hz": A.eq9_nu_hz(arr.radius_m, f, leo, 50.0)})
+            rows.append(
+                {
+                    "scale": s,
+                    "radius_m": arr.radius_m,
+                    "freq_hz": f,
+                    "d_times_f": arr.radius_m * f,
+                    "nu_max_hz": A.nu_max_hz(c, rate_hz),
+                    "eq9_50deg_hz": A.eq9_nu_hz(arr.radius_m, f, leo, 50.0),
+                }
+            )
     base = rows[0]["nu_max_hz"] / rows[0]["d_times_f"]
     for r in rows:
         r["nu_over_df_re_first"] = r["nu_max_hz"] / r["d_times_f"] / base
@@ -137,22 +160,36 @@ def main(out_dir: str, quick: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     array, leo, cfg = ata350(), PolarLeo(), Config()
-    numbers: dict = {"array": {"antennas": len(array), "radius_m": array.radius_m, "min_spacing_m": array.min_spacing_m},
-                     "quick": quick}
+    numbers: dict = {
+        "array": {"antennas": len(array), "radius_m": array.radius_m, "min_spacing_m": array.min_spacing_m},
+        "quick": quick,
+    }
     eqs = A.equations_table(array, leo)
     _write_csv(out / "equations.csv", eqs)
     numbers["equations"] = eqs
     numbers["fig2"] = fig2(array, leo, out, trials=4 if quick else 20)
     numbers["fig3"] = fig3(array, leo, out, duration_s=2.0 if quick else 10.0, rate_hz=500.0 if quick else 2000.0)
     numbers["fig4"] = fig4(array, leo, out, duration_s=0.5 if quick else 1.0, rate_hz=4000.0)
-    scaling = nu_scaling(array, leo, 0.5, 4000.0, (5.6e9, 11.2e9) if quick else (2.8e9, 5.6e9, 11.2e9),
-                         (0.5, 1.0))
+    scaling = nu_scaling(array, leo, 0.5, 4000.0, (5.6e9, 11.2e9) if quick else (2.8e9, 5.6e9, 11.2e9), (0.5, 1.0))
     _write_csv(out / "nu_max_scaling.csv", scaling)
     numbers["nu_max_scaling"] = scaling
     phi_dot = next(r["value"] for r in eqs if r["quantity"] == "phi_dot_max")
-    numbers["data_rates"] = A.data_rates(phi_dot, 350 * 16, len(cfg.topology.paths) * 350 // cfg.topology.n_antennas, cfg)
-    fid = [A.stream_fidelity(array, 11.2e9, 10e6, leo.time_at_elevation_s(50.0), 0.02 if quick else 0.1, u, cfg,
-                             n_freqs=32 if quick else 64) for u in (250.0, 500.0, 1e3, 2e3, 4e3, 8e3)]
+    numbers["data_rates"] = A.data_rates(
+        phi_dot, 350 * 16, len(cfg.topology.paths) * 350 // cfg.topology.n_antennas, cfg
+    )
+    fid = [
+        A.stream_fidelity(
+            array,
+            11.2e9,
+            10e6,
+            leo.time_at_elevation_s(50.0),
+            0.02 if quick else 0.1,
+            u,
+            cfg,
+            n_freqs=32 if quick else 64,
+        )
+        for u in (250.0, 500.0, 1e3, 2e3, 4e3, 8e3)
+    ]
     _write_csv(out / "fidelity.csv", fid)
     numbers["fidelity"] = fid
     with open(out / "summary.json", "w") as f:

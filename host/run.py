@@ -134,9 +134,17 @@ def prepare(rs: LeoScenario, base_config=None, device: str = "cpu", n_threads: i
     window_s = n_w / fs_out
     t_mid = leo.time_at_elevation_s(rs.leo_elevation_deg)
     t0_s = t_mid - (n_w0 + n_w / 2) / fs_out  # scenario time of output sample 0
-    on = Tracking(array=array, source=src, leo=leo, t0_s=t0_s, tuning_freqs_hz=(rs.freq_hz,),
-                  null_bandwidth_hz=rs.null_bandwidth_hz, depth_db=rs.depth_db, method=rs.method,
-                  null_points=rs.null_points or None)
+    on = Tracking(
+        array=array,
+        source=src,
+        leo=leo,
+        t0_s=t0_s,
+        tuning_freqs_hz=(rs.freq_hz,),
+        null_bandwidth_hz=rs.null_bandwidth_hz,
+        depth_db=rs.depth_db,
+        method=rs.method,
+        null_points=rs.null_points or None,
+    )
     off = dataclasses.replace(on, leo=None)
     rng = np.random.default_rng(rs.seed)
 
@@ -157,16 +165,55 @@ def prepare(rs: LeoScenario, base_config=None, device: str = "cpu", n_threads: i
     fib = array.fibre_delay_s[None, :]
     leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
     src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
-    stim = simulate(cfg, n_in, n_period, window_s, leo_d, src_d, rs.freq_hz, comb, src_bins, src_spec,
-                    rs.noise_rms, rs.seed, device=device, n_threads=n_threads)
+    stim = simulate(
+        cfg,
+        n_in,
+        n_period,
+        window_s,
+        leo_d,
+        src_d,
+        rs.freq_hz,
+        comb,
+        src_bins,
+        src_spec,
+        rs.noise_rms,
+        rs.seed,
+        device=device,
+        n_threads=n_threads,
+    )
     timing["simulate_s"] = time.perf_counter() - t
-    return Prepared(rs, cfg, cfg1, array, src, leo, on, off, streams, stim, comb, src_bins, src_spec,
-                    n_w0, n_w, n_in, n_epochs, timing)
+    return Prepared(
+        rs,
+        cfg,
+        cfg1,
+        array,
+        src,
+        leo,
+        on,
+        off,
+        streams,
+        stim,
+        comb,
+        src_bins,
+        src_spec,
+        n_w0,
+        n_w,
+        n_in,
+        n_epochs,
+        timing,
+    )
 
 
-def emulate(prep: Prepared, rec=None, taps: bool = False, on_block: Callable | None = None, device: str = "cpu",
-            n_threads: int | None = None, should_stop: Callable[[], str | None] = lambda: None,
-            progress: Callable[[float], None] | None = None):
+def emulate(
+    prep: Prepared,
+    rec=None,
+    taps: bool = False,
+    on_block: Callable | None = None,
+    device: str = "cpu",
+    n_threads: int | None = None,
+    should_stop: Callable[[], str | None] = lambda: None,
+    progress: Callable[[float], None] | None = None,
+):
     """Run the bit-exact emulator over the prepared samples.
 
     rec, if given, is an ifproc.formats.recorder.Recorder that gets every register load and block;
@@ -195,7 +242,7 @@ def emulate(prep: Prepared, rec=None, taps: bool = False, on_block: Callable | N
             reason = should_stop()
             if reason:
                 break
-            blk = prep.stimulus.samples[:, lo:lo + BLOCK_IN]
+            blk = prep.stimulus.samples[:, lo : lo + BLOCK_IN]
             r = emu.process(blk, taps=taps or on_block is not None)
             if on_block is not None:
                 on_block(r)
@@ -204,7 +251,7 @@ def emulate(prep: Prepared, rec=None, taps: bool = False, on_block: Callable | N
                 rec.output_block(r)
             hi = min(r.first_sample + r.n_samples, n_total)
             if hi > r.first_sample:
-                beams[:, r.first_sample:hi] = r.beams.numpy()[:, :hi - r.first_sample]
+                beams[:, r.first_sample : hi] = r.beams.numpy()[:, : hi - r.first_sample]
             if progress:
                 progress(min(1.0, (lo + BLOCK_IN) / n_in))
         sat = emu.saturation_totals  # the counters since reset, like the hardware's
@@ -222,9 +269,17 @@ class Run:
     streams: dict = field(default_factory=dict)  # beam b -> (register-stream config, Tracking, RegisterStreams)
 
 
-def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool = True, plot: bool = True,
-                 record_adc: bool = False, n_threads: int | None = None, device: str = "cpu",
-                 base_config=None, on_block=None) -> Run:
+def run_scenario(
+    rs: LeoScenario,
+    out_dir: str | None = "out/run",
+    record: bool = True,
+    plot: bool = True,
+    record_adc: bool = False,
+    n_threads: int | None = None,
+    device: str = "cpu",
+    base_config=None,
+    on_block=None,
+) -> Run:
     """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`.
 
     on_block(BlockResult), if given, sees every emulator block with its stage taps (the sweep's
@@ -251,8 +306,13 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
     if record and out is not None:
         from ifproc.formats.recorder import Recorder
 
-        rec = Recorder(str(out / "run.mcap"), cfg, stages=("adc", "beam") if record_adc else ("beam",), seed=rs.seed,
-                       scenario=rs.to_dict())
+        rec = Recorder(
+            str(out / "run.mcap"),
+            cfg,
+            stages=("adc", "beam") if record_adc else ("beam",),
+            seed=rs.seed,
+            scenario=rs.to_dict(),
+        )
     try:
         beams, sat, _ = emulate(prep, rec, on_block=on_block, device=device, n_threads=n_threads)
     except BaseException:
@@ -271,7 +331,9 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
     fl = float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out)
     timing["measure_s"] = time.perf_counter() - t
     inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
-    norm = len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2  # beam maximum per tone, pols summed
+    norm = (
+        len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2
+    )  # beam maximum per tone, pols summed
     stim = prep.stimulus
     n_epochs = prep.n_epochs
     cfg1 = prep.config1
@@ -283,11 +345,19 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
         return 10 * math.log10(max(resid, 1e-30) / np.sum(p_off[inband]))
 
     fig = {
-        "scenario": rs.name, "array": rs.array, "antennas": n_ant, "pols": list(rs.pols),
-        "paths": len(topo2.paths), "null_points": len(rs.null_band.frequencies_hz(1e-6)) if rs.null_points else None,
-        "freq_hz": rs.freq_hz, "null_bandwidth_hz": rs.null_bandwidth_hz,
-        "emulated_ms": n_total / fs_out * 1e3, "window_ms": rs.window_ms, "output_samples": n_total,
-        "coeff_epochs": n_epochs, "leo_elevation_deg": float(leo.elevation_deg(t0_s + (n_w0 + n_w / 2) / fs_out)[0]),
+        "scenario": rs.name,
+        "array": rs.array,
+        "antennas": n_ant,
+        "pols": list(rs.pols),
+        "paths": len(topo2.paths),
+        "null_points": len(rs.null_band.frequencies_hz(1e-6)) if rs.null_points else None,
+        "freq_hz": rs.freq_hz,
+        "null_bandwidth_hz": rs.null_bandwidth_hz,
+        "emulated_ms": n_total / fs_out * 1e3,
+        "window_ms": rs.window_ms,
+        "output_samples": n_total,
+        "coeff_epochs": n_epochs,
+        "leo_elevation_deg": float(leo.elevation_deg(t0_s + (n_w0 + n_w / 2) / fs_out)[0]),
         "adc_clipped_components": stim.clips,
         "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
         "register_saturations": {b: s.saturations for b, s in streams.items()},
@@ -298,14 +368,16 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
             "inband_off_re_max_db": 10 * math.log10(np.mean(fx["p"][1][inband] / norm[inband])),
             "worst_inband_on_re_max_db": 10 * math.log10(max(np.max(fx["p"][0][inband] / norm[inband]), 1e-30)),
             "noise_floor_re_max_db": 10 * math.log10(np.mean(fx["noise"][0][inband] / norm[inband])),
-            "source_gain_on_db": fx["gain_db"][0], "source_gain_off_db": fx["gain_db"][1],
+            "source_gain_on_db": fx["gain_db"][0],
+            "source_gain_off_db": fx["gain_db"][1],
         },
         "float": {
             "null_depth_db": depth(fl["p"][0], fl["p"][1]),
             "inband_on_re_max_db": 10 * math.log10(np.mean(fl["p"][0][inband] / norm[inband])),
             "inband_off_re_max_db": 10 * math.log10(np.mean(fl["p"][1][inband] / norm[inband])),
             "worst_inband_on_re_max_db": 10 * math.log10(np.max(fl["p"][0][inband] / norm[inband])),
-            "source_gain_on_db": fl["gain_db"][0], "source_gain_off_db": fl["gain_db"][1],
+            "source_gain_on_db": fl["gain_db"][0],
+            "source_gain_off_db": fl["gain_db"][1],
         },
     }
     for k in ("fixed", "float"):
@@ -313,17 +385,26 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
     timing["total_s"] = time.perf_counter() - t_start
     fig["timing_s"] = timing
     fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
-    curves = {"tone_hz": comb.freqs_hz, "inband": inband,
-              "fixed_on": fx["p"][0] / norm, "fixed_off": fx["p"][1] / norm, "noise_on": fx["noise"][0] / norm,
-              "float_on": fl["p"][0] / norm, "float_off": fl["p"][1] / norm,
-              "dense_hz": fl["dense_hz"], "dense_on": fl["dense"][0], "dense_off": fl["dense"][1]}
+    curves = {
+        "tone_hz": comb.freqs_hz,
+        "inband": inband,
+        "fixed_on": fx["p"][0] / norm,
+        "fixed_off": fx["p"][1] / norm,
+        "noise_on": fx["noise"][0] / norm,
+        "float_on": fl["p"][0] / norm,
+        "float_off": fl["p"][1] / norm,
+        "dense_hz": fl["dense_hz"],
+        "dense_on": fl["dense"][0],
+        "dense_off": fl["dense"][1],
+    }
     run = Run(rs, cfg, fig, curves, {0: (cfg1, sc_on, streams[0]), 1: (cfg1, sc_off, streams[1])})
     if out is not None:
         fig["files"] = {"json": str(out / "results.json")}
         if rec:
             fig["files"]["mcap"] = rec.path
-            fig["recorded"] = ("beams (all samples) and every register load" +
-                               (", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"))
+            fig["recorded"] = "beams (all samples) and every register load" + (
+                ", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"
+            )
         if plot:
             fig["files"]["plot"] = str(out / "rfi_response.png")
             write_plot(run, out / "rfi_response.png")
@@ -335,7 +416,7 @@ def run_scenario(rs: LeoScenario, out_dir: str | None = "out/run", record: bool 
 def measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s, t0_bulk_s):
     """Per beam (0 on, 1 off): tone powers P_k and noise floors (summed over pols), source gain in dB."""
     topo = cfg.topology
-    scale = 2.0 ** -cfg.beam.format.frac
+    scale = 2.0**-cfg.beam.format.frac
     tone_bins = np.rint(comb.freqs_hz * window_s).astype(int)
     off = np.concatenate([np.arange(-NOISE_BINS[1] + 1, -NOISE_BINS[0] + 1), np.arange(NOISE_BINS[0], NOISE_BINS[1])])
     t_w0 = n_w0 / cfg.rates.fs_out_hz
@@ -347,7 +428,7 @@ def measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s,
     for pol in range(len(topo.pols)):
         ref = src_spec[pol] * np.exp(2j * np.pi * (f_b * (t_w0 - t0_bulk_s) - rs.freq_hz * t0_bulk_s))
         for b in (0, 1):
-            z = beams[topo.beam_index(pol, 0, b), n_w0:n_w0 + n_w]
+            z = beams[topo.beam_index(pol, 0, b), n_w0 : n_w0 + n_w]
             x = np.fft.fft((z[:, 0] + 1j * z[:, 1]) * scale) / n_w
             pw = np.abs(x) ** 2
             nz = np.mean(pw[(tone_bins[:, None] + off[None, :]) % n_w], axis=1)
@@ -412,10 +493,13 @@ def write_plot(run: Run, path) -> None:
     ax.set_xlabel(f"baseband frequency (MHz; sky frequency - {rs.freq_hz / 1e6:g} MHz)")
     ax.set_ylabel("beam response toward the LEO (dB re beam max)")
     fx, fl = fig_d["fixed"], fig_d["float"]
-    ax.set_title(f"{rs.name}: {rs.array.upper()} ({fig_d['antennas']} ant.), {rs.freq_hz / 1e6:g} MHz, "
-                 f"{rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, LEO at "
-                 f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {fx['null_depth_db']:.1f} dB (float model "
-                 f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB", fontsize=10)
+    ax.set_title(
+        f"{rs.name}: {rs.array.upper()} ({fig_d['antennas']} ant.), {rs.freq_hz / 1e6:g} MHz, "
+        f"{rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, LEO at "
+        f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {fx['null_depth_db']:.1f} dB (float model "
+        f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB",
+        fontsize=10,
+    )
     ax.set_ylim(max(-110, db(c["noise_on"]).min() - 15), 5)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower left")
@@ -428,30 +512,38 @@ def print_table(run: Run) -> None:
     f = run.figures
     fx, fl, tm = f["fixed"], f["float"], f["timing_s"]
     rs = run.scenario
-    print(f"ifproc run: scenario {rs.name}: {rs.array.upper()} ({f['antennas']} antennas) x {len(rs.pols)} pols, "
-          f"{rs.freq_hz / 1e6:g} MHz, {rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, "
-          f"LEO at {f['leo_elevation_deg']:.1f} deg elevation, source at az {rs.source_az_deg:g} el {rs.source_el_deg:g}")
-    print(f"  {f['paths']} paths (beam 0 nulling on, beam 1 nulling off, per pol), {f['emulated_ms']:.2f} ms "
-          f"emulated ({f['output_samples']} output samples, {f['coeff_epochs']} coefficient epochs), "
-          f"measured over the last {rs.window_ms:g} ms")
-    print(f"  simulate {tm['simulate_s']:.1f} s, registers {tm['registers_s']:.1f} s, emulate {tm['emulate_s']:.1f} s "
-          f"({f['path_ms_per_s']:.0f} path-MS/s), measure {tm['measure_s']:.1f} s; ADC clipped components "
-          f"{f['adc_clipped_components']}, datapath saturations {sum(f['saturation_total'].values())}")
+    print(
+        f"ifproc run: scenario {rs.name}: {rs.array.upper()} ({f['antennas']} antennas) x {len(rs.pols)} pols, "
+        f"{rs.freq_hz / 1e6:g} MHz, {rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, "
+        f"LEO at {f['leo_elevation_deg']:.1f} deg elevation, source at az {rs.source_az_deg:g} el {rs.source_el_deg:g}"
+    )
+    print(
+        f"  {f['paths']} paths (beam 0 nulling on, beam 1 nulling off, per pol), {f['emulated_ms']:.2f} ms "
+        f"emulated ({f['output_samples']} output samples, {f['coeff_epochs']} coefficient epochs), "
+        f"measured over the last {rs.window_ms:g} ms"
+    )
+    print(
+        f"  simulate {tm['simulate_s']:.1f} s, registers {tm['registers_s']:.1f} s, emulate {tm['emulate_s']:.1f} s "
+        f"({f['path_ms_per_s']:.0f} path-MS/s), measure {tm['measure_s']:.1f} s; ADC clipped components "
+        f"{f['adc_clipped_components']}, datapath saturations {sum(f['saturation_total'].values())}"
+    )
     print()
     print(f"  {'':<50} {'fixed point':>12} {'float model':>12} {'difference':>11}")
-    rows = [("null depth in band (dB re nulling off)", "null_depth_db"),
-            ("in-band RFI, nulling on (dB re beam max)", "inband_on_re_max_db"),
-            ("worst in-band tone, nulling on (dB re beam max)", "worst_inband_on_re_max_db"),
-            ("in-band RFI, nulling off (dB re beam max)", "inband_off_re_max_db"),
-            ("source gain, nulling on (dB re N antennas)", "source_gain_on_db"),
-            ("source gain, nulling off (dB re N antennas)", "source_gain_off_db"),
-            ("cost of the nulls to the source (dB)", "null_cost_db")]
+    rows = [
+        ("null depth in band (dB re nulling off)", "null_depth_db"),
+        ("in-band RFI, nulling on (dB re beam max)", "inband_on_re_max_db"),
+        ("worst in-band tone, nulling on (dB re beam max)", "worst_inband_on_re_max_db"),
+        ("in-band RFI, nulling off (dB re beam max)", "inband_off_re_max_db"),
+        ("source gain, nulling on (dB re N antennas)", "source_gain_on_db"),
+        ("source gain, nulling off (dB re N antennas)", "source_gain_off_db"),
+        ("cost of the nulls to the source (dB)", "null_cost_db"),
+    ]
     for label, key in rows:
         print(f"  {label:<50} {fx[key]:>12.2f} {fl[key]:>12.2f} {fx[key] - fl[key]:>+11.2f}")
     print(f"  {'noise floor of one DFT bin (dB re beam max)':<50} {fx['noise_floor_re_max_db']:>12.2f}")
     if "files" in f:
         print()
-        for k, v in f["files"].items():
+        for _k, v in f["files"].items():
             print(f"  wrote {v}")
         if "recorded" in f:
             print(f"  MCAP holds: {f['recorded']}")

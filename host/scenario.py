@@ -250,7 +250,9 @@ class ToneScenario(Scenario):
         _number("beam0_rotation_hz", self.beam0_rotation_hz, -1e9, 1e9)
 
     def topology(self) -> Topology:
-        return Topology(n_antennas=len(self.antennas), pols=self.pols, n_tunings=1, beams_per_tuning=self.beams_per_tuning)
+        return Topology(
+            n_antennas=len(self.antennas), pols=self.pols, n_tunings=1, beams_per_tuning=self.beams_per_tuning
+        )
 
     def with_duration_ms(self, ms: float) -> ToneScenario:
         _number("--ms", ms, 0, 60_000, lo_open=True)
@@ -340,9 +342,7 @@ def load_scenario(spec: str | None) -> Scenario:
     else:
         path = Path(spec)
         if path.suffix != ".toml" or not path.is_file():
-            raise ScenarioError(
-                f"{spec}: neither a built-in scenario ({', '.join(builtin_names())}) nor a .toml file"
-            )
+            raise ScenarioError(f"{spec}: neither a built-in scenario ({', '.join(builtin_names())}) nor a .toml file")
         label = str(path)
         data = _read(path.read_bytes, label)
     for key in data:

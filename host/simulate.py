@@ -24,6 +24,7 @@ quantized to the ADC format (round to nearest, saturate; clipped samples are cou
 
 Hot loop: one warp kernel (float64) per antenna over (pol, sample).
 """
+
 from __future__ import annotations
 
 import os
@@ -40,13 +41,28 @@ GUARD_BINS = 40  # source-free bins on either side of each tone
 
 
 @wp.kernel(enable_backward=False)
-def antenna_kernel(fs_in: wp.float64, node_step: wp.int32,
-                   leo_d: wp.array(dtype=wp.float64), src_d: wp.array(dtype=wp.float64),
-                   f_lo: wp.float64, f0: wp.float64, df: wp.float64, tone_re: wp.array(dtype=wp.float64),
-                   tone_im: wp.array(dtype=wp.float64), src_env: wp.array3d(dtype=wp.float64), n_period: wp.int32,
-                   noise: wp.float64, seed: wp.int32, stream0: wp.int32, stream_step: wp.int32,
-                   scale: wp.float64, lo: wp.float64, hi: wp.float64,
-                   out: wp.array3d(dtype=wp.int8), clips: wp.array(dtype=wp.int32)):
+def antenna_kernel(
+    fs_in: wp.float64,
+    node_step: wp.int32,
+    leo_d: wp.array(dtype=wp.float64),
+    src_d: wp.array(dtype=wp.float64),
+    f_lo: wp.float64,
+    f0: wp.float64,
+    df: wp.float64,
+    tone_re: wp.array(dtype=wp.float64),
+    tone_im: wp.array(dtype=wp.float64),
+    src_env: wp.array3d(dtype=wp.float64),
+    n_period: wp.int32,
+    noise: wp.float64,
+    seed: wp.int32,
+    stream0: wp.int32,
+    stream_step: wp.int32,
+    scale: wp.float64,
+    lo: wp.float64,
+    hi: wp.float64,
+    out: wp.array3d(dtype=wp.int8),
+    clips: wp.array(dtype=wp.int32),
+):
     p, m = wp.tid()
     two_pi = wp.float64(2.0 * wp.pi)
     i = m // node_step
@@ -135,14 +151,27 @@ def source_spectrum(n_pols: int, window_s: float, bandwidth_hz: float, rms: floa
     tone_bins = np.rint(comb.freqs_hz * window_s).astype(int)
     keep = np.min(np.abs(bins[:, None] - tone_bins[None, :]), axis=1) > GUARD_BINS
     bins = bins[keep]
-    spec = (rng.standard_normal((n_pols, len(bins))) + 1j * rng.standard_normal((n_pols, len(bins))))
+    spec = rng.standard_normal((n_pols, len(bins))) + 1j * rng.standard_normal((n_pols, len(bins)))
     spec *= rms / np.sqrt(len(bins))  # E|s|^2 = 2 rms^2 (rms per component)
     return bins, spec
 
 
-def simulate(cfg, n_in: int, n_period: int, window_s: float, leo_delay_s, src_delay_s, f_lo_hz: float,
-             comb: Comb, src_bins, src_spec, noise_rms: float, seed: int, device: str = "cpu",
-             n_threads: int | None = None) -> Stimulus:
+def simulate(
+    cfg,
+    n_in: int,
+    n_period: int,
+    window_s: float,
+    leo_delay_s,
+    src_delay_s,
+    f_lo_hz: float,
+    comb: Comb,
+    src_bins,
+    src_spec,
+    noise_rms: float,
+    seed: int,
+    device: str = "cpu",
+    n_threads: int | None = None,
+) -> Stimulus:
     """ADC codes (n_streams, n_in, 2) int8 for tuning 0 of `cfg`.  leo_delay_s, src_delay_s: (nodes, N)
     delays at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).  The source is
     periodic with n_period input samples (the measurement window at fs_in)."""
@@ -166,15 +195,36 @@ def simulate(cfg, n_in: int, n_period: int, window_s: float, leo_delay_s, src_de
         env = np.zeros((n_pols, n_period), complex)
         env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * src_delay_s[mid, a])[None, :]
         env = np.fft.ifft(env, axis=1) * n_period
-        env_arr = wp.array(np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64,
-                           device=device)
-        wp.launch(antenna_kernel, dim=(n_pols, n_in), device=device,
-                  inputs=[fs_in, NODE_STEP, wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64,
-                                                     device=device),
-                          wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
-                          f_lo_hz, comb.f0_hz, comb.df_hz, tone_re, tone_im, env_arr, n_period,
-                          noise_rms, seed, topo.stream_index(a, 0, 0), topo.n_tunings, scale,
-                          float(cfg.adc.min_int), float(cfg.adc.max_int), out, clips[a]])
+        env_arr = wp.array(
+            np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64, device=device
+        )
+        wp.launch(
+            antenna_kernel,
+            dim=(n_pols, n_in),
+            device=device,
+            inputs=[
+                fs_in,
+                NODE_STEP,
+                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
+                f_lo_hz,
+                comb.f0_hz,
+                comb.df_hz,
+                tone_re,
+                tone_im,
+                env_arr,
+                n_period,
+                noise_rms,
+                seed,
+                topo.stream_index(a, 0, 0),
+                topo.n_tunings,
+                scale,
+                float(cfg.adc.min_int),
+                float(cfg.adc.max_int),
+                out,
+                clips[a],
+            ],
+        )
 
     wp.load_module(antenna_kernel.module, device=device)
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:

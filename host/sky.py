@@ -5,6 +5,7 @@ The orbit uses a spherical Earth of radius `earth_radius_m` centred straight bel
 point, in the site's meridian plane (so the ground track passes over the array), with the Earth's
 rotation neglected during a pass (it moves the site 0.35 km/s east, 5% of the orbital speed).
 """
+
 from __future__ import annotations
 
 import math

@@ -15,6 +15,7 @@ w_j the steering-plus-null weight (host.weights) and tau_j the delay the IF proc
 baseband delay into a sky-frequency delay (fringe rotation), the coefficient's triple duty.
 Both pols of an antenna get the same coefficient (the geometry is polarization-independent).
 """
+
 from __future__ import annotations
 
 import math
@@ -61,8 +62,13 @@ class Tracking:
         NullBand(self.tuning_freqs_hz[0], self.null_bandwidth_hz, self.depth_db, method=self.method)
 
     def band(self, tuning: int) -> NullBand:
-        return NullBand(self.tuning_freqs_hz[tuning], self.null_bandwidth_hz, self.depth_db,
-                        n_points=self.null_points, method=self.method)
+        return NullBand(
+            self.tuning_freqs_hz[tuning],
+            self.null_bandwidth_hz,
+            self.depth_db,
+            n_points=self.null_points,
+            method=self.method,
+        )
 
 
 @dataclass
@@ -90,8 +96,15 @@ class RegisterStreams:
         """Path p's loads as Python ints: ([(n, tau0, tau1)], [(n, a0, a1, b0, b1)])."""
         a, r = self.path_antenna[p], self.path_row[p]
         delay = list(zip(self.delay_n.tolist(), self.tau0[:, a].tolist(), self.tau1[:, a].tolist()))
-        coeff = list(zip(self.coeff_n.tolist(), self.a0[:, r].tolist(), self.a1[:, r].tolist(),
-                         self.b0[:, r].tolist(), self.b1[:, r].tolist()))
+        coeff = list(
+            zip(
+                self.coeff_n.tolist(),
+                self.a0[:, r].tolist(),
+                self.a1[:, r].tolist(),
+                self.b0[:, r].tolist(),
+                self.b1[:, r].tolist(),
+            )
+        )
         return delay, coeff
 
     def load_into(self, emulator) -> None:
@@ -116,10 +129,10 @@ def quantize(x, fmt, name: str, saturations: dict[str, int], weight=1) -> np.nda
     over = np.zeros(x.shape[1:], np.int64)  # per column
     rows = max(1, QUANTIZE_BLOCK // max(1, x[0].size))
     for lo in range(0, len(x), rows):  # row blocks: the float work array stays in cache, no big temporaries
-        q = np.multiply(x[lo:lo + rows], 2.0 ** fmt.frac, dtype=work)
+        q = np.multiply(x[lo : lo + rows], 2.0**fmt.frac, dtype=work)
         np.rint(q, out=q)
         over += np.count_nonzero((q < fmt.min_int) | (q > fmt.max_int), axis=0)
-        codes[lo:lo + rows] = np.clip(q, fmt.min_int, fmt.max_int, out=q)
+        codes[lo : lo + rows] = np.clip(q, fmt.min_int, fmt.max_int, out=q)
     saturations[name] = saturations.get(name, 0) + int(np.sum(over * np.broadcast_to(weight, over.shape)))
     return codes
 
@@ -145,16 +158,25 @@ def coefficients(sc: Tracking, t_s, antennas, members, applied_delay_s) -> np.nd
         w0 = np.full((1, len(members), len(antennas)), sc.weight_scale, np.complex64)
     else:
         if len(sc.beams) < 1 + max(b for _, b in members):
-            raise ValueError(f"beams: {len(sc.beams)} beam directions given, the topology needs "
-                             f"{1 + max(b for _, b in members)} per tuning")
+            raise ValueError(
+                f"beams: {len(sc.beams)} beam directions given, the topology needs "
+                f"{1 + max(b for _, b in members)} per tuning"
+            )
         dg_beam = {b: plane_wave_delay_s(enu, sc.beams[b].direction_enu(t_s)) - g_src for b in {b for _, b in members}}
         w0 = np.empty((len(t_s), len(members), len(antennas)), np.complex64)
         for m, ((_, b), f) in enumerate(zip(members, freqs)):
             w0[:, m] = steering_weights(dg_beam[b], f, sc.weight_scale, np.complex64)
     if dg_leo is not None:
-        band = [sc.band(t) for t in tunings][0]  # every tuning's band is validated; they share the width
-        w = null_weights(w0, dg_leo, band, sc.null_spread_s, centres_hz=freqs, dtype=np.complex64,
-                         out=w0 if len(w0) == len(t_s) else None).weights  # in place: one array fewer to fault in
+        band = next(sc.band(t) for t in tunings)  # every tuning's band is validated; they share the width
+        w = null_weights(
+            w0,
+            dg_leo,
+            band,
+            sc.null_spread_s,
+            centres_hz=freqs,
+            dtype=np.complex64,
+            out=w0 if len(w0) == len(t_s) else None,
+        ).weights  # in place: one array fewer to fault in
     else:
         w = np.repeat(w0, len(t_s), axis=0) if len(w0) == 1 else w0
     applied = np.asarray(applied_delay_s, dtype=float)
@@ -172,7 +194,9 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
         raise ValueError(f"first_epoch, n_epochs: ({first_epoch!r}, {n_epochs!r}) must be integers >= 0 and >= 1")
     topo, rates = cfg.topology, cfg.rates
     if topo.n_antennas > len(sc.array):
-        raise ValueError(f"topology.n_antennas: {topo.n_antennas} exceeds the scenario array's {len(sc.array)} antennas")
+        raise ValueError(
+            f"topology.n_antennas: {topo.n_antennas} exceeds the scenario array's {len(sc.array)} antennas"
+        )
     if topo.n_tunings > len(sc.tuning_freqs_hz):
         raise ValueError(f"tuning_freqs_hz: {len(sc.tuning_freqs_hz)} frequencies for {topo.n_tunings} tunings")
     period = rates.coeff_period_samples
@@ -190,8 +214,9 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
     tau0_a = quantize(tau_in[:-1], cfg.delay.tau0_format, "tau0", sats, paths_per_ant)  # (E, N)
     tau_end = quantize(tau_in[-1:], cfg.delay.tau0_format, "tau0 (end, not loaded)", {})
     ends = np.concatenate([tau0_a[1:], tau_end]).astype(np.int64)
-    tau1_a = quantize((ends - tau0_a) / 2.0 ** cfg.delay.frac_bits / period, cfg.delay.tau1_format, "tau1",
-                      sats, paths_per_ant)
+    tau1_a = quantize(
+        (ends - tau0_a) / 2.0**cfg.delay.frac_bits / period, cfg.delay.tau1_format, "tau1", sats, paths_per_ant
+    )
 
     # Coefficient samples: the epoch boundaries (endpoint) or LSQ_NODES interior nodes per epoch.
     if fit == "endpoint":
@@ -221,7 +246,7 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
         c = coefficients(sc, t_c, idx, members, model[:, idx])  # (T, M, n)
         for m, (t, b) in enumerate(members):
             col = col_of[(t, b, subset[0])]
-            c_all[:, col:col + len(subset)] = c[:, m, :]
+            c_all[:, col : col + len(subset)] = c[:, m, :]
     if fit == "endpoint":
         c0 = c_all[:-1]
         c1 = c_all[1:] - c0
@@ -235,13 +260,26 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
     path_row = np.array([col_of[(t, b, a)] for a, _, t, b in topo.paths])
     reps = np.bincount(path_row, minlength=c_all.shape[1])  # paths per column: saturations count per path
     codes = {}
-    for name, x, fmt in (("a0", c0.real, cfg.coeff.c0_format), ("a1", c1.real, cfg.coeff.c1_format),
-                         ("b0", c0.imag, cfg.coeff.c0_format), ("b1", c1.imag, cfg.coeff.c1_format)):
+    for name, x, fmt in (
+        ("a0", c0.real, cfg.coeff.c0_format),
+        ("a1", c1.real, cfg.coeff.c1_format),
+        ("b0", c0.imag, cfg.coeff.c0_format),
+        ("b1", c1.imag, cfg.coeff.c1_format),
+    ):
         codes[name] = quantize(x, fmt, name, sats, reps)
     coeff_n = n_b[:-1].astype(np.int64)
-    return RegisterStreams(paths=topo.paths, delay_n=coeff_n, tau0=tau0_a, tau1=tau1_a, coeff_n=coeff_n,
-                           saturations=sats, ideal_c=c_all, path_row=path_row,
-                           path_antenna=np.array([a for a, _, _, _ in topo.paths]), **codes)
+    return RegisterStreams(
+        paths=topo.paths,
+        delay_n=coeff_n,
+        tau0=tau0_a,
+        tau1=tau1_a,
+        coeff_n=coeff_n,
+        saturations=sats,
+        ideal_c=c_all,
+        path_row=path_row,
+        path_antenna=np.array([a for a, _, _, _ in topo.paths]),
+        **codes,
+    )
 
 
 def stream_value(streams: RegisterStreams, cfg, n) -> np.ndarray:
@@ -251,7 +289,7 @@ def stream_value(streams: RegisterStreams, cfg, n) -> np.ndarray:
     if np.any(e < 0):
         raise ValueError("n: a sample precedes the first coefficient load")
     t = n - streams.coeff_n[e]
-    s0, s1 = 2.0 ** -cfg.coeff.c0_format.frac, 2.0 ** -cfg.coeff.c1_format.frac
+    s0, s1 = 2.0**-cfg.coeff.c0_format.frac, 2.0**-cfg.coeff.c1_format.frac
     t = t[:, None]
     a = streams.a0[e] * s0 + streams.a1[e] * s1 * t
     b = streams.b0[e] * s0 + streams.b1[e] * s1 * t

@@ -27,6 +27,7 @@ measures against the float model:
 Requirements (defaults from the paper, all configurable): phase <= 1 deg, amplitude <= 1 %, null
 depth <= -50 dB, delay <= 0.1 sample.  Minimum width per parameter: see :func:`minimum_widths`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -70,36 +71,68 @@ PARAMS: dict[str, tuple[str, bool, object]] = {
     "coeff.reg_bits": ("a0/b0 width (reg_frac = reg_bits - 2: range [-2, 2))", True, _p_reg),
     "coeff.slope_bits": ("a1/b1 width", True, lambda d, s, v: d["coeff"].__setitem__("slope_bits", v)),
     "coeff.slope_shift": ("a1/b1 extra fraction bits", True, lambda d, s, v: d["coeff"].__setitem__("slope_shift", v)),
-    "coeff.out.bits": ("coefficient output width (frac = bits - 2)", True,
-                       lambda d, s, v: _set_fmt(d["coeff"], "out", v, v - 2)),
+    "coeff.out.bits": (
+        "coefficient output width (frac = bits - 2)",
+        True,
+        lambda d, s, v: _set_fmt(d["coeff"], "out", v, v - 2),
+    ),
     "fir.tap_bits": ("FIR tap width (tap_frac = tap_bits - 2)", True, _p_tap),
     "fir.n_phases": ("FIR phases (delay grid 1/n_phases)", True, lambda d, s, v: d["fir"].__setitem__("n_phases", v)),
     "fir.out.bits": ("FIR output width (frac = bits - 2)", True, lambda d, s, v: _set_fmt(d["fir"], "out", v, v - 2)),
     "product.bits": ("complex product width (frac = bits - 2)", True, lambda d, s, v: _set_fmt(d, "product", v, v - 2)),
-    "beam.bits": ("beam output width (frac = bits - 8: 8 integer bits kept)", True,
-                  lambda d, s, v: _set_fmt(d, "beam", v, v - 8)),
+    "beam.bits": (
+        "beam output width (frac = bits - 8: 8 integer bits kept)",
+        True,
+        lambda d, s, v: _set_fmt(d, "beam", v, v - 8),
+    ),
     "delay.frac_bits": ("delay fraction bits", True, lambda d, s, v: d["delay"].__setitem__("frac_bits", v)),
     "adc.bits": ("ADC width (frac = bits - 1: [-1, 1))", True, lambda d, s, v: _set_fmt(d, "adc", v, v - 1)),
-    "rates.coeff_period_samples": ("output samples per coefficient epoch (smaller is finer)", False,
-                                   lambda d, s, v: s.__setitem__("coeff_period_samples", v)),
+    "rates.coeff_period_samples": (
+        "output samples per coefficient epoch (smaller is finer)",
+        False,
+        lambda d, s, v: s.__setitem__("coeff_period_samples", v),
+    ),
 }
 
-METRICS = ("phase_max_deg", "phase_rms_deg", "amp_max_pct", "amp_rms_pct", "delay_max_samples",
-           "delay_rms_samples", "snr_db", "null_depth_db", "float_null_depth_db", "sat_datapath",
-           "sat_registers", "adc_clips")
+METRICS = (
+    "phase_max_deg",
+    "phase_rms_deg",
+    "amp_max_pct",
+    "amp_rms_pct",
+    "delay_max_samples",
+    "delay_rms_samples",
+    "snr_db",
+    "null_depth_db",
+    "float_null_depth_db",
+    "sat_datapath",
+    "sat_registers",
+    "adc_clips",
+)
 # requirement name -> (metric, kind): "max" means metric <= limit, "min" means metric >= limit
-REQUIREMENTS = {"phase_deg": ("phase_max_deg", "max"), "amp_pct": ("amp_max_pct", "max"),
-                "null_db": ("null_depth_db", "max"), "delay_samples": ("delay_max_samples", "max"),
-                "snr_db": ("snr_db", "min"), "saturations": ("sat_datapath", "max")}
+REQUIREMENTS = {
+    "phase_deg": ("phase_max_deg", "max"),
+    "amp_pct": ("amp_max_pct", "max"),
+    "null_db": ("null_depth_db", "max"),
+    "delay_samples": ("delay_max_samples", "max"),
+    "snr_db": ("snr_db", "min"),
+    "saturations": ("sat_datapath", "max"),
+}
 PAPER_THRESHOLDS = {"phase_deg": 1.0, "amp_pct": 1.0, "null_db": -50.0, "delay_samples": 0.1}
 
 SWEEP_SCENARIO = {"n_antennas": 8, "pols": ("X",), "settle_ms": 0.1, "window_ms": 1.0}  # > 1 epoch at 1 kHz
 REFERENCE = {  # the wide-width reference for the beam SNR: every width at its int64-safe maximum
-    "coeff": {"reg_bits": 32, "reg_frac": 30, "slope_bits": 32, "slope_shift": 15,
-              "out": {"signed": True, "bits": 30, "frac": 28}},
+    "coeff": {
+        "reg_bits": 32,
+        "reg_frac": 30,
+        "slope_bits": 32,
+        "slope_shift": 15,
+        "out": {"signed": True, "bits": 30, "frac": 28},
+    },
     "fir": {"n_phases": 1024, "tap_bits": 26, "tap_frac": 24, "out": {"signed": True, "bits": 30, "frac": 28}},
-    "product": {"signed": True, "bits": 32, "frac": 30}, "beam": {"signed": True, "bits": 32, "frac": 24},
-    "delay": {"frac_bits": 24}, "adc": {"signed": True, "bits": 8, "frac": 7},
+    "product": {"signed": True, "bits": 32, "frac": 30},
+    "beam": {"signed": True, "bits": 32, "frac": 24},
+    "delay": {"frac_bits": 24},
+    "adc": {"signed": True, "bits": 8, "frac": 7},
 }
 
 
@@ -115,7 +148,9 @@ def parse_values(name: str, spec) -> list[int]:
         try:
             parts = [int(x) for x in spec.split(":" if ":" in spec else ",")]
         except ValueError:
-            raise SweepError(f"--param {name}={spec}: not a range start:stop[:step] or a list a,b,c of integers") from None
+            raise SweepError(
+                f"--param {name}={spec}: not a range start:stop[:step] or a list a,b,c of integers"
+            ) from None
         if ":" in spec:
             if len(parts) not in (2, 3):
                 raise SweepError(f"--param {name}={spec}: a range is start:stop or start:stop:step (inclusive)")
@@ -156,6 +191,7 @@ def load_toml(path: str) -> dict:
     for k in sw:
         if k not in ("params", "thresholds", "scenario"):
             raise SweepError(f"{path}: unknown key sweep.{k} (known: params, thresholds, scenario)")
+
     def flat(d, pre=""):  # fir.n_phases = [...] is a dotted key: nested tables in TOML
         for k, v in d.items():
             if isinstance(v, dict):
@@ -180,8 +216,12 @@ def _hash(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=list).encode()).hexdigest()[:16]
 
 
-def build_points(params: dict[str, list[int]], base: Config | None = None, scenario: dict | None = None,
-                 scenario_name: str = "default") -> list[Point]:
+def build_points(
+    params: dict[str, list[int]],
+    base: Config | None = None,
+    scenario: dict | None = None,
+    scenario_name: str = "default",
+) -> list[Point]:
     """Every grid point, validated by Config before any work: raises SweepError naming the point."""
     from .scenario import LeoScenario, ScenarioError, load_scenario
 
@@ -194,8 +234,10 @@ def build_points(params: dict[str, list[int]], base: Config | None = None, scena
     try:
         named = load_scenario(scenario_name)
         if not isinstance(named, LeoScenario):
-            raise SweepError(f"--scenario {scenario_name}: kind {named.kind!r}; the sweep measures null depth "
-                             "and needs a 'leo' scenario")
+            raise SweepError(
+                f"--scenario {scenario_name}: kind {named.kind!r}; the sweep measures null depth "
+                "and needs a 'leo' scenario"
+            )
         rs0 = dataclasses.replace(named, **{**SWEEP_SCENARIO, **(scenario or {})})
     except (ScenarioError, TypeError) as e:
         raise SweepError(f"scenario: {e}") from None
@@ -210,8 +252,10 @@ def build_points(params: dict[str, list[int]], base: Config | None = None, scena
         for n, v in pv.items():
             PARAMS[n][2](d, s, v)
         if "adc.bits" in pv and pv["adc.bits"] > SIM_ADC_MAX_BITS:
-            raise SweepError(f"point ({label}): adc.bits {pv['adc.bits']} exceeds {SIM_ADC_MAX_BITS}, "
-                             "the host simulator's int8 ADC codes")
+            raise SweepError(
+                f"point ({label}): adc.bits {pv['adc.bits']} exceeds {SIM_ADC_MAX_BITS}, "
+                "the host simulator's int8 ADC codes"
+            )
         d["rates"]["coeff_period_samples"] = s["coeff_period_samples"]
         try:
             cfg = Config.from_dict(d, source=f"point ({label})")
@@ -247,15 +291,16 @@ def _run(cfg_d: dict, sc_d: dict):
     def keep(r) -> None:
         blocks.append((r.first_sample, r.n_samples, r.beams.numpy().copy(), r.taps["coeff"].numpy().copy()))
 
-    run = run_scenario(rs, out_dir=None, record=False, plot=False, n_threads=1,
-                       base_config=Config.from_dict(cfg_d), on_block=keep)
+    run = run_scenario(
+        rs, out_dir=None, record=False, plot=False, n_threads=1, base_config=Config.from_dict(cfg_d), on_block=keep
+    )
     n_total = run.figures["output_samples"]
     beams = np.zeros((blocks[0][2].shape[0], n_total, 2), np.int64)
     coeff = np.zeros((blocks[0][3].shape[0], n_total, 2), np.int64)
     for lo, n, b, c in blocks:
         hi = min(lo + n, n_total)
         if hi > lo:
-            beams[:, lo:hi], coeff[:, lo:hi] = b[:, :hi - lo], c[:, :hi - lo]
+            beams[:, lo:hi], coeff[:, lo:hi] = b[:, : hi - lo], c[:, : hi - lo]
     return run, beams, coeff
 
 
@@ -267,7 +312,7 @@ def _reference_beams(cfg_d: dict, sc_d: dict) -> np.ndarray:
     if key not in _REF_CACHE:
         run, beams, _ = _run(_reference_dict(cfg_d), sc_d)
         _REF_CACHE.clear()
-        _REF_CACHE[key] = beams * 2.0 ** -run.config.beam.format.frac
+        _REF_CACHE[key] = beams * 2.0**-run.config.beam.format.frac
     return _REF_CACHE[key]
 
 
@@ -286,7 +331,7 @@ def evaluate_point(point: Point) -> dict:
     r_num, r_den = cfg.rates.ratio
     n_s = np.unique(np.linspace(0, n_total - 1, 1024).astype(np.int64))  # covers >= one full epoch
     ph_err, amp_err, d_err = [], [], []
-    cf = 2.0 ** -cfg.coeff.out.format.frac
+    cf = 2.0**-cfg.coeff.out.format.frac
     for b, (_, sc, st) in run.streams.items():
         e = np.searchsorted(st.delay_n, n_s, side="right") - 1
         dn = n_s - st.delay_n[e]
@@ -295,7 +340,7 @@ def evaluate_point(point: Point) -> dict:
         ants = np.arange(topo.n_antennas)
         model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
         c_id = coefficients(sc, t_abs, ants, [(0, 0)], model_s)[:, 0, :].astype(complex)  # (T, N)
-        for p, (a, pol, tun, bb) in enumerate(topo.paths):
+        for p, (a, _pol, _tun, bb) in enumerate(topo.paths):
             if bb != b:
                 continue
             c_fx = (coeff[p, n_s, 0] + 1j * coeff[p, n_s, 1]) * cf
@@ -306,20 +351,24 @@ def evaluate_point(point: Point) -> dict:
             ideal = model_s * fs_in
             pos = n_s[:, None] * (r_num / r_den)
             nph = cfg.fir.n_phases
-            u = np.floor((pos - tau_code / 2.0 ** cfg.delay.frac_bits) * nph + 0.5)
+            u = np.floor((pos - tau_code / 2.0**cfg.delay.frac_bits) * nph + 0.5)
             d_err.append((pos - u / nph) - ideal)  # applied (grid-rounded) delay - ideal geometric delay
     ph, am, de = (np.abs(np.concatenate([x.ravel() for x in v])) for v in (ph_err, amp_err, d_err))
     ref = _reference_beams(point.config, point.scenario)
     n_w0 = n_total - int(round(point.scenario["window_ms"] * 1e-3 * fs_out))
-    y = beams[:, n_w0:] * 2.0 ** -cfg.beam.format.frac
+    y = beams[:, n_w0:] * 2.0**-cfg.beam.format.frac
     yr = ref[:, n_w0:]
-    snr = 10 * math.log10(np.sum(yr ** 2) / max(np.sum((y - yr) ** 2), 1e-300))
+    snr = 10 * math.log10(np.sum(yr**2) / max(np.sum((y - yr) ** 2), 1e-300))
     sat = fig["saturation_total"]
     return {
-        "phase_max_deg": float(ph.max()), "phase_rms_deg": float(np.sqrt(np.mean(ph ** 2))),
-        "amp_max_pct": float(am.max()), "amp_rms_pct": float(np.sqrt(np.mean(am ** 2))),
-        "delay_max_samples": float(de.max()), "delay_rms_samples": float(np.sqrt(np.mean(de ** 2))),
-        "snr_db": float(snr), "null_depth_db": float(fig["fixed"]["null_depth_db"]),
+        "phase_max_deg": float(ph.max()),
+        "phase_rms_deg": float(np.sqrt(np.mean(ph**2))),
+        "amp_max_pct": float(am.max()),
+        "amp_rms_pct": float(np.sqrt(np.mean(am**2))),
+        "delay_max_samples": float(de.max()),
+        "delay_rms_samples": float(np.sqrt(np.mean(de**2))),
+        "snr_db": float(snr),
+        "null_depth_db": float(fig["fixed"]["null_depth_db"]),
         "float_null_depth_db": float(fig["float"]["null_depth_db"]),
         "sat_datapath": int(sum(sat.values())),
         "sat_registers": int(sum(sum(v.values()) for v in fig["register_saturations"].values())),
@@ -406,8 +455,9 @@ def _progress(done: int, total: int, t0: float) -> None:
         sys.stderr.flush()
 
 
-def run_points(points: list[Point], out_dir: Path, workers: int | None = None, scheduler: str | None = None,
-               on_done=None) -> list[dict]:
+def run_points(
+    points: list[Point], out_dir: Path, workers: int | None = None, scheduler: str | None = None, on_done=None
+) -> list[dict]:
     """Evaluate the points not already in out_dir/points.jsonl; append each as it finishes."""
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "points.jsonl"
@@ -417,6 +467,7 @@ def run_points(points: list[Point], out_dir: Path, workers: int | None = None, s
     n_done = total - len(todo)
     _progress(n_done, total, t0)
     with open(path, "a") as f:
+
         def finish(rec):
             nonlocal n_done
             f.write(json.dumps(rec) + "\n")
@@ -444,7 +495,8 @@ def run_points(points: list[Point], out_dir: Path, workers: int | None = None, s
                 finish(_evaluate_record(p))
         else:
             import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor, as_completed as cf_done
+            from concurrent.futures import ProcessPoolExecutor
+            from concurrent.futures import as_completed as cf_done
 
             n = min(workers or os.cpu_count() or 1, len(todo))
             with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn")) as ex:
@@ -467,8 +519,16 @@ def _fmt(v) -> str:
     return str(v)
 
 
-TABLE_COLS = ("phase_max_deg", "phase_rms_deg", "amp_max_pct", "delay_max_samples", "snr_db", "null_depth_db",
-              "sat_datapath", "sat_registers")
+TABLE_COLS = (
+    "phase_max_deg",
+    "phase_rms_deg",
+    "amp_max_pct",
+    "delay_max_samples",
+    "snr_db",
+    "null_depth_db",
+    "sat_datapath",
+    "sat_registers",
+)
 
 
 def table(records: list[dict], params: list[str], thresholds: dict) -> str:
@@ -477,8 +537,11 @@ def table(records: list[dict], params: list[str], thresholds: dict) -> str:
     for r in records:
         c = check(r["metrics"], thresholds)
         fails = [k for k, ok in c.items() if not ok]
-        rows.append([str(r["params"][p]) for p in params] + [_fmt(r["metrics"][m]) for m in TABLE_COLS]
-                    + ["yes" if not fails else "no: " + ",".join(fails)])
+        rows.append(
+            [str(r["params"][p]) for p in params]
+            + [_fmt(r["metrics"][m]) for m in TABLE_COLS]
+            + ["yes" if not fails else "no: " + ",".join(fails)]
+        )
     w = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(heads)]
     lines = ["  ".join(h.rjust(w[i]) for i, h in enumerate(heads))]
     lines += ["  ".join(x.rjust(w[i]) for i, x in enumerate(row)) for row in rows]
@@ -494,12 +557,22 @@ def write_outputs(records, params, thresholds, mins, out_dir: Path, meta: dict) 
         w = csv.writer(f)
         w.writerow(cols)
         for r in records:
-            w.writerow([r["params"][p] for p in params] + [r["metrics"][m] for m in METRICS]
-                       + [all(check(r["metrics"], thresholds).values())])
+            w.writerow(
+                [r["params"][p] for p in params]
+                + [r["metrics"][m] for m in METRICS]
+                + [all(check(r["metrics"], thresholds).values())]
+            )
     files["csv"] = str(out_dir / "sweep.csv")
-    doc = {**meta, "params": params, "thresholds": thresholds, "minimum": mins,
-           "points": [{**r, "pass": all(check(r["metrics"], thresholds).values()),
-                       "checks": check(r["metrics"], thresholds)} for r in records]}
+    doc = {
+        **meta,
+        "params": params,
+        "thresholds": thresholds,
+        "minimum": mins,
+        "points": [
+            {**r, "pass": all(check(r["metrics"], thresholds).values()), "checks": check(r["metrics"], thresholds)}
+            for r in records
+        ],
+    }
     with open(out_dir / "sweep.json", "w") as f:
         json.dump(doc, f, indent=2)
     files["json"] = str(out_dir / "sweep.json")
@@ -507,12 +580,14 @@ def write_outputs(records, params, thresholds, mins, out_dir: Path, meta: dict) 
     return files
 
 
-PLOTS = (("phase_max_deg", "phase_rms_deg", "coefficient phase error (deg)", "phase_deg", True),
-         ("amp_max_pct", "amp_rms_pct", "coefficient amplitude error (%)", "amp_pct", True),
-         ("delay_max_samples", "delay_rms_samples", "delay error (input samples)", "delay_samples", True),
-         ("snr_db", None, "beam SNR vs wide-width reference (dB)", "snr_db", False),
-         ("null_depth_db", "float_null_depth_db", "null depth (dB)", "null_db", False),
-         ("sat_datapath", "sat_registers", "saturations", "saturations", False))
+PLOTS = (
+    ("phase_max_deg", "phase_rms_deg", "coefficient phase error (deg)", "phase_deg", True),
+    ("amp_max_pct", "amp_rms_pct", "coefficient amplitude error (%)", "amp_pct", True),
+    ("delay_max_samples", "delay_rms_samples", "delay error (input samples)", "delay_samples", True),
+    ("snr_db", None, "beam SNR vs wide-width reference (dB)", "snr_db", False),
+    ("null_depth_db", "float_null_depth_db", "null depth (dB)", "null_db", False),
+    ("sat_datapath", "sat_registers", "saturations", "saturations", False),
+)
 
 
 def plot(records, params, thresholds, out_dir: Path) -> dict:
@@ -522,7 +597,7 @@ def plot(records, params, thresholds, out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
 
     files = {}
-    for name, vals in params.items():
+    for name, _vals in params.items():
         others = [n for n in params if n != name]
         groups: dict = {}
         for r in records:
@@ -533,11 +608,23 @@ def plot(records, params, thresholds, out_dir: Path) -> dict:
                 rs = sorted(rs, key=lambda r: r["params"][name])
                 x = [r["params"][name] for r in rs]
                 tag = ", ".join(f"{n}={v}" for n, v in zip(others, g))
-                ax.plot(x, [max(r["metrics"][m], 1e-12) if logy else r["metrics"][m] for r in rs], "o-",
-                        color=f"C{gi}", label=(tag + " " if tag else "") + m)
+                ax.plot(
+                    x,
+                    [max(r["metrics"][m], 1e-12) if logy else r["metrics"][m] for r in rs],
+                    "o-",
+                    color=f"C{gi}",
+                    label=(tag + " " if tag else "") + m,
+                )
                 if m2:
-                    ax.plot(x, [max(r["metrics"][m2], 1e-12) if logy else r["metrics"][m2] for r in rs], "s--",
-                            color=f"C{gi}", alpha=0.5, ms=4, label=(tag + " " if tag else "") + m2)
+                    ax.plot(
+                        x,
+                        [max(r["metrics"][m2], 1e-12) if logy else r["metrics"][m2] for r in rs],
+                        "s--",
+                        color=f"C{gi}",
+                        alpha=0.5,
+                        ms=4,
+                        label=(tag + " " if tag else "") + m2,
+                    )
             if thresholds.get(req) is not None:
                 ax.axhline(thresholds[req], color="r", lw=1.2, ls=":", label=f"requirement {thresholds[req]:g}")
             if logy:
@@ -555,32 +642,51 @@ def plot(records, params, thresholds, out_dir: Path) -> dict:
     return files
 
 
-def sweep(params: dict[str, list[int]], out_dir: str = "out/sweep", thresholds: dict | None = None,
-          scenario: dict | None = None, scenario_name: str = "default", base: Config | None = None,
-          workers: int | None = None, scheduler: str | None = None, quiet: bool = False) -> dict:
+def sweep(
+    params: dict[str, list[int]],
+    out_dir: str = "out/sweep",
+    thresholds: dict | None = None,
+    scenario: dict | None = None,
+    scenario_name: str = "default",
+    base: Config | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    quiet: bool = False,
+) -> dict:
     th = parse_thresholds(thresholds)
     points = build_points(params, base, scenario, scenario_name)  # every point validated before any work
     out = Path(out_dir)
     t0 = time.perf_counter()
     records = run_points(points, out, workers, scheduler)
     mins = minimum_widths(records, params, th)
-    meta = {"scenario": points[0].scenario if not any(n.startswith("rates.") for n in params) else
-            {k: v for k, v in points[0].scenario.items() if k != "coeff_period_samples"},
-            "base_config": points[0].config if len(points) == 1 else None,
-            "wall_s": time.perf_counter() - t0}
+    meta = {
+        "scenario": points[0].scenario
+        if not any(n.startswith("rates.") for n in params)
+        else {k: v for k, v in points[0].scenario.items() if k != "coeff_period_samples"},
+        "base_config": points[0].config if len(points) == 1 else None,
+        "wall_s": time.perf_counter() - t0,
+    }
     files = write_outputs(records, params, th, mins, out, meta)
     if not quiet:
-        print(f"ifproc sweep: {len(points)} points on scenario {scenario_name} (reduced: "
-              f"{points[0].scenario['n_antennas']} antennas, {len(points[0].scenario['pols'])} pol, "
-              f"{points[0].scenario['settle_ms'] + points[0].scenario['window_ms']:g} ms), "
-              f"{meta['wall_s']:.1f} s")
+        print(
+            f"ifproc sweep: {len(points)} points on scenario {scenario_name} (reduced: "
+            f"{points[0].scenario['n_antennas']} antennas, {len(points[0].scenario['pols'])} pol, "
+            f"{points[0].scenario['settle_ms'] + points[0].scenario['window_ms']:g} ms), "
+            f"{meta['wall_s']:.1f} s"
+        )
         print(table(records, list(params), th))
         print()
-        print("requirements: " + ", ".join(f"{k} {'<=' if REQUIREMENTS[k][1] == 'max' else '>='} {v:g}"
-                                           for k, v in th.items() if v is not None))
+        print(
+            "requirements: "
+            + ", ".join(
+                f"{k} {'<=' if REQUIREMENTS[k][1] == 'max' else '>='} {v:g}" for k, v in th.items() if v is not None
+            )
+        )
         for n, v in mins.items():
-            print(f"minimum {n}: {v if v is not None else 'none of the swept values meets every requirement'}"
-                  + ("" if len(params) == 1 else "  (the other parameters at their finest swept values)"))
-        for k, v in files.items():
+            print(
+                f"minimum {n}: {v if v is not None else 'none of the swept values meets every requirement'}"
+                + ("" if len(params) == 1 else "  (the other parameters at their finest swept values)")
+            )
+        for _k, v in files.items():
             print(f"wrote {v}")
     return {"records": records, "minimum": mins, "thresholds": th, "files": files}

@@ -20,7 +20,6 @@ import time
 import warp as wp
 
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
-
 from ifproc.datapath.config import Config
 
 from .delays import plane_wave_delay_s
@@ -43,9 +42,20 @@ def geometric_delays_samples(sc: ToneScenario, fs_in_hz: int) -> tuple[float, ..
 
 
 @wp.kernel(enable_backward=False)
-def stimulus_kernel(m_first: wp.int64, n_tunings: wp.int32, n_pols: wp.int32, delays: wp.array(dtype=wp.float64),
-                    f_norm: wp.float64, amp: wp.float64, noise: wp.float64, seed: wp.int32, scale: wp.float64,
-                    lo: wp.float64, hi: wp.float64, out: wp.array3d(dtype=wp.int16)):
+def stimulus_kernel(
+    m_first: wp.int64,
+    n_tunings: wp.int32,
+    n_pols: wp.int32,
+    delays: wp.array(dtype=wp.float64),
+    f_norm: wp.float64,
+    amp: wp.float64,
+    noise: wp.float64,
+    seed: wp.int32,
+    scale: wp.float64,
+    lo: wp.float64,
+    hi: wp.float64,
+    out: wp.array3d(dtype=wp.int16),
+):
     s, j = wp.tid()
     a = s // (n_tunings * n_pols)
     m = m_first + wp.int64(j)
@@ -72,8 +82,13 @@ def stats_kernel(x: wp.array3d(dtype=wp.int32), sumsq: wp.array(dtype=wp.float64
 
 
 @wp.kernel(enable_backward=False)
-def tone_kernel(x: wp.array3d(dtype=wp.int32), n0: wp.int64, f_norm: wp.float64,
-                re: wp.array(dtype=wp.float64), im: wp.array(dtype=wp.float64)):
+def tone_kernel(
+    x: wp.array3d(dtype=wp.int32),
+    n0: wp.int64,
+    f_norm: wp.float64,
+    re: wp.array(dtype=wp.float64),
+    im: wp.array(dtype=wp.float64),
+):
     """Correlation of each row with the tone: its complex amplitude (a one-bin DFT)."""
     r = wp.tid()
     sr = wp.float64(0.0)
@@ -100,8 +115,10 @@ class Traffic:
         d = cfg.delay
         tau1 = round(sc.delay_rate_samples_per_s / cfg.rates.fs_out_hz * (1 << (d.frac_bits + d.rate_shift)))
         if not d.tau1_format.contains(tau1) or not d.tau1_format.contains(-tau1):
-            raise ScenarioError(f"scenario {sc.name}: delay_rate_samples_per_s = {sc.delay_rate_samples_per_s} "
-                              f"gives tau1 code {tau1}, outside {d.tau1_format.describe()}")
+            raise ScenarioError(
+                f"scenario {sc.name}: delay_rate_samples_per_s = {sc.delay_rate_samples_per_s} "
+                f"gives tau1 code {tau1}, outside {d.tau1_format.describe()}"
+            )
         geo = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
         one = 1 << d.frac_bits
         n_cross = int(sc.delay_cross_fraction * n_total)
@@ -138,30 +155,51 @@ class Traffic:
         while self.n_queued < n_until:
             n = self.n_queued
             for p, (a, _pol, _t, b) in enumerate(cfg.topology.paths):
+
                 def weight(k: int) -> complex:
                     if b == 0:
                         return cmath.exp(2j * math.pi * self.sc.beam0_rotation_hz * k / fs) / n_ant
                     return cmath.exp(2j * math.pi * a / n_ant) / n_ant
 
                 w0, w1 = weight(n), weight(n + period)  # endpoint interpolation over the epoch
-                regs = (round(w0.real * c0), round((w1.real - w0.real) / period * c1),
-                        round(w0.imag * c0), round((w1.imag - w0.imag) / period * c1))
+                regs = (
+                    round(w0.real * c0),
+                    round((w1.real - w0.real) / period * c1),
+                    round(w0.imag * c0),
+                    round((w1.imag - w0.imag) / period * c1),
+                )
                 emu.load_coeff(p, n, *regs)
                 if rec:
                     rec.coeff(p, n, *regs)
             self.n_queued += period
 
 
-def stimulus(cfg: Config, sc: ToneScenario, delays_samples: tuple[float, ...], m_first: int, n: int,
-             device: str) -> wp.array:
+def stimulus(
+    cfg: Config, sc: ToneScenario, delays_samples: tuple[float, ...], m_first: int, n: int, device: str
+) -> wp.array:
     """Input samples [m_first, m_first + n) of every stream: int16 (n_streams, n, 2)."""
     topo = cfg.topology
     out = wp.empty((topo.n_streams, n, 2), dtype=wp.int16, device=device)
     delays = wp.array(list(delays_samples), dtype=wp.float64, device=device)
-    wp.launch(stimulus_kernel, dim=(topo.n_streams, n), device=device,
-              inputs=[m_first, topo.n_tunings, len(topo.pols), delays, sc.tone_hz / cfg.rates.fs_in_hz,
-                      sc.tone_amplitude, sc.noise_rms, sc.seed, float(1 << cfg.adc.frac),
-                      float(cfg.adc.min_int), float(cfg.adc.max_int), out])
+    wp.launch(
+        stimulus_kernel,
+        dim=(topo.n_streams, n),
+        device=device,
+        inputs=[
+            m_first,
+            topo.n_tunings,
+            len(topo.pols),
+            delays,
+            sc.tone_hz / cfg.rates.fs_in_hz,
+            sc.tone_amplitude,
+            sc.noise_rms,
+            sc.seed,
+            float(1 << cfg.adc.frac),
+            float(cfg.adc.min_int),
+            float(cfg.adc.max_int),
+            out,
+        ],
+    )
     return out
 
 
@@ -220,22 +258,37 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
         if r.n_samples:
             for j in range(topo.n_beams):  # beam 0 rotates the tone by beam0_rotation_hz
                 f = sc.tone_hz + (sc.beam0_rotation_hz if j % topo.beams_per_tuning == 0 else 0.0)
-                wp.launch(tone_kernel, dim=1, device=device,
-                          inputs=[r.beams[j:j + 1], r.first_sample, f / cfg.rates.fs_out_hz, re[j:j + 1], im[j:j + 1]])
+                wp.launch(
+                    tone_kernel,
+                    dim=1,
+                    device=device,
+                    inputs=[r.beams[j : j + 1], r.first_sample, f / cfg.rates.fs_out_hz, re[j : j + 1], im[j : j + 1]],
+                )
         tone = [t + complex(a, b) * r.n_samples for t, a, b in zip(tone, re.list(), im.list())]
         n_out += r.n_samples
     elapsed = time.perf_counter() - t0
     emu.close()
 
-    fracs = {"fir": cfg.fir.out.format, "coeff": cfg.coeff.out.format, "product": cfg.product.format,
-             "beam": cfg.beam.format}
-    out(f"ifproc run: tone scenario {sc.name}: {topo.n_antennas} antennas x {len(topo.pols)} pols x {topo.n_tunings} tuning x "
-        f"{topo.beams_per_tuning} beams = {len(topo.paths)} paths, {topo.n_beams} beam outputs")
-    out(f"  {sc.duration_ms:g} ms: {n_in_total} input samples per stream at {fs_in / 1e6:g} MS/s -> {n_out} output "
+    fracs = {
+        "fir": cfg.fir.out.format,
+        "coeff": cfg.coeff.out.format,
+        "product": cfg.product.format,
+        "beam": cfg.beam.format,
+    }
+    out(
+        f"ifproc run: tone scenario {sc.name}: {topo.n_antennas} antennas x {len(topo.pols)} pols x "
+        f"{topo.n_tunings} tuning x "
+        f"{topo.beams_per_tuning} beams = {len(topo.paths)} paths, {topo.n_beams} beam outputs"
+    )
+    out(
+        f"  {sc.duration_ms:g} ms: {n_in_total} input samples per stream at {fs_in / 1e6:g} MS/s -> {n_out} output "
         f"samples at {cfg.rates.fs_out_hz / 1e6:g} MS/s, {n_out // cfg.rates.coeff_period_samples + 1} coefficient "
-        f"epochs of {cfg.rates.coeff_period_samples} samples")
-    out(f"  emulated in {elapsed:.2f} s on {device} ({len(topo.paths) * n_out / elapsed / 1e6:.1f} path-MS/s "
-        "including stimulus synthesis and statistics)")
+        f"epochs of {cfg.rates.coeff_period_samples} samples"
+    )
+    out(
+        f"  emulated in {elapsed:.2f} s on {device} ({len(topo.paths) * n_out / elapsed / 1e6:.1f} path-MS/s "
+        "including stimulus synthesis and statistics)"
+    )
     out("")
     out(f"  {'stage':<8} {'format':<24} {'rms (FS)':>9} {'peak code':>10} {'of max':>7} {'saturations':>12}")
     figures: dict = {"n_output_samples": n_out, "stages": {}}
@@ -253,8 +306,10 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
         amp = abs(tone[j]) / max(1, n_out) / (1 << cfg.beam.format.frac)
         db = 20 * math.log10(amp / sc.tone_amplitude) if amp > 0 else float("-inf")
         pol, rest = divmod(j, topo.n_tunings * topo.beams_per_tuning)
-        out(f"  beam {j} (pol {topo.pols[pol]}, beam {rest % topo.beams_per_tuning}): tone amplitude {amp:.5f} FS "
-            f"= {db:+.1f} dB re the tone at one antenna")
+        out(
+            f"  beam {j} (pol {topo.pols[pol]}, beam {rest % topo.beams_per_tuning}): tone amplitude {amp:.5f} FS "
+            f"= {db:+.1f} dB re the tone at one antenna"
+        )
         figures.setdefault("tone_db", []).append(db)
 
     x, r = first_block
@@ -263,11 +318,13 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
     Traffic(cfg, sc, n_total, ref).queue(ref.outputs_ready(n_chk) + 1)
     rr = ref.process(x[:, :n_chk, :] if n_chk < x.shape[1] else x)
     flat, n_blk = r.beams.list(), r.n_samples
-    got = [flat[2 * j * n_blk:2 * (j * n_blk + rr.n_samples)] for j in range(topo.n_beams)]
+    got = [flat[2 * j * n_blk : 2 * (j * n_blk + rr.n_samples)] for j in range(topo.n_beams)]
     want = [[v for iq in row for v in iq] for row in rr.beams]
     ok = got == want
     out("")
-    out(f"  reference check: first {rr.n_samples} output samples of all beams "
-        f"{'bit-exact with' if ok else 'DIFFER from'} the pure-Python reference")
+    out(
+        f"  reference check: first {rr.n_samples} output samples of all beams "
+        f"{'bit-exact with' if ok else 'DIFFER from'} the pure-Python reference"
+    )
     figures["reference_bit_exact"] = ok
     return figures

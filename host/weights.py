@@ -18,6 +18,7 @@ G = C C^H = U diag(lam) U^H (Hermitian Toeplitz: equispaced f_k) and u = C w0,
 delta = 2 N 10^(-depth_db / 20) |w0| / sqrt(N) puts the residual of a marginal constraint at the
 target depth below the beam maximum.  docs/host.md compares this with the paper's iteration.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,8 +49,10 @@ class NullBand:
         if not (math.isfinite(self.bandwidth_hz) and self.bandwidth_hz >= 0):
             raise ValueError(f"bandwidth_hz: {self.bandwidth_hz!r} must be >= 0")
         if self.bandwidth_hz > self.tuning_bandwidth_hz:
-            raise ValueError(f"bandwidth_hz: the null band {self.bandwidth_hz / 1e6:g} MHz is wider than the "
-                             f"tuning's usable bandwidth {self.tuning_bandwidth_hz / 1e6:g} MHz")
+            raise ValueError(
+                f"bandwidth_hz: the null band {self.bandwidth_hz / 1e6:g} MHz is wider than the "
+                f"tuning's usable bandwidth {self.tuning_bandwidth_hz / 1e6:g} MHz"
+            )
         if not (math.isfinite(self.depth_db) and self.depth_db > 0):
             raise ValueError(f"depth_db: {self.depth_db!r} must be a positive number of dB")
         if self.method not in METHODS:
@@ -129,8 +132,9 @@ class Nulled:
         return 20 * np.log10(self.source_gain)
 
 
-def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = None, centres_hz=None,
-                 dtype=np.complex128, out=None) -> Nulled:
+def null_weights(
+    w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = None, centres_hz=None, dtype=np.complex128, out=None
+) -> Nulled:
     """Minimum-norm change of steering weights w0 ((B, N) or (T, B, N)) that nulls an emitter with
     residual delays rfi_rel_delay_s (T, N) over `band`.  Vectorized over time and beams.
 
@@ -165,7 +169,9 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
 
     w = np.empty((t_n, n_beam, n_ant), dtype) if out is None else out
     if w.shape != (t_n, n_beam, n_ant) or w.dtype != dtype:
-        raise ValueError(f"out: shape {w.shape} and dtype {w.dtype} must be {(t_n, n_beam, n_ant)} and {np.dtype(dtype)}")
+        raise ValueError(
+            f"out: shape {w.shape} and dtype {w.dtype} must be {(t_n, n_beam, n_ant)} and {np.dtype(dtype)}"
+        )
     gain = np.empty((t_n, n_beam))
     kk = np.arange(k_n)
     lag = kk[:, None] - kk[None, :]
@@ -174,7 +180,7 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
         sl = slice(lo, min(lo + step, t_n))
         d = np.broadcast_to(dg, (t_n, n_ant))[sl]
         ws = np.asarray(np.broadcast_to(w0, (t_n, n_beam, n_ant))[sl], dtype)
-        norm2 = np.sum(ws.real ** 2 + ws.imag ** 2, axis=-1, dtype=float)  # (t, B)
+        norm2 = np.sum(ws.real**2 + ws.imag**2, axis=-1, dtype=float)  # (t, B)
         d2 = _delta2(band.depth_db, n_ant, norm2)
         z = phasor(-df * d, dtype)
         zk = np.empty((len(d), k_n, n_ant), dtype)
@@ -214,7 +220,8 @@ def null_weights(w0, rfi_rel_delay_s, band: NullBand, spread_s: float | None = N
             f"rfi_rel_delay_s: nulling this emitter would cut the source gain to "
             f"{20 * np.log10(max(gain[t_bad, b_bad], 1e-12)):.1f} dB (time index {t_bad}, beam {b_bad}), below the "
             f"{20 * np.log10(band.min_source_gain):.1f} dB allowed (min_source_gain): the constraints are singular "
-            "with the source (emitter inside the main beam, or a null band the array cannot resolve)")
+            "with the source (emitter inside the main beam, or a null band the array cannot resolve)"
+        )
     return Nulled(w, gain, band.centre_hz + offsets)
 
 

@@ -1,4 +1,5 @@
 """Command-line interface: a thin layer over the library API."""
+
 from __future__ import annotations
 
 import argparse
@@ -55,8 +56,14 @@ def cmd_run(args) -> int:
         return 0 if figures["reference_bit_exact"] else 1
     from host.run import print_table, run_scenario
 
-    run = run_scenario(sc, out_dir=args.out, record=not args.no_record, record_adc=args.record_adc,
-                       device=args.device, base_config=base)
+    run = run_scenario(
+        sc,
+        out_dir=args.out,
+        record=not args.no_record,
+        record_adc=args.record_adc,
+        device=args.device,
+        base_config=base,
+    )
     print_table(run)
     if args.json:
         with open(args.json, "w") as f:
@@ -85,13 +92,20 @@ def table_csv(cfg) -> str:
     from .datapath.fir_design import DEFAULT_STOPBAND_WEIGHT
 
     fir = cfg.fir
-    source = "user table (fir.taps)" if fir.taps is not None else (
-        f"designed: passband_fraction {fir.passband_fraction}, stopband_weight {DEFAULT_STOPBAND_WEIGHT}, unity DC")
-    lines = [f"# FIR taps: n_phases={fir.n_phases}, s{fir.tap_bits}.{fir.tap_frac}, fs {cfg.rates.fs_in_hz} -> "
-             f"{cfg.rates.fs_out_hz} Hz, {source}",
-             f"# made by `ifproc fir --csv` (ifproc {__version__}); row p realizes the delay p/n_phases; "
-             "tap k multiplies x[m - 3 + k]",
-             "phase," + ",".join(f"h{k}" for k in range(len(cfg.fir_table[0])))]
+    source = (
+        "user table (fir.taps)"
+        if fir.taps is not None
+        else (
+            f"designed: passband_fraction {fir.passband_fraction}, stopband_weight {DEFAULT_STOPBAND_WEIGHT}, unity DC"
+        )
+    )
+    lines = [
+        f"# FIR taps: n_phases={fir.n_phases}, s{fir.tap_bits}.{fir.tap_frac}, fs {cfg.rates.fs_in_hz} -> "
+        f"{cfg.rates.fs_out_hz} Hz, {source}",
+        f"# made by `ifproc fir --csv` (ifproc {__version__}); row p realizes the delay p/n_phases; "
+        "tap k multiplies x[m - 3 + k]",
+        "phase," + ",".join(f"h{k}" for k in range(len(cfg.fir_table[0]))),
+    ]
     lines += [f"{p}," + ",".join(str(h) for h in row) for p, row in enumerate(cfg.fir_table)]
     return "\n".join(lines) + "\n"
 
@@ -100,8 +114,9 @@ def cmd_fir(args) -> int:
     from .datapath.fir_design import table_report
 
     cfg = _load_config(args.config)
-    rep = table_report(cfg.fir_table, cfg.fir.tap_frac, cfg.rates.fs_in_hz, cfg.rates.fs_out_hz,
-                       float(cfg.fir.passband_fraction))
+    rep = table_report(
+        cfg.fir_table, cfg.fir.tap_frac, cfg.rates.fs_in_hz, cfg.rates.fs_out_hz, float(cfg.fir.passband_fraction)
+    )
     for k, v in rep.items():
         print(f"{k:<28} {v:.6g}" if isinstance(v, float) else f"{k:<28} {v}")
     if args.csv:
@@ -129,9 +144,16 @@ def cmd_sweep(args) -> int:
     for name, vals in sw.parse_cli_params(args.param or []).items():
         params[name] = vals  # the command line overrides the file
     th = {**spec["thresholds"], **dict((i.split("=", 1) + [""])[:2] for i in (args.require or []))}
-    sw.sweep(params, out_dir=args.out, thresholds=th, scenario=spec["scenario"], scenario_name=args.scenario or "default",
-             base=_load_config(args.config) if args.config else None, workers=args.workers,
-             scheduler=args.scheduler)
+    sw.sweep(
+        params,
+        out_dir=args.out,
+        thresholds=th,
+        scenario=spec["scenario"],
+        scenario_name=args.scenario or "default",
+        base=_load_config(args.config) if args.config else None,
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
     return 0
 
 
@@ -172,19 +194,32 @@ def cmd_golden(args) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        run = run_golden(args.out, sc, base, taps=taps, compression=args.compression, device=args.device,
-                         should_stop=lambda: stop[0] if stop else None, progress=progress)
+        run = run_golden(
+            args.out,
+            sc,
+            base,
+            taps=taps,
+            compression=args.compression,
+            device=args.device,
+            should_stop=lambda: stop[0] if stop else None,
+            progress=progress,
+        )
     finally:
         for s, h in old.items():
             signal.signal(s, h)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
-    print(f"wrote {run.path}: scenario {sc.name}, {run.blocks} blocks, {run.input_samples} input samples per "
-          f"stream, {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB in "
-          f"{run.seconds:.2f} s")
+    print(
+        f"wrote {run.path}: scenario {sc.name}, {run.blocks} blocks, {run.input_samples} input samples per "
+        f"stream, {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB in "
+        f"{run.seconds:.2f} s"
+    )
     if run.stop_reason != "complete":
-        print(f"ifproc golden: interrupted by {run.stop_reason}: the file is finalized with the "
-              f"{run.blocks} complete blocks", file=sys.stderr)
+        print(
+            f"ifproc golden: interrupted by {run.stop_reason}: the file is finalized with the "
+            f"{run.blocks} complete blocks",
+            file=sys.stderr,
+        )
         return 130 if run.stop_reason == "SIGINT" else 143
     return 0
 
@@ -201,8 +236,15 @@ def cmd_export(args) -> int:
 def cmd_verify(args) -> int:
     from .formats.verify import verify
 
-    rep = verify(args.golden, args.result, args.stage, _selector(args), max_report=args.max_report,
-                 skip_words=args.skip_words, first_sample=args.first_sample)
+    rep = verify(
+        args.golden,
+        args.result,
+        args.stage,
+        _selector(args),
+        max_report=args.max_report,
+        skip_words=args.skip_words,
+        first_sample=args.first_sample,
+    )
     for m in rep.first:
         print(f"MISMATCH {m.describe()}")
     what = f"stage {args.stage}, {len(rep.channels)} channel{'s' if len(rep.channels) != 1 else ''}"
@@ -211,8 +253,10 @@ def cmd_verify(args) -> int:
     if rep.ok:
         print(f"verify: {what}: {rep.compared} samples bit-exact")
         return 0
-    print(f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ"
-          + (f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else ""))
+    print(
+        f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ"
+        + (f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else "")
+    )
     return 1
 
 
@@ -221,10 +265,14 @@ def cmd_info(args) -> int:
 
     g = GoldenFile(args.file)
     meta = g.metadata["ifproc-golden"]
-    print(f"{args.file}: ifproc-golden format version {meta['format_version']}, written by {meta['software']} "
-          f"(warp {meta.get('warp')}), compression {meta.get('compression')}")
-    print(f"  {'complete' if g.complete else 'INCOMPLETE'} ({g.stop_reason}); scenario seed {meta.get('seed')}; "
-          f"stages {', '.join(g.stages)}")
+    print(
+        f"{args.file}: ifproc-golden format version {meta['format_version']}, written by {meta['software']} "
+        f"(warp {meta.get('warp')}), compression {meta.get('compression')}"
+    )
+    print(
+        f"  {'complete' if g.complete else 'INCOMPLETE'} ({g.stop_reason}); scenario seed {meta.get('seed')}; "
+        f"stages {', '.join(g.stages)}"
+    )
     times = [c for c in g.channels.values() if c.first_time_ns is not None]
     if times:
         t0, t1 = min(c.first_time_ns for c in times), max(c.last_time_ns for c in times)
@@ -246,13 +294,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    scenario_help = ("built-in scenario ({}) or a TOML file with a [scenario] table (host.scenario)")
+    scenario_help = "built-in scenario ({}) or a TOML file with a [scenario] table (host.scenario)"
 
-    p = sub.add_parser("run", help="the main job on a scenario: a LEO nulled in the bit-exact beam output "
-                                   "(table, plot, MCAP); a tone scenario's per-stage report")
+    p = sub.add_parser(
+        "run",
+        help="the main job on a scenario: a LEO nulled in the bit-exact beam output "
+        "(table, plot, MCAP); a tone scenario's per-stage report",
+    )
     p.add_argument("scenario_pos", nargs="?", metavar="SCENARIO", help="the same as --scenario")
-    p.add_argument("--scenario", metavar="NAME|FILE.toml", help=scenario_help.format("default, ata350, paper-11ghz (leo); rtl, ci (tone)") + "; default: default")
-    p.add_argument("--out", default="out/run", metavar="DIR", help="results.json, rfi_response.png, run.mcap (default out/run)")
+    p.add_argument(
+        "--scenario",
+        metavar="NAME|FILE.toml",
+        help=scenario_help.format("default, ata350, paper-11ghz (leo); rtl, ci (tone)") + "; default: default",
+    )
+    p.add_argument(
+        "--out", default="out/run", metavar="DIR", help="results.json, rfi_response.png, run.mcap (default out/run)"
+    )
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
     p.add_argument("--ms", type=float, help="emulated duration in ms (LEO: settle + measurement window)")
     p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
@@ -276,30 +333,54 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
     p.set_defaults(func=cmd_paper)
 
-    p = sub.add_parser("sweep", help="bit-width sweep: errors vs the float model per width, minimum widths (CSV, JSON, PNG)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUES",
-                   help="e.g. coeff.reg_bits=8:18:2 (inclusive) or fir.n_phases=8,16,32; repeat for a grid")
+    p = sub.add_parser(
+        "sweep", help="bit-width sweep: errors vs the float model per width, minimum widths (CSV, JSON, PNG)"
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        metavar="NAME=VALUES",
+        help="e.g. coeff.reg_bits=8:18:2 (inclusive) or fir.n_phases=8,16,32; repeat for a grid",
+    )
     p.add_argument("--toml", metavar="FILE", help="[sweep.params], [sweep.thresholds], [sweep.scenario] tables")
-    p.add_argument("--require", action="append", metavar="NAME=LIMIT",
-                   help="thresholds: phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (paper), snr_db, "
-                        "saturations; LIMIT 'off' drops one")
-    p.add_argument("--scenario", metavar="NAME|FILE.toml",
-                   help=scenario_help.format("a leo one: default, ata350, paper-11ghz") + ", reduced to 8 antennas, "
-                        "one pol, 1.1 ms (override with [sweep.scenario]); default: default")
+    p.add_argument(
+        "--require",
+        action="append",
+        metavar="NAME=LIMIT",
+        help="thresholds: phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (paper), snr_db, "
+        "saturations; LIMIT 'off' drops one",
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="NAME|FILE.toml",
+        help=scenario_help.format("a leo one: default, ata350, paper-11ghz") + ", reduced to 8 antennas, "
+        "one pol, 1.1 ms (override with [sweep.scenario]); default: default",
+    )
     p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept fields are replaced)")
-    p.add_argument("--out", default="out/sweep", metavar="DIR",
-                   help="points.jsonl (resume log), sweep.csv, sweep.json, sweep_*.png (default out/sweep)")
+    p.add_argument(
+        "--out",
+        default="out/sweep",
+        metavar="DIR",
+        help="points.jsonl (resume log), sweep.csv, sweep.json, sweep_*.png (default out/sweep)",
+    )
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask distributed scheduler")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
     p.add_argument("--out", required=True, metavar="FILE.mcap")
-    p.add_argument("--scenario", metavar="NAME|FILE.toml",
-                   help=scenario_help.format("rtl, ci (tone); default, ata350, paper-11ghz (leo)") + "; default: rtl")
+    p.add_argument(
+        "--scenario",
+        metavar="NAME|FILE.toml",
+        help=scenario_help.format("rtl, ci (tone); default, ata350, paper-11ghz (leo)") + "; default: rtl",
+    )
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
-    p.add_argument("--taps", default="none", metavar="all|none|fir,coeff,product",
-                   help="stage outputs recorded besides the ADC input and the beams (default none)")
+    p.add_argument(
+        "--taps",
+        default="none",
+        metavar="all|none|fir,coeff,product",
+        help="stage outputs recorded besides the ADC input and the beams (default none)",
+    )
     p.add_argument("--compression", default="zstd", choices=("zstd", "lz4", "none"))
     p.add_argument("--ms", type=float, help="emulated duration in ms (default: the scenario's)")
     p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
@@ -322,11 +403,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--path", metavar="A/POL/T/B")
     p.add_argument("--beam", metavar="POL/T/B")
     p.add_argument("--max-report", type=int, default=10, metavar="N", help="mismatches listed (default 10)")
-    p.add_argument("--skip-words", type=int, default=0, metavar="K",
-                   help="drop the first K words of a hex result (pipeline latency)")
-    p.add_argument("--first-sample", type=int, metavar="N",
-                   help="golden sample index of the hex result's first kept word; with this or --skip-words "
-                        "the result may end early (the compared range is printed)")
+    p.add_argument(
+        "--skip-words",
+        type=int,
+        default=0,
+        metavar="K",
+        help="drop the first K words of a hex result (pipeline latency)",
+    )
+    p.add_argument(
+        "--first-sample",
+        type=int,
+        metavar="N",
+        help="golden sample index of the hex result's first kept word; with this or --skip-words "
+        "the result may end early (the compared range is printed)",
+    )
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("info", help="channels, message counts, time span, configuration of a golden file")

@@ -3,6 +3,7 @@
 Test modules never import this file: what they need from it comes as fixtures.  The paths are
 computed once here, the one place that knows where fixtures/ lies relative to the tests.
 """
+
 import os
 from pathlib import Path
 
@@ -11,7 +12,9 @@ from hypothesis import HealthCheck, settings
 
 # The reference model is slow by design: no per-example deadline, and a bounded example count.
 settings.register_profile(
-    "default", deadline=None, max_examples=int(os.environ.get("IFPROC_HYPOTHESIS_EXAMPLES", "40")),
+    "default",
+    deadline=None,
+    max_examples=int(os.environ.get("IFPROC_HYPOTHESIS_EXAMPLES", "40")),
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large],
 )
 settings.load_profile("default")

@@ -15,6 +15,7 @@
 Every import statement counts, also inside functions, classes, ``try`` and ``if``, except the
 body of ``if TYPE_CHECKING:``.  Dynamic imports (``importlib.import_module``) are not seen.
 """
+
 from __future__ import annotations
 
 import ast
@@ -31,8 +32,14 @@ FILE_LOOKUP = re.compile(r"\b__file__\b|\.parents\[")
 ALLOW = re.compile(r"#\s*layout-allow:\s*\S")
 
 DATAPATH_OK = ("warp", "ifproc.datapath", "ifproc.errors", "ifproc._version")
-FORMATS_OK = ("mcap", "ifproc.formats", "ifproc.errors", "ifproc._version",
-              "ifproc.datapath.config", "ifproc.datapath.fixed")
+FORMATS_OK = (
+    "mcap",
+    "ifproc.formats",
+    "ifproc.errors",
+    "ifproc._version",
+    "ifproc.datapath.config",
+    "ifproc.datapath.fixed",
+)
 FORMATS_NEVER = ("warp", "numpy")
 
 
@@ -51,7 +58,8 @@ def _under(name: str, prefixes) -> bool:
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _import_nodes(node: ast.AST, in_function: bool = False):
@@ -155,20 +163,36 @@ def check_layout(root: Path) -> list[Violation]:
             if _under(mod, ("ifproc.datapath",)) and not (top in STDLIB or _under(i.target, DATAPATH_OK)):
                 report(i, "datapath", "ifproc.datapath imports only stdlib, warp, ifproc.datapath.*, errors, _version")
             if _under(mod, ("ifproc.formats",)) and not (top in STDLIB or _under(i.target, FORMATS_OK)):
-                report(i, "formats", "ifproc.formats imports only stdlib, mcap, ifproc.formats.*, errors, "
-                                     "_version, ifproc.datapath.config and .fixed")
+                report(
+                    i,
+                    "formats",
+                    "ifproc.formats imports only stdlib, mcap, ifproc.formats.*, errors, "
+                    "_version, ifproc.datapath.config and .fixed",
+                )
         if _under(mod, ("ifproc.formats",)):
             for loaded, chain in _eager_closure(mod, imports).items():
                 if loaded in FORMATS_NEVER:
-                    bad.append(Violation(str(modules[mod].relative_to(root)), None, "formats-loads",
-                                         f"importing {mod} loads {loaded}: {' -> '.join(chain)}"))
+                    bad.append(
+                        Violation(
+                            str(modules[mod].relative_to(root)),
+                            None,
+                            "formats-loads",
+                            f"importing {mod} loads {loaded}: {' -> '.join(chain)}",
+                        )
+                    )
 
     for path in modules.values():
         for n, line in enumerate(path.read_text().splitlines(), 1):
             if FILE_LOOKUP.search(line.split("#")[0]) and not ALLOW.search(line):
-                bad.append(Violation(str(path.relative_to(root)), n, "file-lookup",
-                                     "locates files through __file__/parents[: use importlib.resources, or "
-                                     "mark a source-tree tool with '# layout-allow: why'"))
+                bad.append(
+                    Violation(
+                        str(path.relative_to(root)),
+                        n,
+                        "file-lookup",
+                        "locates files through __file__/parents[: use importlib.resources, or "
+                        "mark a source-tree tool with '# layout-allow: why'",
+                    )
+                )
     return bad
 
 
@@ -178,8 +202,10 @@ def test_the_tree_follows_the_layout_rules():
 
 
 def test_the_formats_modules_load_neither_warp_nor_numpy():
-    code = ("import sys, ifproc.formats.reader, ifproc.formats.recorder, ifproc.formats.export, "
-            "ifproc.formats.verify; print(sorted(m for m in ('warp', 'numpy') if m in sys.modules))")
+    code = (
+        "import sys, ifproc.formats.reader, ifproc.formats.recorder, ifproc.formats.export, "
+        "ifproc.formats.verify; print(sorted(m for m in ('warp', 'numpy') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -191,13 +217,15 @@ def _write(root: Path, files: dict[str, str]) -> None:
 
 
 def test_the_checker_reports_each_kind_of_violation(tmp_path):
-    _write(tmp_path, {
-        "ifproc/__init__.py": "from ._version import v\n",
-        "ifproc/_version.py": "v = '0'\n",
-        "ifproc/errors.py": "import json\n",
-        "ifproc/datapath/__init__.py": "from .kern import k\n",  # a kernel module at package import
-        "ifproc/datapath/kern.py": "import warp\nfrom .. import errors\n",
-        "ifproc/datapath/config.py": """\
+    _write(
+        tmp_path,
+        {
+            "ifproc/__init__.py": "from ._version import v\n",
+            "ifproc/_version.py": "v = '0'\n",
+            "ifproc/errors.py": "import json\n",
+            "ifproc/datapath/__init__.py": "from .kern import k\n",  # a kernel module at package import
+            "ifproc/datapath/kern.py": "import warp\nfrom .. import errors\n",
+            "ifproc/datapath/config.py": """\
             from typing import TYPE_CHECKING
             if TYPE_CHECKING:
                 import numpy  # not reported: for type checkers only
@@ -205,25 +233,26 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
             def f():
                 import numpy as np  # reported although lazy
             """,
-        "ifproc/formats/__init__.py": "",
-        "ifproc/formats/schema.py": "import mcap.reader\nfrom ..datapath import config, fixed\n",
-        "ifproc/formats/reader.py": "from . import schema\nfrom ..datapath.kern import k\nimport zstandard\n",
-        "ifproc/datapath/fixed.py": "import math\n",
-        "ifproc/cli.py": """\
+            "ifproc/formats/__init__.py": "",
+            "ifproc/formats/schema.py": "import mcap.reader\nfrom ..datapath import config, fixed\n",
+            "ifproc/formats/reader.py": "from . import schema\nfrom ..datapath.kern import k\nimport zstandard\n",
+            "ifproc/datapath/fixed.py": "import math\n",
+            "ifproc/cli.py": """\
             import host.paper
             def cmd():
                 from host import sweep  # allowed: inside a function
             """,
-        "ifproc/other.py": "def g():\n    from host.x import y\n",
-        "host/__init__.py": "",
-        "host/x.py": """\
+            "ifproc/other.py": "def g():\n    from host.x import y\n",
+            "host/__init__.py": "",
+            "host/x.py": """\
             from pathlib import Path
             import numpy  # host may
             DATA = Path(__file__).parent / "data"
             SRC = Path(__file__).resolve().parents[1]  # layout-allow: writes the checkout
             # Path(__file__) in a comment is not code
             """,
-    })
+        },
+    )
     bad = check_layout(tmp_path)
     assert {(v.path, v.line, v.rule) for v in bad} == {
         ("ifproc/cli.py", 1, "host-eager"),

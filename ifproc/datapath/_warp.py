@@ -3,6 +3,7 @@
 Signed overflow is undefined behaviour in C and clang exploits it, so kernels compile with
 -fwrapv even though configuration validation already keeps every intermediate below 2**62.
 """
+
 import os
 
 import warp as wp
@@ -21,4 +22,3 @@ def floor_div(a: wp.int64, b: wp.int64) -> wp.int64:
     if q * b > a:
         q = q - wp.int64(1)
     return q
-

@@ -4,6 +4,7 @@ Beam (pol, tuning, beam) = sum of the products of its antenna subset, exact (pro
 fractional bits), then requantized to `beam`.  Paths are stored grouped by beam, so the paths
 of beam j are the contiguous range [beam_ptr[j], beam_ptr[j+1]).
 """
+
 from __future__ import annotations
 
 from .config import Config

@@ -3,6 +3,7 @@
 p = x * c: Re = xI*a - xQ*b, Im = xI*b + xQ*a, exact (fir.out.frac + coeff.out.frac fractional bits),
 then requantized to `product`.
 """
+
 from __future__ import annotations
 
 import warp as wp

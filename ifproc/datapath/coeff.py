@@ -7,6 +7,7 @@ carry slope_shift more fractional bits than a0 and b0, so the exact value is
 which is requantized to coeff.out.  An FPGA computes A with a running accumulator (A = a0 << shift
 at t = 0, then A += a1 every sample); :func:`accumulator_epoch` is that form, equal bit for bit.
 """
+
 from __future__ import annotations
 
 import warp as wp
@@ -36,8 +37,9 @@ def accumulator_epoch(regs: tuple[int, int, int, int], n_samples: int, cfg: Conf
     acc_a, acc_b = a0 << shift, b0 << shift
     out = []
     for _ in range(n_samples):
-        out.append((requantize(acc_a, point.frac_in, point.requant)[0],
-                    requantize(acc_b, point.frac_in, point.requant)[0]))
+        out.append(
+            (requantize(acc_a, point.frac_in, point.requant)[0], requantize(acc_b, point.frac_in, point.requant)[0])
+        )
         acc_a += a1
         acc_b += b1
     return out

@@ -5,6 +5,7 @@ x 4 beams) with FPGA-natural widths; docs/fixed-point.md gives the one-line rati
 :meth:`Config.from_toml` loads the same structure from a file and rejects unknown keys.
 Validation also proves that no intermediate of any stage can exceed int64 (see `_check_widths`).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -102,8 +103,12 @@ class Topology:
 
     def validate(self) -> None:
         _need_int(self.n_antennas, "topology.n_antennas", 1, 4096)
-        if not isinstance(self.pols, tuple) or not 1 <= len(self.pols) <= 2 or len(set(self.pols)) != len(self.pols) \
-                or not all(isinstance(p, str) and p for p in self.pols):
+        if (
+            not isinstance(self.pols, tuple)
+            or not 1 <= len(self.pols) <= 2
+            or len(set(self.pols)) != len(self.pols)
+            or not all(isinstance(p, str) and p for p in self.pols)
+        ):
             raise ConfigError(f"topology.pols: {self.pols!r} must be one or two distinct names, e.g. ['X', 'Y']")
         _need_int(self.n_tunings, "topology.n_tunings", 1, 16)
         _need_int(self.beams_per_tuning, "topology.beams_per_tuning", 1, 64)
@@ -232,16 +237,21 @@ class FirConfig:
         if self.taps is not None:
             fmt = self.tap_format
             if not isinstance(self.taps, tuple) or len(self.taps) != self.n_phases:
-                raise ConfigError(f"fir.taps: need fir.n_phases = {self.n_phases} rows, got "
-                                  f"{len(self.taps) if isinstance(self.taps, tuple) else self.taps!r}")
+                raise ConfigError(
+                    f"fir.taps: need fir.n_phases = {self.n_phases} rows, got "
+                    f"{len(self.taps) if isinstance(self.taps, tuple) else self.taps!r}"
+                )
             for p, row in enumerate(self.taps):
                 if not isinstance(row, tuple) or len(row) != N_TAPS:
                     raise ConfigError(f"fir.taps[{p}]: need {N_TAPS} taps, got {row!r}")
                 for k, h in enumerate(row):
                     if not _is_int(h) or not fmt.contains(h):
                         raise ConfigError(f"fir.taps[{p}][{k}]: {h!r} does not fit the tap format {fmt.describe()}")
-        if not isinstance(self.passband_fraction, (int, float)) or isinstance(self.passband_fraction, bool) \
-                or not 0.0 < float(self.passband_fraction) < 1.0:
+        if (
+            not isinstance(self.passband_fraction, (int, float))
+            or isinstance(self.passband_fraction, bool)
+            or not 0.0 < float(self.passband_fraction) < 1.0
+        ):
             raise ConfigError(f"fir.passband_fraction: {self.passband_fraction!r} must be in (0, 1)")
         self.out.validate("fir.out")
         if not self.out.format.signed:
@@ -370,9 +380,16 @@ class Config:
     beam: Requant = Requant(Format(True, 16, 8))
 
     def __post_init__(self) -> None:
-        for name, cls in (("rates", Rates), ("topology", Topology), ("delay", DelayConfig),
-                          ("fir", FirConfig), ("coeff", CoeffConfig), ("adc", Format),
-                          ("product", Requant), ("beam", Requant)):
+        for name, cls in (
+            ("rates", Rates),
+            ("topology", Topology),
+            ("delay", DelayConfig),
+            ("fir", FirConfig),
+            ("coeff", CoeffConfig),
+            ("adc", Format),
+            ("product", Requant),
+            ("beam", Requant),
+        ):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(f"{name}: {getattr(self, name)!r} is not a {cls.__name__}")
         self.rates.validate()
@@ -408,11 +425,15 @@ class Config:
         need(rq_bits(fir_acc, points.fir), "the FIR accumulator", "adc.bits, fir.tap_bits, fir.out.format.frac")
 
         c = self.coeff
-        period_bits = math.log2(max(1, self.rates.coeff_period_samples - 1)) if self.rates.coeff_period_samples > 1 else 0
+        period_bits = (
+            math.log2(max(1, self.rates.coeff_period_samples - 1)) if self.rates.coeff_period_samples > 1 else 0
+        )
         coeff_acc = max(c.reg_bits - 1 + c.slope_shift, c.slope_bits - 1 + period_bits) + 1
-        need(rq_bits(coeff_acc, points.coeff),
-             "the coefficient accumulator a0*2**slope_shift + a1*t",
-             "coeff.reg_bits, coeff.slope_bits, coeff.slope_shift, rates.coeff_period_samples")
+        need(
+            rq_bits(coeff_acc, points.coeff),
+            "the coefficient accumulator a0*2**slope_shift + a1*t",
+            "coeff.reg_bits, coeff.slope_bits, coeff.slope_shift, rates.coeff_period_samples",
+        )
 
         cm_acc = self.fir.out.format.magnitude_bits + c.out.format.magnitude_bits + 1
         need(rq_bits(cm_acc, points.product), "the complex product", "fir.out.format.bits, coeff.out.format.bits")
@@ -421,9 +442,12 @@ class Config:
         need(rq_bits(beam_acc, points.beam), "the beam sum", "product.format.bits, topology")
 
         d = self.delay
-        need(d.int_bits + d.frac_bits + d.rate_shift + 1, "the delay accumulator tau0*2**rate_shift + tau1*dn",
-             "delay.int_bits, delay.frac_bits, delay.rate_shift")
-        r_num, r_den = self.rates.ratio
+        need(
+            d.int_bits + d.frac_bits + d.rate_shift + 1,
+            "the delay accumulator tau0*2**rate_shift + tau1*dn",
+            "delay.int_bits, delay.frac_bits, delay.rate_shift",
+        )
+        _r_num, r_den = self.rates.ratio
         pos = math.log2(2 * r_den) + d.int_bits + d.frac_bits + math.log2(self.fir.n_phases) + 1
         need(pos, "the resampler position", "delay.int_bits, delay.frac_bits, fir.n_phases, rates")
 
@@ -448,16 +472,22 @@ class Config:
 
         if self.fir.taps is not None:
             return self.fir.taps
-        return design_table(self.fir.n_phases, self.fir.tap_bits, self.fir.tap_frac,
-                            self.rates.fs_in_hz, self.rates.fs_out_hz, float(self.fir.passband_fraction))
+        return design_table(
+            self.fir.n_phases,
+            self.fir.tap_bits,
+            self.fir.tap_frac,
+            self.rates.fs_in_hz,
+            self.rates.fs_out_hz,
+            float(self.fir.passband_fraction),
+        )
 
-    def replace(self, **sections: Any) -> "Config":
+    def replace(self, **sections: Any) -> Config:
         """A new validated Config with whole sections replaced (``cfg.replace(topology=...)``)."""
         return dataclasses.replace(self, **sections)
 
     # -- TOML -----------------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: dict, source: str = "config") -> "Config":
+    def from_dict(cls, data: dict, source: str = "config") -> Config:
         if not isinstance(data, dict):
             raise ConfigError(f"{source}: expected a table, got {type(data).__name__}")
         _reject_unknown(data, {f.name for f in dataclasses.fields(cls)}, "", source)
@@ -477,7 +507,7 @@ class Config:
             raise ConfigError(f"{source}: {e}") from None
 
     @classmethod
-    def from_toml(cls, path: str) -> "Config":
+    def from_toml(cls, path: str) -> Config:
         return cls.from_dict(read_toml(path), source=path)
 
     def to_dict(self) -> dict:
@@ -489,8 +519,9 @@ class Config:
             if dataclasses.is_dataclass(v):
                 if isinstance(v, Requant):
                     return {**conv(v.format), "quantization": v.quantization.name, "overflow": v.overflow.name}
-                return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)
-                        if getattr(v, f.name) is not None}
+                return {
+                    f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v) if getattr(v, f.name) is not None
+                }
             if isinstance(v, tuple):
                 return [conv(x) for x in v]
             return v
@@ -550,8 +581,9 @@ def _build_requant(data: Any, name: str, source: str, default: Requant) -> Requa
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: {name} must be a table, got {data!r}")
     _reject_unknown(data, {"signed", "bits", "frac", "quantization", "overflow"}, f"{name}.", source)
-    fmt = _build_format({k: v for k, v in data.items() if k in ("signed", "bits", "frac")}, name, source,
-                        default.format)
+    fmt = _build_format(
+        {k: v for k, v in data.items() if k in ("signed", "bits", "frac")}, name, source, default.format
+    )
     return Requant(fmt, data.get("quantization", default.quantization), data.get("overflow", default.overflow))
 
 

@@ -1,13 +1,14 @@
 """The product: the IF processor datapath as warp kernels.
 
 Per block: one launch appends the input to the packed history, and the fused kernel
-(:mod:`ifproc.datapath.fused_kernel`) runs stages b1-e, from the history to the beams.  Kernel threads each produce a run of
-CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split over `n_threads` host threads
-(warp CPU launches are serial but release the GIL).  No result depends on either number.
+(:mod:`ifproc.datapath.fused_kernel`) runs stages b1-e, from the history to the beams.  Kernel
+threads each produce a run of CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split
+over `n_threads` host threads (warp CPU launches are serial but release the GIL).  No result depends on either number.
 Input history, the register timelines and the saturation totals persist between calls; arrays stay
 on the device.  Results are warp arrays [beam or path][sample][I/Q] of int32 (``.numpy()`` for a
 NumPy view, ``.list()`` for a flat list).
 """
+
 from __future__ import annotations
 
 import os
@@ -18,12 +19,20 @@ from typing import Any
 
 import warp as wp
 
-from .config import TAP_STAGES, Config
 from ..errors import InputError
+from .config import TAP_STAGES, Config
 from .fir import swar_ok, wp_pack_iq
+from .fused_kernel import (
+    COEFF_FIELDS,
+    COEFF_RECORD,
+    DELAY_FIELDS,
+    DELAY_RECORD,
+    PATH_KERNELS,
+    SLOT_ROWS,
+    PathParams,
+    path_params,
+)
 from .requant import LANES, clamps, vec8l
-from .fused_kernel import (COEFF_FIELDS, COEFF_RECORD, DELAY_FIELDS, DELAY_RECORD, PATH_KERNELS, SLOT_ROWS,
-                           PathParams, path_params)
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, BlockResult, StreamCore
 
@@ -131,16 +140,16 @@ class Emulator(StreamCore):
         available, or `n_threads` is not an integer in [1, 256].
     """
 
-    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None,
-                 n_threads: int | None = None):
+    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None, n_threads: int | None = None):
         super().__init__(config, start_sample)
         self.device = device or "cpu"
         try:
             self._is_cpu = wp.get_device(self.device).is_cpu
         except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
             raise InputError(f"device: {device!r} is not available ({e})") from None
-        if n_threads is not None and (not isinstance(n_threads, int) or isinstance(n_threads, bool)
-                                      or not 1 <= n_threads <= 256):
+        if n_threads is not None and (
+            not isinstance(n_threads, int) or isinstance(n_threads, bool) or not 1 <= n_threads <= 256
+        ):
             raise InputError(f"n_threads: {n_threads!r} must be an integer in [1, 256]")
         # A GPU launch is already parallel; host threads only help warp's serial CPU launches.
         self.n_threads = (n_threads or default_threads()) if self._is_cpu else 1
@@ -150,8 +159,9 @@ class Emulator(StreamCore):
         topo = cfg.topology
         dev = self.device
         self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l, device=dev)
-        self._path_stream = wp.array([topo.stream_index(a, p, t) for a, p, t, _ in topo.paths],
-                                     dtype=wp.int32, device=dev)
+        self._path_stream = wp.array(
+            [topo.stream_index(a, p, t) for a, p, t, _ in topo.paths], dtype=wp.int32, device=dev
+        )
         ptr, count = [0], 0
         for j in range(topo.n_beams):
             count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
@@ -159,19 +169,23 @@ class Emulator(StreamCore):
         self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
         self._chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
         self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg))
-        # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block fields set at each launch) and status
-        # words [bad input samples, index error, saturations (fir, coeff, product per path; beams)],
-        # all parts' words in one array read back once per block.
+        # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block
+        # fields set at each launch) and status words [bad input samples, index error, saturations
+        # (fir, coeff, product per path; beams)], all parts' words in one array read back once per block.
         self._part_params = [_copy_params(prm) for _ in range(self.n_threads)]
         n_paths = len(topo.paths)
         self._status_width = width = STATUS_SAT + 3 * n_paths + topo.n_beams
         self._status = wp.zeros(self.n_threads * width, dtype=wp.int32, device=dev)
         self._first_bad = wp.full(self.n_threads, NO_BAD, dtype=wp.int64, device=dev)
-        self._status_views = [{STATUS_BAD: self._status[k * width:k * width + 1],
-                               STATUS_INDEX: self._status[k * width + 1:k * width + 2],
-                               STATUS_SAT: self._status[k * width + STATUS_SAT:(k + 1) * width]}
-                              for k in range(self.n_threads)]
-        self._first_bad_views = [self._first_bad[k:k + 1] for k in range(self.n_threads)]
+        self._status_views = [
+            {
+                STATUS_BAD: self._status[k * width : k * width + 1],
+                STATUS_INDEX: self._status[k * width + 1 : k * width + 2],
+                STATUS_SAT: self._status[k * width + STATUS_SAT : (k + 1) * width],
+            }
+            for k in range(self.n_threads)
+        ]
+        self._first_bad_views = [self._first_bad[k : k + 1] for k in range(self.n_threads)]
         self._scr8 = None
         self._lanes = all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam))
         self._no_pairs = wp.empty(0, dtype=wp.int64, device=dev)
@@ -216,9 +230,14 @@ class Emulator(StreamCore):
             # copied once when the emulator runs on another device.
             iface = samples.__array_interface__
             dtype = _WP_INPUT_TYPES[INPUT_DTYPES[iface["typestr"]]]
-            arr = wp.array(ptr=iface["data"][0], dtype=dtype, shape=tuple(iface["shape"]),
-                           strides=tuple(iface["strides"]) if iface.get("strides") else None, device="cpu",
-                           copy=False)
+            arr = wp.array(
+                ptr=iface["data"][0],
+                dtype=dtype,
+                shape=tuple(iface["shape"]),
+                strides=tuple(iface["strides"]) if iface.get("strides") else None,
+                device="cpu",
+                copy=False,
+            )
             if not self._is_cpu:
                 arr = arr.to(self.device)
         else:
@@ -228,10 +247,16 @@ class Emulator(StreamCore):
         item = wp.types.type_size_in_bytes(arr.dtype)
         s_row, s_sample, s_iq = arr.strides
         stride = s_row // item if s_row % item == 0 else 0
-        if (n > 0 and s_iq == item and s_sample == 2 * item and stride >= 2 * n
-                and (n_rows - 1) * stride + 2 * n <= INDEX_LIMIT):
-            view = wp.array(ptr=arr.ptr, dtype=arr.dtype, shape=((n_rows - 1) * stride + 2 * n,), device=self.device,
-                            copy=False)
+        if (
+            n > 0
+            and s_iq == item
+            and s_sample == 2 * item
+            and stride >= 2 * n
+            and (n_rows - 1) * stride + 2 * n <= INDEX_LIMIT
+        ):
+            view = wp.array(
+                ptr=arr.ptr, dtype=arr.dtype, shape=((n_rows - 1) * stride + 2 * n,), device=self.device, copy=False
+            )
             return view, stride, arr
         flat = wp.clone(arr).flatten()  # other layouts (and empty blocks): one contiguous copy
         return flat, 2 * n, flat
@@ -259,17 +284,22 @@ class Emulator(StreamCore):
 
     def _check_index_range(self, n_in: int, n_cols: int, n_out: int, taps: bool) -> None:
         topo = self.config.topology
-        sizes = {"input block": 2 * topo.n_streams * n_in, "input history": topo.n_streams * n_cols,
-                 "beam outputs": topo.n_beams * n_out}  # outputs are indexed as (I, Q) pairs
+        sizes = {
+            "input block": 2 * topo.n_streams * n_in,
+            "input history": topo.n_streams * n_cols,
+            "beam outputs": topo.n_beams * n_out,
+        }  # outputs are indexed as (I, Q) pairs
         if taps:
             sizes["taps"] = len(topo.paths) * n_out
         if not self._is_cpu:
             sizes["kernel-thread scratch"] = topo.n_beams * -(-n_out // self._chunk) * SLOT_ROWS * self._prm.row_len
         for what, size in sizes.items():
             if size > INDEX_LIMIT:
-                raise InputError(f"samples: this block needs {size:,} elements of {what}, more than the "
-                                 f"{INDEX_LIMIT:,} a kernel indexes with 32-bit integers: split the input into "
-                                 "smaller blocks")
+                raise InputError(
+                    f"samples: this block needs {size:,} elements of {what}, more than the "
+                    f"{INDEX_LIMIT:,} a kernel indexes with 32-bit integers: split the input into "
+                    "smaller blocks"
+                )
 
     def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
         cfg = self.config
@@ -282,7 +312,7 @@ class Emulator(StreamCore):
         n_cols = n_keep + n_in
         n_paths, n_out = len(topo.paths), n_hi - n_lo
         self._check_index_range(n_in, n_cols, n_out, taps)
-        new, new_stride, new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
+        new, new_stride, _new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         width = self._status_width
         status, first_bad = self._status, self._first_bad
@@ -321,12 +351,30 @@ class Emulator(StreamCore):
             """Part `part` of append_kernel (stage 0) or of the path kernel (stage 1)."""
             if stage == 0 and part < len(cols) and n_cols > 0:
                 first, count = cols[part]
-                wp.launch(_APPEND[new.dtype], dim=topo.n_streams * count, device=dev,
-                          inputs=[self._x, i32(self._x_len), i32(offset), i32(n_keep), new, i32(new_stride), i32(n_in),
-                                  check,
-                                  wp.int64(cfg.adc.min_int), wp.int64(cfg.adc.max_int), x, i32(n_cols),
-                                  i32(self._chunk), i32(first), i32(count), self._status_views[part][STATUS_BAD],
-                                  self._first_bad_views[part]])
+                wp.launch(
+                    _APPEND[new.dtype],
+                    dim=topo.n_streams * count,
+                    device=dev,
+                    inputs=[
+                        self._x,
+                        i32(self._x_len),
+                        i32(offset),
+                        i32(n_keep),
+                        new,
+                        i32(new_stride),
+                        i32(n_in),
+                        check,
+                        wp.int64(cfg.adc.min_int),
+                        wp.int64(cfg.adc.max_int),
+                        x,
+                        i32(n_cols),
+                        i32(self._chunk),
+                        i32(first),
+                        i32(count),
+                        self._status_views[part][STATUS_BAD],
+                        self._first_bad_views[part],
+                    ],
+                )
             if stage == 1 and part < len(outs) and n_out > 0:
                 first, count = outs[part]
                 prm = self._part_params[part]
@@ -334,21 +382,32 @@ class Emulator(StreamCore):
                 prm.chunk_offset, prm.n_chunks = first, count
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
                 prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
-                wp.launch(kernel, dim=topo.n_beams * count, device=dev,
-                          inputs=[*path_inputs, prm, *path_arrays, self._status_views[part][STATUS_SAT],
-                                  self._status_views[part][STATUS_INDEX]])
+                wp.launch(
+                    kernel,
+                    dim=topo.n_beams * count,
+                    device=dev,
+                    inputs=[
+                        *path_inputs,
+                        prm,
+                        *path_arrays,
+                        self._status_views[part][STATUS_SAT],
+                        self._status_views[part][STATUS_INDEX],
+                    ],
+                )
 
         self._run_parts(work, max(len(cols), len(outs)), input_ok)
         counts = status.list()
         if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
             s, j = divmod(min(first_bad.list()), n_in)
-            raise self._bad_sample(s, j, tuple(new[s * new_stride + 2 * j:s * new_stride + 2 * j + 2].list()))
+            raise self._bad_sample(s, j, tuple(new[s * new_stride + 2 * j : s * new_stride + 2 * j + 2].list()))
         if any(counts[k * width + STATUS_INDEX] for k in range(self.n_threads)):
-            raise RuntimeError("internal error: an FIR window fell outside the input history "
-                               f"(block starting at output sample {n_lo}); please report this")
+            raise RuntimeError(
+                "internal error: an FIR window fell outside the input history "
+                f"(block starting at output sample {n_lo}); please report this"
+            )
         totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
-        sat_by_stage = {stage: totals[k * n_paths:(k + 1) * n_paths] for k, stage in enumerate(TAP_STAGES)}
-        sat_by_stage["beam"] = totals[3 * n_paths:]
+        sat_by_stage = {stage: totals[k * n_paths : (k + 1) * n_paths] for k, stage in enumerate(TAP_STAGES)}
+        sat_by_stage["beam"] = totals[3 * n_paths :]
         self._x, self._x_base, self._x_len = x, new_base, n_cols
         tap_data = dict(zip(TAP_STAGES, (fir_out, coeff, product))) if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
@@ -356,8 +415,10 @@ class Emulator(StreamCore):
     def _pair_views(self, arr: wp.array) -> tuple[wp.array, wp.array]:
         """An int32 (n, m, 2) array as int64 (I, Q) pairs, and as vectors of LANES pairs."""
         n_pairs = arr.shape[0] * arr.shape[1]
-        return (wp.array(ptr=arr.ptr, dtype=wp.int64, shape=(n_pairs,), device=self.device, copy=False),
-                wp.array(ptr=arr.ptr, dtype=vec8l, shape=(n_pairs // LANES,), device=self.device, copy=False))
+        return (
+            wp.array(ptr=arr.ptr, dtype=wp.int64, shape=(n_pairs,), device=self.device, copy=False),
+            wp.array(ptr=arr.ptr, dtype=vec8l, shape=(n_pairs // LANES,), device=self.device, copy=False),
+        )
 
     def _buffer(self, name: str, size: int, dtype, exclude: wp.array | None = None) -> wp.array:
         """A flat view of `size` elements of a buffer kept between blocks (fresh memory costs page

@@ -4,6 +4,7 @@ y[n] = sum_{k=0..7} h[phase(n)][k] * x[m(n) - 3 + k]  (I and Q alike, real taps)
 full precision (adc.frac + fir.tap_frac fractional bits), then requantized to fir.out.
 m(n) and phase(n) come from :mod:`ifproc.datapath.resampler`.
 """
+
 from __future__ import annotations
 
 import warp as wp
@@ -60,8 +61,17 @@ def _mac(acc_i: wp.int64, acc_q: wp.int64, h: wp.int64, v: wp.int64):
 
 
 @wp.func
-def wp_fir_sums(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64, w5: wp.int64,
-                w6: wp.int64, w7: wp.int64):
+def wp_fir_sums(
+    h: vec8l,
+    w0: wp.int64,
+    w1: wp.int64,
+    w2: wp.int64,
+    w3: wp.int64,
+    w4: wp.int64,
+    w5: wp.int64,
+    w6: wp.int64,
+    w7: wp.int64,
+):
     """(sum_I, sum_Q) for tap row h and the packed window w0..w7 = x[m-3 .. m+4], accumulating I and Q
     separately.  The window comes as scalars: a vector would be kept on the stack."""
     acc_i, acc_q = _mac(wp.int64(0), wp.int64(0), h[0], w0)
@@ -75,8 +85,17 @@ def wp_fir_sums(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64
 
 
 @wp.func
-def wp_fir_packed_sum(h: vec8l, w0: wp.int64, w1: wp.int64, w2: wp.int64, w3: wp.int64, w4: wp.int64,
-                      w5: wp.int64, w6: wp.int64, w7: wp.int64) -> wp.int64:
+def wp_fir_packed_sum(
+    h: vec8l,
+    w0: wp.int64,
+    w1: wp.int64,
+    w2: wp.int64,
+    w3: wp.int64,
+    w4: wp.int64,
+    w5: wp.int64,
+    w6: wp.int64,
+    w7: wp.int64,
+) -> wp.int64:
     """Both sums in one word, S_I + S_Q * 2**32 (:func:`wp_unpack_iq` splits it), with one
     multiply-accumulate per tap, where :func:`swar_ok` holds."""
     return h[0] * w0 + h[1] * w1 + h[2] * w2 + h[3] * w3 + h[4] * w4 + h[5] * w5 + h[6] * w6 + h[7] * w7

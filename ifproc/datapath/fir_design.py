@@ -72,6 +72,7 @@ _OFFSETS = tuple(k - TAP_OFFSET for k in range(N_TAPS))
 
 # ---------------------------------------------------------------- validation
 
+
 def _check_int(name, value, lo=None, hi=None):
     # bool is an int subclass; a True/False here is always a caller bug.
     if isinstance(value, bool) or not isinstance(value, int):
@@ -87,14 +88,21 @@ def _check_rates(fs_in_hz, fs_out_hz, passband_fraction):
     _check_int("fs_out_hz", fs_out_hz, lo=1)
     if fs_out_hz > fs_in_hz:
         raise ValueError(f"fs_out_hz must be <= fs_in_hz ({fs_in_hz}), got {fs_out_hz}")
-    if not (isinstance(passband_fraction, (int, float)) and not isinstance(passband_fraction, bool)
-            and 0.0 < passband_fraction < 1.0):
+    if not (
+        isinstance(passband_fraction, (int, float))
+        and not isinstance(passband_fraction, bool)
+        and 0.0 < passband_fraction < 1.0
+    ):
         raise ValueError(f"passband_fraction must be in (0, 1), got {passband_fraction!r}")
 
 
 def _check_weight(stopband_weight):
-    if not (isinstance(stopband_weight, (int, float)) and not isinstance(stopband_weight, bool)
-            and math.isfinite(stopband_weight) and stopband_weight >= 0.0):
+    if not (
+        isinstance(stopband_weight, (int, float))
+        and not isinstance(stopband_weight, bool)
+        and math.isfinite(stopband_weight)
+        and stopband_weight >= 0.0
+    ):
         raise ValueError(f"stopband_weight must be a finite number >= 0, got {stopband_weight!r}")
 
 
@@ -111,6 +119,7 @@ def _bands(fs_in_hz, fs_out_hz, passband_fraction):
 
 
 # ---------------------------------------------------------------- LS design
+
 
 def _cosint(u, f1, f2):
     """Integral of cos(2 pi f u) df over [f1, f2].
@@ -144,8 +153,7 @@ def _solve(a, b):
     return x
 
 
-def design_row(d, fs_in_hz, fs_out_hz, passband_fraction=0.9,
-               stopband_weight=DEFAULT_STOPBAND_WEIGHT, unity_dc=True):
+def design_row(d, fs_in_hz, fs_out_hz, passband_fraction=0.9, stopband_weight=DEFAULT_STOPBAND_WEIGHT, unity_dc=True):
     """Float taps for fractional delay d in [0,1).
 
     Weighted least-squares fit of sum_k h_k exp(j 2 pi f o_k) to the ideal
@@ -188,10 +196,11 @@ def design_row(d, fs_in_hz, fs_out_hz, passband_fraction=0.9,
 
 # ---------------------------------------------------------------- quantization
 
+
 def _quantize_row(h, tap_bits, tap_frac, unity_dc):
     lo, hi = -(1 << (tap_bits - 1)), (1 << (tap_bits - 1)) - 1
-    scaled = [math.ldexp(x, tap_frac) for x in h]       # exact power-of-two scaling
-    q = [min(hi, max(lo, round(s))) for s in scaled]    # round(): half-to-even
+    scaled = [math.ldexp(x, tap_frac) for x in h]  # exact power-of-two scaling
+    q = [min(hi, max(lo, round(s))) for s in scaled]  # round(): half-to-even
     diff = (1 << tap_frac) - sum(q) if unity_dc else 0
     while diff:
         step = 1 if diff > 0 else -1
@@ -203,15 +212,23 @@ def _quantize_row(h, tap_bits, tap_frac, unity_dc):
             r = (scaled[k] - q[k]) * step
             if best is None or r > best[0]:
                 best = (r, k)
-        if best is None:                                # every tap saturated that way
+        if best is None:  # every tap saturated that way
             break
         q[best[1]] += step
         diff -= step
     return tuple(q)
 
 
-def design_table(n_phases, tap_bits, tap_frac, fs_in_hz=155_000_000, fs_out_hz=103_000_000,
-                 passband_fraction=0.9, stopband_weight=DEFAULT_STOPBAND_WEIGHT, unity_dc=True):
+def design_table(
+    n_phases,
+    tap_bits,
+    tap_frac,
+    fs_in_hz=155_000_000,
+    fs_out_hz=103_000_000,
+    passband_fraction=0.9,
+    stopband_weight=DEFAULT_STOPBAND_WEIGHT,
+    unity_dc=True,
+):
     """n_phases rows of N_TAPS signed integer taps (tap_frac fractional bits). Row p realizes d = p / n_phases.
 
     Rows are rounded half-to-even and saturated to tap_bits; with ``unity_dc``
@@ -223,12 +240,18 @@ def design_table(n_phases, tap_bits, tap_frac, fs_in_hz=155_000_000, fs_out_hz=1
     _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
     _check_weight(stopband_weight)
     return tuple(
-        _quantize_row(design_row(p / n_phases, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight,
-                                 unity_dc), tap_bits, tap_frac, unity_dc)
-        for p in range(n_phases))
+        _quantize_row(
+            design_row(p / n_phases, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight, unity_dc),
+            tap_bits,
+            tap_frac,
+            unity_dc,
+        )
+        for p in range(n_phases)
+    )
 
 
 # ---------------------------------------------------------------- figures of merit
+
 
 def _response(h, f):
     """H(f) = sum_k h_k exp(j 2 pi f o_k)."""
@@ -246,8 +269,7 @@ def _bits_signed(v):
     return (v if v >= 0 else -v - 1).bit_length() + 1
 
 
-def table_report(table, tap_frac, fs_in_hz=155_000_000, fs_out_hz=103_000_000,
-                 passband_fraction=0.9, n_freq=256):
+def table_report(table, tap_frac, fs_in_hz=155_000_000, fs_out_hz=103_000_000, passband_fraction=0.9, n_freq=256):
     """Figures of merit of a quantized table, evaluated on n_freq evenly spaced
     frequencies per band, band edges included.
 

@@ -7,6 +7,7 @@ overflow mode maps values outside the format's range.  The pure-Python :func:`re
 the executable specification; :func:`ifproc.datapath.requant.wp_requantize` is the same arithmetic for the warp kernels
 (module `requant`: this one stays free of warp so that the configuration loads without it).
 """
+
 from __future__ import annotations
 
 import enum
@@ -45,7 +46,7 @@ def _parse_enum(enum_cls, value, field: str):
         name = value.strip().upper()
         for prefix in ("AP_",):  # accept the C++ spellings AP_RND_CONV, AP_SAT
             if name.startswith(prefix):
-                name = name[len(prefix):]
+                name = name[len(prefix) :]
         if name in enum_cls.__members__:
             return enum_cls[name]
     names = ", ".join(enum_cls.__members__)
@@ -151,4 +152,3 @@ def overflow(v: int, fmt: Format, mode: Overflow) -> tuple[int, bool]:
 def requantize(v: int, frac_in: int, rq: Requant) -> tuple[int, bool]:
     """Reference requantization of `v` (with `frac_in` fractional bits) to `rq`: (code, saturated)."""
     return overflow(quantize(v, frac_in - rq.format.frac, rq.quantization), rq.format, rq.overflow)
-

@@ -48,6 +48,7 @@ o_beam, o_path       (I, Q) pair index of the next beam output, of the next tap 
 jj, m_off            history index of x[m - 3], and m - jj
 ===================  ==============================================================================
 """
+
 from __future__ import annotations
 
 import warp as wp
@@ -266,8 +267,16 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     next_seg = tl[seg + DELAY_RECORD * (k + 1) + REC_N]
                 rec_d = seg + DELAY_RECORD * k
                 m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
-                    n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.r_num, prm.r_den,
-                    prm.frac_bits, n_ph, prm.rate_shift)
+                    n,
+                    tl[rec_d + REC_N],
+                    tl[rec_d + REC_TAU0],
+                    tl[rec_d + REC_TAU1],
+                    prm.r_num,
+                    prm.r_den,
+                    prm.frac_bits,
+                    n_ph,
+                    prm.rate_shift,
+                )
                 reload = 1
 
             # every window index is checked, though validation makes a miss impossible
@@ -306,8 +315,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             scr[r_si + r] = s_i
             if swar == 0:
                 scr[r_sq + r] = s_q
-            m, ph, rem, tacc = wp_advance(m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1,
-                                          dph1, drem1)
+            m, ph, rem, tacc = wp_advance(
+                m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
+            )
             n = n + wp.int64(1)
             r = r + 1
 
@@ -333,8 +343,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         c_prod = vec8l()
         c_beam = vec8l()
         if wp.static(lanes):
-            lane = vec8l(wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5),
-                         wp.int64(6), wp.int64(7))
+            lane = vec8l(
+                wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5), wp.int64(6), wp.int64(7)
+            )
         o_beam = j * prm.n_out + i0  # pair indices
         o_path = int(0)
         if wp.static(store_taps):
@@ -365,8 +376,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 else:
                     sq8 = scr8[g + row / _L]
                 yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
-                a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane),
-                                       vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff)
+                a8, b8, sc8 = wp_coeff8(
+                    vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane), vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff
+                )
                 re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
                 c_fir = c_fir + sf8
                 c_coeff = c_coeff + sc8
@@ -433,9 +445,18 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 
     @wp.func
-    def _beam_out(j: int, i0: int, i1: int, slot: int, prm: PathParams,
-                  scr: wp.array(dtype=wp.int64), scr8: wp.array(dtype=vec8l), beams: wp.array(dtype=wp.int64),
-                  beams8: wp.array(dtype=vec8l), sat: wp.array(dtype=wp.int32)):
+    def _beam_out(
+        j: int,
+        i0: int,
+        i1: int,
+        slot: int,
+        prm: PathParams,
+        scr: wp.array(dtype=wp.int64),
+        scr8: wp.array(dtype=vec8l),
+        beams: wp.array(dtype=wp.int64),
+        beams8: wp.array(dtype=vec8l),
+        sat: wp.array(dtype=wp.int32),
+    ):
         """Requantize the exact sums of a beam of several paths (Topology refuses empty beams)."""
         n_run = i1 - i0
         row = prm.row_len
@@ -501,8 +522,31 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 mode = TO_BEAM
             elif p == p0:
                 mode = SUM_FIRST
-            _path_run(p, j, i0, i1, mode, slot, x, path_stream, tl, taps, prm, scr, scr8, beams, beams8,
-                      fir_out, fir_out8, coeff, coeff8, product, product8, sat, index_error)
+            _path_run(
+                p,
+                j,
+                i0,
+                i1,
+                mode,
+                slot,
+                x,
+                path_stream,
+                tl,
+                taps,
+                prm,
+                scr,
+                scr8,
+                beams,
+                beams8,
+                fir_out,
+                fir_out8,
+                coeff,
+                coeff8,
+                product,
+                product8,
+                sat,
+                index_error,
+            )
             p = p + 1
         if p1 - p0 != 1:
             _beam_out(j, i0, i1, slot, prm, scr, scr8, beams, beams8, sat)

@@ -5,15 +5,16 @@ Same streaming API as :class:`ifproc.datapath.emulator.Emulator`; results are ne
 the active register load is found by scanning, the position by exact rational arithmetic
 (:func:`ifproc.datapath.resampler.position`), and every stage by its reference function.
 """
+
 from __future__ import annotations
 
 from typing import Any
 
+from ..errors import InputError
 from .beam import beam_sum
 from .cmul import cmul
 from .coeff import coeff_value
-from .config import STAGES, TAP_OFFSET, TAP_STAGES, N_TAPS, Config
-from ..errors import InputError
+from .config import N_TAPS, STAGES, TAP_OFFSET, TAP_STAGES, Config
 from .fir import fir_output
 from .resampler import delay_register, position
 from .stream import BlockResult, StreamCore
@@ -65,7 +66,7 @@ class ReferenceEmulator(StreamCore):
             samples = samples.tolist()
         elif hasattr(samples, "list") and hasattr(samples, "shape"):  # a warp array
             flat, (s, n, _) = samples.list(), samples.shape
-            samples = [[flat[(i * n + j) * 2:(i * n + j) * 2 + 2] for j in range(n)] for i in range(s)]
+            samples = [[flat[(i * n + j) * 2 : (i * n + j) * 2 + 2] for j in range(n)] for i in range(s)]
         return samples
 
     def _compute(self, samples: Any, n_in: int, n_lo: int, n_hi: int, taps: bool) -> BlockResult:
@@ -81,7 +82,7 @@ class ReferenceEmulator(StreamCore):
         coeffs = [[] for _ in range(n_paths)]
         products = [[] for _ in range(n_paths)]
         sat = {s: [0] * (topo.n_beams if s == "beam" else n_paths) for s in STAGES}
-        for p, (a, pol, t, b) in enumerate(topo.paths):
+        for p, (a, pol, t, _b) in enumerate(topo.paths):
             stream = topo.stream_index(a, pol, t)
             for n in range(n_lo, n_hi):
                 d = _active_load(self._delay[p], n)
@@ -100,8 +101,7 @@ class ReferenceEmulator(StreamCore):
 
         beams = []
         for j in range(topo.n_beams):
-            members = [p for p, path in enumerate(topo.paths)
-                       if topo.beam_index(path[1], path[2], path[3]) == j]
+            members = [p for p, path in enumerate(topo.paths) if topo.beam_index(path[1], path[2], path[3]) == j]
             out = []
             for i in range(n_hi - n_lo):
                 y, s_b = beam_sum([products[p][i] for p in members], cfg)

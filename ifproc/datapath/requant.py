@@ -2,6 +2,7 @@
 
 Kept apart from `fixed` so that the configuration and the file formats load without warp.
 """
+
 from __future__ import annotations
 
 import warp as wp

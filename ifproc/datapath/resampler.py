@@ -6,6 +6,7 @@ P is rounded to the phase grid: U = floor(P * n_phases + 1/2); the integer sampl
 m = floor(U / n_phases) and the FIR phase is U mod n_phases.  Everything is a closed form in n,
 so there is no accumulated drift at any sample index.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,7 @@ def wp_delay_register(n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int
 
 
 @wp.func
-def wp_position(n: wp.int64, tau: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bits: wp.int64,
-                n_phases: wp.int64):
+def wp_position(n: wp.int64, tau: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bits: wp.int64, n_phases: wp.int64):
     """Integer form of :func:`position`: P*S = q*S + e with S = R_den * 2**frac_bits, so
     U = q*n_phases + floor((2*e*n_phases + S) / (2*S)), all within int64 (see Config._check_widths).
     Returns (m, phase, rem), rem = (2*e*n_phases + S) mod 2*S: the state :func:`wp_step` advances."""
@@ -62,8 +62,15 @@ def wp_position(n: wp.int64, tau: wp.int64, r_num: wp.int64, r_den: wp.int64, fr
 
 
 @wp.func
-def wp_step_constants(tau1: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bits: wp.int64,
-                      n_phases: wp.int64, rate_shift: wp.int64, carry: wp.int64):
+def wp_step_constants(
+    tau1: wp.int64,
+    r_num: wp.int64,
+    r_den: wp.int64,
+    frac_bits: wp.int64,
+    n_phases: wp.int64,
+    rate_shift: wp.int64,
+    carry: wp.int64,
+):
     """How (m, phase, rem) advance from output n to n + 1 when tau grows by floor(tau1/2**rate_shift) + carry.
 
     2*S*U + rem grows by 2*n_phases*(R_num*2**frac_bits - R_den*dtau); split that into whole
@@ -77,8 +84,16 @@ def wp_step_constants(tau1: wp.int64, r_num: wp.int64, r_den: wp.int64, frac_bit
 
 
 @wp.func
-def wp_step(m: wp.int64, ph: wp.int64, rem: wp.int64, dm: wp.int64, dph: wp.int64, drem: wp.int64,
-            two_s: wp.int64, n_phases: wp.int64):
+def wp_step(
+    m: wp.int64,
+    ph: wp.int64,
+    rem: wp.int64,
+    dm: wp.int64,
+    dph: wp.int64,
+    drem: wp.int64,
+    two_s: wp.int64,
+    n_phases: wp.int64,
+):
     """(m, phase, rem) of output n + 1 from those of n: adds and compares only."""
     rem = rem + drem
     ph = ph + dph
@@ -93,25 +108,57 @@ def wp_step(m: wp.int64, ph: wp.int64, rem: wp.int64, dm: wp.int64, dph: wp.int6
 
 
 @wp.func
-def wp_segment_start(n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64, r_num: wp.int64,
-                     r_den: wp.int64, frac_bits: wp.int64, n_phases: wp.int64, rate_shift: wp.int64):
+def wp_segment_start(
+    n: wp.int64,
+    n_eff: wp.int64,
+    tau0: wp.int64,
+    tau1: wp.int64,
+    r_num: wp.int64,
+    r_den: wp.int64,
+    frac_bits: wp.int64,
+    n_phases: wp.int64,
+    rate_shift: wp.int64,
+):
     """Stepping state at output n of the delay segment loaded at n_eff: (m, phase, rem) by the closed
     form, the low parts of the delay accumulator and of tau1 (below 2**rate_shift), and the step
     constants without and with the accumulator's carry."""
     one_rs = wp.int64(1) << rate_shift
     prod = tau1 * (n - n_eff)
-    m, ph, rem = wp_position(n, wp_delay_register(n, n_eff, tau0, tau1, rate_shift), r_num, r_den, frac_bits,
-                             n_phases)
+    m, ph, rem = wp_position(n, wp_delay_register(n, n_eff, tau0, tau1, rate_shift), r_num, r_den, frac_bits, n_phases)
     dm0, dph0, drem0 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(0))
     dm1, dph1, drem1 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(1))
-    return (m, ph, rem, prod - (prod >> rate_shift) * one_rs, tau1 - (tau1 >> rate_shift) * one_rs,
-            dm0, dph0, drem0, dm1, dph1, drem1)
+    return (
+        m,
+        ph,
+        rem,
+        prod - (prod >> rate_shift) * one_rs,
+        tau1 - (tau1 >> rate_shift) * one_rs,
+        dm0,
+        dph0,
+        drem0,
+        dm1,
+        dph1,
+        drem1,
+    )
 
 
 @wp.func
-def wp_advance(m: wp.int64, ph: wp.int64, rem: wp.int64, tacc: wp.int64, t1_lo: wp.int64, one_rs: wp.int64,
-               two_s: wp.int64, n_phases: wp.int64, dm0: wp.int64, dph0: wp.int64, drem0: wp.int64,
-               dm1: wp.int64, dph1: wp.int64, drem1: wp.int64):
+def wp_advance(
+    m: wp.int64,
+    ph: wp.int64,
+    rem: wp.int64,
+    tacc: wp.int64,
+    t1_lo: wp.int64,
+    one_rs: wp.int64,
+    two_s: wp.int64,
+    n_phases: wp.int64,
+    dm0: wp.int64,
+    dph0: wp.int64,
+    drem0: wp.int64,
+    dm1: wp.int64,
+    dph1: wp.int64,
+    drem1: wp.int64,
+):
     """(m, phase, rem, tacc) of output n + 1: the delay accumulator's carry picks the step."""
     tacc = tacc + t1_lo
     if tacc >= one_rs:

@@ -11,6 +11,7 @@ none lies in the past (before the next output sample), values fit their register
 coefficient loads fall on epoch boundaries.  The delay range is checked for every block before any
 output is computed, so a failing block changes nothing.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -18,8 +19,8 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config import MAX_SAMPLE_INDEX, STAGES, Config, _is_int
 from ..errors import InputError
+from .config import MAX_SAMPLE_INDEX, STAGES, Config, _is_int
 from .resampler import delay_register, input_floor
 
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
@@ -174,8 +175,10 @@ class StreamCore:
             key = (a, p, t, b)
             if key in topo.path_index:
                 return topo.path_index[key]
-            raise InputError(f"path: {path!r} does not exist in this topology (antenna not in that beam's subset, "
-                             f"or an index out of range)")
+            raise InputError(
+                f"path: {path!r} does not exist in this topology (antenna not in that beam's subset, "
+                f"or an index out of range)"
+            )
         raise InputError(f"path: {path!r} must be an index or (antenna, pol, tuning, beam)")
 
     # -- register loads -------------------------------------------------------------------------------
@@ -184,18 +187,23 @@ class StreamCore:
         if not _is_int(n) or not 0 <= n <= MAX_SAMPLE_INDEX:
             raise InputError(f"{name}: {kind} load sample index {n!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
         if n < self._n_next:
-            raise InputError(f"{name}: {kind} load at output sample {n} is in the past "
-                             f"(next output sample is {self._n_next})")
+            raise InputError(
+                f"{name}: {kind} load at output sample {n} is in the past (next output sample is {self._n_next})"
+            )
         kind_idx = 0 if kind == "delay" else 1
         if self._user_loaded[p][kind_idx] and n <= loads[-1].n:
-            raise InputError(f"{name}: {kind} load at output sample {n} is out of order "
-                             f"(previous load at {loads[-1].n}; loads must strictly increase)")
+            raise InputError(
+                f"{name}: {kind} load at output sample {n} is out of order "
+                f"(previous load at {loads[-1].n}; loads must strictly increase)"
+            )
 
     def _check_reg(self, p: int, field_name: str, value: Any, fmt) -> None:
         if not _is_int(value) or not fmt.contains(value):
             name = self.config.topology.path_name(self.config.topology.paths[p])
-            raise InputError(f"{name}: {field_name} = {value!r} does not fit {fmt.describe()} "
-                             f"(integer code in [{fmt.min_int}, {fmt.max_int}])")
+            raise InputError(
+                f"{name}: {field_name} = {value!r} does not fit {fmt.describe()} "
+                f"(integer code in [{fmt.min_int}, {fmt.max_int}])"
+            )
 
     def load_delay(self, path: Any, n: int, tau0: int, tau1: int = 0) -> None:
         """Queue a delay load: from output sample n on, tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift).
@@ -261,11 +269,17 @@ class StreamCore:
         period = self.config.rates.coeff_period_samples
         if n % period:
             name = self.config.topology.path_name(self.config.topology.paths[p])
-            raise InputError(f"{name}: coefficient load at output sample {n} is not on an epoch boundary "
-                             f"(rates.coeff_period_samples = {period}; next boundary {-(-n // period) * period})")
+            raise InputError(
+                f"{name}: coefficient load at output sample {n} is not on an epoch boundary "
+                f"(rates.coeff_period_samples = {period}; next boundary {-(-n // period) * period})"
+            )
         c = self.config.coeff
-        for fname, v, fmt in (("a0", a0, c.c0_format), ("a1", a1, c.c1_format),
-                              ("b0", b0, c.c0_format), ("b1", b1, c.c1_format)):
+        for fname, v, fmt in (
+            ("a0", a0, c.c0_format),
+            ("a1", a1, c.c1_format),
+            ("b0", b0, c.c0_format),
+            ("b1", b1, c.c1_format),
+        ):
             self._check_reg(p, fname, v, fmt)
         self._coeff[p].append(CoeffLoad(n, a0, a1, b0, b1))
         self._user_loaded[p][1] = True
@@ -299,7 +313,7 @@ class StreamCore:
         future loads costs nothing per block."""
         first = max(0, bisect.bisect_right(loads, n_lo, key=_load_n) - 1)
         end = bisect.bisect_left(loads, n_hi, lo=first + 1, key=_load_n)
-        return loads[first:max(end, first + 1)]
+        return loads[first : max(end, first + 1)]
 
     def _check_delay_range(self, n_lo: int, n_hi: int) -> None:
         cfg = self.config
@@ -319,33 +333,43 @@ class StreamCore:
                     raise InputError(
                         f"{name}: delay register {tau / scale:.6f} input samples (code {tau}) at output "
                         f"sample {bad} is outside [0, {tau_max / scale:.6f}] (delay.int_bits = "
-                        f"{cfg.delay.int_bits}); it follows from the delay load at sample {ld.n}")
+                        f"{cfg.delay.int_bits}); it follows from the delay load at sample {ld.n}"
+                    )
 
     def _sample_shape(self, samples: Any) -> tuple[int, int, int]:
         shape = getattr(samples, "shape", None)
         iface = getattr(samples, "__array_interface__", None)
         wp_dtype = getattr(getattr(samples, "dtype", None), "__name__", None)
         if iface is not None and iface.get("typestr") not in INPUT_DTYPES:
-            raise InputError(f"samples: dtype {iface.get('typestr')!r} is not a little-endian signed integer "
-                             f"({', '.join(INPUT_DTYPES.values())})")
+            raise InputError(
+                f"samples: dtype {iface.get('typestr')!r} is not a little-endian signed integer "
+                f"({', '.join(INPUT_DTYPES.values())})"
+            )
         if iface is None and shape is not None and wp_dtype not in INPUT_DTYPES.values():
             raise InputError(f"samples: dtype {wp_dtype} is not one of {', '.join(INPUT_DTYPES.values())}")
         if shape is None:
             if not isinstance(samples, (list, tuple)):
                 raise InputError(f"samples: expected an array of shape (n_streams, n, 2), got {type(samples).__name__}")
             try:
-                shape = (len(samples), len(samples[0]) if samples else 0,
-                         len(samples[0][0]) if samples and samples[0] else 2)
+                shape = (
+                    len(samples),
+                    len(samples[0]) if samples else 0,
+                    len(samples[0][0]) if samples and samples[0] else 2,
+                )
             except TypeError:
                 raise InputError("samples: expected nested lists of shape (n_streams, n, 2)") from None
         shape = tuple(shape)
         n_streams = self.config.topology.n_streams
         if len(shape) != 3 or shape[0] != n_streams or shape[2] != 2:
-            raise InputError(f"samples: shape {shape} must be (n_streams = {n_streams}, n, 2): one row per "
-                             f"(antenna, pol, tuning), I and Q last")
+            raise InputError(
+                f"samples: shape {shape} must be (n_streams = {n_streams}, n, 2): one row per "
+                f"(antenna, pol, tuning), I and Q last"
+            )
         if shape[1] > MAX_BLOCK_SAMPLES:
-            raise InputError(f"samples: {shape[1]} samples in one block; at most {MAX_BLOCK_SAMPLES} "
-                             "(kernels index blocks with 32-bit integers): split the input")
+            raise InputError(
+                f"samples: {shape[1]} samples in one block; at most {MAX_BLOCK_SAMPLES} "
+                "(kernels index blocks with 32-bit integers): split the input"
+            )
         if self._m_end + shape[1] > MAX_SAMPLE_INDEX:
             raise InputError(f"samples: input sample index would pass {MAX_SAMPLE_INDEX}")
         return shape
@@ -367,9 +391,11 @@ class StreamCore:
         p = (stream // topo.n_tunings) % len(topo.pols)
         a = stream // (topo.n_tunings * len(topo.pols))
         fmt = self.config.adc
-        return InputError(f"samples: stream {stream} (antenna {a}, pol {topo.pols[p]}, tuning {t}), input sample "
-                          f"{self._m_end + offset} (block offset {offset}): value {value!r} is outside the ADC "
-                          f"format {fmt.describe()} [{fmt.min_int}, {fmt.max_int}]")
+        return InputError(
+            f"samples: stream {stream} (antenna {a}, pol {topo.pols[p]}, tuning {t}), input sample "
+            f"{self._m_end + offset} (block offset {offset}): value {value!r} is outside the ADC "
+            f"format {fmt.describe()} [{fmt.min_int}, {fmt.max_int}]"
+        )
 
     def process(self, samples: Any, taps: bool = False) -> BlockResult:
         """Consume the next block of input samples and return every output now computable.
@@ -401,8 +427,10 @@ class StreamCore:
             emulator's state is unchanged.
         """
         if not self._busy.acquire(blocking=False):
-            raise InputError("process: this emulator is already processing a block (called from two threads "
-                             "at once?); use one emulator per thread")
+            raise InputError(
+                "process: this emulator is already processing a block (called from two threads "
+                "at once?); use one emulator per thread"
+            )
         try:
             return self._process(samples, taps)
         finally:
@@ -418,7 +446,7 @@ class StreamCore:
         self._m_end = m_end
         self._n_next = n_hi
         for loads in (*self._delay, *self._coeff):
-            del loads[:max(0, bisect.bisect_right(loads, n_hi, key=_load_n) - 1)]  # the one active at n_hi stays
+            del loads[: max(0, bisect.bisect_right(loads, n_hi, key=_load_n) - 1)]  # the one active at n_hi stays
         for s in STAGES:
             tot = self.saturation_totals[s]
             for i, v in enumerate(result.saturation[s]):

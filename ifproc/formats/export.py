@@ -5,18 +5,19 @@ word, I in the high half and Q in the low half (a, b for stage 'coeff'), each B-
 complement: {I[B-1:0], Q[B-1:0]}, ceil(2B/4) hex digits.  Line k holds sample first_sample + k.
 `read_hex` is the strict inverse used by `ifproc verify`.
 """
+
 from __future__ import annotations
 
 import array
 import json
 import os
 import sys
-from typing import Iterator
+from collections.abc import Iterator
 
 from .._version import __version__
 from ..errors import IfprocError
-from .schema import Identity
 from .reader import GoldenFile
+from .schema import Identity
 
 SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
 _TYPECODES = {1: "b", 2: "h", 4: "i"}
@@ -102,11 +103,13 @@ def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
 def _header(golden: GoldenFile, ident: Identity, bits: int, frac: int, first: int, comment: str) -> list[str]:
     info = golden.channels[ident.topic]
     names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
-    return [f"{comment} ifproc {__version__} export of {os.path.basename(golden.path)}: stage {ident.stage}, "
-            f"{ident.describe()}, s{bits}.{frac} ({info.metadata.get('requant', '')})",
-            f"{comment} {info.samples} samples from sample index {first} "
-            f"({info.metadata.get('sample_index', '')}) at {info.metadata.get('sample_rate_hz', '?')} Hz; "
-            f"word = {{{names[0]}[{bits - 1}:0], {names[1]}[{bits - 1}:0]}}, two's complement"]
+    return [
+        f"{comment} ifproc {__version__} export of {os.path.basename(golden.path)}: stage {ident.stage}, "
+        f"{ident.describe()}, s{bits}.{frac} ({info.metadata.get('requant', '')})",
+        f"{comment} {info.samples} samples from sample index {first} "
+        f"({info.metadata.get('sample_index', '')}) at {info.metadata.get('sample_rate_hz', '?')} Hz; "
+        f"word = {{{names[0]}[{bits - 1}:0], {names[1]}[{bits - 1}:0]}}, two's complement",
+    ]
 
 
 def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
@@ -188,16 +191,20 @@ def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
             for word in text.split():
                 w = word.replace("_", "")
                 if w.startswith("@"):
-                    raise IfprocError(f"{path}:{ln}: address record {word!r}: expected one word per line, "
-                                      "consecutive samples, no addresses")
+                    raise IfprocError(
+                        f"{path}:{ln}: address record {word!r}: expected one word per line, "
+                        "consecutive samples, no addresses"
+                    )
                 bad = next((c for c in w if c not in "0123456789abcdefABCDEF"), None)
                 if bad is not None:
                     hint = " (an X or Z from the simulation?)" if bad in "xXzZ?" else ""
                     raise IfprocError(f"{path}:{ln}: {word!r} has a non-hex character {bad!r}{hint}")
                 v = int(w, 16)
                 if len(w.lstrip("0")) > digits or v >> (2 * bits):
-                    raise IfprocError(f"{path}:{ln}: word {word!r} is wider than {2 * bits} bits "
-                                      f"({digits} hex digits: {{I[{bits - 1}:0], Q[{bits - 1}:0]}} of s{bits})")
+                    raise IfprocError(
+                        f"{path}:{ln}: word {word!r} is wider than {2 * bits} bits "
+                        f"({digits} hex digits: {{I[{bits - 1}:0], Q[{bits - 1}:0]}} of s{bits})"
+                    )
                 if len(text.split()) > 1:
                     raise IfprocError(f"{path}:{ln}: {len(text.split())} words on one line; expected one per line")
                 yield ln, to_signed(v >> bits, bits), to_signed(v & ((1 << bits) - 1), bits)
@@ -285,13 +292,18 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
             n += blk.n_samples
     meta = {
         "global": {
-            "core:datatype": SIGMF_TYPES[width], "core:sample_rate": float(info.metadata["sample_rate_hz"]),
-            "core:version": "1.0.0", "core:recorder": f"ifproc {__version__}",
-            "core:description": f"{'ADC input' if ident.stage == 'adc' else ident.stage + ' output'}, {ident.describe()}, from {os.path.basename(golden.path)}; "
-                                f"integer codes of s{bits}.{frac} (value = code * 2**-{frac})",
+            "core:datatype": SIGMF_TYPES[width],
+            "core:sample_rate": float(info.metadata["sample_rate_hz"]),
+            "core:version": "1.0.0",
+            "core:recorder": f"ifproc {__version__}",
+            "core:description": f"{'ADC input' if ident.stage == 'adc' else ident.stage + ' output'}, "
+            f"{ident.describe()}, from {os.path.basename(golden.path)}; "
+            f"integer codes of s{bits}.{frac} (value = code * 2**-{frac})",
             "core:extensions": [{"name": "ifproc", "version": "1.0.0", "optional": True}],
-            "ifproc:stage": ident.stage, "ifproc:format": f"s{bits}.{frac}",
-            "ifproc:requant": info.metadata.get("requant", ""), "ifproc:selector": ident.selector,
+            "ifproc:stage": ident.stage,
+            "ifproc:format": f"s{bits}.{frac}",
+            "ifproc:requant": info.metadata.get("requant", ""),
+            "ifproc:selector": ident.selector,
         },
         "captures": [{"core:sample_start": 0, "core:global_index": first}],
         "annotations": [],
@@ -334,8 +346,10 @@ def write_coe(golden: GoldenFile, path: str) -> int:
     mask = (1 << bits) - 1
     words = [f"{h & mask:0{digits}x}" for row in taps for h in row]
     with open(path, "w") as f:
-        f.write(f"; ifproc {__version__} FIR table from {os.path.basename(golden.path)}: {cfg.fir.n_phases} phases x "
-                f"{len(taps[0])} taps, s{bits}.{cfg.fir.tap_frac} two's complement\n")
+        f.write(
+            f"; ifproc {__version__} FIR table from {os.path.basename(golden.path)}: {cfg.fir.n_phases} phases x "
+            f"{len(taps[0])} taps, s{bits}.{cfg.fir.tap_frac} two's complement\n"
+        )
         f.write("; address = phase * 8 + k; tap k multiplies x[m - 3 + k]; row p realizes the delay p/n_phases\n")
         f.write("memory_initialization_radix=16;\nmemory_initialization_vector=\n")
         f.write(",\n".join(words) + ";\n")
@@ -345,8 +359,9 @@ def write_coe(golden: GoldenFile, path: str) -> int:
 FORMATS = {"hex": (".hex", write_hex), "csv": (".csv", write_csv), "sigmf": ("", write_sigmf)}
 
 
-def export(golden: GoldenFile, fmt: str, out_dir: str, stage: str | None = None,
-           selector: str | None = None) -> list[tuple[str, int]]:
+def export(
+    golden: GoldenFile, fmt: str, out_dir: str, stage: str | None = None, selector: str | None = None
+) -> list[tuple[str, int]]:
     """Export channels of a golden file for an HDL testbench (``ifproc export``).
 
     One file (two for SigMF) per selected channel, named by :func:`file_stem`, or, for

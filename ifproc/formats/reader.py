@@ -5,6 +5,7 @@ Opening a file reads it once from end to end with every CRC checked (chunks, the
 and the summary), so a file cut short or with one corrupted byte is refused before any of its data
 is used.  Sample data is then streamed block by block (memory bounded by one block).
 """
+
 from __future__ import annotations
 
 import array
@@ -12,16 +13,26 @@ import json
 import os
 import tomllib
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Iterator
 
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from ..datapath.config import Config
 from ..errors import IfprocError
-from .schema import (BLOCK_ENCODING, FORMAT_NAME, FORMAT_VERSION, PROFILE, SAMPLE_STAGES, Block, Identity, Samples,
-                          decode_block, stage_identities)
+from .schema import (
+    BLOCK_ENCODING,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    PROFILE,
+    SAMPLE_STAGES,
+    Block,
+    Identity,
+    Samples,
+    decode_block,
+    stage_identities,
+)
 
 MAGIC_BYTES = 8
 
@@ -79,8 +90,10 @@ def _records(path: str, f) -> Iterator:
         if kind == "InvalidMagic":
             raise IfprocError(f"{path}: corrupt MCAP file (the closing magic bytes are damaged)") from None
         if where >= size - MAGIC_BYTES:
-            raise IfprocError(f"{path}: truncated: it ends inside an MCAP record, without the footer ({size} bytes; "
-                              f"{kind}): a golden file is valid only when its writer finished it") from None
+            raise IfprocError(
+                f"{path}: truncated: it ends inside an MCAP record, without the footer ({size} bytes; "
+                f"{kind}): a golden file is valid only when its writer finished it"
+            ) from None
         raise IfprocError(f"{path}: corrupt MCAP file ({kind}: {e}; near byte {where} of {size})") from None
 
 
@@ -179,8 +192,10 @@ class GoldenFile:
         meta = self.metadata[FORMAT_NAME]
         version = meta.get("format_version")
         if version != str(FORMAT_VERSION):
-            raise IfprocError(f"{self.path}: {FORMAT_NAME} format version {version!r}; this ifproc reads version "
-                              f"{FORMAT_VERSION} only (written by {meta.get('software', 'unknown software')})")
+            raise IfprocError(
+                f"{self.path}: {FORMAT_NAME} format version {version!r}; this ifproc reads version "
+                f"{FORMAT_VERSION} only (written by {meta.get('software', 'unknown software')})"
+            )
 
     def _check_summary_crc(self, f, footer: Footer | None) -> None:
         """The mcap reader checks chunk and data-section CRCs, not the summary's: check it here."""
@@ -228,11 +243,15 @@ class GoldenFile:
             if info.first_sample is None:
                 info.first_sample, info.bits, info.frac = blk.first_sample, blk.bits, blk.frac
             elif (blk.bits, blk.frac) != (info.bits, info.frac):
-                raise IfprocError(f"{self.path}: {info.topic}: block at sample {blk.first_sample} is {blk.format}, "
-                                  f"the channel's first block s{info.bits}.{info.frac}")
+                raise IfprocError(
+                    f"{self.path}: {info.topic}: block at sample {blk.first_sample} is {blk.format}, "
+                    f"the channel's first block s{info.bits}.{info.frac}"
+                )
             elif blk.first_sample != info.first_sample + info.samples:
-                raise IfprocError(f"{self.path}: {info.topic}: block at sample {blk.first_sample} does not follow "
-                                  f"the previous one (expected {info.first_sample + info.samples})")
+                raise IfprocError(
+                    f"{self.path}: {info.topic}: block at sample {blk.first_sample} does not follow "
+                    f"the previous one (expected {info.first_sample + info.samples})"
+                )
             info.samples += blk.n_samples
         else:
             try:
@@ -280,8 +299,10 @@ class GoldenFile:
             lists some that do exist).
         """
         if stage not in self.stages:
-            raise IfprocError(f"{self.path}: holds no stage {stage!r} (it holds: {', '.join(self.stages)}; "
-                              "record taps with `ifproc golden --taps`)")
+            raise IfprocError(
+                f"{self.path}: holds no stage {stage!r} (it holds: {', '.join(self.stages)}; "
+                "record taps with `ifproc golden --taps`)"
+            )
         held = [c.ident for c in self.channels.values() if c.ident is not None and c.kind == stage]
         if selector is None:
             return sorted(held, key=lambda i: i.index)
@@ -455,7 +476,8 @@ def _stack(row: dict[int, Block], n_streams: int, n: int) -> Samples:
     for s in range(n_streams):
         blk = row[s]
         if blk.n_samples != n:
-            raise IfprocError(f"{blk.ident.topic}: block at {blk.first_sample} has {blk.n_samples} samples, "
-                              f"other streams {n}")
-        out.data[s * 2 * n:(s + 1) * 2 * n] = array.array("i", blk.values)
+            raise IfprocError(
+                f"{blk.ident.topic}: block at {blk.first_sample} has {blk.n_samples} samples, other streams {n}"
+            )
+        out.data[s * 2 * n : (s + 1) * 2 * n] = array.array("i", blk.values)
     return out

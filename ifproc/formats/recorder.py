@@ -6,6 +6,7 @@ is written as FILE.part and renamed when `finish` has written the summary and fo
 under the final name is always complete; a run stopped early (Ctrl-C, SIGTERM: the caller stops
 at a block boundary and calls finish) says so in its end metadata.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -20,9 +21,23 @@ from mcap.writer import CompressionType, Writer
 from .._version import __version__
 from ..datapath.config import Config
 from ..errors import IfprocError
-from .schema import (BLOCK_ENCODING, BLOCK_LAYOUT_TEXT, BLOCK_SCHEMA_NAME, COEFF_SCHEMA, DELAY_SCHEMA,
-                          FORMAT_NAME, FORMAT_VERSION, PROFILE, SAMPLE_STAGES, Identity, encode_block,
-                          register_topic, schema_bytes, stage_identities, time_ns)
+from .schema import (
+    BLOCK_ENCODING,
+    BLOCK_LAYOUT_TEXT,
+    BLOCK_SCHEMA_NAME,
+    COEFF_SCHEMA,
+    DELAY_SCHEMA,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    PROFILE,
+    SAMPLE_STAGES,
+    Identity,
+    encode_block,
+    register_topic,
+    schema_bytes,
+    stage_identities,
+    time_ns,
+)
 
 if TYPE_CHECKING:  # the emulators' block result; importing it at run time would load warp
     from ..datapath.stream import BlockResult
@@ -108,8 +123,15 @@ class Recorder:
         The stimulus seed.
     """
 
-    def __init__(self, path: str, config: Config, stages: tuple[str, ...] = ("adc", "beam"),
-                 compression: str = DEFAULT_COMPRESSION, scenario: dict | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        path: str,
+        config: Config,
+        stages: tuple[str, ...] = ("adc", "beam"),
+        compression: str = DEFAULT_COMPRESSION,
+        scenario: dict | None = None,
+        seed: int | None = None,
+    ):
         if compression not in COMPRESSIONS:
             raise IfprocError(f"compression: {compression!r} is not one of {', '.join(COMPRESSIONS)}")
         bad = [s for s in stages if s not in SAMPLE_STAGES]
@@ -123,8 +145,9 @@ class Recorder:
             self._file = open(self._part, "wb")
         except OSError as e:
             raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
-        self._w = Writer(self._file, chunk_size=CHUNK_BYTES, compression=COMPRESSIONS[compression],
-                         enable_data_crcs=True)
+        self._w = Writer(
+            self._file, chunk_size=CHUNK_BYTES, compression=COMPRESSIONS[compression], enable_data_crcs=True
+        )
         self._w.start(profile=PROFILE, library=f"ifproc {__version__}")
         self.blocks = 0
         self.output_samples = 0
@@ -141,9 +164,16 @@ class Recorder:
             rate = rates.fs_in_hz if stage == "adc" else rates.fs_out_hz
             chans = {}
             for ident in stage_identities(config, stage):
-                meta = {"stage": stage, "format": fmt.describe(), "requant": described, "index": str(ident.index),
-                        "pol": ident.pol, "tuning": str(ident.tuning), "sample_rate_hz": str(rate),
-                        "sample_index": "input m" if stage == "adc" else "output n"}
+                meta = {
+                    "stage": stage,
+                    "format": fmt.describe(),
+                    "requant": described,
+                    "index": str(ident.index),
+                    "pol": ident.pol,
+                    "tuning": str(ident.tuning),
+                    "sample_rate_hz": str(rate),
+                    "sample_index": "input m" if stage == "adc" else "output n",
+                }
                 if ident.antenna is not None:
                     meta["antenna"] = str(ident.antenna)
                 if ident.beam is not None:
@@ -156,23 +186,37 @@ class Recorder:
         for kind, schema in (("delay", DELAY_SCHEMA), ("coeff", COEFF_SCHEMA)):
             sid = self._w.register_schema(schema["title"], "jsonschema", schema_bytes(schema))
             self._reg_channels[kind] = [
-                self._w.register_channel(register_topic(kind, ident), "json", sid,
-                                         {"kind": kind, "path": str(ident.index)})
-                for ident in self._paths]
+                self._w.register_channel(
+                    register_topic(kind, ident), "json", sid, {"kind": kind, "path": str(ident.index)}
+                )
+                for ident in self._paths
+            ]
 
     def _write_description(self, compression: str, scenario: dict, seed: int | None) -> None:
         cfg = self.config
-        self._w.add_metadata(FORMAT_NAME, {
-            "format_version": str(FORMAT_VERSION), "software": f"ifproc {__version__}",
-            "warp": importlib.metadata.version("warp-lang"), "python": platform.python_version(),
-            "stages": ",".join(self.stages), "compression": compression,
-            "seed": "" if seed is None else str(seed), "scenario": json.dumps(scenario, sort_keys=True),
-            "fs_in_hz": str(cfg.rates.fs_in_hz), "fs_out_hz": str(cfg.rates.fs_out_hz),
-        })
+        self._w.add_metadata(
+            FORMAT_NAME,
+            {
+                "format_version": str(FORMAT_VERSION),
+                "software": f"ifproc {__version__}",
+                "warp": importlib.metadata.version("warp-lang"),
+                "python": platform.python_version(),
+                "stages": ",".join(self.stages),
+                "compression": compression,
+                "seed": "" if seed is None else str(seed),
+                "scenario": json.dumps(scenario, sort_keys=True),
+                "fs_in_hz": str(cfg.rates.fs_in_hz),
+                "fs_out_hz": str(cfg.rates.fs_out_hz),
+            },
+        )
         self._w.add_attachment(0, 0, "config.toml", "application/toml", cfg.to_toml().encode())
-        fir = {"n_phases": cfg.fir.n_phases, "tap_bits": cfg.fir.tap_bits, "tap_frac": cfg.fir.tap_frac,
-               "layout": "taps[phase][k]; tap k multiplies x[m - 3 + k]",
-               "taps": [list(row) for row in cfg.fir_table]}
+        fir = {
+            "n_phases": cfg.fir.n_phases,
+            "tap_bits": cfg.fir.tap_bits,
+            "tap_frac": cfg.fir.tap_frac,
+            "layout": "taps[phase][k]; tap k multiplies x[m - 3 + k]",
+            "taps": [list(row) for row in cfg.fir_table],
+        }
         self._w.add_attachment(0, 0, "fir_table.json", "application/json", json.dumps(fir).encode())
 
     # -- register traffic ---------------------------------------------------------------------
@@ -186,22 +230,39 @@ class Recorder:
 
     def _path_fields(self, path: int, n: int) -> dict:
         ident = self._paths[path]
-        return {"path": path, "antenna": ident.antenna, "pol": ident.pol, "tuning": ident.tuning,
-                "beam": ident.beam, "n": n}
+        return {
+            "path": path,
+            "antenna": ident.antenna,
+            "pol": ident.pol,
+            "tuning": ident.tuning,
+            "beam": ident.beam,
+            "n": n,
+        }
 
     def delay(self, path: int, n: int, tau0: int, tau1: int) -> None:
         """Record a delay load (after the emulator accepted it); path is the path index."""
         d = self.config.delay
         scale = float(1 << d.frac_bits)
-        self._json(self._reg_channels["delay"][path], n, {
-            **self._path_fields(path, n), "tau0": tau0, "tau1": tau1, "tau0_samples": tau0 / scale,
-            "tau1_samples_per_s": tau1 / scale / (1 << d.rate_shift) * self.config.rates.fs_out_hz})
+        self._json(
+            self._reg_channels["delay"][path],
+            n,
+            {
+                **self._path_fields(path, n),
+                "tau0": tau0,
+                "tau1": tau1,
+                "tau0_samples": tau0 / scale,
+                "tau1_samples_per_s": tau1 / scale / (1 << d.rate_shift) * self.config.rates.fs_out_hz,
+            },
+        )
 
     def coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
         """Record a coefficient load (after the emulator accepted it)."""
         scale = float(1 << self.config.coeff.reg_frac)
-        self._json(self._reg_channels["coeff"][path], n, {
-            **self._path_fields(path, n), "a0": a0, "a1": a1, "b0": b0, "b1": b1, "a": a0 / scale, "b": b0 / scale})
+        self._json(
+            self._reg_channels["coeff"][path],
+            n,
+            {**self._path_fields(path, n), "a0": a0, "a1": a1, "b0": b0, "b1": b1, "a": a0 / scale, "b": b0 / scale},
+        )
 
     # -- sample traffic -----------------------------------------------------------------------
     def _rows(self, stage: str, arr: Any, first: int, n: int, rate: int) -> None:
@@ -210,8 +271,9 @@ class Recorder:
         row_bytes = 2 * n * size
         t = time_ns(first, rate)
         for index, (ident, cid) in self._channels[stage].items():
-            data = encode_block(ident, fmt.signed, fmt.bits, fmt.frac, first, n,
-                                raw[index * row_bytes:(index + 1) * row_bytes], size)
+            data = encode_block(
+                ident, fmt.signed, fmt.bits, fmt.frac, first, n, raw[index * row_bytes : (index + 1) * row_bytes], size
+            )
             self._w.add_message(cid, t, data, t, self._next_seq(cid))
 
     def input_block(self, first_sample: int, samples: Any) -> None:
@@ -229,8 +291,10 @@ class Recorder:
             for stage in self.stages:
                 if stage in ("fir", "coeff", "product"):
                     if stage not in result.taps:
-                        raise IfprocError(f"recorder: stage {stage} is recorded but the block has no taps "
-                                          "(call process(..., taps=True))")
+                        raise IfprocError(
+                            f"recorder: stage {stage} is recorded but the block has no taps "
+                            "(call process(..., taps=True))"
+                        )
                     self._rows(stage, result.taps[stage], first, n, fs)
                 elif stage == "beam":
                     self._rows(stage, result.beams, first, n, fs)
@@ -243,11 +307,18 @@ class Recorder:
         if self._finished:
             return
         self._finished = True
-        self._w.add_metadata(FORMAT_NAME + "-end", {
-            "complete": "true" if stop_reason == "complete" else "false", "stop_reason": stop_reason,
-            "blocks": str(self.blocks), "input_samples_per_stream": str(self.input_samples),
-            "output_samples": str(self.output_samples), "next_output_sample": str(self.next_output_sample),
-            "saturation": json.dumps(saturation or {}, sort_keys=True)})
+        self._w.add_metadata(
+            FORMAT_NAME + "-end",
+            {
+                "complete": "true" if stop_reason == "complete" else "false",
+                "stop_reason": stop_reason,
+                "blocks": str(self.blocks),
+                "input_samples_per_stream": str(self.input_samples),
+                "output_samples": str(self.output_samples),
+                "next_output_sample": str(self.next_output_sample),
+                "saturation": json.dumps(saturation or {}, sort_keys=True),
+            },
+        )
         self._w.finish()
         self._file.close()
         os.replace(self._part, self.path)
@@ -259,7 +330,7 @@ class Recorder:
             self._file.close()
             os.remove(self._part)
 
-    def __enter__(self) -> "Recorder":
+    def __enter__(self) -> Recorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

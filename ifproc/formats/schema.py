@@ -7,6 +7,7 @@ The payload follows: n (I, Q) pairs (a, b for stage 'coeff'), interleaved, two's
 little-endian, each component in the smallest of 1, 2 or 4 bytes that holds the format's bits.
 Nothing here imports numpy: payloads are packed and unpacked with the standard `array` module.
 """
+
 from __future__ import annotations
 
 import array
@@ -91,11 +92,19 @@ def stage_identities(config, stage: str) -> list[Identity]:
     """Every channel of `stage` for this configuration, in the emulator's row order."""
     topo = config.topology
     if stage == "adc":
-        return [Identity("adc", topo.stream_index(a, p, t), a, p, topo.pols[p], t, None)
-                for a in range(topo.n_antennas) for p in range(len(topo.pols)) for t in range(topo.n_tunings)]
+        return [
+            Identity("adc", topo.stream_index(a, p, t), a, p, topo.pols[p], t, None)
+            for a in range(topo.n_antennas)
+            for p in range(len(topo.pols))
+            for t in range(topo.n_tunings)
+        ]
     if stage == "beam":
-        return [Identity("beam", topo.beam_index(p, t, b), None, p, topo.pols[p], t, b)
-                for p in range(len(topo.pols)) for t in range(topo.n_tunings) for b in range(topo.beams_per_tuning)]
+        return [
+            Identity("beam", topo.beam_index(p, t, b), None, p, topo.pols[p], t, b)
+            for p in range(len(topo.pols))
+            for t in range(topo.n_tunings)
+            for b in range(topo.beams_per_tuning)
+        ]
     return [Identity(stage, i, a, p, topo.pols[p], t, b) for i, (a, p, t, b) in enumerate(topo.paths)]
 
 
@@ -121,8 +130,16 @@ class Block:
         return f"{'s' if self.signed else 'u'}{self.bits}.{self.frac}"
 
 
-def encode_block(ident: Identity, signed: bool, bits: int, frac: int, first_sample: int, n_samples: int,
-                 components: bytes | memoryview, component_bytes: int) -> bytes:
+def encode_block(
+    ident: Identity,
+    signed: bool,
+    bits: int,
+    frac: int,
+    first_sample: int,
+    n_samples: int,
+    components: bytes | memoryview,
+    component_bytes: int,
+) -> bytes:
     """Header + payload.  `components` holds 2 * n_samples little-endian integers of
     `component_bytes` bytes each (the emulator's int32 or the stimulus' int16); they are narrowed
     to the container of `bits` here (values are in range by construction of the datapath)."""
@@ -135,11 +152,22 @@ def encode_block(ident: Identity, signed: bool, bits: int, frac: int, first_samp
         swapped = array.array(_TYPECODES[width], payload)
         swapped.byteswap()
         payload = swapped.tobytes()
-    head = BLOCK_HEADER.pack(BLOCK_MAGIC, BLOCK_LAYOUT_VERSION, STAGE_CODES[ident.stage], int(signed), bits, frac,
-                             width, ident.index,
-                             NONE_U16 if ident.antenna is None else ident.antenna,
-                             ident.pol_index, ident.tuning, NONE_U8 if ident.beam is None else ident.beam,
-                             n_samples, first_sample)
+    head = BLOCK_HEADER.pack(
+        BLOCK_MAGIC,
+        BLOCK_LAYOUT_VERSION,
+        STAGE_CODES[ident.stage],
+        int(signed),
+        bits,
+        frac,
+        width,
+        ident.index,
+        NONE_U16 if ident.antenna is None else ident.antenna,
+        ident.pol_index,
+        ident.tuning,
+        NONE_U8 if ident.beam is None else ident.beam,
+        n_samples,
+        first_sample,
+    )
     return head + payload
 
 
@@ -147,22 +175,35 @@ def decode_block(data: bytes, ident: Identity, where: str) -> Block:
     """Check the header against the channel it came from and unpack the payload; `where` names
     the file and message in errors."""
     if len(data) < BLOCK_HEADER.size:
-        raise IfprocError(f"{where}: sample message of {len(data)} bytes is shorter than its "
-                          f"{BLOCK_HEADER.size}-byte header")
-    (magic, version, stage, signed, bits, frac, width, index, antenna, pol, tuning, beam, n,
-     first) = BLOCK_HEADER.unpack_from(data)
+        raise IfprocError(
+            f"{where}: sample message of {len(data)} bytes is shorter than its {BLOCK_HEADER.size}-byte header"
+        )
+    (magic, version, stage, signed, bits, frac, width, index, antenna, pol, tuning, beam, n, first) = (
+        BLOCK_HEADER.unpack_from(data)
+    )
     if magic != BLOCK_MAGIC or version != BLOCK_LAYOUT_VERSION:
-        raise IfprocError(f"{where}: not an ifproc sample block (magic {magic!r}, layout version {version}; "
-                          f"expected {BLOCK_MAGIC!r} version {BLOCK_LAYOUT_VERSION})")
-    want = (STAGE_CODES[ident.stage], ident.index, NONE_U16 if ident.antenna is None else ident.antenna,
-            ident.pol_index, ident.tuning, NONE_U8 if ident.beam is None else ident.beam)
+        raise IfprocError(
+            f"{where}: not an ifproc sample block (magic {magic!r}, layout version {version}; "
+            f"expected {BLOCK_MAGIC!r} version {BLOCK_LAYOUT_VERSION})"
+        )
+    want = (
+        STAGE_CODES[ident.stage],
+        ident.index,
+        NONE_U16 if ident.antenna is None else ident.antenna,
+        ident.pol_index,
+        ident.tuning,
+        NONE_U8 if ident.beam is None else ident.beam,
+    )
     if (stage, index, antenna, pol, tuning, beam) != want:
-        raise IfprocError(f"{where}: block header (stage, index, antenna, pol, tuning, beam) = "
-                          f"{(stage, index, antenna, pol, tuning, beam)} does not match its channel's {want}")
+        raise IfprocError(
+            f"{where}: block header (stage, index, antenna, pol, tuning, beam) = "
+            f"{(stage, index, antenna, pol, tuning, beam)} does not match its channel's {want}"
+        )
     if width != container_bytes(bits) or len(data) != BLOCK_HEADER.size + 2 * n * width:
-        raise IfprocError(f"{where}: block of {len(data)} bytes does not hold {n} samples of "
-                          f"{width}-byte components after the header")
-    values = array.array(_TYPECODES[width], data[BLOCK_HEADER.size:])
+        raise IfprocError(
+            f"{where}: block of {len(data)} bytes does not hold {n} samples of {width}-byte components after the header"
+        )
+    values = array.array(_TYPECODES[width], data[BLOCK_HEADER.size :])
     if sys.byteorder == "big" and width > 1:
         values.byteswap()
     return Block(ident, bool(signed), bits, frac, first, n, values)
@@ -184,13 +225,16 @@ def _num(description: str) -> dict:
 
 _IDENTITY_FIELDS = {
     "path": _int("path index (emulator row, docs/fixed-point.md section 2)"),
-    "antenna": _int("antenna index"), "pol": {"type": "string", "description": "polarization name"},
-    "tuning": _int("tuning index"), "beam": _int("beam index within the tuning"),
+    "antenna": _int("antenna index"),
+    "pol": {"type": "string", "description": "polarization name"},
+    "tuning": _int("tuning index"),
+    "beam": _int("beam index within the tuning"),
     "n": _int("output sample index at which the load takes effect"),
 }
 
 DELAY_SCHEMA = {
-    "title": "ifproc.DelayLoad", "type": "object",
+    "title": "ifproc.DelayLoad",
+    "type": "object",
     "description": "Delay register load: tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift) from n on",
     "properties": {
         **_IDENTITY_FIELDS,
@@ -203,16 +247,18 @@ DELAY_SCHEMA = {
 }
 
 COEFF_SCHEMA = {
-    "title": "ifproc.CoeffLoad", "type": "object",
+    "title": "ifproc.CoeffLoad",
+    "type": "object",
     "description": "Coefficient register load for the epoch starting at output sample n: "
-                   "a = a0 + a1*t, b = b0 + b1*t, t = n' mod coeff_period_samples",
+    "a = a0 + a1*t, b = b0 + b1*t, t = n' mod coeff_period_samples",
     "properties": {
         **_IDENTITY_FIELDS,
         "a0": _int("register code, coeff.c0_format (default s18.16)"),
         "a1": _int("register code, coeff.c1_format (default s18.31), per output sample"),
         "b0": _int("register code, coeff.c0_format"),
         "b1": _int("register code, coeff.c1_format, per output sample"),
-        "a": _num("a0 as a value (for plotting)"), "b": _num("b0 as a value (for plotting)"),
+        "a": _num("a0 as a value (for plotting)"),
+        "b": _num("b0 as a value (for plotting)"),
     },
     "required": ["path", "n", "a0", "a1", "b0", "b1"],
 }
@@ -256,11 +302,15 @@ class Samples:
 
     @property
     def __array_interface__(self) -> dict:
-        return {"data": (self.data.buffer_info()[0], False), "shape": self.shape, "typestr": "<i4",
-                "strides": None, "version": 3}
+        return {
+            "data": (self.data.buffer_info()[0], False),
+            "shape": self.shape,
+            "typestr": "<i4",
+            "strides": None,
+            "version": 3,
+        }
 
     def tolist(self) -> list:
         _, n, _ = self.shape
         v = self.data
         return [[[v[2 * (s * n + j)], v[2 * (s * n + j) + 1]] for j in range(n)] for s in range(self.shape[0])]
-

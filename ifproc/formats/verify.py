@@ -9,6 +9,7 @@ first words of a hex result and `first_sample` names the golden sample its first
 With either, the hex result may end before the golden channel does (the compared range is
 reported); without, the word count must match exactly.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -16,8 +17,8 @@ from dataclasses import dataclass, field
 
 from ..errors import IfprocError
 from .export import read_hex
-from .schema import Identity
 from .reader import GoldenFile
+from .schema import Identity
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -65,8 +66,10 @@ class Mismatch:
         def fmt(pair: tuple[int, int]) -> str:
             return " ".join(f"{nm}=0x{v & mask:0{digits}x} ({v})" for nm, v in zip(names, pair))
 
-        return (f"stage {self.ident.stage}, {self.ident.describe()}, sample {self.sample} ({self.where}): "
-                f"expected {fmt(self.expected)}, got {fmt(self.got)}")
+        return (
+            f"stage {self.ident.stage}, {self.ident.describe()}, sample {self.sample} ({self.where}): "
+            f"expected {fmt(self.expected)}, got {fmt(self.got)}"
+        )
 
 
 @dataclass
@@ -117,8 +120,15 @@ def _compare(report: Report, ident: Identity, bits: int, expected, got, max_repo
                 report.first.append(Mismatch(ident, n, (ei, eq), (gi, gq), bits, where))
 
 
-def verify(golden_path: str, result_path: str, stage: str, selector: str | None = None,
-           max_report: int = 10, skip_words: int = 0, first_sample: int | None = None) -> Report:
+def verify(
+    golden_path: str,
+    result_path: str,
+    stage: str,
+    selector: str | None = None,
+    max_report: int = 10,
+    skip_words: int = 0,
+    first_sample: int | None = None,
+) -> Report:
     """Compare an RTL simulation's output with a golden file, sample by sample (``ifproc verify``).
 
     Both files are streamed; only the first `max_report` mismatches are kept.  A mismatch is
@@ -177,26 +187,32 @@ def verify(golden_path: str, result_path: str, stage: str, selector: str | None 
     report = Report()
     if is_mcap:
         if skip_words or first_sample is not None:
-            raise IfprocError(f"{result_path}: skip_words/first_sample apply to hex results only; an MCAP "
-                              "result carries its own sample indices")
+            raise IfprocError(
+                f"{result_path}: skip_words/first_sample apply to hex results only; an MCAP "
+                "result carries its own sample indices"
+            )
         result = GoldenFile(result_path)
         for ident in idents:
             exp, got_info = golden.channels[ident.topic], result.channels.get(ident.topic)
             if got_info is None or got_info.ident is None:
                 raise IfprocError(f"{result_path}: holds no {ident.topic} (stage {stage}, {ident.describe()})")
             if (got_info.first_sample, got_info.samples) != (exp.first_sample, exp.samples):
-                raise IfprocError(f"{result_path}: {ident.topic} holds samples [{got_info.first_sample}, "
-                                  f"{got_info.first_sample + got_info.samples}); the golden file "
-                                  f"[{exp.first_sample}, {exp.first_sample + exp.samples})")
+                raise IfprocError(
+                    f"{result_path}: {ident.topic} holds samples [{got_info.first_sample}, "
+                    f"{got_info.first_sample + got_info.samples}); the golden file "
+                    f"[{exp.first_sample}, {exp.first_sample + exp.samples})"
+                )
             got = ((ident.topic, i, q) for _, i, q in result.samples(ident))
             _compare(report, ident, exp.bits, golden.samples(ident), got, max_report)
             report.channels.append(ident.selector)
         return report
     if len(idents) != 1:
         flag = "--beam" if stage == "beam" else "--path"
-        raise IfprocError(f"{result_path}: a hex file holds one channel; stage {stage} of {golden_path} has "
-                          f"{len(idents)}: choose one with {flag} ({', '.join(i.selector for i in idents[:6])}"
-                          f"{', ...' if len(idents) > 6 else ''})")
+        raise IfprocError(
+            f"{result_path}: a hex file holds one channel; stage {stage} of {golden_path} has "
+            f"{len(idents)}: choose one with {flag} ({', '.join(i.selector for i in idents[:6])}"
+            f"{', ...' if len(idents) > 6 else ''})"
+        )
     ident = idents[0]
     info = golden.channels[ident.topic]
     words = itertools.islice(read_hex(result_path, info.bits), skip_words, None)
@@ -205,8 +221,10 @@ def verify(golden_path: str, result_path: str, stage: str, selector: str | None 
         start = info.first_sample if first_sample is None else first_sample
         end = info.first_sample + info.samples
         if not info.first_sample <= start < end:
-            raise IfprocError(f"first_sample: {start} is outside the golden {ident.describe()} "
-                              f"(stage {stage}): samples [{info.first_sample}, {end})")
+            raise IfprocError(
+                f"first_sample: {start} is outside the golden {ident.describe()} "
+                f"(stage {stage}): samples [{info.first_sample}, {end})"
+            )
         expected = itertools.dropwhile(lambda e: e[0] < start, expected)
         counted = _counted(words, result_path, end - start, ident, start, allow_short=True)
     else:  # the word count is checked on the fly: a short or long file is an error, not a partial pass
@@ -228,7 +246,12 @@ def _counted(words, path: str, n_expected: int, ident: Identity, first: int, all
         yield ln, i, q
     extra = next(words, None)
     if n == 0 or (n < n_expected and not allow_short) or extra is not None:
-        got = f"{n} words (ends at line {last_line})" if extra is None else \
-            f"more than {n_expected} words (word {n_expected + 1} at line {extra[0]})"
-        raise IfprocError(f"{path}: wrong word count: {got}; the golden file's {ident.describe()} "
-                          f"(stage {ident.stage}) has {n_expected} samples from sample {first}")
+        got = (
+            f"{n} words (ends at line {last_line})"
+            if extra is None
+            else f"more than {n_expected} words (word {n_expected + 1} at line {extra[0]})"
+        )
+        raise IfprocError(
+            f"{path}: wrong word count: {got}; the golden file's {ident.describe()} "
+            f"(stage {ident.stage}) has {n_expected} samples from sample {first}"
+        )

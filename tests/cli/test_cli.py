@@ -1,4 +1,5 @@
 """The command line and the default emulation behind `make run`."""
+
 from __future__ import annotations
 
 import subprocess
@@ -7,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from ifproc import Config, __version__
-from ifproc.cli import main
 from host.scenario import load_scenario
 from host.tone import run_tone
+from ifproc import Config, __version__
+from ifproc.cli import main
 
 
 def test_version_and_help(capsys):
@@ -69,8 +70,9 @@ def test_tone_run_report_and_reference_check():
     assert any("bit-exact" in ln for ln in lines)
 
 
-@pytest.mark.parametrize("argv, msg", [(["run", "--ms", "0"], "--ms: 0"),
-                                       (["run", "--device", "tpu:7"], "device: 'tpu:7'")])
+@pytest.mark.parametrize(
+    "argv, msg", [(["run", "--ms", "0"], "--ms: 0"), (["run", "--device", "tpu:7"], "device: 'tpu:7'")]
+)
 def test_run_refuses_bad_options(argv, msg, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err

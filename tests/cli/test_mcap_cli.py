@@ -1,4 +1,5 @@
 """`ifproc golden / export / verify / info`: the issue's "Done when" and the bad-input contract."""
+
 from __future__ import annotations
 
 import json
@@ -52,8 +53,10 @@ def test_golden_export_verify_round_trip_and_a_flipped_bit(golden, tmp_path, cap
 
 
 def test_verify_a_tap_stage_and_an_mcap_result(ci_mcap, tmp_path, capsys):
-    assert main(["export", ci_mcap, "--format", "hex", "--stage", "coeff", "--path", "1/Y/0/0", "--out",
-                 str(tmp_path)]) == 0
+    assert (
+        main(["export", ci_mcap, "--format", "hex", "--stage", "coeff", "--path", "1/Y/0/0", "--out", str(tmp_path)])
+        == 0
+    )
     hx = tmp_path / "coeff_a1_Y_t0_b0.hex"
     assert len(_words(hx)[2]) == 9  # 2 x 18 bits = 36 bits = 9 hex digits
     assert main(["verify", ci_mcap, str(hx), "--stage", "coeff", "--path", "1/Y/0/0"]) == 0
@@ -61,16 +64,20 @@ def test_verify_a_tap_stage_and_an_mcap_result(ci_mcap, tmp_path, capsys):
     assert "8 channels" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda ls: ls[:-1], "wrong word count: 8236 words"),
-    (lambda ls: ls + ["00000000"], "wrong word count: more than 8237 words (word 8238 at line 8240)"),
-    (lambda ls: ls[:40] + ["00x10000"] + ls[41:], ":41: '00x10000' has a non-hex character 'x' (an X or Z"),
-    (lambda ls: ls[:40] + ["1000000000"] + ls[41:], ":41: word '1000000000' is wider than 32 bits"),
-    (lambda ls: ls[:40] + ["@10"] + ls[41:], ":41: address record '@10'"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda ls: ls[:-1], "wrong word count: 8236 words"),
+        (lambda ls: ls + ["00000000"], "wrong word count: more than 8237 words (word 8238 at line 8240)"),
+        (lambda ls: ls[:40] + ["00x10000"] + ls[41:], ":41: '00x10000' has a non-hex character 'x' (an X or Z"),
+        (lambda ls: ls[:40] + ["1000000000"] + ls[41:], ":41: word '1000000000' is wider than 32 bits"),
+        (lambda ls: ls[:40] + ["@10"] + ls[41:], ":41: address record '@10'"),
+    ],
+)
 def test_bad_hex_is_refused_naming_file_and_line(ci_mcap, tmp_path, capsys, edit, message):
-    assert main(["export", ci_mcap, "--format", "hex", "--stage", "beam", "--beam", "X/0/0", "--out",
-                 str(tmp_path)]) == 0
+    assert (
+        main(["export", ci_mcap, "--format", "hex", "--stage", "beam", "--beam", "X/0/0", "--out", str(tmp_path)]) == 0
+    )
     hx = tmp_path / "beam_X_t0_b0.hex"
     hx.write_text("\n".join(edit(_words(hx))) + "\n")
     capsys.readouterr()
@@ -79,12 +86,15 @@ def test_bad_hex_is_refused_naming_file_and_line(ci_mcap, tmp_path, capsys, edit
     assert str(hx) in err and message in err and "Traceback" not in err
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--stage", "fir"], "holds no stage 'fir' (it holds: adc, beam"),
-    (["--stage", "beam", "--beam", "X/0/7"], "stage beam holds no channel 'X/0/7'"),
-    (["--stage", "beam"], "a hex file holds one channel; stage beam"),
-    (["--stage", "beam", "--path", "0/X/0/0"], "stage beam is per beam; use --beam"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--stage", "fir"], "holds no stage 'fir' (it holds: adc, beam"),
+        (["--stage", "beam", "--beam", "X/0/7"], "stage beam holds no channel 'X/0/7'"),
+        (["--stage", "beam"], "a hex file holds one channel; stage beam"),
+        (["--stage", "beam", "--path", "0/X/0/0"], "stage beam is per beam; use --beam"),
+    ],
+)
 def test_stage_or_channel_not_in_the_file(golden, tmp_path, capsys, argv, message):
     hx = tmp_path / "r.hex"
     hx.write_text("0\n")
@@ -102,7 +112,7 @@ def _damaged(tmp_path, data: bytes, name: str) -> str:
 @pytest.mark.parametrize("cut", [0.999, 0.9, 0.5, 0.01])
 def test_a_file_cut_short_is_refused(ci_mcap, tmp_path, capsys, cut):
     data = Path(ci_mcap).read_bytes()
-    path = _damaged(tmp_path, data[:int(len(data) * cut)], "cut.mcap")
+    path = _damaged(tmp_path, data[: int(len(data) * cut)], "cut.mcap")
     assert main(["info", path]) == 2
     err = capsys.readouterr().err
     assert "cut.mcap: truncated" in err and "Traceback" not in err
@@ -117,8 +127,9 @@ def test_one_corrupted_byte_is_refused(ci_mcap, tmp_path, capsys, where):
     path = _damaged(tmp_path, bytes(data), "bad.mcap")
     with pytest.raises(IfprocError) as e:
         GoldenFile(path)
-    assert str(e.value).startswith(path + ": ") and ("corrupt" in str(e.value) or "truncated" in str(e.value)
-                                                       or "not" in str(e.value))
+    assert str(e.value).startswith(path + ": ") and (
+        "corrupt" in str(e.value) or "truncated" in str(e.value) or "not" in str(e.value)
+    )
     assert main(["verify", path, path, "--stage", "beam"]) == 2
     assert "Traceback" not in capsys.readouterr().err
 
@@ -133,15 +144,19 @@ def test_exports_coe_csv_sigmf(ci_mcap, tmp_path):
     assert "memory_initialization_radix=16;" in coe
     assert taps == [h for row in g.config.fir_table for h in row]
 
-    assert main(["export", ci_mcap, "--format", "csv", "--stage", "fir", "--path", "0/X/0/1", "--out",
-                 str(tmp_path)]) == 0
+    assert (
+        main(["export", ci_mcap, "--format", "csv", "--stage", "fir", "--path", "0/X/0/1", "--out", str(tmp_path)]) == 0
+    )
     rows = [ln for ln in (tmp_path / "fir_a0_X_t0_b1.csv").read_text().splitlines() if not ln.startswith("#")]
     ident = g.select("fir", "0/X/0/1")[0]
     assert rows[0] == "sample,I,Q"
     assert [tuple(map(int, r.split(","))) for r in rows[1:]] == list(g.samples(ident))
 
-    for stage, sel, dtype, name in (("adc", "1/Y/0", "ci8", "adc_a1_Y_t0"), ("beam", "X/0/1", "ci16_le", "beam_X_t0_b1"),
-                                    ("product", "1/X/0/0", "ci32_le", "product_a1_X_t0_b0")):
+    for stage, sel, dtype, name in (
+        ("adc", "1/Y/0", "ci8", "adc_a1_Y_t0"),
+        ("beam", "X/0/1", "ci16_le", "beam_X_t0_b1"),
+        ("product", "1/X/0/0", "ci32_le", "product_a1_X_t0_b0"),
+    ):
         flag = "--beam" if stage == "beam" else "--path"
         assert main(["export", ci_mcap, "--format", "sigmf", "--stage", stage, flag, sel, "--out", str(tmp_path)]) == 0
         meta = json.loads((tmp_path / f"{name}.sigmf-meta").read_text())
@@ -164,8 +179,12 @@ def test_info_lists_channels_and_configuration(ci_mcap, capsys):
 def test_a_signal_mid_run_leaves_a_readable_file(tmp_path, sig, rc):
     out = tmp_path / "long.mcap"
     script = Path(sys.executable).with_name("ifproc")
-    proc = subprocess.Popen([str(script), "golden", "--out", str(out), "--ms", "200"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [str(script), "golden", "--out", str(out), "--ms", "200"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     part = Path(str(out) + ".part")
     deadline = time.monotonic() + 30
     while (not part.exists() or part.stat().st_size < 3_000_000) and time.monotonic() < deadline:
@@ -185,15 +204,20 @@ def test_a_signal_mid_run_leaves_a_readable_file(tmp_path, sig, rc):
 
 def test_scenario_file_and_bad_scenario_input(tmp_path, capsys):
     sc = tmp_path / "mine.toml"
-    sc.write_text('[scenario]\nkind = "tone"\nantennas = ["2b", "3c"]\nduration_ms = 0.02\nseed = 5\n[beam]\nbits = 12\nfrac = 6\n')
+    sc.write_text(
+        '[scenario]\nkind = "tone"\nantennas = ["2b", "3c"]\nduration_ms = 0.02\nseed = 5\n'
+        "[beam]\nbits = 12\nfrac = 6\n"
+    )
     out = tmp_path / "mine.mcap"
     assert main(["golden", "--out", str(out), "--scenario", str(sc), "--taps", "fir"]) == 0
     g = GoldenFile(str(out))
     assert g.stages == ("adc", "fir", "beam") and g.config.beam.format.bits == 12
     assert json.loads(g.metadata["ifproc-golden"]["scenario"])["antennas"] == ["2b", "3c"]
-    for text, message in (('[scenario]\nkind = "tone"\nduraton_ms = 1.0\n', "unknown key scenario.duraton_ms for kind 'tone'"),
-                          ('[scenario]\nkind = "tone"\nantennas = ["9z"]\n', "antennas ['9z'] are not ATA-42 names"),
-                          ('[topology]\nn_antennas = 3\n', "[topology] is set by the [scenario] table")):
+    for text, message in (
+        ('[scenario]\nkind = "tone"\nduraton_ms = 1.0\n', "unknown key scenario.duraton_ms for kind 'tone'"),
+        ('[scenario]\nkind = "tone"\nantennas = ["9z"]\n', "antennas ['9z'] are not ATA-42 names"),
+        ("[topology]\nn_antennas = 3\n", "[topology] is set by the [scenario] table"),
+    ):
         sc.write_text(text)
         capsys.readouterr()
         assert main(["golden", "--out", str(out), "--scenario", str(sc)]) == 2

@@ -2,6 +2,7 @@
 
 Tiny scenarios: 8 antennas, one pol, 0.5 ms, coefficient epochs of 10,300 samples (the 0.4 ms window
 holds several whole epochs); a point costs well under a second."""
+
 from __future__ import annotations
 
 import json
@@ -15,10 +16,12 @@ TINY = {"window_ms": 0.4, "settle_ms": 0.1, "coeff_period_samples": 10300}
 
 
 def test_unknown_parameter_and_bad_ranges_rejected(capsys):
-    for arg, msg in (("coeff.reg_bitz=8:12", "coeff.reg_bitz: unknown parameter"),
-                     ("coeff.reg_bits=12:8", "start <= stop"),
-                     ("coeff.reg_bits=8:x", "not a range"),
-                     ("coeff.reg_bits", "expected NAME=VALUES")):
+    for arg, msg in (
+        ("coeff.reg_bitz=8:12", "coeff.reg_bitz: unknown parameter"),
+        ("coeff.reg_bits=12:8", "start <= stop"),
+        ("coeff.reg_bits=8:x", "not a range"),
+        ("coeff.reg_bits", "expected NAME=VALUES"),
+    ):
         assert main(["sweep", "--param", arg, "--out", "/nonexistent/never"]) == 2
         assert msg in capsys.readouterr().err
 
@@ -60,14 +63,14 @@ def test_phase_error_halves_per_coefficient_bit(reg_sweep):
     assert 1.6 <= per_bit_amp <= 2.5, per_bit_amp
     # the default 18 bits: far inside the paper's +-1 deg, +-1 %; delay within the phase grid's 1/64
     assert m[18]["phase_max_deg"] < 0.1 and m[18]["amp_max_pct"] < 0.2
-    assert m[18]["delay_max_samples"] <= 1 / 64 + 2 ** -16 + 1e-9
+    assert m[18]["delay_max_samples"] <= 1 / 64 + 2**-16 + 1e-9
     assert m[18]["null_depth_db"] < -50 and m[18]["snr_db"] > 40 and m[18]["sat_datapath"] == 0
     assert m[8]["snr_db"] < m[18]["snr_db"]
     assert res["minimum"]["coeff.reg_bits"] in (10, 18)
 
 
 def test_outputs_written(reg_sweep):
-    out, res = reg_sweep
+    out, _res = reg_sweep
     for name in ("sweep.csv", "sweep.json", "sweep_coeff_reg_bits.png", "points.jsonl"):
         assert (out / name).stat().st_size > 0
     doc = json.loads((out / "sweep.json").read_text())
@@ -87,8 +90,9 @@ def test_resume_skips_finished_points(reg_sweep, tmp_path, monkeypatch, capsys):
     res2 = sw.sweep({"coeff.reg_bits": [8, 10, 18]}, out_dir=str(d), scenario=TINY, workers=1, quiet=True)
     finished = {json.loads(x)["params"]["coeff.reg_bits"] for x in lines[:2]}
     assert done == [{"coeff.reg_bits": v} for v in (8, 10, 18) if v not in finished]
-    assert [r["metrics"]["phase_max_deg"] for r in res2["records"]] == \
-        [r["metrics"]["phase_max_deg"] for r in res["records"]]
+    assert [r["metrics"]["phase_max_deg"] for r in res2["records"]] == [
+        r["metrics"]["phase_max_deg"] for r in res["records"]
+    ]
     # a changed scenario is a different key: nothing is reused
     done.clear()
     sw.sweep({"coeff.reg_bits": [18]}, out_dir=str(d), scenario={**TINY, "seed": 2}, workers=1, quiet=True)
@@ -97,10 +101,14 @@ def test_resume_skips_finished_points(reg_sweep, tmp_path, monkeypatch, capsys):
 
 def test_cli_table_and_minimum(tmp_path, capsys):
     cfg = tmp_path / "s.toml"
-    cfg.write_text("[sweep.params]\nfir.n_phases = [4, 32]\n[sweep.scenario]\nwindow_ms = 0.4\nsettle_ms = 0.1\n"
-                   "coeff_period_samples = 10300\n")
-    assert main(["sweep", "--toml", str(cfg), "--out", str(tmp_path / "o"), "--workers", "1",
-                 "--require", "null_db=off"]) == 0
+    cfg.write_text(
+        "[sweep.params]\nfir.n_phases = [4, 32]\n[sweep.scenario]\nwindow_ms = 0.4\nsettle_ms = 0.1\n"
+        "coeff_period_samples = 10300\n"
+    )
+    assert (
+        main(["sweep", "--toml", str(cfg), "--out", str(tmp_path / "o"), "--workers", "1", "--require", "null_db=off"])
+        == 0
+    )
     text = capsys.readouterr().out
     assert "minimum fir.n_phases: 32" in text and "delay_max_samples" in text
     rec = {r["params"]["fir.n_phases"]: r for r in json.loads((tmp_path / "o" / "sweep.json").read_text())["points"]}
@@ -111,8 +119,13 @@ def test_cli_table_and_minimum(tmp_path, capsys):
 def test_dask_scheduler(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
-        res = sw.sweep({"coeff.slope_shift": [11, 15]}, out_dir=str(tmp_path), scenario=TINY,
-                       scheduler=cl.scheduler_address, quiet=True)
+        res = sw.sweep(
+            {"coeff.slope_shift": [11, 15]},
+            out_dir=str(tmp_path),
+            scenario=TINY,
+            scheduler=cl.scheduler_address,
+            quiet=True,
+        )
     assert len(res["records"]) == 2 and len((tmp_path / "points.jsonl").read_text().splitlines()) == 2
     # the workers' figures equal a local run's (the emulator is bit-exact and the scenario seeded)
     pt = sw.build_points({"coeff.slope_shift": [15]}, scenario=TINY)[0]

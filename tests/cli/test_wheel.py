@@ -9,6 +9,7 @@ named by a .pth line are not read; the test checks that `ifproc` and `host` impo
 environment.  The build runs on a copy of the sources so that build/ and *.egg-info stay out of
 the checkout.
 """
+
 from __future__ import annotations
 
 import importlib.metadata
@@ -56,9 +57,14 @@ def _build_wheel(tmp: Path) -> Path:
     # Otherwise pip fetches setuptools into an isolated build environment from its configured index.
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
-        hint = "" if "--no-build-isolation" in cmd else (
-            " (the venv's setuptools cannot build wheels: install `wheel` or setuptools>=70.1 into it "
-            "to build offline)")
+        hint = (
+            ""
+            if "--no-build-isolation" in cmd
+            else (
+                " (the venv's setuptools cannot build wheels: install `wheel` or setuptools>=70.1 into it "
+                "to build offline)"
+            )
+        )
         pytest.fail(f"wheel build failed{hint}:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}")
     (wheel,) = dist.glob("ifproc-*.whl")
     return wheel
@@ -70,40 +76,77 @@ def venv(tmp_path_factory) -> dict:
     wheel = _build_wheel(tmp)
     names = set(zipfile.ZipFile(wheel).namelist())
     # Every file of the packages' source (data included: host/scenarios/*.toml, ...) is in the wheel.
-    src = {p.relative_to(ROOT).as_posix() for pkg in PACKAGES for p in (ROOT / pkg).rglob("*")
-           if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+    src = {
+        p.relative_to(ROOT).as_posix()
+        for pkg in PACKAGES
+        for p in (ROOT / pkg).rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"
+    }
     missing = sorted((src | set(DATA)) - names)
     assert not missing, f"{wheel.name} lacks {missing} (declare them in [tool.setuptools.package-data])"
 
     env_dir = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True)
     python = env_dir / "bin" / "python"
-    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                               capture_output=True, text=True, check=True).stdout.strip())
+    site = Path(
+        subprocess.run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    )
     deps = dict.fromkeys(sysconfig.get_paths()[k] for k in ("purelib", "platlib"))  # the project venv's
     (site / "_ifproc_test_deps.pth").write_text("".join(f"{d}\n" for d in deps))
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--quiet",
-                    "--no-index", str(wheel)], check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(python),
+            "install",
+            "--no-deps",
+            "--quiet",
+            "--no-index",
+            str(wheel),
+        ],
+        check=True,
+    )
 
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
-    env.update(PATH=f"{env_dir / 'bin'}{os.pathsep}{env.get('PATH', '')}", VIRTUAL_ENV=str(env_dir),
-               MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
+    env.update(
+        PATH=f"{env_dir / 'bin'}{os.pathsep}{env.get('PATH', '')}",
+        VIRTUAL_ENV=str(env_dir),
+        MPLBACKEND="Agg",
+        PYTHONDONTWRITEBYTECODE="1",
+    )
     return {"dir": env_dir, "python": python, "site": site, "env": env}
 
 
 def _ifproc(venv, cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    out = subprocess.run([str(venv["dir"] / "bin" / "ifproc"), *args], cwd=cwd, env=venv["env"],
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [str(venv["dir"] / "bin" / "ifproc"), *args],
+        cwd=cwd,
+        env=venv["env"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, (
-        f"ifproc {' '.join(args)} exited {out.returncode}:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}")
+        f"ifproc {' '.join(args)} exited {out.returncode}:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}"
+    )
     return out
 
 
 def test_the_new_environment_imports_the_wheel_not_the_checkout(venv, tmp_path):
-    code = ("import json, ifproc, host, host.geometry as g; "
-            "print(json.dumps([ifproc.__file__, host.__file__, str(g.ATA42_CSV), len(g.ata42())]))")
-    out = subprocess.run([str(venv["python"]), "-c", code], cwd=tmp_path, env=venv["env"],
-                         capture_output=True, text=True, check=True)
+    code = (
+        "import json, ifproc, host, host.geometry as g; "
+        "print(json.dumps([ifproc.__file__, host.__file__, str(g.ATA42_CSV), len(g.ata42())]))"
+    )
+    out = subprocess.run(
+        [str(venv["python"]), "-c", code], cwd=tmp_path, env=venv["env"], capture_output=True, text=True, check=True
+    )
     ifproc_file, host_file, csv, n = json.loads(out.stdout)
     for f in (ifproc_file, host_file, csv):
         assert Path(f).is_relative_to(venv["site"]), f"{f} is not from the new environment ({venv['site']})"

@@ -5,6 +5,7 @@ Random scenarios fed identically to the warp emulator and the pure-Python refere
 chain.run_blocks and chain.both; chain.cfg is the small configuration the streaming and device
 tests share.  (Session scope: hypothesis @given tests may use it.)
 """
+
 from __future__ import annotations
 
 import itertools
@@ -17,9 +18,12 @@ import pytest
 from ifproc import Config, Emulator, Rates, ReferenceEmulator, Topology
 
 # ATA default widths on a small topology with short epochs: several loads inside each run.
-SMALL_CFG = Config(topology=Topology(n_antennas=3, pols=("X", "Y"), n_tunings=2, beams_per_tuning=2,
-                                     subsets=((0, 1, 2), (1, 2), (0,), (0, 2))),
-                   rates=Rates(coeff_period_samples=517))
+SMALL_CFG = Config(
+    topology=Topology(
+        n_antennas=3, pols=("X", "Y"), n_tunings=2, beams_per_tuning=2, subsets=((0, 1, 2), (1, 2), (0,), (0, 2))
+    ),
+    rates=Rates(coeff_period_samples=517),
+)
 
 
 def random_samples(cfg: Config, n: int, rng: random.Random, full_scale: float = 0.3) -> np.ndarray:
@@ -32,8 +36,9 @@ def random_samples(cfg: Config, n: int, rng: random.Random, full_scale: float = 
     return x.astype(np.int16)
 
 
-def random_loads(cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_delay_loads: int = 3,
-                 saturating: bool = False):
+def random_loads(
+    cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_delay_loads: int = 3, saturating: bool = False
+):
     """Per path: delay loads that cross integer-sample boundaries and change direction, and
     coefficient loads on every epoch boundary in [n_lo, n_hi).  Returns (delay_loads, coeff_loads),
     lists of (path, n, *regs)."""
@@ -59,11 +64,19 @@ def random_loads(cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_delay_
         first = -(-n_lo // period) * period
         for n in range(first, n_hi, period):
             if saturating and rng.random() < 0.5:
-                regs = [rng.choice((c0.min_int, c0.max_int)), rng.choice((c1.min_int, c1.max_int)),
-                        rng.choice((c0.min_int, c0.max_int)), rng.choice((c1.min_int, c1.max_int))]
+                regs = [
+                    rng.choice((c0.min_int, c0.max_int)),
+                    rng.choice((c1.min_int, c1.max_int)),
+                    rng.choice((c0.min_int, c0.max_int)),
+                    rng.choice((c1.min_int, c1.max_int)),
+                ]
             else:
-                regs = [rng.randint(c0.min_int, c0.max_int), rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8),
-                        rng.randint(c0.min_int, c0.max_int), rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8)]
+                regs = [
+                    rng.randint(c0.min_int, c0.max_int),
+                    rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8),
+                    rng.randint(c0.min_int, c0.max_int),
+                    rng.randint(c1.min_int, c1.max_int) >> rng.randrange(0, 8),
+                ]
             coeffs.append((p, n, *regs))
     return delays, coeffs
 
@@ -105,5 +118,11 @@ def both(cfg: Config, start_sample: int = 0):
 @pytest.fixture(scope="session")
 def chain() -> SimpleNamespace:
     """The scenario helpers above and the shared configuration, as attributes."""
-    return SimpleNamespace(random_samples=random_samples, random_loads=random_loads, apply_loads=apply_loads,
-                           run_blocks=run_blocks, both=both, cfg=SMALL_CFG)
+    return SimpleNamespace(
+        random_samples=random_samples,
+        random_loads=random_loads,
+        apply_loads=apply_loads,
+        run_blocks=run_blocks,
+        both=both,
+        cfg=SMALL_CFG,
+    )

@@ -1,4 +1,5 @@
 """Coefficient evaluation: the closed form a0*2**s + a1*t equals the FPGA's running accumulator."""
+
 from __future__ import annotations
 
 from hypothesis import given
@@ -11,10 +12,17 @@ from ifproc.datapath.coeff import accumulator_epoch, coeff_value
 @st.composite
 def coeff_setups(draw):
     reg_bits = draw(st.integers(4, 24))
-    cc = CoeffConfig(reg_bits=reg_bits, reg_frac=draw(st.integers(0, reg_bits)),
-                     slope_bits=draw(st.integers(4, 24)), slope_shift=draw(st.integers(0, 20)),
-                     out=Requant(Format(True, draw(st.integers(4, 20)), draw(st.integers(0, 20))),
-                                 draw(st.sampled_from(list(Quantization))), draw(st.sampled_from(list(Overflow)))))
+    cc = CoeffConfig(
+        reg_bits=reg_bits,
+        reg_frac=draw(st.integers(0, reg_bits)),
+        slope_bits=draw(st.integers(4, 24)),
+        slope_shift=draw(st.integers(0, 20)),
+        out=Requant(
+            Format(True, draw(st.integers(4, 20)), draw(st.integers(0, 20))),
+            draw(st.sampled_from(list(Quantization))),
+            draw(st.sampled_from(list(Overflow))),
+        ),
+    )
     cfg = Config(coeff=cc, rates=Rates(coeff_period_samples=draw(st.integers(1, 3000))))
     c0, c1 = cc.c0_format, cc.c1_format
     regs = tuple(draw(st.integers(f.min_int, f.max_int)) for f in (c0, c1, c0, c1))

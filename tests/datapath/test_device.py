@@ -1,4 +1,5 @@
 """The same kernels on a CUDA device give the same bits as on the CPU (skipped without a GPU)."""
+
 from __future__ import annotations
 
 import random

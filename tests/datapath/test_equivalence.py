@@ -5,6 +5,7 @@ inputs (including full scale), delay loads that cross integer-sample boundaries 
 direction, coefficient epochs inside blocks and saturating coefficients; the warp side is fed in
 random block sizes and the reference in one block, so this also proves block-size invariance.
 """
+
 from __future__ import annotations
 
 import random
@@ -15,8 +16,20 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import ifproc.datapath.emulator as emulator_mod
-from ifproc import (CoeffConfig, Config, ConfigError, DelayConfig, Emulator, FirConfig, Format, Overflow,
-                    Quantization, Rates, Requant, Topology)
+from ifproc import (
+    CoeffConfig,
+    Config,
+    ConfigError,
+    DelayConfig,
+    Emulator,
+    FirConfig,
+    Format,
+    Overflow,
+    Quantization,
+    Rates,
+    Requant,
+    Topology,
+)
 from ifproc.datapath.fir import swar_ok
 
 modes_q = st.sampled_from(list(Quantization))
@@ -36,32 +49,66 @@ def configs(draw):
     bpt = draw(st.integers(1, 2))
     subsets = None
     if draw(st.booleans()):
-        subsets = tuple(tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant))))
-                        for _ in range(n_tun * bpt))
-    topo = Topology(n_antennas=n_ant, pols=draw(st.sampled_from([("X",), ("X", "Y")])), n_tunings=n_tun,
-                    beams_per_tuning=bpt, subsets=subsets)
+        subsets = tuple(
+            tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant))))
+            for _ in range(n_tun * bpt)
+        )
+    topo = Topology(
+        n_antennas=n_ant,
+        pols=draw(st.sampled_from([("X",), ("X", "Y")])),
+        n_tunings=n_tun,
+        beams_per_tuning=bpt,
+        subsets=subsets,
+    )
     fs_in, fs_out = draw(st.sampled_from([(155, 103), (155, 103), (2, 1), (5, 4), (1, 1), (7, 3)]))
-    rates = Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000,
-                  coeff_period_samples=draw(st.integers(1, 150)))
+    rates = Rates(
+        fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=draw(st.integers(1, 150))
+    )
     adc_bits = draw(st.integers(2, 16))
     adc = Format(True, adc_bits, draw(st.integers(0, adc_bits - 1)))
     tap_bits = draw(st.integers(4, 20))
-    fir = FirConfig(n_phases=draw(st.sampled_from([1, 2, 3, 8, 32, 64])), tap_bits=tap_bits,
-                    tap_frac=tap_bits - 2, out=draw(requants()))
-    coeff = CoeffConfig(reg_bits=draw(st.integers(4, 20)), reg_frac=draw(st.integers(0, 18)),
-                        slope_bits=draw(st.integers(4, 20)), slope_shift=draw(st.integers(0, 16)),
-                        out=draw(requants()))
-    delay = DelayConfig(int_bits=draw(st.integers(1, 11)), frac_bits=draw(st.integers(0, 16)),
-                        rate_bits=draw(st.integers(4, 18)), rate_shift=draw(st.integers(0, 24)))
+    fir = FirConfig(
+        n_phases=draw(st.sampled_from([1, 2, 3, 8, 32, 64])),
+        tap_bits=tap_bits,
+        tap_frac=tap_bits - 2,
+        out=draw(requants()),
+    )
+    coeff = CoeffConfig(
+        reg_bits=draw(st.integers(4, 20)),
+        reg_frac=draw(st.integers(0, 18)),
+        slope_bits=draw(st.integers(4, 20)),
+        slope_shift=draw(st.integers(0, 16)),
+        out=draw(requants()),
+    )
+    delay = DelayConfig(
+        int_bits=draw(st.integers(1, 11)),
+        frac_bits=draw(st.integers(0, 16)),
+        rate_bits=draw(st.integers(4, 18)),
+        rate_shift=draw(st.integers(0, 24)),
+    )
     try:
-        return Config(rates=rates, topology=topo, adc=adc, delay=delay, fir=fir, coeff=coeff,
-                      product=draw(requants()), beam=draw(requants(max_bits=28)))
+        return Config(
+            rates=rates,
+            topology=topo,
+            adc=adc,
+            delay=delay,
+            fir=fir,
+            coeff=coeff,
+            product=draw(requants()),
+            beam=draw(requants(max_bits=28)),
+        )
     except ConfigError:
         assume(False)
 
 
-@given(cfg=configs(), seed=st.integers(0, 2**32 - 1), start=st.sampled_from([0, 1, 12345, 2**41 + 7]),
-       n_in=st.integers(0, 400), saturating=st.booleans(), taps=st.booleans())
+@given(
+    cfg=configs(),
+    seed=st.integers(0, 2**32 - 1),
+    start=st.sampled_from([0, 1, 12345, 2**41 + 7]),
+    n_in=st.integers(0, 400),
+    saturating=st.booleans(),
+    taps=st.booleans(),
+)
 def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps):
     rng = random.Random(seed)
     emu, ref = chain.both(cfg, start)
@@ -87,12 +134,14 @@ def clamping_configs(draw):
     n_ant = draw(st.integers(1, 3))
     subsets = None
     if draw(st.booleans()):
-        subsets = tuple(tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant))))
-                        for _ in range(2))
+        subsets = tuple(
+            tuple(sorted(draw(st.sets(st.integers(0, n_ant - 1), min_size=1, max_size=n_ant)))) for _ in range(2)
+        )
     topo = Topology(n_antennas=n_ant, pols=("X",), n_tunings=1, beams_per_tuning=2, subsets=subsets)
     fs_in, fs_out = draw(st.sampled_from([(155, 103), (155, 103), (2, 1), (7, 3)]))
-    rates = Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000,
-                  coeff_period_samples=draw(st.integers(1, 150)))
+    rates = Rates(
+        fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=draw(st.integers(1, 150))
+    )
     adc_bits = draw(st.integers(2, 16))
     adc = Format(True, adc_bits, draw(st.integers(0, adc_bits - 1)))
     tap_bits = draw(st.integers(4, 20))
@@ -102,21 +151,42 @@ def clamping_configs(draw):
         bits = draw(st.integers(2, max_bits))
         return Requant(Format(True, bits, draw(st.integers(0, frac_in))), draw(modes_q), draw(clamp))
 
-    fir = FirConfig(n_phases=draw(st.sampled_from([1, 8, 32])), tap_bits=tap_bits, tap_frac=tap_bits - 2,
-                    out=rq(adc.frac + tap_bits - 2))
+    fir = FirConfig(
+        n_phases=draw(st.sampled_from([1, 8, 32])),
+        tap_bits=tap_bits,
+        tap_frac=tap_bits - 2,
+        out=rq(adc.frac + tap_bits - 2),
+    )
     reg_frac, shift = draw(st.integers(0, 18)), draw(st.integers(0, 16))
-    coeff = CoeffConfig(reg_bits=draw(st.integers(4, 20)), reg_frac=reg_frac, slope_bits=draw(st.integers(4, 20)),
-                        slope_shift=shift, out=rq(reg_frac + shift))
+    coeff = CoeffConfig(
+        reg_bits=draw(st.integers(4, 20)),
+        reg_frac=reg_frac,
+        slope_bits=draw(st.integers(4, 20)),
+        slope_shift=shift,
+        out=rq(reg_frac + shift),
+    )
     product = rq(fir.out.format.frac + coeff.out.format.frac)
     try:
-        return Config(rates=rates, topology=topo, adc=adc, fir=fir, coeff=coeff, product=product,
-                      beam=rq(product.format.frac, max_bits=28))
+        return Config(
+            rates=rates,
+            topology=topo,
+            adc=adc,
+            fir=fir,
+            coeff=coeff,
+            product=product,
+            beam=rq(product.format.frac, max_bits=28),
+        )
     except ConfigError:
         assume(False)
 
 
-@given(cfg=clamping_configs(), seed=st.integers(0, 2**32 - 1), n_in=st.integers(0, 600),
-       chunk=st.sampled_from([4096, 1, 8, 13, 64]), taps=st.booleans())
+@given(
+    cfg=clamping_configs(),
+    seed=st.integers(0, 2**32 - 1),
+    n_in=st.integers(0, 600),
+    chunk=st.sampled_from([4096, 1, 8, 13, 64]),
+    taps=st.booleans(),
+)
 def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps):
     """The lane-wise stage 2, its scalar fall-back around epochs and run ends, with and without taps."""
     rng = random.Random(seed)
@@ -141,18 +211,28 @@ def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps):
 
 
 def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
-    assert Emulator(Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1,
-                                             beams_per_tuning=1))).fast_paths == {"swar": True, "lanes": True}
-    wrap = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
-                  beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP))
+    assert Emulator(
+        Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1))
+    ).fast_paths == {"swar": True, "lanes": True}
+    wrap = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP),
+    )
     assert Emulator(wrap).fast_paths["lanes"] is False
 
 
 def _one_row_config(row):
-    return Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
-                  adc=Format(True, 16, 15),
-                  fir=FirConfig(n_phases=1, tap_bits=17, tap_frac=15, taps=(tuple(row),),
-                                out=Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT)))
+    return Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        adc=Format(True, 16, 15),
+        fir=FirConfig(
+            n_phases=1,
+            tap_bits=17,
+            tap_frac=15,
+            taps=(tuple(row),),
+            out=Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT),
+        ),
+    )
 
 
 def test_swar_bound_is_exact_at_the_edge(chain):
@@ -192,8 +272,11 @@ def test_beam_saturation_count_at_the_largest_run():
     """Runs of MAX_CHUNK_SAMPLES outputs, every beam component saturating, scalar stage 2 (WRAP):
     the per-run 16-bit count fields hold 2 * MAX_CHUNK_SAMPLES without reading as negative."""
     from ifproc.datapath.fused_kernel import MAX_CHUNK_SAMPLES
-    cfg = Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
-                 beam=Requant(Format(True, 2, 4), Quantization.TRN, Overflow.WRAP))
+
+    cfg = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        beam=Requant(Format(True, 2, 4), Quantization.TRN, Overflow.WRAP),
+    )
     saved = emulator_mod.CHUNK_SAMPLES
     emulator_mod.CHUNK_SAMPLES = MAX_CHUNK_SAMPLES
     try:
@@ -218,8 +301,10 @@ def test_window_moves_of_zero_one_two_and_three_samples(chain, ratio):
     """Rates whose window moves by 0 (1/1 with a growing delay), 2 and 3 (7/3) samples per output,
     which take the full window reload instead of the slide."""
     fs_in, fs_out = ratio
-    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
-                 rates=Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=50))
+    cfg = Config(
+        topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        rates=Rates(fs_in_hz=fs_in * 1_000_000, fs_out_hz=fs_out * 1_000_000, coeff_period_samples=50),
+    )
     rng = random.Random(sum(ratio))
     emu, ref = chain.both(cfg, 0)
     n_in = 1500

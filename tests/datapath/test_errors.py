@@ -1,14 +1,28 @@
 """Bad input gets a clear error naming the field and the value, and changes no state."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ifproc import (Config, ConfigError, DelayConfig, Emulator, FirConfig, Format, InputError, Rates,
-                    ReferenceEmulator, Requant, Topology)
+from ifproc import (
+    Config,
+    ConfigError,
+    DelayConfig,
+    Emulator,
+    FirConfig,
+    Format,
+    InputError,
+    Rates,
+    ReferenceEmulator,
+    Requant,
+    Topology,
+)
 
-SMALL = Config(topology=Topology(n_antennas=2, pols=("X", "Y"), n_tunings=1, beams_per_tuning=1),
-               rates=Rates(coeff_period_samples=100))
+SMALL = Config(
+    topology=Topology(n_antennas=2, pols=("X", "Y"), n_tunings=1, beams_per_tuning=1),
+    rates=Rates(coeff_period_samples=100),
+)
 NS = SMALL.topology.n_streams
 
 
@@ -17,19 +31,25 @@ def emu(request):
     return request.param(SMALL)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"adc": Format(True, 40, 7)}, "adc.bits"),
-    ({"adc": Format(True, 8, 70)}, "adc.frac"),
-    ({"fir": FirConfig(n_phases=0)}, "fir.n_phases"),
-    ({"fir": FirConfig(out=Requant(Format(True, 18, 16), "RND_UP"))}, "fir.out.quantization"),
-    ({"fir": FirConfig(out=Requant(Format(True, 18, 16), "RND", "CLAMP"))}, "fir.out.overflow"),
-    ({"rates": Rates(fs_in_hz=100, fs_out_hz=155)}, "rates.fs_out_hz"),
-    ({"rates": Rates(coeff_period_samples=0)}, "rates.coeff_period_samples"),
-    ({"delay": DelayConfig(int_bits=17)}, "delay.int_bits"),
-    ({"topology": Topology(n_antennas=2, n_tunings=1, beams_per_tuning=1, subsets=((0, 5),))}, "topology.subsets[0]"),
-    ({"topology": Topology(pols=("X", "X"))}, "topology.pols"),
-    ({"fir": FirConfig(taps=((1,) * 8,))}, "fir.taps"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"adc": Format(True, 40, 7)}, "adc.bits"),
+        ({"adc": Format(True, 8, 70)}, "adc.frac"),
+        ({"fir": FirConfig(n_phases=0)}, "fir.n_phases"),
+        ({"fir": FirConfig(out=Requant(Format(True, 18, 16), "RND_UP"))}, "fir.out.quantization"),
+        ({"fir": FirConfig(out=Requant(Format(True, 18, 16), "RND", "CLAMP"))}, "fir.out.overflow"),
+        ({"rates": Rates(fs_in_hz=100, fs_out_hz=155)}, "rates.fs_out_hz"),
+        ({"rates": Rates(coeff_period_samples=0)}, "rates.coeff_period_samples"),
+        ({"delay": DelayConfig(int_bits=17)}, "delay.int_bits"),
+        (
+            {"topology": Topology(n_antennas=2, n_tunings=1, beams_per_tuning=1, subsets=((0, 5),))},
+            "topology.subsets[0]",
+        ),
+        ({"topology": Topology(pols=("X", "X"))}, "topology.pols"),
+        ({"fir": FirConfig(taps=((1,) * 8,))}, "fir.taps"),
+    ],
+)
 def test_config_errors_name_the_field(kwargs, field):
     with pytest.raises(ConfigError, match=f"^{field.replace('[', '.').replace(']', '.')}"):
         Config(**kwargs)
@@ -37,12 +57,16 @@ def test_config_errors_name_the_field(kwargs, field):
 
 def test_widths_beyond_int64_are_rejected():
     from ifproc import CoeffConfig
-    with pytest.raises(ConfigError, match="coeff.reg_bits.*62"):
+
+    with pytest.raises(ConfigError, match=r"coeff\.reg_bits.*62"):
         Config(coeff=CoeffConfig(reg_bits=32, slope_shift=40))
-    with pytest.raises(ConfigError, match="delay.int_bits.*resampler position"):
-        Config(delay=DelayConfig(int_bits=16, frac_bits=24, rate_shift=10), fir=FirConfig(n_phases=4096),
-               rates=Rates(fs_in_hz=511, fs_out_hz=509))
-    with pytest.raises(ConfigError, match="adc.bits, fir.tap_bits"):
+    with pytest.raises(ConfigError, match=r"delay\.int_bits.*resampler position"):
+        Config(
+            delay=DelayConfig(int_bits=16, frac_bits=24, rate_shift=10),
+            fir=FirConfig(n_phases=4096),
+            rates=Rates(fs_in_hz=511, fs_out_hz=509),
+        )
+    with pytest.raises(ConfigError, match=r"adc\.bits, fir\.tap_bits"):
         Config(adc=Format(True, 32, 0), fir=FirConfig(tap_bits=32, tap_frac=16))
 
 
@@ -62,8 +86,10 @@ def test_toml_unknown_key_and_bad_file(tmp_path):
 
 
 def test_toml_round_trip(tmp_path):
-    cfg = Config(topology=Topology(n_antennas=3, n_tunings=2, beams_per_tuning=1, subsets=((0, 2), (1,))),
-                 beam=Requant(Format(True, 20, 10), "RND_INF", "WRAP"))
+    cfg = Config(
+        topology=Topology(n_antennas=3, n_tunings=2, beams_per_tuning=1, subsets=((0, 2), (1,))),
+        beam=Requant(Format(True, 20, 10), "RND_INF", "WRAP"),
+    )
     assert Config.from_dict(cfg.to_dict()) == cfg
     p = tmp_path / "c.toml"
     p.write_text(cfg.to_toml())
@@ -114,8 +140,11 @@ def test_delay_beyond_range_fails_the_block_and_keeps_state(emu):
     emu.load_delay(0, 0, 2000 << 16, (1 << 17) - 1)
     emu.load_delay(0, 150, 10 << 16, 0)
     emu.load_delay(1, 0, 1, -(1 << 17))  # 1/65536 sample, falling by 1/128 code per sample: negative at n = 129
-    with pytest.raises(InputError, match=r"antenna 1, pol X.*delay register -0.00.* at output sample 129 is outside "
-                                         r"\[0, 2047.99"):
+    with pytest.raises(
+        InputError,
+        match=r"antenna 1, pol X.*delay register -0.00.* at output sample 129 is outside "
+        r"\[0, 2047.99",
+    ):
         emu.process(x)
     assert emu.next_input_sample == 0 and emu.next_output_sample == 0
     emu.load_delay(1, 100, 1, 0)  # the fix: hold the delay before it goes negative
@@ -137,13 +166,16 @@ def test_int64_samples_are_range_checked_before_narrowing(emu):
         emu.process(x)
 
 
-@pytest.mark.parametrize("bad, msg", [
-    (np.zeros((NS, 5, 2), np.float64), "dtype '<f8'"),
-    (np.zeros((NS, 5, 2), ">i2"), "dtype '>i2'"),
-    ([[[0.5, 1]] * 5] * NS, "value 0.5"),
-    ([[[1, 2, 3]] * 5] * NS, "shape"),
-    ("abc", "expected an array"),
-])
+@pytest.mark.parametrize(
+    "bad, msg",
+    [
+        (np.zeros((NS, 5, 2), np.float64), "dtype '<f8'"),
+        (np.zeros((NS, 5, 2), ">i2"), "dtype '>i2'"),
+        ([[[0.5, 1]] * 5] * NS, "value 0.5"),
+        ([[[1, 2, 3]] * 5] * NS, "shape"),
+        ("abc", "expected an array"),
+    ],
+)
 def test_bad_containers(emu, bad, msg):
     with pytest.raises(InputError, match=msg):
         emu.process(bad)
@@ -153,6 +185,7 @@ def test_oversized_block_is_refused_before_allocation():
     class Huge:  # only a shape: the check must come before any data is touched
         shape = (NS, (1 << 30) + 1, 2)
         dtype = type("int16", (), {})
+
     with pytest.raises(InputError, match="at most 1073741824"):
         ReferenceEmulator(SMALL).process(Huge())
 
@@ -161,6 +194,7 @@ def test_block_beyond_32_bit_kernel_indexing_is_refused_and_keeps_state(monkeypa
     """The kernels index flat arrays with int32: a block that would need more elements is refused
     with the figure and the remedy, before anything changes (limit lowered to keep the test small)."""
     import ifproc.datapath.emulator as emulator_mod
+
     monkeypatch.setattr(emulator_mod, "INDEX_LIMIT", 30_000)
     emu = Emulator(SMALL)
     with pytest.raises(InputError, match=r"elements of input block.*split the input into smaller blocks"):

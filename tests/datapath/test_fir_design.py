@@ -144,15 +144,14 @@ def test_no_stopband_when_nothing_aliases():
 
 
 def _np_response(table, frac, f):
-    h = np.array(table, dtype=float) / 2.0**frac              # (phases, taps)
-    e = np.exp(2j * np.pi * np.outer(OFFSETS, f))             # (taps, freqs)
-    return h @ e                                               # (phases, freqs)
+    h = np.array(table, dtype=float) / 2.0**frac  # (phases, taps)
+    e = np.exp(2j * np.pi * np.outer(OFFSETS, f))  # (taps, freqs)
+    return h @ e  # (phases, freqs)
 
 
 def test_report_defaults(default_table):
     rep = table_report(default_table, 16)
-    print("\ndefault table report:", {k: (round(v, 4) if isinstance(v, float) else v)
-                                       for k, v in rep.items()})
+    print("\ndefault table report:", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in rep.items()})
     # Achieved: ripple 0.453 dB, rejection 2.60 dB, delay error 0.0436 sample,
     # phase error 0.854 deg.
     assert rep["passband_ripple_db"] < 0.5
@@ -166,7 +165,7 @@ def test_report_defaults(default_table):
     assert rep["dc_gain_error"] == 0.0
     assert rep["n_phases"] == 32 and rep["tap_frac"] == 16
     biggest = max(abs(v) for row in default_table for v in row)
-    assert biggest < (1 << 16) and rep["tap_bits_used"] == 17   # |tap| < 1.0
+    assert biggest < (1 << 16) and rep["tap_bits_used"] == 17  # |tap| < 1.0
 
 
 def test_report_matches_numpy(default_table):
@@ -208,19 +207,22 @@ def test_deterministic():
     assert design_table(32, 18, 16) == design_table(32, 18, 16)
 
 
-@pytest.mark.parametrize("kwargs,name", [
-    (dict(n_phases=0, tap_bits=18, tap_frac=16), "n_phases"),
-    (dict(n_phases=2.0, tap_bits=18, tap_frac=16), "n_phases"),
-    (dict(n_phases=32, tap_bits=1, tap_frac=0), "tap_bits"),
-    (dict(n_phases=32, tap_bits=33, tap_frac=16), "tap_bits"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=-1), "tap_frac"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=26), "tap_frac"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=16, fs_in_hz=100, fs_out_hz=200), "fs_out_hz"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=16, fs_in_hz=0), "fs_in_hz"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=16, passband_fraction=0.0), "passband_fraction"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=16, passband_fraction=1.0), "passband_fraction"),
-    (dict(n_phases=32, tap_bits=18, tap_frac=16, stopband_weight=-1.0), "stopband_weight"),
-])
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        (dict(n_phases=0, tap_bits=18, tap_frac=16), "n_phases"),
+        (dict(n_phases=2.0, tap_bits=18, tap_frac=16), "n_phases"),
+        (dict(n_phases=32, tap_bits=1, tap_frac=0), "tap_bits"),
+        (dict(n_phases=32, tap_bits=33, tap_frac=16), "tap_bits"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=-1), "tap_frac"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=26), "tap_frac"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=16, fs_in_hz=100, fs_out_hz=200), "fs_out_hz"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=16, fs_in_hz=0), "fs_in_hz"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=16, passband_fraction=0.0), "passband_fraction"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=16, passband_fraction=1.0), "passband_fraction"),
+        (dict(n_phases=32, tap_bits=18, tap_frac=16, stopband_weight=-1.0), "stopband_weight"),
+    ],
+)
 def test_design_table_bad_args(kwargs, name):
     with pytest.raises(ValueError, match=name):
         design_table(**kwargs)
@@ -233,7 +235,7 @@ def test_design_row_bad_delay(d):
 
 
 def test_tap_frac_upper_limit_ok():
-    design_table(4, 18, 25)   # tap_bits + 7 is the largest legal tap_frac
+    design_table(4, 18, 25)  # tap_bits + 7 is the largest legal tap_frac
 
 
 def test_report_bad_args(default_table):

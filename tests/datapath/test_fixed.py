@@ -28,9 +28,9 @@ from apytypes import QuantizationMode as ApyQuant
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ifproc.errors import ConfigError
 from ifproc.datapath.fixed import MAX_BITS, Format, Overflow, Quantization, Requant, quantize, requantize
 from ifproc.datapath.requant import RequantParams, clamps, requant_params, vec8l, wp_requantize, wp_requantize8
+from ifproc.errors import ConfigError
 
 Q = Quantization
 O = Overflow  # noqa: E741
@@ -78,9 +78,7 @@ def apy_requantize(v, bits_in, frac_in, bits_out, frac_out, q, o) -> int:
         # e.g. s35.0 max (2**34 - 1) cast to int_bits=-28, frac_bits=30 gives -2 instead of +1.
         # There, scale first (exact: no bits are dropped), then saturate at the same frac.
         x = x.cast(int_bits=max(bits_in - frac_in, 0) + 2, frac_bits=frac_out, overflow=ApyOverflow.WRAP)
-    y = x.cast(
-        int_bits=bits_out - frac_out, frac_bits=frac_out, quantization=APY_QUANT[q], overflow=APY_OVERFLOW[o]
-    )
+    y = x.cast(int_bits=bits_out - frac_out, frac_bits=frac_out, quantization=APY_QUANT[q], overflow=APY_OVERFLOW[o])
     assert y.bits == bits_out
     return _signed_from_bits(y.to_bits(), bits_out)
 
@@ -158,13 +156,20 @@ def _rq(signed, bits, frac, q, o) -> Requant:
 
 # Vitis HLS UG1399 "Quantization Modes": ap_fixed<3, 2, MODE, AP_SAT> (1 fractional bit) = x.
 VITIS_EXAMPLES = [
-    (Q.RND, 1.25, 1.5), (Q.RND, -1.25, -1.0),
-    (Q.RND_ZERO, 1.25, 1.0), (Q.RND_ZERO, -1.25, -1.0),
-    (Q.RND_MIN_INF, 1.25, 1.0), (Q.RND_MIN_INF, -1.25, -1.5),
-    (Q.RND_INF, 1.25, 1.5), (Q.RND_INF, -1.25, -1.5),
-    (Q.RND_CONV, 0.75, 1.0), (Q.RND_CONV, -1.25, -1.0),
-    (Q.TRN, 1.25, 1.0), (Q.TRN, -1.25, -1.5),
-    (Q.TRN_ZERO, 1.25, 1.0), (Q.TRN_ZERO, -1.25, -1.0),
+    (Q.RND, 1.25, 1.5),
+    (Q.RND, -1.25, -1.0),
+    (Q.RND_ZERO, 1.25, 1.0),
+    (Q.RND_ZERO, -1.25, -1.0),
+    (Q.RND_MIN_INF, 1.25, 1.0),
+    (Q.RND_MIN_INF, -1.25, -1.5),
+    (Q.RND_INF, 1.25, 1.5),
+    (Q.RND_INF, -1.25, -1.5),
+    (Q.RND_CONV, 0.75, 1.0),
+    (Q.RND_CONV, -1.25, -1.0),
+    (Q.TRN, 1.25, 1.0),
+    (Q.TRN, -1.25, -1.5),
+    (Q.TRN_ZERO, 1.25, 1.0),
+    (Q.TRN_ZERO, -1.25, -1.0),
 ]
 
 
@@ -181,13 +186,13 @@ def test_vitis_documented_examples(q, x, expected):
 # Ties at +-2.5, +-1.5, +-0.5 (input frac 1, output frac 0) for every mode, worked by hand.
 TIE_TABLE = {
     #                x2:  -5  -3  -1  1  3  5
-    Q.TRN:         (-3, -2, -1, 0, 1, 2),
-    Q.TRN_ZERO:    (-2, -1, 0, 0, 1, 2),
-    Q.RND:         (-2, -1, 0, 1, 2, 3),
-    Q.RND_ZERO:    (-2, -1, 0, 0, 1, 2),
-    Q.RND_INF:     (-3, -2, -1, 1, 2, 3),
+    Q.TRN: (-3, -2, -1, 0, 1, 2),
+    Q.TRN_ZERO: (-2, -1, 0, 0, 1, 2),
+    Q.RND: (-2, -1, 0, 1, 2, 3),
+    Q.RND_ZERO: (-2, -1, 0, 0, 1, 2),
+    Q.RND_INF: (-3, -2, -1, 1, 2, 3),
     Q.RND_MIN_INF: (-3, -2, -1, 0, 1, 2),
-    Q.RND_CONV:    (-2, -2, 0, 0, 2, 2),
+    Q.RND_CONV: (-2, -2, 0, 0, 2, 2),
 }
 
 
@@ -209,19 +214,38 @@ def test_shift_non_positive_is_exact_scaling():
 
 OVERFLOW_EXAMPLES = [
     # (signed, bits, mode, value, expected code, saturated)
-    (True, 4, O.SAT, 8, 7, True), (True, 4, O.SAT, -9, -8, True), (True, 4, O.SAT, -8, -8, False),
-    (True, 4, O.SAT_ZERO, 8, 0, True), (True, 4, O.SAT_ZERO, -9, 0, True), (True, 4, O.SAT_ZERO, -8, -8, False),
+    (True, 4, O.SAT, 8, 7, True),
+    (True, 4, O.SAT, -9, -8, True),
+    (True, 4, O.SAT, -8, -8, False),
+    (True, 4, O.SAT_ZERO, 8, 0, True),
+    (True, 4, O.SAT_ZERO, -9, 0, True),
+    (True, 4, O.SAT_ZERO, -8, -8, False),
     (True, 4, O.SAT_ZERO, 7, 7, False),
-    (True, 4, O.SAT_SYM, -8, -7, True), (True, 4, O.SAT_SYM, -7, -7, False), (True, 4, O.SAT_SYM, -100, -7, True),
-    (True, 4, O.SAT_SYM, 8, 7, True), (True, 4, O.SAT_SYM, 7, 7, False),
-    (True, 2, O.SAT_SYM, -2, -1, True), (True, 2, O.SAT_SYM, 5, 1, True),
-    (True, 4, O.WRAP, 8, -8, True), (True, 4, O.WRAP, -9, 7, True), (True, 4, O.WRAP, 23, 7, True),
+    (True, 4, O.SAT_SYM, -8, -7, True),
+    (True, 4, O.SAT_SYM, -7, -7, False),
+    (True, 4, O.SAT_SYM, -100, -7, True),
+    (True, 4, O.SAT_SYM, 8, 7, True),
+    (True, 4, O.SAT_SYM, 7, 7, False),
+    (True, 2, O.SAT_SYM, -2, -1, True),
+    (True, 2, O.SAT_SYM, 5, 1, True),
+    (True, 4, O.WRAP, 8, -8, True),
+    (True, 4, O.WRAP, -9, 7, True),
+    (True, 4, O.WRAP, 23, 7, True),
     (True, 4, O.WRAP, -8, -8, False),
-    (False, 4, O.SAT, -1, 0, True), (False, 4, O.SAT, 16, 15, True), (False, 4, O.SAT, 15, 15, False),
-    (False, 4, O.SAT_SYM, -1, 0, True), (False, 4, O.SAT_SYM, 16, 15, True), (False, 4, O.SAT_SYM, 0, 0, False),
-    (False, 4, O.SAT_ZERO, 16, 0, True), (False, 4, O.SAT_ZERO, -3, 0, True),
-    (False, 4, O.WRAP, 16, 0, True), (False, 4, O.WRAP, -1, 15, True), (False, 4, O.WRAP, 17, 1, True),
-    (False, 1, O.WRAP, 3, 1, True), (False, 1, O.SAT, 2, 1, True), (False, 1, O.SAT_SYM, -2, 0, True),
+    (False, 4, O.SAT, -1, 0, True),
+    (False, 4, O.SAT, 16, 15, True),
+    (False, 4, O.SAT, 15, 15, False),
+    (False, 4, O.SAT_SYM, -1, 0, True),
+    (False, 4, O.SAT_SYM, 16, 15, True),
+    (False, 4, O.SAT_SYM, 0, 0, False),
+    (False, 4, O.SAT_ZERO, 16, 0, True),
+    (False, 4, O.SAT_ZERO, -3, 0, True),
+    (False, 4, O.WRAP, 16, 0, True),
+    (False, 4, O.WRAP, -1, 15, True),
+    (False, 4, O.WRAP, 17, 1, True),
+    (False, 1, O.WRAP, 3, 1, True),
+    (False, 1, O.SAT, 2, 1, True),
+    (False, 1, O.SAT_SYM, -2, 0, True),
 ]
 
 
@@ -503,8 +527,15 @@ def test_warp_requantize_every_mode(device):
     for signed in (True, False):
         for q in ALL_Q:
             for o in ALL_O:
-                for frac_in, bits, frac in ((0, 32, 48), (5, 8, 6), (4, 6, 4), (4, 5, 3), (12, 16, 9),
-                                            (30, 2 if signed else 1, 0), (48, 32, 0)):
+                for frac_in, bits, frac in (
+                    (0, 32, 48),
+                    (5, 8, 6),
+                    (4, 6, 4),
+                    (4, 5, 3),
+                    (12, 16, 9),
+                    (30, 2 if signed else 1, 0),
+                    (48, 32, 0),
+                ):
                     _compare_warp(frac_in, _rq(signed, bits, frac, q, o), rng.getrandbits(32), 400, device)
 
 

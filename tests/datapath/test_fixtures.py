@@ -1,4 +1,5 @@
 """Regression fixtures and build settings that the bits depend on."""
+
 from __future__ import annotations
 
 import warp as wp

@@ -1,4 +1,5 @@
 """Streaming: state persists between calls; bits never depend on block sizes or kernel chunking."""
+
 from __future__ import annotations
 
 import random
@@ -64,8 +65,11 @@ def test_thread_count_does_not_change_bits(chain, monkeypatch):
         emu = Emulator(chain.cfg, n_threads=n_threads)
         chain.apply_loads(emu, delays, coeffs)
         for taps in (True, False):
-            results.append(chain.run_blocks(emu, x[:, (0 if taps else N_IN // 2):(N_IN // 2 if taps else N_IN)],
-                                            [N_IN // 5], taps=taps))
+            results.append(
+                chain.run_blocks(
+                    emu, x[:, (0 if taps else N_IN // 2) : (N_IN // 2 if taps else N_IN)], [N_IN // 5], taps=taps
+                )
+            )
         emu.close()
     for r in results[2:]:
         want = results[0] if "fir" in r else results[1]
@@ -78,7 +82,7 @@ def test_thread_count_does_not_change_bits(chain, monkeypatch):
 def test_default_widths_against_reference_at_large_index(chain):
     """ATA widths, a start beyond 2**41, loads updated while the stream runs."""
     start = 2**41 + 103 * 5 + 1
-    rng, delays, coeffs, x = _scenario(chain, 3, start)
+    _rng, delays, coeffs, x = _scenario(chain, 3, start)
     x = x[:, :1500]
     emu, ref = chain.both(chain.cfg, start)
     n_hi = emu.outputs_ready(emu.next_input_sample + 1500)
@@ -118,8 +122,11 @@ def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(chain, monk
     thread evaluates the closed form every time.  Coarse delay codes (1/16 sample, so every carry of
     the rate accumulator moves the position) and extreme rates (up to 0.03 samples per output
     sample: hundreds of samples over the run), 60k outputs: same bits."""
-    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
-                 rates=Rates(coeff_period_samples=7919), delay=DelayConfig(frac_bits=4, rate_bits=8, rate_shift=8))
+    cfg = Config(
+        topology=Topology(n_antennas=2, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        rates=Rates(coeff_period_samples=7919),
+        delay=DelayConfig(frac_bits=4, rate_bits=8, rate_shift=8),
+    )
     r1 = cfg.delay.tau1_format
     n_in = 91_000
     rng = random.Random(5)
@@ -145,6 +152,7 @@ def test_failing_part_raises_without_hanging_and_keeps_state(chain, monkeypatch)
     import threading
 
     import warp as wp
+
     _, delays, coeffs, x = _scenario(chain, 13)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
     emu = Emulator(chain.cfg, n_threads=2)
@@ -186,6 +194,7 @@ def test_process_after_close_and_from_two_threads(chain, monkeypatch):
     import threading
 
     from ifproc import InputError
+
     _, delays, coeffs, x = _scenario(chain, 14)
     monkeypatch.setattr(emulator_mod, "CHUNK_SAMPLES", 64)
     closed = Emulator(chain.cfg, n_threads=3)
@@ -222,6 +231,7 @@ def test_bad_input_skips_the_path_kernel(chain, monkeypatch):
     import warp as wp
 
     from ifproc import InputError
+
     emu = Emulator(chain.cfg, n_threads=2)
     launched = []
     real_launch = wp.launch
@@ -244,16 +254,19 @@ def test_strided_input_blocks_give_the_same_bits(chain):
     and Fortran order (copied once): the same bits as contiguous blocks; a bad sample in a slice is
     named at its place."""
     from ifproc import InputError
+
     _, delays, coeffs, x = _scenario(chain, 15)
     big = np.zeros((x.shape[0], 3 * N_IN, 2), x.dtype)
-    big[:, N_IN:2 * N_IN] = x
+    big[:, N_IN : 2 * N_IN] = x
     every_other = np.zeros((x.shape[0], 2 * N_IN, 2), x.dtype)
     every_other[:, ::2] = x
     results = []
-    for blocks in ([x[:, :2500], x[:, 2500:]],
-                   [big[:, N_IN:N_IN + 2500], big[:, N_IN + 2500:2 * N_IN]],
-                   [every_other[:, :5000:2], every_other[:, 5000::2]],
-                   [np.asfortranarray(x[:, :2500]), np.asfortranarray(x[:, 2500:])]):
+    for blocks in (
+        [x[:, :2500], x[:, 2500:]],
+        [big[:, N_IN : N_IN + 2500], big[:, N_IN + 2500 : 2 * N_IN]],
+        [every_other[:, :5000:2], every_other[:, 5000::2]],
+        [np.asfortranarray(x[:, :2500]), np.asfortranarray(x[:, 2500:])],
+    ):
         emu = Emulator(chain.cfg)
         chain.apply_loads(emu, delays, coeffs)
         results.append(np.concatenate([emu.process(b).beams.numpy() for b in blocks], axis=1))
@@ -263,4 +276,4 @@ def test_strided_input_blocks_give_the_same_bits(chain):
     bad = big.copy()
     bad[2, N_IN + 1234, 1] = 300  # outside the 8-bit ADC
     with pytest.raises(InputError, match=r"stream 2 .*block offset 1234\): value \(-?\d+, 300\)"):
-        Emulator(chain.cfg).process(bad[:, N_IN:N_IN + 2500])
+        Emulator(chain.cfg).process(bad[:, N_IN : N_IN + 2500])

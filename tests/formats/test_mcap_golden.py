@@ -1,4 +1,5 @@
 """Golden files: the regression fixtures, the reader as emulator input, the block layout."""
+
 from __future__ import annotations
 
 import json
@@ -7,11 +8,11 @@ import struct
 import numpy as np
 import pytest
 
-from ifproc import Emulator, IfprocError
 from host.golden import rerun, run_golden
 from host.scenario import load_scenario
-from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_block, time_ns
+from ifproc import Emulator, IfprocError
 from ifproc.formats.reader import GoldenFile
+from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_block, time_ns
 from ifproc.formats.verify import verify
 
 
@@ -121,7 +122,7 @@ def test_other_format_version_is_refused(tmp_path, monkeypatch):
 def test_not_a_golden_file(tmp_path):
     p = tmp_path / "x.mcap"
     p.write_bytes(b"hello")
-    with pytest.raises(IfprocError, match="x.mcap: not an MCAP file"):
+    with pytest.raises(IfprocError, match=r"x\.mcap: not an MCAP file"):
         GoldenFile(str(p))
     with pytest.raises(IfprocError, match="cannot read"):
         GoldenFile(str(tmp_path / "missing.mcap"))

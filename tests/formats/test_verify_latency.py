@@ -1,4 +1,5 @@
 """`ifproc verify` on RTL output with pipeline latency: --skip-words and --first-sample."""
+
 from __future__ import annotations
 
 from pathlib import Path

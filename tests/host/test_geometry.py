@@ -1,10 +1,12 @@
 """host geometry, sky and delays: closed forms, limits, the fixture's provenance, bad input."""
+
 import math
 
 import numpy as np
 import pytest
 
-from host import delays, geometry as geo, sky
+from host import delays, sky
+from host import geometry as geo
 
 
 def test_fixture_matches_the_shared_itrf_table(tmp_path):
@@ -72,8 +74,9 @@ def test_orbit_elevation_and_time_are_inverse():
     leo = sky.PolarLeo(altitude_m=550e3)
     for el in (10.0, 50.0, 89.0):
         assert leo.elevation_deg(leo.time_at_elevation_s(el))[0] == pytest.approx(el, abs=1e-9)
-    assert np.allclose(np.linalg.norm(leo.position_enu_m([0, 100]) + [0, 0, leo.earth_radius_m], axis=1),
-                       leo.orbit_radius_m)
+    assert np.allclose(
+        np.linalg.norm(leo.position_enu_m([0, 100]) + [0, 0, leo.earth_radius_m], axis=1), leo.orbit_radius_m
+    )
 
 
 def test_sidereal_source_sets_in_the_west():
@@ -81,17 +84,20 @@ def test_sidereal_source_sets_in_the_west():
     assert 260 < az[0] < 280 and el[0] < 90
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda: sky.PolarLeo(altitude_m=0.0), "altitude_m"),
-    (lambda: sky.PolarLeo(altitude_m=-5.0), "altitude_m"),
-    (lambda: sky.CelestialSource(el_deg=95.0), "el_deg"),
-    (lambda: sky.CelestialSource(el_deg=float("nan")), "el_deg"),
-    (lambda: sky.PolarLeo().time_at_elevation_s(-1.0), "el_deg"),
-    (lambda: geo.ata42().index("9z"), "antenna: '9z'"),
-    (lambda: geo.ata42().subset(["1a", "nope"]), "antenna: 'nope'"),
-    (lambda: geo.Array(("a",), np.array([[0.0, np.inf, 0.0]]), np.array([1e-6])), "enu_m"),
-    (lambda: geo.ata42().scaled(0.0), "factor"),
-])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: sky.PolarLeo(altitude_m=0.0), "altitude_m"),
+        (lambda: sky.PolarLeo(altitude_m=-5.0), "altitude_m"),
+        (lambda: sky.CelestialSource(el_deg=95.0), "el_deg"),
+        (lambda: sky.CelestialSource(el_deg=float("nan")), "el_deg"),
+        (lambda: sky.PolarLeo().time_at_elevation_s(-1.0), "el_deg"),
+        (lambda: geo.ata42().index("9z"), "antenna: '9z'"),
+        (lambda: geo.ata42().subset(["1a", "nope"]), "antenna: 'nope'"),
+        (lambda: geo.Array(("a",), np.array([[0.0, np.inf, 0.0]]), np.array([1e-6])), "enu_m"),
+        (lambda: geo.ata42().scaled(0.0), "factor"),
+    ],
+)
 def test_bad_input_names_the_parameter(make, match):
     with pytest.raises(ValueError, match=match):
         make()

@@ -4,6 +4,7 @@ The real default (fixtures/scenarios/default.toml: ATA-42, both pols, 1420 MHz, 
 3 MHz, LEO at 50 deg, 4 ms window) runs once per session here, in ~12 s on the 2-core machine;
 the MCAP record and the plot are written to a temporary directory and checked too.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -25,8 +26,14 @@ def default_run(tmp_path_factory):
 
 def test_default_is_the_issue_scenario():
     sc = load_scenario("default")
-    assert (sc.array, sc.n_antennas, sc.freq_hz, sc.null_points, sc.null_bandwidth_hz, sc.leo_elevation_deg) == \
-        ("ata42", 0, 1420e6, 9, 3e6, 50.0)
+    assert (sc.array, sc.n_antennas, sc.freq_hz, sc.null_points, sc.null_bandwidth_hz, sc.leo_elevation_deg) == (
+        "ata42",
+        0,
+        1420e6,
+        9,
+        3e6,
+        50.0,
+    )
 
 
 @pytest.mark.slow  # the default scenario, end to end
@@ -63,8 +70,9 @@ def test_null_depth_matches_float_model(default_run):
 def test_outputs_written(default_run):
     run, out = default_run
     assert (out / "rfi_response.png").stat().st_size > 10_000
-    assert json.loads((out / "results.json").read_text())["fixed"]["null_depth_db"] == \
-        pytest.approx(run.figures["fixed"]["null_depth_db"])
+    assert json.loads((out / "results.json").read_text())["fixed"]["null_depth_db"] == pytest.approx(
+        run.figures["fixed"]["null_depth_db"]
+    )
     g = GoldenFile(str(out / "run.mcap"))
     assert g.complete
     assert "beam" in g.stages and "adc" not in g.stages
@@ -75,8 +83,9 @@ def test_outputs_written(default_run):
 
 def test_deterministic_and_small_run_consistent():
     # An 8-antenna, one-pol, 0.5 ms run twice: the same seed gives the same bits and figures.
-    sc = dataclasses.replace(load_scenario("default"), n_antennas=8, pols=("X",), window_ms=0.5,
-                             tone_spacing_hz=500e3, settle_ms=0.1)
+    sc = dataclasses.replace(
+        load_scenario("default"), n_antennas=8, pols=("X",), window_ms=0.5, tone_spacing_hz=500e3, settle_ms=0.1
+    )
     a = run_scenario(sc, out_dir=None).figures
     b = run_scenario(sc, out_dir=None).figures
     assert a["fixed"] == b["fixed"]

@@ -98,8 +98,10 @@ def test_bad_durations_are_refused(ms):
 
 def test_a_file_sets_widths_and_the_scenario_topology_and_rates(tmp_path):
     p = tmp_path / "mine.toml"
-    p.write_text("[scenario]\nkind = 'tone'\nantennas = ['2b', '3c', '4e']\ncoeff_period_samples = 2060\n"
-                 "[coeff]\nreg_bits = 14\nreg_frac = 12\n")
+    p.write_text(
+        "[scenario]\nkind = 'tone'\nantennas = ['2b', '3c', '4e']\ncoeff_period_samples = 2060\n"
+        "[coeff]\nreg_bits = 14\nreg_frac = 12\n"
+    )
     sc = load_scenario(str(p))
     assert isinstance(sc, ToneScenario) and sc.name == "mine"
     cfg = sc.configure()

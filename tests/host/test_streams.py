@@ -1,13 +1,18 @@
 """host streams: register codes in range, the emulator accepts them, fits and fringe terms are right."""
+
 import numpy as np
 import pytest
 
+from host import geometry as geo
+from host import sky
+from host import streams as S
 from ifproc import Config, Emulator, Rates, Topology
-from host import geometry as geo, sky, streams as S
 
 LEO = sky.PolarLeo()
-SMALL = Config(topology=Topology(n_antennas=8, pols=("X", "Y"), n_tunings=1, beams_per_tuning=2),
-               rates=Rates(coeff_period_samples=1030))
+SMALL = Config(
+    topology=Topology(n_antennas=8, pols=("X", "Y"), n_tunings=1, beams_per_tuning=2),
+    rates=Rates(coeff_period_samples=1030),
+)
 
 
 def _scenario(**kw):
@@ -30,8 +35,14 @@ def test_streams_feed_the_emulator():
 def test_codes_fit_the_register_formats_and_loads_fall_on_epochs():
     st = S.register_streams(SMALL, _scenario(), 3, 5)
     c = SMALL.coeff
-    for arr, fmt in ((st.a0, c.c0_format), (st.b0, c.c0_format), (st.a1, c.c1_format), (st.b1, c.c1_format),
-                     (st.tau0, SMALL.delay.tau0_format), (st.tau1, SMALL.delay.tau1_format)):
+    for arr, fmt in (
+        (st.a0, c.c0_format),
+        (st.b0, c.c0_format),
+        (st.a1, c.c1_format),
+        (st.b1, c.c1_format),
+        (st.tau0, SMALL.delay.tau0_format),
+        (st.tau1, SMALL.delay.tau1_format),
+    ):
         assert arr.min() >= fmt.min_int and arr.max() <= fmt.max_int
     assert np.array_equal(st.coeff_n, np.arange(3, 8) * 1030) and np.array_equal(st.delay_n, st.coeff_n)
     delay, coeff = st.path_loads(5)
@@ -43,7 +54,7 @@ def test_endpoint_stream_is_continuous_and_matches_ideal_at_boundaries():
     n = st.coeff_n
     at_start = S.stream_value(st, SMALL, n)
     ideal = st.ideal_c[:-1][:, st.path_row]
-    assert np.max(np.abs(at_start - ideal)) <= 2 ** -16  # rounding of a0, b0 only
+    assert np.max(np.abs(at_start - ideal)) <= 2**-16  # rounding of a0, b0 only
     end_prev = S.stream_value(st, SMALL, n[1:] - 1)
     assert np.max(np.abs(end_prev - at_start[1:])) < 1e-3  # the line meets the next epoch's start
 
@@ -59,7 +70,9 @@ def test_least_squares_fit_beats_endpoint_in_mid_epoch():
     t_s = sc.t0_s + n / 103e6
     model_s = set_delay_s(sc.array.subset(sc.array.names[:8]), sc.source.direction_enu(t_s), bulk_delay_s(sc.array))
     truth = S.coefficients(sc, t_s, np.arange(8), [(0, 0)], model_s)[:, 0, :]
-    err = {k: np.sqrt(np.mean(np.abs(S.stream_value(s, cfg, n)[:, :8] - truth) ** 2)) for k, s in (("ep", ep), ("ls", ls))}
+    err = {
+        k: np.sqrt(np.mean(np.abs(S.stream_value(s, cfg, n)[:, :8] - truth) ** 2)) for k, s in (("ep", ep), ("ls", ls))
+    }
     assert err["ls"] < err["ep"]
 
 
@@ -70,12 +83,12 @@ def test_fringe_term_rotates_with_the_model_delay():
 
     sc = _scenario(leo=None, source=sky.CelestialSource(az_deg=90.0, el_deg=45.0))
     st = S.register_streams(SMALL, sc, 0, 2)
-    sub = sc.array.subset(sc.array.names[:SMALL.topology.n_antennas])
+    sub = sc.array.subset(sc.array.names[: SMALL.topology.n_antennas])
     tau_s = set_delay_s(sub, sc.source.direction_enu(np.array([sc.t0_s])), bulk_delay_s(sc.array))[0]
     expected = np.exp(-2j * np.pi * 1420e6 * tau_s)[st.path_antenna]
     assert np.allclose(st.ideal_c[0][st.path_row], expected, atol=1e-6)
-    register_s = st.tau0[0] / 2 ** 16 / 155e6  # and the register line is within its LSB of it
-    assert np.max(np.abs(register_s - tau_s)) <= 0.5 / 2 ** 16 / 155e6 * (1 + 1e-9)
+    register_s = st.tau0[0] / 2**16 / 155e6  # and the register line is within its LSB of it
+    assert np.max(np.abs(register_s - tau_s)) <= 0.5 / 2**16 / 155e6 * (1 + 1e-9)
 
 
 def test_saturation_is_counted_not_wrapped():
@@ -84,11 +97,14 @@ def test_saturation_is_counted_not_wrapped():
     assert st.a0.max() <= SMALL.coeff.c0_format.max_int and st.a0.min() >= SMALL.coeff.c0_format.min_int
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(tuning_freqs_hz=(float("inf"),)), "tuning_freqs_hz"),
-    (dict(null_bandwidth_hz=500e6), "bandwidth_hz"),
-    (dict(t0_s=float("nan")), "t0_s"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(tuning_freqs_hz=(float("inf"),)), "tuning_freqs_hz"),
+        (dict(null_bandwidth_hz=500e6), "bandwidth_hz"),
+        (dict(t0_s=float("nan")), "t0_s"),
+    ],
+)
 def test_bad_scenario(kw, match):
     with pytest.raises(ValueError, match=match):
         _scenario(**kw)
@@ -96,5 +112,5 @@ def test_bad_scenario(kw, match):
 
 def test_topology_larger_than_the_array_is_refused():
     cfg = SMALL.replace(topology=Topology(n_antennas=50, pols=("X",), n_tunings=1, beams_per_tuning=1))
-    with pytest.raises(ValueError, match="topology.n_antennas: 50"):
+    with pytest.raises(ValueError, match=r"topology\.n_antennas: 50"):
         S.register_streams(cfg, _scenario(), 0, 1)

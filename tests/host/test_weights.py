@@ -1,8 +1,11 @@
 """host weights: wideband null depth over the whole band, the gain cost's closed form, nu_max scaling."""
+
 import numpy as np
 import pytest
 
-from host import analysis, geometry as geo, sky, weights as W
+from host import analysis, sky
+from host import geometry as geo
+from host import weights as W
 
 LEO = sky.PolarLeo()
 T50 = LEO.time_at_elevation_s(50.0)
@@ -67,11 +70,14 @@ def test_weights_are_smooth_in_time_with_regularization(ata350):
     assert step < 0.02
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(centre_hz=1420e6, bandwidth_hz=200e6), "bandwidth_hz: the null band"),
-    (dict(centre_hz=-1.0, bandwidth_hz=1e6), "centre_hz"),
-    (dict(centre_hz=1420e6, bandwidth_hz=1e6, method="lms"), "method"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(centre_hz=1420e6, bandwidth_hz=200e6), "bandwidth_hz: the null band"),
+        (dict(centre_hz=-1.0, bandwidth_hz=1e6), "centre_hz"),
+        (dict(centre_hz=1420e6, bandwidth_hz=1e6, method="lms"), "method"),
+    ],
+)
 def test_bad_null_band(kw, match):
     with pytest.raises(ValueError, match=match):
         W.NullBand(**kw)

@@ -41,6 +41,7 @@ def run_golden(
     device: str = "cpu",
     should_stop: Callable[[], str | None] = lambda: None,
     progress: Callable[[float], None] | None = None,
+    coverage: bool | None = None,
 ) -> GoldenRun:
     """Emulate `sc` on `base`'s widths and modes and record it to `path`.
 
@@ -59,13 +60,18 @@ def run_golden(
         with the complete blocks and marked incomplete with that reason.
     progress : callable, optional
         Called with the fraction done after each block.
+    coverage : bool, optional
+        Tone scenarios: measure the corner coverage (host.corners.Coverage) with the pure-Python
+        reference run in lockstep, check its outputs against the recorded ones and store it in the
+        file (``ifproc info`` prints it).  It costs about 30 us per path and output sample.
+        Default: for ``traffic = "corners"`` only.
     """
     bad = [t for t in taps if t not in TAP_STAGES]
     if bad:
         raise ScenarioError(f"taps: {bad[0]!r} is not a tap stage ({', '.join(TAP_STAGES)})")
     t0 = time.perf_counter()
     if isinstance(sc, ToneScenario):
-        rec, reason = _record_tone(path, sc, base, taps, compression, device, should_stop, progress)
+        rec, reason = _record_tone(path, sc, base, taps, compression, device, should_stop, progress, coverage)
     elif isinstance(sc, LeoScenario):
         rec, reason = _record_leo(path, sc, base, taps, compression, device, should_stop, progress)
     else:
@@ -75,39 +81,52 @@ def run_golden(
     )
 
 
-def _record_tone(path, sc, base, taps, compression, device, should_stop, progress):
-    from ifproc import Emulator
+def _record_tone(path, sc, base, taps, compression, device, should_stop, progress, coverage):
+    from ifproc import Emulator, ReferenceEmulator
 
-    from .tone import Traffic, geometric_delays_samples, input_extent, stimulus
+    from .corners import Coverage, Tee, check_same
+    from .tone import input_extent, make_traffic
 
     cfg = sc.configure(base)
     n_in_total, block = input_extent(sc, cfg.rates.fs_in_hz)
-    delays = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
-    emu = Emulator(cfg, device=device)
+    emu = Emulator(cfg, sc.start_sample, device=device)
+    m0 = emu.next_input_sample
     rec = Recorder(
-        path, cfg, stages=("adc", *taps, "beam"), compression=compression, scenario=sc.to_dict(), seed=sc.seed
+        path,
+        cfg,
+        stages=("adc", *taps, "beam"),
+        compression=compression,
+        scenario=sc.to_dict(),
+        seed=sc.seed,
+        start_sample=sc.start_sample,
     )
+    # Coverage is counted by the pure-Python reference run in lockstep (its observer sees every
+    # requantization); its outputs are checked against the recorded ones block by block.
+    cov = Coverage(cfg) if (sc.traffic == "corners" if coverage is None else coverage) else None
+    ref = ReferenceEmulator(cfg, sc.start_sample, observer=cov) if cov else None
     reason = None
     try:
-        traffic = Traffic(cfg, sc, emu.outputs_ready(n_in_total), emu, rec)
-        for m in range(0, n_in_total, block):
+        traffic = make_traffic(cfg, sc, emu.outputs_ready(m0 + n_in_total), Tee(emu, ref, cov) if cov else emu, rec)
+        for m in range(m0, m0 + n_in_total, block):
             reason = should_stop()
             if reason:
                 break
-            n = min(block, n_in_total - m)
+            n = min(block, m0 + n_in_total - m)
             traffic.queue(emu.outputs_ready(m + n) + 1)
-            x = stimulus(cfg, sc, delays, m, n, device)
-            r = emu.process(x, taps=bool(taps))
+            x = traffic.stimulus(m, n, device)
+            r = emu.process(x, taps=bool(taps) or ref is not None)
+            if ref is not None:
+                check_same(r, ref.process(x, taps=True))
             rec.input_block(m, x)
             rec.output_block(r)
             if progress:
-                progress((m + n) / n_in_total)
+                progress((m - m0 + n) / n_in_total)
     except BaseException:
         rec.abort()
         raise
     finally:
         emu.close()
-    rec.finish(reason or "complete", saturation=emu.saturation_totals)
+    rec.finish(reason or "complete", saturation=emu.saturation_totals, coverage=cov.to_dict() if cov else None)
     return rec, reason
 
 
@@ -145,4 +164,11 @@ def rerun(golden, path: str, compression: str = DEFAULT_COMPRESSION) -> GoldenRu
     """Record again what produced the GoldenFile `golden` (its scenario, configuration and stages)
     into `path`: with unchanged arithmetic the sample content is bit-identical."""
     taps = tuple(s for s in golden.stages if s in TAP_STAGES)
-    return run_golden(path, recorded_scenario(golden), golden.config, taps=taps, compression=compression)
+    return run_golden(
+        path,
+        recorded_scenario(golden),
+        golden.config,
+        taps=taps,
+        compression=compression,
+        coverage=golden.coverage is not None,
+    )

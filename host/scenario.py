@@ -10,12 +10,14 @@ A scenario is one of two kinds, both frozen dataclasses with validated fields:
 * ``kind = "tone"`` (:class:`ToneScenario`): register traffic that exercises what RTL gets wrong,
   on a few ATA-42 antennas fed a tone from (az, el) plus receiver noise (host.tone): coefficient
   loads at every epoch with non-zero slopes, a delay rate that carries tau across an
-  integer-sample boundary and a load that steps it back and reverses the rate.  ``golden``
-  records it (the regression fixtures are ``ci``); ``run`` prints per-stage statistics and checks
-  a prefix against the pure-Python reference.
+  integer-sample boundary and a load that steps it back and reverses the rate.  With
+  ``traffic = "corners"`` (host.corners) the traffic and input are instead derived from the
+  configuration to reach every rounding and saturation corner, and the coverage is measured.
+  ``golden`` records it (the regression fixtures are ``ci`` and ``corners``); ``run`` prints
+  per-stage statistics and checks a prefix against the pure-Python reference.
 
 Built-in names are the TOML files in host/scenarios/ (package data): ``default``, ``ata350``,
-``paper-11ghz`` (leo) and ``rtl``, ``ci`` (tone).  A name means the same scenario for every
+``paper-11ghz`` (leo) and ``rtl``, ``ci``, ``corners`` (tone).  A name means the same scenario for every
 command.  The TOML form, for built-ins and user files alike: one ``[scenario]`` table with
 ``kind`` and any of that kind's fields, and optionally width and mode sections of an ifproc
 configuration (``[adc]``, ``[delay]``, ``[fir]``, ``[coeff]``, ``[product]``, ``[beam]``); the
@@ -37,6 +39,7 @@ from ifproc.datapath.config import Config, Rates, Topology
 from ifproc.errors import ConfigError, IfprocError
 
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
+TRAFFIC_KINDS = ("rtl", "corners")  # ToneScenario.traffic: host.tone.Traffic or host.corners.CornerTraffic
 
 
 class ScenarioError(IfprocError):
@@ -206,7 +209,8 @@ class LeoScenario(Scenario):
 
 @dataclass(frozen=True)
 class ToneScenario(Scenario):
-    """Register traffic for RTL verification on a few ATA-42 antennas (host.tone), one tuning."""
+    """Register traffic for RTL verification on a few ATA-42 antennas (host.tone; host.corners with
+    ``traffic = "corners"``)."""
 
     kind: ClassVar[str] = "tone"
     antennas: tuple[str, ...] = ("1a", "1f", "2b", "4e")  # ATA-42 names
@@ -225,9 +229,23 @@ class ToneScenario(Scenario):
     tone_amplitude: float = 0.25  # of ADC full scale
     noise_rms: float = 0.15  # per component, of ADC full scale
     beam0_rotation_hz: float = 1000.0
+    traffic: str = "rtl"  # rtl: the tone traffic above; corners: host.corners (every rounding and saturation corner)
+    tunings: int = 1
+    subsets: tuple = ()  # per (tuning, beam), the antenna indices it sums (Topology.subsets); empty: all
+    start_sample: int = 0  # output sample index of the reset (docs/fixed-point.md section 2)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.traffic not in TRAFFIC_KINDS:
+            raise ScenarioError(f"traffic: {self.traffic!r} must be one of {', '.join(map(repr, TRAFFIC_KINDS))}")
+        _integer("tunings", self.tunings, 1, 16)
+        _integer("start_sample", self.start_sample, 0, 1 << 50)
+        if not isinstance(self.subsets, tuple) or not all(
+            isinstance(s, (list, tuple)) and all(isinstance(a, int) and not isinstance(a, bool) for a in s)
+            for s in self.subsets
+        ):
+            raise ScenarioError(f"subsets: {self.subsets!r} must be a list of lists of antenna indices")
+        object.__setattr__(self, "subsets", tuple(tuple(s) for s in self.subsets))  # TOML gives lists
         a = self.antennas
         if not isinstance(a, tuple) or not a or not all(isinstance(x, str) for x in a):
             raise ScenarioError(f"antennas: {a!r} must be a non-empty list of ATA-42 antenna names")
@@ -251,7 +269,11 @@ class ToneScenario(Scenario):
 
     def topology(self) -> Topology:
         return Topology(
-            n_antennas=len(self.antennas), pols=self.pols, n_tunings=1, beams_per_tuning=self.beams_per_tuning
+            n_antennas=len(self.antennas),
+            pols=self.pols,
+            n_tunings=self.tunings,
+            beams_per_tuning=self.beams_per_tuning,
+            subsets=self.subsets or None,
         )
 
     def with_duration_ms(self, ms: float) -> ToneScenario:

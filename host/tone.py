@@ -112,6 +112,8 @@ class Traffic:
 
     def __init__(self, cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
         self.cfg, self.sc, self.emu, self.rec = cfg, sc, emu, rec
+        n0 = sc.start_sample
+        n_total -= n0  # the traffic's times are relative to the reset
         d = cfg.delay
         tau1 = round(sc.delay_rate_samples_per_s / cfg.rates.fs_out_hz * (1 << (d.frac_bits + d.rate_shift)))
         if not d.tau1_format.contains(tau1) or not d.tau1_format.contains(-tau1):
@@ -122,29 +124,32 @@ class Traffic:
         geo = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
         one = 1 << d.frac_bits
         n_cross = int(sc.delay_cross_fraction * n_total)
-        self.n_step = max(1, int(sc.delay_step_fraction * n_total))
+        self.n_step = n0 + max(1, int(sc.delay_step_fraction * n_total))
         self.delays = []  # per path: (tau0 at 0, tau1)
         for a, *_ in cfg.topology.paths:
             # tau0 just below the integer nearest to the aligned delay: the rate crosses it at n_cross
             whole = round(sc.delay_center_samples - geo[a]) * one
             self.delays.append((whole - (tau1 * n_cross >> d.rate_shift) - 1, tau1))
         self.geo = geo
-        self.n_queued = 0  # coefficient epochs below this sample are queued
-        self.step_queued = False
+        self.n0 = n0
+        period = cfg.rates.coeff_period_samples
+        self.n_queued = -(-n0 // period) * period  # coefficient epochs below this sample are queued
+        self.start_queued = self.step_queued = False
 
     def queue(self, n_until: int) -> None:
         """Queue every load with an effective sample below n_until."""
         cfg, emu, rec, d = self.cfg, self.emu, self.rec, self.cfg.delay
-        if self.n_queued == 0:
+        if not self.start_queued:
+            self.start_queued = True
             for p, (tau0, tau1) in enumerate(self.delays):
-                emu.load_delay(p, 0, tau0, tau1)
+                emu.load_delay(p, self.n0, tau0, tau1)
                 if rec:
-                    rec.delay(p, 0, tau0, tau1)
+                    rec.delay(p, self.n0, tau0, tau1)
         if not self.step_queued and self.n_step < n_until:
             self.step_queued = True
             step = round(self.sc.delay_step_samples * (1 << d.frac_bits))
             for p, (tau0, tau1) in enumerate(self.delays):
-                tau = tau0 + (tau1 * self.n_step >> d.rate_shift)
+                tau = tau0 + (tau1 * (self.n_step - self.n0) >> d.rate_shift)
                 emu.load_delay(p, self.n_step, tau + step, -tau1)
                 if rec:
                     rec.delay(p, self.n_step, tau + step, -tau1)
@@ -172,6 +177,22 @@ class Traffic:
                 if rec:
                     rec.coeff(p, n, *regs)
             self.n_queued += period
+
+    def stimulus(self, m_first: int, n: int, device: str) -> wp.array:
+        """Input samples [m_first, m_first + n) of every stream (:func:`stimulus`)."""
+        return stimulus(self.cfg, self.sc, self.geo, m_first, n, device)
+
+
+def make_traffic(cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
+    """The scenario's traffic: :class:`Traffic` (``traffic = "rtl"``) or
+    :class:`host.corners.CornerTraffic` (``"corners"``).  Both queue their register loads on `emu`
+    (and record them on `rec`) with ``queue(n_until)`` and give the input with
+    ``stimulus(m_first, n, device)``; `n_total` is one past the run's last output sample."""
+    if sc.traffic == "corners":
+        from .corners import CornerTraffic
+
+        return CornerTraffic(cfg, sc, n_total, emu, rec)
+    return Traffic(cfg, sc, n_total, emu, rec)
 
 
 def stimulus(
@@ -227,12 +248,12 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
 
     cfg = sc.configure(base)
     topo = cfg.topology
-    emu = Emulator(cfg, device=device)
+    emu = Emulator(cfg, sc.start_sample, device=device)
     fs_in = cfg.rates.fs_in_hz
     n_in_total, block = input_extent(sc, fs_in)
-    n_total = emu.outputs_ready(n_in_total)
-    delays = geometric_delays_samples(sc, fs_in)
-    traffic = Traffic(cfg, sc, n_total, emu)
+    m0 = emu.next_input_sample
+    n_total = emu.outputs_ready(m0 + n_in_total)
+    traffic = make_traffic(cfg, sc, n_total, emu)
 
     stages = ("fir", "coeff", "product")
     sums = {s: [0.0] * len(topo.paths) for s in stages}
@@ -242,10 +263,10 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
     n_out = 0
     first_block = None
     t0 = time.perf_counter()
-    for m in range(0, n_in_total, block):
-        n = min(block, n_in_total - m)
+    for m in range(m0, m0 + n_in_total, block):
+        n = min(block, m0 + n_in_total - m)
         traffic.queue(emu.outputs_ready(m + n) + 1)
-        x = stimulus(cfg, sc, delays, m, n, device)
+        x = traffic.stimulus(m, n, device)
         r = emu.process(x, taps=True)
         if first_block is None:
             first_block = (x, r)
@@ -314,8 +335,8 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
 
     x, r = first_block
     n_chk = min(REFERENCE_CHECK_SAMPLES, x.shape[1])
-    ref = ReferenceEmulator(cfg)
-    Traffic(cfg, sc, n_total, ref).queue(ref.outputs_ready(n_chk) + 1)
+    ref = ReferenceEmulator(cfg, sc.start_sample)
+    make_traffic(cfg, sc, n_total, ref).queue(ref.outputs_ready(m0 + n_chk) + 1)
     rr = ref.process(x[:, :n_chk, :] if n_chk < x.shape[1] else x)
     flat, n_blk = r.beams.list(), r.n_samples
     got = [flat[2 * j * n_blk : 2 * (j * n_blk + rr.n_samples)] for j in range(topo.n_beams)]

@@ -43,6 +43,13 @@ class ReferenceEmulator(StreamCore):
     start_sample : int, optional
         Absolute output sample index of the reset (docs/fixed-point.md section 2): the first
         block starts at input sample q(start_sample); earlier inputs are zeros.
+    observer : object, optional
+        Sees every requantization and every resampler position (coverage measurement, e.g.
+        ``host.corners.Coverage``): ``observer.requant(point, row, n, v, code)`` for each
+        component at each point (``point`` in config.STAGES, ``row`` the path or beam, ``v`` the
+        exact value in front of the point, ``code`` what the stage produced) and
+        ``observer.position(path, n, tau, m, phase)`` for each path and output sample.  None (the
+        default): nothing is observed and nothing is computed for it; the bits never depend on it.
 
     Raises
     ------
@@ -50,9 +57,10 @@ class ReferenceEmulator(StreamCore):
         `config` is not a Config, or `start_sample` is outside [0, 2**53).
     """
 
-    def __init__(self, config: Config, start_sample: int = 0):
+    def __init__(self, config: Config, start_sample: int = 0, observer: Any = None):
         super().__init__(config, start_sample)
         self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
+        self._observer = observer
 
     def close(self) -> None:
         """Nothing to release (the reference holds no threads); here so that either emulator can be closed."""
@@ -92,6 +100,8 @@ class ReferenceEmulator(StreamCore):
                 x, s_fir = fir_output(window, phase, cfg.fir_table, cfg)
                 c, s_c = coeff_value(n, _active_load(self._coeff[p], n).regs, cfg)
                 y, s_p = cmul(x, c, cfg)
+                if self._observer is not None:
+                    self._observe_path(p, n, tau, m, phase, window, _active_load(self._coeff[p], n).regs, x, c, y)
                 fir_out[p].append(x)
                 coeffs[p].append(c)
                 products[p].append(y)
@@ -107,9 +117,30 @@ class ReferenceEmulator(StreamCore):
                 y, s_b = beam_sum([products[p][i] for p in members], cfg)
                 out.append(y)
                 sat["beam"][j] += s_b
+                if self._observer is not None:
+                    for k in (0, 1):
+                        self._observer.requant("beam", j, n_lo + i, sum(products[p][i][k] for p in members), y[k])
             beams.append(out)
         tap_data = dict(zip(TAP_STAGES, (fir_out, coeffs, products))) if taps else {}
         return BlockResult(n_lo, n_hi - n_lo, beams, tap_data, sat)
+
+    def _observe_path(self, p, n, tau, m, phase, window, regs, x, c, y) -> None:
+        """Hand the observer the exact values in front of the path's three requantization points.
+
+        They are formed again here, as docs/fixed-point.md sections 5-7 write them (the stage
+        functions return only the requantized codes); the observer checks each against the code."""
+        cfg, obs = self.config, self._observer
+        obs.position(p, n, tau, m, phase)
+        row = cfg.fir_table[phase]
+        for k in (0, 1):
+            obs.requant("fir", p, n, sum(h * w[k] for h, w in zip(row, window)), x[k])
+        a0, a1, b0, b1 = regs
+        t = n % cfg.rates.coeff_period_samples
+        shift = cfg.coeff.slope_shift
+        obs.requant("coeff", p, n, (a0 << shift) + a1 * t, c[0])
+        obs.requant("coeff", p, n, (b0 << shift) + b1 * t, c[1])
+        obs.requant("product", p, n, x[0] * c[0] - x[1] * c[1], y[0])
+        obs.requant("product", p, n, x[0] * c[1] + x[1] * c[0], y[1])
 
 
 __all__ = ["ReferenceEmulator", "InputError"]

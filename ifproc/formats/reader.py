@@ -23,6 +23,7 @@ from ..datapath.config import Config
 from ..errors import IfprocError
 from .schema import (
     BLOCK_ENCODING,
+    COVERAGE_RECORD,
     FORMAT_NAME,
     FORMAT_VERSION,
     PROFILE,
@@ -448,6 +449,53 @@ class GoldenFile:
                 yield blk.first_sample, _stack(row, n_streams, blk.n_samples)
         if pending:
             raise IfprocError(f"{self.path}: ADC blocks at input samples {sorted(pending)[:3]} lack some streams")
+
+    @property
+    def start_sample(self) -> int:
+        """The output sample index of the recorded run's reset.
+
+        Returns
+        -------
+        int
+            ``start_sample`` of the ``ifproc-golden`` metadata (0 for files written before it
+            was recorded): build the emulator that replays the file as
+            ``Emulator(config, start_sample)``; the first input block starts at q(start_sample).
+
+        Raises
+        ------
+        IfprocError
+            If the recorded value is not a non-negative integer.
+        """
+        text = self.metadata[FORMAT_NAME].get("start_sample", "0")
+        if not text.isdigit():
+            raise IfprocError(f"{self.path}: metadata start_sample = {text!r} is not a non-negative integer")
+        return int(text)
+
+    @property
+    def coverage(self) -> dict | None:
+        """The corner coverage measured while the file was recorded, or None if none was.
+
+        Returns
+        -------
+        dict or None
+            The ``ifproc-golden-coverage`` record's ``coverage`` (docs/mcap.md, "Coverage"):
+            events per requantization point and kind, resampler, delay and coefficient traffic.
+
+        Raises
+        ------
+        IfprocError
+            If the record is present but its JSON does not read.
+        """
+        rec = self.metadata.get(COVERAGE_RECORD)
+        if rec is None:
+            return None
+        try:
+            data = json.loads(rec.get("coverage", ""))
+        except ValueError as e:
+            raise IfprocError(f"{self.path}: {COVERAGE_RECORD} metadata is not JSON ({e})") from None
+        if not isinstance(data, dict):
+            raise IfprocError(f"{self.path}: {COVERAGE_RECORD} metadata is not a table")
+        return data
 
     @property
     def fir_table(self) -> list[list[int]]:

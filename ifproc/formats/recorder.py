@@ -26,6 +26,7 @@ from .schema import (
     BLOCK_LAYOUT_TEXT,
     BLOCK_SCHEMA_NAME,
     COEFF_SCHEMA,
+    COVERAGE_RECORD,
     DELAY_SCHEMA,
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -121,6 +122,9 @@ class Recorder:
         Plain data describing how the run was made (recorded as JSON metadata).
     seed : int, optional
         The stimulus seed.
+    start_sample : int, optional
+        The output sample index of the emulators' reset (``Emulator(config, start_sample)``):
+        the first input sample recorded is q(start_sample), the first output start_sample.
     """
 
     def __init__(
@@ -131,6 +135,7 @@ class Recorder:
         compression: str = DEFAULT_COMPRESSION,
         scenario: dict | None = None,
         seed: int | None = None,
+        start_sample: int = 0,
     ):
         if compression not in COMPRESSIONS:
             raise IfprocError(f"compression: {compression!r} is not one of {', '.join(COMPRESSIONS)}")
@@ -155,7 +160,7 @@ class Recorder:
         self.input_samples = 0
         self._finished = False
         self._seq: dict[int, int] = {}
-        self._write_description(compression, scenario or {}, seed)
+        self._write_description(compression, scenario or {}, seed, start_sample)
         self._channels: dict[str, dict[int, tuple[Identity, int]]] = {}
         block_schema = self._w.register_schema(BLOCK_SCHEMA_NAME, BLOCK_ENCODING, BLOCK_LAYOUT_TEXT.encode())
         rates = config.rates
@@ -192,7 +197,7 @@ class Recorder:
                 for ident in self._paths
             ]
 
-    def _write_description(self, compression: str, scenario: dict, seed: int | None) -> None:
+    def _write_description(self, compression: str, scenario: dict, seed: int | None, start_sample: int) -> None:
         cfg = self.config
         self._w.add_metadata(
             FORMAT_NAME,
@@ -207,6 +212,7 @@ class Recorder:
                 "scenario": json.dumps(scenario, sort_keys=True),
                 "fs_in_hz": str(cfg.rates.fs_in_hz),
                 "fs_out_hz": str(cfg.rates.fs_out_hz),
+                "start_sample": str(start_sample),
             },
         )
         self._w.add_attachment(0, 0, "config.toml", "application/toml", cfg.to_toml().encode())
@@ -302,11 +308,26 @@ class Recorder:
         self.output_samples += n
         self.next_output_sample = first + n
 
-    def finish(self, stop_reason: str = "complete", saturation: dict | None = None) -> None:
-        """Write the end metadata, summary and footer; rename FILE.part to FILE."""
+    def finish(
+        self, stop_reason: str = "complete", saturation: dict | None = None, coverage: dict | None = None
+    ) -> None:
+        """Write the end metadata, summary and footer; rename FILE.part to FILE.
+
+        Parameters
+        ----------
+        stop_reason : str
+            ``'complete'``, or why the run stopped early (``'SIGINT'``, ``'SIGTERM'``).
+        saturation : dict, optional
+            The saturation counters per stage, per path or beam (``Emulator.saturation_totals``).
+        coverage : dict, optional
+            Measured corner coverage (plain data, ``host.corners.Coverage.to_dict``), written as
+            the metadata record ``ifproc-golden-coverage`` before the end record.
+        """
         if self._finished:
             return
         self._finished = True
+        if coverage is not None:
+            self._w.add_metadata(COVERAGE_RECORD, {"version": "1", "coverage": json.dumps(coverage, sort_keys=True)})
         self._w.add_metadata(
             FORMAT_NAME + "-end",
             {

@@ -26,6 +26,7 @@ BLOCK_ENCODING = "ifproc-block"  # message encoding of the binary sample channel
 BLOCK_SCHEMA_NAME = "ifproc.SampleBlock"
 BLOCK_MAGIC = b"IFPB"
 BLOCK_LAYOUT_VERSION = 1
+COVERAGE_RECORD = FORMAT_NAME + "-coverage"  # metadata: measured corner coverage (docs/mcap.md)
 
 # magic, layout version, stage code, signed, bits, frac, bytes per component, index, antenna,
 # pol, tuning, beam, 3 reserved, n samples, first sample index.

@@ -21,9 +21,19 @@ def test_fixtures_exist_and_are_small(golden_files):
     assert sum(p.stat().st_size for p in golden_files) < 4e6
 
 
-def test_fixture_regenerates_bit_identical(golden_file, tmp_path):
+# corners is recorded with the reference model in lockstep (its coverage): ~4 s to regenerate.
+REGENERATED = ("ci", "ci_modes", pytest.param("corners", marks=pytest.mark.slow))
+
+
+def test_every_fixture_is_regenerated(golden_files):
+    assert sorted(p.stem for p in golden_files) == sorted(getattr(r, "values", (r,))[0] for r in REGENERATED)
+
+
+@pytest.mark.parametrize("stem", REGENERATED)
+def test_fixture_regenerates_bit_identical(fixtures_dir, stem, tmp_path):
     """Any change of arithmetic semantics (or of the scenario's traffic) fails here, naming the
     first differing sample: regenerate the fixtures only when the change is intended."""
+    golden_file = fixtures_dir / "golden" / f"{stem}.mcap"
     old = GoldenFile(str(golden_file))
     new_path = str(tmp_path / "new.mcap")
     rerun(old, new_path)
@@ -33,15 +43,17 @@ def test_fixture_regenerates_bit_identical(golden_file, tmp_path):
     for kind in ("delay", "coeff"):
         assert list(new.register_loads(kind)) == list(old.register_loads(kind)), kind
     assert new.stages == old.stages == ("adc", "fir", "coeff", "product", "beam")
+    assert (new.start_sample, new.coverage) == (old.start_sample, old.coverage)
     for stage in old.stages:
         rep = verify(str(golden_file), new_path, stage, max_report=3)
         assert rep.ok, "\n".join(m.describe() for m in rep.first)
         assert rep.compared == sum(c.samples for c in old.channels.values() if c.kind == stage and c.ident)
 
 
-def test_reader_feeds_the_emulator_and_reproduces_every_stage(golden_files):
-    g = GoldenFile(str(golden_files[0]))
-    emu = Emulator(g.config)
+@pytest.mark.parametrize("stem", ["ci", "corners"])  # corners: reset at output sample 677, two tunings, subsets
+def test_reader_feeds_the_emulator_and_reproduces_every_stage(fixtures_dir, stem):
+    g = GoldenFile(str(fixtures_dir / "golden" / f"{stem}.mcap"))
+    emu = Emulator(g.config, g.start_sample)
     g.load_registers(emu)
     got = {s: [] for s in ("fir", "coeff", "product", "beam")}
     for m, x in g.input_blocks():

@@ -32,14 +32,21 @@ tone_span_hz = 4e6
 
 
 def test_builtins_are_the_documented_names_and_kinds():
-    assert builtin_names() == ["ata350", "ci", "default", "paper-11ghz", "rtl"]
+    assert builtin_names() == ["ata350", "ci", "corners", "default", "paper-11ghz", "rtl"]
     kinds = {n: load_scenario(n).kind for n in builtin_names()}
-    assert kinds == {"ata350": "leo", "ci": "tone", "default": "leo", "paper-11ghz": "leo", "rtl": "tone"}
+    assert kinds == {
+        "ata350": "leo",
+        "ci": "tone",
+        "corners": "tone",
+        "default": "leo",
+        "paper-11ghz": "leo",
+        "rtl": "tone",
+    }
     for n in builtin_names():  # a built-in's name is its file's name: one name, one scenario
         assert load_scenario(n).name == n
 
 
-@pytest.mark.parametrize("name", ["ata350", "ci", "default", "paper-11ghz", "rtl"])
+@pytest.mark.parametrize("name", ["ata350", "ci", "corners", "default", "paper-11ghz", "rtl"])
 def test_plain_data_round_trip(name):
     sc = load_scenario(name)
     assert from_dict(sc.to_dict()) == sc

@@ -3,7 +3,9 @@
 Directions are ENU unit vectors at the array reference point; times are seconds of scenario time.
 The orbit uses a spherical Earth of radius `earth_radius_m` centred straight below the reference
 point, in the site's meridian plane (so the ground track passes over the array), with the Earth's
-rotation neglected during a pass (it moves the site 0.35 km/s east, 5% of the orbital speed).
+rotation neglected during a pass.  In the Earth-fixed frame it would add 0.37 km/s westward at the
+satellite, perpendicular to the 7.70 km/s track: the relative speed grows by 0.12 % (not by the
+ratio 5 %), and the track turns 2.8 deg from north-south.
 """
 
 from __future__ import annotations

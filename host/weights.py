@@ -4,7 +4,7 @@ Narrowband model of the single-tap beamformer after the set delays have aligned 
 centre: a plane or spherical wave whose residual delay at antenna j is dg_j (its g_j minus the
 pointing centre's) reaches the beam sum with response  B(f) = sum_j w_j exp(-2 pi i f dg_j)  at
 sky frequency f.  The coefficient loaded into the IF processor is w_j times the fringe-rotation
-term of the applied delay (host.streams).
+term of the model set delay (host.streams).
 
 Nulls: K point constraints C w = 0, C_kj = exp(-2 pi i f_k dg_j), at frequencies spaced at a
 fraction of 1/(delay spread) across the null band, and the minimum-norm change to the steering
@@ -16,7 +16,10 @@ G = C C^H = U diag(lam) U^H (Hermitian Toeplitz: equispaced f_k) and u = C w0,
     "svd":      h = 1 / lam if lam > delta^2 else 0   (projection onto the significant null space)
 
 delta = 2 N 10^(-depth_db / 20) |w0| / sqrt(N) puts the residual of a marginal constraint at the
-target depth below the beam maximum.  docs/host.md compares this with the paper's iteration.
+target depth below the beam maximum.  "iterated" is the paper's method [Harp 2002]: point nulls
+imposed one at a time, sweep after sweep, until every point is depth_db below the beam maximum
+(Gauss-Seidel on G y = u, w = w0 - C^H y); it stops at a different sweep from one time to the
+next, so its weights step where the regularized ones are smooth.  docs/host.md compares them.
 """
 
 from __future__ import annotations
@@ -26,8 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-METHODS = ("tikhonov", "svd")
+METHODS = ("tikhonov", "svd", "iterated")
 CHUNK_ELEMENTS = 1 << 18  # complex elements per (T, K, N) work block: stays in cache
+# "iterated" loops in Python over points and sweeps of (T, K, B) arrays: 4x larger time blocks
+# amortize the loops (measured fastest of 1x, 4x, 16x; larger blocks slow the products down).
+ITERATED_CHUNK_FACTOR = 4
+MAX_SWEEPS = 10_000  # a safety net: at 50-60 dB the ATA-350's nulls here take 7-100 sweeps
 
 
 @dataclass(frozen=True)
@@ -121,11 +128,13 @@ def beam_response(w, rel_delay_s, freqs_hz) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Nulled:
-    """Nulled weights (T, B, N), the source gain (T, B) from the closed form, and the constraints used."""
+    """Nulled weights (T, B, N), the source gain (T, B) from the closed form, the constraints used
+    and, for the "iterated" method, the sweeps it took."""
 
     weights: np.ndarray
     source_gain: np.ndarray  # voltage gain toward each beam's own direction at the band centre, re w0
     freqs_hz: np.ndarray
+    sweeps: np.ndarray | None = None  # (T, B) sweeps the "iterated" method took; None for the others
 
     @property
     def source_gain_db(self) -> np.ndarray:
@@ -173,9 +182,11 @@ def null_weights(
             f"out: shape {w.shape} and dtype {w.dtype} must be {(t_n, n_beam, n_ant)} and {np.dtype(dtype)}"
         )
     gain = np.empty((t_n, n_beam))
+    sweeps = np.zeros((t_n, n_beam), int) if band.method == "iterated" else None
     kk = np.arange(k_n)
     lag = kk[:, None] - kk[None, :]
-    step = max(1, CHUNK_ELEMENTS // (k_n * n_ant))
+    chunk = CHUNK_ELEMENTS * (ITERATED_CHUNK_FACTOR if band.method == "iterated" else 1)
+    step = max(1, chunk // (k_n * n_ant))
     for lo in range(0, t_n, step):
         sl = slice(lo, min(lo + step, t_n))
         d = np.broadcast_to(dg, (t_n, n_ant))[sl]
@@ -202,6 +213,8 @@ def null_weights(
             else:
                 lam, u_mat = np.linalg.eigh(g)
                 y = u_mat @ ((np.swapaxes(u_mat.conj(), 1, 2) @ u) / (lam[:, :, None] + d2[:, None, :]))
+        elif band.method == "iterated":
+            y, sweeps[sl] = _iterated_point_nulls(g, u, norm2, n_ant, band.depth_db)
         else:
             lam, u_mat = np.linalg.eigh(g)
             proj = np.swapaxes(u_mat.conj(), 1, 2) @ u  # U^H u
@@ -213,7 +226,15 @@ def null_weights(
         np.subtract(ws, np.conjugate(corr, out=corr), out=w[sl])
         # Closed form of the source gain: 1 - u^H y / |w0|^2 = 1 - sum_i f_i |v_i^H w0|^2 / |w0|^2, with
         # v_i the right singular vectors of C and f_i the filter factors (1 or lam_i / (lam_i + delta^2)).
-        gain[sl] = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / norm2
+        if band.method == "iterated":
+            # The iteration stops short of convergence, so u^H y keeps an imaginary part (~1e-5): the
+            # source response is complex.  Turn each beam's phase reference to make it real, as the
+            # other methods' is by construction; the nulls, a ratio of responses, do not change.
+            src = 1.0 - np.sum(u.conj() * y, axis=1) / norm2
+            gain[sl] = np.abs(src)
+            w[sl] *= (np.conj(src) / gain[sl]).astype(dtype)[:, :, None]
+        else:
+            gain[sl] = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / norm2
     if np.min(gain) < band.min_source_gain:
         t_bad, b_bad = np.unravel_index(np.argmin(gain), gain.shape)
         raise ValueError(
@@ -222,7 +243,7 @@ def null_weights(
             f"{20 * np.log10(band.min_source_gain):.1f} dB allowed (min_source_gain): the constraints are singular "
             "with the source (emitter inside the main beam, or a null band the array cannot resolve)"
         )
-    return Nulled(w, gain, band.centre_hz + offsets)
+    return Nulled(w, gain, band.centre_hz + offsets, sweeps)
 
 
 def constraint_spectrum(rfi_rel_delay_s, band: NullBand, spread_s: float | None = None) -> np.ndarray:
@@ -240,6 +261,64 @@ def regularization(band: NullBand, w0) -> float:
     significant constraints from the rest."""
     w0 = np.asarray(w0)
     return float(_delta2(band.depth_db, len(w0), np.sum(np.abs(w0) ** 2)))
+
+
+def _iterated_point_nulls(g, u, norm2, n_antennas: int, depth_db: float) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's iteration: y (T, K, B) with w = w0 - C^H y, every point null at least `depth_db`
+    below the beam maximum, and the sweeps each time and beam took.
+
+    Imposing point k exactly projects w onto the hyperplane C_k w = 0: y_k grows by r_k / G_kk, with
+    r = C w = u - G y the responses at the points, which then change by one column of G.  Sweeping k
+    in frequency order is Gauss-Seidel on G y = u (O(K^2) per sweep, not O(K N)); it converges for
+    the consistent, Hermitian semi-definite system even where G is singular.
+
+    Parameters
+    ----------
+    g : (T, K, K) complex ndarray
+        Gram matrices C C^H.
+    u : (T, K, B) complex ndarray
+        C w0 per beam: the un-nulled responses at the points.
+    norm2 : (T, B) ndarray
+        |w0|^2 per beam.
+    n_antennas : int
+        N.
+    depth_db : float
+        The stop: every |r_k| at most 10^(-depth_db / 20) times the beam maximum, sqrt(N |w0|^2) times
+        the current source gain (phase-only steering weights).
+
+    Returns
+    -------
+    y : (T, K, B) complex ndarray
+    sweeps : (T, B) int ndarray
+
+    Raises
+    ------
+    ValueError
+        If some time and beam has not reached the depth after MAX_SWEEPS sweeps.
+    """
+    y = np.zeros_like(u)
+    r = u.copy()
+    diag = np.real(np.diagonal(g, axis1=1, axis2=2))  # (T, K): N for unit phasors
+    level = 10 ** (-depth_db / 20) * np.sqrt(n_antennas * norm2)  # (T, B)
+    sweeps = np.zeros(norm2.shape, int)
+    for _ in range(MAX_SWEEPS):
+        gain = 1.0 - np.real(np.sum(u.conj() * y, axis=1)) / norm2
+        active = np.max(np.abs(r), axis=1) > level * gain  # (T, B); a finished one never changes again
+        rows = np.flatnonzero(active.any(axis=1))
+        if len(rows) == 0:
+            return y, sweeps
+        sweeps += active
+        ga, ra, ya = g[rows], r[rows], y[rows]
+        step = active[rows][:, None, :] / diag[rows][:, :, None]  # (t, K, B): 1 / G_kk while active, else 0
+        for k in range(g.shape[1]):
+            dy = ra[:, k] * step[:, k]  # (t, B)
+            ya[:, k] += dy
+            ra -= ga[:, :, k, None] * dy[:, None, :]
+        r[rows], y[rows] = ra, ya
+    raise ValueError(
+        f"depth_db: {depth_db:g} dB not reached by the iterated point nulls in {MAX_SWEEPS} sweeps "
+        "(use method 'tikhonov' for this band)"
+    )
 
 
 def _delta2(depth_db: float, n_antennas: int, w0_norm2):

@@ -1,28 +1,65 @@
-"""host.paper quick run: every file is written and the headline numbers hold."""
+"""host.paper quick run: every file is written, and the figures report what they say."""
 
+import csv
 import json
 
 import pytest
 
 pytestmark = pytest.mark.slow
 
+FILES = (
+    "fig2.png",
+    "fig3.png",
+    "fig4.png",
+    "update_rate.png",
+    "equations.csv",
+    "nu_max_scaling.csv",
+    "update_rate.csv",
+    "paper_vs_project.csv",
+    "summary.json",
+)
+
 
 def test_paper_quick(tmp_path):
-    from host.paper import main
+    from host.paper import FIG2_CHOICES, UPDATE_RATES_HZ, main
 
     n = main(str(tmp_path), quick=True)
-    for name in (
-        "fig2.png",
-        "fig3.png",
-        "fig4.png",
-        "equations.csv",
-        "nu_max_scaling.csv",
-        "fidelity.csv",
-        "summary.json",
-    ):
+    for name in FILES:
         assert (tmp_path / name).stat().st_size > 0
-    assert json.loads((tmp_path / "summary.json").read_text())["quick"] is True
-    assert n["fig2"]["worst_in_band_db"]["ideal"] < -50
-    assert n["fig2"]["worst_in_band_db"]["phase 5 deg"] > n["fig2"]["worst_in_band_db"]["phase 1 deg"]
-    fid = {r["update_hz"]: r for r in n["fidelity"]}
-    assert fid[8000.0]["phase_rms_deg"] < fid[1000.0]["phase_rms_deg"] < fid[250.0]["phase_rms_deg"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["quick"] is True and summary["source"] == "zenith, fixed"
+
+    # Fig. 2: both null-point choices, each error case a statistic over every draw, with its spread
+    choices = n["fig2"]["choices"]
+    assert list(choices) == list(FIG2_CHOICES) and choices[next(iter(FIG2_CHOICES))]["null_points"] == 9
+    for choice in choices.values():
+        assert len(choice["errors"]) == 4
+        for stats in choice["errors"].values():
+            assert stats["draws"] == n["fig2"]["trials"] > 1
+            assert stats["draw_mean_db"][0] < stats["draw_mean_db"][2]
+    spread = choices["delay-spread points, regularized (project)"]
+    assert spread["ideal_worst_in_band_db"] < -50
+    assert spread["errors"]["phase 5 deg"]["worst_of_mean_db"] > spread["errors"]["phase 1 deg"]["worst_of_mean_db"]
+
+    # Fig. 3: the iterated nulls beside the regularized ones, rougher
+    f3 = n["fig3"]
+    assert f3["iterated to -50 dB (paper)"]["sweeps_range"][1] > f3["iterated to -50 dB (paper)"]["sweeps_range"][0]
+    assert (
+        f3["iterated to -50 dB (paper)"]["roughness_p50_p99_max"][2]
+        > f3["regularized (project)"]["roughness_p50_p99_max"][2]
+    )
+
+    # Fig. 4: the edge of the worst antenna within 3 % of Eq. 9 (d along the track, exact rate);
+    # test_analysis derives the tolerance, this checks that the figure reports the same statistic.
+    f4 = n["fig4"]
+    eq9 = f4["eq9_at_50deg_hz"]["d = half extent along the track, exact rate"]
+    assert f4["nu_edge_worst_hz"] == pytest.approx(eq9, rel=0.03)
+
+    # the update-rate CSV: 2 arrays x rates x (1, 2 terms) x (float, quantized)
+    with open(tmp_path / "update_rate.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * len(UPDATE_RATES_HZ) * 2 * 2
+    assert {r["array"] for r in rows} == {"ATA-42", "ATA-350"}
+
+    table = n["paper_vs_project"]
+    assert all(r["paper"] and r["project"] for r in table)

@@ -1,0 +1,140 @@
+"""host.analysis: Fig. 2's statistics over draws against sigma^2/N, the spectrum's edge against
+Eq. 9, the paper's iterated point nulls, and the null depth against the update rate."""
+
+import math
+
+import numpy as np
+import pytest
+
+from host import analysis as A
+from host import geometry as geo
+from host import weights as W
+from host.sky import PolarLeo
+
+LEO = PolarLeo()
+T50 = LEO.time_at_elevation_s(50.0)
+F0, BW = 1420e6, 3e6
+
+
+@pytest.fixture(scope="module")
+def arrays():
+    return {"ATA-42": geo.ata42(), "ATA-350": geo.ata350()}
+
+
+def _nulled(array):
+    """Fig. 2's weights: the default (delay-spread, regularized) null over 3 MHz, LEO at 50 deg."""
+    _, dg = A.pass_geometry(array, [T50], LEO, A.ZENITH)
+    return W.null_weights(np.ones((1, len(array))), dg, W.NullBand(F0, BW)).weights[0, 0], dg[0]
+
+
+def test_the_source_stays_at_zenith_by_default():
+    # fixed: the same direction at every time, to the float64 rounding of cos(90 deg) (6e-17)
+    assert np.allclose(A.ZENITH.direction_enu([0.0, T50]), [[0.0, 0.0, 1.0]] * 2, rtol=0, atol=1e-15)
+
+
+def test_fig2_reports_the_mean_over_draws_not_one_draw(arrays):
+    """The amplitude errors' expected power is exact: a^2 sum|w|^2 / |sum w|^2 at every frequency
+    (zero-mean, independent errors; |exp(-2 pi i f dg)| = 1)."""
+    w, dg = _nulled(arrays["ATA-42"])
+    f = np.linspace(F0 - BW / 2, F0 + BW / 2, 61)
+    draws, amp = 400, 0.1
+    resp = A.perturbed_responses(w, dg, f, amp_rms=amp, trials=draws)
+    assert resp.shape == (draws, len(f)) and not np.allclose(resp[0], resp[1])
+    ideal = A.perturbed_responses(w, dg, f)[0]
+    stats = A.draw_statistics(resp, ideal, np.ones(len(f), bool))
+    expected_db = 10 * math.log10(amp**2 * np.sum(np.abs(w) ** 2) / abs(np.sum(w)) ** 2)
+    assert stats["draws"] == draws
+    # 4 standard errors of the 400-draw mean (from the draws' own spread, ~0.1 dB): one draw scatters
+    # by ~20 standard errors (the spread of a single band mean), so it fails here.
+    assert stats["error_stderr_db"] < 0.2
+    assert abs(stats["error_db"] - expected_db) < 4 * stats["error_stderr_db"]
+    lo, mid, hi = stats["draw_mean_db"]
+    assert lo < mid < hi  # the spread over draws is reported, not collapsed
+
+
+@pytest.mark.parametrize("name", ["ATA-42", "ATA-350"])
+@pytest.mark.parametrize("phase_deg, amp", [(1, 0), (5, 0), (0, 0.01), (0, 0.1)])
+def test_fig2_errors_follow_sigma2_over_n(arrays, name, phase_deg, amp):
+    array = arrays[name]
+    w, dg = _nulled(array)
+    f = np.linspace(F0 - BW / 2, F0 + BW / 2, 31)
+    resp = A.perturbed_responses(w, dg, f, phase_deg, amp, trials=100)
+    stats = A.draw_statistics(resp, A.perturbed_responses(w, dg, f)[0], np.ones(len(f), bool))
+    sigma2 = math.radians(phase_deg) ** 2 + amp**2
+    # sigma^2/N takes |w_j| = 1; the nulls raise sum|w|^2 / |sum w|^2 above 1/N by their gain cost
+    # (<= 1 dB here), and 100 draws leave ~0.1 dB of noise: the issue's 2 dB holds with margin.
+    assert stats["error_db"] == pytest.approx(10 * math.log10(sigma2 / len(array)), abs=2.0)
+    # ... and the exact expectation, E|e - 1|^2 sum|w|^2 / |sum w|^2, within 4 standard errors
+    exact_db = 10 * math.log10(A.error_variance(phase_deg, amp) * np.sum(np.abs(w) ** 2) / abs(np.sum(w)) ** 2)
+    assert stats["error_db"] == pytest.approx(exact_db, abs=4 * stats["error_stderr_db"])
+
+
+@pytest.mark.parametrize("name, duration_s", [("ATA-42", 0.5), ("ATA-42", 1.0), ("ATA-350", 0.5)])
+def test_the_spectrum_ends_at_eq9_with_d_along_the_track(arrays, name, duration_s):
+    array, rate = arrays[name], 2000.0
+    t = T50 + np.arange(int(duration_s * rate)) / rate - duration_s / 2
+    c, _ = A.coefficient_series(array, 11.2e9, 10e6, t, LEO)
+    f, p = A.power_spectrum(c, rate)
+    edge = A.edge_frequency_hz(f, p)
+    eq9 = A.eq9_nu_hz(A.track_half_extent_m(array), 11.2e9, LEO, 50.0, exact=True)
+    # The Hann main lobe widens a line by 2 / duration; over the window the elevation moves by
+    # +-theta_dot T / 2, and Eq. 9 ~ sin^5(theta) by 5 cot(theta) dtheta relative.
+    dtheta = math.radians(float(LEO.angular_rate_deg_s(T50)[0])) * duration_s / 2
+    tol_hz = 2 / duration_s + eq9 * 5 * dtheta / math.tan(math.radians(50.0))
+    assert edge.max() == pytest.approx(eq9, abs=tol_hz)
+    # the 99.9 %-power statistic sits below the edge (it is a different statistic)
+    assert np.median(A.enclosing_frequency_hz(f, p, 0.999)) < np.median(edge)
+
+
+def test_eq9_exact_rate_is_higher_than_flat_earth_at_50_deg():
+    ratio = A.eq9_nu_hz(500, 11.2e9, LEO, 50.0, exact=True) / A.eq9_nu_hz(500, 11.2e9, LEO, 50.0)
+    assert 1.04 < ratio < 1.07  # the issue's 5.4 %: the Earth's curvature at 350 km
+
+
+def test_iterated_point_nulls_reach_the_depth_and_converge_to_the_projection(arrays):
+    array = arrays["ATA-350"]
+    _, dg = A.pass_geometry(array, [T50], LEO, A.ZENITH)
+    ones = np.ones((1, len(array)))
+    it = W.null_weights(ones, dg, W.NullBand(F0, BW, n_points=9, method="iterated", depth_db=50))
+    resp = np.abs(W.beam_response(it.weights, dg, it.freqs_hz))[0, 0]
+    assert np.all(20 * np.log10(resp / abs(np.sum(it.weights))) <= -50.0) and it.sweeps[0, 0] >= 1
+    # Iterated deep, the point nulls converge to the plain projection (the minimum-norm change): at
+    # 160 dB the points' residuals are 1e-8 of the beam maximum and the weights agree to ~1e-6.
+    deep = W.null_weights(ones, dg, W.NullBand(F0, BW, n_points=9, method="iterated", depth_db=160))
+    plain = W.null_weights(ones, dg, W.NullBand(F0, BW, n_points=9, method="svd", depth_db=250))
+    assert np.max(np.abs(deep.weights - plain.weights)) < 1e-5
+
+
+def test_iterated_nulls_step_where_the_regularized_are_smooth(arrays):
+    """Fig. 3's difference: the iteration stops at a sweep count that changes from one time to the
+    next, and each change moves the weights by a finite step."""
+    t = T50 + np.arange(200) / 2000.0
+    rough = {}
+    for method, kw in (("regularized", {}), ("iterated", dict(method="iterated", depth_db=50))):
+        c, nl = A.coefficient_series(arrays["ATA-350"], F0, 10e6, t, LEO, **kw)
+        rough[method] = np.max(np.abs(c[2:] - 2 * c[1:-1] + c[:-2]))
+    assert len(np.unique(nl.sweeps)) > 1
+    assert rough["iterated"] > 10 * rough["regularized"]
+
+
+def test_two_terms_at_1_khz_hold_the_null_and_one_term_does_not(arrays):
+    from ifproc import Config
+
+    rows = A.update_rate_study(arrays["ATA-350"], 11.2e9, 10e6, T50, 0.01, (1e3, 8e3), Config())
+    r = {(x["update_hz"], x["terms"], x["registers"]): x for x in rows}
+    assert r[1e3, 2, "float"]["null_worst_db"] < -50 < r[1e3, 1, "float"]["null_worst_db"]
+    assert r[1e3, 1, "float"]["null_worst_db"] - r[1e3, 2, "float"]["null_worst_db"] > 10
+    # The register codes (a0 LSB 2^-16, a1 LSB 2^-31 per sample) change the null by far less than
+    # 0.1 dB: their error power is ~50 dB under these nulls.
+    for key, x in r.items():
+        if key[2] == "quantized":
+            assert x["null_worst_db"] == pytest.approx(r[key[0], key[1], "float"]["null_worst_db"], abs=0.1)
+            assert x["saturations"] == 0
+    assert r[8e3, 2, "float"]["floor_limited"] and not r[1e3, 1, "float"]["floor_limited"]
+
+
+def test_update_rates_must_tile_the_interval(arrays):
+    from ifproc import Config
+
+    with pytest.raises(ValueError, match="update_rates_hz"):
+        A.update_rate_study(arrays["ATA-42"], F0, BW, T50, 0.01, (3e3,), Config())

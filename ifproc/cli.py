@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from ._version import __version__
@@ -233,31 +234,107 @@ def cmd_export(args) -> int:
     return 0
 
 
-def cmd_verify(args) -> int:
-    from .formats.verify import verify
+def _int_flag(flag: str, text: str | None, lo: int, hi: int) -> int | None:
+    """A whole-number flag value in [lo, hi], or an error naming the flag and the value."""
+    if text is None:
+        return None
+    try:
+        v = int(text.strip(), 10)
+    except ValueError:
+        raise IfprocError(f"{flag}: {text!r} is not a whole number (give one in [{lo}, {hi}])") from None
+    if not lo <= v <= hi:
+        raise IfprocError(f"{flag}: {v} is outside [{lo}, {hi}]")
+    return v
 
-    rep = verify(
-        args.golden,
-        args.result,
-        args.stage,
-        _selector(args),
-        max_report=args.max_report,
-        skip_words=args.skip_words,
-        first_sample=args.first_sample,
-    )
+
+def _verify_args(args) -> dict:
+    """verify's flags, checked before any file is read: one error line naming the flag."""
+    from .formats.verify import MAX_FIND_LATENCY, MAX_INDEX, MAX_REPORT
+
+    opts = {
+        "max_report": _int_flag("--max-report", args.max_report, 0, MAX_REPORT),
+        "skip_words": _int_flag("--skip-words", args.skip_words, 0, MAX_INDEX) or 0,
+        "first_sample": _int_flag("--first-sample", args.first_sample, 0, MAX_INDEX),
+        "find_latency": _int_flag("--find-latency", args.find_latency, 0, MAX_FIND_LATENCY),
+        "allow_partial": args.allow_partial,
+    }
+    if opts["max_report"] is None:
+        opts["max_report"] = 10
+    if opts["find_latency"] is not None and opts["skip_words"]:
+        raise IfprocError("--find-latency and --skip-words: give one (--find-latency finds the words to skip)")
+    if args.junit is not None:
+        parent = os.path.dirname(os.path.abspath(args.junit))
+        if os.path.isdir(args.junit):
+            raise IfprocError(f"--junit {args.junit}: is a directory; give the XML file to write")
+        if not os.path.isdir(parent):
+            raise IfprocError(f"--junit {args.junit}: its directory {parent} does not exist")
+    for name, path in (("GOLDEN", args.golden), ("RESULT", args.result)):
+        if not os.path.exists(path):
+            raise IfprocError(f"{name} {path}: no such file or directory")
+    if args.stage is None and args.beam:
+        args.stage = "beam"  # --beam names the stage
+    return opts
+
+
+def cmd_verify(args) -> int:
+    """Compare RTL output with a golden file; print mismatches, a table for several channels, a
+    summary; exit 0 (bit-exact), 1 (samples or counters differ) or 2 (bad input)."""
+    from .formats.verify import Report, verify, write_junit
+
+    opts = _verify_args(args)
+    try:
+        rep = verify(args.golden, args.result, args.stage, _selector(args), **opts)
+    except IfprocError as e:
+        if args.junit:  # CI reads the report even when the comparison could not run
+            write_junit(Report(args.golden, args.result), args.junit, error=str(e))
+        raise
+    if args.junit:
+        write_junit(rep, args.junit)
     for m in rep.first:
         print(f"MISMATCH {m.describe()}")
-    what = f"stage {args.stage}, {len(rep.channels)} channel{'s' if len(rep.channels) != 1 else ''}"
-    if rep.first_compared is not None and (args.skip_words or args.first_sample is not None):
-        what += f", samples [{rep.first_compared}, {rep.first_compared + rep.compared})"
+    several = len(rep.results) > 1 or os.path.isdir(args.result)
+    if several:
+        print(f"  {'stage':<10} {'channel':<14} {'samples':>9}  result")
+        for r in rep.results:
+            print(f"  {r.ident.stage:<10} {r.ident.selector:<14} {r.compared:>9}  {r.summary()}")
+        for c in rep.saturation:
+            print(f"  {'saturation':<10} {c.stage:<14} {c.counters:>9}  {c.summary()}")
+    for note in rep.notes:
+        print(f"verify: note: {note}")
+    for r in rep.results if not several else ():
+        if r.latency_searched is not None and r.latency is not None:
+            print(
+                f"verify: latency: the result matches from its word {r.latency}: {r.latency} words precede "
+                f"golden sample {r.first_compared} (--skip-words {r.latency})"
+            )
+        if r.status != "pass" and (r.shift is not None or r.latency_searched is not None):
+            print(f"verify: {r.summary()}")
+    _print_verify_summary(args, rep, several)
+    return rep.exit_code
+
+
+def _print_verify_summary(args, rep, several: bool) -> None:
+    n = len(rep.results)
+    stages = sorted({r.ident.stage for r in rep.results}, key=("adc", "fir", "coeff", "product", "beam").index)
+    what = f"stage{'s' if len(stages) > 1 else ''} {', '.join(stages)}, {n} channel{'s' if n != 1 else ''}"
+    r0 = rep.results[0] if rep.results else None
+    if not several and r0 is not None and r0.compared and (r0.latency is not None or r0.partial or args.first_sample):
+        what += f", samples [{r0.first_compared}, {r0.first_compared + r0.compared})"
+        if r0.partial:
+            what += f" of [{r0.golden_range[0]}, {r0.golden_range[1]}) (PARTIAL: --allow-partial)"
+    elif rep.partial:
+        what += f" ({sum(r.partial for r in rep.results)} PARTIAL: --allow-partial)"
+    sat = ""
+    if rep.saturation:
+        bad = sum(c.status != "pass" for c in rep.saturation)
+        sat = f"; saturation counters of {len(rep.saturation)} points " + ("equal" if not bad else f"{bad} differ")
     if rep.ok:
-        print(f"verify: {what}: {rep.compared} samples bit-exact")
-        return 0
-    print(
-        f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ"
-        + (f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else "")
-    )
-    return 1
+        print(f"verify: {what}: {rep.compared} samples bit-exact{sat}")
+        return
+    by = {s: sum(r.status == s for r in rep.results) for s in ("pass", "fail", "error")}
+    shown = f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else ""
+    tally = f" [{by['pass']} bit-exact, {by['fail']} differ, {by['error']} error]" if several else ""
+    print(f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ{shown}{tally}{sat}")
 
 
 def cmd_info(args) -> int:
@@ -271,7 +348,7 @@ def cmd_info(args) -> int:
     )
     print(
         f"  {'complete' if g.complete else 'INCOMPLETE'} ({g.stop_reason}); scenario seed {meta.get('seed')}; "
-        f"stages {', '.join(g.stages)}"
+        f"stages {', '.join(g.stages)}; reset at output sample {g.start_sample} (start_sample)"
     )
     times = [c for c in g.channels.values() if c.first_time_ns is not None]
     if times:
@@ -283,10 +360,62 @@ def cmd_info(args) -> int:
         samples = str(c.samples) if c.ident is not None else "-"
         first = str(c.first_sample) if c.first_sample is not None else "-"
         print(f"  {c.topic:<28} {c.kind:<8} {fmt:<8} {c.messages:>8} {samples:>9} {first:>7}")
+    _print_coverage(g.coverage)
     print("  configuration (attachment config.toml):")
     for line in g.config.to_toml().splitlines():
         print(f"    {line}")
     return 0
+
+
+# Column heads of `info`'s coverage table, in host.corners.POINT_KINDS order (docs/mcap.md, "Coverage").
+COVERAGE_COLUMNS = {
+    "tie_even_pos": "t+even",
+    "tie_odd_pos": "t+odd",
+    "tie_even_neg": "t-even",
+    "tie_odd_neg": "t-odd",
+    "up_pos": "up+",
+    "up_neg": "up-",
+    "down_pos": "down+",
+    "down_neg": "down-",
+    "sat_low": "sat_lo",
+    "sat_high": "sat_hi",
+    "min_code": "min",
+}
+
+
+def _print_coverage(cov: dict | None) -> None:
+    """The ifproc-golden-coverage record as a table (events per requantization point and kind)."""
+    if cov is None:
+        print('  coverage: not measured (recorded without traffic = "corners"; host.corners.measure counts it)')
+        return
+    print("  coverage (measured by the reference model while recording; docs/mcap.md, Coverage):")
+    print(f"    {'point':<8} {'bits':>4} {'values':>8} " + " ".join(f"{h:>7}" for h in COVERAGE_COLUMNS.values()))
+    from .datapath.config import STAGES
+
+    for name in (s for s in STAGES if s in cov["points"]):  # datapath order (the record's keys are sorted)
+        c = cov["points"][name]
+        cells = " ".join(f"{c.get(k, 0):>7}" for k in COVERAGE_COLUMNS)
+        print(f"    {name:<8} {c['rounding_bits']:>4} {c['values']:>8} {cells}")
+    d, co, t, o = cov["delay"], cov["coeff"], cov["topology"], cov["outputs"]
+    print(f"    resampler: {cov['resampler']['position_ties']} position ties")
+    print(
+        f"    delay: {d['loads']} loads; integer crossings ramp up {d['ramp_up']}, ramp down {d['ramp_down']}, "
+        f"step up {d['step_up']}, step down {d['step_down']}; {d['rate_reversals']} rate reversals"
+    )
+    print(
+        f"    coefficients: {co['loads']} loads ({co['loads_zero_slope']} with a zero slope), {co['epochs']} epochs "
+        f"({co['epochs_distinct']} with pairwise distinct loads), {co['path_epochs_skipped']} path-epochs skipped"
+    )
+    print(
+        f"    topology: {t['tunings']} tunings, {t['beam_subsets']} beam subsets, start_sample {t['start_sample']}; "
+        f"outputs [{o['first']}, {o['end']}) of {o['paths']} paths, {o['beams']} beams"
+    )
+    try:
+        from host.corners import missing
+    except ImportError:  # host/ needs numpy: the table stands without the verdict
+        return
+    gaps = missing(cov)
+    print("    every corner is reached" if not gaps else f"    not reached: {', '.join(gaps)}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -396,27 +525,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("verify", help="compare an RTL output (hex or MCAP) with a golden file, bit for bit")
-    p.add_argument("golden", metavar="GOLDEN.mcap")
-    p.add_argument("result", metavar="RESULT", help="hex as `export --format hex` writes it, or MCAP")
-    p.add_argument("--stage", required=True, choices=("adc", "fir", "coeff", "product", "beam"))
+    p = sub.add_parser("verify", help="compare RTL output (hex, MCAP or a directory) with a golden file, bit for bit")
+    p.add_argument("golden", metavar="GOLDEN", help="a golden MCAP file, or a testbench directory (export)")
+    p.add_argument(
+        "result",
+        metavar="RESULT",
+        help="hex as `export --format hex` writes it, MCAP, or a directory laid out as the testbench export",
+    )
+    p.add_argument(
+        "--stage", choices=("adc", "fir", "coeff", "product", "beam"), help="needed for hex; default every stage"
+    )
     p.add_argument("--path", metavar="A/POL/T/B")
     p.add_argument("--beam", metavar="POL/T/B")
-    p.add_argument("--max-report", type=int, default=10, metavar="N", help="mismatches listed (default 10)")
+    p.add_argument("--max-report", metavar="N", help="mismatches listed (default 10)")
+    p.add_argument("--skip-words", metavar="K", help="drop the first K words of each hex result (pipeline latency)")
+    p.add_argument("--first-sample", metavar="N", help="golden sample index of a hex result's first kept word")
     p.add_argument(
-        "--skip-words",
-        type=int,
-        default=0,
-        metavar="K",
-        help="drop the first K words of a hex result (pipeline latency)",
+        "--find-latency", metavar="K", help="find the offset in [0, K] words at which each hex result matches"
     )
     p.add_argument(
-        "--first-sample",
-        type=int,
-        metavar="N",
-        help="golden sample index of the hex result's first kept word; with this or --skip-words "
-        "the result may end early (the compared range is printed)",
+        "--allow-partial",
+        action="store_true",
+        help="compare what the result holds when it covers less than the golden range (said in the summary)",
     )
+    p.add_argument("--junit", metavar="FILE", help="also write the outcome as JUnit XML (one test case per channel)")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("info", help="channels, message counts, time span, configuration of a golden file")

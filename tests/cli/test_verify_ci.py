@@ -1,0 +1,156 @@
+"""`ifproc verify` for CI: a directory of RTL output against a golden file, one table,
+saturation counters, JUnit XML, exit codes, and bad flag values."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from ifproc.cli import main
+from ifproc.formats.reader import GoldenFile
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, ci_mcap) -> Path:
+    """ci.mcap's FIR and beam channels as `ifproc export --format hex` writes them, in the testbench
+    layout (samples/<stage>/), with saturation.json in the testbench export's form."""
+    out = tmp_path_factory.mktemp("exported")
+    for stage in ("fir", "beam"):
+        assert (
+            main(["export", ci_mcap, "--format", "hex", "--stage", stage, "--out", str(out / "samples" / stage)]) == 0
+        )
+    g = GoldenFile(ci_mcap)
+    sat = json.loads(g.metadata["ifproc-golden-end"]["saturation"])
+    totals = {s: [{"index": i, "count": n} for i, n in enumerate(counts)] for s, counts in sat.items()}
+    (out / "saturation.json").write_text(json.dumps({"totals": totals}))
+    return out
+
+
+@pytest.fixture
+def rtl(tmp_path, exported) -> Path:
+    """RTL output laid out as the export: beams and FIR outputs, and the saturation counters."""
+    out = tmp_path / "rtl"
+    shutil.copytree(exported, out)
+    return out
+
+
+def _run(capsys, *argv) -> tuple[int, str, str]:
+    capsys.readouterr()
+    rc = main(["verify", *argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return rc, out, err
+
+
+def test_a_directory_of_rtl_output_passes_with_one_table(ci_mcap, rtl, capsys):
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl))
+    assert rc == 0
+    rows = [ln.split() for ln in out.splitlines() if ln.startswith("  ") and "bit-exact" in ln]
+    assert sorted(r[1] for r in rows if r[0] == "beam") == ["X/0/0", "X/0/1", "Y/0/0", "Y/0/1"]
+    assert sum(r[0] == "fir" for r in rows) == 8
+    assert "saturation fir 8 8 counters equal" in " ".join(out.split())
+    assert "stage coeff: no file in" in out and "(not compared)" in out
+    assert (
+        "verify: stages fir, beam, 12 channels: 98844 samples bit-exact; saturation counters of 4 points equal" in out
+    )
+
+
+def test_a_flipped_word_a_short_file_and_a_missing_one_in_one_table(ci_mcap, rtl, tmp_path, capsys):
+    beam = rtl / "samples" / "beam" / "beam_Y_t0_b1.hex"
+    lines = beam.read_text().splitlines()
+    lines[2 + 500] = f"{int(lines[2 + 500], 16) ^ 1:08x}"
+    beam.write_text("\n".join(lines) + "\n")
+    fir = rtl / "samples" / "fir" / "fir_a0_X_t0_b0.hex"
+    fir.write_text("\n".join(fir.read_text().splitlines()[:-7]) + "\n")
+    (rtl / "samples" / "fir" / "fir_a1_Y_t0_b1.hex").unlink()
+    junit = tmp_path / "report.xml"
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--junit", str(junit))
+    assert rc == 2  # an error row (short, missing) outweighs a mismatch
+    assert "MISMATCH stage beam, beam (pol Y, tuning 0, beam 1), sample 500 (" in out
+    assert "1 of 8237 differ, first at sample 500" in out
+    assert "ERROR " in out and "wrong word count: 8230 words" in out and "missing: no fir_a1_Y_t0_b1.hex" in out
+    assert "[9 bit-exact, 1 differ, 2 error]" in out
+
+    suite = ET.parse(junit).getroot().find("testsuite")
+    cases = suite.findall("testcase")
+    assert len(cases) == 12 + 4 and suite.get("tests") == "16"  # 12 channels, 4 saturation points
+    assert (suite.get("failures"), suite.get("errors")) == ("1", "2")
+    names = {(c.get("classname"), c.get("name")) for c in cases}
+    assert ("ifproc.verify.beam", "Y/0/1") in names and ("ifproc.verify.saturation", "beam") in names
+    failed = next(c for c in cases if c.get("name") == "Y/0/1")
+    assert "sample 500" in failed.find("failure").text
+    assert not list(tmp_path.glob(".report.xml.*"))  # no temporary file left beside it
+
+
+def test_saturation_counters_are_checked(ci_mcap, rtl, capsys):
+    sat = json.loads((rtl / "saturation.json").read_text())
+    sat["totals"]["fir"][3]["count"] += 1
+    (rtl / "saturation.json").write_text(json.dumps(sat))
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl))
+    assert rc == 1 and "1 of 8 counters differ, first 1/X/0/1: expected" in out
+    (rtl / "saturation.json").write_text('{"totals": {"beam": [{"index": 0, "count": -1}]}}')
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl))
+    assert rc == 2 and "totals.beam[0].count = -1 is not a non-negative integer" in out
+    (rtl / "saturation.json").unlink()
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl))
+    assert rc == 0 and "no saturation.json in" in out and "(counters not checked)" in out
+
+
+def test_latency_is_found_per_channel_file(ci_mcap, rtl, capsys):
+    for hx in (rtl / "samples" / "beam").glob("*.hex"):
+        lines = hx.read_text().splitlines()
+        hx.write_text("\n".join(lines[:2] + ["0"] * 3 + lines[2:]) + "\n")
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--stage", "beam")
+    assert rc == 2 and out.count("shifted by -3 words") == 4
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--stage", "beam", "--find-latency", "8")
+    assert rc == 0 and out.count("bit-exact, latency 3 words") == 4
+
+
+def test_an_mcap_result_is_compared_on_every_stage_and_its_counters(ci_mcap, capsys):
+    rc, out, _ = _run(capsys, ci_mcap, ci_mcap)
+    assert rc == 0
+    assert "stages fir, coeff, product, beam, 28 channels" in out and "saturation counters of 4 points equal" in out
+
+
+def test_junit_is_written_when_the_comparison_cannot_run(ci_mcap, tmp_path, capsys):
+    bad = tmp_path / "r.hex"
+    bad.write_text("zz\n")
+    junit = tmp_path / "j.xml"
+    rc, _, err = _run(capsys, ci_mcap, str(bad), "--stage", "beam", "--beam", "X/0/0", "--junit", str(junit))
+    assert rc == 2 and "non-hex character" in err
+    case = ET.parse(junit).getroot().find("testsuite/testcase")
+    assert case.find("error") is not None and "non-hex" in case.find("error").get("message")
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--find-latency", "-1"], "--find-latency: -1 is outside [0, 1048576]"),
+        (["--find-latency", "1.5"], "--find-latency: '1.5' is not a whole number"),
+        (["--find-latency", "1e3"], "--find-latency: '1e3' is not a whole number"),
+        (["--find-latency", str(10**30)], "--find-latency: 1000000000000000000000000000000 is outside"),
+        (["--skip-words", "-2"], "--skip-words: -2 is outside [0, "),
+        (["--skip-words", "three"], "--skip-words: 'three' is not a whole number"),
+        (["--first-sample", "-1"], "--first-sample: -1 is outside [0, "),
+        (["--first-sample", str(2**60)], f"--first-sample: {2**60} is outside [0, "),
+        (["--max-report", "-5"], "--max-report: -5 is outside [0, "),
+        (["--find-latency", "3", "--skip-words", "2"], "--find-latency and --skip-words: give one"),
+        (["--junit", "DIR"], "--junit DIR: is a directory; give the XML file to write"),
+        (["--junit", "DIR/no/such/j.xml"], "--junit DIR/no/such/j.xml: its directory"),
+    ],
+)
+def test_bad_flag_values_give_one_line_naming_flag_and_value(ci_mcap, tmp_path, capsys, argv, message):
+    argv = [a.replace("DIR", str(tmp_path)) for a in argv]
+    message = message.replace("DIR", str(tmp_path))
+    rc, _, err = _run(capsys, ci_mcap, ci_mcap, "--stage", "beam", *argv)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("ifproc verify: error: ") and message in err, err
+
+
+def test_a_directory_without_channel_files(ci_mcap, tmp_path, capsys):
+    rc, _, err = _run(capsys, ci_mcap, str(tmp_path))
+    assert rc == 2 and "no channel file of stages" in err and "samples/fir/fir_a0_X_t0_b0.hex" in err

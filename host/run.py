@@ -39,10 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
+from . import simulate as simulation  # called as simulation.simulate: tests count the calls
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import C_M_S, ata42, ata350
 from .scenario import LeoScenario, ScenarioError
-from .simulate import GUARD_BINS, NODE_STEP, make_comb, simulate, source_spectrum
+from .simulate import GUARD_BINS, NODE_STEP, Stimulus, make_comb, source_spectrum
 from .sky import CelestialSource, PolarLeo
 from .streams import Tracking, coefficients, register_streams
 
@@ -51,12 +52,21 @@ NOISE_BINS = (3, GUARD_BINS)  # guard bins [3, 40) either side of a tone: the no
 BLOCK_IN = 155 * 500  # input samples per emulator call (0.5 ms)
 
 
-def _array(rs: LeoScenario):
+def _array(rs: LeoScenario, antennas=None):
     arr = ata42() if rs.array == "ata42" else ata350()
     n = rs.n_antennas or len(arr)
     if not 1 <= n <= len(arr):
         raise ScenarioError(f"n_antennas: {n} must be in [1, {len(arr)}] for {rs.array}")
-    return arr.subset(arr.names[:n])
+    if antennas is None:
+        return arr.subset(arr.names[:n])
+    names = tuple(antennas)
+    unknown = [a for a in names if a not in arr.names]
+    if unknown or len(set(names)) != len(names) or len(names) != n:
+        raise ScenarioError(
+            f"antennas: {list(names)[:8]}{'...' if len(names) > 8 else ''} must be {n} distinct antennas of "
+            f"{rs.array} (n_antennas){f'; unknown: {unknown[0]!r}' if unknown else ''}"
+        )
+    return arr.subset(names)
 
 
 def _leo_delay_at(leo: PolarLeo, enu, t_s) -> np.ndarray:
@@ -87,7 +97,7 @@ class Prepared:
     tracking_on: Tracking
     tracking_off: Tracking
     streams: dict  # beam b -> host.streams.RegisterStreams
-    stimulus: object  # host.simulate.Stimulus
+    stimulus: object  # host.simulate.Stimulus (None: prepared without samples)
     comb: object
     src_bins: np.ndarray
     src_spec: np.ndarray
@@ -113,10 +123,44 @@ class Prepared:
                 yield p, (a, pol, tun, b), "coeff", ld
 
 
-def prepare(rs: LeoScenario, base_config=None, device: str = "cpu", n_threads: int | None = None) -> Prepared:
-    """Geometry, register streams and antenna voltages of `rs` on `base_config`'s widths and modes."""
+def prepare(
+    rs: LeoScenario,
+    base_config=None,
+    device: str = "cpu",
+    n_threads: int | None = None,
+    antennas=None,
+    adc: tuple | None = None,
+    simulate: bool = True,
+) -> Prepared:
+    """Geometry, register streams and antenna voltages of `rs` on `base_config`'s widths and modes.
+
+    Parameters
+    ----------
+    rs : LeoScenario
+        The scenario.
+    base_config : ifproc.Config, optional
+        Widths and modes (the topology and the rates are the scenario's).
+    device, n_threads : str, int, optional
+        Where the simulation runs (warp device, host threads).
+    antennas : sequence of str, optional
+        Names of the array's antennas to use, in this order (``rs.n_antennas`` of them); default:
+        the first ``rs.n_antennas`` (host.sweep's ``--antennas outer:N`` picks others).
+    adc : (array, int), optional
+        ADC codes (n_streams, n_in, 2) int8 and their clipped-component count from an earlier
+        simulation of the same scenario, antennas and ADC format (host.sweep's input cache, e.g. a
+        memory map): used instead of simulating.  Their shape is checked, not their content.
+    simulate : bool
+        False: the register streams only, ``stimulus`` None (host.sweep checks that the nulls can
+        be formed before any work).
+
+    Raises
+    ------
+    ScenarioError
+        Nulls the array cannot form, a window that is not a whole number of output groups,
+        antennas that are not the scenario's, or `adc` of the wrong shape or type.
+    """
     timing = {}
-    array = _array(rs)
+    array = _array(rs, antennas)
     src = CelestialSource(rs.source_az_deg, rs.source_el_deg)
     leo = PolarLeo(rs.leo_altitude_m)
     cfg = rs.configure(base_config)
@@ -161,26 +205,38 @@ def prepare(rs: LeoScenario, base_config=None, device: str = "cpu", n_threads: i
     t = time.perf_counter()
     comb = make_comb(rs.tone_span_hz, rs.tone_spacing_hz, rs.tone_amplitude, rng)
     src_bins, src_spec = source_spectrum(len(rs.pols), window_s, rs.source_bandwidth_hz, rs.source_rms, comb, rng)
-    nodes_t = t0_s + np.arange(n_in // NODE_STEP + 3) * NODE_STEP / fs_in
-    fib = array.fibre_delay_s[None, :]
-    leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
-    src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
-    stim = simulate(
-        cfg,
-        n_in,
-        n_period,
-        window_s,
-        leo_d,
-        src_d,
-        rs.freq_hz,
-        comb,
-        src_bins,
-        src_spec,
-        rs.noise_rms,
-        rs.seed,
-        device=device,
-        n_threads=n_threads,
-    )
+    if adc is not None:
+        samples, clips = adc
+        want = (cfg.topology.n_streams, n_in, 2)
+        if tuple(getattr(samples, "shape", ())) != want or getattr(samples, "dtype", None) != np.int8:
+            raise ScenarioError(
+                f"scenario {rs.name}: cached ADC input of shape {getattr(samples, 'shape', None)} "
+                f"{getattr(samples, 'dtype', '')}, expected {want} int8"
+            )
+        stim = Stimulus(samples, comb, src_spec, np.asarray(src_bins), int(clips))
+    elif not simulate:
+        stim = None
+    else:
+        nodes_t = t0_s + np.arange(n_in // NODE_STEP + 3) * NODE_STEP / fs_in
+        fib = array.fibre_delay_s[None, :]
+        leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
+        src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
+        stim = simulation.simulate(
+            cfg,
+            n_in,
+            n_period,
+            window_s,
+            leo_d,
+            src_d,
+            rs.freq_hz,
+            comb,
+            src_bins,
+            src_spec,
+            rs.noise_rms,
+            rs.seed,
+            device=device,
+            n_threads=n_threads,
+        )
     timing["simulate_s"] = time.perf_counter() - t
     return Prepared(
         rs,
@@ -217,9 +273,9 @@ def emulate(
     """Run the bit-exact emulator over the prepared samples.
 
     rec, if given, is an ifproc.formats.recorder.Recorder that gets every register load and block;
-    on_block(BlockResult) sees every block (with taps if `taps`).  `should_stop` is polled between
-    blocks: a reason ends the run there.  Returns (beams (n_beams, n_total, 2) int32, saturation
-    totals, stop reason or None).
+    on_block(BlockResult) sees every block (with taps only if `taps`) after it is processed.
+    `should_stop` is polled between blocks: a reason ends the run there.  Returns (beams
+    (n_beams, n_total, 2) int32, saturation totals, stop reason or None).
     """
     from ifproc import Emulator
 
@@ -243,7 +299,7 @@ def emulate(
             if reason:
                 break
             blk = prep.stimulus.samples[:, lo : lo + BLOCK_IN]
-            r = emu.process(blk, taps=taps or on_block is not None)
+            r = emu.process(blk, taps=taps)
             if on_block is not None:
                 on_block(r)
             if rec:
@@ -278,24 +334,14 @@ def run_scenario(
     n_threads: int | None = None,
     device: str = "cpu",
     base_config=None,
-    on_block=None,
 ) -> Run:
-    """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`.
-
-    on_block(BlockResult), if given, sees every emulator block with its stage taps (the sweep's
-    coefficient metrics)."""
+    """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`."""
     t_start = time.perf_counter()
     if not isinstance(rs, LeoScenario):
         raise ScenarioError(f"scenario {rs.name}: kind {rs.kind!r}; the LEO run needs a 'leo' scenario")
     prep = prepare(rs, base_config, device=device, n_threads=n_threads)
     timing = prep.timing
-    cfg, array, leo, src, comb = prep.config, prep.array, prep.leo, prep.source, prep.comb
-    sc_on, sc_off = prep.tracking_on, prep.tracking_off
-    n_w0, n_w, n_total = prep.n_w0, prep.n_w, prep.n_total
-    fs_out = float(cfg.rates.fs_out_hz)
-    window_s = n_w / fs_out
-    n_ant = len(array)
-    t0_s = sc_on.t0_s
+    cfg = prep.config
 
     # Emulate.
     t = time.perf_counter()
@@ -314,7 +360,7 @@ def run_scenario(
             scenario=rs.to_dict(),
         )
     try:
-        beams, sat, _ = emulate(prep, rec, on_block=on_block, device=device, n_threads=n_threads)
+        beams, sat, _ = emulate(prep, rec, device=device, n_threads=n_threads)
     except BaseException:
         if rec:
             rec.abort()
@@ -322,21 +368,75 @@ def run_scenario(
     if rec:
         rec.finish(saturation=sat)
     timing["emulate_s"] = time.perf_counter() - t
-    path_samples = len(cfg.topology.paths) * n_total
-    streams = prep.streams
+    path_samples = len(cfg.topology.paths) * prep.n_total
 
     # Measure.
     t = time.perf_counter()
-    fx = measure_fixed(cfg, rs, beams, n_w0, n_w, comb, prep.src_bins, prep.src_spec, window_s, bulk_delay_s(array))
-    fl = float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out)
+    fig, curves = measure(prep, beams, sat)
     timing["measure_s"] = time.perf_counter() - t
+    timing["total_s"] = time.perf_counter() - t_start
+    fig["timing_s"] = timing
+    fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
+    streams = prep.streams
+    run = Run(
+        rs,
+        cfg,
+        fig,
+        curves,
+        {0: (prep.config1, prep.tracking_on, streams[0]), 1: (prep.config1, prep.tracking_off, streams[1])},
+    )
+    if out is not None:
+        fig["files"] = {"json": str(out / "results.json")}
+        if rec:
+            fig["files"]["mcap"] = rec.path
+            fig["recorded"] = "beams (all samples) and every register load" + (
+                ", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"
+            )
+        if plot:
+            fig["files"]["plot"] = str(out / "rfi_response.png")
+            write_plot(run, out / "rfi_response.png")
+        with open(out / "results.json", "w") as f:
+            json.dump(fig, f, indent=2, default=float)
+    return run
+
+
+def measure(prep: Prepared, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -> tuple[dict, dict]:
+    """The figures of one emulated run: null depth, in-band RFI, source gain, fixed point and float model.
+
+    Parameters
+    ----------
+    prep : Prepared
+        What was emulated.
+    beams : ndarray
+        (n_beams, n_total, 2) beam output codes, as :func:`emulate` returns them.
+    sat : dict
+        Saturation totals per requantization point, as :func:`emulate` returns them.
+    float_fig : dict, optional
+        :func:`float_model`'s result for this scenario, if already computed (it depends on the
+        geometry alone, not on widths or update rate: host.sweep computes it once per input).
+
+    Returns
+    -------
+    figures : dict
+        What ``results.json`` holds (without timing and files).  ``fixed.null_depth_floor_limited``
+        says that the nulled residual lies below the noise floor of its bins: the depth quoted is
+        then the floor's (``fixed.null_floor_db``), an upper bound, not a measurement.
+    curves : dict
+        Per-tone responses re beam max for the plot.
+    """
+    rs, cfg, array, leo, src, comb = prep.scenario, prep.config, prep.array, prep.leo, prep.source, prep.comb
+    sc_on, sc_off = prep.tracking_on, prep.tracking_off
+    n_w0, n_w, n_total = prep.n_w0, prep.n_w, prep.n_total
+    fs_out = float(cfg.rates.fs_out_hz)
+    window_s = n_w / fs_out
+    n_ant = len(array)
+    t0_s = sc_on.t0_s
+    fx = measure_fixed(cfg, rs, beams, n_w0, n_w, comb, prep.src_bins, prep.src_spec, window_s, bulk_delay_s(array))
+    fl = float_fig or float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out)
     inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
     norm = (
         len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2
     )  # beam maximum per tone, pols summed
-    stim = prep.stimulus
-    n_epochs = prep.n_epochs
-    cfg1 = prep.config1
     topo2 = cfg.topology
 
     def depth(p_on, p_off, floor_on=None):
@@ -356,14 +456,15 @@ def run_scenario(
         "emulated_ms": n_total / fs_out * 1e3,
         "window_ms": rs.window_ms,
         "output_samples": n_total,
-        "coeff_epochs": n_epochs,
+        "coeff_epochs": prep.n_epochs,
         "leo_elevation_deg": float(leo.elevation_deg(t0_s + (n_w0 + n_w / 2) / fs_out)[0]),
-        "adc_clipped_components": stim.clips,
+        "adc_clipped_components": prep.stimulus.clips,
         "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
-        "register_saturations": {b: s.saturations for b, s in streams.items()},
+        "register_saturations": {b: s.saturations for b, s in prep.streams.items()},
         "fixed": {
             "null_depth_db": depth(fx["p"][0], fx["p"][1], fx["noise"][0]),
             "null_depth_floor_limited": bool(np.sum(fx["p"][0][inband]) < np.sum(fx["noise"][0][inband])),
+            "null_floor_db": 10 * math.log10(np.sum(fx["noise"][0][inband]) / np.sum(fx["p"][1][inband])),
             "inband_on_re_max_db": 10 * math.log10(max(np.mean(fx["p"][0][inband] / norm[inband]), 1e-30)),
             "inband_off_re_max_db": 10 * math.log10(np.mean(fx["p"][1][inband] / norm[inband])),
             "worst_inband_on_re_max_db": 10 * math.log10(max(np.max(fx["p"][0][inband] / norm[inband]), 1e-30)),
@@ -382,9 +483,6 @@ def run_scenario(
     }
     for k in ("fixed", "float"):
         fig[k]["null_cost_db"] = fig[k]["source_gain_on_db"] - fig[k]["source_gain_off_db"]
-    timing["total_s"] = time.perf_counter() - t_start
-    fig["timing_s"] = timing
-    fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
     curves = {
         "tone_hz": comb.freqs_hz,
         "inband": inband,
@@ -397,20 +495,7 @@ def run_scenario(
         "dense_on": fl["dense"][0],
         "dense_off": fl["dense"][1],
     }
-    run = Run(rs, cfg, fig, curves, {0: (cfg1, sc_on, streams[0]), 1: (cfg1, sc_off, streams[1])})
-    if out is not None:
-        fig["files"] = {"json": str(out / "results.json")}
-        if rec:
-            fig["files"]["mcap"] = rec.path
-            fig["recorded"] = "beams (all samples) and every register load" + (
-                ", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"
-            )
-        if plot:
-            fig["files"]["plot"] = str(out / "rfi_response.png")
-            write_plot(run, out / "rfi_response.png")
-        with open(out / "results.json", "w") as f:
-            json.dump(fig, f, indent=2, default=float)
-    return run
+    return fig, curves
 
 
 def measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s, t0_bulk_s):

@@ -135,7 +135,7 @@ def cmd_paper(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    """Bit-width sweep (host.sweep): metrics vs the float model per grid point, minimum widths."""
+    """Bit-width and update-rate sweep (host.sweep): pass/fail per grid point, minimum widths, the lowest rate."""
     try:
         from host import sweep as sw
     except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
@@ -144,17 +144,34 @@ def cmd_sweep(args) -> int:
     params = dict(spec["params"])
     for name, vals in sw.parse_cli_params(args.param or []).items():
         params[name] = vals  # the command line overrides the file
-    th = {**spec["thresholds"], **dict((i.split("=", 1) + [""])[:2] for i in (args.require or []))}
-    sw.sweep(
-        params,
-        out_dir=args.out,
-        thresholds=th,
-        scenario=spec["scenario"],
-        scenario_name=args.scenario or "default",
-        base=_load_config(args.config) if args.config else None,
-        workers=args.workers,
-        scheduler=args.scheduler,
-    )
+    th = {**spec["thresholds"], **sw.require_items(args.require or [])}  # --require overrides the file
+
+    def pick(flag: str, key: str):
+        v = getattr(args, flag)
+        return v if v is not None else spec.get(key)
+
+    try:
+        sw.sweep(
+            params,
+            out_dir=args.out,
+            thresholds=th,
+            scenario=spec["scenario"],
+            scenario_name=args.scenario or "default",
+            config_path=args.config,
+            antennas=pick("antennas", "antennas"),
+            pols=pick("pols", "pols"),
+            ms=pick("ms", "ms"),
+            seeds=1 if pick("seeds", "seeds") is None else pick("seeds", "seeds"),
+            workers=args.workers,
+            scheduler=args.scheduler,
+        )
+    except sw.Interrupted as e:
+        print(
+            f"ifproc sweep: interrupted ({e.signal_name}): every worker stopped; finished points are in "
+            f"{args.out}/points.jsonl, the same command resumes",
+            file=sys.stderr,
+        )
+        return 128 + {"SIGINT": 2, "SIGTERM": 15}.get(e.signal_name, 2)
     return 0
 
 
@@ -463,34 +480,49 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser(
-        "sweep", help="bit-width sweep: errors vs the float model per width, minimum widths (CSV, JSON, PNG)"
+        "sweep",
+        help="width and update-rate sweep: pass/fail per point against the paper's requirements, minimum "
+        "widths, the lowest update rate (CSV, JSON, PNG; docs/sweep.md)",
     )
     p.add_argument(
         "--param",
         action="append",
         metavar="NAME=VALUES",
-        help="e.g. coeff.reg_bits=8:18:2 (inclusive) or fir.n_phases=8,16,32; repeat for a grid",
+        help="e.g. coeff.reg_bits=8:18:2 (inclusive), fir.n_phases=8,16,32 or rates.coeff_rate_hz=500,1000,2000; "
+        "repeat for a grid",
     )
     p.add_argument("--toml", metavar="FILE", help="[sweep.params], [sweep.thresholds], [sweep.scenario] tables")
     p.add_argument(
         "--require",
         action="append",
         metavar="NAME=LIMIT",
-        help="thresholds: phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (paper), snr_db, "
-        "saturations; LIMIT 'off' drops one",
+        help="limits over the defaults phase_deg=1, amp_pct=1, null_db=-50, delay_samples=0.1 (the paper), "
+        "snr_db=40, saturations=0, register_saturations=0; LIMIT 'off' drops one",
     )
     p.add_argument(
         "--scenario",
         metavar="NAME|FILE.toml",
-        help=scenario_help.format("a leo one: default, ata350, paper-11ghz") + ", reduced to 8 antennas, "
-        "one pol, 1.1 ms (override with [sweep.scenario]); default: default",
+        help=scenario_help.format("a leo one: default, ata350, paper-11ghz") + "; default: default",
+    )
+    p.add_argument(
+        "--antennas",
+        metavar="all|N|outer:N",
+        help="every antenna, the first N, or the N farthest from the centre (longest baselines); default 8",
+    )
+    p.add_argument("--pols", metavar="X|Y|X,Y", help="default: the scenario's first pol")
+    p.add_argument(
+        "--ms", type=float, metavar="MS", help="emulated ms: settle (0.1) + window; default 1.1, lengthened for rates"
+    )
+    p.add_argument(
+        "--seeds", type=int, metavar="K", help="input realizations per point (worst case decides); default 1"
     )
     p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept fields are replaced)")
     p.add_argument(
         "--out",
         default="out/sweep",
         metavar="DIR",
-        help="points.jsonl (resume log), sweep.csv, sweep.json, sweep_*.png (default out/sweep)",
+        help="points.jsonl (resume log), inputs/ (cached ADC input), sweep.csv, sweep.json, sweep_*.png "
+        "(default out/sweep)",
     )
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask distributed scheduler")

@@ -1,135 +1,305 @@
-"""ifproc sweep (host.sweep): validation before work, metrics, resume, CSV/JSON/PNG, the Dask path.
+"""ifproc sweep end to end on small real scenarios: honest answers, the input simulated once, resume,
+SIGTERM, Dask.
 
-Tiny scenarios: 8 antennas, one pol, 0.5 ms, coefficient epochs of 10,300 samples (the 0.4 ms window
-holds several whole epochs); a point costs well under a second."""
+TINY: the default scenario reduced to 8 antennas, one pol, 0.5 ms, with 10 kHz coefficient epochs;
+a point costs a few tenths of a second.  The full array is for make bench and docs/sweep.md."""
 
 from __future__ import annotations
 
+import csv
 import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
+import host.simulate
 from host import sweep as sw
 from ifproc.cli import main
 
 TINY = {"window_ms": 0.4, "settle_ms": 0.1, "coeff_period_samples": 10300}
+REG = {"coeff.reg_bits": [8, 10, 18]}
 
 
-def test_unknown_parameter_and_bad_ranges_rejected(capsys):
-    for arg, msg in (
-        ("coeff.reg_bitz=8:12", "coeff.reg_bitz: unknown parameter"),
-        ("coeff.reg_bits=12:8", "start <= stop"),
-        ("coeff.reg_bits=8:x", "not a range"),
-        ("coeff.reg_bits", "expected NAME=VALUES"),
-    ):
-        assert main(["sweep", "--param", arg, "--out", "/nonexistent/never"]) == 2
-        assert msg in capsys.readouterr().err
+class Counter:
+    """Counts host.simulate.simulate calls (this process)."""
 
+    def __init__(self, mp):
+        self.calls = 0
+        real = host.simulate.simulate
 
-def test_bad_grid_point_rejected_before_any_work(tmp_path, monkeypatch):
-    calls = []
-    monkeypatch.setattr(sw, "evaluate_point", lambda p: calls.append(p))
-    # coeff.reg_bits=1 is outside Config's [2, 32]; the other points are fine, but nothing runs.
-    with pytest.raises(sw.SweepError, match=r"point \(coeff.reg_bits=1, fir.n_phases=8\).*coeff.reg_bits"):
-        sw.sweep({"coeff.reg_bits": [12, 1], "fir.n_phases": [8]}, out_dir=str(tmp_path / "o"), scenario=TINY)
-    # int64 safety: a 32-bit FIR output and 32-bit coefficients overflow the complex product.
-    with pytest.raises(sw.SweepError, match=r"point \(fir.out.bits=32, coeff.out.bits=32\).*complex product"):
-        sw.sweep({"fir.out.bits": [18, 32], "coeff.out.bits": [32]}, out_dir=str(tmp_path / "o"), scenario=TINY)
-    with pytest.raises(sw.SweepError, match=r"adc.bits 10 exceeds 8"):
-        sw.sweep({"adc.bits": [8, 10]}, out_dir=str(tmp_path / "o"), scenario=TINY)
-    with pytest.raises(sw.SweepError, match="unknown requirement"):
-        sw.sweep({"adc.bits": [8]}, thresholds={"phase": 1}, out_dir=str(tmp_path / "o"), scenario=TINY)
-    assert not calls and not (tmp_path / "o").exists()
+        def counted(*a, **k):
+            self.calls += 1
+            return real(*a, **k)
+
+        mp.setattr(host.simulate, "simulate", counted)
 
 
 @pytest.fixture(scope="module")
 def reg_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    res = sw.sweep({"coeff.reg_bits": [8, 10, 18]}, out_dir=str(out), scenario=TINY, workers=1, quiet=True)
-    return out, res
+    with pytest.MonkeyPatch.context() as mp:
+        sims = Counter(mp)
+        res = sw.sweep(REG, out_dir=str(out), scenario=TINY, workers=1, quiet=True)
+    return out, res, sims.calls
 
 
-def test_phase_error_halves_per_coefficient_bit(reg_sweep):
-    # a0/b0 (and, through reg_frac, a1/b1) rounding errors scale exactly with the LSB 2**-(reg_bits-2);
-    # the coeff.out (2**-16) and the float model (~1e-7) are far below at 8 and 10 bits.  The RMS comes
-    # from ~16 paths x 2 components x ~5 epochs ~ 160 independent register roundings: relative standard
-    # error ~ 1/sqrt(2*160) ~ 6 % per RMS, ~8 % on the ratio of two; 4 sigma on the 2-bit ratio of 4
-    # gives [2.7, 5.3], i.e. a per-bit factor in [1.64, 2.3].  We allow [1.6, 2.5].
-    _, res = reg_sweep
+def metrics_of(res) -> dict:
+    return {r["key"]: r["metrics"] for r in res["records"]}
+
+
+def test_input_simulated_once_per_sweep_and_resume_does_no_work(reg_sweep, monkeypatch):
+    out, res, calls = reg_sweep
+    assert calls == 1  # three points and their wide-width reference read one cached input
+    assert len(list((out / "inputs").glob("adc-*.json"))) == 1 and len(list((out / "refs").glob("ref-*.json"))) == 1
+    sims = Counter(monkeypatch)
+    evaluated = []
+    real = sw.metrics.evaluate_point
+    monkeypatch.setattr(sw.metrics, "evaluate_point", lambda *a: evaluated.append(1) or real(*a))
+    again = sw.sweep(REG, out_dir=str(out), scenario=TINY, workers=1, quiet=True)
+    assert sims.calls == 0 and not evaluated
+    assert metrics_of(again) == metrics_of(res)
+
+
+def test_floor_limited_null_is_unresolved(reg_sweep, capsys):
+    _, res, _ = reg_sweep
+    by = {r["params"]["coeff.reg_bits"]: r for r in res["records"]}
+    m18 = by[18]["metrics"]
+    # 18 bits: the residual is below the 0.4 ms window's noise floor; the depth quoted is that floor
+    assert m18["null_floor_limited"] and m18["null_depth_db"] == m18["null_floor_db"]
+    c = sw.judge.check(by[18], res["thresholds"])
+    assert c["null_db"] == "unresolved" and sw.judge.status(c) == "unresolved"
+    assert by[8]["metrics"]["amp_max_pct"] > 1 and not by[10]["metrics"]["null_floor_limited"]
+    mins = res["minimum"]["coeff.reg_bits"]
+    assert mins["value"] == 10 and mins["statuses"] == {"8": "fail", "10": "pass", "18": "unresolved"}
+    assert [f["flag"] for f in mins["flags"]] == ["unresolved_finer"]
+    text = sw.report.table(res["records"], ["coeff.reg_bits"], res["thresholds"])
+    assert f"<={m18['null_depth_db']:.1f} (floor)" in text and "unresolved: null_db" in text
+
+
+def test_coefficient_errors_halve_per_bit(reg_sweep):
+    # a0/b0 rounding errors scale with the LSB 2**-(reg_bits-2); coeff.out (2**-16) and the float model
+    # (~1e-7) are far below at 8 and 10 bits.  The RMS comes from ~16 columns x 2 components x 5 epochs
+    # ~ 160 independent roundings: relative standard error ~ 1/sqrt(2*160) ~ 6 % per RMS, ~8 % on the
+    # ratio of two; 4 sigma on the 2-bit ratio of 4 gives a per-bit factor in [1.64, 2.3]: allow [1.6, 2.5].
+    _, res, _ = reg_sweep
     m = {r["params"]["coeff.reg_bits"]: r["metrics"] for r in res["records"]}
-    per_bit = (m[8]["phase_rms_deg"] / m[10]["phase_rms_deg"]) ** 0.5
-    assert 1.6 <= per_bit <= 2.5, per_bit
-    per_bit_amp = (m[8]["amp_rms_pct"] / m[10]["amp_rms_pct"]) ** 0.5
-    assert 1.6 <= per_bit_amp <= 2.5, per_bit_amp
-    # the default 18 bits: far inside the paper's +-1 deg, +-1 %; delay within the phase grid's 1/64
-    assert m[18]["phase_max_deg"] < 0.1 and m[18]["amp_max_pct"] < 0.2
+    for k in ("phase_rms_deg", "amp_rms_pct"):
+        per_bit = (m[8][k] / m[10][k]) ** 0.5
+        assert 1.6 <= per_bit <= 2.5, (k, per_bit)
+    # the delay grid: 1/32 phase rounding is at most 1/64 sample, plus the register LSB 2**-16
     assert m[18]["delay_max_samples"] <= 1 / 64 + 2**-16 + 1e-9
-    assert m[18]["null_depth_db"] < -50 and m[18]["snr_db"] > 40 and m[18]["sat_datapath"] == 0
-    assert m[8]["snr_db"] < m[18]["snr_db"]
-    assert res["minimum"]["coeff.reg_bits"] in (10, 18)
+    assert m[8]["snr_db"] < m[18]["snr_db"] and m[18]["snr_db"] > 40 and m[18]["sat_datapath"] == 0
 
 
-def test_outputs_written(reg_sweep):
-    out, _res = reg_sweep
-    for name in ("sweep.csv", "sweep.json", "sweep_coeff_reg_bits.png", "points.jsonl"):
-        assert (out / name).stat().st_size > 0
+def test_outputs_carry_every_width_requirement_and_version(reg_sweep):
+    out, res, _ = reg_sweep
     doc = json.loads((out / "sweep.json").read_text())
-    assert len(doc["points"]) == 3 and doc["thresholds"]["phase_deg"] == 1.0
-    assert (out / "sweep.csv").read_text().splitlines()[0].startswith("coeff.reg_bits,phase_max_deg")
+    assert doc["code_version"] == sw.code_version() and doc["plan"]["antennas"] == list(res["plan"].antennas)
+    assert doc["plan"]["scenario"]["window_ms"] == 0.4 and doc["thresholds"]["snr_db"] == 40
+    assert "8-bit ADC" in doc["requirements"]["snr_db"]["why"]
+    assert [p["config"]["coeff"]["reg_bits"] for p in doc["points"]] == [8, 10, 18]
+    assert doc["points"][0]["checks"]["amp_pct"] == "fail" and doc["points"][2]["result"] == "unresolved"
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [r["coeff.reg_bits"] for r in rows] == ["8", "10", "18"]
+    for col in ("coeff.slope_bits", "fir.out.bits", "beam.frac", "coeff_rate_hz", "code_version"):
+        assert col in rows[0]
+    assert {k for k in rows[0] if k.startswith("pass_")} == {f"pass_{k}" for k in sw.REQUIREMENTS}
+    assert rows[2]["pass_null_db"] == "unresolved" and rows[0]["pass_amp_pct"] == "fail" and rows[1]["result"] == "pass"
+    assert (out / "sweep_coeff_reg_bits.png").stat().st_size > 10_000
 
 
-def test_resume_skips_finished_points(reg_sweep, tmp_path, monkeypatch, capsys):
-    out, res = reg_sweep
+def test_resume_after_an_interruption_mid_line(reg_sweep, tmp_path, monkeypatch):
+    out, res, _ = reg_sweep
     lines = (out / "points.jsonl").read_text().splitlines()
     d = tmp_path / "resume"
-    d.mkdir()
-    (d / "points.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:30])  # interrupted mid-line
-    done = []
-    real = sw.evaluate_point
-    monkeypatch.setattr(sw, "evaluate_point", lambda p: done.append(p.params) or real(p))
-    res2 = sw.sweep({"coeff.reg_bits": [8, 10, 18]}, out_dir=str(d), scenario=TINY, workers=1, quiet=True)
-    finished = {json.loads(x)["params"]["coeff.reg_bits"] for x in lines[:2]}
-    assert done == [{"coeff.reg_bits": v} for v in (8, 10, 18) if v not in finished]
-    assert [r["metrics"]["phase_max_deg"] for r in res2["records"]] == [
-        r["metrics"]["phase_max_deg"] for r in res["records"]
-    ]
-    # a changed scenario is a different key: nothing is reused
-    done.clear()
-    sw.sweep({"coeff.reg_bits": [18]}, out_dir=str(d), scenario={**TINY, "seed": 2}, workers=1, quiet=True)
-    assert done == [{"coeff.reg_bits": 18}]
+    shutil.copytree(out / "inputs", d / "inputs")
+    (d / "points.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:30])  # cut mid-line
+    sims = Counter(monkeypatch)
+    again = sw.sweep(REG, out_dir=str(d), scenario=TINY, workers=1, quiet=True)
+    assert sims.calls == 0 and metrics_of(again) == metrics_of(res)  # bit-exact: equal figures, ==
+    assert len(sw.store.Store(d).done()) == 3
 
 
-def test_cli_table_and_minimum(tmp_path, capsys):
-    cfg = tmp_path / "s.toml"
-    cfg.write_text(
-        "[sweep.params]\nfir.n_phases = [4, 32]\n[sweep.scenario]\nwindow_ms = 0.4\nsettle_ms = 0.1\n"
-        "coeff_period_samples = 10300\n"
+def test_confirmation_point_of_a_grid(tmp_path):
+    res = sw.sweep(
+        {"coeff.reg_bits": [10, 18], "fir.n_phases": [4, 32]},
+        out_dir=str(tmp_path),
+        scenario=TINY,
+        thresholds={"null_db": "off"},
+        workers=1,
+        quiet=True,
     )
-    assert (
-        main(["sweep", "--toml", str(cfg), "--out", str(tmp_path / "o"), "--workers", "1", "--require", "null_db=off"])
-        == 0
-    )
+    mins = {n: m["value"] for n, m in res["minimum"].items()}
+    assert mins == {"coeff.reg_bits": 10, "fir.n_phases": 32}  # 4 phases: 1/8-sample rounding > 0.1 sample
+    conf = res["confirmation"]
+    assert conf["params"] == mins and sw.judge.status(sw.judge.check(conf, res["thresholds"])) == "pass"
+    doc = json.loads((tmp_path / "sweep.json").read_text())
+    assert doc["confirmation"]["result"] == "pass" and doc["confirmation"]["params"] == mins
+
+
+@pytest.mark.slow  # the reduced default with a 2 ms window, 6 points (~10 s)
+def test_slopes_and_rates_on_the_reduced_default_warn_and_flag(tmp_path, capsys):
+    args = ["sweep", "--param", "coeff.slope_bits=4,8,18", "--param", "rates.coeff_rate_hz=1000,2000"]
+    assert main([*args, "--out", str(tmp_path), "--workers", "1"]) == 0
     text = capsys.readouterr().out
-    assert "minimum fir.n_phases: 32" in text and "delay_max_samples" in text
-    rec = {r["params"]["fir.n_phases"]: r for r in json.loads((tmp_path / "o" / "sweep.json").read_text())["points"]}
-    assert rec[4]["metrics"]["delay_max_samples"] > 0.1 and not rec[4]["pass"]  # 1/8-sample rounding
+    assert "window lengthened from 1 ms to 2 ms" in text
+    assert "warning: coeff.slope_bits: no figure changes" in text and "cannot judge rates.coeff_rate_hz" in text
+    doc = json.loads((tmp_path / "sweep.json").read_text())
+    for name in ("coeff.slope_bits", "rates.coeff_rate_hz"):
+        assert "unexercised" in [f["flag"] for f in doc["minimum"][name]["flags"]]
+    four = [p for p in doc["points"] if p["params"]["coeff.slope_bits"] == 4]
+    # 4-bit slopes clip register loads: the point fails although every figure is within its limit
+    assert all(p["metrics"]["sat_registers"] > 0 and p["checks"]["register_saturations"] == "fail" for p in four)
+    assert all(p["result"] == "fail" and p["checks"]["null_db"] == "pass" for p in four)
+    assert doc["minimum"]["rates.coeff_rate_hz"]["rate_hz"] == 1000.0
+    assert "lowest passing update rate: 1000 Hz" in text
 
 
-@pytest.mark.slow  # starts a two-process dask cluster
-def test_dask_scheduler(tmp_path):
+@pytest.mark.parametrize(
+    ("args", "msg"),
+    [
+        (["--param", "coeff.reg_bitz=8:12"], "--param coeff.reg_bitz: unknown parameter"),
+        (["--param", "coeff.reg_bits=12:8"], "--param coeff.reg_bits=12:8: a range start:stop:step needs"),
+        (["--param", "coeff.reg_bits"], "--param coeff.reg_bits: expected NAME=VALUES"),
+        (["--param", "rates.coeff_rate_hz=333"], "rates.coeff_rate_hz = 333: 103000000 / 333 is not a whole"),
+        (["--antennas", "outer:x"], "--antennas outer:x: expected all, N or outer:N"),
+        (["--antennas", "43"], r"--antennas 43: N = 43 must be in [1, 42]"),
+        (["--pols", "Q"], "--pols Q: expected X, Y or X,Y"),
+        (["--seeds", "0"], "--seeds 0: must be a whole number in [1, 16]"),
+        (["--ms", "0.05"], "--ms"),
+        (["--require", "phase=1"], "--require phase: unknown requirement"),
+        (["--require", "snr_db=loud"], "--require snr_db=loud: not a number"),
+        (["--scenario", "rtl"], "--scenario rtl: kind 'tone'"),
+        (["--workers", "0"], "--workers 0: must be a whole number >= 1"),
+        (["--param", "rates.coeff_rate_hz=250", "--ms", "2.1"], "--ms 2.1: the 2 ms window holds 0.5 update"),
+    ],
+)
+def test_bad_input_is_one_clear_line(args, msg, tmp_path, capsys):
+    argv = ["sweep", *(["--param", "coeff.reg_bits=18"] if "--param" not in args else []), *args]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ifproc sweep: error: ") and msg in err and "Traceback" not in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_files_are_named(tmp_path, capsys):
+    (tmp_path / "topo.toml").write_text("[topology]\nn_antennas = 4\n")
+    (tmp_path / "s.toml").write_text("[sweep]\nparamz = 1\n")
+    (tmp_path / "sc.toml").write_text("[sweep.params]\ncoeff.reg_bits = [18]\n[sweep.scenario]\nwindow = 1.0\n")
+    for argv, msg in (
+        (["--param", "coeff.reg_bits=18", "--config", str(tmp_path / "topo.toml")], r"[topology] is set by the sweep"),
+        (["--toml", str(tmp_path / "s.toml")], "unknown key sweep.paramz"),
+        (["--toml", str(tmp_path / "sc.toml")], "[sweep.scenario]: unknown key 'window'"),
+        (["--toml", str(tmp_path / "none.toml")], "none.toml: cannot read"),
+    ):
+        assert main(["sweep", *argv, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err, err
+
+
+def _descendants(pid: int) -> set[int]:
+    kids: dict[int, list[int]] = {}
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                ppid = int((p / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(p.name))
+    out, todo = set(), [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow  # starts two worker processes (~10 s)
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_sigterm_stops_every_worker_and_the_sweep_resumes(reg_sweep, tmp_path):
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        "[sweep.params]\ncoeff.reg_bits = [8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18]\n[sweep.scenario]\n"
+        + "".join(f"{k} = {v}\n" for k, v in TINY.items())
+    )
+    cmd = [sys.executable, "-m", "ifproc.cli", "sweep", "--toml", str(toml), "--out", str(tmp_path / "o")]
+    proc = subprocess.Popen([*cmd, "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "o" / "points.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (log.exists() and log.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    workers = _descendants(proc.pid)
+    assert len(workers) >= 2, "the local workers did not start"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "interrupted (SIGTERM): every worker stopped" in err and "Traceback" not in err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not [p for p in workers if _alive(p)], "orphaned workers"
+    finished = log.read_text().count("\n")
+    assert 1 <= finished < 11
+    # the same command again finishes the rest; the figures equal an uninterrupted run's, bit for bit
+    done = subprocess.run([*cmd, "--workers", "1"], capture_output=True, text=True, timeout=300, env=os.environ)
+    assert done.returncode == 0, done.stderr
+    resumed = {json.loads(x)["key"]: json.loads(x)["metrics"] for x in log.read_text().splitlines() if x}
+    assert len(resumed) == 11
+    _, res, _ = reg_sweep
+    for key, m in metrics_of(res).items():
+        assert resumed[key] == m
+
+
+def _count_simulations():
+    import host.simulate
+
+    if not hasattr(host.simulate.simulate, "calls"):
+        real = host.simulate.simulate
+
+        def counted(*a, **k):
+            counted.calls += 1
+            return real(*a, **k)
+
+        counted.calls = 0
+        host.simulate.simulate = counted
+
+
+def _simulations() -> int:
+    import host.simulate
+
+    return getattr(host.simulate.simulate, "calls", 0)
+
+
+@pytest.mark.slow  # starts a two-worker dask cluster (~15 s)
+def test_dask_workers_share_the_cached_input(reg_sweep, tmp_path, monkeypatch):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
-        res = sw.sweep(
-            {"coeff.slope_shift": [11, 15]},
-            out_dir=str(tmp_path),
-            scenario=TINY,
-            scheduler=cl.scheduler_address,
-            quiet=True,
-        )
-    assert len(res["records"]) == 2 and len((tmp_path / "points.jsonl").read_text().splitlines()) == 2
-    # the workers' figures equal a local run's (the emulator is bit-exact and the scenario seeded)
-    pt = sw.build_points({"coeff.slope_shift": [15]}, scenario=TINY)[0]
-    local = sw.evaluate_point(pt)
-    far = next(r for r in res["records"] if r["key"] == pt.key)["metrics"]
-    for k in ("phase_max_deg", "amp_rms_pct", "delay_max_samples", "snr_db", "null_depth_db"):
-        assert far[k] == local[k], k
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the test's helpers travel by value
+    _, res, _ = reg_sweep
+    here = Counter(monkeypatch)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+        ) as cl,
+        distributed.Client(cl) as client,
+    ):
+        client.run(_count_simulations)
+        far = sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, scheduler=cl.scheduler_address, quiet=True)
+        assert sum(client.run(_simulations).values()) == 1 and here.calls == 0  # one worker simulated, once
+        again = sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, scheduler=cl.scheduler_address, quiet=True)
+        assert sum(client.run(_simulations).values()) == 1  # the resumed sweep simulated nothing
+    assert metrics_of(far) == metrics_of(res) == metrics_of(again)  # the workers' figures are the local ones

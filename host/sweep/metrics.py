@@ -1,0 +1,342 @@
+"""One point's figures: what the bit-exact datapath does at these widths, against the ideal.
+
+Per input realization (host.sweep.plan.Realization) the point's configuration runs the scenario
+through host.run on the cached ADC input (host.sweep.store), one emulator thread, and is measured:
+
+* coefficient error: the coefficient the datapath applies, a + ib after ``coeff.out``, computed from
+  the loaded registers with the datapath's own arithmetic (ifproc.datapath.coeff.coeff_value, the
+  executable specification that the emulator equals bit for bit), against the ideal c_j(t) of
+  host.streams.coefficients at the model delay, on :data:`COEFF_SAMPLES` output samples spread
+  over the run, every coefficient column (both pols share one): phase error (deg) = |arg(c_fx /
+  c)|, amplitude error (%) = 100 |(|c_fx| / |c| - 1)|; max and RMS.  Nothing per path of the whole
+  run is held.
+* delay error (input samples): the delay the datapath applies (the register line after the
+  resampler rounds the position to its 1/n_phases grid, docs/fixed-point.md section 4) minus the
+  ideal geometric set delay, at the same samples; max |.| and RMS.
+* beam SNR (dB): 10 log10(sum |y_ref|^2 / sum |y - y_ref|^2) over the window, y_ref the beams of the
+  wide-width reference (host.sweep.params.REFERENCE: every width at its int64-safe maximum, the
+  same 8-bit ADC, update period and modes) on the same input: a lower bound on the datapath's
+  distance from an ideal one, since the reference rounds too.  Cached per (input, reference
+  configuration): a width sweep computes it once.
+* null depth (dB) and its noise floor, in-band RFI and source gain, fixed point and float model
+  (host.run.measure).  ``null_floor_limited``: the residual lies below the floor of its bins; the
+  depth is then the floor (an upper bound), not a measurement.
+* saturations: datapath words (fir, coeff, product, beam), register loads the host had to clip,
+  ADC clips.
+
+The worst realization decides each figure (:data:`WORST`); the spread over realizations is kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ifproc.datapath.config import Config
+
+from .params import reference_dict
+from .plan import Plan, Point, Realization, digest
+from .store import Store
+
+COEFF_SAMPLES = 1024  # output samples of the coefficient and delay errors, spread over the run
+# How the realizations combine into a point's figure: the worst case for requirements.
+WORST = {
+    "phase_max_deg": max,
+    "phase_rms_deg": max,
+    "amp_max_pct": max,
+    "amp_rms_pct": max,
+    "delay_max_samples": max,
+    "delay_rms_samples": max,
+    "snr_db": min,
+    "null_depth_db": max,
+    "null_floor_db": max,
+    "float_null_depth_db": max,
+    "source_gain_on_db": min,
+    "null_cost_db": min,
+    "sat_datapath": max,
+    "sat_registers": max,
+    "adc_clips": max,
+}
+
+
+def _input(plan: Plan, r: Realization, config: dict, store: Store):
+    return store.open_input(plan.input_key(r, config["adc"]))
+
+
+def _prepare(plan: Plan, config: dict, r: Realization, inp):
+    from ..run import prepare
+
+    rs = plan.scenario_for(config["rates"]["coeff_period_samples"], r)
+    return prepare(rs, Config.from_dict(config), antennas=plan.antennas, adc=(inp.samples, inp.clips), n_threads=1)
+
+
+def _emulate(prep, inp):
+    from ..run import emulate
+
+    beams, sat, _ = emulate(prep, on_block=lambda _blk: inp.release(), n_threads=1)
+    inp.release()
+    return beams, sat
+
+
+def reference_key(plan: Plan, point: Point, r: Realization) -> str:
+    ref = reference_dict(point.config)
+    return digest({"input": plan.input_key(r, ref["adc"]), "config": ref, "scenario": plan.scenario.to_dict()})
+
+
+def reference_beams(plan: Plan, point: Point, r: Realization, store: Store) -> np.ndarray:
+    """The wide-width reference's beam codes over the window, (n_beams, n_w, 2), computed once per key."""
+    key = reference_key(plan, point, r)
+    ref = reference_dict(point.config)
+
+    def make():
+        inp = _input(plan, r, ref, store)
+        prep = _prepare(plan, ref, r, inp)
+        beams, _ = _emulate(prep, inp)
+        return beams[:, prep.n_w0 : prep.n_total], {"beam_frac": ref["beam"]["frac"], "what": "reference beams"}
+
+    store.get_or_make("ref", key, make)
+    return store.read_reference(key)
+
+
+def requantize_array(v: np.ndarray, frac_in: int, rq) -> np.ndarray:
+    """ifproc.datapath.fixed.requantize on an int64 array (every quantization and overflow mode), codes only."""
+    from ifproc.datapath.fixed import Overflow, Quantization
+
+    fmt, mode = rq.format, rq.quantization
+    shift = frac_in - fmt.frac
+    if shift <= 0:
+        q = v << -shift
+    else:
+        q = v >> shift  # arithmetic: floors, as Python's >> does
+        r = v - (q << shift)
+        half = 1 << (shift - 1)
+        up = {
+            Quantization.TRN: np.zeros(v.shape, bool),
+            Quantization.TRN_ZERO: (v < 0) & (r != 0),
+            Quantization.RND: r >= half,
+            Quantization.RND_ZERO: (r > half) | ((r == half) & (v < 0)),
+            Quantization.RND_INF: (r > half) | ((r == half) & (v >= 0)),
+            Quantization.RND_MIN_INF: r > half,
+            Quantization.RND_CONV: (r > half) | ((r == half) & ((q & 1) == 1)),
+        }[mode]
+        q = q + up
+    lo, hi = fmt.min_int, fmt.max_int
+    if rq.overflow == Overflow.SAT_SYM and fmt.signed:
+        lo = -hi
+    bad = (q < lo) | (q > hi)
+    if rq.overflow in (Overflow.SAT, Overflow.SAT_SYM):
+        return np.clip(q, lo, hi)
+    if rq.overflow == Overflow.SAT_ZERO:
+        return np.where(bad, 0, q)
+    return np.where(bad, ((q - fmt.min_int) % (1 << fmt.bits)) + fmt.min_int, q)  # WRAP
+
+
+def applied_coefficients(prep, n_s: np.ndarray, beam: int) -> np.ndarray:
+    """The coefficient codes (T, columns, 2) that the datapath applies at output samples `n_s`, from the
+    loaded registers of `beam` (ifproc.datapath.coeff.coeff_value's arithmetic, vectorized)."""
+    cfg = prep.config
+    st = prep.streams[beam]
+    e = np.searchsorted(st.coeff_n, n_s, side="right") - 1
+    t = (n_s - st.coeff_n[e])[:, None]
+    scale = 1 << cfg.coeff.slope_shift
+    point = cfg.requant_points.coeff
+    out = np.empty((len(n_s), st.a0.shape[1], 2), np.int64)
+    for i, (r0, r1) in enumerate(((st.a0, st.a1), (st.b0, st.b1))):
+        acc = r0[e].astype(np.int64) * scale + r1[e].astype(np.int64) * t
+        out[..., i] = requantize_array(acc, point.frac_in, point.requant)
+    return out
+
+
+def sample_grid(n_total: int) -> np.ndarray:
+    """The output samples of the coefficient and delay errors."""
+    return np.unique(np.linspace(0, n_total - 1, COEFF_SAMPLES).astype(np.int64))
+
+
+def ideal(prep) -> tuple[np.ndarray, dict]:
+    """What does not depend on the point: the ideal coefficients (2 beams, T, N) on the sample grid and
+    the float model (host.run.float_model), both from the scenario geometry alone."""
+    from ..delays import bulk_delay_s, set_delay_s
+    from ..run import float_model
+    from ..streams import coefficients
+
+    cfg = prep.config
+    fs_out = float(cfg.rates.fs_out_hz)
+    n_s = sample_grid(prep.n_total)
+    sc = prep.tracking_on
+    ants = np.arange(cfg.topology.n_antennas)
+    t_abs = sc.t0_s + n_s / fs_out
+    model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
+    c_id = np.stack(
+        [coefficients(tr, t_abs, ants, [(0, 0)], model_s)[:, 0, :] for tr in (prep.tracking_on, prep.tracking_off)]
+    ).astype(np.complex128)
+    rs = prep.scenario
+    fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
+                     prep.n_w0, prep.n_w, fs_out)  # fmt: skip
+    doc = {
+        "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
+        "dense_hz": fl["dense_hz"].tolist(),
+        "dense": [fl["dense"][0].tolist(), fl["dense"][1].tolist()],
+        "gain_db": [fl["gain_db"][0], fl["gain_db"][1]],
+    }
+    return c_id, doc
+
+
+def float_model_from(doc: dict) -> dict:
+    """host.run.float_model's result back from its cached form."""
+    return {
+        "p": {b: np.array(doc["p"][b]) for b in (0, 1)},
+        "dense_hz": np.array(doc["dense_hz"]),
+        "dense": {b: np.array(doc["dense"][b]) for b in (0, 1)},
+        "gain_db": {b: doc["gain_db"][b] for b in (0, 1)},
+    }
+
+
+def coefficient_errors(prep, c_id: np.ndarray) -> dict:
+    """Phase and amplitude error of the applied coefficients against `c_id` (2, T, N), and the
+    applied delay's error (module docstring)."""
+    from ..delays import bulk_delay_s, set_delay_s
+
+    cfg = prep.config
+    fs_in, fs_out = float(cfg.rates.fs_in_hz), float(cfg.rates.fs_out_hz)
+    r_num, r_den = cfg.rates.ratio
+    n_s = sample_grid(prep.n_total)
+    cf = 2.0**-cfg.coeff.out.format.frac
+    ph, am = [], []
+    for b in (0, 1):
+        code = applied_coefficients(prep, n_s, b)
+        ratio = (code[..., 0] + 1j * code[..., 1]) * cf / c_id[b]
+        ph.append(np.degrees(np.abs(np.angle(ratio))).ravel())
+        am.append(100 * np.abs(np.abs(ratio) - 1).ravel())
+    # Delay: the same registers for both beams.
+    sc = prep.tracking_on
+    ants = np.arange(cfg.topology.n_antennas)
+    t_abs = sc.t0_s + n_s / fs_out
+    model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
+    st = prep.streams[0]
+    e = np.searchsorted(st.delay_n, n_s, side="right") - 1
+    dn = n_s - st.delay_n[e]
+    tau_code = st.tau0[e].astype(np.int64) + ((st.tau1[e].astype(np.int64) * dn[:, None]) >> cfg.delay.rate_shift)
+    pos = n_s[:, None] * (r_num / r_den)
+    nph = cfg.fir.n_phases
+    u = np.floor((pos - tau_code / 2.0**cfg.delay.frac_bits) * nph + 0.5)
+    de = np.abs((pos - u / nph) - model_s * fs_in).ravel()  # applied (grid-rounded) minus ideal geometric delay
+    ph_all, am_all = np.concatenate(ph), np.concatenate(am)
+    return {
+        "phase_max_deg": float(ph_all.max()),
+        "phase_rms_deg": float(np.sqrt(np.mean(ph_all**2))),
+        "amp_max_pct": float(am_all.max()),
+        "amp_rms_pct": float(np.sqrt(np.mean(am_all**2))),
+        "delay_max_samples": float(de.max()),
+        "delay_rms_samples": float(np.sqrt(np.mean(de**2))),
+    }
+
+
+def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store) -> dict:
+    """Every figure of `point` on realization `r` (module docstring)."""
+    from ..run import measure
+
+    t0 = time.perf_counter()
+    inp = _input(plan, r, point.config, store)
+    prep = _prepare(plan, point.config, r, inp)
+    beams, sat = _emulate(prep, inp)
+    c_id, _, doc = store.open("ideal", ideal_key(plan, r))
+    fig, _ = measure(prep, beams, sat, float_model_from(doc["float_model"]))
+    out = coefficient_errors(prep, np.asarray(c_id))
+    ref = reference_beams(plan, point, r, store)
+    y = beams[:, prep.n_w0 : prep.n_total] * 2.0**-prep.config.beam.format.frac
+    yr = ref * 2.0 ** -reference_dict(point.config)["beam"]["frac"]
+    snr = 10 * math.log10(np.sum(yr**2) / max(np.sum((y - yr) ** 2), 1e-300))
+    fx = fig["fixed"]
+    regs = {f"beam{b}.{k}": int(v) for b, d in fig["register_saturations"].items() for k, v in d.items() if v}
+    out.update(
+        {
+            "snr_db": float(snr),
+            "null_depth_db": float(fx["null_depth_db"]),
+            "null_floor_db": float(fx["null_floor_db"]),
+            "null_floor_limited": bool(fx["null_depth_floor_limited"]),
+            "float_null_depth_db": float(fig["float"]["null_depth_db"]),
+            "source_gain_on_db": float(fx["source_gain_on_db"]),
+            "null_cost_db": float(fx["null_cost_db"]),
+            "sat_datapath": int(sum(fig["saturation_total"].values())),
+            "saturation_by_stage": {k: int(v) for k, v in fig["saturation_total"].items()},
+            "sat_registers": int(sum(regs.values())),
+            "register_saturations": regs,
+            "adc_clips": int(fig["adc_clipped_components"]),
+            "seconds": time.perf_counter() - t0,
+        }
+    )
+    return out
+
+
+def combine(per: list[dict]) -> tuple[dict, dict]:
+    """The worst case over realizations (:data:`WORST`) and the spread [min, max] of each figure."""
+    worst = {k: f(m[k] for m in per) for k, f in WORST.items()}
+    i_null = max(range(len(per)), key=lambda i: per[i]["null_depth_db"])
+    worst["null_floor_limited"] = per[i_null]["null_floor_limited"]
+    worst["saturation_by_stage"] = {
+        k: max(m["saturation_by_stage"][k] for m in per) for k in per[0]["saturation_by_stage"]
+    }
+    spread = {k: [min(m[k] for m in per), max(m[k] for m in per)] for k in WORST}
+    return worst, spread
+
+
+def evaluate_point(plan: Plan, point: Point, out_dir: str) -> dict:
+    """The record of one point: its values, every width, the figures per realization, worst case, spread."""
+    t0 = time.perf_counter()
+    store = Store(out_dir)
+    per = [evaluate_realization(plan, point, r, store) for r in plan.realizations]
+    worst, spread = combine(per)
+    return {
+        "key": point.key,
+        "params": point.params,
+        "config": point.config,
+        "metrics": worst,
+        "spread": spread,
+        "realizations": [
+            {"seed": r.seed, "leo_elevation_deg": r.leo_elevation_deg, "metrics": m}
+            for r, m in zip(plan.realizations, per)
+        ],
+        "seconds": time.perf_counter() - t0,
+        "code_version": plan.code_version,
+    }
+
+
+def ideal_key(plan: Plan, r: Realization) -> str:
+    return digest({"input": plan.input_key(r, plan.base_config["adc"]), "scenario": plan.scenario.to_dict()})
+
+
+def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads: int | None = None) -> str:
+    """Simulate the ADC input of `r` in `config`'s ADC format into the cache, unless it is there; with it
+    the realization's ideal coefficients and float model (:func:`ideal`)."""
+    from ..run import prepare
+
+    key = plan.input_key(r, config["adc"])
+    store = Store(out_dir)
+    rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r)
+    cfg = Config.from_dict(config)
+
+    def make_ideal():
+        c_id, doc = ideal(prepare(rs, cfg, antennas=plan.antennas, simulate=False))
+        return c_id, {"float_model": doc, "what": "ideal coefficients on the sample grid, float model"}
+
+    store.get_or_make("ideal", ideal_key(plan, r), make_ideal)
+
+    def make():
+        t0 = time.perf_counter()
+        prep = prepare(rs, cfg, antennas=plan.antennas, n_threads=n_threads)
+        stim = prep.stimulus
+        return stim.samples, {
+            "clips": int(stim.clips),
+            "seed": r.seed,
+            "leo_elevation_deg": r.leo_elevation_deg,
+            "antennas": list(plan.antennas),
+            "adc": {k: config["adc"][k] for k in ("signed", "bits", "frac")},
+            "scenario": plan.scenario.to_dict(),
+            "code_version": plan.code_version,
+            "simulate_s": time.perf_counter() - t0,
+        }
+
+    store.get_or_make("adc", key, make)
+    return key

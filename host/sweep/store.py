@@ -1,0 +1,193 @@
+"""The sweep's files in its output directory: the resume log, the cached inputs, the cached references.
+
+    OUT/points.jsonl                 one finished point per line (the resume log)
+    OUT/inputs/adc-KEY.npy, .json    the ADC input of one (scenario, antennas, seed, ADC format, code
+                                     version): int8 (streams, samples, 2), memory-mapped by every point
+    OUT/inputs/ideal-KEY.npy, .json  per realization: the ideal coefficients on the metric's sample grid
+                                     and the float model (neither depends on a point's widths or rate)
+    OUT/refs/ref-KEY.npy, .json      the wide-width reference's beams over the window (beam SNR)
+
+Every cache file is written under a temporary name and renamed into place, the ``.npy`` first and
+its ``.json`` last: an entry is complete exactly when its ``.json`` exists, so an interrupted sweep
+leaves no half entry that looks complete.  A lock file per entry keeps two workers (local or Dask,
+on one shared filesystem) from computing the same entry twice; the second waits and reads.
+
+The input is read through a memory map; :meth:`MappedInput.release` drops the mapped pages from the
+process's resident set (they stay in the page cache), so a point's RSS holds about one block of
+input, not the run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import mmap
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from .params import SweepError
+
+
+def _sources(node, prefix: str) -> Iterator[tuple[str, object]]:
+    for child in sorted(node.iterdir(), key=lambda c: c.name):
+        name = f"{prefix}/{child.name}"
+        if child.is_dir():
+            if child.name != "__pycache__":
+                yield from _sources(child, name)
+        elif child.name.endswith((".py", ".toml", ".csv")):
+            yield name, child
+
+
+@cache
+def code_version() -> str:
+    """``ifproc version + content hash of the ifproc and host sources and data``: keys every cached result,
+    so that a changed program never reuses the figures or inputs of another."""
+    from importlib import resources
+
+    from ifproc import __version__
+
+    h = hashlib.sha256()
+    for pkg in ("ifproc", "host"):
+        for name, f in _sources(resources.files(pkg), pkg):
+            h.update(name.encode())
+            h.update(f.read_bytes())
+    return f"{__version__}+{h.hexdigest()[:12]}"
+
+
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    import fcntl
+
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _tmp(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def _write_npy(path: Path, array: np.ndarray) -> None:
+    tmp = _tmp(path)
+    try:
+        out = np.lib.format.open_memmap(tmp, mode="w+", dtype=array.dtype, shape=array.shape)
+        out[...] = array
+        out.flush()
+        del out
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _write_json(path: Path, doc: dict) -> None:
+    tmp = _tmp(path)
+    try:
+        tmp.write_text(json.dumps(doc, indent=1))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@dataclass
+class MappedInput:
+    """A cached ADC input: ``samples`` (streams, samples, 2) int8, read-only, memory-mapped."""
+
+    samples: np.ndarray
+    clips: int
+    _map: mmap.mmap
+
+    def release(self) -> None:
+        """Drop the pages read so far from this process's resident set (Linux; elsewhere a no-op)."""
+        if hasattr(mmap, "MADV_DONTNEED"):
+            self._map.madvise(mmap.MADV_DONTNEED)
+
+
+def _map_npy(path: Path) -> tuple[np.ndarray, mmap.mmap]:
+    with open(path, "rb") as f:
+        major, _ = np.lib.format.read_magic(f)
+        read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+        shape, fortran, dtype = read(f)
+        offset = f.tell()
+        mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    if fortran:
+        raise SweepError(f"{path}: not a C-ordered array; delete it to recompute")
+    arr = np.frombuffer(mm, dtype=dtype, count=int(np.prod(shape)), offset=offset).reshape(shape)
+    return arr, mm
+
+
+class Store:
+    """The cache and resume files of one sweep output directory (module docstring)."""
+
+    def __init__(self, out_dir: str | Path):
+        self.out = Path(out_dir)
+
+    def _entry(self, kind: str, key: str) -> tuple[Path, Path]:
+        d = self.out / ("refs" if kind == "ref" else "inputs")
+        return d / f"{kind}-{key}.npy", d / f"{kind}-{key}.json"
+
+    def has(self, kind: str, key: str) -> bool:
+        """Whether the entry is complete (its .json exists)."""
+        return self._entry(kind, key)[1].exists()
+
+    def get_or_make(self, kind: str, key: str, make: Callable[[], tuple[np.ndarray, dict]]) -> None:
+        """Make the entry unless it is complete: ``make()`` returns (array, metadata), both written atomically."""
+        npy, meta = self._entry(kind, key)
+        npy.parent.mkdir(parents=True, exist_ok=True)
+        with _locked(npy.with_suffix(".lock")):
+            if meta.exists():
+                return
+            array, doc = make()
+            _write_npy(npy, array)
+            _write_json(meta, {**doc, "key": key, "shape": list(array.shape), "dtype": str(array.dtype)})
+
+    def open(self, kind: str, key: str) -> tuple[np.ndarray, mmap.mmap, dict]:
+        """A complete entry, memory-mapped; raises SweepError when it is missing or does not match its .json."""
+        npy, meta = self._entry(kind, key)
+        try:
+            doc = json.loads(meta.read_text())
+            arr, mm = _map_npy(npy)
+        except (OSError, ValueError) as e:
+            raise SweepError(
+                f"{npy}: cached {'input' if kind == 'adc' else 'reference'} unreadable ({e}); on a Dask cluster "
+                "--out must be a directory every worker sees (a shared filesystem)"
+            ) from None
+        if list(arr.shape) != doc["shape"] or str(arr.dtype) != doc["dtype"]:
+            raise SweepError(
+                f"{npy}: shape {arr.shape} {arr.dtype} does not match {meta.name}; delete both to recompute"
+            )
+        return arr, mm, doc
+
+    def open_input(self, key: str) -> MappedInput:
+        """The cached ADC input `key`, memory-mapped."""
+        arr, mm, doc = self.open("adc", key)
+        return MappedInput(arr, int(doc["clips"]), mm)
+
+    def read_reference(self, key: str) -> np.ndarray:
+        """The cached reference beams `key`, in memory."""
+        arr, _, _ = self.open("ref", key)
+        return np.array(arr)
+
+    @property
+    def log(self) -> Path:
+        return self.out / "points.jsonl"
+
+    def done(self) -> dict[str, dict]:
+        """Finished points by key; a line cut short by an interruption is skipped."""
+        done = {}
+        if self.log.exists():
+            for line in self.log.read_text().splitlines():
+                try:
+                    r = json.loads(line)
+                    done[r["key"]] = r
+                except (json.JSONDecodeError, KeyError, TypeError):
+                    continue
+        return done

@@ -1,0 +1,101 @@
+"""host.sweep.judge on hand-made records: pass / fail / unresolved, the minimum rule and its flags."""
+
+from __future__ import annotations
+
+import pytest
+
+from host.sweep import judge
+
+FS_OUT = 103_000_000
+GOOD = {
+    "phase_max_deg": 0.1,
+    "amp_max_pct": 0.1,
+    "delay_max_samples": 0.02,
+    "snr_db": 50.0,
+    "null_depth_db": -55.0,
+    "null_floor_limited": False,
+    "sat_datapath": 0,
+    "sat_registers": 0,
+}
+
+
+def rec(params: dict, *per: dict) -> dict:
+    ms = [{**GOOD, **m} for m in (per or ({},))]
+    return {"params": params, "realizations": [{"metrics": m} for m in ms], "metrics": ms[0]}
+
+
+TH = judge.parse_thresholds([])
+
+
+def test_defaults_fail_saturations_and_need_snr():
+    assert TH == {
+        "phase_deg": 1.0,
+        "amp_pct": 1.0,
+        "null_db": -50.0,
+        "delay_samples": 0.1,
+        "snr_db": 40.0,
+        "saturations": 0,
+        "register_saturations": 0,
+    }
+    assert judge.status(judge.check(rec({}, {"sat_registers": 18}), TH)) == "fail"
+    assert judge.check(rec({}, {"sat_datapath": 1}), TH)["saturations"] == "fail"
+    assert judge.check(rec({}, {"snr_db": 20.8}), TH)["snr_db"] == "fail"
+    allowed = judge.parse_thresholds(["register_saturations=off"])
+    assert judge.status(judge.check(rec({}, {"sat_registers": 18}), allowed)) == "pass"
+
+
+def test_floor_limited_null_is_unresolved_and_worst_realization_counts():
+    c = judge.check(rec({}, {"null_depth_db": -58.3, "null_floor_limited": True}), TH)
+    assert c["null_db"] == "unresolved" and judge.status(c) == "unresolved"
+    two = rec({}, {}, {"null_depth_db": -45.0})  # one realization of two fails
+    assert judge.check(two, TH)["null_db"] == "fail"
+
+
+def line(values, per_value, name="coeff.reg_bits"):
+    return [rec({name: v}, per_value.get(v, {})) for v in values]
+
+
+def test_minimum_is_the_coarsest_value_with_no_finer_failure():
+    fail = {"amp_max_pct": 2.0}
+    m = judge.minimum(line([8, 10, 12, 14], {8: fail}), {"coeff.reg_bits": [8, 10, 12, 14]}, TH, {}, FS_OUT)
+    assert m["coeff.reg_bits"]["value"] == 10 and m["coeff.reg_bits"]["flags"] == []
+    # the widest value fails: no minimum, although narrower ones pass ... and the flags say why
+    m = judge.minimum(line([8, 10, 12], {12: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    assert m["value"] is None and m["flags"][0] == {"flag": "none", "text": "the finer value 12 fails"}
+    # passes, fails, passes: the minimum is above the failure, and the coarse pass is flagged
+    m = judge.minimum(line([8, 10, 12], {10: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    assert m["value"] == 12 and [f["flag"] for f in m["flags"]] == ["not_monotone", "not_improving"]
+
+
+def test_minimum_flags_edge_unresolved_and_no_effect():
+    floor = {"null_depth_db": -58.3, "null_floor_limited": True}
+    vals = [10, 12, 14]
+    m = judge.minimum(line(vals, {14: floor}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    flags = [f["flag"] for f in m["flags"]]
+    assert m["value"] == 10 and flags[:2] == ["edge", "unresolved_finer"]
+    assert m["statuses"] == {"10": "pass", "12": "pass", "14": "unresolved"}
+    m = judge.minimum(line(vals, {}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    assert [f["flag"] for f in m["flags"]] == ["edge", "unexercised"]  # identical figures
+    assert "cannot judge coeff.reg_bits" in m["flags"][1]["text"]
+    all_floor = judge.minimum(line(vals, dict.fromkeys(vals, floor)), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)
+    assert "every value is unresolved" in all_floor["coeff.reg_bits"]["flags"][0]["text"]
+
+
+def test_rate_minimum_and_knee_in_hz():
+    name = "rates.coeff_rate_hz"
+    vals = [250, 500, 1000, 2000, 4000]
+    null = {250: -35.0, 500: -41.5, 1000: -50.1, 2000: -50.2, 4000: -52.0}
+    recs = [rec({name: v}, {"null_depth_db": null[v], "phase_max_deg": 2.0 if v <= 1000 else 0.5}) for v in vals]
+    m = judge.minimum(recs, {name: vals}, TH, {}, FS_OUT)[name]
+    assert m["value"] == 2000 and m["rate_hz"] == 2000.0
+    assert m["knee"] == 1000 and m["knee_hz"] == 1000.0  # -50.1 is within 3 dB of -52.0; -41.5 is not
+    per = "rates.coeff_period_samples"
+    recs = [rec({per: FS_OUT // v}, {"null_depth_db": null[v]}) for v in vals]
+    m = judge.minimum(recs, {per: [FS_OUT // v for v in vals]}, TH, {}, FS_OUT)[per]
+    assert m["value"] == FS_OUT // 1000 and m["rate_hz"] == 1000.0  # finer is the smaller period
+
+
+@pytest.mark.parametrize("bad", ["NaN", "x", ""])
+def test_bad_limits(bad):
+    with pytest.raises(judge.SweepError, match="--require null_db="):
+        judge.parse_thresholds([f"null_db={bad}"])

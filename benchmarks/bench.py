@@ -69,6 +69,16 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    The figure is VmHWM from /proc/self/status; ru_maxrss is printed too, but in a child on Linux it
    also counts the parent's resident set at the fork, so these children run first, while the
    benchmark process is still small.
+7. Sweep (``--sweep``; ``--sweep-only`` runs just this, ~2-3 min on the 2-core machine, most of it
+   the input simulation): one full-array paper-11ghz point as ``ifproc sweep --scenario paper-11ghz
+   --antennas all --ms 2.6`` runs it (350 antennas, one pol, 0.1 ms settle + 2.5 ms window, default
+   widths, 1 kHz updates), each stage in a fresh process (host.sweep): the ADC input simulated once
+   into the cache (every core), then the point twice on one emulator thread with the input cached:
+   the first also computes and caches the wide-width reference of the beam SNR (as the first point
+   of a width sweep, and every point of an update-rate sweep, do), the second reads it (every other
+   point of a width sweep).  Per stage: wall seconds and VmHWM.  Warp compiles a kernel variant the
+   first time a machine meets it (cached in warp's kernel cache afterwards); a first-ever run pays
+   that in the first point.
 """
 
 from __future__ import annotations
@@ -732,6 +742,82 @@ def bench_rss(durations: tuple[float, ...]) -> dict:
     return out
 
 
+# -- 7: the sweep ---------------------------------------------------------------------------------------
+SWEEP_POINT = {"scenario": "paper-11ghz", "antennas": "all", "ms": 2.6}  # 350 antennas, 0.1 + 2.5 ms
+SWEEP_SMOKE = {"scenario": "default", "antennas": "8", "ms": 0.5}  # tests/benchmarks: a few seconds
+
+
+def sweep_child(stage: str, work: str) -> None:
+    """Run in a fresh process: ``input`` plans the point of work/spec.json (pickled to work/plan.pkl)
+    and simulates its ADC input into the cache in work/ on every core; ``point`` evaluates the point
+    on one emulator thread.  Prints wall seconds, VmHWM and the point's figures as JSON."""
+    import pickle
+
+    from host import sweep as sw
+    from host.sweep import metrics
+
+    t0 = time.perf_counter()
+    out: dict = {"stage": stage}
+    if stage == "input":
+        spec = json.loads(Path(work, "spec.json").read_text())
+        plan = sw.build_plan(
+            {"coeff.reg_bits": [18]},
+            spec["scenario"],
+            antennas=spec["antennas"],
+            ms=spec["ms"],
+            code_version=sw.store.code_version(),
+        )
+        Path(work, "plan.pkl").write_bytes(pickle.dumps(plan))
+        for _, (r, cfg) in sw.inputs_needed(plan, plan.points):
+            metrics.make_input(plan, r, cfg, work, None)
+        out["plan"] = plan.describe()
+    else:
+        plan = pickle.loads(Path(work, "plan.pkl").read_bytes())
+        rec = metrics.evaluate_point(plan, plan.points[0], work)
+        out["metrics"] = {k: v for k, v in rec["metrics"].items() if isinstance(v, (int, float))}
+    out["wall_s"] = time.perf_counter() - t0
+    out["peak_rss_kib"] = peak_rss_kib()
+    print(json.dumps(out))
+
+
+def bench_sweep(spec: dict) -> dict:
+    """Section 7: the input simulation, the point computing its reference, the point reading it."""
+    import tempfile
+
+    here = str(Path(__file__).resolve().parent)
+    rows = {}
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ifproc-bench-sweep-") as work:
+        Path(work, "spec.json").write_text(json.dumps(spec))
+        for name, stage in (("input", "input"), ("point_with_reference", "point"), ("point", "point")):
+            code = (
+                f"import sys; sys.path.insert(0, {here!r}); from bench import sweep_child; "
+                f"sweep_child({stage!r}, {work!r})"
+            )
+            proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"sweep child {name} failed:\n{proc.stderr}")
+            rows[name] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"spec": spec, "plan": rows["input"]["plan"], **rows, "wall_s": time.perf_counter() - t0}
+
+
+def print_sweep(rep: dict) -> None:
+    print(f"\n7. sweep point ({rep['plan']}), one emulator thread, input cached")
+    for name, label in (
+        ("input", "input simulated once (every core)"),
+        ("point_with_reference", "point, computing the wide-width reference"),
+        ("point", "point, reference cached"),
+    ):
+        r = rep[name]
+        pk = r["peak_rss_kib"]["vmhwm"] or r["peak_rss_kib"]["ru_maxrss"]
+        print(f"  {label:<44} {r['wall_s']:7.1f} s   peak RSS {pk / 1024:7.1f} MiB")
+    m = rep["point"]["metrics"]
+    print(
+        f"  figures: phase {m['phase_max_deg']:.3g} deg, amplitude {m['amp_max_pct']:.3g} %, null "
+        f"{m['null_depth_db']:.1f} dB (floor {m['null_floor_db']:.1f} dB), beam SNR {m['snr_db']:.1f} dB"
+    )
+
+
 # -- report --------------------------------------------------------------------------------------------
 def machine() -> dict:
     model = None
@@ -923,9 +1009,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
     parser.add_argument("--quick", action="store_true", help="smaller blocks, fewer rounds (~30 s)")
+    parser.add_argument("--sweep", action="store_true", help="also section 7: a full-array sweep point (~2-3 min)")
+    parser.add_argument("--sweep-only", action="store_true", help="only section 7")
     args = parser.parse_args(argv)
-    report = run_bench(QUICK if args.quick else FULL, quick=args.quick)
-    print_report(report)
+    if args.sweep_only:
+        t0 = time.perf_counter()
+        report = {"machine": machine(), "sweep": bench_sweep(SWEEP_POINT), "checks": {}}
+        report["benchmark_wall_s"] = time.perf_counter() - t0
+        report["machine"]["load_average_at_end"] = os.getloadavg()
+        print_sweep(report["sweep"])
+    else:
+        report = run_bench(QUICK if args.quick else FULL, quick=args.quick)
+        print_report(report)
+        if args.sweep:
+            report["sweep"] = bench_sweep(SWEEP_POINT)
+            print_sweep(report["sweep"])
+            report["benchmark_wall_s"] += report["sweep"]["wall_s"]
     print(
         f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
         f"{report['machine']['load_average_at_end'][0]:.2f}"

@@ -44,6 +44,7 @@ __all__ = [
     "SweepError",
     "build_plan",
     "config_file",
+    "inputs_needed",
     "load_toml",
     "parse_cli_params",
     "parse_thresholds",
@@ -54,7 +55,7 @@ __all__ = [
 ]
 
 
-def _inputs_needed(plan: Plan, points) -> list[tuple]:
+def inputs_needed(plan: Plan, points) -> list[tuple]:
     """(realization, config) per distinct ADC input the points and their references read."""
     from .params import reference_dict
 
@@ -70,7 +71,7 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
     """Simulate the missing inputs, then evaluate the points not in the resume log; records in `points` order."""
     store = Store(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    missing = [(k, rc) for k, rc in _inputs_needed(plan, points) if not store.has("adc", k)]
+    missing = [(k, rc) for k, rc in inputs_needed(plan, points) if not store.has("adc", k)]
     if missing:
         threads = runner.local_threads if runner.scheduler is None else None
         prog = Progress(len(missing), what="inputs simulated") if not quiet else None

@@ -76,9 +76,7 @@ def test_cached_input_is_the_simulation(tiny_plan, tmp_path, monkeypatch):
     assert np.array_equal(inp.samples[:, :100], fresh.stimulus.samples[:, :100])
 
 
-def test_interrupted_cache_entry_is_not_complete(tiny_plan, tmp_path, monkeypatch):
-    plan = tiny_plan
-    r, pt = plan.realizations[0], plan.points[0]
+def test_interrupted_cache_entry_is_not_complete(tmp_path):
     store = Store(tmp_path)
 
     def boom():

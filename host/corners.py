@@ -273,7 +273,8 @@ def missing(coverage: dict) -> list[str]:
         Empty when every corner is reached.
     """
     out = []
-    for name, counts in coverage["points"].items():
+    for name in (s for s in STAGES if s in coverage["points"]):  # datapath order (the record's keys are sorted)
+        counts = coverage["points"][name]
         kinds = (*TIE_KINDS, *ROUND_KINDS) if counts.get("rounding_bits", 1) > 0 else ()
         out += [f"{name} {k}" for k in (*kinds, "sat_low", "sat_high") if not counts.get(k)]
     if not coverage["resampler"]["position_ties"]:

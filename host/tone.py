@@ -322,8 +322,10 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
         rq = {"fir": cfg.fir.out, "coeff": cfg.coeff.out, "product": cfg.product, "beam": cfg.beam}[s]
         out(f"  {s:<8} {rq.describe():<24} {rms:>9.4f} {pk:>10d} {pk / fmt.max_int:>7.1%} {sat:>12d}")
         figures["stages"][s] = {"rms_full_scale": rms, "peak_code": pk, "saturations": sat}
-    out("")
-    for j in range(topo.n_beams):
+    tone_beams = range(topo.n_beams) if sc.traffic == "rtl" else ()  # corner traffic feeds no tone
+    if tone_beams:
+        out("")
+    for j in tone_beams:
         amp = abs(tone[j]) / max(1, n_out) / (1 << cfg.beam.format.frac)
         db = 20 * math.log10(amp / sc.tone_amplitude) if amp > 0 else float("-inf")
         pol, rest = divmod(j, topo.n_tunings * topo.beams_per_tuning)

@@ -647,15 +647,15 @@ def verify(
     opt = _Options(skip_words, first_sample, allow_partial, find_latency, max_report)
     _check_args(opt)
     t0 = time.perf_counter()
-    golden = _TestbenchGolden(golden_path) if os.path.isdir(golden_path) else GoldenFile(golden_path)
-    report = Report(golden_path, result_path)
-    if os.path.isdir(result_path):
-        _verify_directory(report, golden, result_path, stage, selector, opt)
-    elif isinstance(golden, _TestbenchGolden):
+    if os.path.isdir(golden_path) and not os.path.isdir(result_path):
         raise IfprocError(
             f"{result_path}: a file where a directory is expected (the golden side {golden_path} is a "
             "testbench directory: give the directory of RTL output laid out the same way)"
         )
+    golden = _TestbenchGolden(golden_path) if os.path.isdir(golden_path) else GoldenFile(golden_path)
+    report = Report(golden_path, result_path)
+    if os.path.isdir(result_path):
+        _verify_directory(report, golden, result_path, stage, selector, opt)
     else:
         _verify_file(report, golden, result_path, stage, selector, opt)
     report.seconds = time.perf_counter() - t0

@@ -151,6 +151,12 @@ def test_bad_flag_values_give_one_line_naming_flag_and_value(ci_mcap, tmp_path, 
     assert err.count("\n") == 1 and err.startswith("ifproc verify: error: ") and message in err, err
 
 
+def test_a_file_where_a_directory_is_expected(ci_mcap, tmp_path, capsys):
+    rc, _, err = _run(capsys, str(tmp_path), ci_mcap, "--stage", "beam")  # GOLDEN a testbench directory
+    assert rc == 2 and err.count("\n") == 1
+    assert f"{ci_mcap}: a file where a directory is expected (the golden side {tmp_path} is a testbench" in err
+
+
 def test_a_directory_without_channel_files(ci_mcap, tmp_path, capsys):
     rc, _, err = _run(capsys, ci_mcap, str(tmp_path))
     assert rc == 2 and "no channel file of stages" in err and "samples/fir/fir_a0_X_t0_b0.hex" in err

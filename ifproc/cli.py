@@ -246,8 +246,33 @@ def cmd_export(args) -> int:
     from .formats.export import export
     from .formats.reader import GoldenFile
 
+    if args.format == "testbench":
+        return _export_testbench(args, GoldenFile(args.golden))
+    if args.force:
+        raise IfprocError(f"--force: only for --format testbench (format {args.format} replaces files)")
     for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, _selector(args)):
         print(f"wrote {path} ({n} words)")
+    return 0
+
+
+def _export_testbench(args, golden) -> int:
+    """The whole testbench directory (ifproc.formats.testbench); warnings go to stderr."""
+    from .formats.testbench import MANIFEST, write_testbench
+
+    given = [flag for flag, v in (("--stage", args.stage), ("--path", args.path), ("--beam", args.beam)) if v]
+    if given:
+        raise IfprocError(f"{given[0]}: --format testbench exports every stage and channel; drop it")
+    tb = write_testbench(golden, args.out, force=args.force)
+    for w in tb.warnings:
+        print(f"ifproc export: warning: {w}", file=sys.stderr)
+    c = tb.manifest["counts"]
+    print(
+        f"wrote {tb.out_dir}/ ({len(tb.manifest['files'])} files, {MANIFEST}): stages "
+        f"{', '.join(tb.manifest['stages'])}; {c['streams']} streams x {c['input_samples_per_stream']} input "
+        f"samples, {c['paths']} paths, {c['beams']} beams x {c['output_samples']} output samples from n = "
+        f"{c['first_output_sample']}; {c['delay_loads']} delay and {c['coeff_loads']} coefficient loads"
+        + ("" if tb.manifest["complete"] else "; golden file INCOMPLETE")
+    )
     return 0
 
 
@@ -548,13 +573,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--device", default="cpu", help="warp device (cpu, cuda:0)")
     p.set_defaults(func=cmd_golden, default_scenario="rtl")
 
-    p = sub.add_parser("export", help="export a golden file for HDL testbenches: hex, csv, sigmf, coe")
+    p = sub.add_parser(
+        "export", help="export a golden file for HDL testbenches: a testbench directory, or hex, csv, sigmf, coe"
+    )
     p.add_argument("golden", metavar="GOLDEN.mcap")
-    p.add_argument("--format", required=True, choices=("hex", "csv", "sigmf", "coe"))
-    p.add_argument("--stage", choices=("adc", "fir", "coeff", "product", "beam"), help="(not for coe)")
+    p.add_argument(
+        "--format",
+        required=True,
+        choices=("testbench", "hex", "csv", "sigmf", "coe"),
+        help="testbench: everything an RTL testbench reads, with manifest.json (docs/rtl.md)",
+    )
+    p.add_argument("--stage", choices=("adc", "fir", "coeff", "product", "beam"), help="(not for coe, testbench)")
     p.add_argument("--path", metavar="A/POL/T/B", help="one path (adc: A/POL/T); default all")
     p.add_argument("--beam", metavar="POL/T/B", help="one beam; default all")
     p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--force", action="store_true", help="testbench: replace a non-empty DIR")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("verify", help="compare RTL output (hex, MCAP or a directory) with a golden file, bit for bit")

@@ -6,6 +6,10 @@
   ``ifproc._version`` and the warp-free datapath modules ``ifproc.datapath.config`` and
   ``ifproc.datapath.fixed``; what it imports at module level, followed through the tree (parent
   packages' ``__init__`` included), never reaches warp or numpy.
+* ``ifproc.testbench`` (the cocotb kit) imports only the standard library, cocotb, cocotb_tools,
+  itself, ``ifproc.errors`` and ``ifproc._version``: it reads the exported testbench directory,
+  never the MCAP file; its modules that run outside the simulator (``tbdir``, ``report``,
+  ``runner``) load none of cocotb, mcap, warp, numpy when imported.
 * Nothing under ``ifproc/`` imports numpy; only ``ifproc/cli.py`` imports ``host``, and only
   inside functions.
 * No module under ``ifproc/`` or ``host/`` locates run-time data through ``__file__`` or
@@ -41,6 +45,7 @@ FORMATS_OK = (
     "ifproc.datapath.fixed",
 )
 FORMATS_NEVER = ("warp", "numpy")
+TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version")
 
 
 @dataclass(frozen=True)
@@ -133,7 +138,7 @@ def _eager_closure(start: str, imports: dict[str, list[Import]]) -> dict[str, li
 class Violation:
     path: str  # relative to the checkout
     line: int | None
-    rule: str  # numpy | host | host-eager | datapath | formats | formats-loads | file-lookup
+    rule: str  # numpy | host | host-eager | datapath | formats | formats-loads | testbench | file-lookup
     text: str
 
     def __str__(self) -> str:
@@ -168,6 +173,12 @@ def check_layout(root: Path) -> list[Violation]:
                     "formats",
                     "ifproc.formats imports only stdlib, mcap, ifproc.formats.*, errors, "
                     "_version, ifproc.datapath.config and .fixed",
+                )
+            if _under(mod, ("ifproc.testbench",)) and not (top in STDLIB or _under(i.target, TESTBENCH_OK)):
+                report(
+                    i,
+                    "testbench",
+                    "ifproc.testbench imports only stdlib, cocotb, cocotb_tools, ifproc.testbench.*, errors, _version",
                 )
         if _under(mod, ("ifproc.formats",)):
             for loaded, chain in _eager_closure(mod, imports).items():
@@ -210,6 +221,15 @@ def test_the_formats_modules_load_neither_warp_nor_numpy():
     assert out.stdout.strip() == "[]"
 
 
+def test_the_testbench_kit_outside_the_simulator_loads_neither_cocotb_nor_mcap():
+    code = (
+        "import sys, ifproc.testbench.tbdir, ifproc.testbench.report, ifproc.testbench.runner; "
+        "print(sorted(m for m in ('cocotb', 'mcap', 'warp', 'numpy') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
 def _write(root: Path, files: dict[str, str]) -> None:
     for rel, text in files.items():
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
@@ -243,6 +263,8 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
                 from host import sweep  # allowed: inside a function
             """,
             "ifproc/other.py": "def g():\n    from host.x import y\n",
+            "ifproc/testbench/__init__.py": "",
+            "ifproc/testbench/kit.py": "import cocotb\nfrom ..formats import schema\n",  # the kit reads no MCAP
             "host/__init__.py": "",
             "host/x.py": """\
             from pathlib import Path
@@ -266,6 +288,7 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         ("ifproc/formats/reader.py", None, "formats-loads"),
         ("ifproc/formats/schema.py", None, "formats-loads"),
         ("ifproc/other.py", 2, "host"),
+        ("ifproc/testbench/kit.py", 2, "testbench"),
         ("host/x.py", 3, "file-lookup"),
     }, "\n".join(map(str, bad))
-    assert len(bad) == 10
+    assert len(bad) == 11

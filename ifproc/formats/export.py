@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from .._version import __version__
 from ..errors import IfprocError
 from .reader import GoldenFile
-from .schema import Identity
+from .schema import Identity, decode_block
 
 SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
 _TYPECODES = {1: "b", 2: "h", 4: "i"}
@@ -140,15 +140,60 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
     OSError
         If `path` cannot be written.
     """
-    bits, frac, first = _stream_format(golden, ident)
-    digits = hex_digits(bits)
-    n = 0
-    with open(path, "w") as f:
-        f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
-        for _, i, q in golden.samples(ident):
-            f.write(f"{pack_word(i, q, bits):0{digits}x}\n")
-            n += 1
-    return n
+    return write_hex_channels(golden, {path: ident})[path]
+
+
+def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[str, int]:
+    """Write several channels as $readmemh hex files (:func:`write_hex`'s layout) in one pass.
+
+    The golden file is read once for all of them, which matters when a testbench directory
+    holds every channel of a long recording.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    files : dict of str to Identity
+        The file to write (replaced if it exists) for each channel.
+
+    Returns
+    -------
+    dict of str to int
+        The number of words written per file.
+
+    Raises
+    ------
+    IfprocError
+        If a channel holds no samples, or reading the golden file fails.
+    OSError
+        If a file cannot be written.
+    """
+    by_topic: dict[str, tuple[str, int]] = {}
+    handles = {}
+    counts = dict.fromkeys(files, 0)
+    try:
+        for path, ident in files.items():
+            bits, frac, first = _stream_format(golden, ident)
+            by_topic[ident.topic] = (path, bits)
+            handles[path] = f = open(path, "w")
+            f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
+        # GoldenFile streams single channels; one scan of the file for all of them is this
+        # package's use of its message iterator.
+        seen: dict[str, int] = {}
+        for info, msg in golden._messages(set(by_topic)):
+            seen[info.topic] = seen.get(info.topic, 0) + 1
+            blk = decode_block(msg.data, info.ident, f"{golden.path}: {info.topic} message {seen[info.topic]}")
+            path, bits = by_topic[info.topic]
+            digits = hex_digits(bits)
+            v = blk.values
+            handles[path].write(
+                "".join(f"{pack_word(v[2 * j], v[2 * j + 1], bits):0{digits}x}\n" for j in range(blk.n_samples))
+            )
+            counts[path] += blk.n_samples
+    finally:
+        for f in handles.values():
+            f.close()
+    return counts
 
 
 def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:

@@ -22,9 +22,9 @@ FS_IN_HZ = 155e6
 PHASE_STEP_DEG = 1.0  # the paper's digital phase accuracy
 ZENITH = CelestialSource(sidereal=False)  # "the observation source is placed at telescope zenith"
 # The spectrum's edge: the highest frequency within this many dB of the spectrum's peak.  Measured on
-# the ATA-350 at 11.2 GHz, each antenna's edge then lies within 0-2 % above the instantaneous
-# frequency of its longest baseline along the track, for 0.5-2 s windows at 2-4 kHz; at 30 dB the
-# tails of the lower lines decide it instead (the edge falls to 0.4-0.8 of that frequency).
+# the ATA-350 at 11.2 GHz, each antenna's edge then lies within -0.2 % and +2.1 % of the fringe of
+# its longest baseline along the track (10-90 % of the antennas), for 0.5-2 s windows at 2-4 kHz;
+# at 30 dB the tails of the lower lines decide it instead (a median 0.55-0.84 of that fringe).
 EDGE_LEVEL_DB = 50.0
 BEAM_CHUNK_ELEMENTS = 1 << 20  # complex elements of one (t, F, N) phasor block in update_rate_study
 

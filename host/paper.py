@@ -29,6 +29,7 @@ ANTENNA = 100  # the "randomly chosen" antenna of Figs. 3 and 4 (fixed for repro
 PAPER_DEPTH_DB = 50.0  # the paper iterates each point null to 50 dB below the beam maximum
 UPDATE_RATES_HZ = (250.0, 500.0, 1e3, 2e3, 4e3, 8e3)
 DESIGN_RATE_HZ = 1e3
+ZOOM_S = 0.02  # half-width of Fig. 3's zoom on the iterated series' largest step
 REQUIRED_NULL_DB = -50.0
 TERMS = {1: "one term (hold)", 2: "two terms (a0 + a1 t)"}
 # Fig. 2's two null-point choices: the paper's (9 points, iterated) and this project's default.
@@ -73,7 +74,7 @@ def fig2(array, leo, source, out: Path, trials: int) -> dict:
         ideal_db = 20 * np.log10(np.abs(ideal))
         cases = {}
         for ax, kind in zip(row, ("phase", "amp")):
-            ax.plot((f - f0) / 1e6, ideal_db, "k", lw=1, label="no errors")
+            ax.plot((f - f0) / 1e6, ideal_db, "k", lw=1, label=f"no errors: {ideal_db[inband].max():.1f} worst")
             for name, (p, a) in FIG2_ERRORS.items():
                 if not name.startswith(kind):
                     continue
@@ -82,11 +83,13 @@ def fig2(array, leo, source, out: Path, trials: int) -> dict:
                 stats["sigma2_over_n_db"] = 10 * math.log10(A.error_variance(p, a) / len(array))
                 cases[name] = stats
                 power = np.abs(resp) ** 2
-                (line,) = ax.plot((f - f0) / 1e6, 10 * np.log10(power.mean(axis=0)), lw=1.2, label=name)
+                label = f"{name}: {stats['worst_of_mean_db']:.1f} worst, {stats['mean_db']:.1f} mean"
+                (line,) = ax.plot((f - f0) / 1e6, 10 * np.log10(power.mean(axis=0)), lw=1.2, label=label)
                 lo, hi = 10 * np.log10(np.percentile(power, (10, 90), axis=0))
                 ax.fill_between((f - f0) / 1e6, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
             ax.axvspan(-bw / 2e6, bw / 2e6, color="0.92", zorder=0)
-            ax.set_title(f"{choice}: {len(nl.freqs_hz)} points, {kind} errors", fontsize=9)
+            points = "" if choice.startswith(f"{len(nl.freqs_hz)} points") else f" ({len(nl.freqs_hz)} points)"
+            ax.set_title(f"{choice}{points}: {kind} errors", fontsize=9)
             ax.legend(fontsize=8, loc="lower left")
         row[0].set_ylabel("toward the LEO (dB re beam max)")
         result["choices"][choice] = {
@@ -121,7 +124,9 @@ def fig3(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
     }
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9.5))
+    for ax in axes[1:3]:
+        ax.sharex(axes[0])
     result = {"duration_s": duration_s, "rate_hz": rate_hz}
     for name, (c, nl) in series.items():
         cj = c[:, ANTENNA]
@@ -130,8 +135,8 @@ def fig3(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
         rough = np.abs(c[2:] - 2 * c[1:-1] + c[:-2])
         worst = rough.max(axis=1)  # the roughest antenna at each time
         axes[0].plot(t - t50, np.abs(cj), lw=0.8, label=name)
-        axes[1].plot(t - t50, np.degrees(np.angle(cj)), ".", ms=1)
-        axes[2].semilogy(t[1:-1] - t50, worst, lw=0.5)
+        axes[1].plot(t - t50, np.degrees(np.unwrap(np.angle(cj))), lw=0.8)
+        axes[2].semilogy(t[1:-1] - t50, worst, lw=0.5, zorder=3 if nl.sweeps is None else 2)
         r = {
             "null_points": len(nl.freqs_hz),
             "max_step_per_sample": float(step.max()),
@@ -147,12 +152,22 @@ def fig3(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
             r["sweeps_change_fraction"] = float(changed.mean())
             r["worst_roughness_median_where_sweeps_change"] = float(np.median(worst[near])) if near.any() else None
             r["worst_roughness_median_elsewhere"] = float(np.median(worst[~near])) if (~near).any() else None
+            k, j = np.unravel_index(np.argmax(rough), rough.shape)
+            zoom = (j, k + 1)  # the iterated series' largest step: antenna, time index
         result[name] = r
+    # The largest step of the iterated series, both methods on that antenna, +-ZOOM_S around it.
+    j, k = zoom
+    near_k = np.abs(t - t[k]) <= ZOOM_S
+    for name, (c, _) in series.items():
+        axes[3].plot((t[near_k] - t[k]) * 1e3, np.abs(c[near_k, j]), ".-", ms=2, lw=0.6, label=name)
+    result["zoom"] = {"antenna": array.names[j], "time_from_50deg_s": float(t[k] - t50)}
     axes[0].set_ylabel("amplitude |c_j|")
     axes[0].legend(fontsize=8)
-    axes[1].set_ylabel("phase (deg)")
+    axes[1].set_ylabel("phase (deg, unwrapped)")
     axes[2].set_ylabel("roughest antenna:\n|c(t+dt) - 2c(t) + c(t-dt)|")
     axes[2].set_xlabel(f"time from 50 deg elevation (s), dt = {1e3 / rate_hz:g} ms")
+    axes[3].set_ylabel(f"|c| of antenna {array.names[j]}")
+    axes[3].set_xlabel(f"time from the iterated series' largest step, {t[k] - t50:+.3f} s (ms)")
     fig.suptitle(
         f"Fig. 3: antenna {array.names[ANTENNA]}, {_where(source)}, 10 MHz null on a 350 km LEO at 1420 MHz "
         f"({result['regularized (project)']['null_points']} points)",
@@ -253,10 +268,10 @@ def nu_scaling(array, leo, source, duration_s: float, rate_hz: float, freqs_hz, 
                     "eq9_50deg_exact_hz": A.eq9_nu_hz(A.track_half_extent_m(arr), f, leo, 50.0, exact=True),
                 }
             )
-    for key in ("nu_edge_worst_hz", "nu_99_9_median_hz"):
-        base = rows[0][key] / rows[0]["d_times_f"]
-        for r in rows:
-            r[key.replace("_hz", "_over_df_re_first")] = r[key] / r["d_times_f"] / base
+    base = rows[0]["nu_99_9_median_hz"] / rows[0]["d_times_f"]
+    for r in rows:
+        r["nu_edge_worst_over_eq9"] = r["nu_edge_worst_hz"] / r["eq9_50deg_exact_hz"]
+        r["nu_99_9_median_over_df_re_first"] = r["nu_99_9_median_hz"] / r["d_times_f"] / base
     return rows
 
 
@@ -344,17 +359,22 @@ def comparison(numbers: dict, leo: PolarLeo) -> list[dict]:
     delay_bits = math.ceil(math.log2(tau_max_samples / 0.1))
     t3 = eq["t_max, 3 terms"]
     scaling = numbers["nu_max_scaling"]
-    two_f = next(r for r in scaling if r["scale"] == 1.0 and r["freq_hz"] == 11.2e9)["nu_edge_worst_over_df_re_first"]
+    over_eq9 = [r["nu_edge_worst_over_eq9"] for r in scaling]
+    df_span = max(r["d_times_f"] for r in scaling) / min(r["d_times_f"] for r in scaling)
     e9 = f4["eq9_at_50deg_hz"]
     a350 = ur[f"ATA-350, {TERMS[2]}"]["at_design_rate"]
     hold = ur[f"ATA-350, {TERMS[1]}"]["at_design_rate"]
     ska_hz = A.eq9_nu_hz(150e3, 20e9, leo, 90.0)
     sig = {k: v["sigma2_over_n_db"] for k, v in spread["errors"].items()}
+    f3 = numbers["fig3"]
+    rough_it, rough_reg = (
+        f3[k]["roughness_p50_p99_max"][2] for k in ("iterated to -50 dB (paper)", "regularized (project)")
+    )
     ideal_spread = f"{spread['ideal_worst_in_band_db']:.1f}"
 
     def err(choice, name):
         s = choice["errors"][name]
-        return f"{s['worst_of_mean_db']:.1f} / {s['mean_db']:.1f}"
+        return f"{name.split(' ', 1)[1]}: {s['worst_of_mean_db']:.1f} worst, {s['mean_db']:.1f} mean"
 
     rows = [
         (
@@ -408,17 +428,26 @@ def comparison(numbers: dict, leo: PolarLeo) -> list[dict]:
             "Fig. 2",
             "1 deg / 5 deg phase errors",
             "figure only",
-            f"{err(spread, 'phase 1 deg')} / {err(spread, 'phase 5 deg')} dB",
-            f"worst in band of the mean / mean over {numbers['fig2']['trials']} draws and band; "
+            f"{err(spread, 'phase 1 deg')}; {err(spread, 'phase 5 deg')} dB",
+            f"{spread['null_points']} points: worst in band of the mean over {numbers['fig2']['trials']} draws, "
+            "mean over draws and band; "
             f"sigma^2/N: {sig['phase 1 deg']:.1f} / {sig['phase 5 deg']:.1f} dB",
         ),
         (
             "Fig. 2",
             "1 % / 10 % amplitude errors",
             "figure only",
-            f"{err(spread, 'amp 1%')} / {err(spread, 'amp 10%')} dB",
+            f"{err(spread, 'amp 1%')}; {err(spread, 'amp 10%')} dB",
             f"same; sigma^2/N: {sig['amp 1%']:.1f} / {sig['amp 10%']:.1f} dB; "
             f"1 %: limited by {spread['errors']['amp 1%']['limited_by']}",
+        ),
+        (
+            "Fig. 3",
+            "near-discontinuities in c_j",
+            "frequent",
+            f"roughness {rough_it:.2f} (iterated) vs {rough_reg:.4f} (regularized)",
+            f"largest |c(t+dt) - 2c(t) + c(t-dt)| over antennas and {f3['duration_s']:g} s, dt = "
+            f"{1e3 / f3['rate_hz']:g} ms; the iterated nulls step where their sweep count changes",
         ),
         (
             "text",
@@ -482,8 +511,9 @@ def comparison(numbers: dict, leo: PolarLeo) -> list[dict]:
             "text",
             "nu_max proportional to d f",
             "proportional",
-            f"x{two_f:.3f} of d f at 2x f",
-            "edge of the worst antenna per d f, re half the frequency",
+            f"edge / Eq. 9 = {min(over_eq9):.2f}-{max(over_eq9):.2f} over d f x{df_span:.0f}",
+            "worst antenna's edge; the larger ratios at small d f, where the window's main lobe (2 / 0.5 s = "
+            "4 Hz) is a larger part of the edge",
         ),
         (
             "Eq. 10",
@@ -546,9 +576,11 @@ def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
     numbers["fig3"] = fig3(
         array, leo, source, out, duration_s=1.0 if quick else 10.0, rate_hz=500.0 if quick else 2000.0
     )
-    numbers["fig4"] = fig4(array, leo, source, out, duration_s=0.5 if quick else 1.0, rate_hz=4000.0)
+    # Quick samples at 2 kHz: still above twice the highest edge (389 Hz), at half the cost.
+    spectrum_rate_hz = 2000.0 if quick else 4000.0
+    numbers["fig4"] = fig4(array, leo, source, out, duration_s=0.5 if quick else 1.0, rate_hz=spectrum_rate_hz)
     scaling = nu_scaling(
-        array, leo, source, 0.5, 4000.0, (5.6e9, 11.2e9) if quick else (2.8e9, 5.6e9, 11.2e9), (0.5, 1.0)
+        array, leo, source, 0.5, spectrum_rate_hz, (5.6e9, 11.2e9) if quick else (2.8e9, 5.6e9, 11.2e9), (0.5, 1.0)
     )
     _write_csv(out / "nu_max_scaling.csv", scaling)
     numbers["nu_max_scaling"] = scaling

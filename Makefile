@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run lint test test-fast bench clean
+.PHONY: run lint test test-fast bench clean iverilog
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,12 +19,26 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: $(STAMP)
+test: $(STAMP) iverilog
 	$(BIN)/python -m pytest -q
 
 # Everything but the tests marked slow (end-to-end runs, the paper figures, the long CLI runs).
-test-fast: $(STAMP)
+test-fast: $(STAMP) iverilog
 	$(BIN)/python -m pytest -q -m "not slow"
+
+# The RTL tests (tests/rtl: the reference RTL under cocotb) simulate with Icarus Verilog, Debian's
+# iverilog: installed here when it is missing and we are root (CI); otherwise they are skipped,
+# and this says why.
+iverilog:
+	@command -v iverilog >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "make: installing Debian's iverilog for the RTL tests"; \
+	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq iverilog >/dev/null; } \
+	      || echo "make: apt-get could not install iverilog: the RTL tests (tests/rtl) will be skipped"; \
+	  else \
+	    echo "make: iverilog is missing and this user cannot install it (not root or no apt-get): the RTL" \
+	         "tests (tests/rtl) will be skipped; install it with: sudo apt-get install iverilog"; \
+	  fi; }
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --json out/bench.json

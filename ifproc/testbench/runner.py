@@ -6,6 +6,7 @@ command-line form (:mod:`ifproc.testbench.__main__`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -112,15 +113,18 @@ def run(
         )
     except (SystemExit, Exception) as e:  # the runner raises its own errors for a failed build
         raise TestbenchError(f"{out_dir}/build.log: the RTL does not build ({type(e).__name__}: {e})") from None
-    sim.test(
-        test_module=TEST_MODULE,
-        hdl_toplevel=TOPLEVEL,
-        build_dir=build_dir,
-        test_dir=out_dir,
-        extra_env={"IFPROC_TB_DIR": os.path.abspath(tb_dir), "IFPROC_TB_OUT": out_dir},
-        waves=waves,
-        log_file=log,
-    )
+    # A failed cocotb test under pytest, or a simulator crash, exits: report.json tells which.
+    with contextlib.suppress(SystemExit):
+        sim.test(
+            test_module=TEST_MODULE,
+            hdl_toplevel=TOPLEVEL,
+            build_dir=build_dir,
+            test_dir=out_dir,
+            results_xml=os.path.join(out_dir, "results.xml"),
+            extra_env={"IFPROC_TB_DIR": os.path.abspath(tb_dir), "IFPROC_TB_OUT": out_dir},
+            waves=waves,
+            log_file=log,
+        )
     try:
         with open(report_path) as f:
             return Report.from_json(json.load(f))

@@ -1,0 +1,6 @@
+ifproc_rtl_pkg.sv
+ifproc_requant.sv
+ifproc_floordiv.sv
+ifproc_loadproc.sv
+ifproc_path.sv
+ifproc_top.sv

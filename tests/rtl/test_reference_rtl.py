@@ -1,0 +1,48 @@
+"""The reference RTL under cocotb and Icarus on the golden fixtures: bit-exact on every channel and
+every saturation counter, and an injected bug caught with a report naming stage, path and sample."""
+
+from __future__ import annotations
+
+import pytest
+
+from ifproc.testbench.__main__ import main as kit_main
+from ifproc.testbench.runner import run
+from ifproc.testbench.tbdir import TestbenchDir, read_words
+
+pytestmark = pytest.mark.slow
+
+# The injected bug of docs/rtl.md: coefficient rounding RND where the configuration says RND_CONV.
+COEFF_RND_BUG = "IFPROC_INJECT_COEFF_RND"
+
+
+@pytest.mark.parametrize("name", ["ci", "ci_modes", "corners"])
+def test_bit_exact_on_every_channel_and_counter(name, testbench, rtl_dir, iverilog, tmp_path):
+    tb_dir = testbench(name)
+    report = run(tb_dir, str(tmp_path), str(rtl_dir))
+    assert report.ok, report.summary()
+    tb = TestbenchDir(tb_dir)
+    assert report.outputs_seen == report.outputs_expected == tb.manifest["counts"]["output_samples"]
+    assert set(report.stages) == {"fir", "coeff", "product", "beam"}
+    assert all(v["compared"] == report.outputs_seen and v["mismatches"] == 0 for v in report.stages.values())
+    golden_sat = tb.saturation()
+    assert {s: v["compared"] for s, v in report.saturation.items()} == {s: len(c) for s, c in golden_sat.items()}
+    # the DUT's output, written in the testbench layout, is the golden one word for word
+    for stage in ("fir", "coeff", "product", "beam"):
+        for entry in tb.channels(stage):
+            assert read_words(str(tmp_path / entry["path"])) == tb.words(entry), entry["path"]
+
+
+def test_coefficient_rounding_bug_is_caught_on_corners(testbench, rtl_dir, iverilog, tmp_path, capsys):
+    """ci does not catch it (its few exact coefficient ties fall where RND and RND_CONV agree):
+    corners drives the coefficient requantization through ties with q even."""
+    rc = kit_main([testbench("corners"), "--rtl", str(rtl_dir), "--out", str(tmp_path), "--define", COEFF_RND_BUG])
+    out = capsys.readouterr().out
+    assert rc == 1, out
+    lines = out.splitlines()
+    assert lines[0] == "ifproc testbench: corners.mcap: the DUT differs from the golden file (first at stage coeff)"
+    assert lines[1].startswith(
+        "  MISMATCH stage coeff, path (antenna 1, pol X, tuning 0, beam 0) [1/X/0/0], sample 769: "
+        "expected a=0x37334 (-36044) b=0x07332 (29490), got a=0x37334 (-36044) b=0x07333 (29491); "
+    )
+    assert lines[2].startswith("  MISMATCH stage product,") and lines[3].startswith("  MISMATCH stage beam,")
+    assert all("SATURATION" not in ln for ln in lines)  # the bug moves ties, it saturates nothing

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from ifproc.cli import main as cli_main
 from ifproc.testbench.__main__ import main as kit_main
 from ifproc.testbench.runner import run
 from ifproc.testbench.tbdir import TestbenchDir, read_words
@@ -16,7 +17,7 @@ COEFF_RND_BUG = "IFPROC_INJECT_COEFF_RND"
 
 
 @pytest.mark.parametrize("name", ["ci", "ci_modes", "corners"])
-def test_bit_exact_on_every_channel_and_counter(name, testbench, rtl_dir, iverilog, tmp_path):
+def test_bit_exact_on_every_channel_and_counter(name, testbench, rtl_dir, iverilog, fixtures_dir, tmp_path):
     tb_dir = testbench(name)
     report = run(tb_dir, str(tmp_path), str(rtl_dir))
     assert report.ok, report.summary()
@@ -30,6 +31,8 @@ def test_bit_exact_on_every_channel_and_counter(name, testbench, rtl_dir, iveril
     for stage in ("fir", "coeff", "product", "beam"):
         for entry in tb.channels(stage):
             assert read_words(str(tmp_path / entry["path"])) == tb.words(entry), entry["path"]
+    # ... and so ifproc verify's directory mode finds it and its counters equal
+    assert cli_main(["verify", str(fixtures_dir / "golden" / f"{name}.mcap"), str(tmp_path)]) == 0
 
 
 def test_coefficient_rounding_bug_is_caught_on_corners(testbench, rtl_dir, iverilog, tmp_path, capsys):

@@ -121,14 +121,36 @@ def track_half_extent_m(array: Array) -> float:
 
     The fastest fringe in c_j is that of the antenna pair farthest apart along the track, whose
     residual delays change at (separation) x (the LEO's angular rate) x sin(elevation) / c.
+
+    Parameters
+    ----------
+    array : Array
+
+    Returns
+    -------
+    float, m
     """
     north = array.enu_m[:, 1]
     return float(north.max() - north.min()) / 2
 
 
 def track_fringe_hz(array: Array, freq_hz: float, leo: PolarLeo, el_deg: float) -> np.ndarray:
-    """(N,): the fastest fringe antenna j's coefficient carries, f theta_dot sin(theta) max_m |n_j -
-    n_m| / c (exact rate, n the positions along the track): where its spectrum should end."""
+    """The fastest fringe each antenna's coefficient carries: where its spectrum should end.
+
+    Parameters
+    ----------
+    array : Array
+    freq_hz : float
+    leo : PolarLeo
+    el_deg : float
+        The LEO's elevation.
+
+    Returns
+    -------
+    (N,) ndarray, Hz
+        f theta_dot sin(theta) max_m |n_j - n_m| / c, with the exact angular rate and n the
+        positions along the track: Eq. 9 with 2 d = antenna j's longest baseline along the track.
+    """
     north = array.enu_m[:, 1]
     reach = np.maximum(north.max() - north, north - north.min())
     return reach * eq9_nu_hz(0.5, freq_hz, leo, el_deg, exact=True)  # Eq. 9 is linear in 2 d
@@ -228,8 +250,18 @@ def perturbed_responses(
 
 
 def error_variance(phase_rms_deg: float, amp_rms: float) -> float:
-    """E|e - 1|^2 of one weight's error factor e (see :func:`perturbed_responses`): 2 (1 -
-    exp(-p^2 / 2)) + a^2 with p in rad, = p^2 + a^2 (the sigma^2 of sigma^2 / N) to 0.1 % at 5 deg."""
+    """E|e - 1|^2 of one weight's error factor e (see :func:`perturbed_responses`).
+
+    Parameters
+    ----------
+    phase_rms_deg, amp_rms : float
+
+    Returns
+    -------
+    float
+        2 (1 - exp(-p^2 / 2)) + a^2, p the phase rms in rad, a the amplitude rms: p^2 + a^2 (the
+        sigma^2 of sigma^2 / N) to 0.2 % at 5 deg.
+    """
     p = math.radians(phase_rms_deg)
     return 2 * (1 - math.exp(-(p**2) / 2)) + amp_rms**2
 
@@ -388,7 +420,7 @@ def update_rate_study(
     cases = []
     for u in rates:
         m = round(dense_hz / u)  # dense samples per epoch
-        period = cfg.rates.fs_out_hz / u  # output samples per epoch
+        period = cfg.rates.fs_out_hz / u  # output samples per epoch (P)
         ends = c[::m].astype(np.complex64)
         for terms in (1, 2):
             slope = (ends[1:] - ends[:-1]) / period if terms == 2 else np.zeros_like(ends[1:])
@@ -397,7 +429,9 @@ def update_rate_study(
                 a0, a1 = ends[:-1], slope
                 if regs == "quantized":
                     a0, a1 = registers(a0, f0, key), registers(a1, f1, key)
-                cases.append({"u": u, "m": m, "period": period, "terms": terms, "regs": regs, "a0": a0, "a1": a1})
+                cases.append(
+                    {"rate_hz": u, "m": m, "period_samples": period, "terms": terms, "regs": regs, "a0": a0, "a1": a1}
+                )
     # The band mean is a trapezoid integral: the hold's error crowds at the band edges (the LEO's
     # motion shifts the nulled band by f tan(theta) dtheta), and counting the edge frequencies in
     # full would move the mean with n_freqs (by 5 dB from 32 to 256 frequencies, measured).
@@ -437,7 +471,7 @@ def update_rate_study(
             "freq_hz": freq_hz,
             "null_bandwidth_hz": null_bandwidth_hz,
             "null_points": len(nl.freqs_hz),
-            "update_hz": cs["u"],
+            "update_hz": cs["rate_hz"],
             "terms": cs["terms"],
             "registers": cs["regs"],
             "null_worst_db": s.worst_db,
@@ -446,7 +480,9 @@ def update_rate_study(
             "floor_mean_db": floor.mean_db,
             "floor_limited": s.worst_db < floor.worst_db + floor_margin_db,
             **e.summary(),
-            "saturations": sats.get(f"{cs['u']:g} Hz, {cs['terms']} terms", 0) if cs["regs"] == "quantized" else 0,
+            "saturations": sats.get(f"{cs['rate_hz']:g} Hz, {cs['terms']} terms", 0)
+            if cs["regs"] == "quantized"
+            else 0,
         }
         for cs, s, e in zip(cases, stats, errs)
     ]
@@ -454,7 +490,7 @@ def update_rate_study(
 
 def _model(case: dict, epoch, sub) -> np.ndarray:
     """a0 + a1 n of `case` (t, N): per dense time, its epoch and the dense samples since that load."""
-    dn = sub * (case["period"] / case["m"])  # output samples since the load
+    dn = sub * (case["period_samples"] / case["m"])  # output samples since the load
     return case["a0"][epoch] + case["a1"][epoch] * dn[:, None].astype(np.float32)
 
 

@@ -84,6 +84,8 @@ def fig2(array, leo, source, out: Path, trials: int) -> dict:
                 cases[name] = stats
                 power = np.abs(resp) ** 2
                 label = f"{name}: {stats['worst_of_mean_db']:.1f} worst, {stats['mean_db']:.1f} mean"
+                if stats["limited_by"] == "ideal null":  # the errors add less than the null leaves
+                    label += " (at the ideal null)"
                 (line,) = ax.plot((f - f0) / 1e6, 10 * np.log10(power.mean(axis=0)), lw=1.2, label=label)
                 lo, hi = 10 * np.log10(np.percentile(power, (10, 90), axis=0))
                 ax.fill_between((f - f0) / 1e6, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
@@ -230,6 +232,8 @@ def fig4(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
     plt.close(fig)
     ratio = edge / predicted
     return {
+        "duration_s": duration_s,
+        "rate_hz": rate_hz,
         "edge_level_db": A.EDGE_LEVEL_DB,
         "nu_edge_median_hz": float(np.median(edge)),
         "nu_edge_worst_hz": float(edge.max()),
@@ -338,9 +342,11 @@ def update_rate(leo, source, cfg, out: Path, duration_s: float, n_freqs: int) ->
         )
     axes[0].set_ylabel("toward the LEO over time and band (dB re source)")
     axes[0].legend(fontsize=7, loc="upper right")
+    quantization_db = max(c["quantized_minus_float_db_max"] for c in summary["cases"].values())
     fig.suptitle(
-        f"Null depth vs coefficient update rate, LEO near 50 deg, {duration_s:g} s; lines: float, x: register "
-        "codes, rings: at the ideal coefficients' floor",
+        f"Null depth vs coefficient update rate, LEO near 50 deg, {duration_s:g} s; rings: at the ideal "
+        f"coefficients' floor\nlines: float, x: register codes (within {quantization_db:.2f} dB of float: the "
+        "default widths are not exercised)",
         fontsize=9,
     )
     fig.tight_layout()

@@ -124,8 +124,9 @@ def test_two_terms_at_1_khz_hold_the_null_and_one_term_does_not(arrays):
     r = {(x["update_hz"], x["terms"], x["registers"]): x for x in rows}
     assert r[1e3, 2, "float"]["null_worst_db"] < -50 < r[1e3, 1, "float"]["null_worst_db"]
     assert r[1e3, 1, "float"]["null_worst_db"] - r[1e3, 2, "float"]["null_worst_db"] > 10
-    # The register codes (a0 LSB 2^-16, a1 LSB 2^-31 per sample) change the null by far less than
-    # 0.1 dB: their error power is ~50 dB under these nulls.
+    # The register codes: a1's LSB, 2^-31 per sample, grows to 2.4e-5 of |c| over the P = 103000
+    # samples of a 1 kHz epoch (a0's LSB is 2^-16); that puts their error ~55 dB under these nulls
+    # in power, and it moves them by at most 20 log10(1 + 10^(-55/20)) ~ 0.02 dB: 0.1 dB holds.
     for key, x in r.items():
         if key[2] == "quantized":
             assert x["null_worst_db"] == pytest.approx(r[key[0], key[1], "float"]["null_worst_db"], abs=0.1)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 
 import pytest
 
@@ -22,6 +23,7 @@ FILES = (
 
 def test_paper_quick(tmp_path):
     from host.paper import FIG2_CHOICES, UPDATE_RATES_HZ, main
+    from host.sky import PolarLeo
 
     n = main(str(tmp_path), quick=True)
     for name in FILES:
@@ -49,11 +51,15 @@ def test_paper_quick(tmp_path):
         > f3["regularized (project)"]["roughness_p50_p99_max"][2]
     )
 
-    # Fig. 4: the edge of the worst antenna within 3 % of Eq. 9 (d along the track, exact rate);
-    # test_analysis derives the tolerance, this checks that the figure reports the same statistic.
+    # Fig. 4 reports the edge of test_analysis: the worst antenna at Eq. 9 (d along the track, exact
+    # rate) within the window's main lobe, 2 / T, plus Eq. 9's change over the window, 5 cot(50 deg)
+    # times the elevation's +-theta_dot T / 2.
     f4 = n["fig4"]
     eq9 = f4["eq9_at_50deg_hz"]["d = half extent along the track, exact rate"]
-    assert f4["nu_edge_worst_hz"] == pytest.approx(eq9, rel=0.03)
+    window_s, leo = f4["duration_s"], PolarLeo()
+    theta_dot = math.radians(float(leo.angular_rate_deg_s(leo.time_at_elevation_s(50.0))[0]))
+    tol_hz = 2 / window_s + eq9 * 5 / math.tan(math.radians(50)) * theta_dot * window_s / 2
+    assert f4["nu_edge_worst_hz"] == pytest.approx(eq9, abs=tol_hz)
 
     # the update-rate CSV: 2 arrays x rates x (1, 2 terms) x (float, quantized)
     with open(tmp_path / "update_rate.csv") as f:

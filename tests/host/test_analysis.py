@@ -33,21 +33,29 @@ def test_the_source_stays_at_zenith_by_default():
 
 
 def test_fig2_reports_the_mean_over_draws_not_one_draw(arrays):
-    """The amplitude errors' expected power is exact: a^2 sum|w|^2 / |sum w|^2 at every frequency
-    (zero-mean, independent errors; |exp(-2 pi i f dg)| = 1)."""
+    """With zero-mean, independent amplitude errors the expected power is exact at every frequency:
+    E|B(f)|^2 = |B_ideal(f)|^2 + a^2 sum|w|^2 / |sum w|^2 (|exp(-2 pi i f dg)| = 1)."""
     w, dg = _nulled(arrays["ATA-42"])
     f = np.linspace(F0 - BW / 2, F0 + BW / 2, 61)
     draws, amp = 400, 0.1
     resp = A.perturbed_responses(w, dg, f, amp_rms=amp, trials=draws)
     assert resp.shape == (draws, len(f)) and not np.allclose(resp[0], resp[1])
     ideal = A.perturbed_responses(w, dg, f)[0]
+    expected = np.abs(ideal) ** 2 + amp**2 * np.sum(np.abs(w) ** 2) / abs(np.sum(w)) ** 2
+    # The power at one frequency is exponential over draws (a complex Gaussian sum): the mean of D
+    # draws has a relative rms of 1 / sqrt(D), 5 % here, and 4 of those are 0.8 dB.  A single draw
+    # stays within 0.8 dB of the expectation at one frequency with probability ~0.13, and over the
+    # ~3 independent frequency cells of 3 MHz (1 / S = 1.6 MHz) with ~0.002: it fails.
+    tol_db = 10 * math.log10(1 + 4 / math.sqrt(draws))
+    curve = np.mean(np.abs(resp) ** 2, axis=0)  # the figure's line
+    assert np.max(np.abs(10 * np.log10(curve / expected))) < tol_db
+    assert np.max(np.abs(10 * np.log10(np.abs(resp[0]) ** 2 / expected))) > tol_db  # this seed's draw 0
     stats = A.draw_statistics(resp, ideal, np.ones(len(f), bool))
-    expected_db = 10 * math.log10(amp**2 * np.sum(np.abs(w) ** 2) / abs(np.sum(w)) ** 2)
     assert stats["draws"] == draws
-    # 4 standard errors of the 400-draw mean (from the draws' own spread, ~0.1 dB): one draw scatters
-    # by ~20 standard errors (the spread of a single band mean), so it fails here.
-    assert stats["error_stderr_db"] < 0.2
-    assert abs(stats["error_db"] - expected_db) < 4 * stats["error_stderr_db"]
+    assert stats["worst_of_mean_db"] == pytest.approx(10 * math.log10(curve.max()), abs=1e-9)
+    # the band and draw mean of what the errors add, within 4 of its standard errors (~0.15 dB each)
+    added_db = 10 * math.log10(np.mean(expected - np.abs(ideal) ** 2))
+    assert stats["error_db"] == pytest.approx(added_db, abs=4 * stats["error_stderr_db"])
     lo, mid, hi = stats["draw_mean_db"]
     assert lo < mid < hi  # the spread over draws is reported, not collapsed
 

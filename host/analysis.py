@@ -421,7 +421,7 @@ def update_rate_study(
     for u in rates:
         m = round(dense_hz / u)  # dense samples per epoch
         period = cfg.rates.fs_out_hz / u  # output samples per epoch (P)
-        ends = c[::m].astype(np.complex64)
+        ends = c[::m]
         for terms in (1, 2):
             slope = (ends[1:] - ends[:-1]) / period if terms == 2 else np.zeros_like(ends[1:])
             for regs in ("float", "quantized"):

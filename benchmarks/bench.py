@@ -768,6 +768,8 @@ def sweep_child(stage: str, work: str) -> None:
             code_version=sw.store.code_version(),
         )
         Path(work, "plan.pkl").write_bytes(pickle.dumps(plan))
+        for r in plan.realizations:
+            metrics.make_ideal(plan, r, work)
         for _, (r, cfg) in sw.inputs_needed(plan, plan.points):
             metrics.make_input(plan, r, cfg, work, None)
         out["plan"] = plan.describe()

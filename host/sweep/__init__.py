@@ -71,9 +71,11 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
     """Simulate the missing inputs, then evaluate the points not in the resume log; records in `points` order."""
     store = Store(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    for r in plan.realizations:
+        metrics.make_ideal(plan, r, str(out_dir))
     missing = [(k, rc) for k, rc in inputs_needed(plan, points) if not store.has("adc", k)]
     if missing:
-        threads = runner.local_threads if runner.scheduler is None else None
+        threads = runner.threads_for(len(missing)) if runner.scheduler is None else None
         prog = Progress(len(missing), what="inputs simulated") if not quiet else None
         tasks = [(metrics.make_input, (plan, r, cfg, str(out_dir), threads)) for _, (r, cfg) in missing]
         runner.map(tasks, lambda _k: prog and prog.step())
@@ -100,6 +102,25 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
         if prog:
             prog.end()
     return [done[p.key] for p in points]
+
+
+def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> None:
+    """Refuse, before any simulation, a null requirement that the ideal weights (float model) miss themselves."""
+    limit = thresholds.get("null_db")
+    if limit is None:
+        return
+    for r in plan.realizations:
+        ideal_db = metrics.make_ideal(plan, r, str(out_dir))["float_model"]["null_depth_db"]
+        if ideal_db > limit:
+            sc = plan.scenario
+            raise SweepError(
+                f"--require null_db={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
+                f"{ideal_db:.1f} dB on scenario {plan.scenario_name} ({len(plan.antennas)} antennas, "
+                f"{sc.window_ms:g} ms window, seed {r.seed}, LEO at {r.leo_elevation_deg:g} deg): no width or "
+                "update rate can meet it.  "
+                "Judge what the datapath loses against them instead (--require null_db=off --require null_loss_db=1), "
+                "relax the limit, or change the null design (null_points, depth_db in [sweep.scenario])"
+            )
 
 
 def _confirmation(plan: Plan, mins: dict):
@@ -161,14 +182,14 @@ def sweep(
     """
     t0 = time.perf_counter()
     th = parse_thresholds(thresholds)
-    period = None
+    tables = None
     if config_path is not None:
         if base is not None:
             raise SweepError("--config: give a file or a Config, not both")
-        base, period = config_file(config_path)
+        base, tables = config_file(config_path)
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
         raise SweepError(f"--workers {workers}: must be a whole number >= 1")
-    plan = build_plan(params, scenario_name, scenario, base, period, antennas, pols, ms, seeds, code_version())
+    plan = build_plan(params, scenario_name, scenario, base, tables, antennas, pols, ms, seeds, code_version())
     out = Path(out_dir)
     fs_out = plan.base_config["rates"]["fs_out_hz"]
     if not quiet:
@@ -177,7 +198,9 @@ def sweep(
             print(f"  note: {n}")
         for w in plan.warnings:
             print(f"  warning: {w}")
-    with stop_on_signals(), Runner(workers or os.cpu_count() or 1, scheduler) as runner:
+    check_reachable(plan, th, out)
+    n_workers = min(workers or os.cpu_count() or 1, len(plan.points))
+    with stop_on_signals(), Runner(n_workers, scheduler) as runner:
         records = run_plan(plan, plan.points, out, runner, quiet)
         mins = minimum(records, plan.params, th, plan.flags, fs_out)
         conf_pt = _confirmation(plan, mins)

@@ -96,10 +96,9 @@ class Runner:
             self._client.close()
             self._client = None
 
-    @property
-    def local_threads(self) -> int:
-        """Threads per concurrent task that keep the local cores busy."""
-        return max(1, (os.cpu_count() or 1) // self.workers)
+    def threads_for(self, n_tasks: int) -> int:
+        """Threads per task that keep the local cores busy when `n_tasks` run at once."""
+        return max(1, (os.cpu_count() or 1) // min(self.workers, max(n_tasks, 1)))
 
     def map(self, tasks: list[tuple[Callable, tuple]], on_result: Callable[[object], None]) -> None:
         """Run every task; on_result(result) in this process as each finishes (any order)."""

@@ -34,6 +34,13 @@ REQUIREMENTS = {
     "amp_pct": Requirement("amp_max_pct", "max", 1.0, "the paper: coefficient amplitude within +-1 %"),
     "null_db": Requirement("null_depth_db", "max", -50.0, "the paper: 50 dB nulls"),
     "delay_samples": Requirement("delay_max_samples", "max", 0.1, "the paper: delays within 0.1 sample"),
+    "null_loss_db": Requirement(
+        "null_loss_db",
+        "max",
+        None,
+        "off by default: the null's loss against the ideal weights (float model) in the same window, for "
+        "scenarios whose ideal weights miss null_db themselves",
+    ),
     "snr_db": Requirement(
         "snr_db",
         "min",
@@ -113,7 +120,7 @@ def check_metrics(m: dict, thresholds: dict) -> dict[str, str]:
         if limit is None:
             continue
         req = REQUIREMENTS[name]
-        if name == "null_db" and m["null_floor_limited"]:
+        if name in ("null_db", "null_loss_db") and m["null_floor_limited"]:
             out[name] = "unresolved"
             continue
         v = m[req.metric]
@@ -218,7 +225,11 @@ def minimum(
                 best = i
         if best is None:
             if "pass" in st:
-                why = f"the finer value {vals[max(i for i, s in enumerate(st) if s == 'fail')]} fails"
+                passing = ", ".join(str(v) for v, s in zip(vals, st) if s == "pass")
+                why = (
+                    f"the finer value {vals[max(i for i, s in enumerate(st) if s == 'fail')]} fails although "
+                    f"{passing} pass: not monotone (a real effect, or scatter: try --seeds)"
+                )
             elif st and all(s == "unresolved" for s in st):
                 why = "every value is unresolved (null below the window's noise floor: lengthen --ms)"
             else:

@@ -19,8 +19,10 @@ through host.run on the cached ADC input (host.sweep.store), one emulator thread
   distance from an ideal one, since the reference rounds too.  Cached per (input, reference
   configuration): a width sweep computes it once.
 * null depth (dB) and its noise floor, in-band RFI and source gain, fixed point and float model
-  (host.run.measure).  ``null_floor_limited``: the residual lies below the floor of its bins; the
-  depth is then the floor (an upper bound), not a measurement.
+  (host.run.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
+  and the update rate cost against ideal weights in the same measurement.  ``null_floor_limited``:
+  the residual lies below the floor of its bins; the depth is then the floor (an upper bound), not
+  a measurement.
 * saturations: datapath words (fir, coeff, product, beam), register loads the host had to clip,
   ADC clips.
 
@@ -38,7 +40,7 @@ from ifproc.datapath.config import Config
 
 from .params import reference_dict
 from .plan import Plan, Point, Realization, digest
-from .store import Store
+from .store import Blocked, Store
 
 COEFF_SAMPLES = 1024  # output samples of the coefficient and delay errors, spread over the run
 # How the realizations combine into a point's figure: the worst case for requirements.
@@ -51,6 +53,7 @@ WORST = {
     "delay_rms_samples": max,
     "snr_db": min,
     "null_depth_db": max,
+    "null_loss_db": max,
     "null_floor_db": max,
     "float_null_depth_db": max,
     "source_gain_on_db": min,
@@ -174,7 +177,9 @@ def ideal(prep) -> tuple[np.ndarray, dict]:
     rs = prep.scenario
     fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
                      prep.n_w0, prep.n_w, fs_out)  # fmt: skip
+    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.run.measure
     doc = {
+        "null_depth_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(fl["p"][1][inband]))),
         "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
         "dense_hz": fl["dense_hz"].tolist(),
         "dense": [fl["dense"][0].tolist(), fl["dense"][1].tolist()],
@@ -254,6 +259,7 @@ def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store)
         {
             "snr_db": float(snr),
             "null_depth_db": float(fx["null_depth_db"]),
+            "null_loss_db": float(fx["null_depth_db"] - fig["float"]["null_depth_db"]),
             "null_floor_db": float(fx["null_floor_db"]),
             "null_floor_limited": bool(fx["null_depth_floor_limited"]),
             "float_null_depth_db": float(fig["float"]["null_depth_db"]),
@@ -307,9 +313,24 @@ def ideal_key(plan: Plan, r: Realization) -> str:
     return digest({"input": plan.input_key(r, plan.base_config["adc"]), "scenario": plan.scenario.to_dict()})
 
 
+def make_ideal(plan: Plan, r: Realization, out_dir: str) -> dict:
+    """The ideal coefficients and float model of `r` (:func:`ideal`) into the cache, unless there; its metadata."""
+    from ..run import prepare
+
+    store = Store(out_dir)
+    key = ideal_key(plan, r)
+
+    def make():
+        rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r)
+        c_id, doc = ideal(prepare(rs, Config.from_dict(plan.base_config), antennas=plan.antennas, simulate=False))
+        return c_id, {"float_model": doc, "what": "ideal coefficients on the sample grid, float model"}
+
+    store.get_or_make("ideal", key, make)
+    return store.open("ideal", key)[2]
+
+
 def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads: int | None = None) -> str:
-    """Simulate the ADC input of `r` in `config`'s ADC format into the cache, unless it is there; with it
-    the realization's ideal coefficients and float model (:func:`ideal`)."""
+    """Simulate the ADC input of `r` in `config`'s ADC format into the cache, unless it is there."""
     from ..run import prepare
 
     key = plan.input_key(r, config["adc"])
@@ -317,18 +338,15 @@ def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads
     rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r)
     cfg = Config.from_dict(config)
 
-    def make_ideal():
-        c_id, doc = ideal(prepare(rs, cfg, antennas=plan.antennas, simulate=False))
-        return c_id, {"float_model": doc, "what": "ideal coefficients on the sample grid, float model"}
-
-    store.get_or_make("ideal", ideal_key(plan, r), make_ideal)
-
     def make():
+        from ..run import BLOCK_IN
+
         t0 = time.perf_counter()
         prep = prepare(rs, cfg, antennas=plan.antennas, n_threads=n_threads)
         stim = prep.stimulus
-        return stim.samples, {
+        return Blocked(stim.samples, BLOCK_IN), {
             "clips": int(stim.clips),
+            "n_in": int(stim.samples.shape[1]),
             "seed": r.seed,
             "leo_elevation_deg": r.leo_elevation_deg,
             "antennas": list(plan.antennas),

@@ -318,8 +318,8 @@ def check_window(plan: Plan) -> None:
     )
 
 
-def config_file(path: str) -> tuple[Config, int | None]:
-    """A ``--config`` file for the sweep: its configuration and the update period it sets, if any.
+def config_file(path: str) -> tuple[Config, dict]:
+    """A ``--config`` file for the sweep: its configuration and the tables it sets (for :func:`build_plan`).
 
     Raises
     ------
@@ -335,8 +335,7 @@ def config_file(path: str) -> tuple[Config, int | None]:
         cfg = Config.from_toml(path)
     except ConfigError as e:
         raise SweepError(f"--config {path}: {e}") from None
-    period = raw.get("rates", {}).get("coeff_period_samples")
-    return cfg, period
+    return cfg, raw
 
 
 def build_plan(
@@ -344,7 +343,7 @@ def build_plan(
     scenario_name: str = "default",
     scenario: dict | None = None,
     base: Config | None = None,
-    config_period: int | None = None,
+    config_tables: dict | None = None,
     antennas: str | None = None,
     pols=None,
     ms: float | None = None,
@@ -364,9 +363,10 @@ def build_plan(
         ``--antennas N``; 0 all).
     base : Config, optional
         Base widths and modes (``--config``); the swept fields are replaced.
-    config_period : int, optional
-        The update period the ``--config`` file sets (``[rates] coeff_period_samples``): used
-        instead of the scenario's, and refused when the update rate is swept.
+    config_tables : dict, optional
+        What the ``--config`` file sets (:func:`config_file`): its update period (``[rates]
+        coeff_period_samples``) is used instead of the scenario's and refused when the update rate
+        is swept; a width the scenario file sets too, to another value, is refused.
     antennas, pols, ms, seeds
         ``--antennas``, ``--pols``, ``--ms``, ``--seeds`` (module docstring).
     code_version : str
@@ -386,6 +386,8 @@ def build_plan(
     for n in params:
         if n not in PARAMS:
             raise SweepError(f"--param {n}: unknown parameter (known: {', '.join(PARAMS)})")
+    tables = config_tables or {}
+    config_period = tables.get("rates", {}).get("coeff_period_samples")
     swept_rates = [n for n in params if n.startswith("rates.")]
     if len(swept_rates) > 1:
         raise SweepError(
@@ -404,6 +406,14 @@ def build_plan(
         raise SweepError(
             f"--scenario {scenario_name}: kind {named.kind!r}; the sweep measures null depth and needs a 'leo' scenario"
         )
+    for sec, body in named.config.items():
+        for k, v in body.items() if isinstance(body, dict) else ():
+            mine = tables.get(sec, {}).get(k) if isinstance(tables.get(sec), dict) else None
+            if mine is not None and mine != v:
+                raise SweepError(
+                    f"--config sets {sec}.{k} = {mine!r} and scenario {scenario_name} sets {v!r}: the scenario's "
+                    "would win; set it in one place"
+                )
     over = dict(scenario or {})
     known = {f.name for f in dataclasses.fields(LeoScenario)} - {"config", "name"}
     for k in over:

@@ -2,7 +2,9 @@
 
     OUT/points.jsonl                 one finished point per line (the resume log)
     OUT/inputs/adc-KEY.npy, .json    the ADC input of one (scenario, antennas, seed, ADC format, code
-                                     version): int8 (streams, samples, 2), memory-mapped by every point
+                                     version): int8, block-major (blocks, streams, BLOCK_IN, 2) so that
+                                     the emulator's block is one contiguous piece of the file, the last
+                                     block zero-padded; memory-mapped by every point
     OUT/inputs/ideal-KEY.npy, .json  per realization: the ideal coefficients on the metric's sample grid
                                      and the float model (neither depends on a point's widths or rate)
     OUT/refs/ref-KEY.npy, .json      the wide-width reference's beams over the window (beam SNR)
@@ -14,7 +16,8 @@ on one shared filesystem) from computing the same entry twice; the second waits 
 
 The input is read through a memory map; :meth:`MappedInput.release` drops the mapped pages from the
 process's resident set (they stay in the page cache), so a point's RSS holds about one block of
-input, not the run.
+input, not the run.  (Stream-major rows would not do: the page cache maps whole folios of a file
+around a fault, up to megabytes, so one block's slice of every row would map most of the file.)
 """
 
 from __future__ import annotations
@@ -76,16 +79,73 @@ def _tmp(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
-def _write_npy(path: Path, array: np.ndarray) -> None:
+def _write_npy(path: Path, array) -> tuple[int, ...]:
+    """Write `array` (or a :class:`Blocked` source, piece by piece) as .npy under a temporary name, then
+    rename it into place; returns the stored shape.  Written through the file, not a map: the
+    process's resident set does not grow by the file's size."""
     tmp = _tmp(path)
+    shape = array.stored_shape if isinstance(array, Blocked) else array.shape
     try:
-        out = np.lib.format.open_memmap(tmp, mode="w+", dtype=array.dtype, shape=array.shape)
-        out[...] = array
-        out.flush()
-        del out
+        with open(tmp, "wb") as f:
+            np.lib.format.write_array_header_1_0(
+                f, {"descr": np.lib.format.dtype_to_descr(array.dtype), "fortran_order": False, "shape": shape}
+            )
+            for piece in array.pieces() if isinstance(array, Blocked) else (np.ascontiguousarray(array),):
+                f.write(memoryview(piece).cast("B"))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+    return shape
+
+
+@dataclass
+class Blocked:
+    """(streams, samples, 2) samples to be stored block-major, `block` samples a block (zero-padded)."""
+
+    samples: np.ndarray
+    block: int
+
+    @property
+    def dtype(self):
+        return self.samples.dtype
+
+    @property
+    def stored_shape(self) -> tuple[int, ...]:
+        n_s, n, two = self.samples.shape
+        return (-(-n // self.block), n_s, self.block, two)
+
+    def pieces(self) -> Iterator[np.ndarray]:
+        for lo in range(0, self.samples.shape[1], self.block):
+            piece = np.zeros(self.stored_shape[1:], self.dtype)
+            part = self.samples[:, lo : lo + self.block]
+            piece[:, : part.shape[1]] = part
+            yield piece
+
+
+class BlockedSamples:
+    """A read-only (streams, n_in, 2) view of block-major samples (blocks, streams, block, 2): what
+    host.run.emulate slices, ``[:, lo:hi]``, is one block of the file when lo is on a block boundary."""
+
+    def __init__(self, blocks: np.ndarray, n_in: int):
+        self.blocks = blocks
+        self.block = blocks.shape[2]
+        self.shape = (blocks.shape[1], n_in, blocks.shape[3])
+        self.dtype = blocks.dtype
+
+    def __getitem__(self, key):
+        rows, cols = key if isinstance(key, tuple) else (key, slice(None))
+        if rows != slice(None) or not isinstance(cols, slice):
+            raise IndexError("BlockedSamples takes [:, lo:hi] only")
+        lo, hi, step = cols.indices(self.shape[1])
+        if step == 1 and lo % self.block == 0 and hi - lo <= self.block:
+            return self.blocks[lo // self.block, :, : max(hi - lo, 0)]
+        b0, b1 = lo // self.block, -(-hi // self.block)
+        whole = self.blocks[b0:b1].transpose(1, 0, 2, 3).reshape(self.shape[0], -1, self.shape[2])
+        return whole[:, lo - b0 * self.block : hi - b0 * self.block : step]
+
+    def __array__(self, dtype=None, copy=None):
+        out = self[:, :]
+        return out.astype(dtype) if dtype is not None else np.array(out)
 
 
 def _write_json(path: Path, doc: dict) -> None:
@@ -99,9 +159,9 @@ def _write_json(path: Path, doc: dict) -> None:
 
 @dataclass
 class MappedInput:
-    """A cached ADC input: ``samples`` (streams, samples, 2) int8, read-only, memory-mapped."""
+    """A cached ADC input: ``samples`` (streams, samples, 2) int8, read-only, memory-mapped block by block."""
 
-    samples: np.ndarray
+    samples: BlockedSamples
     clips: int
     _map: mmap.mmap
 
@@ -138,16 +198,17 @@ class Store:
         """Whether the entry is complete (its .json exists)."""
         return self._entry(kind, key)[1].exists()
 
-    def get_or_make(self, kind: str, key: str, make: Callable[[], tuple[np.ndarray, dict]]) -> None:
-        """Make the entry unless it is complete: ``make()`` returns (array, metadata), both written atomically."""
+    def get_or_make(self, kind: str, key: str, make: Callable[[], tuple[np.ndarray | Blocked, dict]]) -> None:
+        """Make the entry unless it is complete: ``make()`` returns (array or :class:`Blocked`, metadata),
+        both written atomically (the .json last)."""
         npy, meta = self._entry(kind, key)
         npy.parent.mkdir(parents=True, exist_ok=True)
         with _locked(npy.with_suffix(".lock")):
             if meta.exists():
                 return
             array, doc = make()
-            _write_npy(npy, array)
-            _write_json(meta, {**doc, "key": key, "shape": list(array.shape), "dtype": str(array.dtype)})
+            shape = _write_npy(npy, array)
+            _write_json(meta, {**doc, "key": key, "shape": list(shape), "dtype": str(array.dtype)})
 
     def open(self, kind: str, key: str) -> tuple[np.ndarray, mmap.mmap, dict]:
         """A complete entry, memory-mapped; raises SweepError when it is missing or does not match its .json."""
@@ -156,8 +217,9 @@ class Store:
             doc = json.loads(meta.read_text())
             arr, mm = _map_npy(npy)
         except (OSError, ValueError) as e:
+            what = {"adc": "input", "ref": "reference"}.get(kind, kind)
             raise SweepError(
-                f"{npy}: cached {'input' if kind == 'adc' else 'reference'} unreadable ({e}); on a Dask cluster "
+                f"{npy}: cached {what} unreadable ({e}); on a Dask cluster "
                 "--out must be a directory every worker sees (a shared filesystem)"
             ) from None
         if list(arr.shape) != doc["shape"] or str(arr.dtype) != doc["dtype"]:
@@ -169,7 +231,7 @@ class Store:
     def open_input(self, key: str) -> MappedInput:
         """The cached ADC input `key`, memory-mapped."""
         arr, mm, doc = self.open("adc", key)
-        return MappedInput(arr, int(doc["clips"]), mm)
+        return MappedInput(BlockedSamples(arr, int(doc["n_in"])), int(doc["clips"]), mm)
 
     def read_reference(self, key: str) -> np.ndarray:
         """The cached reference beams `key`, in memory."""

@@ -126,6 +126,20 @@ def test_resume_after_an_interruption_mid_line(reg_sweep, tmp_path, monkeypatch)
     assert len(sw.store.Store(d).done()) == 3
 
 
+def test_a_null_the_ideal_weights_miss_is_refused_before_simulating(tmp_path, monkeypatch):
+    sims = Counter(monkeypatch)
+    with pytest.raises(sw.SweepError, match=r"--require null_db=-80: the ideal weights .* reach only -6\d\.\d dB"):
+        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_db=-80"], quiet=True)
+    assert sims.calls == 0 and not (tmp_path / "points.jsonl").exists()
+    res = sw.sweep(
+        {"coeff.reg_bits": [8, 12]}, out_dir=str(tmp_path), scenario=TINY, workers=1, quiet=True,
+        thresholds=["null_db=off", "null_loss_db=3"],
+    )  # fmt: skip
+    m = {r["params"]["coeff.reg_bits"]: r["metrics"] for r in res["records"]}
+    assert m[8]["null_loss_db"] == m[8]["null_depth_db"] - m[8]["float_null_depth_db"] > 3  # 8 bits: the null is lost
+    assert res["minimum"]["coeff.reg_bits"]["statuses"]["8"] == "fail"
+
+
 def test_confirmation_point_of_a_grid(tmp_path):
     res = sw.sweep(
         {"coeff.reg_bits": [10, 18], "fir.n_phases": [4, 32]},

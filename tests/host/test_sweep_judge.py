@@ -33,6 +33,7 @@ def test_defaults_fail_saturations_and_need_snr():
         "amp_pct": 1.0,
         "null_db": -50.0,
         "delay_samples": 0.1,
+        "null_loss_db": None,
         "snr_db": 40.0,
         "saturations": 0,
         "register_saturations": 0,
@@ -51,6 +52,14 @@ def test_floor_limited_null_is_unresolved_and_worst_realization_counts():
     assert judge.check(two, TH)["null_db"] == "fail"
 
 
+def test_null_loss_against_the_ideal_weights():
+    th = judge.parse_thresholds(["null_db=off", "null_loss_db=1"])
+    assert judge.check(rec({}, {"null_loss_db": 0.4}), th)["null_loss_db"] == "pass"
+    assert judge.check(rec({}, {"null_loss_db": 2.5}), th)["null_loss_db"] == "fail"
+    floor = {"null_loss_db": -3.0, "null_floor_limited": True}
+    assert judge.check(rec({}, floor), th)["null_loss_db"] == "unresolved"
+
+
 def line(values, per_value, name="coeff.reg_bits"):
     return [rec({name: v}, per_value.get(v, {})) for v in values]
 
@@ -61,7 +70,8 @@ def test_minimum_is_the_coarsest_value_with_no_finer_failure():
     assert m["coeff.reg_bits"]["value"] == 10 and m["coeff.reg_bits"]["flags"] == []
     # the widest value fails: no minimum, although narrower ones pass ... and the flags say why
     m = judge.minimum(line([8, 10, 12], {12: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
-    assert m["value"] is None and m["flags"][0] == {"flag": "none", "text": "the finer value 12 fails"}
+    assert m["value"] is None and m["flags"][0]["flag"] == "none"
+    assert m["flags"][0]["text"].startswith("the finer value 12 fails although 8, 10 pass: not monotone")
     # passes, fails, passes: the minimum is above the failure, and the coarse pass is flagged
     m = judge.minimum(line([8, 10, 12], {10: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
     assert m["value"] == 12 and [f["flag"] for f in m["flags"]] == ["not_monotone", "not_improving"]

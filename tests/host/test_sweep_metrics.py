@@ -71,9 +71,11 @@ def test_cached_input_is_the_simulation(tiny_plan, tmp_path, monkeypatch):
     inp = Store(tmp_path).open_input(key)
     fresh = prepare(plan.scenario_for(pt.period_samples, r), Config.from_dict(pt.config), antennas=plan.antennas)
     assert np.array_equal(inp.samples, fresh.stimulus.samples) and inp.clips == fresh.stimulus.clips
-    assert not inp.samples.flags.writeable
+    assert not inp.samples.blocks.flags.writeable and inp.samples.shape == fresh.stimulus.samples.shape
     inp.release()  # pages dropped, the map still reads the same bits
-    assert np.array_equal(inp.samples[:, :100], fresh.stimulus.samples[:, :100])
+    b = inp.samples.block
+    for lo, hi in ((0, 100), (b, 2 * b), (b - 5, b + 7), (0, inp.samples.shape[1])):  # one block, or across two
+        assert np.array_equal(inp.samples[:, lo:hi], fresh.stimulus.samples[:, lo:hi]), (lo, hi)
 
 
 def test_interrupted_cache_entry_is_not_complete(tmp_path):
@@ -86,10 +88,11 @@ def test_interrupted_cache_entry_is_not_complete(tmp_path):
         store.get_or_make("adc", "k", boom)
     assert not store.has("adc", "k") and not any(p.suffix in (".npy", ".json") for p in (tmp_path / "inputs").iterdir())
     # an .npy without its .json (killed between the two renames) is not complete either: it is redone
-    store.get_or_make("adc", "k", lambda: (np.zeros((1, 4, 2), np.int8), {"clips": 0}))
+    store.get_or_make("adc", "k", lambda: (np.zeros((1, 1, 4, 2), np.int8), {"clips": 0, "n_in": 4}))
     (tmp_path / "inputs" / "adc-k.json").unlink()
     assert not store.has("adc", "k")
     with pytest.raises(sw.SweepError, match="cached input unreadable"):
         store.open_input("k")
-    store.get_or_make("adc", "k", lambda: (np.ones((1, 4, 2), np.int8), {"clips": 3}))
-    assert store.open_input("k").clips == 3 and store.open_input("k").samples.sum() == 8
+    store.get_or_make("adc", "k", lambda: (np.ones((1, 1, 4, 2), np.int8), {"clips": 3, "n_in": 3}))
+    inp = store.open_input("k")
+    assert inp.clips == 3 and inp.samples.shape == (1, 3, 2) and np.asarray(inp.samples).sum() == 6

@@ -144,13 +144,17 @@ def test_input_key_ignores_what_does_not_change_the_samples():
 def test_config_file_update_period_is_used_or_refused(tmp_path):
     f = tmp_path / "c.toml"
     f.write_text("[rates]\ncoeff_period_samples = 51500\n[coeff]\nreg_bits = 16\nreg_frac = 14\n")
-    base, period = sw.config_file(str(f))
-    plan = _plan(scenario={"window_ms": 1.0, "settle_ms": 0.1}, base=base, config_period=period)
-    assert period == 51500 and plan.points[0].period_samples == 51500
+    base, tables = sw.config_file(str(f))
+    plan = _plan(scenario={"window_ms": 1.0, "settle_ms": 0.1}, base=base, config_tables=tables)
+    assert plan.points[0].period_samples == 51500
     assert plan.points[0].config["coeff"]["reg_bits"] == 18  # swept, replaced
     assert any("update period from --config: 51500 samples (2000 Hz)" in n for n in plan.notes)
     with pytest.raises(sw.SweepError, match=r"--config sets rates.coeff_period_samples = 51500 and --param"):
-        _plan({"rates.coeff_rate_hz": [1000]}, base=base, config_period=period)
+        _plan({"rates.coeff_rate_hz": [1000]}, base=base, config_tables=tables)
+    sc = tmp_path / "sc.toml"
+    sc.write_text('[scenario]\nkind = "leo"\n[coeff]\nreg_bits = 14\nreg_frac = 12\n')
+    with pytest.raises(sw.SweepError, match=r"--config sets coeff.reg_bits = 16 and scenario .*sc.toml sets 14"):
+        _plan(scenario_name=str(sc), base=base, config_tables=tables)
     (tmp_path / "t.toml").write_text("[topology]\nn_antennas = 4\n")
     with pytest.raises(sw.SweepError, match=r"--config .*t.toml: \[topology\] is set by the sweep"):
         sw.config_file(str(tmp_path / "t.toml"))

@@ -105,13 +105,17 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
 
 
 def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> None:
-    """Refuse, before any simulation, a null requirement that the ideal weights (float model) miss themselves."""
+    """Refuse, before any simulation, a null requirement that the ideal weights (float model) miss themselves
+    (and so cache every realization's float model and ideal coefficients)."""
     limit = thresholds.get("null_db")
     if limit is None:
         return
     for r in plan.realizations:
-        ideal_db = metrics.make_ideal(plan, r, str(out_dir))["float_model"]["null_depth_db"]
-        if ideal_db > limit:
+
+        def check(doc: dict, r=r) -> None:
+            ideal_db = doc["null_depth_db"]
+            if ideal_db <= limit:
+                return
             sc = plan.scenario
             raise SweepError(
                 f"--require null_db={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
@@ -121,6 +125,8 @@ def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> None:
                 "Judge what the datapath loses against them instead (--require null_db=off --require null_loss_db=1), "
                 "relax the limit, or change the null design (null_points, depth_db in [sweep.scenario])"
             )
+
+        metrics.make_ideal(plan, r, str(out_dir), check)
 
 
 def _confirmation(plan: Plan, mins: dict):

@@ -157,35 +157,38 @@ def sample_grid(n_total: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_total - 1, COEFF_SAMPLES).astype(np.int64))
 
 
-def ideal(prep) -> tuple[np.ndarray, dict]:
-    """What does not depend on the point: the ideal coefficients (2 beams, T, N) on the sample grid and
-    the float model (host.run.float_model), both from the scenario geometry alone."""
-    from ..delays import bulk_delay_s, set_delay_s
+def float_doc(prep) -> dict:
+    """The float model of `prep` (host.run.float_model: ideal weights, no registers or rounding) as plain
+    data, with its null depth; it depends on the scenario geometry alone, not on a point."""
     from ..run import float_model
-    from ..streams import coefficients
 
-    cfg = prep.config
-    fs_out = float(cfg.rates.fs_out_hz)
-    n_s = sample_grid(prep.n_total)
-    sc = prep.tracking_on
-    ants = np.arange(cfg.topology.n_antennas)
-    t_abs = sc.t0_s + n_s / fs_out
-    model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
-    c_id = np.stack(
-        [coefficients(tr, t_abs, ants, [(0, 0)], model_s)[:, 0, :] for tr in (prep.tracking_on, prep.tracking_off)]
-    ).astype(np.complex128)
     rs = prep.scenario
     fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
-                     prep.n_w0, prep.n_w, fs_out)  # fmt: skip
+                     prep.n_w0, prep.n_w, float(prep.config.rates.fs_out_hz))  # fmt: skip
     inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.run.measure
-    doc = {
+    return {
         "null_depth_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(fl["p"][1][inband]))),
         "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
         "dense_hz": fl["dense_hz"].tolist(),
         "dense": [fl["dense"][0].tolist(), fl["dense"][1].tolist()],
         "gain_db": [fl["gain_db"][0], fl["gain_db"][1]],
     }
-    return c_id, doc
+
+
+def ideal_coefficients(prep) -> np.ndarray:
+    """The ideal coefficients (2 beams, T, N) on the sample grid: what the registers approximate."""
+    from ..delays import bulk_delay_s, set_delay_s
+    from ..streams import coefficients
+
+    cfg = prep.config
+    n_s = sample_grid(prep.n_total)
+    sc = prep.tracking_on
+    ants = np.arange(cfg.topology.n_antennas)
+    t_abs = sc.t0_s + n_s / float(cfg.rates.fs_out_hz)
+    model_s = set_delay_s(sc.array, sc.source.direction_enu(t_abs), bulk_delay_s(sc.array))[:, ants]
+    return np.stack(
+        [coefficients(tr, t_abs, ants, [(0, 0)], model_s)[:, 0, :] for tr in (prep.tracking_on, prep.tracking_off)]
+    ).astype(np.complex128)
 
 
 def float_model_from(doc: dict) -> dict:
@@ -313,8 +316,11 @@ def ideal_key(plan: Plan, r: Realization) -> str:
     return digest({"input": plan.input_key(r, plan.base_config["adc"]), "scenario": plan.scenario.to_dict()})
 
 
-def make_ideal(plan: Plan, r: Realization, out_dir: str) -> dict:
-    """The ideal coefficients and float model of `r` (:func:`ideal`) into the cache, unless there; its metadata."""
+def make_ideal(plan: Plan, r: Realization, out_dir: str, check=None) -> dict:
+    """The float model and ideal coefficients of `r` into the cache, unless there; returns the metadata.
+
+    check(float_doc), if given, sees the float model first (:func:`float_doc`, seconds) and may raise
+    before the ideal coefficients (tens of seconds on the full array) are computed."""
     from ..run import prepare
 
     store = Store(out_dir)
@@ -322,11 +328,17 @@ def make_ideal(plan: Plan, r: Realization, out_dir: str) -> dict:
 
     def make():
         rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r)
-        c_id, doc = ideal(prepare(rs, Config.from_dict(plan.base_config), antennas=plan.antennas, simulate=False))
-        return c_id, {"float_model": doc, "what": "ideal coefficients on the sample grid, float model"}
+        prep = prepare(rs, Config.from_dict(plan.base_config), antennas=plan.antennas, simulate=False)
+        doc = float_doc(prep)
+        if check:
+            check(doc)
+        return ideal_coefficients(prep), {"float_model": doc, "what": "ideal coefficients on the sample grid"}
 
     store.get_or_make("ideal", key, make)
-    return store.open("ideal", key)[2]
+    doc = store.open("ideal", key)[2]
+    if check:
+        check(doc["float_model"])
+    return doc
 
 
 def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads: int | None = None) -> str:

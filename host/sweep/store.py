@@ -47,17 +47,26 @@ def _sources(node, prefix: str) -> Iterator[tuple[str, object]]:
             yield name, child
 
 
+# What a sweep's figures are computed by: the datapath, the host modules of the LEO run, the sweep, and
+# their data (the command line, the file formats, the tone and paper code are not).
+CODE = ("ifproc/datapath", "host/sweep", "host/data", "host/scenarios") + tuple(
+    f"host/{m}.py" for m in ("run", "simulate", "streams", "weights", "delays", "geometry", "sky", "scenario")
+)
+
+
 @cache
 def code_version() -> str:
-    """``ifproc version + content hash of the ifproc and host sources and data``: keys every cached result,
-    so that a changed program never reuses the figures or inputs of another."""
+    """``ifproc version + content hash of the code in CODE``: keys every cached result, so that a changed
+    program never reuses the figures or inputs of another."""
     from importlib import resources
 
     from ifproc import __version__
 
     h = hashlib.sha256()
-    for pkg in ("ifproc", "host"):
-        for name, f in _sources(resources.files(pkg), pkg):
+    for path in CODE:
+        pkg, _, rest = path.partition("/")
+        node = resources.files(pkg).joinpath(rest)
+        for name, f in _sources(node, path) if node.is_dir() else [(path, node)]:
             h.update(name.encode())
             h.update(f.read_bytes())
     return f"{__version__}+{h.hexdigest()[:12]}"

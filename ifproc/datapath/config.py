@@ -399,6 +399,21 @@ class Config:
             raise ConfigError("adc.signed: false; the ADC delivers signed I/Q samples")
         self.delay.validate()
         self.fir.validate()
+        if self.fir.taps is None:  # the table is designed on first use: refuse now what the design would
+            from .fir_design import check_design
+
+            fir = self.fir
+            try:
+                check_design(
+                    fir.n_phases,
+                    fir.tap_bits,
+                    fir.tap_frac,
+                    self.rates.fs_in_hz,
+                    self.rates.fs_out_hz,
+                    float(fir.passband_fraction),
+                )
+            except ValueError as e:
+                raise ConfigError(f"fir.{e} (for the designed table; fir.taps gives a table of any format)") from None
         self.coeff.validate()
         self.product.validate("product")
         self.beam.validate("beam")

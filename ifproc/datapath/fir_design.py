@@ -202,21 +202,65 @@ def _quantize_row(h, tap_bits, tap_frac, unity_dc):
     scaled = [math.ldexp(x, tap_frac) for x in h]  # exact power-of-two scaling
     q = [min(hi, max(lo, round(s))) for s in scaled]  # round(): half-to-even
     diff = (1 << tap_frac) - sum(q) if unity_dc else 0
-    while diff:
+    if diff:
         step = 1 if diff > 0 else -1
-        best = None
-        for k in range(N_TAPS):
-            if not lo <= q[k] + step <= hi:
-                continue
-            # residual in the direction we must move; strict '>' = lowest index wins ties
-            r = (scaled[k] - q[k]) * step
-            if best is None or r > best[0]:
-                best = (r, k)
-        if best is None:  # every tap saturated that way
-            break
-        q[best[1]] += step
-        diff -= step
+        for k, c in enumerate(_dc_steps(q, scaled, lo, hi, step, abs(diff))):
+            q[k] += step * c
     return tuple(q)
+
+
+def _dc_steps(q, scaled, lo, hi, step, need):
+    """How many unit steps (+1 or -1: `step`) each tap takes to move the row sum by `need`.
+
+    The rule: one step at a time, to the tap with room whose residual (scaled - q) * step is
+    largest, the lowest index on ties, until the sum is reached or every tap is saturated.  Each
+    tap's residuals fall with every step it takes, so the steps taken are the `need` best of all
+    (tap, j) units in the order (residual desc, tap asc); this counts them by bisection instead of
+    taking them one by one (a saturating format can need billions of steps).
+    """
+    room = [hi - q[k] if step > 0 else q[k] - lo for k in range(N_TAPS)]
+    if need >= sum(room):  # the target is out of reach: every tap saturates toward it
+        return room
+
+    def val(k, j):  # the residual of tap k after j steps, as the one-at-a-time rule computes it
+        return (scaled[k] - (q[k] + j * step)) * step
+
+    def before(i, v, k):  # units of tap i that come before a unit of value v of tap k (i != k)
+        lo_j, hi_j = 0, room[i]  # val(i, .) falls with j: bisect the first unit not before
+        while lo_j < hi_j:
+            mid = (lo_j + hi_j) // 2
+            w = val(i, mid)
+            if w > v or (w == v and i < k):
+                lo_j = mid + 1
+            else:
+                hi_j = mid
+        return lo_j
+
+    def rank(k, j):  # units taken before unit (k, j)
+        v = val(k, j)
+        return j + sum(before(i, v, k) for i in range(N_TAPS) if i != k)
+
+    counts = []
+    for k in range(N_TAPS):
+        lo_j, hi_j = 0, room[k]  # the number of units of tap k among the first `need`
+        while lo_j < hi_j:
+            mid = (lo_j + hi_j) // 2
+            if rank(k, mid) < need:
+                lo_j = mid + 1
+            else:
+                hi_j = mid
+        counts.append(lo_j)
+    return counts
+
+
+def check_design(
+    n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight=DEFAULT_STOPBAND_WEIGHT
+):
+    """Raise ValueError (naming the argument and its value) where :func:`design_table` would refuse."""
+    _check_int("n_phases", n_phases, lo=1)
+    _check_format(tap_bits, tap_frac)
+    _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
+    _check_weight(stopband_weight)
 
 
 def design_table(
@@ -235,10 +279,7 @@ def design_table(
     (default) they come from the DC-constrained design and are corrected so
     each sums to exactly 2**tap_frac (see the module docstring).  With
     ``unity_dc=False`` the rows are the plain LS design, merely rounded."""
-    _check_int("n_phases", n_phases, lo=1)
-    _check_format(tap_bits, tap_frac)
-    _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
-    _check_weight(stopband_weight)
+    check_design(n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight)
     return tuple(
         _quantize_row(
             design_row(p / n_phases, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight, unity_dc),

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from ifproc import (
     Config,
@@ -202,3 +204,38 @@ def test_block_beyond_32_bit_kernel_indexing_is_refused_and_keeps_state(monkeypa
     assert emu.next_input_sample == 0 and emu.next_output_sample == 0
     r = emu.process(np.zeros((NS, 3_000, 2), np.int8))  # a smaller block still goes through
     assert r.n_samples > 0
+
+
+@given(
+    tap_bits=st.integers(-1, 40),
+    tap_frac=st.integers(-1, 50),
+    n_phases=st.integers(0, 40),
+    passband=st.sampled_from([0.5, 0.9, 0.99, 1.0, 1.5]),
+    fs_out_hz=st.sampled_from([1, 103_000_000, 155_000_000, 200_000_000]),
+    reg_bits=st.integers(1, 40),
+    fir_out_bits=st.integers(1, 40),
+    beam_bits=st.integers(1, 40),
+)
+@settings(max_examples=60)
+def test_every_accepted_config_builds_both_emulators(
+    tap_bits, tap_frac, n_phases, passband, fs_out_hz, reg_bits, fir_out_bits, beam_bits
+):
+    """What Config accepts, both emulators accept: no failure deferred to the first use."""
+    try:
+        cfg = Config(
+            topology=SMALL.topology,
+            rates=Rates(fs_out_hz=fs_out_hz, coeff_period_samples=100),
+            fir=FirConfig(
+                n_phases=n_phases,
+                tap_bits=tap_bits,
+                tap_frac=tap_frac,
+                passband_fraction=passband,
+                out=Requant(Format(True, fir_out_bits, max(0, fir_out_bits - 2))),
+            ),
+            coeff=SMALL.coeff.__class__(reg_bits=reg_bits, reg_frac=max(0, reg_bits - 2)),
+            beam=Requant(Format(True, beam_bits, max(0, beam_bits - 8))),
+        )
+    except ConfigError:
+        assume(False)
+    ReferenceEmulator(cfg)
+    Emulator(cfg).close()

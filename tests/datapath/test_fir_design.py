@@ -4,11 +4,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from ifproc.datapath.fir_design import (
     DEFAULT_STOPBAND_WEIGHT,
     N_TAPS,
     TAP_OFFSET,
+    _quantize_row,
     design_row,
     design_table,
     table_report,
@@ -245,3 +248,39 @@ def test_report_bad_args(default_table):
         table_report([(1, 2, 3)], 16)
     with pytest.raises(ValueError, match="tap_frac"):
         table_report(default_table, -1)
+
+
+def _one_step_at_a_time(h, tap_bits, tap_frac):
+    """The unity-DC correction as the module docstring states it: one step at a time."""
+    lo, hi = -(1 << (tap_bits - 1)), (1 << (tap_bits - 1)) - 1
+    scaled = [math.ldexp(x, tap_frac) for x in h]
+    q = [min(hi, max(lo, round(s))) for s in scaled]
+    diff = (1 << tap_frac) - sum(q)
+    while diff:
+        step = 1 if diff > 0 else -1
+        movable = [k for k in range(N_TAPS) if lo <= q[k] + step <= hi]
+        if not movable:
+            break
+        k = max(movable, key=lambda i: ((scaled[i] - q[i]) * step, -i))  # lowest index on ties
+        q[k] += step
+        diff -= step
+    return tuple(q)
+
+
+@given(
+    h=st.lists(
+        st.one_of(st.floats(-2, 2), st.sampled_from([0.5, -0.25, 0.125, 1.0, 0.0])), min_size=N_TAPS, max_size=N_TAPS
+    ),
+    tap_bits=st.integers(2, 12),
+    extra_frac=st.integers(-2, 7),
+)
+def test_bulk_dc_correction_equals_one_step_at_a_time(h, tap_bits, extra_frac):
+    """The correction counts its steps by bisection (saturating formats need billions): the same
+    taps as taking them one by one, ties included."""
+    tap_frac = max(0, tap_bits + extra_frac)
+    assert _quantize_row(h, tap_bits, tap_frac, True) == _one_step_at_a_time(h, tap_bits, tap_frac)
+
+
+def test_a_saturating_designed_format_does_not_hang():
+    table = design_table(7, 30, 37, passband_fraction=0.99)  # unity DC out of reach: every tap saturates
+    assert all(sum(row) == 8 * ((1 << 29) - 1) for row in table)

@@ -1,5 +1,7 @@
 # Every target creates the virtual environment on first use and reinstalls when pyproject.toml changes.
 PYTHON ?= python3
+# host/'s many small dense solves: BLAS threads only contend for the two cores (ifproc's CLI sets the same).
+export OPENBLAS_NUM_THREADS ?= 1
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

@@ -129,7 +129,7 @@ def cmd_fir(args) -> int:
 def cmd_paper(args) -> int:
     from host.paper import main as paper_main
 
-    paper_main(args.out, quick=args.quick)
+    paper_main(args.out, quick=args.quick, sidereal=args.sidereal)
     print(f"wrote the paper's figures, tables and numbers to {args.out}")
     return 0
 
@@ -461,6 +461,9 @@ def _print_coverage(cov: dict | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # host/ does many small dense solves: OpenBLAS threads only contend for the cores (measured 100x
+    # slower null weights with the other core busy).  Before numpy loads; a user's setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     ap = argparse.ArgumentParser(prog="ifproc", description="Bit-exact fixed-point emulator of the ATA IF processor.")
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
@@ -502,6 +505,9 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("paper", help="the paper's analysis from host/'s own simulations: PNG figures, CSV, JSON")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
+    p.add_argument(
+        "--sidereal", action="store_true", help="track the source sidereally (default: fixed at zenith, the paper's)"
+    )
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser(

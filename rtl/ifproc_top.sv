@@ -32,7 +32,7 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   output logic [N_PATHS*2*FIR_BITS-1:0]       m_fir_tdata,
   output logic [N_PATHS*2*COEFF_BITS-1:0]     m_coeff_tdata,
   output logic [N_PATHS*2*PRODUCT_BITS-1:0]   m_product_tdata,
-  // saturation counters (section 8): events so far, I and Q counted separately
+  // saturation counters (section 8): events so far, each saturated component one event
   output logic [N_PATHS*SAT_W-1:0]            sat_fir,
   output logic [N_PATHS*SAT_W-1:0]            sat_coeff,
   output logic [N_PATHS*SAT_W-1:0]            sat_product,
@@ -151,6 +151,17 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
     end
   end
 
+  // -- valid and sample index along the pipeline: position, window, FIR sums, fir and coeff,
+  // product, beam (the output)
+  logic [5:0] v;
+  logic [IDX_W-1:0] n_pipe [0:5];
+  always @(posedge clk) begin
+    if (rst) v <= '0;
+    else v <= {v[4:0], fire};
+    if (fire) n_pipe[0] <= n_next;
+    for (int i = 1; i < 6; i++) if (v[i - 1]) n_pipe[i] <= n_pipe[i - 1];
+  end
+
   // -- input history: HIST_DEPTH samples per stream, x[m] at address m mod HIST_DEPTH ------------
   logic [2*ADC_BITS-1:0] hist [0:N_STREAMS-1][0:HIST_DEPTH-1];
   genvar gs;
@@ -187,7 +198,7 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       ifproc_path u_path (
         .clk(clk), .rst(rst), .fire(fire), .n_next(n_next), .t_next(t_next),
         .init_load(init_load), .wr_delay(wr_delay[gp]), .wr_coeff(wr_coeff[gp]),
-        .ld_n_eff(init_load ? n0 : ld_n_eff), .ld_m(ld_m), .ld_phase(ld_phase), .ld_rem(ld_rem),
+        .ld_n_eff(ld_n_eff), .ld_m(ld_m), .ld_phase(ld_phase), .ld_rem(ld_rem),
         .ld_tau1_lo(ld_tau1_lo), .ld_dm0(ld_dm0), .ld_dm1(ld_dm1), .ld_dph0(ld_dph0), .ld_dph1(ld_dph1),
         .ld_drem0(ld_drem0), .ld_drem1(ld_drem1), .ld_a0(ld_a0), .ld_b0(ld_b0), .ld_a1(ld_a1), .ld_b1(ld_b1),
         .delay_slot_busy(delay_busy[gp]), .coeff_slot_busy(coeff_busy[gp]), .late(late[gp]),
@@ -198,17 +209,6 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       );
     end
   endgenerate
-
-  // -- valid and sample index along the pipeline: position, window, FIR sums, fir and coeff,
-  // product, beam (the output)
-  logic [5:0] v;
-  logic [IDX_W-1:0] n_pipe [0:5];
-  always @(posedge clk) begin
-    if (rst) v <= '0;
-    else v <= {v[4:0], fire};
-    if (fire) n_pipe[0] <= n_next;
-    for (int i = 1; i < 6; i++) if (v[i - 1]) n_pipe[i] <= n_pipe[i - 1];
-  end
 
   // -- stage 4: beam sums (section 8) over each beam's paths [BEAM_FIRST_PATH[j], ...[j + 1]) ----
   logic signed [BEAM_BITS-1:0] z_i [0:N_BEAMS-1], z_q [0:N_BEAMS-1];

@@ -244,7 +244,7 @@ class Kit:
         while True:
             await RisingEdge(dut.clk)
             self.cycles += 1
-            if int(dut.ready.value):
+            if read(dut.ready):
                 return
             if self.cycles > self.max_cycles:
                 raise TestbenchError(f"the DUT did not raise `ready` within {self.max_cycles} cycles of reset")
@@ -259,7 +259,11 @@ class Kit:
         """
         dut, adc, regs, board = self.dut, self.adc, self.regs, self.board
         Clock(dut.clk, CLOCK_PS, unit="ps", impl="gpi").start()
-        await self._reset()
+        try:
+            await self._reset()
+        except TestbenchError as e:
+            board.errors.append(str(e))
+            return self._report()
         regs.drive()
         adc.drive(regs.first_pending)
         while not board.done:
@@ -320,8 +324,11 @@ class Kit:
         errors = list(board.errors)
         if board.seen < board.expected_count and not errors:
             errors.append(f"{board.seen} of {board.expected_count} output samples received")
-        if read(self.dut.err_late_load):
-            errors.append("err_late_load: a register load was still pending after its n_eff (driver too late)")
+        try:
+            if read(self.dut.err_late_load):
+                errors.append("err_late_load: a register load was still pending after its n_eff (driver too late)")
+        except TestbenchError as e:
+            errors.append(str(e))
         stages = {
             s: {
                 "channels": len(board.channels[s]),

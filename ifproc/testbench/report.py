@@ -21,7 +21,22 @@ def signed(v: int, bits: int) -> int:
 
 @dataclass
 class Mismatch:
-    """The first differing sample of one stage."""
+    """The first differing sample of one stage.
+
+    Attributes
+    ----------
+    stage : str
+        ``'fir'``, ``'coeff'``, ``'product'`` or ``'beam'``.
+    sample : int
+        The output sample index n.
+    channel : dict
+        The channel's identity from the manifest (``antenna``, ``pol``, ``tuning``, ``beam``,
+        ``selector``, ...).
+    expected, got : tuple of (int, int)
+        ``(I, Q)`` (``(a, b)`` for coeff), signed integer codes.
+    bits : int
+        Width of each component.
+    """
 
     stage: str
     sample: int

@@ -206,7 +206,8 @@ def minimum(
     dict
         name -> {"value": int or None, "statuses": {value: status}, "flags": [{"flag", "text"}],
         "knee": rate value or None}, and for update rates "rate_hz", "knee_hz".  Flags: ``edge``
-        (the minimum is the coarsest value swept: the true one may be coarser), ``none`` (no value
+        (the minimum is the coarsest value swept: the true one may be coarser), ``finest_only`` (only
+        the finest value passes: the minimum lies between it and the next coarser), ``none`` (no value
         passes), ``not_monotone`` (a coarser value passes again below a failing one), ``unresolved_finer`` (finer values
         unresolved), ``not_improving`` (a figure gets worse with a finer value), ``unexercised``
         (no figure changes over the swept values, or the plan's window rule).
@@ -239,6 +240,14 @@ def minimum(
             if best == 0:
                 flags.append(
                     {"flag": "edge", "text": f"{vals[0]} is the coarsest value swept: the true minimum may be coarser"}
+                )
+            if best == len(vals) - 1 and best > 0:
+                flags.append(
+                    {
+                        "flag": "finest_only",
+                        "text": f"only the finest value swept passes: the minimum lies in ({vals[best - 1]}, "
+                        f"{vals[best]}]; sweep between them to narrow it",
+                    }
                 )
             again = [vals[i] for i in range(best) if st[i] == "pass"]
             if again:

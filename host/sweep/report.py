@@ -194,6 +194,8 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
                 ax.axvline(rate_hz(name, mins[name]["knee"], fs_out_hz), color="C1", lw=1, ls="-.", label="knee")
             if logy:
                 ax.set_yscale("log")
+            elif m == "sat_datapath":
+                ax.set_ylim(bottom=-0.5, top=max(1, *ys, *(r["metrics"]["sat_registers"] for r in line)) * 1.1)
             if is_rate:
                 ax.set_xscale("log")
             ax.set_xticks(xs)

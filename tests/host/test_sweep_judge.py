@@ -74,7 +74,7 @@ def test_minimum_is_the_coarsest_value_with_no_finer_failure():
     assert m["flags"][0]["text"].startswith("the finer value 12 fails although 8, 10 pass: not monotone")
     # passes, fails, passes: the minimum is above the failure, and the coarse pass is flagged
     m = judge.minimum(line([8, 10, 12], {10: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
-    assert m["value"] == 12 and [f["flag"] for f in m["flags"]] == ["not_monotone", "not_improving"]
+    assert m["value"] == 12 and [f["flag"] for f in m["flags"]] == ["finest_only", "not_monotone", "not_improving"]
 
 
 def test_minimum_flags_edge_unresolved_and_no_effect():
@@ -97,12 +97,20 @@ def test_rate_minimum_and_knee_in_hz():
     null = {250: -35.0, 500: -41.5, 1000: -50.1, 2000: -50.2, 4000: -52.0}
     recs = [rec({name: v}, {"null_depth_db": null[v], "phase_max_deg": 2.0 if v <= 1000 else 0.5}) for v in vals]
     m = judge.minimum(recs, {name: vals}, TH, {}, FS_OUT)[name]
-    assert m["value"] == 2000 and m["rate_hz"] == 2000.0
+    assert m["value"] == 2000 and m["rate_hz"] == 2000.0 and not m["flags"]
     assert m["knee"] == 1000 and m["knee_hz"] == 1000.0  # -50.1 is within 3 dB of -52.0; -41.5 is not
     per = "rates.coeff_period_samples"
     recs = [rec({per: FS_OUT // v}, {"null_depth_db": null[v]}) for v in vals]
     m = judge.minimum(recs, {per: [FS_OUT // v for v in vals]}, TH, {}, FS_OUT)[per]
     assert m["value"] == FS_OUT // 1000 and m["rate_hz"] == 1000.0  # finer is the smaller period
+
+
+def test_only_the_finest_passing_says_where_the_minimum_lies():
+    vals = [1000, 2000, 4000]
+    recs = [rec({"rates.coeff_rate_hz": v}, {} if v == 4000 else {"phase_max_deg": 1.5}) for v in vals]
+    m = judge.minimum(recs, {"rates.coeff_rate_hz": vals}, TH, {}, FS_OUT)["rates.coeff_rate_hz"]
+    assert m["value"] == 4000 and m["flags"][0]["flag"] == "finest_only"
+    assert "the minimum lies in (2000, 4000]" in m["flags"][0]["text"]
 
 
 @pytest.mark.parametrize("bad", ["NaN", "x", ""])

@@ -17,13 +17,15 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
   `_version`.
 * ``ifproc.formats``: the golden-vector files (MCAP `schema`, `recorder`, `reader`, `export`,
   `verify`) and the testbench directory exported from them (`testbench`).  They import
-  `errors`, `_version` and the warp-free part of the datapath (`fixed`, `config`), never warp
+  `errors`, `_version`, `files` and the warp-free part of the datapath (`fixed`, `config`), never warp
   or a kernel module, and hand out plain buffers
   (objects with ``__array_interface__``) that the emulators accept.
 * ``ifproc.testbench``: the cocotb kit (`tbdir` reads an exported testbench directory, `kit`
   drives and checks an RTL inside the simulator, `report`, `runner`).  It imports `errors`,
-  `_version`, cocotb and cocotb_tools, never the file formats (it reads no MCAP), warp or a
+  `_version`, `files`, cocotb and cocotb_tools, never the file formats (it reads no MCAP), warp or a
   kernel; `tbdir`, `report` and `runner` load no cocotb when imported.
+* ``ifproc.files``: atomic file writes (a temporary name beside the target, renamed when
+  complete); ``ifproc.errors``: the error types.  Both import only the standard library.
 * ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc
   that reaches ``host`` (the geometry, scenarios and analysis, which use numpy), and only inside
   its command functions.

@@ -9,6 +9,12 @@ import sys
 
 from ._version import __version__
 from .errors import IfprocError
+from .files import check_output_file, write_text_atomic
+
+# Exit codes (docs/errors.md): 1 is a negative answer (verify found mismatches, a reference check
+# failed), not an error.
+EXIT_OK, EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_BROKEN_PIPE, EXIT_SIGINT, EXIT_SIGTERM = 141, 130, 143
 
 
 def _load_config(path: str | None):
@@ -44,6 +50,8 @@ def _scenario(args, command: str):
 def cmd_run(args) -> int:
     """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.run), or a tone
     scenario's per-stage report with a reference check (host.tone)."""
+    if args.json:
+        check_output_file(args.json, "--json")
     sc = _scenario(args, "run")
     _check_device(args.device)
     base = _load_config(args.config) if args.config else None
@@ -52,9 +60,8 @@ def cmd_run(args) -> int:
 
         figures = run_tone(sc, base, device=args.device)
         if args.json:
-            with open(args.json, "w") as f:
-                json.dump(figures, f, indent=2)
-        return 0 if figures["reference_bit_exact"] else 1
+            write_text_atomic(args.json, json.dumps(figures, indent=2))
+        return EXIT_OK if figures["reference_bit_exact"] else EXIT_NEGATIVE
     from host.run import print_table, run_scenario
 
     run = run_scenario(
@@ -67,8 +74,7 @@ def cmd_run(args) -> int:
     )
     print_table(run)
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(run.figures, f, indent=2, default=float)
+        write_text_atomic(args.json, json.dumps(run.figures, indent=2, default=float))
     return 0
 
 
@@ -112,6 +118,8 @@ def table_csv(cfg) -> str:
 
 
 def cmd_fir(args) -> int:
+    if args.csv:
+        check_output_file(args.csv, "--csv")
     from .datapath.fir_design import table_report
 
     cfg = _load_config(args.config)
@@ -121,8 +129,7 @@ def cmd_fir(args) -> int:
     for k, v in rep.items():
         print(f"{k:<28} {v:.6g}" if isinstance(v, float) else f"{k:<28} {v}")
     if args.csv:
-        with open(args.csv, "w") as f:
-            f.write(table_csv(cfg))
+        write_text_atomic(args.csv, table_csv(cfg))
     return 0
 
 
@@ -238,7 +245,7 @@ def cmd_golden(args) -> int:
             f"{run.blocks} complete blocks",
             file=sys.stderr,
         )
-        return 130 if run.stop_reason == "SIGINT" else 143
+        return EXIT_SIGINT if run.stop_reason == "SIGINT" else EXIT_SIGTERM
     return 0
 
 
@@ -466,6 +473,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     ap = argparse.ArgumentParser(prog="ifproc", description="Bit-exact fixed-point emulator of the ATA IF processor.")
     ap.add_argument("--version", action="version", version=f"ifproc {__version__}")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error (also IFPROC_DEBUG=1)")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     scenario_help = "built-in scenario ({}) or a TOML file with a [scenario] table (host.scenario)"
@@ -630,14 +638,44 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         ap.print_help()
         return 0
+    debug = args.debug or os.environ.get("IFPROC_DEBUG", "") not in ("", "0")
     try:
         return args.func(args)
     except IfprocError as e:
+        if debug:
+            raise
         print(f"ifproc {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"ifproc {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_SIGINT
+    except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except OSError as e:  # a file the command reads or writes: name it, no traceback
+        if debug:
+            raise
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"ifproc {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as e:  # a bug: one line and how to see more
+        if debug:
+            raise
+        print(
+            f"ifproc {args.command}: internal error: {type(e).__name__}: {e} "
+            "(rerun with --debug or IFPROC_DEBUG=1 for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":

@@ -3,11 +3,11 @@
 * ``ifproc.datapath`` imports only the standard library, warp, itself, ``ifproc.errors`` and
   ``ifproc._version``.
 * ``ifproc.formats`` imports only the standard library, mcap, itself, ``ifproc.errors``,
-  ``ifproc._version`` and the warp-free datapath modules ``ifproc.datapath.config`` and
-  ``ifproc.datapath.fixed``; what it imports at module level, followed through the tree (parent
-  packages' ``__init__`` included), never reaches warp or numpy.
+  ``ifproc._version``, ``ifproc.files`` (atomic writes) and the warp-free datapath modules
+  ``ifproc.datapath.config`` and ``ifproc.datapath.fixed``; what it imports at module level,
+  followed through the tree (parent packages' ``__init__`` included), never reaches warp or numpy.
 * ``ifproc.testbench`` (the cocotb kit) imports only the standard library, cocotb, cocotb_tools,
-  itself, ``ifproc.errors`` and ``ifproc._version``: it reads the exported testbench directory,
+  itself, ``ifproc.errors``, ``ifproc._version`` and ``ifproc.files``: it reads the exported testbench directory,
   never the MCAP file; its modules that run outside the simulator (``tbdir``, ``report``,
   ``runner``) load none of cocotb, mcap, warp, numpy when imported.
 * Nothing under ``ifproc/`` imports numpy; only ``ifproc/cli.py`` imports ``host``, and only
@@ -41,11 +41,12 @@ FORMATS_OK = (
     "ifproc.formats",
     "ifproc.errors",
     "ifproc._version",
+    "ifproc.files",
     "ifproc.datapath.config",
     "ifproc.datapath.fixed",
 )
 FORMATS_NEVER = ("warp", "numpy")
-TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version")
+TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version", "ifproc.files")
 
 
 @dataclass(frozen=True)

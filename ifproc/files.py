@@ -1,0 +1,69 @@
+"""Files that are complete under their final name, or not there at all.
+
+Every output a command writes goes to a temporary name in the destination's own directory and is
+renamed over the final name only once it is complete (a rename within one file system is
+atomic): an interrupt, a full disk or a vanished directory leaves the previous file, never a
+truncated one that looks complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable
+from typing import IO
+
+from .errors import IfprocError
+
+
+def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> None:
+    """Call ``write(f)`` on a temporary file beside `path`, then rename it to `path`.
+
+    Raises
+    ------
+    IfprocError
+        `path` is a directory, its directory does not exist or is not writable, or the disk is full:
+        the message names the path and the reason; nothing is left under `path` or the temporary name.
+    """
+    if os.path.isdir(path):
+        raise IfprocError(f"{path}: is a directory; give a file name")
+    directory = os.path.dirname(os.path.abspath(path))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
+    except OSError as e:
+        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+    try:
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        _remove(tmp)
+        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def check_output_file(path: str, what: str) -> None:
+    """Refuse, before any work, an output file that could not be written: a directory, or a file
+    in a directory that does not exist.  `what` names the option in the message."""
+    if os.path.isdir(path):
+        raise IfprocError(f"{what} {path}: is a directory; give a file name")
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise IfprocError(f"{what} {path}: the directory {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise IfprocError(f"{what} {path}: the directory {directory} is not writable")
+
+
+def write_text_atomic(path: str, text: str) -> None:
+    """:func:`write_atomic` of one string."""
+    write_atomic(path, lambda f: f.write(text))
+
+
+def _remove(path: str) -> None:
+    with contextlib.suppress(OSError):
+        os.remove(path)

@@ -1,0 +1,74 @@
+"""Atomic outputs (ifproc.files) and the command line's one error path."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import ifproc.cli as cli
+from ifproc.errors import IfprocError
+from ifproc.files import check_output_file, write_atomic, write_text_atomic
+
+
+def test_a_failed_write_leaves_the_previous_file_and_no_temporary(tmp_path):
+    p = tmp_path / "out.json"
+    write_text_atomic(str(p), "old")
+
+    def half(f):
+        f.write("new, half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(str(p), half)
+    assert p.read_text() == "old" and os.listdir(tmp_path) == ["out.json"]
+
+
+@pytest.mark.parametrize("where", ["dir", "missing", "readonly"])
+def test_unwritable_outputs_are_refused_before_any_work(tmp_path, where):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    path = {"dir": tmp_path, "missing": tmp_path / "no" / "x.json", "readonly": ro / "x.json"}[where]
+    if where == "readonly" and os.access(ro, os.W_OK):  # root ignores permissions
+        pytest.skip("running as root: a read-only directory is writable")
+    with pytest.raises(IfprocError, match=r"--json .*(is a directory|does not exist|is not writable)"):
+        check_output_file(str(path), "--json")
+    with pytest.raises(IfprocError, match=r"x\.json|is a directory"):
+        write_text_atomic(str(path), "x")
+
+
+def test_unexpected_errors_are_one_line_and_debug_shows_the_traceback(monkeypatch, capsys):
+    def boom(args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(cli, "cmd_config", boom)
+    monkeypatch.delenv("IFPROC_DEBUG", raising=False)
+    assert cli.main(["config"]) == cli.EXIT_INTERNAL
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error: RuntimeError: a bug" in err and "--debug" in err
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["--debug", "config"])
+    monkeypatch.setenv("IFPROC_DEBUG", "1")
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["config"])
+
+
+def test_os_errors_name_the_file(monkeypatch, capsys):
+    def missing(args):
+        raise FileNotFoundError(2, "No such file or directory", "/no/such/file")
+
+    monkeypatch.setattr(cli, "cmd_config", missing)
+    assert cli.main(["config"]) == cli.EXIT_BAD_INPUT
+    assert "ifproc config: error: /no/such/file: No such file or directory" in capsys.readouterr().err
+
+
+def test_a_closed_pipe_is_not_an_error():
+    script = Path(sys.executable).with_name("ifproc")
+    p = subprocess.Popen([str(script), "fir"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # like `ifproc fir | head -0`
+    assert p.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
+    assert b"Traceback" not in p.stderr.read()

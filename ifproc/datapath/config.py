@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -31,6 +32,17 @@ TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has on
 
 def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
+
+
+def as_int(v: Any) -> int | None:
+    """`v` as a Python int when it is an integer (an int, or an integer type such as numpy.int64
+    that implements ``__index__``); None for bools (Python's or NumPy's), floats and the rest."""
+    if isinstance(v, bool) or type(v).__name__ == "bool_":
+        return None
+    try:
+        return operator.index(v)
+    except TypeError:
+        return None
 
 
 def _need_int(v: Any, field_name: str, lo: int, hi: int) -> None:

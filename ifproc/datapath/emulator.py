@@ -192,7 +192,7 @@ class Emulator(StreamCore):
         self._no_pairs8 = wp.empty(0, dtype=vec8l, device=dev)
         # Packed input history (ifproc.datapath.fir.wp_pack_iq): one row of x_len samples [x_base, m_end) per
         # stream; below m0 the reset state is zeros.
-        self._x_base = self._history_base(start_sample)
+        self._x_base = self._history_base(self._n_next)  # start_sample as StreamCore checked it (an int)
         self._buffers: dict[str, list] = {}
         self._x_len = self._m0 - self._x_base
         self._x = self._buffer("x", topo.n_streams * self._x_len, wp.int64)

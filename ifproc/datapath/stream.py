@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
-from .config import MAX_SAMPLE_INDEX, STAGES, Config, _is_int
+from .config import MAX_SAMPLE_INDEX, STAGES, Config, as_int
 from .resampler import delay_register, input_floor
 
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
@@ -117,8 +117,10 @@ class StreamCore:
     def __init__(self, config: Config, start_sample: int = 0):
         if not isinstance(config, Config):
             raise InputError(f"config: expected an ifproc.Config, got {type(config).__name__}")
-        if not _is_int(start_sample) or not 0 <= start_sample <= MAX_SAMPLE_INDEX:
+        start = as_int(start_sample)
+        if start is None or not 0 <= start <= MAX_SAMPLE_INDEX:
             raise InputError(f"start_sample: {start_sample!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
+        start_sample = start
         self.config = config
         self._busy = threading.Lock()
         topo = config.topology
@@ -162,17 +164,21 @@ class StreamCore:
             An index out of range, or a tuple that names no path of this topology.
         """
         topo = self.config.topology
-        if _is_int(path):
-            if not 0 <= path < len(topo.paths):
-                raise InputError(f"path: index {path} is outside [0, {len(topo.paths) - 1}]")
-            return path
+        index = as_int(path)
+        if index is not None:
+            if not 0 <= index < len(topo.paths):
+                raise InputError(f"path: index {index} is outside [0, {len(topo.paths) - 1}]")
+            return index
         if isinstance(path, tuple) and len(path) == 4:
-            a, p, t, b = path
-            if isinstance(p, str):
-                if p not in topo.pols:
-                    raise InputError(f"path: pol {p!r} is not one of {list(topo.pols)}")
-                p = topo.pols.index(p)
-            key = (a, p, t, b)
+            fields = list(path)
+            if isinstance(fields[1], str):
+                if fields[1] not in topo.pols:
+                    raise InputError(f"path: pol {fields[1]!r} is not one of {list(topo.pols)}")
+                fields[1] = topo.pols.index(fields[1])
+            key = tuple(as_int(v) for v in fields)
+            for name, v, k in zip(("antenna", "pol", "tuning", "beam"), path, key, strict=True):
+                if k is None:
+                    raise InputError(f"path: {path!r}: the {name} {v!r} is not an integer index")
             if key in topo.path_index:
                 return topo.path_index[key]
             raise InputError(
@@ -182,10 +188,11 @@ class StreamCore:
         raise InputError(f"path: {path!r} must be an index or (antenna, pol, tuning, beam)")
 
     # -- register loads -------------------------------------------------------------------------------
-    def _check_load_time(self, p: int, n: Any, loads: list, kind: str) -> None:
+    def _check_load_time(self, p: int, n_in: Any, loads: list, kind: str) -> int:
         name = self.config.topology.path_name(self.config.topology.paths[p])
-        if not _is_int(n) or not 0 <= n <= MAX_SAMPLE_INDEX:
-            raise InputError(f"{name}: {kind} load sample index {n!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
+        n = as_int(n_in)
+        if n is None or not 0 <= n <= MAX_SAMPLE_INDEX:
+            raise InputError(f"{name}: {kind} load sample index {n_in!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
         if n < self._n_next:
             raise InputError(
                 f"{name}: {kind} load at output sample {n} is in the past (next output sample is {self._n_next})"
@@ -196,14 +203,18 @@ class StreamCore:
                 f"{name}: {kind} load at output sample {n} is out of order "
                 f"(previous load at {loads[-1].n}; loads must strictly increase)"
             )
+        return n
 
-    def _check_reg(self, p: int, field_name: str, value: Any, fmt) -> None:
-        if not _is_int(value) or not fmt.contains(value):
+    def _check_reg(self, p: int, field_name: str, value_in: Any, fmt) -> int:
+        value = as_int(value_in)
+        if value is None or not fmt.contains(value):
+            value = value_in
             name = self.config.topology.path_name(self.config.topology.paths[p])
             raise InputError(
                 f"{name}: {field_name} = {value!r} does not fit {fmt.describe()} "
                 f"(integer code in [{fmt.min_int}, {fmt.max_int}])"
             )
+        return value
 
     def load_delay(self, path: Any, n: int, tau0: int, tau1: int = 0) -> None:
         """Queue a delay load: from output sample n on, tau(n') = tau0 + floor(tau1 * (n' - n) / 2**rate_shift).
@@ -229,9 +240,9 @@ class StreamCore:
             does not fit its register format.  The queue is unchanged.
         """
         p = self.path_index(path)
-        self._check_load_time(p, n, self._delay[p], "delay")
-        self._check_reg(p, "tau0", tau0, self.config.delay.tau0_format)
-        self._check_reg(p, "tau1", tau1, self.config.delay.tau1_format)
+        n = self._check_load_time(p, n, self._delay[p], "delay")
+        tau0 = self._check_reg(p, "tau0", tau0, self.config.delay.tau0_format)
+        tau1 = self._check_reg(p, "tau1", tau1, self.config.delay.tau1_format)
         self._delay[p].append(DelayLoad(n, tau0, tau1))
         self._user_loaded[p][0] = True
 
@@ -265,7 +276,7 @@ class StreamCore:
             epoch boundary, or a code that does not fit its register format.  The queue is unchanged.
         """
         p = self.path_index(path)
-        self._check_load_time(p, n, self._coeff[p], "coefficient")
+        n = self._check_load_time(p, n, self._coeff[p], "coefficient")
         period = self.config.rates.coeff_period_samples
         if n % period:
             name = self.config.topology.path_name(self.config.topology.paths[p])
@@ -274,13 +285,15 @@ class StreamCore:
                 f"(rates.coeff_period_samples = {period}; next boundary {-(-n // period) * period})"
             )
         c = self.config.coeff
-        for fname, v, fmt in (
-            ("a0", a0, c.c0_format),
-            ("a1", a1, c.c1_format),
-            ("b0", b0, c.c0_format),
-            ("b1", b1, c.c1_format),
-        ):
+        a0, a1, b0, b1 = (
             self._check_reg(p, fname, v, fmt)
+            for fname, v, fmt in (
+                ("a0", a0, c.c0_format),
+                ("a1", a1, c.c1_format),
+                ("b0", b0, c.c0_format),
+                ("b1", b1, c.c1_format),
+            )
+        )
         self._coeff[p].append(CoeffLoad(n, a0, a1, b0, b1))
         self._user_loaded[p][1] = True
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -135,6 +137,37 @@ def test_register_load_errors(emu):
     emu.process(np.zeros((NS, 400, 2), np.int16))
     with pytest.raises(InputError, match=r"in the past \(next output sample is 263\)"):
         emu.load_delay(0, 10, 0)
+
+
+@pytest.mark.parametrize(
+    "path, message",
+    [
+        ((0.0, "X", 0, 0), "the antenna 0.0 is not an integer index"),
+        ((True, "X", False, False), "the antenna True is not an integer index"),
+        ((0, "X", 0, np.bool_(False)), f"the beam {np.bool_(False)!r} is not an integer index"),
+        (1.0, "must be an index or"),
+        (np.bool_(True), "must be an index or"),
+    ],
+)
+def test_path_keys_must_be_integers_not_bools_or_floats(emu, path, message):
+    with pytest.raises(InputError, match=re.escape(message)):
+        emu.load_delay(path, 0, 0)
+
+
+def test_numpy_integers_are_accepted_where_ints_are(emu):
+    """Codes, indices and times from NumPy arrays work and give the same bits as Python ints."""
+    ref = type(emu)(SMALL, start_sample=np.int64(0))
+    for e, conv in ((emu, int), (ref, np.int64)):
+        e.load_delay((conv(1), "Y", np.int32(0), 0), conv(0), conv(5 << 16), conv(3))
+        e.load_coeff(np.uint8(0), conv(0), conv(1 << 15), conv(-7), conv(3 << 14), conv(11))
+    x = np.random.default_rng(3).integers(-128, 128, size=(NS, 400, 2)).astype(np.int16)
+    a, b = emu.process(x), ref.process(x)
+    as_list = (lambda v: v.numpy().tolist()) if hasattr(a.beams, "numpy") else list
+    assert as_list(a.beams) == as_list(b.beams)
+    with pytest.raises(InputError, match=r"tau0 = 1\.5 does not fit"):
+        emu.load_delay(0, 400, 1.5)
+    with pytest.raises(InputError, match=r"sample index True must be an integer"):
+        emu.load_delay(0, True, 0)
 
 
 def test_delay_beyond_range_fails_the_block_and_keeps_state(emu):

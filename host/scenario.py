@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -176,6 +177,22 @@ class LeoScenario(Scenario):
     def topology(self) -> Topology:
         return Topology(n_antennas=self.antenna_count(), pols=self.pols, n_tunings=1, beams_per_tuning=2)
 
+    def configure(self, base: Config | None = None, source: str | None = None) -> Config:
+        cfg = super().configure(base, source)
+        # The run holds every antenna's ADC input (int8 I/Q) and the beams (int32 I/Q) in memory:
+        # refuse, before any work, a run that cannot fit rather than swap for hours.
+        n_in = (self.settle_ms + self.window_ms) * 1e-3 * cfg.rates.fs_in_hz
+        need = cfg.topology.n_streams * n_in * 2 + cfg.topology.n_beams * n_in * 8
+        limit = _memory_bytes() / 2
+        if need > limit:
+            raise ScenarioError(
+                f"{source or f'scenario {self.name}'}: {self.settle_ms + self.window_ms:g} ms of "
+                f"{cfg.topology.n_streams} streams would hold {need / 2**30:.1f} GiB of samples in memory, more "
+                f"than half this machine's {2 * limit / 2**30:.0f} GiB: shorten window_ms (or --ms) or use fewer "
+                "antennas or pols"
+            )
+        return cfg
+
     def antenna_count(self) -> int:
         from .geometry import ata42, ata350
 
@@ -279,6 +296,14 @@ class ToneScenario(Scenario):
     def with_duration_ms(self, ms: float) -> ToneScenario:
         _number("--ms", ms, 0, 60_000, lo_open=True)
         return _replace(self, duration_ms=float(ms))
+
+
+def _memory_bytes() -> float:
+    """Physical memory of this machine (a generous 64 GiB where the OS does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 64.0 * 2**30
 
 
 KINDS: dict[str, type[Scenario]] = {"leo": LeoScenario, "tone": ToneScenario}

@@ -152,3 +152,13 @@ def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path):
     for ident in g.select("beam"):
         want = np.concatenate([np.asarray(b.values).reshape(-1, 2) for b in g.blocks(ident)])
         assert np.array_equal(got[ident.index, : len(want)], want), ident.topic
+
+
+def test_a_leo_run_that_cannot_fit_in_memory_is_refused_before_work(monkeypatch):
+    import host.scenario as scenario_mod
+
+    monkeypatch.setattr(scenario_mod, "_memory_bytes", lambda: 4.0 * 2**30)
+    sc = load_scenario("default").with_duration_ms(100.0)  # 84 streams x 15.5 M samples: 2.9 GiB
+    with pytest.raises(ScenarioError, match=r"100 ms of 84 streams would hold 2\.9 GiB .* half this machine's 4 GiB"):
+        sc.configure()
+    load_scenario("default").configure()  # the built-in's 4.5 ms (0.1 GiB) fits

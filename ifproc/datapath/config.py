@@ -589,6 +589,8 @@ def read_toml(path: str, error: type[Exception] = ConfigError) -> dict:
         raise error(f"{path}: cannot read ({e.strerror})") from None
     except tomllib.TOMLDecodeError as e:
         raise error(f"{path}: not valid TOML ({e})") from None
+    except UnicodeDecodeError as e:
+        raise error(f"{path}: not UTF-8 text (byte {e.start})") from None
 
 
 def _reject_unknown(data: dict, known: set[str], prefix: str, source: str) -> None:

@@ -87,6 +87,9 @@ def test_toml_unknown_key_and_bad_file(tmp_path):
         Config.from_toml(str(p))
     with pytest.raises(ConfigError, match="cannot read"):
         Config.from_toml(str(tmp_path / "missing.toml"))
+    p.write_bytes(b"[beam]\nbits = '\xe9'\n")
+    with pytest.raises(ConfigError, match=r"c\.toml: not UTF-8 text \(byte 15\)"):
+        Config.from_toml(str(p))
 
 
 def test_toml_round_trip(tmp_path):

@@ -9,7 +9,7 @@ import sys
 
 from ._version import __version__
 from .errors import IfprocError
-from .files import check_output_file, write_text_atomic
+from .files import check_output_dir, check_output_file, write_text_atomic
 
 # Exit codes (docs/errors.md): 1 is a negative answer (verify found mismatches, a reference check
 # failed), not an error.
@@ -52,6 +52,7 @@ def cmd_run(args) -> int:
     scenario's per-stage report with a reference check (host.tone)."""
     if args.json:
         check_output_file(args.json, "--json")
+    check_output_dir(args.out, "--out")
     sc = _scenario(args, "run")
     _check_device(args.device)
     base = _load_config(args.config) if args.config else None
@@ -63,6 +64,8 @@ def cmd_run(args) -> int:
             write_text_atomic(args.json, json.dumps(figures, indent=2))
         return EXIT_OK if figures["reference_bit_exact"] else EXIT_NEGATIVE
     from host.run import print_table, run_scenario
+
+    os.makedirs(args.out, exist_ok=True)  # fails now, naming it, not after the simulation
 
     run = run_scenario(
         sc,

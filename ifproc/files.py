@@ -59,6 +59,18 @@ def check_output_file(path: str, what: str) -> None:
         raise IfprocError(f"{what} {path}: the directory {directory} is not writable")
 
 
+def check_output_dir(path: str, what: str) -> None:
+    """Refuse, before any work, an output directory that could not be made: an existing file, or
+    one whose nearest existing parent is not a writable directory."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise IfprocError(f"{what} {path}: exists and is not a directory")
+    parent = os.path.abspath(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
+        raise IfprocError(f"{what} {path}: {parent} is not a writable directory")
+
+
 def write_text_atomic(path: str, text: str) -> None:
     """:func:`write_atomic` of one string."""
     write_atomic(path, lambda f: f.write(text))

@@ -21,6 +21,7 @@ from mcap.writer import CompressionType, Writer
 from .._version import __version__
 from ..datapath.config import Config
 from ..errors import IfprocError
+from ..files import check_output_file
 from .schema import (
     BLOCK_ENCODING,
     BLOCK_LAYOUT_TEXT,
@@ -145,6 +146,7 @@ class Recorder:
         self.path = path
         self.config = config
         self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
+        check_output_file(path, "golden file")  # before FILE.part exists: nothing left behind
         self._part = path + ".part"
         try:
             self._file = open(self._part, "wb")

@@ -156,8 +156,16 @@ def _tolerance(req: str | None, fraction: float, tol_db: float) -> float:
     return tol_db if req is None else fraction * REQUIREMENTS[req].default
 
 
-def no_effect(line: list[dict]) -> bool:
-    """Whether no figure changes along `line` (points without saturations; at least two of them)."""
+SATURATION_REQUIREMENTS = ("saturations", "register_saturations")
+
+
+def no_effect(line: list[dict], thresholds: dict) -> bool:
+    """Whether the scenario cannot judge the parameter along `line`: no point fails a figure's requirement
+    (only saturation counts, which any scenario's range check would give), and no figure changes over
+    the points without saturations (at least two of them)."""
+    for r in line:
+        if any(s == "fail" and k not in SATURATION_REQUIREMENTS for k, s in check(r, thresholds).items()):
+            return False
     clean = [r for r in line if r["metrics"]["sat_datapath"] == 0 and r["metrics"]["sat_registers"] == 0]
     if len(clean) < 2:
         return False
@@ -268,13 +276,14 @@ def minimum(
         worse = not_improving(line, name)
         if worse:
             flags.append({"flag": "not_improving", "text": "; ".join(worse)})
-        if no_effect(line):
+        if no_effect(line, thresholds):
             flags.append(
                 {
                     "flag": "unexercised",
                     "reason": "no_effect",
-                    "text": f"no figure changes over {vals[0]}..{vals[-1]} by {NO_EFFECT_FRACTION:.0%} of its "
-                    f"limit or {NO_EFFECT_DB:g} dB: this scenario cannot judge {name}",
+                    "text": f"no figure changes by {NO_EFFECT_FRACTION:.0%} of its limit ({NO_EFFECT_DB:g} dB) "
+                    f"over {vals[0]}..{vals[-1]}, and none fails but on saturations: this scenario cannot judge "
+                    f"{name} in this range",
                 }
             )
         value = vals[best] if best is not None else None

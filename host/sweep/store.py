@@ -47,10 +47,13 @@ def _sources(node, prefix: str) -> Iterator[tuple[str, object]]:
             yield name, child
 
 
-# What a sweep's figures are computed by: the datapath, the host modules of the LEO run, the sweep, and
-# their data (the command line, the file formats, the tone and paper code are not).
-CODE = ("ifproc/datapath", "host/sweep", "host/data", "host/scenarios") + tuple(
-    f"host/{m}.py" for m in ("run", "simulate", "streams", "weights", "delays", "geometry", "sky", "scenario")
+# What a sweep's inputs and figures are computed by: the datapath, the host modules of the LEO run, the
+# sweep's measuring modules, and their data.  Not: how points are judged, reported or scheduled (judge,
+# report, execute), the command line, the file formats, the tone and paper code.
+CODE = ("ifproc/datapath", "host/data", "host/scenarios") + tuple(
+    f"host/{m}.py"
+    for m in ("run", "simulate", "streams", "weights", "delays", "geometry", "sky", "scenario")
+    + tuple(f"sweep/{s}" for s in ("metrics", "params", "plan", "store"))
 )
 
 

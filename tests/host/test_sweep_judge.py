@@ -87,6 +87,13 @@ def test_minimum_flags_edge_unresolved_and_no_effect():
     m = judge.minimum(line(vals, {}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
     assert [f["flag"] for f in m["flags"]] == ["edge", "unexercised"]  # identical figures
     assert "cannot judge coeff.reg_bits" in m["flags"][1]["text"]
+    # a value that fails on a figure exercises the parameter, even where the passing ones agree
+    sat = {"sat_registers": 600, "phase_max_deg": 2.0}
+    m = judge.minimum(line(vals, {10: sat}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    assert m["value"] == 12 and "unexercised" not in [f["flag"] for f in m["flags"]]
+    only_sat = {"sat_registers": 48}  # ... but one that fails on clipped loads alone does not
+    m = judge.minimum(line(vals, {10: only_sat}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
+    assert "unexercised" in [f["flag"] for f in m["flags"]]
     all_floor = judge.minimum(line(vals, dict.fromkeys(vals, floor)), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)
     assert "every value is unresolved" in all_floor["coeff.reg_bits"]["flags"][0]["text"]
 

@@ -315,11 +315,7 @@ def _verify_args(args) -> dict:
     if opts["find_latency"] is not None and opts["skip_words"]:
         raise IfprocError("--find-latency and --skip-words: give one (--find-latency finds the words to skip)")
     if args.junit is not None:
-        parent = os.path.dirname(os.path.abspath(args.junit))
-        if os.path.isdir(args.junit):
-            raise IfprocError(f"--junit {args.junit}: is a directory; give the XML file to write")
-        if not os.path.isdir(parent):
-            raise IfprocError(f"--junit {args.junit}: its directory {parent} does not exist")
+        check_output_file(args.junit, "--junit")
     for name, path in (("GOLDEN", args.golden), ("RESULT", args.result)):
         if not os.path.exists(path):
             raise IfprocError(f"{name} {path}: no such file or directory")

@@ -28,13 +28,13 @@ from __future__ import annotations
 import array
 import json
 import os
-import tempfile
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from ..datapath.config import STAGES, Config
 from ..errors import IfprocError
+from ..files import write_atomic
 from .export import file_stem, read_hex
 from .reader import GoldenFile
 from .schema import SAMPLE_STAGES, Identity, decode_block, stage_identities
@@ -340,7 +340,7 @@ class _Options:
 
 
 def _equal(a: memoryview, b: memoryview) -> bool:
-    return a == b  # byte views: one memcmp
+    return a == b  # byte views, compared in C; a difference in the first bytes ends it at once
 
 
 def _matching_shift(exp: _Side, got: _Side, off: int, skip: int, limit: int = HINT_SHIFTS) -> int | None:
@@ -786,7 +786,8 @@ def _stages_of(golden) -> list[str]:
 def write_junit(report: Report, path: str, error: str | None = None) -> None:
     """Write the report as JUnit XML: one test case per channel and per saturation point.
 
-    The file is written under a temporary name in its directory and renamed when complete.
+    The file is written under a temporary name in its directory and renamed when complete
+    (:func:`ifproc.files.write_atomic`).
 
     Parameters
     ----------
@@ -825,15 +826,4 @@ def write_junit(report: Report, path: str, error: str | None = None) -> None:
             tag = "failure" if status == "fail" else "error"
             el = ET.SubElement(case, tag, message=summary, type="mismatch" if tag == "failure" else "bad-input")
             el.text = "\n".join(f"MISMATCH {m.describe()}" for m in res.first) if res is not None else summary
-    directory = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
-    except OSError as e:
-        raise IfprocError(f"--junit {path}: cannot write in {directory} ({e.strerror})") from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            ET.ElementTree(suites).write(f, encoding="utf-8", xml_declaration=True)
-        os.replace(tmp, path)
-    except OSError as e:
-        os.unlink(tmp)
-        raise IfprocError(f"--junit {path}: cannot write ({e.strerror})") from None
+    write_atomic(path, lambda f: ET.ElementTree(suites).write(f, encoding="utf-8", xml_declaration=True), mode="wb")

@@ -59,6 +59,31 @@ def test_a_directory_of_rtl_output_passes_with_one_table(ci_mcap, rtl, capsys):
     )
 
 
+@pytest.fixture(scope="module")
+def testbench(tmp_path_factory, ci_mcap) -> Path:
+    """ci.mcap exported as a testbench directory (ifproc export --format testbench)."""
+    out = tmp_path_factory.mktemp("tb") / "ci"
+    assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out)]) == 0
+    return out
+
+
+def test_a_testbench_directory_as_the_golden_side(testbench, capsys):
+    """RTL output laid out as the export, checked against the export itself: every channel file
+    of the stages it dumps, and the counters."""
+    result = testbench.parent / "rtl"
+    for stage in ("coeff", "beam"):
+        shutil.copytree(testbench / "samples" / stage, result / "samples" / stage)
+    shutil.copy(testbench / "saturation.json", result / "saturation.json")
+    rc, out, _ = _run(capsys, str(testbench), str(result))
+    assert rc == 0 and "stages coeff, beam, 12 channels: 98844 samples bit-exact" in out
+    assert "stage adc" not in out and "stage fir: no file in" in out
+    hx = result / "samples" / "beam" / "beam_X_t0_b0.hex"
+    lines = hx.read_text().splitlines()
+    hx.write_text("\n".join(lines[:2] + lines[3:]) + "\n")  # one word lost
+    rc, out, _ = _run(capsys, str(testbench), str(result), "--allow-partial")
+    assert rc == 1 and "matches if shifted by +1 words" in out
+
+
 def test_a_flipped_word_a_short_file_and_a_missing_one_in_one_table(ci_mcap, rtl, tmp_path, capsys):
     beam = rtl / "samples" / "beam" / "beam_Y_t0_b1.hex"
     lines = beam.read_text().splitlines()
@@ -139,8 +164,8 @@ def test_junit_is_written_when_the_comparison_cannot_run(ci_mcap, tmp_path, caps
         (["--first-sample", str(2**60)], f"--first-sample: {2**60} is outside [0, "),
         (["--max-report", "-5"], "--max-report: -5 is outside [0, "),
         (["--find-latency", "3", "--skip-words", "2"], "--find-latency and --skip-words: give one"),
-        (["--junit", "DIR"], "--junit DIR: is a directory; give the XML file to write"),
-        (["--junit", "DIR/no/such/j.xml"], "--junit DIR/no/such/j.xml: its directory"),
+        (["--junit", "DIR"], "--junit DIR: is a directory; give a file name"),
+        (["--junit", "DIR/no/such/j.xml"], "--junit DIR/no/such/j.xml: the directory DIR/no/such does not exist"),
     ],
 )
 def test_bad_flag_values_give_one_line_naming_flag_and_value(ci_mcap, tmp_path, capsys, argv, message):

@@ -282,8 +282,8 @@ def minimum(
                     "flag": "unexercised",
                     "reason": "no_effect",
                     "text": f"no figure changes by {NO_EFFECT_FRACTION:.0%} of its limit ({NO_EFFECT_DB:g} dB) "
-                    f"over {vals[0]}..{vals[-1]}, and none fails but on saturations: this scenario cannot judge "
-                    f"{name} in this range",
+                    f"over {vals[0]}..{vals[-1]}, and no value fails except on saturation counts: this "
+                    f"scenario cannot judge {name} in this range",
                 }
             )
         value = vals[best] if best is not None else None

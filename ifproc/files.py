@@ -11,10 +11,39 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import IO
 
 from .errors import IfprocError
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+@contextlib.contextmanager
+def open_atomic(path: str, mode: str = "w") -> Iterator[IO]:
+    """``with open_atomic(path) as f:`` writes `path` atomically: the file appears, complete,
+    when the block ends without an exception, and not at all otherwise."""
+    if os.path.isdir(path):
+        raise IfprocError(f"{path}: is a directory; give a file name")
+    directory = os.path.dirname(os.path.abspath(path))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
+    except OSError as e:
+        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600: give the file open()'s permissions
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        _remove(tmp)
+        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+    except BaseException:
+        _remove(tmp)
+        raise
 
 
 def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> None:
@@ -26,25 +55,8 @@ def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> Non
         `path` is a directory, its directory does not exist or is not writable, or the disk is full:
         the message names the path and the reason; nothing is left under `path` or the temporary name.
     """
-    if os.path.isdir(path):
-        raise IfprocError(f"{path}: is a directory; give a file name")
-    directory = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
-    except OSError as e:
-        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
-    try:
-        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        _remove(tmp)
-        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
-    except BaseException:
-        _remove(tmp)
-        raise
+    with open_atomic(path, mode) as f:
+        write(f)
 
 
 def check_output_file(path: str, what: str) -> None:

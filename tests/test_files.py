@@ -72,3 +72,30 @@ def test_a_closed_pipe_is_not_an_error():
     p.stdout.close()  # like `ifproc fir | head -0`
     assert p.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
     assert b"Traceback" not in p.stderr.read()
+
+
+def test_atomic_files_get_the_usual_permissions(tmp_path):
+    p = tmp_path / "x.txt"
+    write_text_atomic(str(p), "x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert p.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_an_export_that_fails_midway_leaves_no_file(ci_mcap, tmp_path, monkeypatch):
+    import ifproc.formats.export as export_mod
+
+    calls = []
+    real = export_mod.decode_block
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(export_mod, "decode_block", failing)
+    out = tmp_path / "hex"
+    out.mkdir()
+    assert cli.main(["export", ci_mcap, "--format", "hex", "--stage", "beam", "--out", str(out)]) == 2
+    assert os.listdir(out) == []  # neither a truncated channel file nor a temporary one

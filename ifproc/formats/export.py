@@ -9,6 +9,7 @@ complement: {I[B-1:0], Q[B-1:0]}, ceil(2B/4) hex digits.  Line k holds sample fi
 from __future__ import annotations
 
 import array
+import contextlib
 import json
 import os
 import sys
@@ -16,6 +17,7 @@ from collections.abc import Iterator
 
 from .._version import __version__
 from ..errors import IfprocError
+from ..files import open_atomic
 from .reader import GoldenFile
 from .schema import Identity, decode_block
 
@@ -171,11 +173,11 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
     by_topic: dict[str, tuple[str, int]] = {}
     handles = {}
     counts = dict.fromkeys(files, 0)
-    try:
+    with contextlib.ExitStack() as stack:  # every file appears complete when all are, or none does
         for path, ident in files.items():
             bits, frac, first = _stream_format(golden, ident)
             by_topic[ident.topic] = (path, bits)
-            handles[path] = f = open(path, "w")
+            handles[path] = f = stack.enter_context(open_atomic(path))
             f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
         # GoldenFile streams single channels; one scan of the file for all of them is this
         # package's use of its message iterator.
@@ -190,9 +192,6 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
                 "".join(f"{pack_word(v[2 * j], v[2 * j + 1], bits):0{digits}x}\n" for j in range(blk.n_samples))
             )
             counts[path] += blk.n_samples
-    finally:
-        for f in handles.values():
-            f.close()
     return counts
 
 
@@ -285,7 +284,7 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
     bits, frac, first = _stream_format(golden, ident)
     names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
     n = 0
-    with open(path, "w") as f:
+    with open_atomic(path) as f:
         f.write("\n".join(_header(golden, ident, bits, frac, first, "#")) + "\n")
         f.write(f"sample,{names[0]},{names[1]}\n")
         for s, i, q in golden.samples(ident):
@@ -328,7 +327,7 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
     info = golden.channels[ident.topic]
     width = 1 if bits <= 8 else 2 if bits <= 16 else 4
     n = 0
-    with open(stem + ".sigmf-data", "wb") as f:
+    with open_atomic(stem + ".sigmf-data", "wb") as f:
         for blk in golden.blocks(ident):
             out = array.array(_TYPECODES[width], blk.values)
             if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
@@ -353,7 +352,7 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
         "captures": [{"core:sample_start": 0, "core:global_index": first}],
         "annotations": [],
     }
-    with open(stem + ".sigmf-meta", "w") as f:
+    with open_atomic(stem + ".sigmf-meta") as f:
         json.dump(meta, f, indent=2)
         f.write("\n")
     return n
@@ -390,7 +389,7 @@ def write_coe(golden: GoldenFile, path: str) -> int:
     digits = -(-bits // 4)
     mask = (1 << bits) - 1
     words = [f"{h & mask:0{digits}x}" for row in taps for h in row]
-    with open(path, "w") as f:
+    with open_atomic(path) as f:
         f.write(
             f"; ifproc {__version__} FIR table from {os.path.basename(golden.path)}: {cfg.fir.n_phases} phases x "
             f"{len(taps[0])} taps, s{bits}.{cfg.fir.tap_frac} two's complement\n"

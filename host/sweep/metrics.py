@@ -7,8 +7,12 @@ through host.run on the cached ADC input (host.sweep.store), one emulator thread
   the loaded registers with the datapath's own arithmetic (ifproc.datapath.coeff.coeff_value, the
   executable specification that the emulator equals bit for bit), against the ideal c_j(t) of
   host.streams.coefficients at the model delay, on :data:`COEFF_SAMPLES` output samples spread
-  over the run, every coefficient column (both pols share one): phase error (deg) = |arg(c_fx /
-  c)|, amplitude error (%) = 100 |(|c_fx| / |c| - 1)|; max and RMS.  Nothing per path of the whole
+  over the run, every coefficient column (both pols share one), in units of the steering weight
+  |w0| (Tracking.weight_scale): phase error (deg) = |arg(c_fx / c)| |c| / |w0|, amplitude error
+  (%) = 100 | |c_fx| - |c| | / |w0|; max and RMS.  For a coefficient of magnitude |w0| these are
+  its own phase and amplitude errors, the paper's +-1 deg and +-1 %; a nulled weight of smaller
+  magnitude counts at its magnitude, as its error counts in the beam (relative errors of a weight
+  passing near zero reach 180 deg and say nothing about the beam).  Nothing per path of the whole
   run is held.
 * delay error (input samples): the delay the datapath applies (the register line after the
   resampler rounds the position to its 1/n_phases grid, docs/fixed-point.md section 4) minus the
@@ -211,12 +215,14 @@ def coefficient_errors(prep, c_id: np.ndarray) -> dict:
     r_num, r_den = cfg.rates.ratio
     n_s = sample_grid(prep.n_total)
     cf = 2.0**-cfg.coeff.out.format.frac
+    w0 = prep.tracking_on.weight_scale
     ph, am = [], []
     for b in (0, 1):
         code = applied_coefficients(prep, n_s, b)
-        ratio = (code[..., 0] + 1j * code[..., 1]) * cf / c_id[b]
-        ph.append(np.degrees(np.abs(np.angle(ratio))).ravel())
-        am.append(100 * np.abs(np.abs(ratio) - 1).ravel())
+        c_fx = (code[..., 0] + 1j * code[..., 1]) * cf
+        mag = np.abs(c_id[b]) / w0  # in units of the steering weight (module docstring)
+        ph.append((np.degrees(np.abs(np.angle(c_fx / c_id[b]))) * mag).ravel())
+        am.append((100 * np.abs(np.abs(c_fx) - np.abs(c_id[b])) / w0).ravel())
     # Delay: the same registers for both beams.
     sc = prep.tracking_on
     ants = np.arange(cfg.topology.n_antennas)

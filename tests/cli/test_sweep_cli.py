@@ -74,7 +74,7 @@ def test_floor_limited_null_is_unresolved(reg_sweep, capsys):
     assert m18["null_floor_limited"] and m18["null_depth_db"] == m18["null_floor_db"]
     c = sw.judge.check(by[18], res["thresholds"])
     assert c["null_db"] == "unresolved" and sw.judge.status(c) == "unresolved"
-    assert by[8]["metrics"]["amp_max_pct"] > 1 and not by[10]["metrics"]["null_floor_limited"]
+    assert by[8]["metrics"]["null_depth_db"] > -50 and not by[10]["metrics"]["null_floor_limited"]
     mins = res["minimum"]["coeff.reg_bits"]
     assert mins["value"] == 10 and mins["statuses"] == {"8": "fail", "10": "pass", "18": "unresolved"}
     assert [f["flag"] for f in mins["flags"]] == ["unresolved_finer"]
@@ -104,13 +104,13 @@ def test_outputs_carry_every_width_requirement_and_version(reg_sweep):
     assert doc["plan"]["scenario"]["window_ms"] == 0.4 and doc["thresholds"]["snr_db"] == 40
     assert "8-bit ADC" in doc["requirements"]["snr_db"]["why"]
     assert [p["config"]["coeff"]["reg_bits"] for p in doc["points"]] == [8, 10, 18]
-    assert doc["points"][0]["checks"]["amp_pct"] == "fail" and doc["points"][2]["result"] == "unresolved"
+    assert doc["points"][0]["checks"]["null_db"] == "fail" and doc["points"][2]["result"] == "unresolved"
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [r["coeff.reg_bits"] for r in rows] == ["8", "10", "18"]
     for col in ("coeff.slope_bits", "fir.out.bits", "beam.frac", "coeff_rate_hz", "code_version"):
         assert col in rows[0]
     assert {k for k in rows[0] if k.startswith("pass_")} == {f"pass_{k}" for k in sw.REQUIREMENTS}
-    assert rows[2]["pass_null_db"] == "unresolved" and rows[0]["pass_amp_pct"] == "fail" and rows[1]["result"] == "pass"
+    assert rows[2]["pass_null_db"] == "unresolved" and rows[0]["pass_null_db"] == "fail" and rows[1]["result"] == "pass"
     assert (out / "sweep_coeff_reg_bits.png").stat().st_size > 10_000
 
 

@@ -204,9 +204,9 @@ def sweep(
             print(f"  note: {n}")
         for w in plan.warnings:
             print(f"  warning: {w}")
-    check_reachable(plan, th, out)
     n_workers = min(workers or os.cpu_count() or 1, len(plan.points))
     with stop_on_signals(), Runner(n_workers, scheduler) as runner:
+        check_reachable(plan, th, out)
         records = run_plan(plan, plan.points, out, runner, quiet)
         mins = minimum(records, plan.params, th, plan.flags, fs_out)
         conf_pt = _confirmation(plan, mins)

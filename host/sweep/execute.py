@@ -22,6 +22,8 @@ from collections.abc import Callable, Iterator
 
 from .params import Interrupted
 
+SCHEDULER_TIMEOUT_S = 20  # how long to try to reach a Dask scheduler
+
 
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
@@ -77,7 +79,7 @@ class Runner:
             from dask.distributed import Client
 
             try:
-                self._client = Client(self.scheduler, timeout="20s")
+                self._client = Client(self.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
             except OSError as e:
                 from .params import SweepError
 

@@ -202,6 +202,15 @@ def test_bad_input_is_one_clear_line(args, msg, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+def test_unreachable_scheduler_is_one_clear_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sw.execute, "SCHEDULER_TIMEOUT_S", 1)
+    argv = ["sweep", "--param", "coeff.reg_bits=18", "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--scheduler tcp://127.0.0.1:1: cannot connect" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()  # refused before any work
+
+
 def test_bad_files_are_named(tmp_path, capsys):
     (tmp_path / "topo.toml").write_text("[topology]\nn_antennas = 4\n")
     (tmp_path / "s.toml").write_text("[sweep]\nparamz = 1\n")

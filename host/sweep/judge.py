@@ -241,6 +241,9 @@ def minimum(
                 )
             elif st and all(s == "unresolved" for s in st):
                 why = "every value is unresolved (null below the window's noise floor: lengthen --ms)"
+            elif "unresolved" in st:
+                unres = ", ".join(str(v) for v, s in zip(vals, st) if s == "unresolved")
+                why = f"no swept value passes; {unres} unresolved (null below the window's noise floor: lengthen --ms)"
             else:
                 why = "no swept value passes"
             flags.append({"flag": "none", "text": why})

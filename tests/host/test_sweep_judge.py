@@ -96,6 +96,9 @@ def test_minimum_flags_edge_unresolved_and_no_effect():
     assert "unexercised" in [f["flag"] for f in m["flags"]]
     all_floor = judge.minimum(line(vals, dict.fromkeys(vals, floor)), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)
     assert "every value is unresolved" in all_floor["coeff.reg_bits"]["flags"][0]["text"]
+    mixed = judge.minimum(line(vals, {10: {"snr_db": 20.0}, 12: floor, 14: floor}), {"coeff.reg_bits": vals}, TH, {},
+                          FS_OUT)["coeff.reg_bits"]  # fmt: skip
+    assert mixed["flags"][0]["text"].startswith("no swept value passes; 12, 14 unresolved")
 
 
 def test_rate_minimum_and_knee_in_hz():

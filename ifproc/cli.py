@@ -181,8 +181,8 @@ def cmd_sweep(args) -> int:
             f"{args.out}/points.jsonl, the same command resumes",
             file=sys.stderr,
         )
-        return 128 + {"SIGINT": 2, "SIGTERM": 15}.get(e.signal_name, 2)
-    return 0
+        return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
+    return EXIT_OK
 
 
 def _selector(args) -> str | None:

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from ifproc.datapath.config import Config
+from ifproc.files import check_output_dir
 
 from . import metrics
 from .execute import Progress, Runner, stop_on_signals
@@ -196,6 +197,7 @@ def sweep(
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
         raise SweepError(f"--workers {workers}: must be a whole number >= 1")
     plan = build_plan(params, scenario_name, scenario, base, tables, antennas, pols, ms, seeds, code_version())
+    check_output_dir(out_dir, "--out")
     out = Path(out_dir)
     fs_out = plan.base_config["rates"]["fs_out_hz"]
     if not quiet:

@@ -1,10 +1,13 @@
-"""What a sweep shows: the terminal table and minima, sweep.csv, sweep.json, one plot per parameter."""
+"""What a sweep shows: the terminal table and minima, sweep.csv, sweep.json, one plot per parameter
+(each file written under a temporary name and renamed: ifproc.files)."""
 
 from __future__ import annotations
 
 import csv
 import json
 from pathlib import Path
+
+from ifproc.files import open_atomic
 
 from .judge import KNEE_DB, REQUIREMENTS, along, check, rate_hz, status
 from .params import PARAMS, RATE_PARAMS
@@ -120,8 +123,8 @@ def write_csv(path: Path, records: list[dict], params: list[str], thresholds: di
     """sweep.csv: the swept values, every width, the worst-case figures, one column per requirement."""
     widths = list(flat_config(records[0]["config"]))
     reqs = list(REQUIREMENTS)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
+    with open_atomic(str(path)) as f:
+        w = csv.writer(f, lineterminator="\n")
         w.writerow(
             [*params, "coeff_rate_hz", *widths, *METRIC_COLS, "null_depth_db_min", "null_depth_db_max"]
             + [f"pass_{k}" for k in reqs]
@@ -143,7 +146,8 @@ def write_csv(path: Path, records: list[dict], params: list[str], thresholds: di
 
 
 def write_json(path: Path, doc: dict) -> None:
-    path.write_text(json.dumps(doc, indent=2) + "\n")
+    with open_atomic(str(path)) as f:
+        f.write(json.dumps(doc, indent=2) + "\n")
 
 
 PANELS = (
@@ -210,7 +214,8 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
         fig.suptitle(f"ifproc sweep: {name}{' (others: ' + others + ')' if others else ''}\n{title}", fontsize=9)
         fig.tight_layout()
         p = out_dir / f"sweep_{name.replace('.', '_')}.png"
-        fig.savefig(p, dpi=90)
+        with open_atomic(str(p), "wb") as f:
+            fig.savefig(f, format="png", dpi=90)
         plt.close(fig)
         files[f"plot {name}"] = str(p)
     return files

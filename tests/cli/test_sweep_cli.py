@@ -212,6 +212,9 @@ def test_unreachable_scheduler_is_one_clear_line(tmp_path, capsys, monkeypatch):
 
 
 def test_bad_files_are_named(tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    assert main(["sweep", "--param", "coeff.reg_bits=18", "--out", str(tmp_path / "file")]) == 2
+    assert "--out " + str(tmp_path / "file") + ": exists and is not a directory" in capsys.readouterr().err
     (tmp_path / "topo.toml").write_text("[topology]\nn_antennas = 4\n")
     (tmp_path / "s.toml").write_text("[sweep]\nparamz = 1\n")
     (tmp_path / "sc.toml").write_text("[sweep.params]\ncoeff.reg_bits = [18]\n[sweep.scenario]\nwindow = 1.0\n")

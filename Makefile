@@ -43,7 +43,7 @@ iverilog:
 	  fi; }
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench.py --json out/bench.json
+	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json
 	$(BIN)/python -m host.bench_streams --json out/bench_streams.json
 
 clean:

@@ -189,13 +189,16 @@ def _selector(args) -> str | None:
     """--path A/POL/T[/B] or --beam POL/T/B (one of them) for the chosen stage."""
     from .errors import IfprocError
 
-    if args.path and args.beam:
+    for flag, value in (("--path", args.path), ("--beam", args.beam)):
+        if value is not None and not value.strip():
+            raise IfprocError(f"{flag} {value!r}: empty; give a channel or leave the flag out for all")
+    if args.path is not None and args.beam is not None:
         raise IfprocError("--path and --beam: give one of them")
-    if args.beam and args.stage != "beam":
+    if args.beam is not None and args.stage != "beam":
         raise IfprocError(f"--beam {args.beam}: stage {args.stage} is per path; use --path A/POL/T/B")
-    if args.path and args.stage == "beam":
+    if args.path is not None and args.stage == "beam":
         raise IfprocError(f"--path {args.path}: stage beam is per beam; use --beam POL/T/B")
-    return args.path or args.beam
+    return args.path if args.path is not None else args.beam
 
 
 def cmd_golden(args) -> int:

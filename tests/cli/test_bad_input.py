@@ -16,7 +16,7 @@ from ifproc.cli import EXIT_BAD_INPUT, main
 NAN_INF = ("nan", "inf", "-inf")
 
 
-def _cases(tmp):
+def _cases(tmp, fixtures):
     d = tmp / "a_dir"
     d.mkdir()
     f = tmp / "a_file"
@@ -28,6 +28,7 @@ def _cases(tmp):
     bad_cfg = tmp / "bad_cfg.toml"
     bad_cfg.write_text("[fir]\ntap_bits = 4\ntap_frac = 15\n")
     out = str(tmp / "g.mcap")
+    ci = str(fixtures / "golden" / "ci.mcap")
     cases = []
     for ms in (*NAN_INF, "0", "-1", "1e9"):
         cases += [
@@ -61,6 +62,9 @@ def _cases(tmp):
         (["fir", "--csv", str(d)], f"--csv {d}: is a directory"),
         (["fir", "--config", str(f)], "a_file: not valid TOML"),
         (["paper", "--out", str(f), "--quick"], "a_file"),
+        (["export", ci, "--format", "hex", "--stage", "beam", "--path", "", "--out", str(d)], "--path '': empty"),
+        (["export", ci, "--format", "hex", "--stage", "fir", "--beam", " ", "--out", str(d)], "--beam ' ': empty"),
+        (["verify", ci, ci, "--stage", "beam", "--max-report", "-1"], "--max-report: -1"),
         (["info", str(d)], "cannot read"),
         (["info", str(f)], "not an MCAP file"),
         (["info", str(tmp / "missing.mcap")], "missing.mcap: cannot read"),
@@ -70,12 +74,12 @@ def _cases(tmp):
     return cases
 
 
-def test_bad_input_table(tmp_path, capsys, monkeypatch):
+def test_bad_input_table(tmp_path, capsys, monkeypatch, fixtures_dir):
     import host.scenario
 
     monkeypatch.setattr(host.scenario, "_memory_bytes", lambda: 24.0 * 2**30)  # the project's machine
     failures = []
-    cases = _cases(tmp_path)
+    cases = _cases(tmp_path, fixtures_dir)
     assert len(cases) >= 45
     for argv, fragment in cases:
         before = set(os.listdir(tmp_path))

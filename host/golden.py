@@ -3,7 +3,7 @@
 The file holds the ADC input, every register load, the beams and, on request, the stage taps
 (docs/mcap.md).  A tone scenario (host.tone) is generated and emulated block by block, so memory
 does not grow with the run; a LEO scenario (host.run) is simulated whole first, as `ifproc run`
-does (its ADC input is ~0.3 GB per ms for the ATA-42: keep `--ms` short).
+does (its ADC input is ~26 MB per ms for the ATA-42: keep `--ms` short).
 """
 
 from __future__ import annotations

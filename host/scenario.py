@@ -164,10 +164,16 @@ class LeoScenario(Scenario):
         from .simulate import GUARD_BINS
 
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
-        if abs(bins - round(bins)) > 1e-6 or round(bins) <= 2 * GUARD_BINS:
+        if abs(bins - round(bins)) > 1e-6:
             raise ScenarioError(
                 f"tone_spacing_hz: {self.tone_spacing_hz!r} must be a multiple of the DFT bin "
-                f"1/window = {1e3 / self.window_ms:g} Hz and more than {2 * GUARD_BINS} bins"
+                f"1/window = {1e3 / self.window_ms:g} Hz"
+            )
+        if round(bins) <= 2 * GUARD_BINS:
+            raise ScenarioError(
+                f"window_ms: {self.window_ms!r} gives tone spacings of {round(bins)} DFT bins; more than "
+                f"{2 * GUARD_BINS} are needed (the noise guard bins either side of each tone): a window of "
+                f"at least {(2 * GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms"
             )
         _number("tone_span_hz", self.tone_span_hz, 0, 1e9)
         for name in ("tone_amplitude", "source_rms", "noise_rms"):
@@ -207,7 +213,7 @@ class LeoScenario(Scenario):
         window = round(ms - self.settle_ms, 3)
         if not window > 0 or abs((ms - self.settle_ms) - window) > 1e-9:
             raise ScenarioError(
-                f"duration_ms: {float(ms)!r} must exceed the scenario's settle_ms ({self.settle_ms} ms) "
+                f"--ms {float(ms)!r} must exceed the scenario's settle_ms ({self.settle_ms} ms) "
                 "by a whole number of microseconds"
             )
         try:
@@ -265,10 +271,17 @@ class ToneScenario(Scenario):
         object.__setattr__(self, "subsets", tuple(tuple(s) for s in self.subsets))  # TOML gives lists
         a = self.antennas
         if not isinstance(a, tuple) or not a or not all(isinstance(x, str) for x in a):
-            raise ScenarioError(f"antennas: {a!r} must be a non-empty list of ATA-42 antenna names")
+            shown = list(a) if isinstance(a, tuple) else a
+            raise ScenarioError(f"antennas: {shown!r} must be a non-empty list of ATA-42 antenna names")
         if len(set(a)) != len(a):
             dup = next(x for x in a if a.count(x) > 1)
             raise ScenarioError(f"antennas: {dup!r} is listed twice")
+        from .geometry import ata42
+
+        names = ata42().names
+        unknown = [x for x in a if x not in names]
+        if unknown:
+            raise ScenarioError(f"antennas: {unknown} are not ATA-42 names ({', '.join(names)})")
         _integer("beams_per_tuning", self.beams_per_tuning, 1, 64)
         _number("duration_ms", self.duration_ms, 0, 60_000, lo_open=True)
         _number("block_ms", self.block_ms, 0.001, 1000)
@@ -388,6 +401,8 @@ def load_scenario(spec: str | None) -> Scenario:
         data = _read((_builtin_dir() / f"{spec}.toml").read_bytes, label)
     else:
         path = Path(spec)
+        if path.suffix == ".toml" and not path.exists():
+            raise ScenarioError(f"{spec}: no such file")
         if path.suffix != ".toml" or not path.is_file():
             raise ScenarioError(f"{spec}: neither a built-in scenario ({', '.join(builtin_names())}) nor a .toml file")
         label = str(path)
@@ -395,15 +410,15 @@ def load_scenario(spec: str | None) -> Scenario:
     for key in data:
         if key in ("topology", "rates"):
             raise ScenarioError(f"{label}: [{key}] is set by the [scenario] table; remove it")
-    table = data.pop("scenario", None)
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{label}: needs a [scenario] table")
     for key in data:
-        if key not in CONFIG_SECTIONS:
+        if key != "scenario" and key not in CONFIG_SECTIONS:
             raise ScenarioError(
                 f"{label}: unknown table or key {key!r} (a scenario file has [scenario] and optionally "
                 f"{', '.join(f'[{s}]' for s in CONFIG_SECTIONS)})"
             )
+    table = data.pop("scenario", None)
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{label}: needs a [scenario] table")
     sc = from_dict(table, label, config=data)
     if "name" not in table:
         sc = _replace(sc, name=Path(spec).stem)

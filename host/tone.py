@@ -32,11 +32,7 @@ REFERENCE_CHECK_SAMPLES = 1550  # input samples per stream checked against the r
 
 def geometric_delays_samples(sc: ToneScenario, fs_in_hz: int) -> tuple[float, ...]:
     """Arrival delay of the source's wavefront at each antenna, input samples, the earliest = 0."""
-    arr = ata42()
-    missing = [a for a in sc.antennas if a not in arr.names]
-    if missing:
-        raise ScenarioError(f"scenario {sc.name}: antennas {missing} are not ATA-42 names ({', '.join(arr.names)})")
-    sub = arr.subset(list(sc.antennas))
+    sub = ata42().subset(list(sc.antennas))  # names checked by ToneScenario
     g = plane_wave_delay_s(sub.enu_m, azel_to_enu(sc.source_az_deg, sc.source_el_deg))[0] * fs_in_hz
     return tuple(float(x) for x in g - g.min())
 

@@ -43,7 +43,10 @@ def _scenario(args, command: str):
     if getattr(args, "ms", None) is not None:
         sc = sc.with_duration_ms(args.ms)
     if getattr(args, "seed", None) is not None:
-        sc = sc_mod.replace(sc, seed=args.seed)
+        try:
+            sc = sc_mod.replace(sc, seed=args.seed)
+        except sc_mod.ScenarioError as e:
+            raise sc_mod.ScenarioError(f"--seed {args.seed}: {e}") from None
     return sc
 
 
@@ -133,6 +136,7 @@ def cmd_fir(args) -> int:
         print(f"{k:<28} {v:.6g}" if isinstance(v, float) else f"{k:<28} {v}")
     if args.csv:
         write_text_atomic(args.csv, table_csv(cfg))
+        print(f"wrote {args.csv} ({cfg.fir.n_phases} phases x {len(cfg.fir_table[0])} taps)")
     return 0
 
 
@@ -398,7 +402,7 @@ def cmd_info(args) -> int:
         f"(warp {meta.get('warp')}), compression {meta.get('compression')}"
     )
     print(
-        f"  {'complete' if g.complete else 'INCOMPLETE'} ({g.stop_reason}); scenario seed {meta.get('seed')}; "
+        f"  {'complete' if g.complete else f'INCOMPLETE ({g.stop_reason})'}; scenario seed {meta.get('seed')}; "
         f"stages {', '.join(g.stages)}; reset at output sample {g.start_sample} (start_sample)"
     )
     times = [c for c in g.channels.values() if c.first_time_ns is not None]

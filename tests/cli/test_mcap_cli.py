@@ -170,7 +170,7 @@ def test_exports_coe_csv_sigmf(ci_mcap, tmp_path):
 def test_info_lists_channels_and_configuration(ci_mcap, capsys):
     assert main(["info", ci_mcap]) == 0
     out = capsys.readouterr().out
-    assert "format version 1" in out and "complete (complete)" in out
+    assert "format version 1" in out and "  complete; scenario seed" in out
     assert "/beam/X/t0/b0" in out and "/regs/coeff/a0/X/t0/b0" in out and "[beam]" in out
 
 
@@ -215,7 +215,7 @@ def test_scenario_file_and_bad_scenario_input(tmp_path, capsys):
     assert json.loads(g.metadata["ifproc-golden"]["scenario"])["antennas"] == ["2b", "3c"]
     for text, message in (
         ('[scenario]\nkind = "tone"\nduraton_ms = 1.0\n', "unknown key scenario.duraton_ms for kind 'tone'"),
-        ('[scenario]\nkind = "tone"\nantennas = ["9z"]\n', "antennas ['9z'] are not ATA-42 names"),
+        ('[scenario]\nkind = "tone"\nantennas = ["9z"]\n', "scenario.antennas: ['9z'] are not ATA-42 names"),
         ("[topology]\nn_antennas = 3\n", "[topology] is set by the [scenario] table"),
     ):
         sc.write_text(text)

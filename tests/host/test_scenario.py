@@ -75,7 +75,12 @@ def test_scenario_error_is_the_project_error():
         ("[scenario]\nkind = 'tone'\n[extra]\n", "unknown table or key 'extra'"),
         ("[scenario]\nkind = 'tone'\n[beam]\nbits = 99\n", "beam.format.bits: 99"),
         ("[scenario\n", "invalid TOML"),
-        ("title = 1\n", "needs a [scenario] table"),
+        ("title = 1\n", "unknown table or key 'title'"),
+        ("[scenari]\nkind = 'tone'\n", "unknown table or key 'scenari'"),
+        ("[beam]\nbits = 12\nfrac = 4\n", "needs a [scenario] table"),
+        ("[scenario]\nkind = 'tone'\nantennas = ['zz']\n", "scenario.antennas: ['zz'] are not ATA-42 names"),
+        ("[scenario]\nkind = 'tone'\nantennas = []\n", "scenario.antennas: [] must be a non-empty list"),
+        ("[scenario]\nkind = 'leo'\nwindow_ms = 0.2\n", "scenario.window_ms: 0.2 gives tone spacings of 50 DFT bins"),
     ],
 )
 def test_bad_files_are_refused_naming_file_and_key(tmp_path, text, message):
@@ -91,9 +96,11 @@ def test_non_utf8_and_missing_files(tmp_path):
     p.write_bytes(b"[scenario]\nkind = 'tone'\nname = '\xe9'\n")
     with pytest.raises(ScenarioError, match=r"latin\.toml: not UTF-8 text"):
         load_scenario(str(p))
-    for spec in ("nope", str(tmp_path / "absent.toml"), str(tmp_path)):
+    for spec in ("nope", str(tmp_path)):
         with pytest.raises(ScenarioError, match="neither a built-in scenario"):
             load_scenario(spec)
+    with pytest.raises(ScenarioError, match=r"absent\.toml: no such file"):
+        load_scenario(str(tmp_path / "absent.toml"))
 
 
 @pytest.mark.parametrize("ms", [float("nan"), float("inf"), 0.0, -1.0])

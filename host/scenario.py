@@ -217,7 +217,7 @@ class LeoScenario(Scenario):
                 "by a whole number of microseconds"
             )
         try:
-            return _replace(self, window_ms=window)
+            return dataclasses.replace(self, window_ms=window)
         except ScenarioError as e:
             raise ScenarioError(f"--ms {ms:g} (window_ms = {window:g}): {e}") from None
 
@@ -308,7 +308,7 @@ class ToneScenario(Scenario):
 
     def with_duration_ms(self, ms: float) -> ToneScenario:
         _number("--ms", ms, 0, 60_000, lo_open=True)
-        return _replace(self, duration_ms=float(ms))
+        return dataclasses.replace(self, duration_ms=float(ms))
 
 
 def _memory_bytes() -> float:
@@ -320,10 +320,6 @@ def _memory_bytes() -> float:
 
 
 KINDS: dict[str, type[Scenario]] = {"leo": LeoScenario, "tone": ToneScenario}
-
-
-def _replace(sc: Scenario, **kw) -> Any:
-    return dataclasses.replace(sc, **kw)
 
 
 def replace(sc: Scenario, **kw) -> Scenario:
@@ -421,6 +417,6 @@ def load_scenario(spec: str | None) -> Scenario:
         raise ScenarioError(f"{label}: needs a [scenario] table")
     sc = from_dict(table, label, config=data)
     if "name" not in table:
-        sc = _replace(sc, name=Path(spec).stem)
+        sc = dataclasses.replace(sc, name=Path(spec).stem)
     sc.configure(source=label)  # the width and mode sections are validated now, not at the first block
     return sc

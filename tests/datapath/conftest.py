@@ -36,29 +36,63 @@ def random_samples(cfg: Config, n: int, rng: random.Random, full_scale: float = 
     return x.astype(np.int16)
 
 
-def random_loads(
-    cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_delay_loads: int = 3, saturating: bool = False
-):
-    """Per path: delay loads that cross integer-sample boundaries and change direction, and
-    coefficient loads on every epoch boundary in [n_lo, n_hi).  Returns (delay_loads, coeff_loads),
-    lists of (path, n, *regs)."""
+def _delay_segment(cfg: Config, rng: random.Random, seg_len: int, sign: int) -> tuple[int, int]:
+    """(tau0, tau1) of a delay load close to an integer sample, its rate carrying it across the
+    boundary in the direction `sign` while tau stays in [0, tau_max] for seg_len samples."""
     d = cfg.delay
     tau_max = d.tau0_format.max_int
     one = 1 << d.frac_bits
-    delays, coeffs = [], []
+    whole = rng.randrange(0, max(1, tau_max // one + 1))
+    tau0 = min(tau_max, max(0, whole * one + rng.randrange(-one // 8 - 1, one // 8 + 2)))
+    room = min(tau0, tau_max - tau0)
+    lim = min(d.tau1_format.max_int, (room << d.rate_shift) // seg_len)
+    return tau0, rng.randrange(-lim, lim + 1) * sign
+
+
+def _delay_loads(cfg: Config, n_lo: int, n_hi: int, rng: random.Random, n_loads: int) -> list[tuple[int, int, int]]:
+    """One path's delay loads (n, tau0, tau1): the first at n_lo, alternating in direction."""
     span = max(1, n_hi - n_lo)
-    r1 = cfg.delay.tau1_format
-    for p in range(len(cfg.topology.paths)):
-        starts = sorted({n_lo} | {rng.randrange(n_lo, n_lo + span) for _ in range(n_delay_loads - 1)})
-        for i, n in enumerate(starts):
-            seg_len = (starts[i + 1] if i + 1 < len(starts) else n_hi) - n + 1
-            # tau0 close to an integer sample so that the rate carries it across the boundary
-            whole = rng.randrange(0, max(1, tau_max // one + 1))
-            tau0 = min(tau_max, max(0, whole * one + rng.randrange(-one // 8 - 1, one // 8 + 2)))
-            room = min(tau0, tau_max - tau0)  # keep tau inside [0, tau_max] over the segment
-            lim = min(r1.max_int, (room << d.rate_shift) // seg_len)
-            tau1 = rng.randrange(-lim, lim + 1) * (1 if i % 2 else -1)
-            delays.append((p, n, tau0, tau1))
+    starts = sorted({n_lo} | {rng.randrange(n_lo, n_lo + span) for _ in range(n_loads - 1)})
+    out = []
+    for i, n in enumerate(starts):
+        seg_len = (starts[i + 1] if i + 1 < len(starts) else n_hi) - n + 1
+        out.append((n, *_delay_segment(cfg, rng, seg_len, 1 if i % 2 else -1)))
+    return out
+
+
+SHARING = ("none", "stream", "diverge")  # random_loads' delay-load patterns
+
+
+def random_loads(
+    cfg: Config,
+    n_lo: int,
+    n_hi: int,
+    rng: random.Random,
+    n_delay_loads: int = 3,
+    saturating: bool = False,
+    sharing: str = "none",
+):
+    """Per path: delay loads that cross integer-sample boundaries and change direction, and
+    coefficient loads on every epoch boundary in [n_lo, n_hi).  `sharing` (SHARING): "none", every
+    path its own delay loads; "stream", the paths of one stream (the beams of a tuning) the same
+    loads, as a host that steers the beams by their coefficients loads them; "diverge", as
+    "stream", but about half the paths replace the shared loads from a random sample on with one
+    of their own (a timeline that diverges in the middle of a block).  Returns (delay_loads,
+    coeff_loads), lists of (path, n, *regs)."""
+    if sharing not in SHARING:
+        raise ValueError(f"sharing: {sharing!r} is not one of {SHARING}")
+    topo = cfg.topology
+    delays, coeffs = [], []
+    by_stream: dict[int, list] = {}
+    for p, (a, pol, t, _) in enumerate(topo.paths):
+        s = topo.stream_index(a, pol, t)
+        if sharing == "none" or s not in by_stream:
+            by_stream[s] = _delay_loads(cfg, n_lo, n_hi, rng, n_delay_loads)
+        own = by_stream[s]
+        if sharing == "diverge" and n_hi - n_lo > 1 and rng.random() < 0.5:
+            n_div = rng.randrange(n_lo + 1, n_hi)
+            own = [ld for ld in own if ld[0] < n_div] + [(n_div, *_delay_segment(cfg, rng, n_hi - n_div + 1, 1))]
+        delays.extend((p, *ld) for ld in own)
         period = cfg.rates.coeff_period_samples
         c0, c1 = cfg.coeff.c0_format, cfg.coeff.c1_format
         first = -(-n_lo // period) * period
@@ -111,8 +145,9 @@ def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -
     return res
 
 
-def both(cfg: Config, start_sample: int = 0):
-    return Emulator(cfg, start_sample), ReferenceEmulator(cfg, start_sample)
+def both(cfg: Config, start_sample: int = 0, **options):
+    """An Emulator (with `options`, e.g. n_threads) and a ReferenceEmulator on the same reset."""
+    return Emulator(cfg, start_sample, **options), ReferenceEmulator(cfg, start_sample)
 
 
 @pytest.fixture(scope="session")

@@ -34,6 +34,8 @@ from ifproc.datapath.fir import swar_ok
 
 modes_q = st.sampled_from(list(Quantization))
 modes_o = st.sampled_from(list(Overflow))
+# delay loads per path, shared by the paths of a stream, or shared then diverging mid-block (chain.random_loads)
+sharings = st.sampled_from(["none", "stream", "diverge"])
 
 
 @st.composite
@@ -108,12 +110,14 @@ def configs(draw):
     n_in=st.integers(0, 400),
     saturating=st.booleans(),
     taps=st.booleans(),
+    sharing=sharings,
+    n_threads=st.integers(1, 3),
 )
-def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps):
+def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps, sharing, n_threads):
     rng = random.Random(seed)
-    emu, ref = chain.both(cfg, start)
+    emu, ref = chain.both(cfg, start, n_threads=n_threads)
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
-    delays, coeffs = chain.random_loads(cfg, start, n_hi, rng, saturating=saturating)
+    delays, coeffs = chain.random_loads(cfg, start, n_hi, rng, saturating=saturating, sharing=sharing)
     for e in (emu, ref):
         chain.apply_loads(e, delays, coeffs)
     x = chain.random_samples(cfg, n_in, rng)
@@ -186,8 +190,9 @@ def clamping_configs(draw):
     n_in=st.integers(0, 600),
     chunk=st.sampled_from([4096, 1, 8, 13, 64]),
     taps=st.booleans(),
+    sharing=sharings,
 )
-def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps):
+def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps, sharing):
     """The lane-wise stage 2, its scalar fall-back around epochs and run ends, with and without taps."""
     rng = random.Random(seed)
     saved = emulator_mod.CHUNK_SAMPLES
@@ -198,7 +203,7 @@ def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps):
         emulator_mod.CHUNK_SAMPLES = saved
     assert emu.fast_paths["lanes"]
     n_hi = emu.outputs_ready(n_in)
-    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5)
+    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5, sharing=sharing)
     for e in (emu, ref):
         chain.apply_loads(e, delays, coeffs)
     x = chain.random_samples(cfg, n_in, rng)

@@ -36,26 +36,22 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
 
-from ifproc.datapath.config import Config, Rates, Topology
+from ifproc.datapath.config import Config, Rates, Topology, as_int, need_int, need_number
 from ifproc.errors import ConfigError, IfprocError
 
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
 TRAFFIC_KINDS = ("rtl", "corners")  # ToneScenario.traffic: host.tone.Traffic or host.corners.CornerTraffic
+MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
 
 
 class ScenarioError(IfprocError):
     """A scenario that cannot be loaded or run: the message names the file, field and value."""
 
 
-def _number(name: str, v: Any, lo: float, hi: float, lo_open: bool = False) -> None:
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    if not ok or v > hi or v < lo or (lo_open and v == lo):
-        raise ScenarioError(f"{name}: {v!r} must be a finite number in {'(' if lo_open else '['}{lo:g}, {hi:g}]")
-
-
-def _integer(name: str, v: Any, lo: int, hi: int) -> None:
-    if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
-        raise ScenarioError(f"{name}: {v!r} must be an integer in [{lo}, {hi}]")
+def _check(sc: Scenario, attr: str, need, *bounds, **kw) -> None:
+    """Check field `attr` with `need` (ifproc's need_int or need_number: the one source of range
+    checks) and store the plain int or float it returns (a NumPy scalar becomes one)."""
+    object.__setattr__(sc, attr, need(getattr(sc, attr), attr, *bounds, error=ScenarioError, **kw))
 
 
 def _pols(v: Any) -> None:
@@ -78,8 +74,8 @@ class Scenario:
         if not isinstance(self.name, str) or not self.name:
             raise ScenarioError(f"name: {self.name!r} must be a non-empty string")
         _pols(self.pols)
-        _integer("coeff_period_samples", self.coeff_period_samples, 1, 1 << 24)
-        _integer("seed", self.seed, 0, 2**31 - 1)
+        _check(self, "coeff_period_samples", need_int, 1, 1 << 24)
+        _check(self, "seed", need_int, 0, 2**31 - 1)
 
     def topology(self) -> Topology:
         raise NotImplementedError
@@ -146,21 +142,26 @@ class LeoScenario(Scenario):
         super().__post_init__()
         if self.array not in ("ata42", "ata350"):
             raise ScenarioError(f"array: {self.array!r} must be 'ata42' or 'ata350'")
-        _integer("n_antennas", self.n_antennas, 0, 100_000)
-        _number("freq_hz", self.freq_hz, 0, 1e12, lo_open=True)
-        _number("null_bandwidth_hz", self.null_bandwidth_hz, 0, 1e9)
-        _integer("null_points", self.null_points, 0, 1000)
-        _number("depth_db", self.depth_db, 0, 200)
-        _number("source_az_deg", self.source_az_deg, -360, 360)
-        _number("source_el_deg", self.source_el_deg, 0, 90, lo_open=True)
-        _number("leo_altitude_m", self.leo_altitude_m, 0, 1e8, lo_open=True)
-        _number("leo_elevation_deg", self.leo_elevation_deg, 0, 89.999, lo_open=True)
-        _number("settle_ms", self.settle_ms, 0.05, 1000)
-        _number("window_ms", self.window_ms, 0, 1000, lo_open=True)
+        _check(self, "n_antennas", need_int, 0, 100_000)
+        self.antenna_count()  # more antennas than the array has: refused at load, naming the file
+        from .weights import METHODS
+
+        if self.method not in METHODS:
+            raise ScenarioError(f"method: {self.method!r} must be one of {', '.join(map(repr, METHODS))}")
+        _check(self, "freq_hz", need_number, 0, 1e12, lo_open=True)
+        _check(self, "null_bandwidth_hz", need_number, 0, 1e9)
+        _check(self, "null_points", need_int, 0, 1000)
+        _check(self, "depth_db", need_number, 0, 200)
+        _check(self, "source_az_deg", need_number, -360, 360)
+        _check(self, "source_el_deg", need_number, 0, 90, lo_open=True)
+        _check(self, "leo_altitude_m", need_number, 0, 1e8, lo_open=True)
+        _check(self, "leo_elevation_deg", need_number, 0, 89.999, lo_open=True)
+        _check(self, "settle_ms", need_number, 0.05, 1000)
+        _check(self, "window_ms", need_number, 0, 1000, lo_open=True)
         us = self.window_ms * 1000
         if abs(us - round(us)) > 1e-9:
             raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
-        _number("tone_spacing_hz", self.tone_spacing_hz, 0, 1e9, lo_open=True)
+        _check(self, "tone_spacing_hz", need_number, 0, 1e9, lo_open=True)
         from .simulate import GUARD_BINS
 
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
@@ -175,10 +176,10 @@ class LeoScenario(Scenario):
                 f"{2 * GUARD_BINS} are needed (the noise guard bins either side of each tone): a window of "
                 f"at least {(2 * GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms"
             )
-        _number("tone_span_hz", self.tone_span_hz, 0, 1e9)
+        _check(self, "tone_span_hz", need_number, 0, 1e9)
         for name in ("tone_amplitude", "source_rms", "noise_rms"):
-            _number(name, getattr(self, name), 0, 1)
-        _number("source_bandwidth_hz", self.source_bandwidth_hz, 0, 1e9)
+            _check(self, name, need_number, 0, 1)
+        _check(self, "source_bandwidth_hz", need_number, 0, 1e9)
 
     def topology(self) -> Topology:
         return Topology(n_antennas=self.antenna_count(), pols=self.pols, n_tunings=1, beams_per_tuning=2)
@@ -209,7 +210,7 @@ class LeoScenario(Scenario):
         return n
 
     def with_duration_ms(self, ms: float) -> LeoScenario:
-        _number("--ms", ms, 0, 1e6, lo_open=True)
+        ms = need_number(ms, "--ms", 0, 1e6, lo_open=True, error=ScenarioError)
         window = round(ms - self.settle_ms, 3)
         if not window > 0 or abs((ms - self.settle_ms) - window) > 1e-9:
             raise ScenarioError(
@@ -261,14 +262,16 @@ class ToneScenario(Scenario):
         super().__post_init__()
         if self.traffic not in TRAFFIC_KINDS:
             raise ScenarioError(f"traffic: {self.traffic!r} must be one of {', '.join(map(repr, TRAFFIC_KINDS))}")
-        _integer("tunings", self.tunings, 1, 16)
-        _integer("start_sample", self.start_sample, 0, 1 << 50)
-        if not isinstance(self.subsets, tuple) or not all(
-            isinstance(s, (list, tuple)) and all(isinstance(a, int) and not isinstance(a, bool) for a in s)
-            for s in self.subsets
-        ):
+        _check(self, "tunings", need_int, 1, 16)
+        _check(self, "start_sample", need_int, 0, 1 << 50)
+        subsets = (
+            tuple(tuple(as_int(a) for a in s) for s in self.subsets if isinstance(s, (list, tuple)))
+            if isinstance(self.subsets, tuple)
+            else ()
+        )
+        if len(subsets) != len(self.subsets) or any(a is None for s in subsets for a in s):
             raise ScenarioError(f"subsets: {self.subsets!r} must be a list of lists of antenna indices")
-        object.__setattr__(self, "subsets", tuple(tuple(s) for s in self.subsets))  # TOML gives lists
+        object.__setattr__(self, "subsets", subsets)  # TOML gives lists
         a = self.antennas
         if not isinstance(a, tuple) or not a or not all(isinstance(x, str) for x in a):
             shown = list(a) if isinstance(a, tuple) else a
@@ -282,20 +285,26 @@ class ToneScenario(Scenario):
         unknown = [x for x in a if x not in names]
         if unknown:
             raise ScenarioError(f"antennas: {unknown} are not ATA-42 names ({', '.join(names)})")
-        _integer("beams_per_tuning", self.beams_per_tuning, 1, 64)
-        _number("duration_ms", self.duration_ms, 0, 60_000, lo_open=True)
-        _number("block_ms", self.block_ms, 0.001, 1000)
-        _number("source_az_deg", self.source_az_deg, -360, 360)
-        _number("source_el_deg", self.source_el_deg, 0, 90, lo_open=True)
-        _number("delay_center_samples", self.delay_center_samples, 0, 1e9)
-        _number("delay_rate_samples_per_s", self.delay_rate_samples_per_s, -1e6, 1e6)
-        _number("delay_cross_fraction", self.delay_cross_fraction, 0, 1)
-        _number("delay_step_fraction", self.delay_step_fraction, 0, 1)
-        _number("delay_step_samples", self.delay_step_samples, -1e6, 1e6)
-        _number("tone_hz", self.tone_hz, -1e12, 1e12)
-        _number("tone_amplitude", self.tone_amplitude, 0, 1)
-        _number("noise_rms", self.noise_rms, 0, 1)
-        _number("beam0_rotation_hz", self.beam0_rotation_hz, -1e9, 1e9)
+        _check(self, "beams_per_tuning", need_int, 1, 64)
+        _check(self, "duration_ms", need_number, 0, 60_000, lo_open=True)
+        _check(self, "block_ms", need_number, 0.001, 1000)
+        if self.duration_ms / self.block_ms > MAX_TONE_BLOCKS:
+            raise ScenarioError(
+                f"block_ms: {self.block_ms!r} cuts duration_ms = {self.duration_ms:g} into "
+                f"{math.ceil(self.duration_ms / self.block_ms)} blocks, more than {MAX_TONE_BLOCKS} (each is one "
+                "emulator call and one recorded message): lengthen block_ms"
+            )
+        _check(self, "source_az_deg", need_number, -360, 360)
+        _check(self, "source_el_deg", need_number, 0, 90, lo_open=True)
+        _check(self, "delay_center_samples", need_number, 0, 1e9)
+        _check(self, "delay_rate_samples_per_s", need_number, -1e6, 1e6)
+        _check(self, "delay_cross_fraction", need_number, 0, 1)
+        _check(self, "delay_step_fraction", need_number, 0, 1)
+        _check(self, "delay_step_samples", need_number, -1e6, 1e6)
+        _check(self, "tone_hz", need_number, -1e12, 1e12)
+        _check(self, "tone_amplitude", need_number, 0, 1)
+        _check(self, "noise_rms", need_number, 0, 1)
+        _check(self, "beam0_rotation_hz", need_number, -1e9, 1e9)
 
     def topology(self) -> Topology:
         return Topology(
@@ -307,8 +316,8 @@ class ToneScenario(Scenario):
         )
 
     def with_duration_ms(self, ms: float) -> ToneScenario:
-        _number("--ms", ms, 0, 60_000, lo_open=True)
-        return dataclasses.replace(self, duration_ms=float(ms))
+        ms = need_number(ms, "--ms", 0, 60_000, lo_open=True, error=ScenarioError)
+        return dataclasses.replace(self, duration_ms=ms)
 
 
 def _memory_bytes() -> float:
@@ -361,7 +370,8 @@ def from_dict(data: dict, source: str = "scenario", config: dict | None = None) 
         elif isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if type(value) is not type(default):
-            raise ScenarioError(f"{source}: scenario.{key} = {value!r} must be a {type(default).__name__}")
+            what = {int: "an integer", float: "a number", str: "a string"}[type(default)]
+            raise ScenarioError(f"{source}: scenario.{key} = {value!r} must be {what}")
         kw[key] = value
     try:
         return cls(**kw, config=dict(config or {}))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import operator
 import tomllib
 from dataclasses import dataclass, field
@@ -30,10 +31,6 @@ STAGES = ("fir", "coeff", "product", "beam")
 TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has one per beam
 
 
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
 def as_int(v: Any) -> int | None:
     """`v` as a Python int when it is an integer (an int, or an integer type such as numpy.int64
     that implements ``__index__``); None for bools (Python's or NumPy's), floats and the rest."""
@@ -45,9 +42,35 @@ def as_int(v: Any) -> int | None:
         return None
 
 
-def _need_int(v: Any, field_name: str, lo: int, hi: int) -> None:
-    if not _is_int(v) or not lo <= v <= hi:
-        raise ConfigError(f"{field_name}: {v!r} must be an integer in [{lo}, {hi}]")
+def need_int(v: Any, name: str, lo: int, hi: int, error: type[Exception] = ConfigError) -> int:
+    """`v` as a Python int in [lo, hi] (NumPy integers too; bools and floats are not integers).
+
+    Raises
+    ------
+    ConfigError (or `error`)
+        Naming the field and the value.
+    """
+    i = as_int(v)
+    if i is None or not lo <= i <= hi:
+        raise error(f"{name}: {v!r} must be an integer in [{lo}, {hi}]")
+    return i
+
+
+def need_number(
+    v: Any, name: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False, error=ConfigError
+) -> float:
+    """`v` as a finite float in the interval from lo to hi (each end closed unless open), or `error`
+    naming the field and the value: NaN, infinities, bools and strings are refused."""
+    x = float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool) else math.nan
+    if not math.isfinite(x) or not lo <= x <= hi or (lo_open and x == lo) or (hi_open and x == hi):
+        span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise error(f"{name}: {v!r} must be a finite number in {span}")
+    return x
+
+
+def _set_int(obj: Any, attr: str, name: str, lo: int, hi: int) -> None:
+    """Check a field of a frozen section and store it as a Python int (a NumPy integer becomes one)."""
+    object.__setattr__(obj, attr, need_int(getattr(obj, attr), name, lo, hi))
 
 
 @dataclass(frozen=True)
@@ -70,9 +93,9 @@ class Rates:
     coeff_period_samples: int = 103_000  # output samples per coefficient epoch: 1 kHz updates
 
     def validate(self) -> None:
-        _need_int(self.fs_in_hz, "rates.fs_in_hz", 1, 10**12)
-        _need_int(self.fs_out_hz, "rates.fs_out_hz", 1, self.fs_in_hz)
-        _need_int(self.coeff_period_samples, "rates.coeff_period_samples", 1, 1 << 24)
+        _set_int(self, "fs_in_hz", "rates.fs_in_hz", 1, 10**12)
+        _set_int(self, "fs_out_hz", "rates.fs_out_hz", 1, self.fs_in_hz)
+        _set_int(self, "coeff_period_samples", "rates.coeff_period_samples", 1, 1 << 24)
         g = math.gcd(self.fs_in_hz, self.fs_out_hz)
         if self.fs_in_hz // g >= 1 << 9:
             raise ConfigError(
@@ -114,7 +137,7 @@ class Topology:
     subsets: tuple[tuple[int, ...], ...] | None = None  # None: every beam uses every antenna
 
     def validate(self) -> None:
-        _need_int(self.n_antennas, "topology.n_antennas", 1, 4096)
+        _set_int(self, "n_antennas", "topology.n_antennas", 1, 4096)
         if (
             not isinstance(self.pols, tuple)
             or not 1 <= len(self.pols) <= 2
@@ -122,22 +145,25 @@ class Topology:
             or not all(isinstance(p, str) and p for p in self.pols)
         ):
             raise ConfigError(f"topology.pols: {self.pols!r} must be one or two distinct names, e.g. ['X', 'Y']")
-        _need_int(self.n_tunings, "topology.n_tunings", 1, 16)
-        _need_int(self.beams_per_tuning, "topology.beams_per_tuning", 1, 64)
+        _set_int(self, "n_tunings", "topology.n_tunings", 1, 16)
+        _set_int(self, "beams_per_tuning", "topology.beams_per_tuning", 1, 64)
         if self.subsets is not None:
             n_beams = self.n_tunings * self.beams_per_tuning
-            if len(self.subsets) != n_beams:
-                raise ConfigError(
-                    f"topology.subsets: {len(self.subsets)} subsets given, need one per (tuning, beam) = {n_beams}"
-                )
+            if not isinstance(self.subsets, (tuple, list)) or len(self.subsets) != n_beams:
+                got = f"{len(self.subsets)} subsets" if isinstance(self.subsets, (tuple, list)) else repr(self.subsets)
+                raise ConfigError(f"topology.subsets: {got} given, need one per (tuning, beam) = {n_beams}")
+            subsets = []
             for i, s in enumerate(self.subsets):
                 name = f"topology.subsets[{i}]"
+                if not isinstance(s, (tuple, list)):
+                    raise ConfigError(f"{name}: {s!r} is not a list of antenna indices")
                 if not s:
                     raise ConfigError(f"{name}: empty; every beam needs at least one antenna")
-                for a in s:
-                    _need_int(a, f"{name}", 0, self.n_antennas - 1)
+                s = tuple(need_int(a, name, 0, self.n_antennas - 1) for a in s)
                 if len(set(s)) != len(s) or list(s) != sorted(s):
                     raise ConfigError(f"{name}: {list(s)!r} must list distinct antennas in increasing order")
+                subsets.append(s)
+            object.__setattr__(self, "subsets", tuple(subsets))
 
     def subset(self, tuning: int, beam: int) -> tuple[int, ...]:
         if self.subsets is None:
@@ -203,10 +229,10 @@ class DelayConfig:
     rate_shift: int = 24  # tau1 has frac_bits + rate_shift fractional bits (input samples per output sample)
 
     def validate(self) -> None:
-        _need_int(self.int_bits, "delay.int_bits", 1, 16)
-        _need_int(self.frac_bits, "delay.frac_bits", 0, 24)
-        _need_int(self.rate_bits, "delay.rate_bits", 2, MAX_BITS)
-        _need_int(self.rate_shift, "delay.rate_shift", 0, 40)
+        _set_int(self, "int_bits", "delay.int_bits", 1, 16)
+        _set_int(self, "frac_bits", "delay.frac_bits", 0, 24)
+        _set_int(self, "rate_bits", "delay.rate_bits", 2, MAX_BITS)
+        _set_int(self, "rate_shift", "delay.rate_shift", 0, 40)
 
     @property
     def tau0_format(self) -> Format:
@@ -243,9 +269,9 @@ class FirConfig:
     taps: tuple[tuple[int, ...], ...] | None = None  # a user's table instead of the designed one
 
     def validate(self) -> None:
-        _need_int(self.n_phases, "fir.n_phases", 1, 4096)
-        _need_int(self.tap_bits, "fir.tap_bits", 2, MAX_BITS)
-        _need_int(self.tap_frac, "fir.tap_frac", 0, 48)
+        _set_int(self, "n_phases", "fir.n_phases", 1, 4096)
+        _set_int(self, "tap_bits", "fir.tap_bits", 2, MAX_BITS)
+        _set_int(self, "tap_frac", "fir.tap_frac", 0, 48)
         if self.taps is not None:
             fmt = self.tap_format
             if not isinstance(self.taps, tuple) or len(self.taps) != self.n_phases:
@@ -253,18 +279,18 @@ class FirConfig:
                     f"fir.taps: need fir.n_phases = {self.n_phases} rows, got "
                     f"{len(self.taps) if isinstance(self.taps, tuple) else self.taps!r}"
                 )
+            rows = []
             for p, row in enumerate(self.taps):
                 if not isinstance(row, tuple) or len(row) != N_TAPS:
                     raise ConfigError(f"fir.taps[{p}]: need {N_TAPS} taps, got {row!r}")
-                for k, h in enumerate(row):
-                    if not _is_int(h) or not fmt.contains(h):
+                codes = tuple(as_int(h) for h in row)
+                for k, (h, code) in enumerate(zip(row, codes, strict=True)):
+                    if code is None or not fmt.contains(code):
                         raise ConfigError(f"fir.taps[{p}][{k}]: {h!r} does not fit the tap format {fmt.describe()}")
-        if (
-            not isinstance(self.passband_fraction, (int, float))
-            or isinstance(self.passband_fraction, bool)
-            or not 0.0 < float(self.passband_fraction) < 1.0
-        ):
-            raise ConfigError(f"fir.passband_fraction: {self.passband_fraction!r} must be in (0, 1)")
+                rows.append(codes)
+            object.__setattr__(self, "taps", tuple(rows))
+        band = need_number(self.passband_fraction, "fir.passband_fraction", 0, 1, lo_open=True, hi_open=True)
+        object.__setattr__(self, "passband_fraction", band)
         self.out.validate("fir.out")
         if not self.out.format.signed:
             raise ConfigError("fir.out.format.signed: false; the FIR output is a signed complex sample")
@@ -299,10 +325,10 @@ class CoeffConfig:
     out: Requant = Requant(Format(True, 18, 16))
 
     def validate(self) -> None:
-        _need_int(self.reg_bits, "coeff.reg_bits", 2, MAX_BITS)
-        _need_int(self.reg_frac, "coeff.reg_frac", 0, 48)
-        _need_int(self.slope_bits, "coeff.slope_bits", 2, MAX_BITS)
-        _need_int(self.slope_shift, "coeff.slope_shift", 0, 40)
+        _set_int(self, "reg_bits", "coeff.reg_bits", 2, MAX_BITS)
+        _set_int(self, "reg_frac", "coeff.reg_frac", 0, 48)
+        _set_int(self, "slope_bits", "coeff.slope_bits", 2, MAX_BITS)
+        _set_int(self, "slope_shift", "coeff.slope_shift", 0, 40)
         self.out.validate("coeff.out")
         if not self.out.format.signed:
             raise ConfigError("coeff.out.format.signed: false; a and b are signed")

@@ -63,7 +63,7 @@ def test_scenario_error_is_the_project_error():
         ("[scenario]\nname = 'x'\n", "scenario.kind is missing (one of leo, tone)"),
         ("[scenario]\nkind = 'fm'\n", "scenario.kind = 'fm' must be one of leo, tone"),
         ("[scenario]\nkind = 'tone'\nwindow_ms = 1.0\n", "unknown key scenario.window_ms for kind 'tone'"),
-        ("[scenario]\nkind = 'leo'\nfreq_hz = 'high'\n", "scenario.freq_hz = 'high' must be a float"),
+        ("[scenario]\nkind = 'leo'\nfreq_hz = 'high'\n", "scenario.freq_hz = 'high' must be a number"),
         ("[scenario]\nkind = 'leo'\nfreq_hz = nan\n", "scenario.freq_hz: nan must be a finite number"),
         ("[scenario]\nkind = 'leo'\nsource_el_deg = 200.0\n", "scenario.source_el_deg: 200.0 must be a finite"),
         ("[scenario]\nkind = 'tone'\nduration_ms = inf\n", "scenario.duration_ms: inf must be a finite number"),

@@ -83,7 +83,7 @@ class ReferenceEmulator(StreamCore):
         rows = self._to_rows(samples)
         self._check_rows(rows)
         for s, row in enumerate(rows):
-            self._x[s].extend((iq[0], iq[1]) for iq in row)
+            self._x[s].extend((int(iq[0]), int(iq[1])) for iq in row)  # NumPy integers become ints
 
         n_paths = len(topo.paths)
         fir_out = [[] for _ in range(n_paths)]

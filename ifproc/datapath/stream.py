@@ -388,14 +388,21 @@ class StreamCore:
         return shape
 
     def _check_rows(self, rows: list) -> None:
-        """Nested-list input: every component an int within the ADC format."""
+        """Nested-list input: rows of equal length, (I, Q) pairs, every component an integer (NumPy's
+        too, not a bool) within the ADC format."""
         fmt = self.config.adc
+        n = len(rows[0]) if rows else 0
         for s, row in enumerate(rows):
+            if not isinstance(row, (list, tuple)):
+                raise InputError(f"samples: stream {s}: {row!r} is not a list of (I, Q) pairs")
+            if len(row) != n:
+                raise InputError(f"samples: stream {s} holds {len(row)} samples, stream 0 {n}: a ragged block")
             for j, iq in enumerate(row):
-                if len(iq) != 2:
+                if not isinstance(iq, (list, tuple)) or len(iq) != 2:
                     raise InputError(f"samples: stream {s}, block offset {j}: {iq!r} is not an (I, Q) pair")
                 for v in iq:
-                    if isinstance(v, bool) or not isinstance(v, int) or not fmt.contains(v):
+                    code = as_int(v)
+                    if code is None or not fmt.contains(code):
                         raise self._bad_sample(s, j, v)
 
     def _bad_sample(self, stream: int, offset: int, value: Any) -> InputError:

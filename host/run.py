@@ -32,12 +32,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ifproc.errors import IfprocError
+from ifproc.files import OutputSet
 
 from . import simulate as simulation  # called as simulation.simulate: tests count the calls
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
@@ -334,70 +338,142 @@ def run_scenario(
     n_threads: int | None = None,
     device: str = "cpu",
     base_config=None,
+    json_path: str | None = None,
 ) -> Run:
-    """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`."""
+    """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`.
+
+    The files (and `json_path`, a copy of results.json elsewhere) are one set
+    (:class:`ifproc.files.OutputSet`): written under temporary names and renamed together once
+    the run is measured, each carrying the run's id, seed and scenario (:func:`load_results`
+    checks them).  An error or an interrupt leaves the previous set as it was; a member this run
+    does not write (run.mcap without `record`, the plot without `plot`) is removed with the
+    previous set.
+    """
     t_start = time.perf_counter()
     if not isinstance(rs, LeoScenario):
         raise ScenarioError(f"scenario {rs.name}: kind {rs.kind!r}; the LEO run needs a 'leo' scenario")
     prep = prepare(rs, base_config, device=device, n_threads=n_threads)
     timing = prep.timing
     cfg = prep.config
-
-    # Emulate.
-    t = time.perf_counter()
-    rec = None
+    run_id = new_run_id()
     out = Path(out_dir) if out_dir else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    if record and out is not None:
-        from ifproc.formats.recorder import Recorder
+    with OutputSet() as outputs:
+        # Emulate.
+        t = time.perf_counter()
+        rec = None
+        if record and out is not None:
+            from ifproc.formats.recorder import Recorder
 
-        rec = Recorder(
-            str(out / "run.mcap"),
-            cfg,
-            stages=("adc", "beam") if record_adc else ("beam",),
-            seed=rs.seed,
-            scenario=rs.to_dict(),
-        )
-    try:
-        beams, sat, _ = emulate(prep, rec, device=device, n_threads=n_threads)
-    except BaseException:
-        if rec:
-            rec.abort()
-        raise
-    if rec:
-        rec.finish(saturation=sat)
-    timing["emulate_s"] = time.perf_counter() - t
-    path_samples = len(cfg.topology.paths) * prep.n_total
-
-    # Measure.
-    t = time.perf_counter()
-    fig, curves = measure(prep, beams, sat)
-    timing["measure_s"] = time.perf_counter() - t
-    timing["total_s"] = time.perf_counter() - t_start
-    fig["timing_s"] = timing
-    fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
-    streams = prep.streams
-    run = Run(
-        rs,
-        cfg,
-        fig,
-        curves,
-        {0: (prep.config1, prep.tracking_on, streams[0]), 1: (prep.config1, prep.tracking_off, streams[1])},
-    )
-    if out is not None:
-        fig["files"] = {"json": str(out / "results.json")}
-        if rec:
-            fig["files"]["mcap"] = rec.path
-            fig["recorded"] = "beams (all samples) and every register load" + (
-                ", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"
+            rec = Recorder(
+                str(out / MCAP),
+                cfg,
+                stages=("adc", "beam") if record_adc else ("beam",),
+                seed=rs.seed,
+                scenario=rs.to_dict(),
+                run_id=run_id,
+                output_set=outputs,
             )
-        if plot:
-            fig["files"]["plot"] = str(out / "rfi_response.png")
-            write_plot(run, out / "rfi_response.png")
-        with open(out / "results.json", "w") as f:
-            json.dump(fig, f, indent=2, default=float)
+        try:
+            beams, sat, _ = emulate(prep, rec, device=device, n_threads=n_threads)
+        except BaseException:
+            if rec:
+                rec.abort()
+            raise
+        if rec:
+            rec.finish(saturation=sat)
+        timing["emulate_s"] = time.perf_counter() - t
+        path_samples = len(cfg.topology.paths) * prep.n_total
+
+        # Measure.
+        t = time.perf_counter()
+        fig, curves = measure(prep, beams, sat)
+        timing["measure_s"] = time.perf_counter() - t
+        timing["total_s"] = time.perf_counter() - t_start
+        fig["run_id"], fig["seed"] = run_id, rs.seed
+        fig["timing_s"] = timing
+        fig["path_ms_per_s"] = path_samples / timing["emulate_s"] / 1e6
+        streams = prep.streams
+        run = Run(
+            rs,
+            cfg,
+            fig,
+            curves,
+            {0: (prep.config1, prep.tracking_on, streams[0]), 1: (prep.config1, prep.tracking_off, streams[1])},
+        )
+        stale = []
+        if out is not None:
+            fig["files"] = {"json": str(out / RESULTS)}
+            if rec:
+                fig["files"]["mcap"] = rec.path
+                fig["recorded"] = "beams (all samples) and every register load" + (
+                    ", and the ADC input" if record_adc else "; the ADC input is not recorded (--record-adc)"
+                )
+            else:
+                stale.append(str(out / MCAP))
+            if plot:
+                fig["files"]["plot"] = str(out / PLOT)
+                with outputs.open(str(out / PLOT), "wb") as f:
+                    write_plot(run, f)
+            else:
+                stale.append(str(out / PLOT))
+        text = json.dumps(fig, indent=2, default=float)
+        # results.json last: renamed last, it is what a reader looks at first.
+        for path in ([json_path] if json_path else []) + ([str(out / RESULTS)] if out is not None else []):
+            with outputs.open(path) as f:
+                f.write(text)
+        outputs.commit(remove=tuple(stale))
     return run
+
+
+RESULTS, PLOT, MCAP = "results.json", "rfi_response.png", "run.mcap"  # the set `run_scenario` writes
+PNG_RUN_KEYS = ("ifproc:run_id", "ifproc:seed", "ifproc:scenario")  # the PNG's text chunks
+
+
+def new_run_id() -> str:
+    """A run id: the UTC time and 6 random hex digits (20261221T150342Z-3fa9c2)."""
+    return f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{secrets.token_hex(3)}"
+
+
+def _member_run_ids(out: Path) -> dict[str, str | None]:
+    """The run id each member of `out`'s set that is there records (None: none recorded)."""
+    ids: dict[str, str | None] = {}
+    if (out / MCAP).exists():
+        from ifproc.formats.reader import GoldenFile
+
+        ids[MCAP] = GoldenFile(str(out / MCAP)).metadata["ifproc-golden"].get("run_id") or None
+    if (out / PLOT).exists():
+        from PIL import Image
+
+        with Image.open(out / PLOT) as im:
+            ids[PLOT] = im.text.get(PNG_RUN_KEYS[0])
+    return ids
+
+
+def load_results(out_dir: str) -> dict:
+    """The figures of the run in `out_dir` (its results.json), checked to belong with the other
+    files there.
+
+    Raises
+    ------
+    IfprocError
+        results.json is missing or unreadable, or run.mcap or rfi_response.png beside it was
+        written by another run (or records no run id): the message names both runs' ids.
+    """
+    out = Path(out_dir)
+    try:
+        fig = json.loads((out / RESULTS).read_text())
+        run_id = fig["run_id"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise IfprocError(f"{out / RESULTS}: not the results of an `ifproc run` ({e})") from None
+    for name, other in _member_run_ids(out).items():
+        if other != run_id:
+            raise IfprocError(
+                f"{out / name} is of run {other or '(no run id)'}, {out / RESULTS} of run {run_id} "
+                f"(seed {fig.get('seed')}): the directory mixes two runs; run again"
+            )
+    return fig
 
 
 def measure(prep: Prepared, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -> tuple[dict, dict]:
@@ -557,6 +633,8 @@ def float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out, n_d
 
 
 def write_plot(run: Run, path) -> None:
+    """The RFI response plot as PNG to `path` (a name or a binary file), with the run's id,
+    seed and scenario in text chunks (:data:`PNG_RUN_KEYS`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -589,7 +667,8 @@ def write_plot(run: Run, path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    meta = (fig_d.get("run_id", ""), str(rs.seed), rs.name)
+    fig.savefig(path, dpi=100, format="png", metadata=dict(zip(PNG_RUN_KEYS, meta)))
     plt.close(fig)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 
 from ._version import __version__
@@ -15,6 +16,15 @@ from .files import check_output_dir, check_output_file, write_text_atomic
 # failed), not an error.
 EXIT_OK, EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_BROKEN_PIPE, EXIT_SIGINT, EXIT_SIGTERM = 141, 130, 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised wherever the command is, as SIGINT raises KeyboardInterrupt: every
+    cleanup on the way out runs (temporaries removed, children stopped)."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
 
 
 def _load_config(path: str | None):
@@ -77,10 +87,9 @@ def cmd_run(args) -> int:
         record_adc=args.record_adc,
         device=args.device,
         base_config=base,
+        json_path=args.json,
     )
     print_table(run)
-    if args.json:
-        write_text_atomic(args.json, json.dumps(run.figures, indent=2, default=float))
     return 0
 
 
@@ -263,11 +272,17 @@ def cmd_export(args) -> int:
     from .formats.export import export
     from .formats.reader import GoldenFile
 
+    if args.format in ("testbench", "coe"):
+        given = [flag for flag, v in (("--stage", args.stage), ("--path", args.path), ("--beam", args.beam)) if v]
+        if given:
+            what = "every stage and channel" if args.format == "testbench" else "the FIR table, no stage or channel"
+            raise IfprocError(f"{given[0]}: --format {args.format} exports {what}; drop it")
     if args.format == "testbench":
         return _export_testbench(args, GoldenFile(args.golden))
     if args.force:
         raise IfprocError(f"--force: only for --format testbench (format {args.format} replaces files)")
-    for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, _selector(args)):
+    selector = None if args.format == "coe" else _selector(args)
+    for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, selector):
         print(f"wrote {path} ({n} words)")
     return 0
 
@@ -276,9 +291,6 @@ def _export_testbench(args, golden) -> int:
     """The whole testbench directory (ifproc.formats.testbench); warnings go to stderr."""
     from .formats.testbench import MANIFEST, write_testbench
 
-    given = [flag for flag, v in (("--stage", args.stage), ("--path", args.path), ("--beam", args.beam)) if v]
-    if given:
-        raise IfprocError(f"{given[0]}: --format testbench exports every stage and channel; drop it")
     tb = write_testbench(golden, args.out, force=args.force)
     for w in tb.warnings:
         print(f"ifproc export: warning: {w}", file=sys.stderr)
@@ -404,7 +416,9 @@ def cmd_info(args) -> int:
     print(
         f"  {'complete' if g.complete else f'INCOMPLETE ({g.stop_reason})'}; scenario seed {meta.get('seed')}; "
         f"stages {', '.join(g.stages)}; reset at output sample {g.start_sample} (start_sample)"
+        + (f"; run id {meta['run_id']}" if meta.get("run_id") else "")
     )
+    _check_run_set(args.file)
     times = [c for c in g.channels.values() if c.first_time_ns is not None]
     if times:
         t0, t1 = min(c.first_time_ns for c in times), max(c.last_time_ns for c in times)
@@ -420,6 +434,21 @@ def cmd_info(args) -> int:
     for line in g.config.to_toml().splitlines():
         print(f"    {line}")
     return 0
+
+
+def _check_run_set(path: str) -> None:
+    """Warn when `path` is the run.mcap of an `ifproc run` directory whose other files are of another run."""
+    beside = os.path.dirname(os.path.abspath(path))
+    if os.path.basename(path) != "run.mcap" or not os.path.exists(os.path.join(beside, "results.json")):
+        return
+    try:
+        from host.run import load_results
+    except ImportError:  # host/ needs numpy: nothing to compare with
+        return
+    try:
+        load_results(beside)
+    except IfprocError as e:
+        print(f"ifproc info: warning: {e}", file=sys.stderr)
 
 
 # Column heads of `info`'s coverage table, in host.corners.POINT_KINDS order (docs/mcap.md, "Coverage").
@@ -474,6 +503,16 @@ def _print_coverage(cov: dict | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    old_term = signal.signal(signal.SIGTERM, _raise_terminated)  # first thing: start-up is covered too
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
+        return _interrupted("", e)
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+
+
+def _main(argv: list[str] | None) -> int:
     # host/ does many small dense solves: OpenBLAS threads only contend for the cores (measured 100x
     # slower null weights with the other core busy).  Before numpy loads; a user's setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -652,9 +691,8 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"ifproc {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print(f"ifproc {args.command}: interrupted", file=sys.stderr)
-        return EXIT_SIGINT
+    except KeyboardInterrupt as e:
+        return _interrupted(f" {args.command}", e)
     except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
         _silence_stdout()
         return EXIT_BROKEN_PIPE
@@ -673,6 +711,16 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
+
+
+def _interrupted(command: str, e: KeyboardInterrupt) -> int:
+    name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+    print(
+        f"ifproc{command}: interrupted ({name}): stopped; the files it wrote are complete, none is left "
+        "half-written (docs/errors.md, Outputs)",
+        file=sys.stderr,
+    )
+    return EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT
 
 
 def _silence_stdout() -> None:

@@ -3,14 +3,17 @@
 Every output a command writes goes to a temporary name in the destination's own directory and is
 renamed over the final name only once it is complete (a rename within one file system is
 atomic): an interrupt, a full disk or a vanished directory leaves the previous file, never a
-truncated one that looks complete.
+truncated one that looks complete.  Files that belong together (one run's MCAP, JSON and PNG) are
+staged the same way and renamed together by an :class:`OutputSet`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from typing import IO
 
@@ -20,30 +23,47 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+class WriteError(IfprocError):
+    """An output could not be written: `path` is the final name, `reason` the system's words."""
+
+    def __init__(self, path: str, reason: str):
+        super().__init__(f"{path}: cannot write ({reason})")
+        self.path = path
+        self.reason = reason
+
+
 @contextlib.contextmanager
-def open_atomic(path: str, mode: str = "w") -> Iterator[IO]:
-    """``with open_atomic(path) as f:`` writes `path` atomically: the file appears, complete,
-    when the block ends without an exception, and not at all otherwise."""
+def _staged(path: str, mode: str) -> Iterator[tuple[IO, str]]:
+    """``(file, temporary name)`` of a file written beside `path`: complete (flushed to disk) when
+    the block ends, removed if it ends by an exception."""
     if os.path.isdir(path):
         raise IfprocError(f"{path}: is a directory; give a file name")
     directory = os.path.dirname(os.path.abspath(path))
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
     except OSError as e:
-        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+        raise WriteError(path, e.strerror) from None
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600: give the file open()'s permissions
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
-            yield f
+            yield f, tmp
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
     except OSError as e:
         _remove(tmp)
-        raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+        raise WriteError(path, e.strerror) from None
     except BaseException:
         _remove(tmp)
         raise
+
+
+@contextlib.contextmanager
+def open_atomic(path: str, mode: str = "w") -> Iterator[IO]:
+    """``with open_atomic(path) as f:`` writes `path` atomically: the file appears, complete,
+    when the block ends without an exception, and not at all otherwise."""
+    with _staged(path, mode) as (f, tmp):
+        yield f
+    _rename(tmp, path)
 
 
 def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> None:
@@ -51,12 +71,78 @@ def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> Non
 
     Raises
     ------
-    IfprocError
+    WriteError
         `path` is a directory, its directory does not exist or is not writable, or the disk is full:
         the message names the path and the reason; nothing is left under `path` or the temporary name.
     """
     with open_atomic(path, mode) as f:
         write(f)
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while the block runs (a few renames that must happen together);
+    one that arrives meanwhile is delivered when the block ends."""
+    if threading.current_thread() is not threading.main_thread():  # signals go to the main thread
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class OutputSet:
+    """Files that belong together (one run's outputs), renamed under their final names together.
+
+    Each file is written under a temporary name beside its final one, as :func:`open_atomic`
+    does, and :meth:`commit` renames them all, in the order they were staged, with SIGINT and
+    SIGTERM held, so an interrupt cannot leave half of the set renamed.  Leaving the ``with``
+    block by an exception removes every temporary: the previous files stay as they were.  A
+    crash between two renames can still mix two sets: writers record one run id in each member
+    so that readers can tell (host.run.load_results).
+    """
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[str, str]] = []  # (temporary, final)
+
+    @contextlib.contextmanager
+    def open(self, path: str, mode: str = "w") -> Iterator[IO]:
+        """``with s.open(path) as f:`` writes the member `path` (renamed by :meth:`commit`)."""
+        with _staged(path, mode) as (f, tmp):
+            yield f
+        self._staged.append((tmp, path))
+
+    def add(self, tmp: str, path: str) -> None:
+        """Stage `tmp`, a complete file that a writer of its own made beside `path`."""
+        self._staged.append((tmp, path))
+
+    def commit(self, remove: tuple[str, ...] = ()) -> None:
+        """Rename every staged file to its final name; first remove the files `remove` (members
+        of an earlier set that this one does not write), so no other set's member stays beside it."""
+        with signals_held():
+            for path in remove:
+                if os.path.lexists(path):
+                    try:
+                        os.remove(path)
+                    except OSError as e:
+                        self.discard()
+                        raise IfprocError(f"{path}: cannot remove ({e.strerror})") from None
+            while self._staged:
+                tmp, path = self._staged.pop(0)
+                _rename(tmp, path)
+
+    def discard(self) -> None:
+        """Remove every staged temporary."""
+        while self._staged:
+            _remove(self._staged.pop()[0])
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.discard()  # after commit nothing is staged: only an exception leaves temporaries
 
 
 def check_output_file(path: str, what: str) -> None:
@@ -86,6 +172,14 @@ def check_output_dir(path: str, what: str) -> None:
 def write_text_atomic(path: str, text: str) -> None:
     """:func:`write_atomic` of one string."""
     write_atomic(path, lambda f: f.write(text))
+
+
+def _rename(tmp: str, path: str) -> None:
+    try:
+        os.replace(tmp, path)
+    except OSError as e:
+        _remove(tmp)
+        raise WriteError(path, e.strerror) from None
 
 
 def _remove(path: str) -> None:

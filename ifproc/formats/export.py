@@ -17,7 +17,7 @@ from collections.abc import Iterator
 
 from .._version import __version__
 from ..errors import IfprocError
-from ..files import open_atomic
+from ..files import OutputSet, open_atomic
 from .reader import GoldenFile
 from .schema import Identity, decode_block
 
@@ -139,8 +139,9 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
     ------
     IfprocError
         If the channel holds no samples, or reading the golden file fails.
-    OSError
-        If `path` cannot be written.
+    ifproc.files.WriteError
+        If `path` cannot be written (a full disk): the message names it; the previous
+        file stays.
     """
     return write_hex_channels(golden, {path: ident})[path]
 
@@ -167,17 +168,19 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
     ------
     IfprocError
         If a channel holds no samples, or reading the golden file fails.
-    OSError
-        If a file cannot be written.
+    ifproc.files.WriteError
+        If a file cannot be written (a full disk): the message names it; the previous
+        file stays.
     """
     by_topic: dict[str, tuple[str, int]] = {}
     handles = {}
     counts = dict.fromkeys(files, 0)
-    with contextlib.ExitStack() as stack:  # every file appears complete when all are, or none does
+    # Every file appears complete when all are, or none does.
+    with OutputSet() as outputs, contextlib.ExitStack() as stack:
         for path, ident in files.items():
             bits, frac, first = _stream_format(golden, ident)
             by_topic[ident.topic] = (path, bits)
-            handles[path] = f = stack.enter_context(open_atomic(path))
+            handles[path] = f = stack.enter_context(outputs.open(path))
             f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
         # GoldenFile streams single channels; one scan of the file for all of them is this
         # package's use of its message iterator.
@@ -192,6 +195,8 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
                 "".join(f"{pack_word(v[2 * j], v[2 * j + 1], bits):0{digits}x}\n" for j in range(blk.n_samples))
             )
             counts[path] += blk.n_samples
+        stack.close()  # every file complete and flushed
+        outputs.commit()
     return counts
 
 
@@ -278,8 +283,9 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
     ------
     IfprocError
         If the channel holds no samples, or reading the golden file fails.
-    OSError
-        If `path` cannot be written.
+    ifproc.files.WriteError
+        If `path` cannot be written (a full disk): the message names it; the previous
+        file stays.
     """
     bits, frac, first = _stream_format(golden, ident)
     names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
@@ -320,20 +326,14 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
     ------
     IfprocError
         If the channel holds no samples, or reading the golden file fails.
-    OSError
-        If the files cannot be written.
+    ifproc.files.WriteError
+        If the files cannot be written (a full disk): the message names it; the previous
+        file stays.
     """
     bits, frac, first = _stream_format(golden, ident)
     info = golden.channels[ident.topic]
     width = 1 if bits <= 8 else 2 if bits <= 16 else 4
     n = 0
-    with open_atomic(stem + ".sigmf-data", "wb") as f:
-        for blk in golden.blocks(ident):
-            out = array.array(_TYPECODES[width], blk.values)
-            if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
-                out.byteswap()
-            f.write(out.tobytes())
-            n += blk.n_samples
     meta = {
         "global": {
             "core:datatype": SIGMF_TYPES[width],
@@ -352,9 +352,18 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
         "captures": [{"core:sample_start": 0, "core:global_index": first}],
         "annotations": [],
     }
-    with open_atomic(stem + ".sigmf-meta") as f:
-        json.dump(meta, f, indent=2)
-        f.write("\n")
+    with OutputSet() as outputs:  # the pair, renamed together: never new data beside old metadata
+        with outputs.open(stem + ".sigmf-data", "wb") as f:
+            for blk in golden.blocks(ident):
+                out = array.array(_TYPECODES[width], blk.values)
+                if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
+                    out.byteswap()
+                f.write(out.tobytes())
+                n += blk.n_samples
+        with outputs.open(stem + ".sigmf-meta") as f:
+            json.dump(meta, f, indent=2)
+            f.write("\n")
+        outputs.commit()
     return n
 
 
@@ -380,8 +389,9 @@ def write_coe(golden: GoldenFile, path: str) -> int:
     ------
     IfprocError
         If the golden file has no ``fir_table.json`` attachment.
-    OSError
-        If `path` cannot be written.
+    ifproc.files.WriteError
+        If `path` cannot be written (a full disk): the message names it; the previous
+        file stays.
     """
     cfg = golden.config
     taps = golden.fir_table
@@ -422,10 +432,10 @@ def export(
         The directory to write into; created (with its parents) if missing.
     stage : str, optional
         The sample stage to export (``'adc'``, ``'fir'``, ``'coeff'``, ``'product'``,
-        ``'beam'``); needed for every format but ``'coe'``, which ignores it.
+        ``'beam'``); needed for every format but ``'coe'``, which refuses it.
     selector : str, optional
         One channel of `stage`, as :meth:`GoldenFile.select` takes it; None (the default)
-        exports every channel of the stage.
+        exports every channel of the stage (``'coe'`` refuses one).
 
     Returns
     -------
@@ -436,12 +446,16 @@ def export(
     Raises
     ------
     IfprocError
-        If `fmt` is not one of the four, `stage` is missing, the file holds no such stage or
-        channel, a selected channel holds no samples, or the golden file has no FIR table
+        If `fmt` is not one of the four, `stage` is missing (or given for ``'coe'``), the file
+        holds no such stage or channel, a selected channel holds no samples, or the golden file has no FIR table
         (``'coe'``).
-    OSError
-        If `out_dir` or a file in it cannot be written.
+    OSError, ifproc.files.WriteError
+        If `out_dir` or a file in it cannot be written (the previous files stay, each complete).
     """
+    if fmt == "coe" and (stage is not None or selector is not None):
+        raise IfprocError(
+            f"stage {stage}, channel {selector}: format coe is the FIR table, which has no stage or channel"
+        )
     os.makedirs(out_dir, exist_ok=True)
     if fmt == "coe":
         path = os.path.join(out_dir, "fir_table.coe")

@@ -21,7 +21,7 @@ from mcap.writer import CompressionType, Writer
 from .._version import __version__
 from ..datapath.config import Config
 from ..errors import IfprocError
-from ..files import check_output_file
+from ..files import OutputSet, WriteError, check_output_file
 from .schema import (
     BLOCK_ENCODING,
     BLOCK_LAYOUT_TEXT,
@@ -104,6 +104,36 @@ def host_bytes(arr: Any) -> tuple[memoryview, int]:
     return memoryview(bytes(out)), size
 
 
+class _PartFile:
+    """FILE.part, the stream the MCAP writer writes: a failed write (a full disk, a vanished
+    directory) raises :class:`~ifproc.files.WriteError` naming FILE."""
+
+    def __init__(self, path: str, part: str):
+        self._path = path
+        try:
+            self._f = open(part, "wb")
+        except OSError as e:
+            raise WriteError(path, e.strerror) from None
+
+    def _call(self, name: str, *args):
+        try:
+            return getattr(self._f, name)(*args)
+        except OSError as e:
+            raise WriteError(self._path, e.strerror) from None
+
+    def write(self, data) -> int:
+        return self._call("write", data)
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def flush(self) -> None:
+        self._call("flush")
+
+    def close(self) -> None:
+        self._call("close")
+
+
 class Recorder:
     """Writes a golden file.  Use as a context manager, or call `finish` yourself.
 
@@ -126,6 +156,12 @@ class Recorder:
     start_sample : int, optional
         The output sample index of the emulators' reset (``Emulator(config, start_sample)``):
         the first input sample recorded is q(start_sample), the first output start_sample.
+    run_id : str, optional
+        The id of the run whose outputs the file belongs to (``ifproc run``), recorded in the
+        metadata so that a file of another run beside them can be told.
+    output_set : OutputSet, optional
+        The set the file belongs to: :meth:`finish` stages the complete ``.part`` file in it
+        instead of renaming it (the set's commit does).
     """
 
     def __init__(
@@ -137,6 +173,8 @@ class Recorder:
         scenario: dict | None = None,
         seed: int | None = None,
         start_sample: int = 0,
+        run_id: str | None = None,
+        output_set: OutputSet | None = None,
     ):
         if compression not in COMPRESSIONS:
             raise IfprocError(f"compression: {compression!r} is not one of {', '.join(COMPRESSIONS)}")
@@ -148,10 +186,17 @@ class Recorder:
         self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
         check_output_file(path, "golden file")  # before FILE.part exists: nothing left behind
         self._part = path + ".part"
+        self._set = output_set
+        self._file = _PartFile(path, self._part)
+        self._finished = False
         try:
-            self._file = open(self._part, "wb")
-        except OSError as e:
-            raise IfprocError(f"{path}: cannot write ({e.strerror})") from None
+            self._start(compression, scenario or {}, seed, start_sample, run_id)
+        except BaseException:
+            self.abort()
+            raise
+
+    def _start(self, compression: str, scenario: dict, seed: int | None, start_sample: int, run_id: str | None):
+        config = self.config
         self._w = Writer(
             self._file, chunk_size=CHUNK_BYTES, compression=COMPRESSIONS[compression], enable_data_crcs=True
         )
@@ -160,9 +205,8 @@ class Recorder:
         self.output_samples = 0
         self.next_output_sample = 0
         self.input_samples = 0
-        self._finished = False
         self._seq: dict[int, int] = {}
-        self._write_description(compression, scenario or {}, seed, start_sample)
+        self._write_description(compression, scenario, seed, start_sample, run_id)
         self._channels: dict[str, dict[int, tuple[Identity, int]]] = {}
         block_schema = self._w.register_schema(BLOCK_SCHEMA_NAME, BLOCK_ENCODING, BLOCK_LAYOUT_TEXT.encode())
         rates = config.rates
@@ -199,7 +243,9 @@ class Recorder:
                 for ident in self._paths
             ]
 
-    def _write_description(self, compression: str, scenario: dict, seed: int | None, start_sample: int) -> None:
+    def _write_description(
+        self, compression: str, scenario: dict, seed: int | None, start_sample: int, run_id: str | None
+    ) -> None:
         cfg = self.config
         self._w.add_metadata(
             FORMAT_NAME,
@@ -215,6 +261,7 @@ class Recorder:
                 "fs_in_hz": str(cfg.rates.fs_in_hz),
                 "fs_out_hz": str(cfg.rates.fs_out_hz),
                 "start_sample": str(start_sample),
+                "run_id": run_id or "",
             },
         )
         self._w.add_attachment(0, 0, "config.toml", "application/toml", cfg.to_toml().encode())
@@ -313,7 +360,8 @@ class Recorder:
     def finish(
         self, stop_reason: str = "complete", saturation: dict | None = None, coverage: dict | None = None
     ) -> None:
-        """Write the end metadata, summary and footer; rename FILE.part to FILE.
+        """Write the end metadata, summary and footer; rename FILE.part to FILE (or stage it in
+        the output set).  If that fails (a full disk), FILE.part is removed.
 
         Parameters
         ----------
@@ -327,7 +375,18 @@ class Recorder:
         """
         if self._finished:
             return
+        try:
+            self._end(stop_reason, saturation, coverage)
+        except BaseException:
+            self.abort()
+            raise
         self._finished = True
+        if self._set is not None:
+            self._set.add(self._part, self.path)
+        else:
+            os.replace(self._part, self.path)
+
+    def _end(self, stop_reason: str, saturation: dict | None, coverage: dict | None) -> None:
         if coverage is not None:
             self._w.add_metadata(COVERAGE_RECORD, {"version": "1", "coverage": json.dumps(coverage, sort_keys=True)})
         self._w.add_metadata(
@@ -344,14 +403,17 @@ class Recorder:
         )
         self._w.finish()
         self._file.close()
-        os.replace(self._part, self.path)
 
     def abort(self) -> None:
         """Drop the partial file (an error, not an interruption: nothing valid to keep)."""
         if not self._finished:
             self._finished = True
-            self._file.close()
-            os.remove(self._part)
+            try:
+                self._file.close()
+            except IfprocError:  # the disk is full: the buffer is lost with the file
+                pass
+            finally:
+                os.remove(self._part)
 
     def __enter__(self) -> Recorder:
         return self

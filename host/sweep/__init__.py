@@ -30,7 +30,7 @@ from ifproc.datapath.config import Config
 from ifproc.files import check_output_dir
 
 from . import metrics
-from .execute import Progress, Runner, stop_on_signals
+from .execute import Progress, Runner, check_scheduler, stop_on_signals
 from .judge import REQUIREMENTS, check, minimum, parse_thresholds, require_items, status
 from .params import PARAMS, Interrupted, SweepError, load_toml, parse_cli_params, parse_values
 from .plan import Plan, build_plan, config_file
@@ -196,6 +196,8 @@ def sweep(
         base, tables = config_file(config_path)
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
         raise SweepError(f"--workers {workers}: must be a whole number >= 1")
+    if scheduler is not None:
+        check_scheduler(scheduler)
     plan = build_plan(params, scenario_name, scenario, base, tables, antennas, pols, ms, seeds, code_version())
     check_output_dir(out_dir, "--out")
     out = Path(out_dir)

@@ -15,14 +15,38 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import socket
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 
-from .params import Interrupted
+from .params import Interrupted, SweepError
 
 SCHEDULER_TIMEOUT_S = 20  # how long to try to reach a Dask scheduler
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # Dask's network protocols
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse a ``--scheduler`` address that is malformed, or (tcp) whose port does not answer,
+    at once and in one line: Dask itself retries for SCHEDULER_TIMEOUT_S and then raises."""
+    from urllib.parse import urlsplit
+
+    url = urlsplit(address.strip() if "://" in address else f"tcp://{address.strip()}")
+    try:
+        port = url.port
+    except ValueError:  # not a number, or outside [0, 65535]
+        port = None
+    if url.scheme not in SCHEDULER_SCHEMES or not url.hostname or not port:
+        raise SweepError(
+            f"--scheduler {address!r}: expected [PROTOCOL://]HOST:PORT with PORT in [1, 65535] and "
+            f"PROTOCOL one of {', '.join(SCHEDULER_SCHEMES)}"
+        )
+    if url.scheme == "tcp":
+        try:
+            socket.create_connection((url.hostname, port), timeout=SCHEDULER_TIMEOUT_S).close()
+        except OSError as e:
+            raise SweepError(f"--scheduler {address}: cannot connect ({e.strerror or e})") from None
 
 
 @contextlib.contextmanager
@@ -80,9 +104,7 @@ class Runner:
 
             try:
                 self._client = Client(self.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-            except OSError as e:
-                from .params import SweepError
-
+            except (OSError, ValueError) as e:  # ValueError: an address Dask cannot parse
                 raise SweepError(f"--scheduler {self.scheduler}: cannot connect ({e})") from None
         return self
 

@@ -16,6 +16,8 @@ from ifproc.datapath.config import read_toml
 from ifproc.errors import IfprocError
 
 SIM_ADC_MAX_BITS = 8  # host.simulate writes int8 ADC codes
+MAX_POINTS = 10_000  # grid points of one sweep: each is a full emulator run (seconds to minutes)
+POINTS_LIMIT = f"a sweep has at most {MAX_POINTS} points (each one emulator run of seconds to minutes)"
 
 
 class SweepError(IfprocError):
@@ -187,7 +189,10 @@ def parse_values(name: str, spec, flag: str = "--param") -> list[int]:
             lo, hi, step = (*parts, 1) if len(parts) == 2 else parts
             if step <= 0 or hi < lo:
                 raise SweepError(f"{where}: a range start:stop:step needs start <= stop and step > 0")
-            vals = list(range(lo, hi + 1, step))
+            span = range(lo, hi + 1, step)
+            if len(span) > MAX_POINTS:
+                raise SweepError(f"{where}: {len(span)} values; {POINTS_LIMIT}")
+            vals = list(span)
         else:
             vals = parts
     else:

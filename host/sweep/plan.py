@@ -34,7 +34,7 @@ import numpy as np
 from ifproc.datapath.config import Config
 from ifproc.errors import ConfigError
 
-from .params import PARAMS, SIM_ADC_MAX_BITS, SweepError, reference_dict
+from .params import MAX_POINTS, PARAMS, POINTS_LIMIT, SIM_ADC_MAX_BITS, SweepError, reference_dict
 
 REDUCED = {"antennas": "8", "settle_ms": 0.1, "window_ms": 1.0}  # the default: ~0.5 s a point on ATA-42
 MIN_EPOCHS = 2  # update periods of the slowest swept rate in the window, for "epoch" parameters
@@ -386,6 +386,9 @@ def build_plan(
     for n in params:
         if n not in PARAMS:
             raise SweepError(f"--param {n}: unknown parameter (known: {', '.join(PARAMS)})")
+    size = math.prod(len(v) for v in params.values())
+    if size > MAX_POINTS:
+        raise SweepError(f"--param: {' x '.join(str(len(v)) for v in params.values())} = {size} points; {POINTS_LIMIT}")
     tables = config_tables or {}
     config_period = tables.get("rates", {}).get("coeff_period_samples")
     swept_rates = [n for n in params if n.startswith("rates.")]
@@ -431,10 +434,13 @@ def build_plan(
         over["coeff_period_samples"] = config_period
     try:
         sc = replace(named, **{**timing, **over, "pols": pol})
-        if ms is not None:
-            sc = sc.with_duration_ms(ms)
     except ScenarioError as e:
-        raise SweepError(f"{'--ms' if ms is not None else '[sweep.scenario]'}: {e}") from None
+        raise SweepError(f"[sweep.scenario]: {e}") from None
+    if ms is not None:
+        try:
+            sc = sc.with_duration_ms(ms)
+        except ScenarioError as e:  # the message names --ms
+            raise SweepError(str(e)) from None
     arr = ata42() if sc.array == "ata42" else ata350()
     if antennas is None:  # the reduced default, or the scenario's own count if that is smaller
         antennas = str(min(int(REDUCED["antennas"]), sc.n_antennas or len(arr)))

@@ -16,9 +16,12 @@ import argparse
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ifproc.files import OutputSet, new_run_id
 
 from . import analysis as A
 from .geometry import ata42, ata350
@@ -40,11 +43,28 @@ FIG2_CHOICES = {
 FIG2_ERRORS = {"phase 1 deg": (1, 0), "phase 5 deg": (5, 0), "amp 1%": (0, 0.01), "amp 10%": (0, 0.1)}
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+@dataclass
+class _Outputs:
+    """The paper's files: one set (ifproc.files.OutputSet), staged in `dir` and renamed together
+    when every one is written; the PNGs and summary.json carry `run_id`."""
+
+    dir: Path
+    files: OutputSet
+    run_id: str
+
+    def csv(self, name: str, rows: list[dict]) -> None:
+        with self.files.open(str(self.dir / name), "w") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+
+    def figure(self, fig, name: str) -> None:
+        with self.files.open(str(self.dir / name), "wb") as f:
+            fig.savefig(f, format="png", dpi=110, metadata={"ifproc:run_id": self.run_id})
+
+    def json(self, name: str, data: dict) -> None:
+        with self.files.open(str(self.dir / name)) as f:
+            json.dump(data, f, indent=2)
 
 
 def _where(source: CelestialSource) -> str:
@@ -56,7 +76,7 @@ def _pass_times(leo: PolarLeo, duration_s: float, rate_hz: float) -> tuple[float
     return t50, t50 + (np.arange(int(duration_s * rate_hz)) / rate_hz - duration_s / 2)
 
 
-def fig2(array, leo, source, out: Path, trials: int) -> dict:
+def fig2(array, leo, source, out: _Outputs, trials: int) -> dict:
     """Fig. 2: the response toward the LEO with phase and amplitude errors, statistics over draws,
     for both null-point choices."""
     f0, bw = 1420e6, 3e6
@@ -110,12 +130,12 @@ def fig2(array, leo, source, out: Path, trials: int) -> dict:
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(out / "fig2.png", dpi=110)
+    out.figure(fig, "fig2.png")
     plt.close(fig)
     return result
 
 
-def fig3(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> dict:
+def fig3(array, leo, source, out: _Outputs, duration_s: float, rate_hz: float) -> dict:
     """Fig. 3: one coefficient over the pass at 1420 MHz, 10 MHz null: regularized and iterated."""
     t50, t = _pass_times(leo, duration_s, rate_hz)
     series = {
@@ -176,12 +196,12 @@ def fig3(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(out / "fig3.png", dpi=110)
+    out.figure(fig, "fig3.png")
     plt.close(fig)
     return result
 
 
-def fig4(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> dict:
+def fig4(array, leo, source, out: _Outputs, duration_s: float, rate_hz: float) -> dict:
     """Fig. 4: spectra of alpha, phi, Re c, Im c at 11.2 GHz; nu_max as the edge and as 99.9 %."""
     f_sky = 11.2e9
     _, t = _pass_times(leo, duration_s, rate_hz)
@@ -228,7 +248,7 @@ def fig4(array, leo, source, out: Path, duration_s: float, rate_hz: float) -> di
         fontsize=9,
     )
     fig.tight_layout()
-    fig.savefig(out / "fig4.png", dpi=110)
+    out.figure(fig, "fig4.png")
     plt.close(fig)
     ratio = edge / predicted
     return {
@@ -279,7 +299,7 @@ def nu_scaling(array, leo, source, duration_s: float, rate_hz: float, freqs_hz, 
     return rows
 
 
-def update_rate(leo, source, cfg, out: Path, duration_s: float, n_freqs: int) -> dict:
+def update_rate(leo, source, cfg, out: _Outputs, duration_s: float, n_freqs: int) -> dict:
     """The null depth against the update rate: one term and two, ATA-42 at 1420 MHz (3 MHz null)
     and ATA-350 at 11.2 GHz (10 MHz null), float and register codes."""
     t50 = leo.time_at_elevation_s(50.0)
@@ -287,7 +307,7 @@ def update_rate(leo, source, cfg, out: Path, duration_s: float, n_freqs: int) ->
     rows = []
     for arr, f, bw in setups:
         rows += A.update_rate_study(arr, f, bw, t50, duration_s, UPDATE_RATES_HZ, cfg, leo, source, n_freqs=n_freqs)
-    _write_csv(out / "update_rate.csv", rows)
+    out.csv("update_rate.csv", rows)
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
@@ -350,7 +370,7 @@ def update_rate(leo, source, cfg, out: Path, duration_s: float, n_freqs: int) ->
         fontsize=9,
     )
     fig.tight_layout()
-    fig.savefig(out / "update_rate.png", dpi=110)
+    out.figure(fig, "update_rate.png")
     plt.close(fig)
     return summary
 
@@ -549,6 +569,9 @@ def comparison(numbers: dict, leo: PolarLeo) -> list[dict]:
 def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
     """Write every table and figure to `out_dir` and return the numbers (also in summary.json).
 
+    The files are one set, renamed into `out_dir` together when all are written: an error or an
+    interrupt leaves the previous set as it was.
+
     Parameters
     ----------
     out_dir : str
@@ -564,10 +587,16 @@ def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    with OutputSet() as files:
+        numbers = _write_all(_Outputs(Path(out_dir), files, new_run_id()), quick, sidereal)
+        files.commit()
+    return numbers
+
+
+def _write_all(out: _Outputs, quick: bool, sidereal: bool) -> dict:
     from ifproc import Config
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     array, leo, cfg = ata350(), PolarLeo(), Config()
     source = CelestialSource(sidereal=True) if sidereal else A.ZENITH
     numbers: dict = {
@@ -576,7 +605,7 @@ def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
         "quick": quick,
     }
     eqs = A.equations_table(array, leo)
-    _write_csv(out / "equations.csv", eqs)
+    out.csv("equations.csv", eqs)
     numbers["equations"] = eqs
     numbers["fig2"] = fig2(array, leo, source, out, trials=10 if quick else 200)
     numbers["fig3"] = fig3(
@@ -588,7 +617,7 @@ def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
     scaling = nu_scaling(
         array, leo, source, 0.5, spectrum_rate_hz, (5.6e9, 11.2e9) if quick else (2.8e9, 5.6e9, 11.2e9), (0.5, 1.0)
     )
-    _write_csv(out / "nu_max_scaling.csv", scaling)
+    out.csv("nu_max_scaling.csv", scaling)
     numbers["nu_max_scaling"] = scaling
     phi_dot = next(r["value"] for r in eqs if r["quantity"] == "phi_dot_max")
     numbers["data_rates"] = A.data_rates(
@@ -598,10 +627,10 @@ def main(out_dir: str, quick: bool = False, sidereal: bool = False) -> dict:
         leo, source, cfg, out, duration_s=0.02 if quick else 0.1, n_freqs=64 if quick else 128
     )
     table = comparison(numbers, leo)
-    _write_csv(out / "paper_vs_project.csv", table)
+    out.csv("paper_vs_project.csv", table)
     numbers["paper_vs_project"] = table
-    with open(out / "summary.json", "w") as f:
-        json.dump(numbers, f, indent=2)
+    numbers["run_id"] = out.run_id
+    out.json("summary.json", numbers)  # last: renamed last
     return numbers
 
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -41,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ifproc.errors import IfprocError
-from ifproc.files import OutputSet
+from ifproc.files import OutputSet, new_run_id
 
 from . import simulate as simulation  # called as simulation.simulate: tests count the calls
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
@@ -429,11 +428,6 @@ def run_scenario(
 
 RESULTS, PLOT, MCAP = "results.json", "rfi_response.png", "run.mcap"  # the set `run_scenario` writes
 PNG_RUN_KEYS = ("ifproc:run_id", "ifproc:seed", "ifproc:scenario")  # the PNG's text chunks
-
-
-def new_run_id() -> str:
-    """A run id: the UTC time and 6 random hex digits (20261221T150342Z-3fa9c2)."""
-    return f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{secrets.token_hex(3)}"
 
 
 def _member_run_ids(out: Path) -> dict[str, str | None]:

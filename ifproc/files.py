@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import signal
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterator
 from typing import IO
 
@@ -143,6 +145,12 @@ class OutputSet:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.discard()  # after commit nothing is staged: only an exception leaves temporaries
+
+
+def new_run_id() -> str:
+    """An id for one command's output set: the UTC time and 6 random hex digits
+    (``20261221T150342Z-3fa9c2``)."""
+    return f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{secrets.token_hex(3)}"
 
 
 def check_output_file(path: str, what: str) -> None:

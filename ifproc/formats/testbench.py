@@ -34,6 +34,7 @@ from .._version import __version__
 from ..datapath.config import N_TAPS, STAGES, TAP_OFFSET, Config
 from ..datapath.fixed import Overflow, Quantization
 from ..errors import IfprocError
+from ..files import WriteError, signals_held
 from .export import file_stem, hex_digits, write_hex_channels
 from .reader import GoldenFile
 from .schema import SAMPLE_STAGES, Identity, stage_identities
@@ -445,9 +446,17 @@ class _Writer:
         return full
 
     def text(self, rel: str, text: str, **entry) -> None:
-        with open(self.path(rel), "w") as f:
-            f.write(text)
+        self.write(rel, text)
         self.add(rel, **entry)
+
+    def write(self, rel: str, text: str) -> None:
+        """Write the file `rel` (not listed in the manifest)."""
+        path = self.path(rel)
+        try:
+            with open(path, "w") as f:
+                f.write(text)
+        except OSError as e:  # a failed write() names no file: say which
+            raise WriteError(path, e.strerror) from None
 
     def add(self, rel: str, **entry) -> None:
         self.files.append({"path": rel, **entry})
@@ -669,8 +678,9 @@ def _replace_dir(tmp: str, out_dir: str, force: bool) -> None:
         if os.listdir(out_dir) and not force:
             raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
         old = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.old-", dir=os.path.dirname(out_dir) or ".")
-        os.rename(out_dir, os.path.join(old, "dir"))
-        os.rename(tmp, out_dir)
+        with signals_held():  # an interrupt between the two renames would leave no directory
+            os.rename(out_dir, os.path.join(old, "dir"))
+            os.rename(tmp, out_dir)
         shutil.rmtree(old)
     else:
         os.rename(tmp, out_dir)
@@ -759,10 +769,12 @@ def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> Te
             },
             "files": w.files,
         }
-        with open(os.path.join(tmp, MANIFEST), "w") as f:
-            json.dump(manifest, f, indent=1)
-            f.write("\n")
+        w.write(MANIFEST, json.dumps(manifest, indent=1) + "\n")
         _replace_dir(tmp, out_dir, force)
+    except WriteError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        rel = os.path.relpath(e.path, tmp)
+        raise IfprocError(f"--out {out_dir}: cannot write {rel} ({e.reason}); nothing was written") from None
     except OSError as e:
         shutil.rmtree(tmp, ignore_errors=True)
         raise IfprocError(f"--out {out_dir}: cannot write ({e.strerror}: {e.filename})") from None

@@ -15,7 +15,7 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from operator import attrgetter
-from typing import Any
+from typing import Any, NamedTuple
 
 import warp as wp
 
@@ -27,8 +27,13 @@ from .fused_kernel import (
     COEFF_RECORD,
     DELAY_FIELDS,
     DELAY_RECORD,
+    ENTRY,
+    FIR_ROWS,
     PATH_KERNELS,
-    SLOT_ROWS,
+    SUM_ADD,
+    SUM_FIRST,
+    SUM_ROWS,
+    TO_BEAM,
     PathParams,
     path_params,
 )
@@ -132,16 +137,31 @@ class Emulator(StreamCore):
     n_threads : int, optional
         Host threads that share each CPU launch, 1 to 256; default: $IFPROC_THREADS, else every
         core.  Always 1 on a GPU.  Results do not depend on it.
+    share_fir : bool, optional
+        Compute the position and FIR once for the paths that read the same stream with the same
+        delay loads in a block (the beams of one tuning, steered by their coefficients), checked
+        exactly per block (default True; :attr:`fir_groups` says what a block shared).  Results
+        do not depend on it.
 
     Raises
     ------
     InputError
         `config` is not a Config, `start_sample` is outside [0, 2**53), the device is not
-        available, or `n_threads` is not an integer in [1, 256].
+        available, `n_threads` is not an integer in [1, 256], or `share_fir` is not a bool.
     """
 
-    def __init__(self, config: Config, start_sample: int = 0, device: str | None = None, n_threads: int | None = None):
+    def __init__(
+        self,
+        config: Config,
+        start_sample: int = 0,
+        device: str | None = None,
+        n_threads: int | None = None,
+        share_fir: bool = True,
+    ):
         super().__init__(config, start_sample)
+        if not isinstance(share_fir, bool):
+            raise InputError(f"share_fir: {share_fir!r} must be True or False")
+        self.share_fir = share_fir
         self.device = device or "cpu"
         try:
             self._is_cpu = wp.get_device(self.device).is_cpu
@@ -159,14 +179,14 @@ class Emulator(StreamCore):
         topo = cfg.topology
         dev = self.device
         self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l, device=dev)
-        self._path_stream = wp.array(
-            [topo.stream_index(a, p, t) for a, p, t, _ in topo.paths], dtype=wp.int32, device=dev
-        )
-        ptr, count = [0], 0
-        for j in range(topo.n_beams):
-            count += sum(1 for a, p, t, b in topo.paths if topo.beam_index(p, t, b) == j)
-            ptr.append(count)
-        self._beam_ptr = wp.array(ptr, dtype=wp.int32, device=dev)
+        self._stream_of = [topo.stream_index(a, p, t) for a, p, t, _ in topo.paths]
+        self._path_stream = wp.array(self._stream_of, dtype=wp.int32, device=dev)
+        self._beam_of = [topo.beam_index(p, t, b) for _, p, t, b in topo.paths]
+        self._beam_size = [0] * topo.n_beams
+        for j in self._beam_of:
+            self._beam_size[j] += 1
+        self._plan: FirPlan | None = None  # the last block's, reused while the FIR groups stay the same
+        self._fir_groups: tuple[int, int] | None = None
         self._chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
         self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg))
         # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block
@@ -200,18 +220,26 @@ class Emulator(StreamCore):
 
     @property
     def fast_paths(self) -> dict[str, bool]:
-        """The exact shortcuts this configuration allows.
+        """The exact shortcuts this emulator takes.
 
-        Both give the same bits as the general code; they only change speed (docs/performance.md).
+        Each gives the same bits as the general code; they only change speed (docs/performance.md).
 
         Returns
         -------
         dict of str to bool
             "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
             "lanes": stage 2 in SIMD lanes, every requantization point clamps
-            (ifproc.datapath.requant.clamps).
+            (ifproc.datapath.requant.clamps);
+            "share_fir": one position/FIR computation per stream and delay timeline, where a
+            block's paths allow it (the constructor's `share_fir`; :attr:`fir_groups`).
         """
-        return {"swar": bool(self._prm.swar), "lanes": self._lanes}
+        return {"swar": bool(self._prm.swar), "lanes": self._lanes, "share_fir": self.share_fir}
+
+    @property
+    def fir_groups(self) -> tuple[int, int] | None:
+        """(position/FIR computations, paths) per output of the last block that had outputs, None
+        before one: the two are equal without sharing (fast_paths["share_fir"])."""
+        return self._fir_groups
 
     def _history_base(self, n: int) -> int:
         """Lowest input sample any output >= n can touch: |tau| < 2**int_bits, window starts at m - 3."""
@@ -261,17 +289,22 @@ class Emulator(StreamCore):
         flat = wp.clone(arr).flatten()  # other layouts (and empty blocks): one contiguous copy
         return flat, 2 * n, flat
 
-    def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int]:
+    def _timeline(self, n_lo: int, n_hi: int) -> tuple[wp.array, int, int, int, list[int]]:
         """The register loads that govern outputs [n_lo, n_hi), in one array (one transfer), laid out
         as the fused kernel reads it (ifproc.datapath.fused_kernel, DELAY_RECORD): per path the index
         of its first delay record, the delay records, per path the index of its first coefficient
-        record, the coefficient records.  Returns the array and the offsets of the delay records, the
-        coefficient index and the coefficient records."""
+        record, the coefficient records.  Returns the array, the offsets of the delay records, the
+        coefficient index and the coefficient records, and per path the first path whose FIR sums
+        it can reuse (itself without share_fir): the same stream and the same delay records in this
+        block, compared exactly (the position is a function of the record and n alone)."""
         data, seg, upd = [0], [], []
-        for loads in self._delay:
+        owner, first = [], {}
+        for p, loads in enumerate(self._delay):
+            k = len(seg)
             for ld in self._active(loads, n_lo, n_hi):
                 seg.extend(_delay_record(ld))
             data.append(len(seg) // DELAY_RECORD)
+            owner.append(first.setdefault((self._stream_of[p], *seg[k:]), p) if self.share_fir else p)
         upd_ptr = [0]
         for loads in self._coeff:
             for ld in self._active(loads, n_lo, n_hi):
@@ -280,9 +313,55 @@ class Emulator(StreamCore):
         seg_off = len(data)
         upd_ptr_off = seg_off + len(seg)
         data += seg + upd_ptr + upd
-        return wp.array(data, dtype=wp.int64, device=self.device), seg_off, upd_ptr_off, upd_ptr_off + len(upd_ptr)
+        tl = wp.array(data, dtype=wp.int64, device=self.device)
+        return tl, seg_off, upd_ptr_off, upd_ptr_off + len(upd_ptr), owner
 
-    def _check_index_range(self, n_in: int, n_cols: int, n_out: int, taps: bool) -> None:
+    def _fir_plan(self, owner: list[int]) -> FirPlan:
+        """The FIR plan (ifproc.datapath.fused_kernel, ENTRY) for these FIR groups (per path, the
+        first path of its group), reused while they stay the same.  Groups are the beams linked by
+        FIR groups (union-find), in the order of their first path; their FIR groups in the order of
+        their first path, each path's products summed into its beam's rows of the slot."""
+        if self._plan is not None and self._plan.owner == owner:
+            return self._plan
+        beam_of, size = self._beam_of, self._beam_size
+        root = list(range(len(size)))
+
+        def find(j: int) -> int:
+            while root[j] != j:
+                root[j] = root[root[j]]
+                j = root[j]
+            return j
+
+        members: dict[int, list[int]] = {}
+        for p, o in enumerate(owner):
+            members.setdefault(o, []).append(p)
+            a, b = find(beam_of[p]), find(beam_of[o])
+            root[max(a, b)] = min(a, b)
+        groups: dict[int, list[list[int]]] = {}
+        for o, paths in members.items():
+            groups.setdefault(find(beam_of[o]), []).append(paths)
+        group_ptr, fir_ptr, entries, most = [0], [0], [], 0
+        for firs in groups.values():
+            rows: dict[int, int] = {}  # beam of several paths -> its first sum row in the slot
+            for paths in firs:
+                for p in paths:
+                    j = beam_of[p]
+                    if size[j] == 1:
+                        mode, row = TO_BEAM, 0
+                    elif j in rows:
+                        mode, row = SUM_ADD, rows[j]
+                    else:
+                        mode, row = SUM_FIRST, rows.setdefault(j, FIR_ROWS + SUM_ROWS * len(rows))
+                    entries += (p, j, mode, row)
+                fir_ptr.append(len(entries) // ENTRY)
+            group_ptr.append(len(fir_ptr) - 1)
+            most = max(most, len(rows))
+        fir_off = len(group_ptr)
+        plan = wp.array(group_ptr + fir_ptr + entries, dtype=wp.int32, device=self.device)
+        self._plan = FirPlan(owner, plan, len(groups), len(fir_ptr) - 1, fir_off, fir_off + len(fir_ptr), most)
+        return self._plan
+
+    def _check_index_range(self, n_in: int, n_cols: int, n_out: int, taps: bool, plan: FirPlan | None) -> None:
         topo = self.config.topology
         sizes = {
             "input block": 2 * topo.n_streams * n_in,
@@ -291,8 +370,10 @@ class Emulator(StreamCore):
         }  # outputs are indexed as (I, Q) pairs
         if taps:
             sizes["taps"] = len(topo.paths) * n_out
-        if not self._is_cpu:
-            sizes["kernel-thread scratch"] = topo.n_beams * -(-n_out // self._chunk) * SLOT_ROWS * self._prm.row_len
+        if not self._is_cpu and plan is not None:
+            sizes["kernel-thread scratch"] = (
+                plan.n_groups * -(-n_out // self._chunk) * plan.slot_rows * self._prm.row_len
+            )
         for what, size in sizes.items():
             if size > INDEX_LIMIT:
                 raise InputError(
@@ -311,7 +392,11 @@ class Emulator(StreamCore):
         n_keep = self._x_len - offset
         n_cols = n_keep + n_in
         n_paths, n_out = len(topo.paths), n_hi - n_lo
-        self._check_index_range(n_in, n_cols, n_out, taps)
+        plan = None
+        if n_out > 0:
+            tl, seg_off, upd_ptr_off, upd_off, owner = self._timeline(n_lo, n_hi)
+            plan = self._fir_plan(owner)
+        self._check_index_range(n_in, n_cols, n_out, taps, plan)
         new, new_stride, _new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         width = self._status_width
@@ -331,14 +416,14 @@ class Emulator(StreamCore):
         else:
             tap_views = [self._no_pairs, self._no_pairs8] * 3
         # Scratch slots (ifproc.datapath.fused_kernel): one per launch part on the CPU, one per kernel thread on a GPU.
-        n_slots = len(outs) if self._is_cpu else topo.n_beams * max(count for _, count in outs)
-        scr = self._buffer("scratch", n_slots * SLOT_ROWS * self._prm.row_len, wp.int64)
+        slot_rows = plan.slot_rows if plan else FIR_ROWS
+        n_slots = len(outs) if self._is_cpu or plan is None else plan.n_groups * max(count for _, count in outs)
+        scr = self._buffer("scratch", n_slots * slot_rows * self._prm.row_len, wp.int64)
         if self._scr8 is None or self._scr8.ptr != scr.ptr or self._scr8.shape[0] * LANES != scr.shape[0]:
             self._scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
         path_inputs = []
         if n_out > 0:
-            tl, seg_off, upd_ptr_off, upd_off = self._timeline(n_lo, n_hi)
-            path_inputs = [x, self._path_stream, self._beam_ptr, tl, self._taps]
+            path_inputs = [x, self._path_stream, plan.array, tl, self._taps]
             path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
 
@@ -381,10 +466,12 @@ class Emulator(StreamCore):
                 prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
                 prm.chunk_offset, prm.n_chunks = first, count
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
+                prm.plan_fir_off, prm.plan_entry_off = plan.fir_off, plan.entry_off
+                prm.slot_rows = slot_rows
                 prm.slot_base, prm.slot_step = (part, 0) if self._is_cpu else (0, 1)
                 wp.launch(
                     kernel,
-                    dim=topo.n_beams * count,
+                    dim=plan.n_groups * count,
                     device=dev,
                     inputs=[
                         *path_inputs,
@@ -409,6 +496,8 @@ class Emulator(StreamCore):
         sat_by_stage = {stage: totals[k * n_paths : (k + 1) * n_paths] for k, stage in enumerate(TAP_STAGES)}
         sat_by_stage["beam"] = totals[3 * n_paths :]
         self._x, self._x_base, self._x_len = x, new_base, n_cols
+        if plan is not None:
+            self._fir_groups = (plan.n_firs, n_paths)
         tap_data = dict(zip(TAP_STAGES, (fir_out, coeff, product))) if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
 
@@ -504,6 +593,22 @@ class Emulator(StreamCore):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+class FirPlan(NamedTuple):
+    """A block's FIR plan (Emulator._fir_plan) and what the launch needs to know of it."""
+
+    owner: list[int]  # per path, the first path of its FIR group: the key the plan is reused for
+    array: wp.array  # the plan, laid out as ifproc.datapath.fused_kernel reads it (ENTRY)
+    n_groups: int  # kernel threads per run
+    n_firs: int  # position/FIR computations per output
+    fir_off: int  # PathParams.plan_fir_off
+    entry_off: int  # PathParams.plan_entry_off
+    most: int  # most beams of several paths in one group: slot_rows = FIR_ROWS + SUM_ROWS * most
+
+    @property
+    def slot_rows(self) -> int:
+        return FIR_ROWS + SUM_ROWS * self.most
 
 
 _delay_record = attrgetter(*DELAY_FIELDS)  # a load as its timeline record

@@ -65,8 +65,10 @@ NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
 # most) live in 16-bit fields of one int64, the top one below 2**15 so that the word never overflows.
 MAX_CHUNK_SAMPLES = 8192
-SLOT_ROWS = 4  # scratch rows per slot: FIR sums I, Q; beam sums re, im
-_ROWS = wp.constant(wp.int32(SLOT_ROWS))  # int32, like the indices it scales
+# A slot's scratch rows: FIR sums I, Q first, then re, im sums of each beam of several paths that
+# the thread's group sums (Emulator sizes slots for the group with the most).
+FIR_ROWS = 2
+SUM_ROWS = 2
 _L = wp.constant(wp.int32(LANES))
 
 # What a path's run does with its products (per thread, so the branch is uniform and predictable).
@@ -91,6 +93,19 @@ REC_A0, REC_A1, REC_B0, REC_B1 = 1, 2, 3, 4
 assert [DELAY_FIELDS[f] for f in (REC_N, REC_TAU0, REC_TAU1)] == ["n", "tau0", "tau1"]
 assert [COEFF_FIELDS[f] for f in (REC_N, REC_A0, REC_A1, REC_B0, REC_B1)] == ["n", "a0", "a1", "b0", "b1"]
 
+# The FIR plan `plan`: how one block's paths share position/FIR computations, in one int32 array
+# written by the host (Emulator._fir_plan) with these constants.  A FIR group is a set of paths
+# that read the same stream with the same delay records in the block (so the same FIR sums); a
+# group is a set of beams linked by FIR groups; a kernel thread owns a group and a run.
+#   plan[g], g = 0 .. n_groups               group g's FIR groups are f = plan[g] .. plan[g + 1] - 1
+#   plan[plan_fir_off + f], f = 0 .. n_firs   FIR group f's entries are e = plan[plan_fir_off + f] .. - 1
+#   plan[plan_entry_off + ENTRY * e + f]      field f of entry e: a path of the FIR group (the first
+#                                            entry's path computes its sums), in processing order
+ENTRY_FIELDS = ("path", "beam", "mode", "row")  # row: first slot row of the beam's sums (SUM_* modes)
+ENTRY = len(ENTRY_FIELDS)  # 4 words
+ENT_PATH, ENT_BEAM, ENT_MODE, ENT_ROW = 0, 1, 2, 3
+assert [ENTRY_FIELDS[f] for f in (ENT_PATH, ENT_BEAM, ENT_MODE, ENT_ROW)] == ["path", "beam", "mode", "row"]
+
 
 @wp.struct
 class PathParams:
@@ -98,8 +113,9 @@ class PathParams:
     n_out: wp.int32  # outputs in the block
     chunk: wp.int32  # outputs per kernel thread
     chunk_offset: wp.int32  # first chunk of this launch (a block is split into parts, one launch each)
-    n_chunks: wp.int32  # chunks in this launch: thread t is beam t / n_chunks
+    n_chunks: wp.int32  # chunks in this launch: thread t is group t / n_chunks (see the plan above)
     row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
+    slot_rows: wp.int32  # rows per slot: FIR_ROWS + SUM_ROWS * (most beams of several paths in a group)
     slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
     slot_step: wp.int32
     r_num: wp.int64  # rates.ratio: input samples per output sample = r_num / r_den
@@ -115,6 +131,8 @@ class PathParams:
     seg_off: wp.int32  # the timeline's delay records start at tl[seg_off] (layout above)
     upd_ptr_off: wp.int32  # its per-path coefficient record indices at tl[upd_ptr_off]
     upd_off: wp.int32  # its coefficient records at tl[upd_off]
+    plan_fir_off: wp.int32  # the FIR plan's FIR groups start at plan[plan_fir_off] (layout above)
+    plan_entry_off: wp.int32  # its entries at plan[plan_entry_off]
     n_paths: wp.int32
     rq_fir: RequantParams  # the four requantization points (Config.requant_points)
     rq_coeff: RequantParams
@@ -126,8 +144,9 @@ def path_params(cfg: Config, chunk: int, swar: bool) -> PathParams:
     """The fields of :class:`PathParams` that follow from the configuration, for a launch with
     `chunk` outputs per kernel thread; `swar` says whether the history's I and Q share one
     multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds).  The caller sets the
-    per-launch fields (n_lo, n_out, chunk_offset, n_chunks, slot_base, slot_step, x_base, x_len and
-    the timeline offsets seg_off, upd_ptr_off, upd_off)."""
+    per-launch fields (n_lo, n_out, chunk_offset, n_chunks, slot_rows, slot_base, slot_step, x_base,
+    x_len, the timeline offsets seg_off, upd_ptr_off, upd_off and the plan offsets plan_fir_off,
+    plan_entry_off)."""
     if not 1 <= chunk <= MAX_CHUNK_SAMPLES:
         raise ValueError(f"CHUNK_SAMPLES = {chunk} is outside [1, {MAX_CHUNK_SAMPLES}]")
     prm = PathParams()
@@ -178,48 +197,27 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
     requantization point clamps) and `store_taps` (also write the FIR, coefficient and product)."""
 
     @wp.func
-    def _path_run(
-        p: int,  # the path (index into path_stream, the timeline's per-path tables, the tap outputs)
-        j: int,  # its beam
+    def _fir_run(
+        p: int,  # the path (index into path_stream and the timeline's delay records)
         i0: int,  # the run: outputs [i0, i1) of the block, block-relative (prm.n_lo is element 0)
         i1: int,
-        mode: int,  # what to do with the products: TO_BEAM, SUM_FIRST or SUM_ADD
         slot: int,  # this thread's scratch slot in scr
         x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (fir.wp_pack_iq)
         path_stream: wp.array(dtype=wp.int32),  # [path]: the stream (history row) the path reads
         tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
         taps: wp.array(dtype=vec8l),  # [phase]: the FIR tap row
         prm: PathParams,  # the launch's parameters
-        scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r]: FIR sums, beam sums
-        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
-        beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair), TO_BEAM only
-        beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
-        fir_out: wp.array(dtype=wp.int64),  # [path * n_out + i]: FIR output pairs, written only if store_taps
-        fir_out8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
-        coeff: wp.array(dtype=wp.int64),  # [path * n_out + i]: coefficient (a, b) pairs, if store_taps
-        coeff8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
-        product: wp.array(dtype=wp.int64),  # [path * n_out + i]: product pairs, if store_taps
-        product8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
-        sat: wp.array(dtype=wp.int32),  # saturations [(fir, coeff, product) * n_paths + path], [3 * n_paths + beam]
+        scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
         index_error: wp.array(dtype=wp.int32),  # [0]: set if a window fell outside x (a bug, never data)
     ):
-        """Outputs [i0, i1) of path p (of beam j), the fused stages in two passes over the run:
-
-        1. b1 delay register and resampler position (advanced by additions, closed form where a
-           delay segment starts), b2 FIR window and exact sums, stored in the slot's rows;
-        2. b2 FIR requantization, c coefficient accumulators and requantization (reloaded where
-           an epoch starts), d complex multiply, then by `mode` e beam requantization and store
-           (TO_BEAM) or the exact beam sum in the slot (SUM_FIRST, SUM_ADD), eight outputs at a
-           time where `lanes`; the run's saturation counts go to `sat`."""
+        """Pass 1 over outputs [i0, i1) of path p, for every path of its FIR group: b1 delay register
+        and resampler position (advanced by additions, closed form where a delay segment starts),
+        b2 FIR window and exact sums, stored in the slot's FIR rows."""
         n_first = prm.n_lo + wp.int64(i0)
         n_run = i1 - i0
         row = prm.row_len
-        r_si = slot * _ROWS * row  # scratch rows of this slot
+        r_si = slot * prm.slot_rows * row  # the slot's FIR rows
         r_sq = r_si + row
-        r_re = r_sq + row
-        r_im = r_re + row
-
-        # -- pass 1: position and FIR sums ----------------------------------------------------------
         m_lo = prm.x_base + wp.int64(3)  # window x[m-3 .. m+4] inside the history row
         m_hi = prm.x_base + wp.int64(prm.x_len - 5)
         m_off = m_lo - wp.int64(path_stream[p] * prm.x_len)  # history index of x[m - 3] is m - m_off
@@ -321,7 +319,42 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             n = n + wp.int64(1)
             r = r + 1
 
-        # -- pass 2: FIR requantization, coefficient, multiply, beam ----------------------------------
+    @wp.func
+    def _product_run(
+        p: int,  # the path (index into the timeline's coefficient records, the tap outputs, sat)
+        j: int,  # its beam
+        mode: int,  # what to do with the products: TO_BEAM, SUM_FIRST or SUM_ADD
+        sum_row: int,  # SUM_*: the slot row of the beam's re sums (im in the next)
+        i0: int,  # the run: outputs [i0, i1) of the block, block-relative (prm.n_lo is element 0)
+        i1: int,
+        slot: int,  # this thread's scratch slot in scr, its FIR rows filled by _fir_run
+        tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
+        prm: PathParams,  # the launch's parameters
+        scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
+        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
+        beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair), TO_BEAM only
+        beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        fir_out: wp.array(dtype=wp.int64),  # [path * n_out + i]: FIR output pairs, written only if store_taps
+        fir_out8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        coeff: wp.array(dtype=wp.int64),  # [path * n_out + i]: coefficient (a, b) pairs, if store_taps
+        coeff8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        product: wp.array(dtype=wp.int64),  # [path * n_out + i]: product pairs, if store_taps
+        product8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
+        sat: wp.array(dtype=wp.int32),  # saturations [(fir, coeff, product) * n_paths + path], [3 * n_paths + beam]
+    ):
+        """Pass 2 over outputs [i0, i1) of path p (of beam j), from the FIR sums in the slot: b2 FIR
+        requantization, c coefficient accumulators and requantization (reloaded where an epoch
+        starts), d complex multiply, then by `mode` e beam requantization and store (TO_BEAM) or the
+        exact beam sum in the slot (SUM_FIRST, SUM_ADD), eight outputs at a time where `lanes`; the
+        run's saturation counts go to `sat`."""
+        n_first = prm.n_lo + wp.int64(i0)
+        n_run = i1 - i0
+        row = prm.row_len
+        r_si = slot * prm.slot_rows * row  # the slot's FIR rows
+        r_sq = r_si + row
+        r_re = (slot * prm.slot_rows + sum_row) * row  # the beam's sum rows (SUM_* modes)
+        r_im = r_re + row
+        swar = prm.swar
         rq_fir = prm.rq_fir  # local copies: struct fields would be reloaded after every store
         rq_coeff = prm.rq_coeff
         rq_product = prm.rq_product
@@ -446,8 +479,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
 
     @wp.func
     def _beam_out(
-        j: int,
-        i0: int,
+        j: int,  # the beam
+        sum_row: int,  # the slot row of its re sums (im in the next)
+        i0: int,  # the run: outputs [i0, i1) of the block
         i1: int,
         slot: int,
         prm: PathParams,
@@ -460,7 +494,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         """Requantize the exact sums of a beam of several paths (Topology refuses empty beams)."""
         n_run = i1 - i0
         row = prm.row_len
-        r_re = (slot * _ROWS + 2) * row
+        r_re = (slot * prm.slot_rows + sum_row) * row
         rq_beam = prm.rq_beam
         n_beam = wp.int64(0)
         c_beam = vec8l()
@@ -490,12 +524,12 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
     @wp.kernel(enable_backward=False)
     def path_kernel(
         x: wp.array(dtype=wp.int64),  # packed input history [stream * x_len + m - x_base] (fir.wp_pack_iq)
-        path_stream: wp.array(dtype=wp.int32),
-        beam_ptr: wp.array(dtype=wp.int32),  # paths of beam j: [beam_ptr[j], beam_ptr[j + 1])
+        path_stream: wp.array(dtype=wp.int32),  # [path]: the stream (history row) the path reads
+        plan: wp.array(dtype=wp.int32),  # the FIR plan of the block (layout above; Emulator._fir_plan)
         tl: wp.array(dtype=wp.int64),  # the register timeline of the block (layout above; Emulator._timeline)
         taps: wp.array(dtype=vec8l),  # [phase]
         prm: PathParams,
-        scr: wp.array(dtype=wp.int64),  # [(slot * SLOT_ROWS + row) * row_len + r] scratch
+        scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r] scratch
         scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
         beams: wp.array(dtype=wp.int64),  # [beam * n_out + i]: (I, Q) int32 pairs (see _pair)
         beams8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
@@ -509,47 +543,54 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         index_error: wp.array(dtype=wp.int32),  # [1]: set if a window fell outside x (a bug, never data)
     ):
         tid = wp.tid()
-        j = tid / prm.n_chunks
-        i0 = (tid - j * prm.n_chunks + prm.chunk_offset) * prm.chunk
+        g = tid / prm.n_chunks
+        i0 = (tid - g * prm.n_chunks + prm.chunk_offset) * prm.chunk
         i1 = wp.min(i0 + prm.chunk, prm.n_out)
         slot = prm.slot_base + tid * prm.slot_step
-        p0 = beam_ptr[j]
-        p1 = beam_ptr[j + 1]
-        p = p0
-        while p < p1:
-            mode = SUM_ADD
-            if p1 - p0 == 1:
-                mode = TO_BEAM
-            elif p == p0:
-                mode = SUM_FIRST
-            _path_run(
-                p,
-                j,
-                i0,
-                i1,
-                mode,
-                slot,
-                x,
-                path_stream,
-                tl,
-                taps,
-                prm,
-                scr,
-                scr8,
-                beams,
-                beams8,
-                fir_out,
-                fir_out8,
-                coeff,
-                coeff8,
-                product,
-                product8,
-                sat,
-                index_error,
+        fir_off = prm.plan_fir_off
+        ent_off = prm.plan_entry_off
+        f = plan[g]
+        f_end = plan[g + 1]
+        while f < f_end:
+            e = plan[fir_off + f]
+            e_end = plan[fir_off + f + 1]
+            _fir_run(
+                plan[ent_off + ENTRY * e + ENT_PATH], i0, i1, slot, x, path_stream, tl, taps, prm, scr, index_error
             )
-            p = p + 1
-        if p1 - p0 != 1:
-            _beam_out(j, i0, i1, slot, prm, scr, scr8, beams, beams8, sat)
+            while e < e_end:
+                ent = ent_off + ENTRY * e
+                _product_run(
+                    plan[ent + ENT_PATH],
+                    plan[ent + ENT_BEAM],
+                    plan[ent + ENT_MODE],
+                    plan[ent + ENT_ROW],
+                    i0,
+                    i1,
+                    slot,
+                    tl,
+                    prm,
+                    scr,
+                    scr8,
+                    beams,
+                    beams8,
+                    fir_out,
+                    fir_out8,
+                    coeff,
+                    coeff8,
+                    product,
+                    product8,
+                    sat,
+                )
+                e = e + 1
+            f = f + 1
+        # the beams summed in the slot: each has one SUM_FIRST entry in the group
+        e = plan[fir_off + plan[g]]
+        e_end = plan[fir_off + f_end]
+        while e < e_end:
+            ent = ent_off + ENTRY * e
+            if plan[ent + ENT_MODE] == SUM_FIRST:
+                _beam_out(plan[ent + ENT_BEAM], plan[ent + ENT_ROW], i0, i1, slot, prm, scr, scr8, beams, beams8, sat)
+            e = e + 1
 
     return path_kernel
 

@@ -51,6 +51,6 @@ def test_device_configs_cover_the_kernel_variants(configs):
     """Runs everywhere: the three configurations above take different code paths."""
     assert list(configs) == NAMES  # the CUDA test runs on each of them
     paths = {name: Emulator(cfg).fast_paths for name, cfg in configs.items()}
-    assert paths["default"] == {"swar": True, "lanes": True}
-    assert paths["wrap"] == {"swar": True, "lanes": False}
+    assert paths["default"] == {"swar": True, "lanes": True, "share_fir": True}
+    assert paths["wrap"] == {"swar": True, "lanes": False, "share_fir": True}
     assert paths["wide"]["swar"] is False and not swar_ok(configs["wide"])

@@ -112,10 +112,11 @@ def configs(draw):
     taps=st.booleans(),
     sharing=sharings,
     n_threads=st.integers(1, 3),
+    share_fir=st.booleans(),
 )
-def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps, sharing, n_threads):
+def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps, sharing, n_threads, share_fir):
     rng = random.Random(seed)
-    emu, ref = chain.both(cfg, start, n_threads=n_threads)
+    emu, ref = chain.both(cfg, start, n_threads=n_threads, share_fir=share_fir)
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
     delays, coeffs = chain.random_loads(cfg, start, n_hi, rng, saturating=saturating, sharing=sharing)
     for e in (emu, ref):
@@ -218,7 +219,7 @@ def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps, sharing
 def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
     assert Emulator(
         Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1))
-    ).fast_paths == {"swar": True, "lanes": True}
+    ).fast_paths == {"swar": True, "lanes": True, "share_fir": True}
     wrap = Config(
         topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
         beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP),
@@ -321,3 +322,57 @@ def test_window_moves_of_zero_one_two_and_three_samples(chain, ratio):
     got, want = chain.run_blocks(emu, x, [700]), chain.run_blocks(ref, x, [])
     for k in ("fir", "coeff", "product", "beams"):
         assert np.array_equal(got[k], want[k]), k
+
+
+def test_shared_fir_regroups_every_block(chain):
+    """The beams of a tuning share delay loads (4 FIR computations for 16 paths); one path leaves
+    them in the middle of block 2 and returns with a load that all paths take in the middle of
+    block 3: blocks 2 and 3 compute that path's FIR apart, block 4 shares again.  Beams, taps and
+    saturation counts equal the reference's with and without sharing, on 1 and 3 threads."""
+    cfg = Config(topology=Topology(n_antennas=2, pols=("X",), n_tunings=2, beams_per_tuning=4))
+    n_paths, n_streams = len(cfg.topology.paths), cfg.topology.n_streams
+    splits = [1550, 3100, 4650]  # four blocks of 1,030 outputs (the first a few less)
+    rng = random.Random(3)
+    x = chain.random_samples(cfg, 6200, rng)
+    emus = [Emulator(cfg, share_fir=share, n_threads=t) for share, t in ((True, 1), (True, 3), (False, 2))]
+    ref = chain.both(cfg, 0)[1]
+    one = 1 << cfg.delay.frac_bits
+    c0, c1 = cfg.coeff.c0_format, cfg.coeff.c1_format
+    regs = [
+        [rng.randint(f.min_int, f.max_int) >> s for f, s in ((c0, 0), (c1, 6), (c0, 0), (c1, 6))]
+        for _ in range(n_paths)
+    ]
+    for e in (*emus, ref):
+        for p, (a, _, t, _) in enumerate(cfg.topology.paths):
+            tau = (3 + 2 * a + t) * one + one // 3
+            e.load_delay(p, 0, tau, 40_000)
+            if p == 5:  # antenna 1, tuning 0, beam 2
+                e.load_delay(p, 1500, tau + one // 7, -30_000)  # mid block 2
+            e.load_delay(p, 2500, tau + one, 0)  # mid block 3, common to all again
+            e.load_coeff(p, 0, *regs[p])
+    groups = {id(e): [] for e in emus}
+    results = {id(e): {"beams": [], "fir": [], "coeff": [], "product": [], "sat": []} for e in (*emus, ref)}
+    for a, b in zip([0, *splits], [*splits, x.shape[1]]):
+        for e in (*emus, ref):
+            r = e.process(x[:, a:b], taps=True)
+            res = results[id(e)]
+            conv = (lambda v: v.numpy()) if e is not ref else (lambda v: np.asarray(v, dtype=np.int64))
+            res["beams"].append(conv(r.beams))
+            for k in ("fir", "coeff", "product"):
+                res[k].append(conv(r.taps[k]))
+            res["sat"].append(r.saturation)
+            if e is not ref:
+                groups[id(e)].append(e.fir_groups)
+    assert (
+        groups[id(emus[0])]
+        == groups[id(emus[1])]
+        == [(n_streams, n_paths), *[(n_streams + 1, n_paths)] * 2, (n_streams, n_paths)]
+    )
+    assert groups[id(emus[2])] == [(n_paths, n_paths)] * 4
+    want = results[id(ref)]
+    for e in emus:
+        got = results[id(e)]
+        for k in ("beams", "fir", "coeff", "product"):
+            for g, w in zip(got[k], want[k]):
+                assert np.array_equal(g.astype(np.int64).reshape(w.shape), w), k
+        assert got["sat"] == want["sat"]

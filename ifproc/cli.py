@@ -33,6 +33,24 @@ def _load_config(path: str | None):
     return Config.from_toml(path) if path else Config()
 
 
+def _scenario_config(path: str | None):
+    """run's and golden's --config: its widths and modes; the scenario sets the topology and the
+    update period, so a file that changes them (from the defaults `ifproc config` prints) is
+    refused rather than silently overridden."""
+    from .datapath.config import Config
+
+    if path is None:
+        return None
+    cfg, default = _load_config(path), Config()
+    for what, mine, theirs in (
+        ("[topology]", cfg.topology, default.topology),
+        ("rates.coeff_period_samples", cfg.rates.coeff_period_samples, default.rates.coeff_period_samples),
+    ):
+        if mine != theirs:
+            raise IfprocError(f"--config {path}: {what} is set by the scenario, not by --config; remove it")
+    return cfg
+
+
 def _host(command: str):
     """The host package (geometry, scenarios, analysis; numpy), imported on first use."""
     try:
@@ -68,7 +86,7 @@ def cmd_run(args) -> int:
     check_output_dir(args.out, "--out")
     sc = _scenario(args, "run")
     _check_device(args.device)
-    base = _load_config(args.config) if args.config else None
+    base = _scenario_config(args.config)
     if sc.kind == "tone":
         from host.tone import run_tone
 
@@ -223,8 +241,11 @@ def cmd_golden(args) -> int:
     sc = _scenario(args, "golden")
     from host.golden import run_golden
 
-    base = _load_config(args.config)
+    base = _scenario_config(args.config)
     taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
+    twice = next((t for t in taps if taps.count(t) > 1), None)
+    if twice is not None:
+        raise IfprocError(f"--taps {args.taps}: {twice!r} is listed twice")
     stop: list[str] = []
 
     def on_signal(signum, _frame):  # stop at the next block boundary; the file is then finalized
@@ -401,7 +422,14 @@ def _print_verify_summary(args, rep, several: bool) -> None:
     by = {s: sum(r.status == s for r in rep.results) for s in ("pass", "fail", "error")}
     shown = f" (first {len(rep.first)} shown)" if rep.mismatches > len(rep.first) else ""
     tally = f" [{by['pass']} bit-exact, {by['fail']} differ, {by['error']} error]" if several else ""
-    print(f"verify: {what}: {rep.mismatches} of {rep.compared} samples differ{shown}{tally}{sat}")
+    lost = [r for r in rep.results if r.latency_searched is not None and r.latency is None]
+    said = [f"{rep.mismatches} of {rep.compared} samples differ{shown}"] if rep.compared or not lost else []
+    if lost:  # --find-latency found no offset: those channels were not compared at all
+        said.append(
+            f"{len(lost)} channel{'s match' if len(lost) > 1 else ' matches'} at no offset in "
+            f"[0, {lost[0].latency_searched}] words (--find-latency), not compared"
+        )
+    print(f"verify: {what}: {'; '.join(said)}{tally}{sat}")
 
 
 def cmd_info(args) -> int:
@@ -410,7 +438,8 @@ def cmd_info(args) -> int:
     g = GoldenFile(args.file)
     meta = g.metadata["ifproc-golden"]
     print(
-        f"{args.file}: ifproc-golden format version {meta['format_version']}, written by {meta['software']} "
+        f"{args.file}: ifproc-golden format version {meta['format_version']}, written by "
+        f"{meta.get('software', '(software not recorded)')} "
         f"(warp {meta.get('warp')}), compression {meta.get('compression')}"
     )
     print(

@@ -531,6 +531,16 @@ def _print_coverage(cov: dict | None) -> None:
     print("    every corner is reached" if not gaps else f"    not reached: {', '.join(gaps)}")
 
 
+def _refuse_blank_paths(args) -> None:
+    """An empty path option would mean the current directory (paper, sweep and export wrote
+    there): refuse it, naming the flag."""
+    for dest in ("out", "json", "csv", "junit", "config", "toml", "scenario", "scenario_pos"):
+        value = getattr(args, dest, None)
+        if value is not None and not value.strip():
+            flag = "SCENARIO" if dest == "scenario_pos" else f"--{dest}"
+            raise IfprocError(f"{flag} {value!r}: empty; give a {'name or ' if 'scenario' in dest else ''}path")
+
+
 def main(argv: list[str] | None = None) -> int:
     old_term = signal.signal(signal.SIGTERM, _raise_terminated)  # first thing: start-up is covered too
     try:
@@ -714,6 +724,7 @@ def _main(argv: list[str] | None) -> int:
         return 0
     debug = args.debug or os.environ.get("IFPROC_DEBUG", "") not in ("", "0")
     try:
+        _refuse_blank_paths(args)
         return args.func(args)
     except IfprocError as e:
         if debug:

@@ -1,0 +1,244 @@
+"""A full disk, per command that writes: one error line naming the file, exit 2, and no file under
+a final name that is truncated: the previous complete files stay as they were, no temporary is
+left (docs/errors.md, Outputs).
+
+The disk is a 2 MiB tmpfs (mounted as root, unmounted after), filled up to the space a test
+leaves; where mounting is refused, a plain directory whose writes fail with ENOSPC past that
+space, injected at Python's file layer.
+"""
+
+from __future__ import annotations
+
+import builtins
+import errno
+import io
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from ifproc.cli import main
+
+FILLER = ".filler"
+ENOSPC = os.strerror(errno.ENOSPC)
+
+
+SIZE = 2 << 20  # bytes
+
+
+class SmallDisk:
+    """A directory on a disk of SIZE bytes that `fill` fills, leaving `leave` bytes."""
+
+    def __init__(self, path: Path, mounted: bool, monkeypatch):
+        self.path = path
+        self.mounted = mounted
+        self.budget = SIZE  # injected: the bytes left to write under `path`
+        if not mounted:
+            real = io.open
+
+            def open_(file, mode="r", *args, **kwargs):
+                f = real(file, mode, *args, **kwargs)
+                name = os.readlink(f"/proc/self/fd/{file}") if isinstance(file, int) else os.path.abspath(file)
+                writing = any(c in mode for c in "wax+")
+                return _Budgeted(f, self) if writing and name.startswith(str(path)) else f
+
+            monkeypatch.setattr(io, "open", open_)  # os.fdopen too
+            monkeypatch.setattr(builtins, "open", open_)
+
+    def fill(self, leave: int = 0) -> None:
+        if not self.mounted:
+            self.budget = leave
+            return
+        chunk = b"\0" * (1 << 16)
+        with open(self.path / FILLER, "wb", buffering=0) as f:
+            try:
+                while True:
+                    f.write(chunk)
+            except OSError as e:
+                assert e.errno == errno.ENOSPC
+            f.truncate(max(0, f.tell() - leave))
+
+    def free(self) -> None:
+        """Make room again."""
+        self.budget = SIZE
+        (self.path / FILLER).unlink(missing_ok=True)
+
+
+class _Budgeted:
+    """A file whose writes fail with ENOSPC once the disk's budget is spent."""
+
+    def __init__(self, f, disk: SmallDisk):
+        self._f, self._disk = f, disk
+
+    def write(self, data):
+        if len(data) > self._disk.budget:
+            raise OSError(errno.ENOSPC, ENOSPC)
+        self._disk.budget -= len(data)
+        return self._f.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+    def __iter__(self):
+        return iter(self._f)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return self._f.__exit__(*exc)
+
+
+@pytest.fixture
+def disk(tmp_path, monkeypatch):
+    """A 2 MiB tmpfs at tmp_path/disk, or the injected form where mounting is refused (not root, no
+    mount(8)) or IFPROC_FAULTS_INJECT=1 asks for it."""
+    path = tmp_path / "disk"
+    path.mkdir()
+    mounted = False
+    if shutil.which("mount") and os.environ.get("IFPROC_FAULTS_INJECT", "") in ("", "0"):
+        cmd = ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(path)]
+        mounted = subprocess.run(cmd, capture_output=True).returncode == 0
+    try:
+        yield SmallDisk(path, mounted, monkeypatch)
+    finally:
+        if mounted:
+            subprocess.run(["umount", "-l", str(path)], check=True)
+
+
+def check_failed(capsys, rc: int, file: str) -> None:
+    """Exit 2 and one error line naming `file` and the full disk, no traceback."""
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("Warp ")]
+    assert rc == 2, err
+    assert len(err) == 1 and file in err[0] and ENOSPC in err[0] and "error:" in err[0], err
+
+
+def no_temporaries(root: Path) -> None:
+    left = [str(p) for p in root.rglob("*") if ".part" in p.name or p.name.endswith(".tmp")]
+    assert not left, left
+
+
+def test_the_small_disk_is_full(disk):
+    disk.fill(leave=0)
+    with pytest.raises(OSError, match=ENOSPC), open(disk.path / "x", "wb") as f:
+        f.write(b"x" * 8192)
+        f.flush()
+
+
+def test_golden(disk, ci_mcap, snapshot, capsys):
+    out = disk.path / "g.mcap"
+    shutil.copy(ci_mcap, out)  # the previous complete file
+    before = snapshot(disk.path)
+    disk.fill(leave=0)
+    check_failed(capsys, main(["golden", "--scenario", "ci", "--seed", "2", "--out", str(out)]), str(out))
+    assert snapshot(disk.path, ignore=(FILLER,)) == before  # neither a truncated g.mcap nor g.mcap.part
+
+
+@pytest.mark.slow  # three small LEO runs
+def test_run_keeps_the_previous_set_and_refuses_a_mix(disk, previous_run, tiny_leo, snapshot, capsys):
+    from host.run import load_results
+    from ifproc.errors import IfprocError
+
+    out = disk.path / "run"
+    shutil.copytree(previous_run, out)
+    before = snapshot(disk.path)
+    mcap = (out / "run.mcap").stat().st_size
+    for leave, file in ((0, "run.mcap"), (mcap + 16_384, "rfi_response.png")):  # the MCAP fits, the plot not
+        disk.fill(leave)
+        argv = ["run", "--scenario", tiny_leo, "--seed", "2", "--out", str(out), "--json", str(disk.path / "r.json")]
+        check_failed(capsys, main(argv), str(out / file))
+        assert snapshot(disk.path, ignore=(FILLER,)) == before  # no new run.mcap beside the old results
+        assert load_results(str(out))["seed"] == 1
+        disk.free()
+    # A mix of two runs (as a crash between two renames could leave) is refused and said.
+    other = disk.path / "other"
+    assert main(["run", "--scenario", tiny_leo, "--seed", "2", "--out", str(other)]) == 0
+    shutil.copy(other / "run.mcap", out / "run.mcap")
+    ids = [json.loads((d / "results.json").read_text())["run_id"] for d in (other, out)]
+    with pytest.raises(IfprocError, match=rf"run\.mcap is of run {ids[0]}, .*results\.json of run {ids[1]} \(seed 1\)"):
+        load_results(str(out))
+    capsys.readouterr()
+    assert main(["info", str(out / "run.mcap")]) == 0
+    assert "warning: " in capsys.readouterr().err
+    # Without a recording, the previous run's run.mcap goes with its set.
+    assert main(["run", "--scenario", tiny_leo, "--no-record", "--out", str(out)]) == 0
+    assert not (out / "run.mcap").exists() and load_results(str(out))["seed"] == 1
+    no_temporaries(disk.path)
+
+
+@pytest.fixture(scope="module")
+def two_goldens(tmp_path_factory) -> list[str]:
+    """Two short recordings of the ci scenario, seeds 1 and 2: other contents under the same names."""
+    d = tmp_path_factory.mktemp("goldens")
+    paths = [str(d / f"seed{seed}.mcap") for seed in (1, 2)]
+    for seed, p in zip((1, 2), paths):
+        assert main(["golden", "--scenario", "ci", "--ms", "0.02", "--seed", str(seed), "--out", p]) == 0
+    return paths
+
+
+@pytest.mark.parametrize("fmt", ["hex", "csv", "sigmf", "coe", "testbench"])
+def test_export(disk, fmt, two_goldens, snapshot, capsys):
+    out = disk.path / "x"
+    stage = [] if fmt in ("coe", "testbench") else ["--stage", "beam"]
+    assert main(["export", two_goldens[0], "--format", fmt, *stage, "--out", str(out)]) == 0
+    before = snapshot(disk.path)
+    disk.fill(leave=0)
+    force = ["--force"] if fmt == "testbench" else []
+    check_failed(capsys, main(["export", two_goldens[1], "--format", fmt, *stage, "--out", str(out), *force]), str(out))
+    assert snapshot(disk.path, ignore=(FILLER,)) == before
+    no_temporaries(disk.path)
+
+
+def test_verify_junit(disk, ci_mcap, fixtures_dir, snapshot, capsys):
+    report = disk.path / "report.xml"
+    assert main(["verify", ci_mcap, ci_mcap, "--junit", str(report)]) == 0
+    before = snapshot(disk.path)
+    disk.fill(leave=0)
+    other = str(fixtures_dir / "golden" / "ci_modes.mcap")
+    check_failed(capsys, main(["verify", ci_mcap, other, "--junit", str(report)]), str(report))
+    assert snapshot(disk.path, ignore=(FILLER,)) == before
+
+
+def test_fir_csv(disk, tmp_path, snapshot, capsys):
+    csv = disk.path / "taps.csv"
+    assert main(["fir", "--csv", str(csv)]) == 0
+    before = snapshot(disk.path)
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[fir]\nn_phases = 32\n")  # twice the rows
+    disk.fill(leave=0)
+    check_failed(capsys, main(["fir", "--config", str(cfg), "--csv", str(csv)]), str(csv))
+    assert snapshot(disk.path, ignore=(FILLER,)) == before
+
+
+def test_paper(disk, snapshot, capsys):
+    out = disk.path / "paper"
+    out.mkdir()
+    (out / "summary.json").write_text('{"previous": true}\n')  # a previous run's file
+    before = snapshot(disk.path)
+    disk.fill(leave=0)
+    check_failed(capsys, main(["paper", "--quick", "--out", str(out)]), str(out / "equations.csv"))
+    assert snapshot(disk.path, ignore=(FILLER,)) == before
+    no_temporaries(disk.path)
+
+
+SWEEP = ["sweep", "--param", "coeff.reg_bits=14", "--antennas", "8", "--ms", "0.5", "--workers", "1"]
+
+
+def test_sweep(disk, capsys):
+    out = disk.path / "sweep"  # its input cache (3.4 MB) overflows the disk
+    rc = main([*SWEEP, "--out", str(out)])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("Warp ")]
+    assert rc == 2 and len(err) == 1 and ENOSPC in err[0], err
+    no_temporaries(disk.path)
+    log = out / "points.jsonl"
+    for line in log.read_text().splitlines() if log.exists() else ():  # what is there is complete
+        json.loads(line)
+
+
+@pytest.mark.xfail(strict=True, reason="host/sweep/store.py _write_npy lets the OSError of write() go, naming no file")
+def test_sweep_names_the_file(disk, capsys):
+    out = disk.path / "sweep"
+    check_failed(capsys, main([*SWEEP, "--out", str(out)]), str(out))

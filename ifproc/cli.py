@@ -170,6 +170,7 @@ def cmd_fir(args) -> int:
 def cmd_paper(args) -> int:
     from host.paper import main as paper_main
 
+    check_output_dir(args.out, "--out")
     paper_main(args.out, quick=args.quick, sidereal=args.sidereal)
     print(f"wrote the paper's figures, tables and numbers to {args.out}")
     return 0
@@ -303,7 +304,15 @@ def cmd_export(args) -> int:
     if args.force:
         raise IfprocError(f"--force: only for --format testbench (format {args.format} replaces files)")
     selector = None if args.format == "coe" else _selector(args)
-    for path, n in export(GoldenFile(args.golden), args.format, args.out, args.stage, selector):
+    golden = GoldenFile(args.golden)
+    check_output_dir(args.out, "--out")
+    if args.format != "coe":  # the stage and channel are refused before export makes --out
+        if args.stage is None:
+            raise IfprocError(
+                f"--stage: needed for --format {args.format} (the file holds: {', '.join(golden.stages)})"
+            )
+        golden.select(args.stage, selector)
+    for path, n in export(golden, args.format, args.out, args.stage, selector):
         print(f"wrote {path} ({n} words)")
     return 0
 

@@ -384,3 +384,10 @@ def test_numpy_integers_in_a_scenario_become_ints():
 
     sc = replace(_scenario(), seed=np.int64(7), tunings=np.int8(1))
     assert sc.seed == 7 and type(sc.seed) is int and json.dumps(sc.to_dict())
+
+
+def test_numpy_integers_in_sweep_values_become_ints():
+    from host.sweep.params import parse_values
+
+    vals = parse_values("coeff.reg_bits", [np.int64(8), np.int32(10)])
+    assert vals == [8, 10] and all(type(v) is int for v in vals)

@@ -26,7 +26,7 @@ import os
 import time
 from pathlib import Path
 
-from ifproc.datapath.config import Config
+from ifproc.datapath.config import Config, as_int
 from ifproc.files import check_output_dir
 
 from . import metrics
@@ -194,8 +194,10 @@ def sweep(
         if base is not None:
             raise SweepError("--config: give a file or a Config, not both")
         base, tables = config_file(config_path)
-    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
-        raise SweepError(f"--workers {workers}: must be a whole number >= 1")
+    if workers is not None:
+        if as_int(workers) is None or as_int(workers) < 1:
+            raise SweepError(f"--workers {workers}: must be a whole number >= 1")
+        workers = as_int(workers)
     if scheduler is not None:
         check_scheduler(scheduler)
     plan = build_plan(params, scenario_name, scenario, base, tables, antennas, pols, ms, seeds, code_version())

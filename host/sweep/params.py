@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ifproc.datapath.config import read_toml
+from ifproc.datapath.config import as_int, read_toml
 from ifproc.errors import IfprocError
 
 SIM_ADC_MAX_BITS = 8  # host.simulate writes int8 ADC codes
@@ -175,9 +175,9 @@ def parse_values(name: str, spec, flag: str = "--param") -> list[int]:
         raise SweepError(f"{flag} {name}: unknown parameter (known: {', '.join(PARAMS)})")
     where = f"{flag} {name}={spec}"
     if isinstance(spec, list):
-        vals = spec
-    elif isinstance(spec, int) and not isinstance(spec, bool):
-        vals = [spec]
+        vals = [as_int(v) for v in spec]
+    elif as_int(spec) is not None:
+        vals = [as_int(spec)]
     elif isinstance(spec, str):
         try:
             parts = [int(x) for x in spec.split(":" if ":" in spec else ",")]
@@ -197,7 +197,7 @@ def parse_values(name: str, spec, flag: str = "--param") -> list[int]:
             vals = parts
     else:
         raise SweepError(f"{where}: not a range or a list of integers")
-    if not vals or not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+    if not vals or None in vals:  # as_int: integers (NumPy's too), not bools or floats
         raise SweepError(f"{where}: need at least one integer value")
     if len(set(vals)) != len(vals):
         raise SweepError(f"{where}: repeated values")

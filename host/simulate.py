@@ -17,16 +17,45 @@ quantized to the ADC format (round to nearest, saturate; clipped samples are cou
   Gaussian process, periodic over the measurement window: independent complex Gaussian amplitudes
   on the window's DFT bins within +-bandwidth/2, none within GUARD_BINS of a comb tone (so the tones
   and the source occupy disjoint bins, and the noise floor next to each tone can be measured).  Its
-  envelope is delayed by E_j at mid-run, exactly, in the frequency domain (E_j changes by < 1e-12 s
-  over a run: < 1e-5 rad at 5 MHz); the LO phase uses E_j(t).  Pols X and Y get independent sources
-  (unpolarized) and independent receiver noise; the LEO comb is the same in both.
-* The noise comes from warp's per-sample counter-based generator: deterministic from the seed.
+  envelope is delayed by E_j at mid-run (E_j changes by < 1e-12 s over a run: < 1e-5 rad at
+  5 MHz); the LO phase uses E_j(t).  Pols X and Y get independent sources (unpolarized) and
+  independent receiver noise; the LEO comb is the same in both.
+* n_jp: independent complex Gaussian noise per antenna, pol and sample (noise_rms per component),
+  a counter-based function of (seed, stream, sample): deterministic from the seed whatever the
+  thread count or the order of evaluation.
 
-Hot loop: one warp kernel (float64) per antenna over (pol, sample).
+Two evaluations of the same model:
+
+* :func:`simulate` (the product): one warp kernel thread per delay segment of NODE_STEP samples
+  and antenna, both pols in the same thread.  Inside a segment every delay is linear in the sample
+  index, so every phase is linear: the carriers are phasor recurrences restarted from the float64
+  closed form at each segment start (relative error < NODE_STEP * 8 eps ~ 3e-12).  The comb is
+  exp(2 pi i [f_c u - f_LO D]) Q(u), u = t - D, with f_c the centre tone and Q(u) = sum_k a_k
+  exp(2 pi i (k - k_c) df u) periodic in 1/df: Q and dQ/du are tabulated over one period and
+  interpolated by cubic Hermite (:func:`comb_table`, error bound in its docstring).  The source is
+  one IFFT per pol (not per antenna); antenna j's delay E_j fs = q + phi is a circular shift by q
+  and an N-tap Lagrange fractional delay by phi (:func:`lagrange_delay`, error bound there).  Both
+  approximations are sized so that their worst-case error is at most INTERP_ERR_LSB of the ADC
+  LSB.  The noise: Marsaglia and Tsang's ziggurat (:func:`ziggurat_normal`) on a chain of warp's
+  PCG hash started at hash(stream key, sample), one link per draw (98.8 % of draws need one link,
+  a table lookup, a multiply and a compare; no transcendental function).
+* :func:`simulate_direct` (the reference evaluation, the oracle of tests/host/test_simulate.py and the
+  baseline of benchmarks/bench_simulate.py): every sample from the closed form, the comb as a sum
+  over the tones, one exact frequency-domain delay (IFFT) per antenna and pol, and warp's Box-Muller
+  ``randn`` per component.
+
+What that changes in the ADC codes: with the noise off, the two forms' pre-quantization values
+differ by less than the approximations' bound (~1e-6 LSB), so a code differs only where a value
+lies that close to a rounding boundary (tests/host/test_simulate.py counts them: ~1e-6 of the
+components).  With the noise on, the noise is another realization of the same process (another
+generator), so individual codes differ while every statistic (mean, variance, independence,
+Gaussianity) is the same; `make run`'s figures move by hundredths of a dB.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -38,6 +67,208 @@ from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level b
 
 NODE_STEP = 1550  # input samples between delay nodes (10 us at 155 MS/s)
 GUARD_BINS = 40  # source-free bins on either side of each tone
+INTERP_ERR_LSB = 1e-5  # worst-case error of each approximation of simulate(), ADC LSB per component
+MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interpolator (exact IFFTs)
+
+TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
+ZIG_LAYERS = 128  # Marsaglia & Tsang's ziggurat (J. Stat. Softw. 5(8), 2000) with 128 layers
+ZIG_R = wp.constant(wp.float64(3.442619855899))  # its base layer's right edge (the tail's start)
+ZIG_V = 9.91256303526217e-3  # the area of each layer
+ZIG_BITS = 24  # magnitude bits of a draw: the 32-bit hash is 7 layer bits, a sign and 24 bits
+
+
+def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Marsaglia & Tsang's tables for ZIG_LAYERS layers: (k int32, w, f) as in their RNOR.
+
+    A draw (layer i, signed 25-bit integer h) is accepted at once as h w_i when |h| < k_i (98.8 %
+    of draws); else the wedge test against f = exp(-x^2/2), or the tail beyond ZIG_R for i = 0.
+    """
+    r, m1, n = 3.442619855899, 2.0**ZIG_BITS, ZIG_LAYERS
+    k, w, f = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
+    d = t = r
+    q = ZIG_V / math.exp(-0.5 * d * d)
+    k[0], w[0], w[n - 1] = int(d / q * m1), q / m1, d / m1
+    f[0], f[n - 1] = 1.0, math.exp(-0.5 * d * d)
+    for i in range(n - 2, 0, -1):
+        d = math.sqrt(-2.0 * math.log(ZIG_V / d + math.exp(-0.5 * d * d)))
+        k[i + 1] = int(d / t * m1)
+        t = d
+        f[i] = math.exp(-0.5 * d * d)
+        w[i] = d / m1
+    return k.astype(np.int32), w, f
+
+
+@wp.func
+def uniform_open(u: wp.uint32) -> wp.float64:
+    """(u + 1/2) 2^-32: uniform in (0, 1), never 0 (log is safe)."""
+    return (wp.float64(u) + wp.float64(0.5)) * wp.float64(2.3283064365386963e-10)
+
+
+@wp.func
+def ziggurat_normal(
+    state: wp.uint32, zk: wp.array(dtype=wp.int32), zw: wp.array(dtype=wp.float64), zf: wp.array(dtype=wp.float64)
+):
+    """A standard normal value and the next state of the hash chain `state` (ziggurat_tables).
+
+    Each draw is the next link of the chain (warp's PCG hash of the state): its low 7 bits pick the
+    layer, the other 25 (disjoint from them) are the signed position.
+    """
+    st = state
+    while True:
+        st = wp.rand_init(wp.int32(st))
+        i = wp.int32(st & wp.uint32(ZIG_LAYERS - 1))
+        h = wp.int32(st) >> 7
+        x = wp.float64(h) * zw[i]
+        if wp.abs(h) < zk[i]:
+            return x, st
+        if i == 0:  # the tail beyond ZIG_R (Marsaglia's exponential rejection)
+            xt = wp.float64(0.0)
+            while True:
+                st = wp.rand_init(wp.int32(st))
+                xt = -wp.log(uniform_open(st)) / ZIG_R
+                st = wp.rand_init(wp.int32(st))
+                if wp.float64(-2.0) * wp.log(uniform_open(st)) >= xt * xt:
+                    break
+            if h > 0:
+                return ZIG_R + xt, st
+            return -ZIG_R - xt, st
+        st = wp.rand_init(wp.int32(st))
+        if zf[i] + uniform_open(st) * (zf[i - 1] - zf[i]) < wp.exp(wp.float64(-0.5) * x * x):
+            return x, st
+    return wp.float64(0.0), st
+
+
+@functools.cache
+def segment_kernel(n_taps: int, n_pols: int):
+    """The kernel of :func:`simulate` for an n_taps-point source interpolator and n_pols pols.
+
+    Both are compile-time constants (the loops over them unroll): one kernel per pair, cached.
+    """
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def kernel(
+        fs_in: wp.float64,
+        node_step: wp.int32,
+        n_in: wp.int32,
+        leo_d: wp.array(dtype=wp.float64),
+        src_d: wp.array(dtype=wp.float64),
+        f_lo: wp.float64,
+        f_c: wp.float64,
+        df: wp.float64,
+        n_tab: wp.int32,
+        table: wp.array(dtype=wp.float64),
+        src: wp.array(dtype=wp.float64),
+        src_len: wp.int32,
+        n_period: wp.int32,
+        shift: wp.int32,
+        lag_w: wp.array(dtype=wp.float64),
+        zk: wp.array(dtype=wp.int32),
+        zw: wp.array(dtype=wp.float64),
+        zf: wp.array(dtype=wp.float64),
+        noise: wp.float64,
+        seed: wp.int32,
+        stream0: wp.int32,
+        stream_step: wp.int32,
+        scale: wp.float64,
+        lo: wp.float64,
+        hi: wp.float64,
+        out: wp.array(dtype=wp.int8),
+        want_analog: wp.int32,
+        analog: wp.array(dtype=wp.float64),
+        clips: wp.array(dtype=wp.int32),
+    ):
+        i = wp.tid()  # one delay segment [m0, m1) of one antenna, both pols
+        m0 = i * node_step
+        m1 = wp.min(m0 + node_step, n_in)
+        step = wp.float64(node_step)
+        dl = (leo_d[i + 1] - leo_d[i]) / step  # delay slopes per sample inside the segment
+        ds = (src_d[i + 1] - src_d[i]) / step
+        u0 = wp.float64(m0) / fs_in - leo_d[i]
+        # Carrier of the comb's centre tone, f_c u - f_LO D: whole cycles first, then the fraction.
+        c0 = f_c * u0 - f_lo * leo_d[i]
+        c0 = c0 - wp.floor(c0)
+        dc = f_c / fs_in - (f_c + f_lo) * dl
+        dc = dc - wp.round(dc)  # the step in [-1/2, 1/2] cycle: its angle carries no whole turns
+        pr = wp.cos(TWO_PI * c0)
+        pim = wp.sin(TWO_PI * c0)
+        rr = wp.cos(TWO_PI * dc)
+        ri = wp.sin(TWO_PI * dc)
+        # The source's LO phase -f_LO E.
+        e0 = -f_lo * src_d[i]
+        e0 = e0 - wp.floor(e0)
+        de = -f_lo * ds
+        de = de - wp.round(de)
+        lr = wp.cos(TWO_PI * e0)
+        li = wp.sin(TWO_PI * e0)
+        sr = wp.cos(TWO_PI * de)
+        si = wp.sin(TWO_PI * de)
+        # Table coordinate of Q: the fraction of the comb's period, in table steps.
+        x0 = df * u0
+        x0 = x0 - wp.floor(x0)
+        dx = df * (wp.float64(1.0) / fs_in - dl)
+        tab_n = wp.float64(n_tab)
+        half = n_taps // 2
+        b0 = (m0 - shift - half) % n_period
+        if b0 < 0:
+            b0 = b0 + n_period
+        n_clip = wp.int32(0)
+        m = m0
+        while m < m1:
+            j = m - m0
+            x = x0 + wp.float64(j) * dx
+            x = (x - wp.floor(x)) * tab_n  # < n_tab: n_tab is a power of two
+            k = wp.int32(x)
+            t = x - wp.float64(k)
+            t2 = t * t
+            t3 = t2 * t
+            h01 = wp.float64(3.0) * t2 - wp.float64(2.0) * t3
+            h00 = wp.float64(1.0) - h01
+            h10 = t3 - wp.float64(2.0) * t2 + t
+            h11 = t3 - t2
+            k4 = 4 * k
+            qr = h00 * table[k4] + h10 * table[k4 + 2] + h01 * table[k4 + 4] + h11 * table[k4 + 6]
+            qi = h00 * table[k4 + 1] + h10 * table[k4 + 3] + h01 * table[k4 + 5] + h11 * table[k4 + 7]
+            cr = pr * qr - pim * qi
+            ci = pr * qi + pim * qr
+            for p in range(n_pols):
+                base = p * src_len + b0 + j
+                er = wp.float64(0.0)
+                ei = wp.float64(0.0)
+                for o in range(n_taps):
+                    w = lag_w[o]
+                    er = er + w * src[2 * (base + o)]
+                    ei = ei + w * src[2 * (base + o) + 1]
+                xr = cr + er * lr - ei * li
+                xi = ci + er * li + ei * lr
+                s = stream0 + p * stream_step
+                rng = wp.rand_init(wp.int32(wp.rand_init(seed, s)), m)  # the stream's key, then the sample
+                gr, rng = ziggurat_normal(rng, zk, zw, zf)
+                gi, rng = ziggurat_normal(rng, zk, zw, zf)
+                xr = (xr + noise * gr) * scale
+                xi = (xi + noise * gi) * scale
+                at = 2 * (s * n_in + m)
+                if want_analog != 0:
+                    analog[at] = xr
+                    analog[at + 1] = xi
+                yr = wp.round(xr)
+                yi = wp.round(xi)
+                if yr < lo or yr > hi:
+                    n_clip = n_clip + 1
+                if yi < lo or yi > hi:
+                    n_clip = n_clip + 1
+                out[at] = wp.int8(wp.clamp(yr, lo, hi))
+                out[at + 1] = wp.int8(wp.clamp(yi, lo, hi))
+            nr = pr * rr - pim * ri
+            pim = pr * ri + pim * rr
+            pr = nr
+            nr = lr * sr - li * si
+            li = lr * si + li * sr
+            lr = nr
+            m = m + 1
+        if n_clip > 0:
+            wp.atomic_add(clips, 0, n_clip)
+
+    return kernel
 
 
 @wp.kernel(enable_backward=False)
@@ -61,10 +292,12 @@ def antenna_kernel(
     lo: wp.float64,
     hi: wp.float64,
     out: wp.array3d(dtype=wp.int8),
+    want_analog: wp.int32,
+    analog: wp.array3d(dtype=wp.float64),
     clips: wp.array(dtype=wp.int32),
 ):
+    """The direct form (simulate_direct): every sample from the closed form."""
     p, m = wp.tid()
-    two_pi = wp.float64(2.0 * wp.pi)
     i = m // node_step
     fr = wp.float64(m - i * node_step) / wp.float64(node_step)
     d_leo = leo_d[i] + fr * (leo_d[i + 1] - leo_d[i])
@@ -76,10 +309,10 @@ def antenna_kernel(
     c0 = c0 - wp.floor(c0)
     c1 = df * u
     c1 = c1 - wp.floor(c1)
-    br = wp.cos(two_pi * c0)
-    bi = wp.sin(two_pi * c0)
-    sr = wp.cos(two_pi * c1)
-    si = wp.sin(two_pi * c1)
+    br = wp.cos(TWO_PI * c0)
+    bi = wp.sin(TWO_PI * c0)
+    sr = wp.cos(TWO_PI * c1)
+    si = wp.sin(TWO_PI * c1)
     xr = wp.float64(0.0)
     xi = wp.float64(0.0)
     for k in range(tone_re.shape[0]):
@@ -90,8 +323,8 @@ def antenna_kernel(
         br = nr
     cs = f_lo * d_src
     cs = cs - wp.floor(cs)
-    lr = wp.cos(two_pi * cs)
-    li = -wp.sin(two_pi * cs)
+    lr = wp.cos(TWO_PI * cs)
+    li = -wp.sin(TWO_PI * cs)
     j = m % n_period
     er = src_env[p, j, 0]
     ei = src_env[p, j, 1]
@@ -101,6 +334,9 @@ def antenna_kernel(
     rng = wp.rand_init(seed + s * 7919, m)
     xr = (xr + noise * wp.float64(wp.randn(rng))) * scale
     xi = (xi + noise * wp.float64(wp.randn(rng))) * scale
+    if want_analog != 0:
+        analog[s, m, 0] = xr
+        analog[s, m, 1] = xi
     qr = wp.round(xr)
     qi = wp.round(xi)
     n_clip = wp.int32(0)
@@ -134,6 +370,7 @@ class Stimulus:
     src_spectrum: np.ndarray  # (n_pols, n_window_bins) complex: the source's amplitude per window bin
     src_bins: np.ndarray  # signed bin numbers (baseband frequency = bin / window_s) of the source
     clips: int
+    analog: np.ndarray | None = None  # (n_streams, n_in, 2) float64: the values before rounding, in LSB
 
 
 def make_comb(span_hz: float, spacing_hz: float, amplitude: float, rng) -> Comb:
@@ -156,6 +393,76 @@ def source_spectrum(n_pols: int, window_s: float, bandwidth_hz: float, rms: floa
     return bins, spec
 
 
+def comb_centre(comb: Comb) -> int:
+    """Index k_c of the tone the comb table is centred on (the middle one)."""
+    return (len(comb.amps) - 1) // 2
+
+
+def hermite_bound(comb: Comb, n_tab: int) -> float:
+    """Worst-case error per component of the cubic Hermite interpolation of Q on n_tab nodes.
+
+    With y = n_tab df u the table coordinate (nodes at the integers), Hermite interpolation of a
+    smooth real function on a unit interval errs by at most max|f''''| / 384 (the remainder
+    f''''(xi)/4! (t (1 - t))^2, t (1 - t) <= 1/4).  Each component of Q(y) = sum_k a_k
+    exp(2 pi i (k - k_c) y / n_tab) has |d^4/dy^4| <= sum_k |a_k| (2 pi (k - k_c) / n_tab)^4.
+    Full-scale units, like the amplitudes.
+    """
+    k = np.arange(len(comb.amps)) - comb_centre(comb)
+    return float(np.sum(np.abs(comb.amps) * (2 * np.pi * k / n_tab) ** 4) / 384)
+
+
+def comb_table(comb: Comb, scale: float) -> tuple[int, np.ndarray]:
+    """The table of Q over one period of the comb: (n_tab, rows [Re Q, Im Q, Re dQ/dy, Im dQ/dy]).
+
+    n_tab: the smallest power of two (>= 16) whose hermite_bound is at most INTERP_ERR_LSB / scale
+    (the default comb: 1024 nodes, 9e-6 LSB).  Row n_tab repeats row 0 (the period), so the
+    interpolation between nodes k and k + 1 never wraps.
+    """
+    n_tab = 16
+    while hermite_bound(comb, n_tab) * scale > INTERP_ERR_LSB:
+        n_tab *= 2
+    k = np.arange(len(comb.amps)) - comb_centre(comb)
+    ph = np.exp(2j * np.pi * np.outer(np.arange(n_tab + 1), k) / n_tab)
+    q = ph @ comb.amps
+    dq = ph @ (comb.amps * 2j * np.pi * k / n_tab)
+    return n_tab, np.ascontiguousarray(np.stack([q.real, q.imag, dq.real, dq.imag], axis=1).ravel())
+
+
+def lagrange_weights(n_taps: int, phi: float) -> np.ndarray:
+    """Weights of the n_taps-point Lagrange interpolator at -phi on nodes -n_taps/2 ... n_taps/2 - 1.
+
+    For phi in [0, 1) the point lies in the central interval [-1, 0] of the nodes.
+    """
+    nodes = np.arange(n_taps) - n_taps // 2
+    w = np.ones(n_taps)
+    for o in range(n_taps):
+        others = np.delete(nodes, o)
+        w[o] = np.prod((-phi - others) / (nodes[o] - others))
+    return w
+
+
+def lagrange_bound(n_taps: int, freqs_hz: np.ndarray, amps: np.ndarray, fs_in_hz: float) -> float:
+    """Worst-case error per component of the n_taps-point Lagrange delay of sum_b amps_b exp(i w_b n).
+
+    Each component is a sum of sinusoids; the interpolation remainder of one, at w rad per sample,
+    is at most w^N / N! max |prod_o (x - x_o)| (N = n_taps), the product largest at the middle of
+    the central interval (x = -1/2): prod_{o < N/2} (o + 1/2)^2.  Full-scale units, like amps.
+    """
+    w = 2 * np.pi * np.abs(freqs_hz) / fs_in_hz
+    node_prod = np.prod((np.arange(n_taps // 2) + 0.5) ** 2)
+    return float(np.sum(np.abs(amps) * w**n_taps) * node_prod / math.factorial(n_taps))
+
+
+def _check(cfg, n_period: int, window_s: float, src_bins, fs_in: float) -> np.ndarray:
+    """The source bins' indices in an n_period-point IFFT (bin b at b / window_s); one tuning."""
+    if cfg.topology.n_tunings != 1:
+        raise ValueError("simulate: one tuning per run (give each tuning its own run)")
+    freq_grid = np.fft.fftfreq(n_period, 1.0 / fs_in)
+    idx = np.asarray(src_bins) % n_period
+    assert np.allclose(freq_grid[idx], np.asarray(src_bins) / window_s)
+    return idx
+
+
 def simulate(
     cfg,
     n_in: int,
@@ -171,20 +478,158 @@ def simulate(
     seed: int,
     device: str = "cpu",
     n_threads: int | None = None,
+    analog: bool = False,
 ) -> Stimulus:
-    """ADC codes (n_streams, n_in, 2) int8 for tuning 0 of `cfg`.  leo_delay_s, src_delay_s: (nodes, N)
-    delays at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).  The source is
-    periodic with n_period input samples (the measurement window at fs_in)."""
+    """ADC codes of every antenna and pol for tuning 0 of `cfg` (the module docstring: the model).
+
+    Parameters
+    ----------
+    cfg : ifproc.Config
+        Topology (one tuning), rates and ADC format.
+    n_in : int
+        Input samples per stream.
+    n_period, window_s : int, float
+        The source is periodic with n_period input samples (the measurement window, window_s).
+    leo_delay_s, src_delay_s : array (nodes, N)
+        D_j and E_j at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).
+    f_lo_hz : float
+        The tuning's LO frequency.
+    comb : Comb
+        The LEO's tones (baseband).
+    src_bins, src_spec : arrays
+        The source's window bins and their amplitudes per pol (source_spectrum).
+    noise_rms, seed : float, int
+        Receiver noise per component (full-scale units) and its seed.
+    device, n_threads : str, int, optional
+        Warp device; host threads (antennas run in parallel; the result does not depend on it).
+    analog : bool
+        Also return the values before rounding (Stimulus.analog, LSB units).
+
+    Returns
+    -------
+    Stimulus
+        ``samples`` (n_streams, n_in, 2) int8 and the count of clipped components.
+    """
     topo = cfg.topology
-    if topo.n_tunings != 1:
-        raise ValueError("simulate: one tuning per run (give each tuning its own run)")
     fs_in = float(cfg.rates.fs_in_hz)
+    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
+    n_pols, n_ant = len(topo.pols), topo.n_antennas
+    if 2 * topo.n_streams * n_in >= 2**31:
+        raise ValueError(f"simulate: {topo.n_streams} streams of {n_in} samples exceed the kernel's int32 index")
+    scale = float(1 << cfg.adc.frac)
+    out = np.empty((topo.n_streams, n_in, 2), np.int8)
+    out_wp = wp.array(out.reshape(-1), dtype=wp.int8, device=device, copy=False)
+    ana = np.empty((topo.n_streams, n_in, 2) if analog else 1, np.float64)
+    ana_wp = wp.array(ana.reshape(-1), dtype=wp.float64, device=device, copy=False)
+    f_c = comb.f0_hz + comb_centre(comb) * comb.df_hz
+    n_tab, table = comb_table(comb, scale)
+    table_wp = wp.array(table, dtype=wp.float64, device=device)
+    zig = [wp.array(z, device=device) for z in ziggurat_tables()]
+
+    # The source: the shortest Lagrange interpolator within INTERP_ERR_LSB; one IFFT per pol,
+    # extended periodically by a segment and the taps (no wrap inside a kernel thread).
+    f_bins = np.asarray(src_bins) / window_s
+    n_taps = next(
+        (
+            n
+            for n in range(2, MAX_LAGRANGE_TAPS + 1, 2)
+            if lagrange_bound(n, f_bins, src_spec, fs_in) * scale <= INTERP_ERR_LSB
+        ),
+        None,
+    )
+    mid = len(src_delay_s) // 2
+
+    def envelope(delay_s: float) -> np.ndarray:
+        env = np.zeros((n_pols, n_period), complex)
+        env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * delay_s)[None, :]
+        env = np.fft.ifft(env, axis=1) * n_period
+        ext = np.concatenate([env, env[:, : NODE_STEP + MAX_LAGRANGE_TAPS]], axis=1)
+        return np.ascontiguousarray(np.stack([ext.real, ext.imag], axis=-1).ravel())
+
+    src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
+    shared = wp.array(envelope(0.0), dtype=wp.float64, device=device) if n_taps else None
+    clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(n_ant)]
+
+    def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
+        if n_taps:  # circular shift by q, Lagrange delay by phi
+            y = src_delay_s[mid, a] * fs_in
+            q = math.floor(y)
+            src_wp, shift, w = shared, q % n_period, lagrange_weights(n_taps, y - q)
+        else:  # a band too wide for a short interpolator: the exact delay (one IFFT per antenna and pol)
+            src_wp, shift, w = wp.array(envelope(src_delay_s[mid, a]), dtype=wp.float64, device=device), 0, np.ones(1)
+        wp.launch(
+            kernel,
+            dim=-(-n_in // NODE_STEP),
+            device=device,
+            inputs=[
+                fs_in,
+                NODE_STEP,
+                n_in,
+                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
+                f_lo_hz,
+                f_c,
+                comb.df_hz,
+                n_tab,
+                table_wp,
+                src_wp,
+                src_len,
+                n_period,
+                shift,
+                wp.array(w, dtype=wp.float64, device=device),
+                *zig,
+                noise_rms,
+                seed,
+                topo.stream_index(a, 0, 0),
+                topo.n_tunings,
+                scale,
+                float(cfg.adc.min_int),
+                float(cfg.adc.max_int),
+                out_wp,
+                int(analog),
+                ana_wp,
+                clips[a],
+            ],
+        )
+
+    kernel = segment_kernel(n_taps or 1, n_pols)
+    wp.load_module(kernel.module, device=device)
+    with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
+        list(pool.map(one, range(n_ant)))
+    wp.synchronize_device(device)
+    n_clips = sum(int(c.numpy()[0]) for c in clips)
+    return Stimulus(out, comb, src_spec, np.asarray(src_bins), n_clips, ana if analog else None)
+
+
+def simulate_direct(
+    cfg,
+    n_in: int,
+    n_period: int,
+    window_s: float,
+    leo_delay_s,
+    src_delay_s,
+    f_lo_hz: float,
+    comb: Comb,
+    src_bins,
+    src_spec,
+    noise_rms: float,
+    seed: int,
+    device: str = "cpu",
+    n_threads: int | None = None,
+    analog: bool = False,
+) -> Stimulus:
+    """The same model evaluated directly (the module docstring), the reference for :func:`simulate`.
+
+    Same parameters and result as :func:`simulate`; the noise is another realization (warp's
+    ``randn``).  About 8x slower (benchmarks/bench_simulate.py).
+    """
+    topo = cfg.topology
+    fs_in = float(cfg.rates.fs_in_hz)
+    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
     out = wp.empty((topo.n_streams, n_in, 2), dtype=wp.int8, device=device)
+    ana = wp.empty((topo.n_streams, n_in, 2) if analog else (1, 1, 2), dtype=wp.float64, device=device)
     n_pols = len(topo.pols)
-    f_bins = src_bins / window_s
-    freq_grid = np.fft.fftfreq(n_period, 1.0 / fs_in)  # the IFFT's bins: bin b is at b / window_s
-    idx = np.asarray(src_bins) % n_period
-    assert np.allclose(freq_grid[idx], f_bins)
+    f_bins = np.asarray(src_bins) / window_s
     mid = len(src_delay_s) // 2
     tone_re = wp.array(comb.amps.real, dtype=wp.float64, device=device)
     tone_im = wp.array(comb.amps.imag, dtype=wp.float64, device=device)
@@ -222,6 +667,8 @@ def simulate(
                 float(cfg.adc.min_int),
                 float(cfg.adc.max_int),
                 out,
+                int(analog),
+                ana,
                 clips[a],
             ],
         )
@@ -229,4 +676,24 @@ def simulate(
     wp.load_module(antenna_kernel.module, device=device)
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
         list(pool.map(one, range(topo.n_antennas)))
-    return Stimulus(out.numpy(), comb, src_spec, np.asarray(src_bins), sum(int(c.numpy()[0]) for c in clips))
+    n_clips = sum(int(c.numpy()[0]) for c in clips)
+    return Stimulus(out.numpy(), comb, src_spec, np.asarray(src_bins), n_clips, ana.numpy() if analog else None)
+
+
+def run_inputs(rs) -> tuple[tuple, dict]:
+    """The arguments with which ``host.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`.
+
+    Captured from that call itself (prepare runs with this module's ``simulate`` replaced by a
+    recorder and then restored), so the benchmark and the tests feed both forms exactly what
+    ``ifproc run`` feeds the simulator.  Not thread-safe (it rebinds a module global).
+    """
+    from . import run
+
+    calls = []
+    real = globals()["simulate"]
+    globals()["simulate"] = lambda *args, **kwargs: calls.append((args, kwargs))
+    try:
+        run.prepare(rs)
+    finally:
+        globals()["simulate"] = real
+    return calls[0]

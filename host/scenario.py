@@ -42,6 +42,8 @@ from ifproc.errors import ConfigError, IfprocError
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
 TRAFFIC_KINDS = ("rtl", "corners")  # ToneScenario.traffic: host.tone.Traffic or host.corners.CornerTraffic
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
+# host.weights.NullBand's fields by the LeoScenario fields that set them (its messages name its own)
+NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
 
 class ScenarioError(IfprocError):
@@ -144,10 +146,6 @@ class LeoScenario(Scenario):
             raise ScenarioError(f"array: {self.array!r} must be 'ata42' or 'ata350'")
         _check(self, "n_antennas", need_int, 0, 100_000)
         self.antenna_count()  # more antennas than the array has: refused at load, naming the file
-        from .weights import METHODS
-
-        if self.method not in METHODS:
-            raise ScenarioError(f"method: {self.method!r} must be one of {', '.join(map(repr, METHODS))}")
         _check(self, "freq_hz", need_number, 0, 1e12, lo_open=True)
         _check(self, "null_bandwidth_hz", need_number, 0, 1e9)
         _check(self, "null_points", need_int, 0, 1000)
@@ -180,6 +178,11 @@ class LeoScenario(Scenario):
         for name in ("tone_amplitude", "source_rms", "noise_rms"):
             _check(self, name, need_number, 0, 1)
         _check(self, "source_bandwidth_hz", need_number, 0, 1e9)
+        try:  # NullBand's own checks (a band within the tuning, the method, ...) at load, not mid-run
+            _ = self.null_band
+        except ValueError as e:
+            field_name, _, why = str(e).partition(": ")
+            raise ScenarioError(f"{NULL_BAND_FIELDS.get(field_name, field_name)}: {why}") from None
 
     def topology(self) -> Topology:
         return Topology(n_antennas=self.antenna_count(), pols=self.pols, n_tunings=1, beams_per_tuning=2)

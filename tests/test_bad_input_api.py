@@ -248,7 +248,7 @@ SCENARIO = [
     case("from-dict-no-kind", lambda: _sc().from_dict({}), "scenario.kind is missing"),
     case("from-dict-tuple", lambda: _sc().from_dict({"kind": "tone", "pols": "X"}), "scenario.pols must be a list"),
     case("leo-antennas", lambda: _sc().LeoScenario(n_antennas=43), "n_antennas: 43 must be in [1, 42] for ata42"),
-    case("leo-method", lambda: _sc().LeoScenario(method="x"), "method: 'x' must be one of 'tikhonov'"),
+    case("leo-method", lambda: _sc().LeoScenario(method="x"), "method: 'x' is not one of ('tikhonov'"),
     case("tone-antennas", lambda: _sc().ToneScenario(antennas=("1a", "zz")), "antennas: ['zz'] are not ATA-42"),
     case("tone-subsets", lambda: _sc().ToneScenario(subsets=((0, 1.5),)), "subsets: ((0, 1.5),) must be a list"),
     case("tone-blocks", lambda: _sc().ToneScenario(duration_ms=1000.0, block_ms=0.001), "1000000 blocks, more"),

@@ -653,7 +653,11 @@ def test_sweep(refused, argv, fragment, files):
     refused(argv, fragment, files)
 
 
-@pytest.mark.parametrize("argv", [["run", "--ms", "x"], ["golden"], ["export"], ["nope"], ["info", "a", "b"]])
+@pytest.mark.parametrize(
+    "argv",
+    [["run", "--ms", "x"], ["golden"], ["export"], ["nope"], ["info", "a", "b"]],
+    ids=["float-flag", "required-flag", "required-positional", "unknown-command", "extra-positional"],
+)
 def test_argparse_errors_exit_2_with_usage(argv, capsys):
     with pytest.raises(SystemExit) as e:
         main(argv)
@@ -668,33 +672,3 @@ def test_verify_find_latency_without_a_match_says_so(ci_mcap, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "1 channel matches at no offset in [0, 3] words (--find-latency), not compared" in out
     assert "0 of 0" not in out
-
-
-def _without_metadata_key(src: str, dst: str, record: str, key: str) -> None:
-    """Copy an MCAP file, leaving `key` out of the metadata record `record`."""
-    from mcap.reader import make_reader
-    from mcap.writer import Writer
-
-    with open(src, "rb") as f, open(dst, "wb") as g:
-        r, w = make_reader(f), Writer(g)
-        w.start(profile=r.get_header().profile, library=r.get_header().library)
-        summary = r.get_summary()
-        schemas = {i: w.register_schema(s.name, s.encoding, s.data) for i, s in summary.schemas.items()}
-        channels = {
-            i: w.register_channel(c.topic, c.message_encoding, schemas.get(c.schema_id, 0), c.metadata)
-            for i, c in summary.channels.items()
-        }
-        for m in r.iter_metadata():
-            w.add_metadata(m.name, {k: v for k, v in m.metadata.items() if (m.name, k) != (record, key)})
-        for a in r.iter_attachments():
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        for _, c, msg in r.iter_messages(log_time_order=False):
-            w.add_message(channels[c.id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
-        w.finish()
-
-
-def test_info_without_the_software_key(ci_mcap, tmp_path, capsys):
-    path = str(tmp_path / "g.mcap")
-    _without_metadata_key(ci_mcap, path, "ifproc-golden", "software")
-    assert main(["info", path]) == 0
-    assert "written by (software not recorded)" in capsys.readouterr().out

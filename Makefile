@@ -45,6 +45,7 @@ iverilog:
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json
 	$(BIN)/python -m host.bench_streams --json out/bench_streams.json
+	$(BIN)/python benchmarks/bench_simulate.py --json out/bench_simulate.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

@@ -1,0 +1,211 @@
+"""host.simulate: the fast form against the direct form (the oracle), the approximations' bounds, the noise.
+
+The inputs are those `ifproc run` gives the simulator (host.simulate.run_inputs) for a small
+version of the default scenario (8 antennas, both pols, 0.6 ms: ~93,000 input samples per stream).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from statistics import NormalDist
+
+import numpy as np
+import pytest
+
+from host import simulate as sim
+from host.scenario import load_scenario
+
+EPS = np.finfo(np.float64).eps
+SMALL = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms": 0.1}
+
+
+def _inputs(**scenario):
+    """(args, kwargs) of simulate for the small default scenario with `scenario`'s fields replaced."""
+    sc = dataclasses.replace(load_scenario("default"), **{**SMALL, **scenario})
+    args, kwargs = sim.run_inputs(sc)
+    return list(args), kwargs
+
+
+def _with(args, **named):
+    """args with simulate's named positional parameters replaced (noise_rms, seed)."""
+    names = ("noise_rms", "seed")
+    out = list(args)
+    for k, v in named.items():
+        out[10 + names.index(k)] = v
+    return out
+
+
+@pytest.fixture(scope="module")
+def small():
+    return _inputs()
+
+
+def _bound_lsb(args) -> tuple[float, float]:
+    """The worst-case difference |simulate - simulate_direct| per component before rounding, in LSB.
+
+    Returns (approximations, floating point).  The approximations: the comb table's Hermite bound
+    plus the source interpolator's Lagrange bound (each at most INTERP_ERR_LSB by construction;
+    0 for the exact fallback).  Floating point, both forms: a phasor recurrence step adds at most
+    ~4 eps relative error and runs NODE_STEP steps; every closed-form phase of up to
+    f_LO max|D| cycles is exact to ~2 eps of that (2 pi times, in radians); the direct form's tone
+    recurrence adds ~4 eps per tone.  Both scale the amplitude they multiply: sum |a_k| + sum |X_b|.
+    """
+    cfg, _, _, window_s, leo_d, src_d, f_lo, comb, src_bins, src_spec = args[:10]
+    scale = float(1 << cfg.adc.frac)
+    fs = float(cfg.rates.fs_in_hz)
+    n_tab, _ = sim.comb_table(comb, scale)
+    f_bins = np.asarray(src_bins) / window_s
+    taps = [
+        n
+        for n in range(2, sim.MAX_LAGRANGE_TAPS + 1, 2)
+        if sim.lagrange_bound(n, f_bins, src_spec, fs) * scale <= sim.INTERP_ERR_LSB
+    ]
+    approx = sim.hermite_bound(comb, n_tab) + (sim.lagrange_bound(taps[0], f_bins, src_spec, fs) if taps else 0.0)
+    amp = np.sum(np.abs(comb.amps)) + np.max(np.sum(np.abs(src_spec), axis=1))
+    cycles = f_lo * max(np.max(np.abs(leo_d)), np.max(np.abs(src_d)))
+    fp = 2 * amp * EPS * (4 * sim.NODE_STEP + 2 * 2 * np.pi * cycles + 4 * len(comb.amps))
+    return approx * scale, fp * scale
+
+
+@pytest.mark.parametrize("bandwidth_hz", [10e6, 140e6])  # the Lagrange delay; too wide for it: exact IFFTs
+def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
+    args, kwargs = _inputs(source_bandwidth_hz=bandwidth_hz)
+    args = _with(args, noise_rms=0.0)
+    fast = sim.simulate(*args, **kwargs, analog=True)
+    direct = sim.simulate_direct(*args, **kwargs, analog=True)
+    approx, fp = _bound_lsb(args)
+    if bandwidth_hz > 100e6:
+        assert approx == sim.hermite_bound(args[7], sim.comb_table(args[7], 128.0)[0]) * 128.0  # the exact fallback
+    diff = np.abs(fast.analog - direct.analog)
+    # The approximations' bounds (derived in host.simulate's docstrings) plus floating point.
+    assert diff.max() <= approx + fp
+    # A code can differ only where the direct value lies within that bound of a rounding boundary
+    # (x.5 LSB; clamping is monotone, so it keeps equal codes equal).
+    differs = fast.samples != direct.samples
+    near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= approx + fp
+    assert not np.any(differs & ~near)
+    print(f"codes differing: {differs.sum()} of {differs.size} ({differs.mean():.2e}); max |diff| {diff.max():.2e} LSB")
+    assert fast.clips == direct.clips == 0
+
+
+@pytest.mark.slow  # the default scenario in both forms (~30 s)
+def test_default_scenario_codes_without_noise():
+    args, kwargs = sim.run_inputs(load_scenario("default"))
+    args = _with(list(args), noise_rms=0.0)
+    fast = sim.simulate(*args, **kwargs, analog=True)
+    direct = sim.simulate_direct(*args, **kwargs, analog=True)
+    approx, fp = _bound_lsb(args)
+    assert np.abs(fast.analog - direct.analog).max() <= approx + fp
+    differs = fast.samples != direct.samples
+    near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= approx + fp
+    assert not np.any(differs & ~near)
+    print(f"default scenario, noise off: {differs.sum()} of {differs.size} codes differ ({differs.mean():.2e})")
+
+
+def test_hermite_bound_holds():
+    # The table of comb_table, interpolated as the kernel does, at random points, against Q summed
+    # exactly; finer tables for larger scales (the bound is sized in LSB).
+    rng = np.random.default_rng(3)
+    comb = sim.make_comb(8e6, 250e3, 0.04, rng)
+    k = np.arange(len(comb.amps)) - sim.comb_centre(comb)
+    sizes = set()
+    for scale in (1.0, 128.0, 4096.0):
+        n_tab, table = sim.comb_table(comb, scale)
+        sizes.add(n_tab)
+        rows = table.reshape(n_tab + 1, 4)
+        q, dq = rows[:, 0] + 1j * rows[:, 1], rows[:, 2] + 1j * rows[:, 3]
+        x = rng.random(20000) * n_tab
+        j = x.astype(int)
+        t = x - j
+        h01 = 3 * t**2 - 2 * t**3
+        h = (1 - h01) * q[j] + (t**3 - 2 * t**2 + t) * dq[j] + h01 * q[j + 1] + (t**3 - t**2) * dq[j + 1]
+        exact = np.exp(2j * np.pi * np.outer(x, k) / n_tab) @ comb.amps
+        err = max(np.max(np.abs(h.real - exact.real)), np.max(np.abs(h.imag - exact.imag)))
+        bound = sim.hermite_bound(comb, n_tab)
+        assert err <= bound  # the remainder bound (hermite_bound's docstring)
+        assert err >= bound / 100  # and not loose by orders of magnitude
+        assert bound * scale <= sim.INTERP_ERR_LSB < sim.hermite_bound(comb, n_tab // 2) * scale
+    assert len(sizes) == 3
+
+
+def test_lagrange_bound_holds():
+    # The fractional delay on its own: a band-limited periodic signal delayed by phi, exactly vs Lagrange.
+    rng = np.random.default_rng(4)
+    n, fs = 4096, 155e6
+    bins = np.arange(-130, 131)  # +-4.9 MHz at fs / n = 37.8 kHz
+    amps = (rng.standard_normal(len(bins)) + 1j * rng.standard_normal(len(bins))) / len(bins)
+    f = bins * fs / n
+    m = np.arange(n)
+    sig = np.exp(2j * np.pi * np.outer(m, bins) / n) @ amps
+    for n_taps in (4, 6, 8):
+        for phi in (0.0, 0.25, 0.5, 0.9):
+            w = sim.lagrange_weights(n_taps, phi)
+            got = sum(w[o] * np.roll(sig, -(o - n_taps // 2)) for o in range(n_taps))
+            exact = np.exp(2j * np.pi * np.outer(m - phi, bins) / n) @ amps
+            err = max(np.max(np.abs(got.real - exact.real)), np.max(np.abs(got.imag - exact.imag)))
+            assert err <= sim.lagrange_bound(n_taps, f, amps, fs) + 1e3 * EPS * np.sum(np.abs(amps))
+    assert np.allclose(sim.lagrange_weights(8, 0.0), np.eye(8)[4])  # phi = 0: the sample itself
+
+
+@pytest.fixture(scope="module")
+def noise_only():
+    # No comb, no source: the values before rounding are the receiver noise alone (LSB units).
+    args, kwargs = _inputs(tone_amplitude=0.0, source_rms=0.0, noise_rms=0.05)
+    st = sim.simulate(*args, **kwargs, analog=True)
+    return st.analog / float(1 << args[0].adc.frac) / 0.05, args[0]  # unit variance per component
+
+
+def test_noise_statistics(noise_only):
+    z, cfg = noise_only  # (streams, samples, 2), standard normal if right
+    n = z.size
+    # Five standard errors: mean 1/sqrt(n); variance sqrt(2/n); kurtosis sqrt(24/n); correlations 1/sqrt(n).
+    assert abs(z.mean()) <= 5 / math.sqrt(n)
+    for c in (0, 1):
+        assert abs(z[..., c].var() - 1) <= 5 * math.sqrt(2 / (n / 2))
+    assert abs(np.mean(z**4) / np.mean(z**2) ** 2 - 3) <= 5 * math.sqrt(24 / n)
+    # Distribution: Kolmogorov-Smirnov distance on a subsample, 1.95/sqrt(m) is the 0.1 % level.
+    s = np.sort(z.ravel()[::17])
+    cdf = np.array([NormalDist().cdf(x) for x in s[::97]])
+    ecdf = (np.arange(0, len(s), 97) + 0.5) / len(s)
+    assert np.max(np.abs(cdf - ecdf)) <= 1.95 / math.sqrt(len(s))
+    # Tails: |z| > 3 and > 4 as often as a normal variable (five Poisson standard errors).
+    for c in (3.0, 4.0):
+        expect = n * 2 * (1 - NormalDist().cdf(c))
+        assert abs(np.sum(np.abs(z) > c) - expect) <= 5 * math.sqrt(expect) + 1
+    # Independence: I/Q, pols, antennas, neighbouring samples.
+    topo = cfg.topology
+    x0, y0, x1 = (topo.stream_index(a, p, 0) for a, p in ((0, 0), (0, 1), (1, 0)))
+    m = z.shape[1]
+    pairs = [
+        (z[:, :, 0], z[:, :, 1]),
+        (z[x0], z[y0]),
+        (z[x0], z[x1]),
+        (z[:, 1:, :], z[:, :-1, :]),
+    ]
+    for a, b in pairs:
+        r = np.corrcoef(a.ravel(), b.ravel())[0, 1]
+        assert abs(r) <= 5 / math.sqrt(a.size), r
+    assert m > 50_000
+
+
+def test_noise_deterministic_and_thread_invariant(small):
+    args, kwargs = small
+    one = sim.simulate(*args, **{**kwargs, "n_threads": 1})
+    for n_threads in (2, 3):
+        other = sim.simulate(*args, **{**kwargs, "n_threads": n_threads})
+        assert np.array_equal(other.samples, one.samples) and other.clips == one.clips
+    again = sim.simulate(*args, **{**kwargs, "n_threads": 1})
+    assert np.array_equal(again.samples, one.samples)
+    reseeded = sim.simulate(*_with(args, seed=args[11] + 1), **kwargs)
+    assert np.mean(reseeded.samples != one.samples) > 0.3  # another realization
+
+
+def test_ziggurat_tables():
+    k, w, f = sim.ziggurat_tables()
+    assert k.dtype == np.int32 and len(k) == len(w) == len(f) == sim.ZIG_LAYERS
+    # Layer edges x_i = w_i 2^24 fall from the tail start r to 0; f = exp(-x^2 / 2) rises to 1.
+    x = w * 2.0**sim.ZIG_BITS
+    assert x[-1] == pytest.approx(3.442619855899) and np.all(np.diff(x[1:]) > 0)
+    assert f[0] == 1.0 and np.all(np.diff(f[1:]) < 0)
+    assert np.all(k[2:] <= 2**sim.ZIG_BITS) and np.all(k[2:] > 0.5 * 2**sim.ZIG_BITS)

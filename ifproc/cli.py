@@ -248,9 +248,16 @@ def cmd_golden(args) -> int:
     if twice is not None:
         raise IfprocError(f"--taps {args.taps}: {twice!r} is listed twice")
     stop: list[str] = []
+    recording = [False]  # the first block boundary was reached
 
     def on_signal(signum, _frame):  # stop at the next block boundary; the file is then finalized
+        if not recording[0]:  # nothing recorded yet (a LEO scenario's simulation): stop at once, write nothing
+            raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
         stop.append(signal.Signals(signum).name)
+
+    def should_stop() -> str | None:
+        recording[0] = True
+        return stop[0] if stop else None
 
     def progress(done: float) -> None:
         if sys.stderr.isatty():
@@ -267,7 +274,7 @@ def cmd_golden(args) -> int:
             taps=taps,
             compression=args.compression,
             device=args.device,
-            should_stop=lambda: stop[0] if stop else None,
+            should_stop=should_stop,
             progress=progress,
         )
     finally:
@@ -433,6 +440,8 @@ def _print_verify_summary(args, rep, several: bool) -> None:
     tally = f" [{by['pass']} bit-exact, {by['fail']} differ, {by['error']} error]" if several else ""
     lost = [r for r in rep.results if r.latency_searched is not None and r.latency is None]
     said = [f"{rep.mismatches} of {rep.compared} samples differ{shown}"] if rep.compared or not lost else []
+    if by["error"] and not rep.compared:  # not '0 of 0 samples differ': nothing could be compared
+        said = [f"no channel could be compared ({by['error']} ERROR rows above)"]
     if lost:  # --find-latency found no offset: those channels were not compared at all
         said.append(
             f"{len(lost)} channel{'s match' if len(lost) > 1 else ' matches'} at no offset in "

@@ -672,3 +672,14 @@ def test_verify_find_latency_without_a_match_says_so(ci_mcap, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "1 channel matches at no offset in [0, 3] words (--find-latency), not compared" in out
     assert "0 of 0" not in out
+
+
+def test_verify_directory_where_no_channel_compares_says_so(ci_mcap, tmp_path, capsys):
+    """Every channel file of the wrong length: exit 2, one ERROR row each, and the summary says that
+    nothing was compared (not '0 of 0 samples differ')."""
+    for pol in "XY":
+        for b in (0, 1):
+            (tmp_path / f"beam_{pol}_t0_b{b}.hex").write_text("0\n")
+    assert main(["verify", ci_mcap, str(tmp_path), "--stage", "beam"]) == EXIT_BAD_INPUT
+    out = capsys.readouterr().out
+    assert out.count("  ERROR ") == 4 and "no channel could be compared (4 ERROR rows above)" in out

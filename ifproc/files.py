@@ -13,16 +13,12 @@ import contextlib
 import os
 import secrets
 import signal
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
 from typing import IO
 
 from .errors import IfprocError
-
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 
 class WriteError(IfprocError):
@@ -35,26 +31,28 @@ class WriteError(IfprocError):
 
 
 @contextlib.contextmanager
-def _staged(path: str, mode: str) -> Iterator[tuple[IO, str]]:
-    """``(file, temporary name)`` of a file written beside `path`: complete (flushed to disk) when
-    the block ends, removed if it ends by an exception."""
+def _staged(path: str, mode: str, staged: list[tuple[str, str]]) -> Iterator[IO]:
+    """A file written under a temporary name beside `path`, complete (flushed to disk) when the
+    block ends and then left in `staged` as ``(temporary, path)``; removed if it ends by an
+    exception.  The pair is in `staged` before the file exists, so that whoever unwinds an
+    interrupt that lands in between removes it too."""
     if os.path.isdir(path):
         raise IfprocError(f"{path}: is a directory; give a file name")
     directory = os.path.dirname(os.path.abspath(path))
+    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(4)}.part")
+    staged.append((tmp, path))
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".part", dir=directory)
-    except OSError as e:
-        raise WriteError(path, e.strerror) from None
-    try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600: give the file open()'s permissions
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # open()'s permissions
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
-            yield f, tmp
+            yield f
             f.flush()
             os.fsync(f.fileno())
     except OSError as e:
+        staged.remove((tmp, path))
         _remove(tmp)
         raise WriteError(path, e.strerror) from None
     except BaseException:
+        staged.remove((tmp, path))
         _remove(tmp)
         raise
 
@@ -63,9 +61,10 @@ def _staged(path: str, mode: str) -> Iterator[tuple[IO, str]]:
 def open_atomic(path: str, mode: str = "w") -> Iterator[IO]:
     """``with open_atomic(path) as f:`` writes `path` atomically: the file appears, complete,
     when the block ends without an exception, and not at all otherwise."""
-    with _staged(path, mode) as (f, tmp):
-        yield f
-    _rename(tmp, path)
+    with OutputSet() as one:
+        with one.open(path, mode) as f:
+            yield f
+        one.commit()
 
 
 def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> None:
@@ -109,15 +108,13 @@ class OutputSet:
     def __init__(self) -> None:
         self._staged: list[tuple[str, str]] = []  # (temporary, final)
 
-    @contextlib.contextmanager
-    def open(self, path: str, mode: str = "w") -> Iterator[IO]:
+    def open(self, path: str, mode: str = "w") -> contextlib.AbstractContextManager[IO]:
         """``with s.open(path) as f:`` writes the member `path` (renamed by :meth:`commit`)."""
-        with _staged(path, mode) as (f, tmp):
-            yield f
-        self._staged.append((tmp, path))
+        return _staged(path, mode, self._staged)
 
     def add(self, tmp: str, path: str) -> None:
-        """Stage `tmp`, a complete file that a writer of its own made beside `path`."""
+        """Stage `tmp`, the temporary a writer of its own makes beside `path` (register it before
+        the writer creates it, so that an interrupt in between cannot leave it behind)."""
         self._staged.append((tmp, path))
 
     def commit(self, remove: tuple[str, ...] = ()) -> None:

@@ -9,6 +9,7 @@ at a block boundary and calls finish) says so in its end metadata.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib.metadata
 import json
@@ -160,8 +161,8 @@ class Recorder:
         The id of the run whose outputs the file belongs to (``ifproc run``), recorded in the
         metadata so that a file of another run beside them can be told.
     output_set : OutputSet, optional
-        The set the file belongs to: :meth:`finish` stages the complete ``.part`` file in it
-        instead of renaming it (the set's commit does).
+        The set the file belongs to: the ``.part`` file is staged in it, and :meth:`finish`
+        leaves it for the set's commit to rename.
     """
 
     def __init__(
@@ -187,9 +188,12 @@ class Recorder:
         check_output_file(path, "golden file")  # before FILE.part exists: nothing left behind
         self._part = path + ".part"
         self._set = output_set
-        self._file = _PartFile(path, self._part)
+        if output_set is not None:  # before the file exists: the set's unwinding removes it too
+            output_set.add(self._part, path)
+        self._file = None
         self._finished = False
         try:
+            self._file = _PartFile(path, self._part)
             self._start(compression, scenario or {}, seed, start_sample, run_id)
         except BaseException:
             self.abort()
@@ -381,9 +385,7 @@ class Recorder:
             self.abort()
             raise
         self._finished = True
-        if self._set is not None:
-            self._set.add(self._part, self.path)
-        else:
+        if self._set is None:  # (in a set, its commit renames the file)
             os.replace(self._part, self.path)
 
     def _end(self, stop_reason: str, saturation: dict | None, coverage: dict | None) -> None:
@@ -409,11 +411,13 @@ class Recorder:
         if not self._finished:
             self._finished = True
             try:
-                self._file.close()
+                if self._file is not None:
+                    self._file.close()
             except IfprocError:  # the disk is full: the buffer is lost with the file
                 pass
             finally:
-                os.remove(self._part)
+                with contextlib.suppress(FileNotFoundError):  # an interrupt before it was made
+                    os.remove(self._part)
 
     def __enter__(self) -> Recorder:
         return self

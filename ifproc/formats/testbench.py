@@ -26,8 +26,8 @@ import hashlib
 import io
 import json
 import os
+import secrets
 import shutil
-import tempfile
 from dataclasses import dataclass
 
 from .._version import __version__
@@ -670,6 +670,12 @@ def _config_files(golden: GoldenFile, cfg: Config, start: int, w: _Writer) -> No
     )
 
 
+def _temporary_name(out_dir: str, what: str) -> str:
+    """A name beside `out_dir` for its temporary (``.DIR.part-XXXXXXXX``) or its old copy."""
+    parent = os.path.dirname(out_dir) or "."
+    return os.path.join(parent, f".{os.path.basename(out_dir)}.{what}-{secrets.token_hex(4)}")
+
+
 def _replace_dir(tmp: str, out_dir: str, force: bool) -> None:
     """Rename the finished `tmp` to `out_dir`; an existing `out_dir` goes only if empty or `force`."""
     if os.path.lexists(out_dir):
@@ -677,11 +683,11 @@ def _replace_dir(tmp: str, out_dir: str, force: bool) -> None:
             raise IfprocError(f"--out {out_dir}: exists and is not a directory")
         if os.listdir(out_dir) and not force:
             raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
-        old = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.old-", dir=os.path.dirname(out_dir) or ".")
-        with signals_held():  # an interrupt between the two renames would leave no directory
-            os.rename(out_dir, os.path.join(old, "dir"))
+        old = _temporary_name(out_dir, "old")
+        with signals_held():  # an interrupt between the renames would leave no directory, or the old one
+            os.rename(out_dir, old)
             os.rename(tmp, out_dir)
-        shutil.rmtree(old)
+            shutil.rmtree(old)
     else:
         os.rename(tmp, out_dir)
 
@@ -716,11 +722,15 @@ def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> Te
     if os.path.isdir(out_dir) and os.listdir(out_dir) and not force:
         raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
     parent = os.path.dirname(out_dir) or "."
+    tmp = _temporary_name(out_dir, "part")
     try:
         os.makedirs(parent, exist_ok=True)
-        tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.part-", dir=parent)
+        os.mkdir(tmp)
     except OSError as e:
         raise IfprocError(f"--out {out_dir}: cannot write in {parent} ({e.strerror})") from None
+    except BaseException:  # an interrupt as it was made
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     try:
         cfg = golden.config
         start = _start_sample(golden)

@@ -161,6 +161,31 @@ def test_verify(interrupt, testbench_dir, ci_mcap, snapshot, tmp_path, sig, mome
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.slow  # the rtl recording (~3 s) started and stopped, 6 times
+@pytest.mark.parametrize("moment", MOMENTS)
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_golden(interrupt, ci_mcap, snapshot, tmp_path, sig, moment):
+    from ifproc.formats.reader import GoldenFile
+
+    out = tmp_path / "g.mcap"
+    shutil.copy(ci_mcap, out)
+    before = snapshot(tmp_path)
+    part = tmp_path / "g.mcap.part"
+
+    def recording() -> bool:  # a first MCAP chunk (1 MiB) is written: blocks are done
+        return part.exists() and part.stat().st_size > 1 << 20
+
+    rc, err = interrupt(["golden", "--scenario", "rtl", "--out", str(out)], moment, sig, recording)
+    assert "Traceback" not in err and os.listdir(tmp_path) == ["g.mcap"], err
+    if moment == "work":  # the blocks recorded so far, finalized and marked
+        assert rc == 128 + sig and "interrupted by" in err, err
+        g = GoldenFile(str(out))
+        assert not g.complete and g.stop_reason == sig.name
+    else:  # before the first block: nothing recorded, the previous file stays
+        check_stopped(rc, err, sig, moment)
+        assert snapshot(tmp_path) == before
+
+
 def test_sigterm_stops_in_process_as_sigint_does(monkeypatch, capsys):
     """In-process, too: SIGTERM raises where the command is, so its cleanups run, and main restores
     the handler it found."""

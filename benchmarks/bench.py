@@ -79,6 +79,15 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    point of a width sweep).  Per stage: wall seconds and VmHWM.  Warp compiles a kernel variant the
    first time a machine meets it (cached in warp's kernel cache afterwards); a first-ever run pays
    that in the first point.
+8. The full ATA configuration: 42 antennas x 2 pols x 4 tunings x 4 beams (1,344 paths, 336
+   streams; default widths), in a fresh process (all cores) so that its peak RSS (VmHWM) is its
+   own: ``Emulator.process`` on steady-state blocks of 1 ms of input (103,000 outputs per path),
+   with a host's register traffic: at every 1 ms epoch one delay load per stream, the same for the
+   4 beams of a tuning, and one coefficient load per path (each beam steered by its own).  The
+   same emulator runs alternately with ``share_fir`` on (one position/FIR computation per stream:
+   336 for 1,344 paths) and off (one per path), in path-MS/s and as a fraction of real time
+   (103 MS/s for each of the 1,344 paths).  The ATA-350 (350 antennas, 11,200 paths, 2,800
+   streams) follows with blocks of 0.1 ms, which keep its history near 1 GiB.
 """
 
 from __future__ import annotations
@@ -124,6 +133,8 @@ FULL = {
     "ref_in": 4_650,
     "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)),
     "rss_s": (0.01, 1.0),
+    # section 8: (antennas, input samples per block, timed rounds): the ATA-42 and the ATA-350
+    "ata": ((42, 155_000, 7), (350, 15_500, 5)),
 }
 QUICK = {
     "block_in": 387_500,
@@ -131,6 +142,7 @@ QUICK = {
     "ref_in": 1_550,
     "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)),
     "rss_s": (0.01, 0.1),
+    "ata": ((42, 155_000, 3),),
 }
 # Tiny sizes for tests/benchmarks/test_bench_smoke.py: every section but the streaming children, figures meaningless.
 SMOKE = {
@@ -139,6 +151,7 @@ SMOKE = {
     "ref_in": 310,
     "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
     "rss_s": (),
+    "ata": ((42, 1_550, 1),),
 }
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
 # What Emulator.process launches, in order: warp kernel key -> the name used in rows and JSON keys.
@@ -190,6 +203,22 @@ def make_loads(cfg: Config, n_until: int) -> tuple[list[list[tuple]], list[list[
     return delays, coeffs
 
 
+def make_shared_loads(cfg: Config, n_until: int) -> tuple[list[list[tuple]], list[list[tuple]]]:
+    """As make_loads, but the paths of one stream (the beams of a tuning) share each epoch's delay
+    load, as a host that steers its beams by their coefficients alone loads them."""
+    rng = np.random.default_rng(SEED)
+    topo = cfg.topology
+    period = cfg.rates.coeff_period_samples
+    delays, coeffs = [[] for _ in topo.paths], [[] for _ in topo.paths]
+    for n in range(0, n_until, period):
+        by_stream = {}
+        for p, (a, pol, t, _) in enumerate(topo.paths):
+            delay, coeff = epoch_loads(cfg, rng)
+            delays[p].append((n, *by_stream.setdefault(topo.stream_index(a, pol, t), delay)))
+            coeffs[p].append((n, *coeff))
+    return delays, coeffs
+
+
 def queue_loads(emu, loads: tuple[list[list[tuple]], list[list[tuple]]]) -> None:
     delays, coeffs = loads
     for p, (dl, cl) in enumerate(zip(delays, coeffs)):
@@ -200,9 +229,12 @@ def queue_loads(emu, loads: tuple[list[list[tuple]], list[list[tuple]]]) -> None
 
 
 def make_input(cfg: Config, n_in: int, rng: np.random.Generator) -> np.ndarray:
-    """int8 ADC samples, Gaussian with sigma = 40 codes (clipped at the rails: some FIR saturation)."""
-    x = rng.normal(0.0, 40.0, (cfg.topology.n_streams, n_in, 2))
-    return np.clip(np.rint(x), cfg.adc.min_int, cfg.adc.max_int).astype(np.int8)
+    """int8 ADC samples, Gaussian with sigma = 40 codes (clipped at the rails: some FIR saturation),
+    drawn stream by stream: the float temporaries of one stream, not of all 336 of the ATA."""
+    x = np.empty((cfg.topology.n_streams, n_in, 2), np.int8)
+    for row in x:
+        row[:] = np.clip(np.rint(rng.normal(0.0, 40.0, row.shape)), cfg.adc.min_int, cfg.adc.max_int)
+    return x
 
 
 def outputs_per_block(cfg: Config, block_in: int) -> int:
@@ -742,6 +774,86 @@ def bench_rss(durations: tuple[float, ...]) -> dict:
     return out
 
 
+# -- 8: the full ATA configuration ------------------------------------------------------------------------
+def ata_child(n_antennas: int, block_in: int, rounds: int) -> None:
+    """Run in a fresh process: the full configuration of `n_antennas` antennas (2 pols, 4 tunings, 4
+    beams per tuning) on all cores, shared FIR on and off alternately (interleave); print the timings,
+    the FIR computations per block and VmHWM as JSON."""
+    cfg = Config(topology=Topology(n_antennas=n_antennas))
+    n_paths = len(cfg.topology.paths)
+    block = make_input(cfg, block_in, np.random.default_rng(SEED))
+    emu = Emulator(cfg)
+    queue_loads(emu, make_shared_loads(cfg, (2 * (WARMUP + rounds) * 2 + 1) * outputs_per_block(cfg, block_in) + 1))
+    firs = {}
+
+    def variant(share: bool) -> Variant:
+        def call():
+            emu.share_fir = share
+            t, result = timed(lambda: emu.process(block))
+            firs[share] = emu.fir_groups
+            return n_paths * result.n_samples, {"chain": t}
+
+        return call
+
+    timings = interleave({"shared": variant(True), "unshared": variant(False)}, rounds)
+    out = {
+        name: {"samples": tm["samples"], "seconds": tm["seconds"]["chain"], "fir_groups": firs[name == "shared"]}
+        for name, tm in timings.items()
+    }
+    print(json.dumps({"timings": out, "threads": emu.n_threads, "peak_rss_kib": peak_rss_kib()}))
+
+
+def bench_ata(configs: tuple[tuple[int, int, int], ...]) -> dict:
+    """Section 8, one child process per (antennas, input samples per block, rounds)."""
+    here = str(Path(__file__).resolve().parent)
+    out = {}
+    for n_ant, block_in, rounds in configs:
+        code = (
+            f"import sys; sys.path.insert(0, {here!r}); from bench import ata_child; "
+            f"ata_child({n_ant}, {block_in}, {rounds})"
+        )
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"ATA child ({n_ant} antennas) failed:\n{proc.stderr}")
+        child = json.loads(proc.stdout.strip().splitlines()[-1])
+        n_paths = n_ant * 32
+        rows = {}
+        for name, tm in child["timings"].items():
+            r = row(f"{n_ant} antennas, {n_paths:,} paths, {name} FIR", "path-sample", tm["samples"], tm["seconds"])
+            r["fir_groups"] = tm["fir_groups"]
+            r["realtime"] = {k: r["msps"][k] / (n_paths * REALTIME_MSPS) for k in ("median", "best")}
+            rows[name] = r
+        out[f"ata{n_ant}"] = {
+            "antennas": n_ant,
+            "paths": n_paths,
+            "block_in": block_in,
+            "threads": child["threads"],
+            **rows,
+            "shared_over_unshared": ratio(rows["shared"], rows["unshared"]),
+            "peak_rss_kib": child["peak_rss_kib"],
+        }
+    return out
+
+
+def print_ata(rep: dict) -> None:
+    for r in rep.values():
+        pk = r["peak_rss_kib"]["vmhwm"] or r["peak_rss_kib"]["ru_maxrss"]
+        print(
+            f"\n8. full configuration, {r['antennas']} antennas x 2 pols x 4 tunings x 4 beams ({r['paths']:,} paths), "
+            f"blocks of {r['block_in']:,} input samples, {r['threads']} host threads; peak RSS {pk / 1024:.0f} MiB"
+        )
+        for name in ("shared", "unshared"):
+            x = r[name]
+            firs, paths = x["fir_groups"]
+            print(
+                f"  {name + ' FIR':<13} {firs:>6,} FIRs for {paths:,} paths: {x['msps']['median']:8.1f} "
+                f"[{x['msps']['best']:.1f}] path-MS/s = {x['realtime']['median']:.3g} [{x['realtime']['best']:.3g}] "
+                f"of real time"
+            )
+        q = r["shared_over_unshared"]
+        print(f"  shared / unshared: {q['median']:.2f} (median of per-round ratios) / {q['best']:.2f} (bests)")
+
+
 # -- 7: the sweep ---------------------------------------------------------------------------------------
 SWEEP_POINT = {"scenario": "paper-11ghz", "antennas": "all", "ms": 2.6}  # 350 antennas, 0.1 + 2.5 ms
 SWEEP_SMOKE = {"scenario": "default", "antennas": "8", "ms": 0.5}  # tests/benchmarks: a few seconds
@@ -906,6 +1018,7 @@ def print_report(rep: dict) -> None:
             f"first block {pk['first_block'] / 1024:.1f}); ru_maxrss "
             f"{r['peak_rss_kib']['end']['ru_maxrss'] / 1024:.1f} MiB"
         )
+    print_ata(rep["ata"])
     print("\nratios (median of per-round ratios / ratio of bests):")
     for key, r in ra.items():
         print(f"  {key:<44} {r['median']:>10.2f} / {r['best']:.2f}")
@@ -954,6 +1067,7 @@ def run_bench(p: dict, quick: bool = False) -> dict:
     chain = {**chain_rows("1path", t1, threads), **chain_rows("16path", t16, threads)}
     micro, micro_checks = bench_micro(one, loads1, x, x_base, n_lo2, taps2, p["rounds"])
     beam_rows, beam_extra = bench_beam(p["beam"], p["rounds"])
+    ata = bench_ata(p["ata"])
     np_row = row(
         "numpy_chain (vectorized int64)", "path-sample", t1["numpy"]["samples"], t1["numpy"]["seconds"]["chain"]
     )
@@ -995,6 +1109,7 @@ def run_bench(p: dict, quick: bool = False) -> dict:
         "beam": beam_rows,
         "beam_extra_ns_per_path_sample": beam_extra,
         "rss": rss,
+        "ata": ata,
         "ratios": ratios,
         "checks": {
             "numpy_matches_emulator": bool(numpy_ok),

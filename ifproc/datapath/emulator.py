@@ -140,8 +140,8 @@ class Emulator(StreamCore):
     share_fir : bool, optional
         Compute the position and FIR once for the paths that read the same stream with the same
         delay loads in a block (the beams of one tuning, steered by their coefficients), checked
-        exactly per block (default True; :attr:`fir_groups` says what a block shared).  Results
-        do not depend on it.
+        exactly per block (default True; :attr:`fir_groups` says what a block shared).  Also an
+        attribute, which may change between blocks.  Results do not depend on it.
 
     Raises
     ------

@@ -86,6 +86,8 @@ class Scenario:
         """`base`'s widths and modes, then the scenario file's, with the scenario's topology and rates.
 
         Raises ScenarioError naming `source` (default: the scenario) and the configuration field."""
+        if base is not None and not isinstance(base, Config):
+            raise ScenarioError(f"base: expected an ifproc.Config, got {type(base).__name__}")
         base = base or Config()
         source = source or f"scenario {self.name}"
         if self.config:
@@ -353,6 +355,8 @@ def builtin_names() -> list[str]:
 
 def from_dict(data: dict, source: str = "scenario", config: dict | None = None) -> Scenario:
     """A scenario from plain data: ``kind`` and that kind's fields, type-checked."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: expected a table, got {type(data).__name__}")
     data = dict(data)
     if "kind" not in data:
         raise ScenarioError(f"{source}: scenario.kind is missing (one of {', '.join(KINDS)})")
@@ -405,6 +409,8 @@ def load_scenario(spec: str | None) -> Scenario:
         type or out of range: the message names the file, the key and the value.
     """
     spec = spec or "default"
+    if not isinstance(spec, str):
+        raise ScenarioError(f"scenario: {spec!r} is not a name or a file name")
     if spec in builtin_names():
         label = f"scenario {spec} (built-in)"
         data = _read((_builtin_dir() / f"{spec}.toml").read_bytes, label)

@@ -107,6 +107,11 @@ CONFIG = [
     case("from-dict-unknown", lambda: Config.from_dict({"firr": {}}), "config: unknown key 'firr'"),
     case("from-dict-format", lambda: Config.from_dict({"adc": 3}), "config: adc must be a table"),
     case("from-dict-field", lambda: Config.from_dict({"fir": {"n_phases": "many"}}), "fir.n_phases: 'many'"),
+    case("from-toml-fd", lambda: Config.from_toml(3), "path: 3 is not a file name"),
+    case("replace-unknown", lambda: SMALL.replace(nope=1), "nope: not a section of Config"),
+    case("requant-format", lambda: Config(beam=Requant(3)), "beam.format: 3 is not a Format"),
+    case("requant-type", lambda: Config(product=Format(True, 18, 16)), "product: Format("),
+    case("fir-out-type", lambda: FirConfig(out=3).validate(), "fir.out: 3 is not a Requant"),
     case("from-toml-missing", lambda: Config.from_toml("/nonexistent/c.toml"), "/nonexistent/c.toml: cannot read"),
 ]
 
@@ -179,6 +184,9 @@ EMULATOR = [
     case("a1-wide", lambda cls: cls(SMALL).load_coeff(0, 0, 0, 1 << 17, 0, 0), "a1 = 131072 does not fit s18.31"),
     case("b1-numpy-float", lambda cls: cls(SMALL).load_coeff(0, 0, 0, 0, 0, np.float64(1)), "b1 = np.float64(1.0)"),
     case("coeff-off-epoch", lambda cls: cls(SMALL).load_coeff(0, 150, 0, 0, 0, 0), "next boundary 200"),
+    case("taps-string", lambda cls: cls(SMALL).process(np.zeros((NS, 5, 2), np.int16), taps="no"), "taps: 'no'"),
+    case("outputs-ready-float", lambda cls: cls(SMALL).outputs_ready(1.5), "m_end: 1.5 must be an integer"),
+    case("outputs-ready-string", lambda cls: cls(SMALL).outputs_ready("x"), "m_end: 'x' must be an integer"),
     case("delay-out-of-order", lambda cls: _two_loads(cls(SMALL)), "out of order (previous load at 100"),
     case("delay-in-the-past", lambda cls: _past(cls(SMALL)), "in the past (next output sample is 263)"),
 ]
@@ -206,6 +214,8 @@ def _ci_golden(ci: str):
 
 FILES = [
     case("missing", lambda tmp, ci: _ci_golden(str(tmp / "none.mcap")), "none.mcap: cannot read"),
+    case("path-int", lambda tmp, ci: _ci_golden(3), "path: 3 is not a file name"),
+    case("path-none", lambda tmp, ci: _ci_golden(None), "path: None is not a file name"),
     case("a-dir", lambda tmp, ci: _ci_golden(str(tmp)), ": cannot read"),
     case("empty", lambda tmp, ci: _golden(tmp, "e.mcap", b""), "e.mcap: not an MCAP file (no MCAP magic"),
     case("text", lambda tmp, ci: _golden(tmp, "t.mcap", b"hello"), "t.mcap: not an MCAP file"),
@@ -233,6 +243,9 @@ def _sc():
 
 SCENARIO = [
     case("unknown-name", lambda: _sc().load_scenario("nope"), "nope: neither a built-in scenario"),
+    case("name-int", lambda: _sc().load_scenario(3), "scenario: 3 is not a name or a file name"),
+    case("from-dict-list", lambda: _sc().from_dict([1]), "scenario: expected a table, got list"),
+    case("configure-base-int", lambda: _scenario().configure(3), "base: expected an ifproc.Config, got int"),
     case("missing-toml", lambda: _sc().load_scenario("/nonexistent/s.toml"), "/nonexistent/s.toml: no such file"),
     case("a-dir", lambda: _sc().load_scenario("/"), "/: neither a built-in scenario"),
     case("replace-unknown", lambda: _sc().replace(_scenario(), nope=1), "scenario ci: "),
@@ -297,6 +310,10 @@ def test_emulator(cls, call, fragment):
 
 def test_emulator_device():
     raises(InputError, lambda: Emulator(SMALL, device="tpu"), "device: 'tpu'")
+
+
+def test_reference_observer():
+    raises(InputError, lambda: ReferenceEmulator(SMALL, observer=3), "observer: int has no requant() and position()")
 
 
 def _stripped(tmp_path, ci: str, key: str):

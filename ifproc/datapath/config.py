@@ -12,6 +12,7 @@ import dataclasses
 import math
 import numbers
 import operator
+import os
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -66,6 +67,15 @@ def need_number(
         span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
         raise error(f"{name}: {v!r} must be a finite number in {span}")
     return x
+
+
+def _validate_requant(rq: Any, name: str) -> None:
+    """A requantization field: a Requant of a Format (a value of another type names the field)."""
+    if not isinstance(rq, Requant):
+        raise ConfigError(f"{name}: {rq!r} is not a Requant")
+    if not isinstance(rq.format, Format):
+        raise ConfigError(f"{name}.format: {rq.format!r} is not a Format")
+    rq.validate(name)
 
 
 def _set_int(obj: Any, attr: str, name: str, lo: int, hi: int) -> None:
@@ -291,7 +301,7 @@ class FirConfig:
             object.__setattr__(self, "taps", tuple(rows))
         band = need_number(self.passband_fraction, "fir.passband_fraction", 0, 1, lo_open=True, hi_open=True)
         object.__setattr__(self, "passband_fraction", band)
-        self.out.validate("fir.out")
+        _validate_requant(self.out, "fir.out")
         if not self.out.format.signed:
             raise ConfigError("fir.out.format.signed: false; the FIR output is a signed complex sample")
 
@@ -329,7 +339,7 @@ class CoeffConfig:
         _set_int(self, "reg_frac", "coeff.reg_frac", 0, 48)
         _set_int(self, "slope_bits", "coeff.slope_bits", 2, MAX_BITS)
         _set_int(self, "slope_shift", "coeff.slope_shift", 0, 40)
-        self.out.validate("coeff.out")
+        _validate_requant(self.out, "coeff.out")
         if not self.out.format.signed:
             raise ConfigError("coeff.out.format.signed: false; a and b are signed")
 
@@ -453,8 +463,8 @@ class Config:
             except ValueError as e:
                 raise ConfigError(f"fir.{e} (for the designed table; fir.taps gives a table of any format)") from None
         self.coeff.validate()
-        self.product.validate("product")
-        self.beam.validate("beam")
+        _validate_requant(self.product, "product")
+        _validate_requant(self.beam, "beam")
         if not (self.product.format.signed and self.beam.format.signed):
             raise ConfigError("product/beam: formats must be signed")
         self._check_widths()
@@ -536,6 +546,9 @@ class Config:
 
     def replace(self, **sections: Any) -> Config:
         """A new validated Config with whole sections replaced (``cfg.replace(topology=...)``)."""
+        unknown = [k for k in sections if k not in {f.name for f in dataclasses.fields(self)}]
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: not a section of Config (known: {', '.join(self.to_dict())})")
         return dataclasses.replace(self, **sections)
 
     # -- TOML -----------------------------------------------------------------------------------
@@ -608,6 +621,8 @@ def _toml_value(v: Any) -> str:
 
 def read_toml(path: str, error: type[Exception] = ConfigError) -> dict:
     """A TOML file's tables; an unreadable or malformed file raises `error` naming the file."""
+    if not isinstance(path, (str, os.PathLike)):  # open(3) would read file descriptor 3
+        raise error(f"path: {path!r} is not a file name")
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)

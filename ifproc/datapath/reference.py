@@ -59,6 +59,8 @@ class ReferenceEmulator(StreamCore):
 
     def __init__(self, config: Config, start_sample: int = 0, observer: Any = None):
         super().__init__(config, start_sample)
+        if observer is not None and not all(callable(getattr(observer, m, None)) for m in ("requant", "position")):
+            raise InputError(f"observer: {type(observer).__name__} has no requant() and position() methods")
         self._x: list[list[tuple[int, int]]] = [[] for _ in range(config.topology.n_streams)]
         self._observer = observer
 

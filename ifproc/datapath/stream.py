@@ -314,6 +314,10 @@ class StreamCore:
             One past the last output sample computable from inputs [.., m_end), at least
             :attr:`next_output_sample`.
         """
+        m = as_int(m_end)
+        if m is None:
+            raise InputError(f"m_end: {m_end!r} must be an integer input sample index")
+        m_end = m
         r_num, r_den = self.config.rates.ratio
         # largest n with q(n) + LOOKAHEAD <= m_end - 1  <=>  n * r_num < r_den * (m_end - LOOKAHEAD)
         n_hi = (r_den * (m_end - LOOKAHEAD_SAMPLES) - 1) // r_num + 1
@@ -446,6 +450,9 @@ class StreamCore:
             range in this block, a block too large to index, or a second concurrent call.  The
             emulator's state is unchanged.
         """
+        if not isinstance(taps, bool) and type(taps).__name__ != "bool_":  # NumPy's bool too
+            raise InputError(f"taps: {taps!r} must be True or False")
+        taps = bool(taps)
         if not self._busy.acquire(blocking=False):
             raise InputError(
                 "process: this emulator is already processing a block (called from two threads "

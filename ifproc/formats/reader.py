@@ -152,6 +152,8 @@ class GoldenFile:
         self.channels: dict[str, ChannelInfo] = {}
         self._by_id: dict[int, ChannelInfo] = {}
         profile = None
+        if not isinstance(path, (str, os.PathLike)):  # open(3) would read file descriptor 3
+            raise IfprocError(f"path: {path!r} is not a file name")
         try:
             f = open(path, "rb")
         except OSError as e:

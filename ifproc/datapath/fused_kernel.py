@@ -63,7 +63,7 @@ from .resampler import wp_advance, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
-# most) live in 16-bit fields of one int64, the top one below 2**15 so that the word never overflows.
+# most, 2**14) live in 16-bit fields of one int64.
 MAX_CHUNK_SAMPLES = 8192
 # A slot's scratch rows: FIR sums I, Q first, then re, im sums of each beam of several paths that
 # the thread's group sums (Emulator sizes slots for the group with the most).
@@ -172,6 +172,20 @@ def path_params(cfg: Config, chunk: int, swar: bool) -> PathParams:
 @wp.func
 def _pair(re: wp.int64, im: wp.int64) -> wp.int64:
     return (re & wp.int64(0xFFFFFFFF)) + im * wp.int64(4294967296)
+
+
+@wp.func
+def _unpack_pair(v: wp.int64):
+    """(re, im) of a _pair word: the low word sign-extended without overflow, the high word."""
+    re = ((v & wp.int64(0xFFFFFFFF)) ^ wp.int64(0x80000000)) - wp.int64(0x80000000)
+    return re, v >> wp.int64(32)
+
+
+@wp.func
+def _unpack_pair8(v: vec8l):
+    """:func:`_unpack_pair` of eight words."""
+    re = ((v & vec8l(wp.int64(0xFFFFFFFF))) ^ vec8l(wp.int64(0x80000000))) - vec8l(wp.int64(0x80000000))
+    return re, v >> vec8l(wp.int64(32))
 
 
 @wp.func
@@ -320,14 +334,64 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             r = r + 1
 
     @wp.func
+    def _fir_out(
+        i0: int,  # the run: outputs [i0, i1) of the block
+        i1: int,
+        slot: int,  # this thread's scratch slot in scr, its FIR rows filled by _fir_run
+        prm: PathParams,  # the launch's parameters
+        scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
+        scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
+    ) -> wp.int64:
+        """b2 FIR requantization of the run, once for every path of the FIR group: the sums in the
+        slot's FIR rows become output (I, Q) pairs (see _pair) in its first row, eight at a time
+        where `lanes`.  Returns the saturated components (each path of the group counts them)."""
+        n_run = i1 - i0
+        row = prm.row_len
+        r_si = slot * prm.slot_rows * row
+        swar = prm.swar
+        rq_fir = prm.rq_fir
+        n_sat = wp.int64(0)
+        c_fir = vec8l()
+        r = int(0)
+        while r < n_run:
+            group = False
+            if wp.static(lanes):
+                group = (r & (_L - 1)) == 0 and r + _L <= n_run
+            if group:
+                g = (r_si + r) / _L
+                si8 = scr8[g]
+                sq8 = vec8l()
+                if swar != 0:
+                    si8, sq8 = wp_unpack_iq8(si8)
+                else:
+                    sq8 = scr8[g + row / _L]
+                yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
+                scr8[g] = (yi8 & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(yq8, vec8l(wp.int64(4294967296)))
+                c_fir = c_fir + sf8
+                r = r + _L
+            else:
+                s_i = scr[r_si + r]
+                s_q = wp.int64(0)
+                if swar != 0:
+                    s_i, s_q = wp_unpack_iq(s_i)
+                else:
+                    s_q = scr[r_si + row + r]
+                yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
+                scr[r_si + r] = _pair(yi, yq)
+                n_sat = n_sat + wp.int64(sf)
+                r = r + 1
+        return n_sat + _count_set(c_fir)
+
+    @wp.func
     def _product_run(
         p: int,  # the path (index into the timeline's coefficient records, the tap outputs, sat)
         j: int,  # its beam
         mode: int,  # what to do with the products: TO_BEAM, SUM_FIRST or SUM_ADD
         sum_row: int,  # SUM_*: the slot row of the beam's re sums (im in the next)
+        n_fir_sat: wp.int64,  # the run's FIR saturations (_fir_out)
         i0: int,  # the run: outputs [i0, i1) of the block, block-relative (prm.n_lo is element 0)
         i1: int,
-        slot: int,  # this thread's scratch slot in scr, its FIR rows filled by _fir_run
+        slot: int,  # this thread's scratch slot in scr, its first row holding the FIR output (_fir_out)
         tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
         prm: PathParams,  # the launch's parameters
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
@@ -342,21 +406,18 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         product8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
         sat: wp.array(dtype=wp.int32),  # saturations [(fir, coeff, product) * n_paths + path], [3 * n_paths + beam]
     ):
-        """Pass 2 over outputs [i0, i1) of path p (of beam j), from the FIR sums in the slot: b2 FIR
-        requantization, c coefficient accumulators and requantization (reloaded where an epoch
-        starts), d complex multiply, then by `mode` e beam requantization and store (TO_BEAM) or the
-        exact beam sum in the slot (SUM_FIRST, SUM_ADD), eight outputs at a time where `lanes`; the
-        run's saturation counts go to `sat`."""
+        """Pass 2 over outputs [i0, i1) of path p (of beam j), from the FIR output in the slot: c
+        coefficient accumulators and requantization (reloaded where an epoch starts), d complex
+        multiply, then by `mode` e beam requantization and store (TO_BEAM) or the exact beam sum in
+        the slot (SUM_FIRST, SUM_ADD), eight outputs at a time where `lanes`; the run's saturation
+        counts go to `sat`."""
         n_first = prm.n_lo + wp.int64(i0)
         n_run = i1 - i0
         row = prm.row_len
-        r_si = slot * prm.slot_rows * row  # the slot's FIR rows
-        r_sq = r_si + row
+        r_y = slot * prm.slot_rows * row  # the FIR output row
         r_re = (slot * prm.slot_rows + sum_row) * row  # the beam's sum rows (SUM_* modes)
         r_im = r_re + row
-        swar = prm.swar
-        rq_fir = prm.rq_fir  # local copies: struct fields would be reloaded after every store
-        rq_coeff = prm.rq_coeff
+        rq_coeff = prm.rq_coeff  # local copies: struct fields would be reloaded after every store
         rq_product = prm.rq_product
         rq_beam = prm.rq_beam
         period = prm.period
@@ -368,10 +429,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         acc_b = wp.int64(0)
         ra1 = wp.int64(0)
         rb1 = wp.int64(0)
-        # saturation counts of (fir, coeff, product, beam): 16-bit fields of n_sat for single
-        # outputs (a run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
+        # saturation counts of (coeff, product, beam): 16-bit fields of n_sat for single outputs (a
+        # run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
         n_sat = wp.int64(0)
-        c_fir = vec8l()
         c_coeff = vec8l()
         c_prod = vec8l()
         c_beam = vec8l()
@@ -400,20 +460,12 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             if wp.static(lanes):
                 group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
             if group:
-                g = (r_si + r) / _L
                 gr = (r_re + r) / _L
-                si8 = scr8[g]
-                sq8 = vec8l()
-                if swar != 0:
-                    si8, sq8 = wp_unpack_iq8(si8)
-                else:
-                    sq8 = scr8[g + row / _L]
-                yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
+                yi8, yq8 = _unpack_pair8(scr8[(r_y + r) / _L])
                 a8, b8, sc8 = wp_coeff8(
                     vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane), vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff
                 )
                 re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
-                c_fir = c_fir + sf8
                 c_coeff = c_coeff + sc8
                 c_prod = c_prod + sp8
                 if mode == TO_BEAM:
@@ -437,20 +489,14 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 n = n + wp.int64(LANES)
                 r = r + _L
             else:
-                s_i = scr[r_si + r]
-                s_q = wp.int64(0)
-                if swar != 0:
-                    s_i, s_q = wp_unpack_iq(s_i)
-                else:
-                    s_q = scr[r_sq + r]
-                yi, yq, sf = wp_fir(s_i, s_q, rq_fir)
+                yi, yq = _unpack_pair(scr[r_y + r])
                 a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
                 re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
-                n_sat = n_sat + wp.int64(sf) + (wp.int64(sc) << wp.int64(16)) + (wp.int64(sp) << wp.int64(32))
+                n_sat = n_sat + wp.int64(sc) + (wp.int64(sp) << wp.int64(16))
                 if mode == TO_BEAM:
                     bre, bim, sb = wp_beam(re, im, rq_beam)
                     beams[o_beam] = _pair(bre, bim)
-                    n_sat = n_sat + (wp.int64(sb) << wp.int64(48))
+                    n_sat = n_sat + (wp.int64(sb) << wp.int64(32))
                 elif mode == SUM_FIRST:
                     scr[r_re + r] = re
                     scr[r_im + r] = im
@@ -470,10 +516,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         # Each launch part has its own status words: CPU launches are serial inside, so the atomics
         # only matter on CUDA, and no two host threads ever add to the same counter.
         field = wp.int64(0xFFFF)
-        wp.atomic_add(sat, p, wp.int32((n_sat & field) + _count_set(c_fir)))
-        wp.atomic_add(sat, prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _count_set(c_coeff)))
-        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(32)) & field) + _count_set(c_prod)))
-        n_beam = wp.int32(((n_sat >> wp.int64(48)) & field) + _count_set(c_beam))
+        wp.atomic_add(sat, p, wp.int32(n_fir_sat))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32((n_sat & field) + _count_set(c_coeff)))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _count_set(c_prod)))
+        n_beam = wp.int32(((n_sat >> wp.int64(32)) & field) + _count_set(c_beam))
         if n_beam > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 
@@ -557,6 +603,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             _fir_run(
                 plan[ent_off + ENTRY * e + ENT_PATH], i0, i1, slot, x, path_stream, tl, taps, prm, scr, index_error
             )
+            n_fir_sat = _fir_out(i0, i1, slot, prm, scr, scr8)
             while e < e_end:
                 ent = ent_off + ENTRY * e
                 _product_run(
@@ -564,6 +611,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     plan[ent + ENT_BEAM],
                     plan[ent + ENT_MODE],
                     plan[ent + ENT_ROW],
+                    n_fir_sat,
                     i0,
                     i1,
                     slot,

@@ -156,6 +156,7 @@ def test_run_keeps_the_previous_set_and_refuses_a_mix(disk, previous_run, tiny_l
     # A mix of two runs (as a crash between two renames could leave) is refused and said.
     other = disk.path / "other"
     assert main(["run", "--scenario", tiny_leo, "--seed", "2", "--out", str(other)]) == 0
+    assert main(["info", str(other / "run.mcap")]) == 0 and "warning" not in capsys.readouterr().err
     shutil.copy(other / "run.mcap", out / "run.mcap")
     ids = [json.loads((d / "results.json").read_text())["run_id"] for d in (other, out)]
     with pytest.raises(IfprocError, match=rf"run\.mcap is of run {ids[0]}, .*results\.json of run {ids[1]} \(seed 1\)"):

@@ -1,6 +1,6 @@
-"""SIGINT and SIGTERM at several moments of run, paper, export and verify (golden's and sweep's are
-in test_mcap_cli.py and test_sweep_cli.py): exit 130 / 143, no traceback, the previous outputs as
-they were (docs/errors.md, Outputs), no process of the command's group left.
+"""SIGINT and SIGTERM at several moments of golden, run, paper, export, verify and sweep (golden
+and sweep mid-run also in test_mcap_cli.py and test_sweep_cli.py): exit 130 / 143, no traceback,
+the previous outputs as they were (docs/errors.md, Outputs), no process of the command's group left.
 
 Moments: "spawn", right after the process starts (before Python's own handlers: the signal's
 default action ends it, which a shell reports as 130 / 143); "start-up", as soon as `ifproc`'s
@@ -184,6 +184,15 @@ def test_golden(interrupt, ci_mcap, snapshot, tmp_path, sig, moment):
     else:  # before the first block: nothing recorded, the previous file stays
         check_stopped(rc, err, sig, moment)
         assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("moment", ["spawn", "start-up"])  # mid-sweep: test_sweep_cli.py
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_sweep_start_up(interrupt, tmp_path, sig, moment):
+    argv = ["sweep", "--param", "coeff.reg_bits=14", "--antennas", "8", "--out", str(tmp_path / "sweep")]
+    rc, err = interrupt(argv, moment, sig, lambda: False)
+    check_stopped(rc, err, sig, moment)
+    assert os.listdir(tmp_path) == []
 
 
 def test_sigterm_stops_in_process_as_sigint_does(monkeypatch, capsys):

@@ -430,8 +430,9 @@ def _print_verify_summary(args, rep, several: bool) -> None:
         what += f" ({sum(r.partial for r in rep.results)} PARTIAL: --allow-partial)"
     sat = ""
     if rep.saturation:
-        bad = sum(c.status != "pass" for c in rep.saturation)
-        sat = f"; saturation counters of {len(rep.saturation)} points " + ("equal" if not bad else f"{bad} differ")
+        n = {st: sum(c.status == st for c in rep.saturation) for st in ("fail", "error")}
+        said = [f"{n['fail']} differ"] * bool(n["fail"]) + [f"{n['error']} unreadable (ERROR above)"] * bool(n["error"])
+        sat = f"; saturation counters of {len(rep.saturation)} points " + (", ".join(said) or "equal")
     if rep.ok:
         print(f"verify: {what}: {rep.compared} samples bit-exact{sat}")
         return

@@ -562,10 +562,21 @@ class _TestbenchGolden:
         self.entries: dict[str, tuple[Identity, dict]] = {}
         for k, entry in enumerate(files):
             if isinstance(entry, dict) and entry.get("kind") == "samples":
-                topic = (entry.get("channel") or {}).get("topic")
-                if topic not in by_topic or not isinstance(entry.get("bits"), int):
-                    raise IfprocError(f"{mpath}: files[{k}] ({entry.get('path')}): unknown channel or bits")
+                channel, first = entry.get("channel"), entry.get("first_sample", 0)
+                topic = channel.get("topic") if isinstance(channel, dict) else None
+                if (
+                    topic not in by_topic
+                    or not isinstance(entry.get("bits"), int)
+                    or not isinstance(entry.get("path"), str)
+                    or not isinstance(first, int)
+                ):
+                    raise IfprocError(
+                        f"{mpath}: files[{k}] ({entry.get('path')!r}): unknown channel, or a path, bits or "
+                        "first_sample of the wrong type"
+                    )
                 self.entries[topic] = (by_topic[topic], entry)
+        if not self.entries:
+            raise IfprocError(f"{mpath}: its 'files' list holds no sample channel (kind 'samples')")
 
     def select(self, stage: str | None, selector: str | None) -> list[Identity]:
         idents = [i for i, _ in self.entries.values() if stage is None or i.stage == stage]

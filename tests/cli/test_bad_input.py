@@ -15,7 +15,9 @@ In argv, fragment and file texts, ``{tmp}`` is the test's directory, which holds
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
+import shutil
 
 import pytest
 
@@ -413,6 +415,31 @@ VERIFY = [
     ),
 ]
 
+TB = ["verify", "{tmp}/tb", "{tmp}/tb"]  # a testbench directory as the golden side
+
+
+def manifest(topic: str = "/beam/X/t0/b0", path=3) -> str:
+    """A manifest.json of one sample channel file."""
+    return json.dumps({"files": [{"kind": "samples", "channel": {"topic": topic}, "bits": 16, "path": path}]})
+
+
+VERIFY_TESTBENCH = [
+    case("manifest-not-json", TB, "tb/manifest.json: not JSON", {"tb/manifest.json": "{"}),
+    case("manifest-no-files", TB, "tb/manifest.json: no 'files' list", {"tb/manifest.json": "{}"}),
+    case("manifest-files-string", TB, "tb/manifest.json: no 'files' list", {"tb/manifest.json": '{"files": "x"}'}),
+    case("manifest-no-samples", TB, "its 'files' list holds no sample channel", {"tb/manifest.json": '{"files": [3]}'}),
+    case("manifest-path-int", TB, "files[0] (3): unknown channel, or a path", {"tb/manifest.json": manifest()}),
+    case("manifest-topic", TB, "files[0] ('x'): unknown channel", {"tb/manifest.json": manifest("/beam/Q", "x")}),
+    case(
+        "golden-hex-bad",
+        TB,
+        "tb/samples/beam/beam_X_t0_b0.hex:1: 'zz' has a non-hex character",
+        {"tb/samples/beam/beam_X_t0_b0.hex": "zz\n"},
+    ),
+    case("no-manifest", ["verify", "{tmp}/a_dir", "{tmp}/a_dir"], "a_dir: no readable manifest.json"),
+    case("result-a-file", ["verify", "{tmp}/tb", "{ci}"], "a file where a directory is expected"),
+]
+
 INFO = [
     case("a-dir", ["info", "{tmp}/a_dir"], "a_dir: cannot read"),
     case("not-mcap", ["info", "{tmp}/a_file"], "a_file: not an MCAP file"),
@@ -568,8 +595,16 @@ SWEEP = [
 ]
 
 
+@pytest.fixture(scope="module")
+def testbench(tmp_path_factory, ci_mcap) -> str:
+    """fixtures/golden/ci.mcap exported as a testbench directory (cases copy it under {tmp}/tb)."""
+    out = str(tmp_path_factory.mktemp("tb") / "tb")
+    assert main(["export", ci_mcap, "--format", "testbench", "--out", out]) == 0
+    return out
+
+
 @pytest.fixture
-def refused(tmp_path, capsys, monkeypatch, ci_mcap):
+def refused(tmp_path, capsys, monkeypatch, ci_mcap, request):
     """Run one case and check the contract (module docstring)."""
     import host.scenario
 
@@ -584,6 +619,8 @@ def refused(tmp_path, capsys, monkeypatch, ci_mcap):
     def check(argv: list[str], fragment: str, files: dict) -> None:
         (tmp_path / "a_dir").mkdir()
         (tmp_path / "a_file").write_text("x")
+        if any("{tmp}/tb" in a for a in argv):  # a copy of the exported testbench, edited by `files`
+            shutil.copytree(request.getfixturevalue("testbench"), tmp_path / "tb")
         for name, text in files.items():
             (tmp_path / name).write_bytes(text if isinstance(text, bytes) else fill(text).encode())
         argv, fragment = [fill(a) for a in argv], fill(fragment)
@@ -640,6 +677,11 @@ def test_export(refused, argv, fragment, files):
 
 @pytest.mark.parametrize("argv, fragment, files", VERIFY)
 def test_verify(refused, argv, fragment, files):
+    refused(argv, fragment, files)
+
+
+@pytest.mark.parametrize("argv, fragment, files", VERIFY_TESTBENCH)
+def test_verify_testbench(refused, argv, fragment, files):
     refused(argv, fragment, files)
 
 

@@ -313,12 +313,6 @@ def cmd_export(args) -> int:
     selector = None if args.format == "coe" else _selector(args)
     golden = GoldenFile(args.golden)
     check_output_dir(args.out, "--out")
-    if args.format != "coe":  # the stage and channel are refused before export makes --out
-        if args.stage is None:
-            raise IfprocError(
-                f"--stage: needed for --format {args.format} (the file holds: {', '.join(golden.stages)})"
-            )
-        golden.select(args.stage, selector)
     for path, n in export(golden, args.format, args.out, args.stage, selector):
         print(f"wrote {path} ({n} words)")
     return 0

@@ -164,13 +164,18 @@ def check_output_file(path: str, what: str) -> None:
 
 def check_output_dir(path: str, what: str) -> None:
     """Refuse, before any work, an output directory that could not be made: an existing file, or
-    one whose nearest existing parent is not a writable directory."""
+    one whose nearest existing parent is not a writable directory, and an empty name (which would
+    mean the current directory)."""
+    if not str(path).strip():
+        raise IfprocError(f"{what} {str(path)!r}: an empty name; give a directory")
     if os.path.exists(path) and not os.path.isdir(path):
         raise IfprocError(f"{what} {path}: exists and is not a directory")
     parent = os.path.abspath(path)
     while not os.path.exists(parent):
         parent = os.path.dirname(parent)
-    if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
+    if not os.path.isdir(parent):
+        raise IfprocError(f"{what} {path}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK):
         raise IfprocError(f"{what} {path}: {parent} is not a writable directory")
 
 

@@ -101,7 +101,7 @@ CONFIG = [
     case("coeff-out-unsigned", lambda: CoeffConfig(out=Requant(Format(False, 18, 16))).validate(), "coeff.out"),
     case("section-type", lambda: Config(rates=3), "rates: 3 is not a Rates"),
     case("adc-unsigned", lambda: Config(adc=Format(False, 8, 7)), "adc.signed: false"),
-    case("adc-bits-40", lambda: Config(adc=Format(True, 40, 7)), "adc.bits: 40 is outside"),
+    case("adc-bits-40", lambda: Config(adc=Format(True, 40, 7)), "adc.bits: 40 must be an integer in [2, 32]"),
     case("int64-widths", lambda: Config(coeff=CoeffConfig(reg_bits=32, slope_shift=40)), "coeff.reg_bits, coeff"),
     case("from-dict-list", lambda: Config.from_dict([1]), "config: expected a table, got list"),
     case("from-dict-unknown", lambda: Config.from_dict({"firr": {}}), "config: unknown key 'firr'"),
@@ -226,7 +226,18 @@ FILES = [
     case("verify-max-report", lambda tmp, ci: _verify(ci, max_report=-1), "max_report: -1 must be an integer"),
     case("verify-skip-bool", lambda tmp, ci: _verify(ci, skip_words=True), "skip_words: True must be an integer"),
     case("verify-latency-skip", lambda tmp, ci: _verify(ci, find_latency=3, skip_words=2), "give one"),
+    case("export-no-stage", lambda tmp, ci: _export(tmp, ci, "hex"), "stage: needed for format hex"),
+    case("export-format", lambda tmp, ci: _export(tmp, ci, "vcd", "beam"), "format: 'vcd' is not one of"),
+    case("export-channel", lambda tmp, ci: _export(tmp, ci, "hex", "beam", "X/0/7"), "holds no channel 'X/0/7'"),
+    case("export-coe-stage", lambda tmp, ci: _export(tmp, ci, "coe", "beam"), "format coe is the FIR table"),
 ]
+
+
+def _export(tmp, ci, fmt, stage=None, selector=None):
+    """export() refuses before it makes out_dir (test_golden_file checks that nothing is there)."""
+    from ifproc.formats.export import export
+
+    return export(_ci_golden(ci), fmt, str(tmp / "o"), stage, selector)
 
 
 def _scenario(name: str = "ci"):
@@ -296,6 +307,22 @@ SWEEP = [
     case("scenario-key", lambda tmp: _sweep(tmp, scenario={"window": 1.0}), "[sweep.scenario]: unknown key 'window'"),
 ]
 
+OUT_DIRS = [  # ifproc.files.check_output_dir, as sweep() calls it (an IfprocError, not a SweepError)
+    case("out-empty", lambda tmp: _sweep_out(""), "--out '': an empty name"),
+    case("out-under-a-file", lambda tmp: _sweep_out(str(_a_file(tmp) / "o")), "a_file is a file, not a directory"),
+]
+
+
+def _sweep_out(out_dir: str):
+    from host.sweep import sweep
+
+    return sweep({"coeff.reg_bits": [18]}, out_dir=out_dir, quiet=True)
+
+
+def _a_file(tmp):
+    (tmp / "a_file").write_text("x")
+    return tmp / "a_file"
+
 
 @pytest.mark.parametrize("call, fragment", CONFIG)
 def test_config(call, fragment):
@@ -327,6 +354,7 @@ def _stripped(tmp_path, ci: str, key: str):
 @pytest.mark.parametrize("call, fragment", FILES)
 def test_golden_file(call, fragment, tmp_path, ci_mcap):
     raises(IfprocError, lambda: call(tmp_path, ci_mcap), fragment)
+    assert not (tmp_path / "o").exists()  # nothing made for a refused export
 
 
 @pytest.mark.parametrize("call, fragment", SCENARIO)
@@ -342,6 +370,13 @@ def test_sweep(call, fragment, tmp_path):
 
     raises(SweepError, lambda: call(tmp_path), fragment)
     assert not (tmp_path / "o").exists()  # refused before any work
+
+
+@pytest.mark.parametrize("call, fragment", OUT_DIRS)
+def test_output_dir(call, fragment, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an empty name would be the current directory
+    raises(IfprocError, lambda: call(tmp_path), fragment)
+    assert sorted(p.name for p in tmp_path.iterdir()) in ([], ["a_file"])
 
 
 def without_metadata_key(src: str, dst: str, record: str, key: str) -> None:
@@ -384,6 +419,12 @@ def test_numpy_integers_in_nested_lists_give_the_same_bits(cls):
     a, b = cls(SMALL).process(as_python), cls(SMALL).process(as_numpy)
     rows = (lambda v: v.numpy().tolist()) if hasattr(a.beams, "numpy") else list
     assert a.n_samples > 0 and rows(a.beams) == rows(b.beams)
+
+
+def test_numpy_integers_in_a_format_become_ints():
+    fmt = Format(True, np.int64(18), np.uint8(16))
+    assert fmt == Format(True, 18, 16) and type(fmt.bits) is int and type(fmt.frac) is int
+    Config(fir=FirConfig(out=Requant(fmt)))  # validates
 
 
 def test_numpy_integers_in_the_configuration_become_ints():

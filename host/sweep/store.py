@@ -105,6 +105,8 @@ def _write_npy(path: Path, array) -> tuple[int, ...]:
             for piece in array.pieces() if isinstance(array, Blocked) else (np.ascontiguousarray(array),):
                 f.write(memoryview(piece).cast("B"))
         os.replace(tmp, path)
+    except OSError as e:
+        raise SweepError(f"{path}: cannot write the cache entry ({e.strerror or e})") from None
     finally:
         tmp.unlink(missing_ok=True)
     return shape
@@ -165,6 +167,8 @@ def _write_json(path: Path, doc: dict) -> None:
     try:
         tmp.write_text(json.dumps(doc, indent=1))
         os.replace(tmp, path)
+    except OSError as e:
+        raise SweepError(f"{path}: cannot write ({e.strerror or e})") from None
     finally:
         tmp.unlink(missing_ok=True)
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import operator
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -19,7 +18,7 @@ from functools import cached_property
 from typing import Any, NamedTuple
 
 from ..errors import ConfigError
-from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant
+from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant, as_int
 
 N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-point.md)
 TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
@@ -30,17 +29,6 @@ MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) s
 # and the golden-vector files (ifproc.formats.schema) take their stage names from here.
 STAGES = ("fir", "coeff", "product", "beam")
 TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has one per beam
-
-
-def as_int(v: Any) -> int | None:
-    """`v` as a Python int when it is an integer (an int, or an integer type such as numpy.int64
-    that implements ``__index__``); None for bools (Python's or NumPy's), floats and the rest."""
-    if isinstance(v, bool) or type(v).__name__ == "bool_":
-        return None
-    try:
-        return operator.index(v)
-    except TypeError:
-        return None
 
 
 def need_int(v: Any, name: str, lo: int, hi: int, error: type[Exception] = ConfigError) -> int:

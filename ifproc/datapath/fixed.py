@@ -11,7 +11,9 @@ the executable specification; :func:`ifproc.datapath.requant.wp_requantize` is t
 from __future__ import annotations
 
 import enum
+import operator
 from dataclasses import dataclass
+from typing import Any
 
 from ..errors import ConfigError
 
@@ -39,6 +41,17 @@ class Overflow(enum.IntEnum):
     WRAP = 3  # keep the low `bits` bits, two's complement
 
 
+def as_int(v: Any) -> int | None:
+    """`v` as a Python int when it is an integer (an int, or an integer type such as numpy.int64
+    that implements ``__index__``); None for bools (Python's or NumPy's), floats and the rest."""
+    if isinstance(v, bool) or type(v).__name__ == "bool_":
+        return None
+    try:
+        return operator.index(v)
+    except TypeError:
+        return None
+
+
 def _parse_enum(enum_cls, value, field: str):
     if isinstance(value, enum_cls):
         return value
@@ -50,7 +63,8 @@ def _parse_enum(enum_cls, value, field: str):
         if name in enum_cls.__members__:
             return enum_cls[name]
     names = ", ".join(enum_cls.__members__)
-    raise ConfigError(f"{field}: {value!r} is not a {enum_cls.__name__.lower()} mode (one of {names})")
+    kind = enum_cls.__name__.lower()
+    raise ConfigError(f"{field}: {value!r} is not {'an' if kind[0] in 'aeiou' else 'a'} {kind} mode (one of {names})")
 
 
 @dataclass(frozen=True)
@@ -61,14 +75,20 @@ class Format:
     bits: int
     frac: int
 
+    def __post_init__(self) -> None:
+        for name in ("bits", "frac"):  # NumPy integers are taken as Python ints; validate() refuses the rest
+            i = as_int(getattr(self, name))
+            if i is not None:
+                object.__setattr__(self, name, i)
+
     def validate(self, field: str) -> None:
         if not isinstance(self.signed, bool):
             raise ConfigError(f"{field}.signed: {self.signed!r} is not a boolean")
         lo_bits = 2 if self.signed else 1
         if not isinstance(self.bits, int) or isinstance(self.bits, bool) or not lo_bits <= self.bits <= MAX_BITS:
-            raise ConfigError(f"{field}.bits: {self.bits!r} is outside [{lo_bits}, {MAX_BITS}]")
+            raise ConfigError(f"{field}.bits: {self.bits!r} must be an integer in [{lo_bits}, {MAX_BITS}]")
         if not isinstance(self.frac, int) or isinstance(self.frac, bool) or not 0 <= self.frac <= 48:
-            raise ConfigError(f"{field}.frac: {self.frac!r} is outside [0, 48]")
+            raise ConfigError(f"{field}.frac: {self.frac!r} must be an integer in [0, 48]")
 
     @property
     def min_int(self) -> int:

@@ -212,8 +212,8 @@ def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
     path : str
         The hex file (e.g. an RTL simulation's ``$writememh`` output).
     bits : int
-        Width B of each of I and Q: a word has at most ``hex_digits(bits)`` significant digits
-        and 2B bits.
+        Width B of each of I and Q: a word has at most ``hex_digits(bits)`` digits (leading
+        zeros count: a longer word comes from a writer of another width) and 2B bits.
 
     Yields
     ------
@@ -249,7 +249,7 @@ def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
                     hint = " (an X or Z from the simulation?)" if bad in "xXzZ?" else ""
                     raise IfprocError(f"{path}:{ln}: {word!r} has a non-hex character {bad!r}{hint}")
                 v = int(w, 16)
-                if len(w.lstrip("0")) > digits or v >> (2 * bits):
+                if len(w) > digits or v >> (2 * bits):  # more digits, even zeros: a writer of another width
                     raise IfprocError(
                         f"{path}:{ln}: word {word!r} is wider than {2 * bits} bits "
                         f"({digits} hex digits: {{I[{bits - 1}:0], Q[{bits - 1}:0]}} of s{bits})"
@@ -456,17 +456,19 @@ def export(
         raise IfprocError(
             f"stage {stage}, channel {selector}: format coe is the FIR table, which has no stage or channel"
         )
-    os.makedirs(out_dir, exist_ok=True)
     if fmt == "coe":
+        os.makedirs(out_dir, exist_ok=True)
         path = os.path.join(out_dir, "fir_table.coe")
         return [(path, write_coe(golden, path))]
     if fmt not in FORMATS:
         raise IfprocError(f"format: {fmt!r} is not one of hex, csv, sigmf, coe")
     if stage is None:
-        raise IfprocError(f"--stage is needed for {fmt} (the file holds: {', '.join(golden.stages)})")
+        raise IfprocError(f"stage: needed for format {fmt} (the file holds: {', '.join(golden.stages)})")
+    channels = golden.select(stage, selector)  # refused here, before out_dir is made
     ext, writer = FORMATS[fmt]
+    os.makedirs(out_dir, exist_ok=True)
     written = []
-    for ident in golden.select(stage, selector):
+    for ident in channels:
         path = os.path.join(out_dir, file_stem(ident) + ext)
         written.append((path + (".sigmf-data" if fmt == "sigmf" else ""), writer(golden, ident, path)))
     return written

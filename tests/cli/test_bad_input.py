@@ -130,7 +130,7 @@ SCENARIO_FILES = [
     scen("fir-passband-nan", "[fir]\npassband_fraction = nan\n", "s.toml: fir.passband_fraction: nan must be"),
     scen("fir-taps-rows", "[fir]\ntaps = [[1]]\n", "s.toml: fir.taps: need fir.n_phases = 32 rows, got 1"),
     scen("beam-quantization", "[beam]\nquantization = 'X'\n", "s.toml: beam.quantization: 'X' is not a"),
-    scen("adc-bits-nan", "[adc]\nbits = nan\n", "s.toml: adc.bits: nan is outside [2, 32]"),
+    scen("adc-bits-nan", "[adc]\nbits = nan\n", "s.toml: adc.bits: nan must be an integer in [2, 32]"),
 ]
 
 
@@ -211,8 +211,8 @@ CONFIG = [
     cfg("passband-one", "[fir]\npassband_fraction = 1.0\n", "c.toml: fir.passband_fraction: 1.0 must be a finite"),
     cfg("passband-string", "[fir]\npassband_fraction = '0.9'\n", "fir.passband_fraction: '0.9' must be a finite"),
     cfg("signed-int", "[adc]\nsigned = 1\n", "c.toml: adc.signed: 1 is not a boolean"),
-    cfg("bits-float", "[adc]\nbits = 1.5\n", "c.toml: adc.bits: 1.5 is outside [2, 32]"),
-    cfg("bits-bool", "[fir.out]\nbits = true\n", "c.toml: fir.out.format.bits: True is outside"),
+    cfg("bits-float", "[adc]\nbits = 1.5\n", "c.toml: adc.bits: 1.5 must be an integer in [2, 32]"),
+    cfg("bits-bool", "[fir.out]\nbits = true\n", "c.toml: fir.out.format.bits: True must be an integer"),
     cfg("pols-string", "[topology]\npols = 'X'\n", "c.toml: topology.pols: 'X' must be one or two distinct names"),
     cfg("pols-ints", "[topology]\npols = [1, 2]\n", "c.toml: topology.pols: (1, 2) must be one or two"),
     cfg("subsets-count", "[topology]\nsubsets = [[0]]\n", "c.toml: topology.subsets: 1 subsets given, need one per"),
@@ -228,7 +228,7 @@ CONFIG = [
     cfg("int-bits-negative", "[delay]\nint_bits = -1\n", "c.toml: delay.int_bits: -1 must be an integer in [1, 16]"),
     cfg("beam-unsigned", "[beam]\nsigned = false\n", "c.toml: product/beam: formats must be signed"),
     cfg("reg-bits-100", "[coeff]\nreg_bits = 100\n", "c.toml: coeff.reg_bits: 100 must be an integer in [2, 32]"),
-    cfg("beam-bits-99", "[beam]\nbits = 99\n", "c.toml: beam.format.bits: 99 is outside [2, 32]"),
+    cfg("beam-bits-99", "[beam]\nbits = 99\n", "c.toml: beam.format.bits: 99 must be an integer in [2, 32]"),
     cfg("int64-widths", "[coeff]\nreg_bits = 32\nslope_shift = 40\n", "c.toml: coeff.reg_bits, coeff.slope_bits"),
 ]
 
@@ -306,9 +306,7 @@ EXPORT = [
         ["export", "{ci}", "--format", "testbench", "--stage", "beam", "--out", "{tmp}/e"],
         "--stage: --format testbench exports every",
     ),
-    case(
-        "stage-missing", ["export", "{ci}", "--format", "csv", "--out", "{tmp}/e"], "--stage: needed for --format csv"
-    ),
+    case("stage-missing", ["export", "{ci}", "--format", "csv", "--out", "{tmp}/e"], "stage: needed for format csv"),
     case(
         "force-hex",
         ["export", "{ci}", "--format", "hex", "--force", "--out", "{tmp}/e"],
@@ -397,9 +395,6 @@ VERIFY = [
         "r.hex:1: word '000000000000' is wider than 32 bits",
         {"r.hex": "000000000000\n"},
         id="hex-zero-padded-wider",
-        marks=pytest.mark.xfail(
-            strict=True, reason="ifproc.formats.export.read_hex takes leading zeros beyond the channel's 8 digits"
-        ),
     ),
     case("hex-no-stage", ["verify", "{ci}", "{tmp}/r.hex"], "--stage: needed for a hex result", {"r.hex": "0\n"}),
     case(

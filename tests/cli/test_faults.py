@@ -239,7 +239,6 @@ def test_sweep(disk, capsys):
         json.loads(line)
 
 
-@pytest.mark.xfail(strict=True, reason="host/sweep/store.py _write_npy lets the OSError of write() go, naming no file")
 def test_sweep_names_the_file(disk, capsys):
     out = disk.path / "sweep"
     check_failed(capsys, main([*SWEEP, "--out", str(out)]), str(out))

@@ -29,21 +29,38 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
 * ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc
   that reaches ``host`` (the geometry, scenarios and analysis, which use numpy), and only inside
   its command functions.
+* ``ifproc._entry``: the ``ifproc`` console script; it sets its signal handlers before it imports
+  the command line.
 * Nothing under ``ifproc/`` imports numpy.
 """
 
 from ._version import __version__
-from .datapath.config import CoeffConfig, Config, DelayConfig, FirConfig, Rates, Topology
-from .datapath.fixed import Format, Overflow, Quantization, Requant
-from .errors import ConfigError, IfprocError, InputError
 
-# The emulators and their block result load warp; import them on first use so that the
-# configuration and the file formats work without compiling a kernel.
+# Every name is imported on first use: the emulators load warp (the configuration and the file
+# formats work without compiling a kernel), and the command line's entry point (ifproc._entry)
+# must catch signals before anything heavier than this module loads.
 _LAZY = {
+    "CoeffConfig": ".datapath.config",
+    "Config": ".datapath.config",
+    "DelayConfig": ".datapath.config",
+    "FirConfig": ".datapath.config",
+    "Rates": ".datapath.config",
+    "Topology": ".datapath.config",
+    "Format": ".datapath.fixed",
+    "Overflow": ".datapath.fixed",
+    "Quantization": ".datapath.fixed",
+    "Requant": ".datapath.fixed",
+    "ConfigError": ".errors",
+    "IfprocError": ".errors",
+    "InputError": ".errors",
     "Emulator": ".datapath.emulator",
     "ReferenceEmulator": ".datapath.reference",
     "BlockResult": ".datapath.stream",
 }
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])
 
 
 def __getattr__(name: str):

@@ -555,13 +555,21 @@ def _refuse_blank_paths(args) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    old_term = signal.signal(signal.SIGTERM, _raise_terminated)  # first thing: start-up is covered too
+    # First thing: start-up is covered too (ifproc._entry covers the imports before this).  A
+    # signal the parent ignores (a shell's `&` ignores SIGINT) stays ignored.
+    old_term, old_int = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    if old_term is not signal.SIG_IGN:
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    if old_int is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return _main(argv)
     except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
         return _interrupted("", e)
     finally:
-        signal.signal(signal.SIGTERM, old_term)
+        for sig, old in ((signal.SIGTERM, old_term), (signal.SIGINT, old_int)):
+            if old is not None:  # None: set outside Python, cannot be put back from here
+                signal.signal(sig, old)
 
 
 def _main(argv: list[str] | None) -> int:

@@ -27,29 +27,44 @@ quantized to the ADC format (round to nearest, saturate; clipped samples are cou
 Two evaluations of the same model:
 
 * :func:`simulate` (the product): one warp kernel thread per delay segment of NODE_STEP samples
-  and antenna, both pols in the same thread.  Inside a segment every delay is linear in the sample
-  index, so every phase is linear: the carriers are phasor recurrences restarted from the float64
-  closed form at each segment start (relative error < NODE_STEP * 8 eps ~ 3e-12).  The comb is
-  exp(2 pi i [f_c u - f_LO D]) Q(u), u = t - D, with f_c the centre tone and Q(u) = sum_k a_k
-  exp(2 pi i (k - k_c) df u) periodic in 1/df: Q and dQ/du are tabulated over one period and
-  interpolated by cubic Hermite (:func:`comb_table`, error bound in its docstring).  The source is
-  one IFFT per pol (not per antenna); antenna j's delay E_j fs = q + phi is a circular shift by q
-  and an N-tap Lagrange fractional delay by phi (:func:`lagrange_delay`, error bound there).  Both
-  approximations are sized so that their worst-case error is at most INTERP_ERR_LSB of the ADC
-  LSB.  The noise: Marsaglia and Tsang's ziggurat (:func:`ziggurat_normal`) on a chain of warp's
-  PCG hash started at hash(stream key, sample), one link per draw (98.8 % of draws need one link,
-  a table lookup, a multiply and a compare; no transcendental function).
-* :func:`simulate_direct` (the reference evaluation, the oracle of tests/host/test_simulate.py and the
-  baseline of benchmarks/bench_simulate.py): every sample from the closed form, the comb as a sum
-  over the tones, one exact frequency-domain delay (IFFT) per antenna and pol, and warp's Box-Muller
-  ``randn`` per component.
+  of one antenna, both pols in the same thread (the comb, the carriers and the source's delay
+  are shared).  Inside a segment every delay is linear in the sample index, so every phase is
+  linear: the carriers are phasor recurrences restarted from the float64 closed form at each
+  segment start (relative error < NODE_STEP * 8 eps ~ 3e-12).  The comb is
+  exp(2 pi i [f_c u - f_LO D]) Q(u), u = t - D, with f_c the centre tone and
+  Q(u) = sum_k a_k exp(2 pi i (k - k_c) df u) periodic in 1/df: Q and dQ/du are tabulated over
+  one period and interpolated by cubic Hermite (:func:`comb_table`; error bound
+  :func:`hermite_bound`).  The source is one IFFT per pol (not per antenna and pol); antenna j's
+  delay E_j fs = q + phi is a circular shift by q and an N-tap Lagrange fractional delay by phi
+  (:func:`lagrange_weights`; error bound :func:`lagrange_bound`; N from :func:`source_taps`: 8
+  for the default +-5 MHz source).  Both approximations are sized so that their worst-case error
+  is at most INTERP_ERR_LSB of the ADC LSB per component; a source band too wide for
+  MAX_LAGRANGE_TAPS taps is delayed exactly instead (one IFFT per antenna, as the direct form
+  does).  The noise: Marsaglia and Tsang's ziggurat (:func:`ziggurat_normal`) on a chain of
+  warp's PCG hash started at hash(hash(seed, stream), sample), one link per draw; 98.8 % of the
+  draws cost one link, a table lookup, a multiply and a compare (no transcendental function).
+* :func:`simulate_direct` (the reference evaluation: the oracle of tests/host/test_simulate.py
+  and the baseline of benchmarks/bench_simulate.py; the simulator before issue 15): every sample
+  from the closed form, the comb as a sum over the tones, one exact frequency-domain delay (IFFT)
+  per antenna and pol, warp's Box-Muller ``randn`` per component.  Both forms take the same
+  arguments and return the same :class:`Stimulus`.
 
-What that changes in the ADC codes: with the noise off, the two forms' pre-quantization values
-differ by less than the approximations' bound (~1e-6 LSB), so a code differs only where a value
-lies that close to a rounding boundary (tests/host/test_simulate.py counts them: ~1e-6 of the
-components).  With the noise on, the noise is another realization of the same process (another
-generator), so individual codes differ while every statistic (mean, variance, independence,
-Gaussianity) is the same; `make run`'s figures move by hundredths of a dB.
+What the fast form changes in the ADC codes, and why it does not matter:
+
+* Without noise, the values before rounding differ from the direct form's by at most the bounds
+  above (the default scenario: 4e-6 LSB measured, 1.0e-5 LSB the bound), so a code
+  can differ only where a value lies that close to a rounding boundary: 107 of the default
+  scenario's 117,181,344 components (9e-7; tests/host/test_simulate.py checks that every one of
+  them is such a value).  Both are far below the ADC's own rounding (1/sqrt(12) LSB rms).
+* The receiver noise is another realization of the same process (another generator, same seed
+  argument), so with noise on individual codes differ while the statistics are those of the
+  model: zero mean, noise_rms per component, Gaussian, independent between components, pols,
+  antennas and samples (tested).  The figures of `ifproc run` that do not depend on the noise
+  realization (RFI nulling off, source gains, the cost of the nulls, the float model) are
+  unchanged; those that measure the nulled residual, ~10 dB above the noise floor of one DFT
+  bin, move within the spread that the direct form itself shows over noise seeds (null depth
+  -57.95 ... -59.26 dB over six seeds of the direct form, worst tone -68.1 ... -71.3 dB;
+  docs/performance.md, "The antenna simulator").
 """
 
 from __future__ import annotations
@@ -365,6 +380,8 @@ class Comb:
 
 @dataclass
 class Stimulus:
+    """What :func:`simulate` (or :func:`simulate_direct`) returns: the ADC codes and their model."""
+
     samples: np.ndarray  # (n_streams, n_in, 2) int8 ADC codes
     comb: Comb
     src_spectrum: np.ndarray  # (n_pols, n_window_bins) complex: the source's amplitude per window bin
@@ -453,6 +470,18 @@ def lagrange_bound(n_taps: int, freqs_hz: np.ndarray, amps: np.ndarray, fs_in_hz
     return float(np.sum(np.abs(amps) * w**n_taps) * node_prod / math.factorial(n_taps))
 
 
+def source_taps(freqs_hz: np.ndarray, amps: np.ndarray, fs_in_hz: float, scale: float) -> int | None:
+    """The fewest (even) Lagrange taps whose lagrange_bound is at most INTERP_ERR_LSB LSB.
+
+    The default scenario's source (+-5 MHz at 155 MS/s): 8 taps.  None: more than MAX_LAGRANGE_TAPS
+    would be needed (a band near fs_in / 2), and :func:`simulate` delays the source exactly instead.
+    """
+    for n_taps in range(2, MAX_LAGRANGE_TAPS + 1, 2):
+        if lagrange_bound(n_taps, freqs_hz, amps, fs_in_hz) * scale <= INTERP_ERR_LSB:
+            return n_taps
+    return None
+
+
 def _check(cfg, n_period: int, window_s: float, src_bins, fs_in: float) -> np.ndarray:
     """The source bins' indices in an n_period-point IFFT (bin b at b / window_s); one tuning."""
     if cfg.topology.n_tunings != 1:
@@ -514,13 +543,12 @@ def simulate(
     fs_in = float(cfg.rates.fs_in_hz)
     idx = _check(cfg, n_period, window_s, src_bins, fs_in)
     n_pols, n_ant = len(topo.pols), topo.n_antennas
-    if 2 * topo.n_streams * n_in >= 2**31:
+    if 2 * topo.n_streams * n_in >= 2**31:  # the kernel's flat indices are int32
         raise ValueError(f"simulate: {topo.n_streams} streams of {n_in} samples exceed the kernel's int32 index")
     scale = float(1 << cfg.adc.frac)
-    out = np.empty((topo.n_streams, n_in, 2), np.int8)
-    out_wp = wp.array(out.reshape(-1), dtype=wp.int8, device=device, copy=False)
-    ana = np.empty((topo.n_streams, n_in, 2) if analog else 1, np.float64)
-    ana_wp = wp.array(ana.reshape(-1), dtype=wp.float64, device=device, copy=False)
+    shape = (topo.n_streams, n_in, 2)
+    out_wp = wp.empty(math.prod(shape), dtype=wp.int8, device=device)  # flat: unit strides in the kernel
+    ana_wp = wp.empty(math.prod(shape) if analog else 1, dtype=wp.float64, device=device)
     f_c = comb.f0_hz + comb_centre(comb) * comb.df_hz
     n_tab, table = comb_table(comb, scale)
     table_wp = wp.array(table, dtype=wp.float64, device=device)
@@ -529,24 +557,17 @@ def simulate(
     # The source: the shortest Lagrange interpolator within INTERP_ERR_LSB; one IFFT per pol,
     # extended periodically by a segment and the taps (no wrap inside a kernel thread).
     f_bins = np.asarray(src_bins) / window_s
-    n_taps = next(
-        (
-            n
-            for n in range(2, MAX_LAGRANGE_TAPS + 1, 2)
-            if lagrange_bound(n, f_bins, src_spec, fs_in) * scale <= INTERP_ERR_LSB
-        ),
-        None,
-    )
+    n_taps = source_taps(f_bins, src_spec, fs_in, scale)
     mid = len(src_delay_s) // 2
+    src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
 
     def envelope(delay_s: float) -> np.ndarray:
         env = np.zeros((n_pols, n_period), complex)
         env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * delay_s)[None, :]
         env = np.fft.ifft(env, axis=1) * n_period
-        ext = np.concatenate([env, env[:, : NODE_STEP + MAX_LAGRANGE_TAPS]], axis=1)
+        ext = env[:, np.arange(src_len) % n_period]  # periodic, also where n_period < src_len - n_period
         return np.ascontiguousarray(np.stack([ext.real, ext.imag], axis=-1).ravel())
 
-    src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
     shared = wp.array(envelope(0.0), dtype=wp.float64, device=device) if n_taps else None
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(n_ant)]
 
@@ -598,7 +619,8 @@ def simulate(
         list(pool.map(one, range(n_ant)))
     wp.synchronize_device(device)
     n_clips = sum(int(c.numpy()[0]) for c in clips)
-    return Stimulus(out, comb, src_spec, np.asarray(src_bins), n_clips, ana if analog else None)
+    ana = ana_wp.numpy().reshape(shape) if analog else None
+    return Stimulus(out_wp.numpy().reshape(shape), comb, src_spec, np.asarray(src_bins), n_clips, ana)
 
 
 def simulate_direct(
@@ -618,10 +640,10 @@ def simulate_direct(
     n_threads: int | None = None,
     analog: bool = False,
 ) -> Stimulus:
-    """The same model evaluated directly (the module docstring), the reference for :func:`simulate`.
+    """The same model evaluated directly (the module docstring): the reference for :func:`simulate`.
 
     Same parameters and result as :func:`simulate`; the noise is another realization (warp's
-    ``randn``).  About 8x slower (benchmarks/bench_simulate.py).
+    ``randn`` per component).  8x slower on the default scenario (benchmarks/bench_simulate.py).
     """
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)

@@ -56,12 +56,8 @@ def _bound_lsb(args) -> tuple[float, float]:
     fs = float(cfg.rates.fs_in_hz)
     n_tab, _ = sim.comb_table(comb, scale)
     f_bins = np.asarray(src_bins) / window_s
-    taps = [
-        n
-        for n in range(2, sim.MAX_LAGRANGE_TAPS + 1, 2)
-        if sim.lagrange_bound(n, f_bins, src_spec, fs) * scale <= sim.INTERP_ERR_LSB
-    ]
-    approx = sim.hermite_bound(comb, n_tab) + (sim.lagrange_bound(taps[0], f_bins, src_spec, fs) if taps else 0.0)
+    n_taps = sim.source_taps(f_bins, src_spec, fs, scale)
+    approx = sim.hermite_bound(comb, n_tab) + (sim.lagrange_bound(n_taps, f_bins, src_spec, fs) if n_taps else 0.0)
     amp = np.sum(np.abs(comb.amps)) + np.max(np.sum(np.abs(src_spec), axis=1))
     cycles = f_lo * max(np.max(np.abs(leo_d)), np.max(np.abs(src_d)))
     fp = 2 * amp * EPS * (4 * sim.NODE_STEP + 2 * 2 * np.pi * cycles + 4 * len(comb.amps))
@@ -75,8 +71,9 @@ def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
     fast = sim.simulate(*args, **kwargs, analog=True)
     direct = sim.simulate_direct(*args, **kwargs, analog=True)
     approx, fp = _bound_lsb(args)
-    if bandwidth_hz > 100e6:
-        assert approx == sim.hermite_bound(args[7], sim.comb_table(args[7], 128.0)[0]) * 128.0  # the exact fallback
+    f_bins = np.asarray(args[8]) / args[3]
+    fs, scale = float(args[0].rates.fs_in_hz), float(1 << args[0].adc.frac)
+    assert (sim.source_taps(f_bins, args[9], fs, scale) is None) == (bandwidth_hz > 100e6)  # the exact fallback
     diff = np.abs(fast.analog - direct.analog)
     # The approximations' bounds (derived in host.simulate's docstrings) plus floating point.
     assert diff.max() <= approx + fp
@@ -89,6 +86,23 @@ def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
     assert fast.clips == direct.clips == 0
 
 
+def test_source_period_shorter_than_a_segment(small):
+    # A source period of 1000 samples (< NODE_STEP + the taps): the kernel's source buffer wraps.
+    args, kwargs = small
+    args = _with(list(args), noise_rms=0.0)
+    cfg = args[0]
+    n_period = 1000
+    window_s = n_period / float(cfg.rates.fs_in_hz)
+    bins = np.arange(-30, 31)  # +-4.65 MHz
+    rng = np.random.default_rng(5)
+    spec = 0.05 * (rng.standard_normal((2, len(bins))) + 1j * rng.standard_normal((2, len(bins)))) / 8
+    args[2:4], args[8:10] = [n_period, window_s], [bins, spec]
+    fast = sim.simulate(*args, **kwargs, analog=True)
+    direct = sim.simulate_direct(*args, **kwargs, analog=True)
+    approx, fp = _bound_lsb(args)
+    assert np.abs(fast.analog - direct.analog).max() <= approx + fp
+
+
 @pytest.mark.slow  # the default scenario in both forms (~30 s)
 def test_default_scenario_codes_without_noise():
     args, kwargs = sim.run_inputs(load_scenario("default"))
@@ -96,11 +110,15 @@ def test_default_scenario_codes_without_noise():
     fast = sim.simulate(*args, **kwargs, analog=True)
     direct = sim.simulate_direct(*args, **kwargs, analog=True)
     approx, fp = _bound_lsb(args)
-    assert np.abs(fast.analog - direct.analog).max() <= approx + fp
+    diff = np.abs(fast.analog - direct.analog).max()
+    assert diff <= approx + fp
     differs = fast.samples != direct.samples
     near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= approx + fp
     assert not np.any(differs & ~near)
-    print(f"default scenario, noise off: {differs.sum()} of {differs.size} codes differ ({differs.mean():.2e})")
+    print(
+        f"default scenario, noise off: {differs.sum()} of {differs.size} codes differ ({differs.mean():.2e}); "
+        f"max |diff| {diff:.2e} LSB, bound {approx + fp:.2e}"
+    )
 
 
 def test_hermite_bound_holds():

@@ -1,22 +1,30 @@
 """The fused kernel: stages b1 (delay, position), b2 (FIR), c (coefficient), d (multiply), e (beam sum).
 
-One kernel thread owns one beam and a run of consecutive outputs.  For each of the beam's paths
-(path-major, so each path's input is read sequentially) it makes two passes over the run:
+One kernel thread owns a group of beams and a run of consecutive outputs.  The host's FIR plan
+(layout below) puts paths that read the same stream with the same delay records in the block into
+one FIR group, which computes position and FIR once for all of them (the beams of a tuning,
+steered by their coefficients alone, share their delay loads); a group is the set of beams linked
+by FIR groups, one beam where nothing is shared.  For each FIR group of its group (in path order,
+so each stream's input is read sequentially) the thread makes three passes over the run:
 
-1. position and FIR sums, scalar: the resampler position and the delay accumulator advance by
+1. position and FIR sums, scalar, once: the resampler position and the delay accumulator advance by
    additions (:func:`ifproc.datapath.resampler.wp_advance`), the FIR window slides through registers and
    loads only the new samples, and one multiply-accumulate per tap gives the I and Q sums in one
-   packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the scratch rows of
-   the thread's slot;
-2. everything after, eight outputs per step in SIMD lanes where every requantization point clamps
-   (see :func:`ifproc.datapath.requant.clamps`), one at a time otherwise and around coefficient epochs:
-   FIR requantization, coefficient accumulators (the hardware form of :mod:`ifproc.datapath.coeff`), the
-   complex multiply, and either the beam requantization (a beam of one path) or the exact int64
-   beam sum in the slot.
+   packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the FIR rows
+   of the thread's slot;
+2. FIR requantization, once, in SIMD lanes where every requantization point clamps (see
+   :func:`ifproc.datapath.requant.clamps`), one output at a time otherwise: the sums become output pairs;
+3. for each path of the FIR group, everything after, eight outputs per step in SIMD lanes where
+   every point clamps, one at a time otherwise and around coefficient epochs: the path's own
+   coefficient accumulators (the hardware form of :mod:`ifproc.datapath.coeff`), the complex
+   multiply, and either the beam requantization (a beam of one path) or the exact int64 beam sum
+   in the beam's rows of the slot.
 
-Beams of several paths are requantized after their last path.  The closed forms (with their
-divisions) run only where a run, a delay segment or a coefficient epoch starts.  The bits are those
-of the per-stage reference functions; the stage arithmetic lives in the stage modules.
+Beams of several paths are requantized after the group's last FIR group.  The sums are exact
+integers, so their order does not matter, and every partial sum is bounded like the whole (Config
+validation, docs/fixed-point.md section 9).  The closed forms (with their divisions) run only where
+a run, a delay segment or a coefficient epoch starts.  The bits are those of the per-stage
+reference functions; the stage arithmetic lives in the stage modules.
 
 Every array is one-dimensional with explicit offsets: warp then specializes the kernel for unit
 strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
@@ -27,6 +35,7 @@ Names in the kernel code (``8`` at the end of a name: the same for eight outputs
 
 ===================  ==============================================================================
 p, j                 path index (paths grouped by beam), its beam's index
+g, f, e, ent         group, FIR group and entry index in the FIR plan `plan`; ent: the entry's offset
 i0, i1               the run: outputs [i0, i1) of the block (block-relative; element 0 is n_lo)
 n, n_first           absolute output sample index, the run's first
 r, n_run             output index within the run, the run's length
@@ -38,12 +47,13 @@ s_i, s_q             the FIR's exact sums (s_i alone holds both, packed, where s
 k, u                 index of the active delay / coefficient record in the timeline `tl`
 rec_d, rec_c         offset of that record in `tl` (its fields at REC_N, REC_TAU0, ... from there)
 acc_a, acc_b         coefficient accumulators A, B; ra1, rb1 their slopes a1, b1
-yi, yq / a, b        FIR output / coefficient after requantization
+yi, yq / a, b        FIR output (a _pair word in the slot after pass 2) / coefficient after requantization
 re, im / bre, bim    product / beam after requantization
 sf, sc, sp, sb       saturated components of the FIR, coefficient, product, beam requantization
 n_sat, c_*           a run's saturation counts: 16-bit fields of one int64 (one output at a time),
-                     sums of lane masks (eight at a time)
-slot, r_si .. r_im   the thread's scratch slot; offsets of its rows (FIR sums I, Q; beam sums re, im)
+                     sums of lane masks (eight at a time); n_fir_sat: the FIR group's FIR count
+slot, r_si .. r_im   the thread's scratch slot; offsets of its rows (FIR sums I, Q; r_y: FIR output;
+                     a beam's sums re, im at its sum_row)
 o_beam, o_path       (I, Q) pair index of the next beam output, of the next tap output
 jj, m_off            history index of x[m - 3], and m - jj
 ===================  ==============================================================================
@@ -342,7 +352,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
         scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
     ) -> wp.int64:
-        """b2 FIR requantization of the run, once for every path of the FIR group: the sums in the
+        """Pass 2, b2 FIR requantization of the run, once for every path of the FIR group: the sums in the
         slot's FIR rows become output (I, Q) pairs (see _pair) in its first row, eight at a time
         where `lanes`.  Returns the saturated components (each path of the group counts them)."""
         n_run = i1 - i0
@@ -406,7 +416,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         product8: wp.array(dtype=vec8l),  # the same memory, LANES pairs per element
         sat: wp.array(dtype=wp.int32),  # saturations [(fir, coeff, product) * n_paths + path], [3 * n_paths + beam]
     ):
-        """Pass 2 over outputs [i0, i1) of path p (of beam j), from the FIR output in the slot: c
+        """Pass 3 over outputs [i0, i1) of path p (of beam j), from the FIR output in the slot: c
         coefficient accumulators and requantization (reloaded where an epoch starts), d complex
         multiply, then by `mode` e beam requantization and store (TO_BEAM) or the exact beam sum in
         the slot (SUM_FIRST, SUM_ADD), eight outputs at a time where `lanes`; the run's saturation

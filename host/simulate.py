@@ -52,7 +52,7 @@ Two evaluations of the same model:
 What the fast form changes in the ADC codes, and why it does not matter:
 
 * Without noise, the values before rounding differ from the direct form's by at most the bounds
-  above (the default scenario: 4e-6 LSB measured, 1.0e-5 LSB the bound), so a code
+  above (the default scenario: 5.2e-6 LSB measured, 1.04e-5 LSB the bound), so a code
   can differ only where a value lies that close to a rounding boundary: 107 of the default
   scenario's 117,181,344 components (9e-7; tests/host/test_simulate.py checks that every one of
   them is such a value).  Both are far below the ADC's own rounding (1/sqrt(12) LSB rms).

@@ -195,6 +195,8 @@ def test_bad_device_and_start():
         Emulator(SMALL, device="tpu")
     with pytest.raises(InputError, match="start_sample: -1"):
         Emulator(SMALL, start_sample=-1)
+    with pytest.raises(InputError, match="share_fir: 1 must be True or False"):
+        Emulator(SMALL, share_fir=1)
 
 
 def test_int64_samples_are_range_checked_before_narrowing(emu):

@@ -1,8 +1,9 @@
 """Stage e: the beam summer.
 
 Beam (pol, tuning, beam) = sum of the products of its antenna subset, exact (product.frac
-fractional bits), then requantized to `beam`.  Paths are stored grouped by beam, so the paths
-of beam j are the contiguous range [beam_ptr[j], beam_ptr[j+1]).
+fractional bits), then requantized to `beam`.  Paths are stored grouped by beam
+(``Topology.paths``); the fused kernel sums them in the order of its FIR plan, exactly, so the
+order does not matter.
 """
 
 from __future__ import annotations

@@ -86,10 +86,12 @@ INTERP_ERR_LSB = 1e-5  # worst-case error of each approximation of simulate(), A
 MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interpolator (exact IFFTs)
 
 TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
-ZIG_LAYERS = 128  # Marsaglia & Tsang's ziggurat (J. Stat. Softw. 5(8), 2000) with 128 layers
-ZIG_R = wp.constant(wp.float64(3.442619855899))  # its base layer's right edge (the tail's start)
+ZIG_LAYER_BITS = 7  # Marsaglia & Tsang's ziggurat (J. Stat. Softw. 5(8), 2000) with 128 layers
+ZIG_LAYERS = 1 << ZIG_LAYER_BITS
+ZIG_R_VALUE = 3.442619855899  # the 128-layer ziggurat's base layer right edge (the tail's start)
+ZIG_R = wp.constant(wp.float64(ZIG_R_VALUE))
 ZIG_V = 9.91256303526217e-3  # the area of each layer
-ZIG_BITS = 24  # magnitude bits of a draw: the 32-bit hash is 7 layer bits, a sign and 24 bits
+ZIG_BITS = 31 - ZIG_LAYER_BITS  # magnitude bits of a draw: a 32-bit hash is layer bits, a sign, these
 
 
 def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -98,7 +100,7 @@ def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A draw (layer i, signed 25-bit integer h) is accepted at once as h w_i when |h| < k_i (98.8 %
     of draws); else the wedge test against f = exp(-x^2/2), or the tail beyond ZIG_R for i = 0.
     """
-    r, m1, n = 3.442619855899, 2.0**ZIG_BITS, ZIG_LAYERS
+    r, m1, n = ZIG_R_VALUE, 2.0**ZIG_BITS, ZIG_LAYERS
     k, w, f = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
     d = t = r
     q = ZIG_V / math.exp(-0.5 * d * d)
@@ -125,14 +127,14 @@ def ziggurat_normal(
 ):
     """A standard normal value and the next state of the hash chain `state` (ziggurat_tables).
 
-    Each draw is the next link of the chain (warp's PCG hash of the state): its low 7 bits pick the
-    layer, the other 25 (disjoint from them) are the signed position.
+    Each draw is the next link of the chain (warp's PCG hash of the state): its low ZIG_LAYER_BITS
+    bits pick the layer, the others (disjoint from them) are the signed position.
     """
     st = state
     while True:
         st = wp.rand_init(wp.int32(st))
         i = wp.int32(st & wp.uint32(ZIG_LAYERS - 1))
-        h = wp.int32(st) >> 7
+        h = wp.int32(st) >> ZIG_LAYER_BITS
         x = wp.float64(h) * zw[i]
         if wp.abs(h) < zk[i]:
             return x, st
@@ -162,14 +164,14 @@ def segment_kernel(n_taps: int, n_pols: int):
 
     @wp.kernel(enable_backward=False, module="unique")
     def kernel(
-        fs_in: wp.float64,
+        fs_in_hz: wp.float64,
         node_step: wp.int32,
         n_in: wp.int32,
-        leo_d: wp.array(dtype=wp.float64),
-        src_d: wp.array(dtype=wp.float64),
-        f_lo: wp.float64,
-        f_c: wp.float64,
-        df: wp.float64,
+        leo_d_s: wp.array(dtype=wp.float64),
+        src_d_s: wp.array(dtype=wp.float64),
+        f_lo_hz: wp.float64,
+        f_c_hz: wp.float64,
+        df_hz: wp.float64,
         n_tab: wp.int32,
         table: wp.array(dtype=wp.float64),
         src: wp.array(dtype=wp.float64),
@@ -180,7 +182,7 @@ def segment_kernel(n_taps: int, n_pols: int):
         zk: wp.array(dtype=wp.int32),
         zw: wp.array(dtype=wp.float64),
         zf: wp.array(dtype=wp.float64),
-        noise: wp.float64,
+        noise_rms: wp.float64,
         seed: wp.int32,
         stream0: wp.int32,
         stream_step: wp.int32,
@@ -196,31 +198,31 @@ def segment_kernel(n_taps: int, n_pols: int):
         m0 = i * node_step
         m1 = wp.min(m0 + node_step, n_in)
         step = wp.float64(node_step)
-        dl = (leo_d[i + 1] - leo_d[i]) / step  # delay slopes per sample inside the segment
-        ds = (src_d[i + 1] - src_d[i]) / step
-        u0 = wp.float64(m0) / fs_in - leo_d[i]
-        # Carrier of the comb's centre tone, f_c u - f_LO D: whole cycles first, then the fraction.
-        c0 = f_c * u0 - f_lo * leo_d[i]
+        dl = (leo_d_s[i + 1] - leo_d_s[i]) / step  # delay slopes per sample inside the segment
+        ds = (src_d_s[i + 1] - src_d_s[i]) / step
+        u0 = wp.float64(m0) / fs_in_hz - leo_d_s[i]
+        # Carrier of the comb's centre tone, f_c_hz u - f_LO D: whole cycles first, then the fraction.
+        c0 = f_c_hz * u0 - f_lo_hz * leo_d_s[i]
         c0 = c0 - wp.floor(c0)
-        dc = f_c / fs_in - (f_c + f_lo) * dl
+        dc = f_c_hz / fs_in_hz - (f_c_hz + f_lo_hz) * dl
         dc = dc - wp.round(dc)  # the step in [-1/2, 1/2] cycle: its angle carries no whole turns
         pr = wp.cos(TWO_PI * c0)
         pim = wp.sin(TWO_PI * c0)
         rr = wp.cos(TWO_PI * dc)
         ri = wp.sin(TWO_PI * dc)
         # The source's LO phase -f_LO E.
-        e0 = -f_lo * src_d[i]
+        e0 = -f_lo_hz * src_d_s[i]
         e0 = e0 - wp.floor(e0)
-        de = -f_lo * ds
+        de = -f_lo_hz * ds
         de = de - wp.round(de)
         lr = wp.cos(TWO_PI * e0)
         li = wp.sin(TWO_PI * e0)
         sr = wp.cos(TWO_PI * de)
         si = wp.sin(TWO_PI * de)
         # Table coordinate of Q: the fraction of the comb's period, in table steps.
-        x0 = df * u0
+        x0 = df_hz * u0
         x0 = x0 - wp.floor(x0)
-        dx = df * (wp.float64(1.0) / fs_in - dl)
+        dx = df_hz * (wp.float64(1.0) / fs_in_hz - dl)
         tab_n = wp.float64(n_tab)
         half = n_taps // 2
         b0 = (m0 - shift - half) % n_period
@@ -259,8 +261,8 @@ def segment_kernel(n_taps: int, n_pols: int):
                 rng = wp.rand_init(wp.int32(wp.rand_init(seed, s)), m)  # the stream's key, then the sample
                 gr, rng = ziggurat_normal(rng, zk, zw, zf)
                 gi, rng = ziggurat_normal(rng, zk, zw, zf)
-                xr = (xr + noise * gr) * scale
-                xi = (xi + noise * gi) * scale
+                xr = (xr + noise_rms * gr) * scale
+                xi = (xi + noise_rms * gi) * scale
                 at = 2 * (s * n_in + m)
                 if want_analog != 0:
                     analog[at] = xr

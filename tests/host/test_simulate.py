@@ -224,6 +224,6 @@ def test_ziggurat_tables():
     assert k.dtype == np.int32 and len(k) == len(w) == len(f) == sim.ZIG_LAYERS
     # Layer edges x_i = w_i 2^24 fall from the tail start r to 0; f = exp(-x^2 / 2) rises to 1.
     x = w * 2.0**sim.ZIG_BITS
-    assert x[-1] == pytest.approx(3.442619855899) and np.all(np.diff(x[1:]) > 0)
+    assert x[-1] == pytest.approx(sim.ZIG_R_VALUE) and np.all(np.diff(x[1:]) > 0)
     assert f[0] == 1.0 and np.all(np.diff(f[1:]) < 0)
     assert np.all(k[2:] <= 2**sim.ZIG_BITS) and np.all(k[2:] > 0.5 * 2**sim.ZIG_BITS)

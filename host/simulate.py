@@ -645,7 +645,7 @@ def simulate_direct(
     """The same model evaluated directly (the module docstring): the reference for :func:`simulate`.
 
     Same parameters and result as :func:`simulate`; the noise is another realization (warp's
-    ``randn`` per component).  8x slower on the default scenario (benchmarks/bench_simulate.py).
+    ``randn`` per component).  7-8x slower on the default scenario (benchmarks/bench_simulate.py).
     """
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)

@@ -439,6 +439,8 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         acc_b = wp.int64(0)
         ra1 = wp.int64(0)
         rb1 = wp.int64(0)
+        ramp_a = vec8l()  # k * a1, k * b1 for lane k (set where an epoch starts: cw_mul of int64 is scalar)
+        ramp_b = vec8l()
         # saturation counts of (coeff, product, beam): 16-bit fields of n_sat for single outputs (a
         # run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
         n_sat = wp.int64(0)
@@ -466,15 +468,16 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 rb1 = tl[rec_c + REC_B1]
                 acc_a = wp_coeff_start(tl[rec_c + REC_A0], ra1, t, prm.slope_scale)
                 acc_b = wp_coeff_start(tl[rec_c + REC_B0], rb1, t, prm.slope_scale)
+                if wp.static(lanes):
+                    ramp_a = wp.cw_mul(vec8l(ra1), lane)
+                    ramp_b = wp.cw_mul(vec8l(rb1), lane)
             group = False
             if wp.static(lanes):
                 group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
             if group:
                 gr = (r_re + r) / _L
                 yi8, yq8 = _unpack_pair8(scr8[(r_y + r) / _L])
-                a8, b8, sc8 = wp_coeff8(
-                    vec8l(acc_a) + wp.cw_mul(vec8l(ra1), lane), vec8l(acc_b) + wp.cw_mul(vec8l(rb1), lane), rq_coeff
-                )
+                a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + ramp_a, vec8l(acc_b) + ramp_b, rq_coeff)
                 re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
                 c_coeff = c_coeff + sc8
                 c_prod = c_prod + sp8

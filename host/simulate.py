@@ -40,31 +40,23 @@ Two evaluations of the same model:
   for the default +-5 MHz source).  Both approximations are sized so that their worst-case error
   is at most INTERP_ERR_LSB of the ADC LSB per component; a source band too wide for
   MAX_LAGRANGE_TAPS taps is delayed exactly instead (one IFFT per antenna, as the direct form
-  does).  The noise: Marsaglia and Tsang's ziggurat (:func:`ziggurat_normal`) on a chain of
-  warp's PCG hash started at hash(hash(seed, stream), sample), one link per draw; 98.8 % of the
-  draws cost one link, a table lookup, a multiply and a compare (no transcendental function).
+  does).  The noise: the direct form's draws (warp's Box-Muller ``randn`` on its PCG hash, keyed
+  by :func:`noise_key`), their uniforms from a warp kernel and their log and cosine from NumPy's
+  vectorized float32 functions instead of the C library's (:func:`receiver_noise`).
 * :func:`simulate_direct` (the reference evaluation: the oracle of tests/host/test_simulate.py
   and the baseline of benchmarks/bench_simulate.py; the simulator before issue 15): every sample
   from the closed form, the comb as a sum over the tones, one exact frequency-domain delay (IFFT)
   per antenna and pol, warp's Box-Muller ``randn`` per component.  Both forms take the same
   arguments and return the same :class:`Stimulus`.
 
-What the fast form changes in the ADC codes, and why it does not matter:
-
-* Without noise, the values before rounding differ from the direct form's by at most the bounds
-  above (the default scenario: 5.2e-6 LSB measured, 1.04e-5 LSB the bound), so a code
-  can differ only where a value lies that close to a rounding boundary: 107 of the default
-  scenario's 117,181,344 components (9e-7; tests/host/test_simulate.py checks that every one of
-  them is such a value).  Both are far below the ADC's own rounding (1/sqrt(12) LSB rms).
-* The receiver noise is another realization of the same process (another generator, same seed
-  argument), so with noise on individual codes differ while the statistics are those of the
-  model: zero mean, noise_rms per component, Gaussian, independent between components, pols,
-  antennas and samples (tested).  The figures of `ifproc run` that do not depend on the noise
-  realization (RFI nulling off, source gains, the cost of the nulls, the float model) are
-  unchanged; those that measure the nulled residual, ~10 dB above the noise floor of one DFT
-  bin, move within the spread that the direct form itself shows over noise seeds (null depth
-  -57.95 ... -59.26 dB over six seeds of the direct form, worst tone -68.1 ... -71.3 dB;
-  docs/performance.md, "The antenna simulator").
+What the fast form changes in the ADC codes, and why it does not matter: the values before
+rounding differ from the direct form's by at most the approximations' bounds above plus a few
+float32 ulps of the noise (the default scenario: 5.5e-6 LSB measured; 1.04e-5 LSB the bound of
+the approximations), so a code can differ only where a value lies that close to a rounding
+boundary: 102 of the default scenario's 117,181,344 components (8.7e-7), noise included
+(tests/host/test_simulate.py checks that every one of them is such a value).  That is far below
+the ADC's own rounding (1/sqrt(12) LSB rms), and `ifproc run`'s figures are those of the direct
+form to 0.01 dB.
 """
 
 from __future__ import annotations
@@ -86,73 +78,95 @@ INTERP_ERR_LSB = 1e-5  # worst-case error of each approximation of simulate(), A
 MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interpolator (exact IFFTs)
 
 TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
-ZIG_LAYER_BITS = 7  # Marsaglia & Tsang's ziggurat (J. Stat. Softw. 5(8), 2000) with 128 layers
-ZIG_LAYERS = 1 << ZIG_LAYER_BITS
-ZIG_R_VALUE = 3.442619855899  # the 128-layer ziggurat's base layer right edge (the tail's start)
-ZIG_R = wp.constant(wp.float64(ZIG_R_VALUE))
-ZIG_V = 9.91256303526217e-3  # the area of each layer
-ZIG_BITS = 31 - ZIG_LAYER_BITS  # magnitude bits of a draw: a 32-bit hash is layer bits, a sign, these
+RANDN_EPS = wp.constant(wp.float32(5.96e-8))  # warp's RANDN_EPSILON (native/rand.h): log's argument > 0
+TWO_PI_F32 = wp.constant(wp.float32(6.2831855))  # 2.f * M_PI_F, as warp's randn has it
+NOISE_CHUNK = 1 << 15  # values per numpy call in receiver_noise: the chunk stays in the L2 cache
 
 
-def ziggurat_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Marsaglia & Tsang's tables for ZIG_LAYERS layers: (k int32, w, f) as in their RNOR.
-
-    A draw (layer i, signed 25-bit integer h) is accepted at once as h w_i when |h| < k_i (98.8 %
-    of draws); else the wedge test against f = exp(-x^2/2), or the tail beyond ZIG_R for i = 0.
-    """
-    r, m1, n = ZIG_R_VALUE, 2.0**ZIG_BITS, ZIG_LAYERS
-    k, w, f = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
-    d = t = r
-    q = ZIG_V / math.exp(-0.5 * d * d)
-    k[0], w[0], w[n - 1] = int(d / q * m1), q / m1, d / m1
-    f[0], f[n - 1] = 1.0, math.exp(-0.5 * d * d)
-    for i in range(n - 2, 0, -1):
-        d = math.sqrt(-2.0 * math.log(ZIG_V / d + math.exp(-0.5 * d * d)))
-        k[i + 1] = int(d / t * m1)
-        t = d
-        f[i] = math.exp(-0.5 * d * d)
-        w[i] = d / m1
-    return k.astype(np.int32), w, f
+INV_2_24 = wp.constant(wp.float32(1.0 / 16777216.0))
+PCG_MUL, PCG_INC, PCG_XMUL = (wp.constant(wp.uint32(v)) for v in (747796405, 2891336453, 277803737))
 
 
 @wp.func
-def uniform_open(u: wp.uint32) -> wp.float64:
-    """(u + 1/2) 2^-32: uniform in (0, 1), never 0 (log is safe)."""
-    return (wp.float64(u) + wp.float64(0.5)) * wp.float64(2.3283064365386963e-10)
+def pcg(state: wp.uint32) -> wp.uint32:
+    """warp's PCG hash (native/rand.h, rand_pcg), as a value: randf's state steps through it."""
+    b = state * PCG_MUL + PCG_INC
+    c = ((b >> ((b >> wp.uint32(28)) + wp.uint32(4))) ^ b) * PCG_XMUL
+    return (c >> wp.uint32(22)) ^ c
 
 
 @wp.func
-def ziggurat_normal(
-    state: wp.uint32, zk: wp.array(dtype=wp.int32), zw: wp.array(dtype=wp.float64), zf: wp.array(dtype=wp.float64)
+def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
+    """The state of warp's PCG hash from which the noise of (stream, input sample m) is drawn
+    (``wp.rand_init(seed + 7919 stream, m)``; tests/host/test_simulate.py checks the two agree)."""
+    return pcg(wp.uint32(seed + stream * 7919) + pcg(wp.uint32(m)))
+
+
+@wp.func
+def unit_f32(state: wp.uint32) -> wp.float32:
+    """randf's value of a state it has just stepped to: the top 24 bits times 2**-24."""
+    return wp.float32(state >> wp.uint32(8)) * INV_2_24
+
+
+@wp.kernel(enable_backward=False)
+def noise_uniforms_kernel(
+    seed: wp.int32,
+    stream0: wp.int32,  # the antenna's first stream; pol p is stream0 + p * stream_step
+    stream_step: wp.int32,
+    n_in: wp.int32,
+    chunk: wp.int32,  # samples per kernel thread
+    x: wp.array(dtype=wp.float32),  # [(p * n_in + m) * 2 + c]: randn's log argument u1 + RANDN_EPS
+    a: wp.array(dtype=wp.float32),  # the same: its cosine argument 2 pi u2
 ):
-    """A standard normal value and the next state of the hash chain `state` (ziggurat_tables).
+    """The uniforms of warp's ``randn`` (Box-Muller, native/rand.h) for both components of every
+    sample and pol of one antenna, in float32 as randn computes them; receiver_noise finishes.
+    randn(state) steps the state twice (u1, then u2); the I component's randn comes first."""
+    p, i = wp.tid()
+    m = i * chunk
+    m1 = wp.min(m + chunk, n_in)
+    at = 2 * (p * n_in + m)
+    stream = stream0 + p * stream_step
+    while m < m1:
+        s1 = pcg(noise_key(seed, stream, m))
+        s2 = pcg(s1)
+        s3 = pcg(s2)
+        s4 = pcg(s3)
+        x[at] = unit_f32(s1) + RANDN_EPS
+        a[at] = TWO_PI_F32 * unit_f32(s2)
+        x[at + 1] = unit_f32(s3) + RANDN_EPS
+        a[at + 1] = TWO_PI_F32 * unit_f32(s4)
+        at = at + 2
+        m = m + 1
 
-    Each draw is the next link of the chain (warp's PCG hash of the state): its low ZIG_LAYER_BITS
-    bits pick the layer, the others (disjoint from them) are the signed position.
+
+def receiver_noise(seed: int, stream0: int, stream_step: int, n_pols: int, n_in: int, device: str = "cpu") -> wp.array:
+    """Standard normal noise (n_pols * n_in * 2,) float32 of one antenna, pol-major: the values of
+    warp's ``randn`` drawn as the direct form draws them (:func:`noise_key`, I then Q).
+
+    randn is sqrt(-2 ln x) cos(a) in float32 with the C library's logf and cosf; here NumPy's
+    vectorized float32 log and cos finish what noise_uniforms_kernel started (in place, on the
+    warp array's memory).  The two libraries' results differ by a few float32 ulps (measured: at
+    most 4 ulps, 3.3e-7 relative; tests/host/test_simulate.py checks NOISE_ULPS), so an ADC code can
+    differ from the direct form's only where a value lies within ~1e-6 LSB of a rounding boundary.
     """
-    st = state
-    while True:
-        st = wp.rand_init(wp.int32(st))
-        i = wp.int32(st & wp.uint32(ZIG_LAYERS - 1))
-        h = wp.int32(st) >> ZIG_LAYER_BITS
-        x = wp.float64(h) * zw[i]
-        if wp.abs(h) < zk[i]:
-            return x, st
-        if i == 0:  # the tail beyond ZIG_R (Marsaglia's exponential rejection)
-            xt = wp.float64(0.0)
-            while True:
-                st = wp.rand_init(wp.int32(st))
-                xt = -wp.log(uniform_open(st)) / ZIG_R
-                st = wp.rand_init(wp.int32(st))
-                if wp.float64(-2.0) * wp.log(uniform_open(st)) >= xt * xt:
-                    break
-            if h > 0:
-                return ZIG_R + xt, st
-            return -ZIG_R - xt, st
-        st = wp.rand_init(wp.int32(st))
-        if zf[i] + uniform_open(st) * (zf[i - 1] - zf[i]) < wp.exp(wp.float64(-0.5) * x * x):
-            return x, st
-    return wp.float64(0.0), st
+    n = n_pols * n_in * 2
+    x = wp.empty(n, dtype=wp.float32, device=device)
+    a = wp.empty(n, dtype=wp.float32, device=device)
+    wp.launch(
+        noise_uniforms_kernel,
+        dim=(n_pols, -(-n_in // NODE_STEP)),
+        inputs=[seed, stream0, stream_step, n_in, NODE_STEP, x, a],
+        device=device,
+    )
+    g, c = x.numpy(), a.numpy()  # views of the same memory on the CPU
+    for lo in range(0, n, NOISE_CHUNK):  # chunk by chunk, in the cache (NumPy releases the GIL)
+        gs, cs = g[lo : lo + NOISE_CHUNK], c[lo : lo + NOISE_CHUNK]
+        np.log(gs, out=gs)
+        gs *= np.float32(-2.0)
+        np.sqrt(gs, out=gs)
+        np.cos(cs, out=cs)
+        gs *= cs
+    return x if x.device.is_cpu else wp.array(g, device=device)
 
 
 @functools.cache
@@ -179,11 +193,8 @@ def segment_kernel(n_taps: int, n_pols: int):
         n_period: wp.int32,
         shift: wp.int32,
         lag_w: wp.array(dtype=wp.float64),
-        zk: wp.array(dtype=wp.int32),
-        zw: wp.array(dtype=wp.float64),
-        zf: wp.array(dtype=wp.float64),
+        noise: wp.array(dtype=wp.float32),  # [(p * n_in + m) * 2 + c]: receiver_noise, standard normal
         noise_rms: wp.float64,
-        seed: wp.int32,
         stream0: wp.int32,
         stream_step: wp.int32,
         scale: wp.float64,
@@ -258,11 +269,9 @@ def segment_kernel(n_taps: int, n_pols: int):
                 xr = cr + er * lr - ei * li
                 xi = ci + er * li + ei * lr
                 s = stream0 + p * stream_step
-                rng = wp.rand_init(wp.int32(wp.rand_init(seed, s)), m)  # the stream's key, then the sample
-                gr, rng = ziggurat_normal(rng, zk, zw, zf)
-                gi, rng = ziggurat_normal(rng, zk, zw, zf)
-                xr = (xr + noise_rms * gr) * scale
-                xi = (xi + noise_rms * gi) * scale
+                g = 2 * (p * n_in + m)
+                xr = (xr + noise_rms * wp.float64(noise[g])) * scale
+                xi = (xi + noise_rms * wp.float64(noise[g + 1])) * scale
                 at = 2 * (s * n_in + m)
                 if want_analog != 0:
                     analog[at] = xr
@@ -348,7 +357,7 @@ def antenna_kernel(
     xr = xr + er * lr - ei * li
     xi = xi + er * li + ei * lr
     s = stream0 + p * stream_step
-    rng = wp.rand_init(seed + s * 7919, m)
+    rng = noise_key(seed, s, m)
     xr = (xr + noise * wp.float64(wp.randn(rng))) * scale
     xi = (xi + noise * wp.float64(wp.randn(rng))) * scale
     if want_analog != 0:
@@ -554,7 +563,6 @@ def simulate(
     f_c = comb.f0_hz + comb_centre(comb) * comb.df_hz
     n_tab, table = comb_table(comb, scale)
     table_wp = wp.array(table, dtype=wp.float64, device=device)
-    zig = [wp.array(z, device=device) for z in ziggurat_tables()]
 
     # The source: the shortest Lagrange interpolator within INTERP_ERR_LSB; one IFFT per pol,
     # extended periodically by a segment and the taps (no wrap inside a kernel thread).
@@ -574,6 +582,7 @@ def simulate(
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(n_ant)]
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
+        s0 = topo.stream_index(a, 0, 0)
         if n_taps:  # circular shift by q, Lagrange delay by phi
             y = src_delay_s[mid, a] * fs_in
             q = math.floor(y)
@@ -600,10 +609,9 @@ def simulate(
                 n_period,
                 shift,
                 wp.array(w, dtype=wp.float64, device=device),
-                *zig,
+                receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device),
                 noise_rms,
-                seed,
-                topo.stream_index(a, 0, 0),
+                s0,
                 topo.n_tunings,
                 scale,
                 float(cfg.adc.min_int),
@@ -644,8 +652,8 @@ def simulate_direct(
 ) -> Stimulus:
     """The same model evaluated directly (the module docstring): the reference for :func:`simulate`.
 
-    Same parameters and result as :func:`simulate`; the noise is another realization (warp's
-    ``randn`` per component).  7-8x slower on the default scenario (benchmarks/bench_simulate.py).
+    Same parameters and result as :func:`simulate`, the same noise (warp's ``randn`` per
+    component).  4-5x slower on the default scenario (benchmarks/bench_simulate.py).
     """
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)

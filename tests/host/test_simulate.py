@@ -12,6 +12,7 @@ from statistics import NormalDist
 
 import numpy as np
 import pytest
+import warp as wp
 
 from host import simulate as sim
 from host.scenario import load_scenario
@@ -219,11 +220,48 @@ def test_noise_deterministic_and_thread_invariant(small):
     assert np.mean(reseeded.samples != one.samples) > 0.3  # another realization
 
 
-def test_ziggurat_tables():
-    k, w, f = sim.ziggurat_tables()
-    assert k.dtype == np.int32 and len(k) == len(w) == len(f) == sim.ZIG_LAYERS
-    # Layer edges x_i = w_i 2^24 fall from the tail start r to 0; f = exp(-x^2 / 2) rises to 1.
-    x = w * 2.0**sim.ZIG_BITS
-    assert x[-1] == pytest.approx(sim.ZIG_R_VALUE) and np.all(np.diff(x[1:]) > 0)
-    assert f[0] == 1.0 and np.all(np.diff(f[1:]) < 0)
-    assert np.all(k[2:] <= 2**sim.ZIG_BITS) and np.all(k[2:] > 0.5 * 2**sim.ZIG_BITS)
+NOISE_ULPS = 8  # receiver_noise vs warp's randn: NumPy's float32 log and cos vs the C library's (4 measured)
+
+
+def test_receiver_noise_is_warps_randn():
+    """receiver_noise gives the values of wp.randn drawn at noise_key (I, then Q), to a few ulps."""
+
+    @wp.kernel(enable_backward=False)
+    def randn_at(seed: int, stream: int, out: wp.array(dtype=wp.float32)):
+        m = wp.tid()
+        key = sim.noise_key(seed, stream, m)
+        rng = wp.rand_init(seed + stream * 7919, m)
+        out[2 * m] = wp.randn(rng)
+        out[2 * m + 1] = wp.randn(rng)
+        if key != wp.rand_init(seed + stream * 7919, m):  # noise_key is warp's rand_init
+            out[2 * m] = wp.float32(1.0e30)
+
+    n_in, seed = 50_000, 11
+    got = sim.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, n_in, 2)  # streams 5 and 8
+    for p, stream in enumerate((5, 8)):
+        want = wp.empty(2 * n_in, dtype=wp.float32)
+        wp.launch(randn_at, dim=n_in, inputs=[seed, stream, want])
+        want = want.numpy().reshape(n_in, 2)
+        ulp = np.spacing(np.abs(want))
+        assert np.all(np.abs(got[p] - want) <= NOISE_ULPS * ulp)
+        assert np.mean(got[p] == want) > 0.5  # mostly the very same float32
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_fast_form_equals_direct_form_with_noise(small, n_threads):
+    # The same draws in both forms: the values differ by the approximations' bounds plus NOISE_ULPS
+    # float32 ulps of the noise value: noise_rms * scale * |g| LSB with |g| <= sqrt(-2 ln 5.96e-8) = 5.77,
+    # randn's largest value (its log argument is at least RANDN_EPSILON).
+    args, kwargs = small
+    kwargs = {**kwargs, "n_threads": n_threads}
+    fast = sim.simulate(*args, **kwargs, analog=True)
+    direct = sim.simulate_direct(*args, **kwargs, analog=True)
+    approx, fp = _bound_lsb(args)
+    cfg, noise_rms = args[0], args[10]
+    noise_lsb = noise_rms * float(1 << cfg.adc.frac) * 6.0 * NOISE_ULPS * 2.0**-23
+    bound = approx + fp + noise_lsb
+    assert np.abs(fast.analog - direct.analog).max() <= bound
+    differs = fast.samples != direct.samples
+    near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= bound
+    assert not np.any(differs & ~near) and differs.mean() < 1e-5
+    assert fast.clips == direct.clips

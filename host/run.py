@@ -134,6 +134,7 @@ def prepare(
     antennas=None,
     adc: tuple | None = None,
     simulate: bool = True,
+    simulator: Callable | None = None,
 ) -> Prepared:
     """Geometry, register streams and antenna voltages of `rs` on `base_config`'s widths and modes.
 
@@ -155,6 +156,9 @@ def prepare(
     simulate : bool
         False: the register streams only, ``stimulus`` None (host.sweep checks that the nulls can
         be formed before any work).
+    simulator : callable, optional
+        What makes the antenna voltages, called with host.simulate.simulate's arguments; default
+        that function (host.simulate.run_inputs passes a recorder of the arguments).
 
     Raises
     ------
@@ -224,7 +228,7 @@ def prepare(
         fib = array.fibre_delay_s[None, :]
         leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
         src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
-        stim = simulation.simulate(
+        stim = (simulator or simulation.simulate)(
             cfg,
             n_in,
             n_period,

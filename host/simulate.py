@@ -713,19 +713,11 @@ def simulate_direct(
 
 
 def run_inputs(rs) -> tuple[tuple, dict]:
-    """The arguments with which ``host.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`.
-
-    Captured from that call itself (prepare runs with this module's ``simulate`` replaced by a
-    recorder and then restored), so the benchmark and the tests feed both forms exactly what
-    ``ifproc run`` feeds the simulator.  Not thread-safe (it rebinds a module global).
-    """
+    """The arguments with which ``host.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`:
+    (args, kwargs), recorded from that call itself, so that the benchmark and the tests feed both
+    forms exactly what ``ifproc run`` feeds the simulator."""
     from . import run
 
     calls = []
-    real = globals()["simulate"]
-    globals()["simulate"] = lambda *args, **kwargs: calls.append((args, kwargs))
-    try:
-        run.prepare(rs)
-    finally:
-        globals()["simulate"] = real
+    run.prepare(rs, simulator=lambda *args, **kwargs: calls.append((args, kwargs)))
     return calls[0]

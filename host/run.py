@@ -633,10 +633,7 @@ def float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out, n_d
 def write_plot(run: Run, path) -> None:
     """The RFI response plot as PNG to `path` (a name or a binary file), with the run's id,
     seed and scenario in text chunks (:data:`PNG_RUN_KEYS`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # not pyplot: no GUI state, ~0.3 s less to import
 
     c, fig_d, rs = run.tones, run.figures, run.scenario
 
@@ -644,7 +641,8 @@ def write_plot(run: Run, path) -> None:
         return 10 * np.log10(np.maximum(x, 1e-14))
 
     f = c["tone_hz"] / 1e6
-    fig, ax = plt.subplots(figsize=(9, 5))
+    fig = Figure(figsize=(9, 5))
+    ax = fig.subplots()
     ax.axvspan(-rs.null_bandwidth_hz / 2e6, rs.null_bandwidth_hz / 2e6, color="0.92", label="null band")
     ax.plot(c["dense_hz"] / 1e6, db(c["dense_off"]), color="C0", lw=0.8, alpha=0.6, label="float model, nulling off")
     ax.plot(c["dense_hz"] / 1e6, db(c["dense_on"]), color="C3", lw=0.8, alpha=0.6, label="float model, nulling on")
@@ -667,7 +665,6 @@ def write_plot(run: Run, path) -> None:
     fig.tight_layout()
     meta = (fig_d.get("run_id", ""), str(rs.seed), rs.name)
     fig.savefig(path, dpi=100, format="png", metadata=dict(zip(PNG_RUN_KEYS, meta)))
-    plt.close(fig)
 
 
 def print_table(run: Run) -> None:

@@ -115,6 +115,7 @@ def configs(draw):
     share_fir=st.booleans(),
 )
 def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps, sharing, n_threads, share_fir):
+    assume(sharing == "none" or cfg.topology.beams_per_tuning > 1)  # else no two paths read one stream
     rng = random.Random(seed)
     emu, ref = chain.both(cfg, start, n_threads=n_threads, share_fir=share_fir)
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)

@@ -185,6 +185,12 @@ def _pair(re: wp.int64, im: wp.int64) -> wp.int64:
 
 
 @wp.func
+def _pair8(re: vec8l, im: vec8l) -> vec8l:
+    """:func:`_pair` of eight outputs."""
+    return (re & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(im, vec8l(wp.int64(4294967296)))
+
+
+@wp.func
 def _unpack_pair(v: wp.int64):
     """(re, im) of a _pair word: the low word sign-extended without overflow, the high word."""
     re = ((v & wp.int64(0xFFFFFFFF)) ^ wp.int64(0x80000000)) - wp.int64(0x80000000)
@@ -201,7 +207,7 @@ def _unpack_pair8(v: vec8l):
 @wp.func
 def _store8(pairs: wp.array(dtype=wp.int64), pairs8: wp.array(dtype=vec8l), o: int, re: vec8l, im: vec8l):
     """Eight (re, im) pairs from pair index o: one vector store where o is a multiple of LANES."""
-    v = (re & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(im, vec8l(wp.int64(4294967296)))
+    v = _pair8(re, im)
     if (o & (_L - 1)) == 0:
         pairs8[o / _L] = v
     else:
@@ -376,7 +382,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 else:
                     sq8 = scr8[g + row / _L]
                 yi8, yq8, sf8 = wp_fir8(si8, sq8, rq_fir)
-                scr8[g] = (yi8 & vec8l(wp.int64(0xFFFFFFFF))) + wp.cw_mul(yq8, vec8l(wp.int64(4294967296)))
+                scr8[g] = _pair8(yi8, yq8)
                 c_fir = c_fir + sf8
                 r = r + _L
             else:

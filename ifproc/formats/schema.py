@@ -131,6 +131,25 @@ class Block:
         return f"{'s' if self.signed else 'u'}{self.bits}.{self.frac}"
 
 
+_SIGN_FILL = bytes(0xFF if b & 0x80 else 0 for b in range(256))  # a byte's sign, as a whole byte
+
+
+def narrow(raw: bytes, wide: int, width: int, where: str) -> bytes:
+    """Native-order integers of `wide` bytes narrowed to `width` bytes, by byte slices (no
+    per-element Python work: ~1 ns per byte against ~100 ns per element through array.array).
+    Every value must fit: the dropped bytes must all repeat the kept part's sign, else ValueError
+    (never a silent wrap)."""
+    keep = range(width) if sys.byteorder == "little" else range(wide - width, wide)
+    drop = range(width, wide) if sys.byteorder == "little" else range(wide - width)
+    sign = raw[keep[-1] if sys.byteorder == "little" else keep[0] :: wide].translate(_SIGN_FILL)
+    if any(raw[k::wide] != sign for k in drop):
+        raise ValueError(f"{where}: a value does not fit in {8 * width} bits")
+    out = bytearray(len(raw) // wide * width)
+    for j, k in enumerate(keep):
+        out[j::width] = raw[k::wide]
+    return bytes(out)
+
+
 def encode_block(
     ident: Identity,
     signed: bool,
@@ -145,10 +164,10 @@ def encode_block(
     `component_bytes` bytes each (the emulator's int32 or the stimulus' int16); they are narrowed
     to the container of `bits` here (values are in range by construction of the datapath)."""
     width = container_bytes(bits)
-    src = memoryview(components).cast("B").cast(_TYPECODES[component_bytes])
-    if len(src) != 2 * n_samples:
-        raise ValueError(f"{ident.topic}: {len(src)} components for {n_samples} samples")
-    payload = src.tobytes() if width == component_bytes else array.array(_TYPECODES[width], src).tobytes()
+    raw = memoryview(components).cast("B")
+    if len(raw) != 2 * n_samples * component_bytes:
+        raise ValueError(f"{ident.topic}: {len(raw) // component_bytes} components for {n_samples} samples")
+    payload = raw.tobytes() if width == component_bytes else narrow(raw.tobytes(), component_bytes, width, ident.topic)
     if sys.byteorder == "big" and width > 1:
         swapped = array.array(_TYPECODES[width], payload)
         swapped.byteswap()

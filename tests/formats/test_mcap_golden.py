@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import array
 import json
+import random
 import struct
+import sys
 
 import numpy as np
 import pytest
@@ -138,3 +141,22 @@ def test_not_a_golden_file(tmp_path):
         GoldenFile(str(p))
     with pytest.raises(IfprocError, match="cannot read"):
         GoldenFile(str(tmp_path / "missing.mcap"))
+
+
+@pytest.mark.parametrize("wide, width", [(4, 2), (4, 1), (2, 1), (4, 3)])
+def test_narrow_is_array_conversion_and_refuses_what_does_not_fit(wide, width):
+    from ifproc.formats.schema import narrow
+
+    codes = {1: "b", 2: "h", 4: "i"}
+    lo, hi = -(1 << (8 * width - 1)), (1 << (8 * width - 1)) - 1
+    rng = random.Random(wide * 10 + width)
+    vals = [lo, hi, -1, 0, 1, *(rng.randint(lo, hi) for _ in range(1000))]
+    raw = array.array(codes[wide], vals).tobytes()
+    got = narrow(raw, wide, width, "t")
+    if width in codes:
+        assert got == array.array(codes[width], vals).tobytes()
+    else:  # 3 bytes: no array type; compare with int.to_bytes
+        assert got == b"".join(v.to_bytes(width, sys.byteorder, signed=True) for v in vals)
+    for bad in (hi + 1, lo - 1):
+        with pytest.raises(ValueError, match="does not fit in"):
+            narrow(array.array(codes[wide], [*vals, bad]).tobytes(), wide, width, "t")

@@ -83,15 +83,32 @@ def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> Non
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
     """Hold SIGINT and SIGTERM while the block runs (a few renames that must happen together);
-    one that arrives meanwhile is delivered when the block ends."""
+    one that arrives meanwhile is delivered when the block ends.
+
+    Two layers: the main thread blocks both signals, and their Python handlers are replaced by
+    one that only notes them, because a signal sent to the process can be taken by another thread
+    (a worker pool, BLAS), whose C handler still makes the main thread run the Python handler in
+    the block.  At the end the handlers are put back and every noted signal is raised again.
+    """
     if threading.current_thread() is not threading.main_thread():  # signals go to the main thread
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    held = (signal.SIGINT, signal.SIGTERM)
+    noted: list[int] = []
+    old_handlers = {}
+    for sig in held:
+        h = signal.getsignal(sig)
+        if h not in (signal.SIG_IGN, None):  # ignored stays ignored; None: set outside Python
+            old_handlers[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for sig, h in old_handlers.items():
+            signal.signal(sig, h)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)  # a pending one is delivered here
+        for sig in dict.fromkeys(noted):
+            signal.raise_signal(sig)
 
 
 class OutputSet:

@@ -99,3 +99,31 @@ def test_an_export_that_fails_midway_leaves_no_file(ci_mcap, tmp_path, monkeypat
     out.mkdir()
     assert cli.main(["export", ci_mcap, "--format", "hex", "--stage", "beam", "--out", str(out)]) == 2
     assert os.listdir(out) == []  # neither a truncated channel file nor a temporary one
+
+
+SIGNAL_IN_BLOCK = """
+import os, signal, subprocess, sys, threading, time
+from ifproc.files import signals_held
+if sys.argv[1] == "thread":  # another thread may take the signal: its C handler flags the main one
+    threading.Thread(target=lambda: time.sleep(5), daemon=True).start()
+try:
+    with signals_held():
+        subprocess.run(["kill", "-" + sys.argv[2], str(os.getpid())], check=True)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.3:
+            pass
+        print("block finished", flush=True)
+except KeyboardInterrupt:
+    print("KeyboardInterrupt", signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+"""
+
+
+@pytest.mark.parametrize("threads", ["main-only", "thread"])
+@pytest.mark.parametrize("sig", ["INT", "TERM"])
+def test_signals_held_defers_a_signal_to_the_end_of_the_block(threads, sig):
+    # SIGTERM has no Python handler here: its default action ends the process, after the block.
+    r = subprocess.run([sys.executable, "-c", SIGNAL_IN_BLOCK, threads, sig], capture_output=True, text=True)
+    if sig == "INT":
+        assert r.returncode == 0 and r.stdout.split("\n")[:2] == ["block finished", "KeyboardInterrupt True"], r
+    else:
+        assert r.returncode == -15 and r.stdout == "block finished\n", r

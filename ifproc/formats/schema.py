@@ -135,10 +135,12 @@ _SIGN_FILL = bytes(0xFF if b & 0x80 else 0 for b in range(256))  # a byte's sign
 
 
 def narrow(raw: bytes, wide: int, width: int, where: str) -> bytes:
-    """Native-order integers of `wide` bytes narrowed to `width` bytes, by byte slices (no
+    """Native-order signed integers of `wide` bytes narrowed to `width` < `wide` bytes, by byte slices (no
     per-element Python work: ~1 ns per byte against ~100 ns per element through array.array).
     Every value must fit: the dropped bytes must all repeat the kept part's sign, else ValueError
     (never a silent wrap)."""
+    if not 0 < width < wide:
+        raise ValueError(f"{where}: narrow from {wide} to {width} bytes")
     keep = range(width) if sys.byteorder == "little" else range(wide - width, wide)
     drop = range(width, wide) if sys.byteorder == "little" else range(wide - width)
     sign = raw[keep[-1] if sys.byteorder == "little" else keep[0] :: wide].translate(_SIGN_FILL)
@@ -167,7 +169,12 @@ def encode_block(
     raw = memoryview(components).cast("B")
     if len(raw) != 2 * n_samples * component_bytes:
         raise ValueError(f"{ident.topic}: {len(raw) // component_bytes} components for {n_samples} samples")
-    payload = raw.tobytes() if width == component_bytes else narrow(raw.tobytes(), component_bytes, width, ident.topic)
+    if width == component_bytes:
+        payload = raw.tobytes()
+    elif width < component_bytes:
+        payload = narrow(raw.tobytes(), component_bytes, width, ident.topic)
+    else:  # a narrower input type (int8 samples of a 12-bit ADC): widen, every value fits
+        payload = array.array(_TYPECODES[width], raw.cast(_TYPECODES[component_bytes])).tobytes()
     if sys.byteorder == "big" and width > 1:
         swapped = array.array(_TYPECODES[width], payload)
         swapped.byteswap()

@@ -160,3 +160,23 @@ def test_narrow_is_array_conversion_and_refuses_what_does_not_fit(wide, width):
     for bad in (hi + 1, lo - 1):
         with pytest.raises(ValueError, match="does not fit in"):
             narrow(array.array(codes[wide], [*vals, bad]).tobytes(), wide, width, "t")
+
+
+def test_int8_samples_of_a_wider_adc_are_recorded_widened(tmp_path):
+    """int8 input to a 12-bit ADC's recording: widened to the 2-byte container, values kept."""
+    from ifproc import Config, Format, Topology
+    from ifproc.formats.recorder import Recorder
+
+    cfg = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1), adc=Format(True, 12, 11)
+    )
+    x = np.random.default_rng(2).integers(-128, 128, size=(cfg.topology.n_streams, 100, 2)).astype(np.int8)
+    path = str(tmp_path / "g.mcap")
+    rec = Recorder(path, cfg, stages=("adc", "beam"))
+    rec.input_block(0, x)
+    rec.output_block(Emulator(cfg).process(x))
+    rec.finish()
+    g = GoldenFile(path)
+    (ident,) = g.select("adc")
+    got = [v for blk in g.blocks(ident) for v in blk.values]
+    assert got == x[0].ravel().tolist()

@@ -99,7 +99,8 @@ def pcg(state: wp.uint32) -> wp.uint32:
 def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
     """The state of warp's PCG hash from which the noise of (stream, input sample m) is drawn
     (``wp.rand_init(seed + 7919 stream, m)``; tests/host/test_simulate.py checks the two agree)."""
-    return pcg(wp.uint32(seed + stream * 7919) + pcg(wp.uint32(m)))
+    key = wp.uint32(seed) + wp.uint32(stream) * wp.uint32(7919)  # unsigned: wraps, never overflows
+    return pcg(key + pcg(wp.uint32(m)))
 
 
 @wp.func

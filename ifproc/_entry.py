@@ -24,4 +24,9 @@ for _sig in (signal.SIGINT, signal.SIGTERM):
 def main() -> int:
     from .cli import main as cli_main
 
-    return cli_main()
+    try:
+        return cli_main()
+    finally:  # cli_main put these back: a signal while Python shuts down is not "during start-up"
+        for sig, default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGTERM, signal.SIG_DFL)):
+            if signal.getsignal(sig) is _stop_early:
+                signal.signal(sig, default)

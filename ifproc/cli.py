@@ -10,7 +10,7 @@ import sys
 
 from ._version import __version__
 from .errors import IfprocError
-from .files import check_output_dir, check_output_file, write_text_atomic
+from .files import check_output_dir, check_output_file, signal_handlers, write_text_atomic
 
 # Exit codes (docs/errors.md): 1 is a negative answer (verify found mismatches, a reference check
 # failed), not an error.
@@ -265,8 +265,7 @@ def cmd_golden(args) -> int:
             sys.stderr.write(f"\rifproc golden: [{bar:<30}] {done:4.0%}")
             sys.stderr.flush()
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signal_handlers({signal.SIGINT: on_signal, signal.SIGTERM: on_signal}):
         run = run_golden(
             args.out,
             sc,
@@ -277,9 +276,6 @@ def cmd_golden(args) -> int:
             should_stop=should_stop,
             progress=progress,
         )
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     print(
@@ -557,19 +553,11 @@ def _refuse_blank_paths(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     # First thing: start-up is covered too (ifproc._entry covers the imports before this).  A
     # signal the parent ignores (a shell's `&` ignores SIGINT) stays ignored.
-    old_term, old_int = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
-    if old_term is not signal.SIG_IGN:
-        signal.signal(signal.SIGTERM, _raise_terminated)
-    if old_int is not signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        return _main(argv)
-    except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
-        return _interrupted("", e)
-    finally:
-        for sig, old in ((signal.SIGTERM, old_term), (signal.SIGINT, old_int)):
-            if old is not None:  # None: set outside Python, cannot be put back from here
-                signal.signal(sig, old)
+    with signal_handlers({signal.SIGTERM: _raise_terminated, signal.SIGINT: signal.default_int_handler}):
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
+            return _interrupted("", e)
 
 
 def _main(argv: list[str] | None) -> int:

@@ -81,6 +81,24 @@ def write_atomic(path: str, write: Callable[[IO], None], mode: str = "w") -> Non
 
 
 @contextlib.contextmanager
+def signal_handlers(handlers: dict) -> Iterator[None]:
+    """Install ``handlers`` ({signal: handler}) while the block runs, the previous ones after.
+
+    A signal the parent ignores (SIG_IGN: a shell's ``&`` ignores SIGINT) stays ignored, and one
+    whose handler was set outside Python (``getsignal`` gives None) is left alone: it could not be
+    put back.  Main thread only (signal.signal's rule)."""
+    old = {}
+    for sig, handler in handlers.items():
+        if signal.getsignal(sig) not in (signal.SIG_IGN, None):
+            old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+@contextlib.contextmanager
 def signals_held() -> Iterator[None]:
     """Hold SIGINT and SIGTERM while the block runs (a few renames that must happen together);
     one that arrives meanwhile is delivered when the block ends.
@@ -95,20 +113,14 @@ def signals_held() -> Iterator[None]:
         return
     held = (signal.SIGINT, signal.SIGTERM)
     noted: list[int] = []
-    old_handlers = {}
-    for sig in held:
-        h = signal.getsignal(sig)
-        if h not in (signal.SIG_IGN, None):  # ignored stays ignored; None: set outside Python
-            old_handlers[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
-    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
-    try:
-        yield
-    finally:
-        for sig, h in old_handlers.items():
-            signal.signal(sig, h)
-        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)  # a pending one is delivered here
-        for sig in dict.fromkeys(noted):
-            signal.raise_signal(sig)
+    with signal_handlers({sig: lambda signum, frame: noted.append(signum) for sig in held}):
+        old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)  # a pending one reaches the noter
+    for sig in dict.fromkeys(noted):  # the block's own handlers are back: deliver to them
+        signal.raise_signal(sig)
 
 
 class OutputSet:

@@ -127,3 +127,33 @@ def test_signals_held_defers_a_signal_to_the_end_of_the_block(threads, sig):
         assert r.returncode == 0 and r.stdout.split("\n")[:2] == ["block finished", "KeyboardInterrupt True"], r
     else:
         assert r.returncode == -15 and r.stdout == "block finished\n", r
+
+
+def test_signal_handlers_leave_an_ignored_signal_ignored():
+    import signal
+
+    from ifproc.files import signal_handlers
+
+    def mine(signum, frame):
+        raise AssertionError("not to be called")
+
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a shell's `&` leaves it
+    try:
+        with signal_handlers({signal.SIGINT: mine, signal.SIGTERM: mine}):
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is mine
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is not mine
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def test_the_console_script_leaves_no_start_up_handler_behind():
+    """After the command, a signal is not reported as one 'during start-up' (ifproc._entry)."""
+    code = (
+        "import signal, sys; import ifproc._entry as e; sys.argv = ['ifproc', 'config']; e.main();"
+        "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler,"
+        " signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip().splitlines()[-1] == "True True", r

@@ -21,6 +21,8 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 
+from ifproc.files import signal_handlers
+
 from .params import Interrupted, SweepError
 
 SCHEDULER_TIMEOUT_S = 20  # how long to try to reach a Dask scheduler
@@ -59,12 +61,8 @@ def stop_on_signals() -> Iterator[None]:
     def raise_(signum, _frame):
         raise Interrupted(signal.Signals(signum).name)
 
-    old = {s: signal.signal(s, raise_) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signal_handlers({signal.SIGINT: raise_, signal.SIGTERM: raise_}):  # an ignored one stays so
         yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def _worker_init() -> None:

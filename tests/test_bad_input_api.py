@@ -339,6 +339,14 @@ def test_emulator_device():
     raises(InputError, lambda: Emulator(SMALL, device="tpu"), "device: 'tpu'")
 
 
+@pytest.mark.parametrize("value", [1, 0, "yes", None], ids=repr)
+def test_emulator_share_fir_is_a_bool(value):
+    raises(InputError, lambda: Emulator(SMALL, share_fir=value), f"share_fir: {value!r} must be True or False")
+    emu = Emulator(SMALL)
+    raises(InputError, lambda: setattr(emu, "share_fir", value), f"share_fir: {value!r} must be True or False")
+    assert emu.share_fir is True and emu.fast_paths["share_fir"] is True
+
+
 def test_reference_observer():
     raises(InputError, lambda: ReferenceEmulator(SMALL, observer=3), "observer: int has no requant() and position()")
 

@@ -159,8 +159,6 @@ class Emulator(StreamCore):
         share_fir: bool = True,
     ):
         super().__init__(config, start_sample)
-        if not isinstance(share_fir, bool):
-            raise InputError(f"share_fir: {share_fir!r} must be True or False")
         self.share_fir = share_fir
         self.device = device or "cpu"
         try:
@@ -217,6 +215,18 @@ class Emulator(StreamCore):
         self._x_len = self._m0 - self._x_base
         self._x = self._buffer("x", topo.n_streams * self._x_len, wp.int64)
         self._x.zero_()
+
+    @property
+    def share_fir(self) -> bool:
+        """Whether paths share position/FIR computations (the constructor's `share_fir`); may be
+        set between blocks (the next block regroups)."""
+        return self._share_fir
+
+    @share_fir.setter
+    def share_fir(self, value: bool) -> None:
+        if not isinstance(value, bool):
+            raise InputError(f"share_fir: {value!r} must be True or False")
+        self._share_fir = value
 
     @property
     def fast_paths(self) -> dict[str, bool]:

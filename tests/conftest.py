@@ -20,7 +20,25 @@ settings.register_profile(
 settings.load_profile("default")
 
 FIXTURES_DIR = Path(__file__).resolve().parent.parent / "fixtures"
+
+# The default scenario cut to 8 antennas, one pol, 0.3 ms: `ifproc run` in ~3 s.
+SMALL_LEO_TOML = """[scenario]
+kind = "leo"
+name = "small"
+n_antennas = 8
+pols = ["X"]
+settle_ms = 0.1
+window_ms = 0.2
+tone_spacing_hz = 1e6
+tone_span_hz = 4e6
+"""
 GOLDEN_FILES = sorted((FIXTURES_DIR / "golden").glob("*.mcap"))
+
+
+@pytest.fixture(scope="session")
+def small_leo_toml() -> str:
+    """The text of a small LEO scenario file (the default cut to 8 antennas, one pol, 0.3 ms)."""
+    return SMALL_LEO_TOML
 
 
 @pytest.fixture(scope="session")

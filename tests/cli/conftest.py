@@ -9,24 +9,12 @@ from pathlib import Path
 
 import pytest
 
-# The default scenario cut to 8 antennas, one pol, 0.3 ms: `ifproc run` in ~3 s (tests/host/test_scenario.py's).
-TINY_LEO = """[scenario]
-kind = "leo"
-name = "tiny"
-n_antennas = 8
-pols = ["X"]
-settle_ms = 0.1
-window_ms = 0.2
-tone_spacing_hz = 1e6
-tone_span_hz = 4e6
-"""
-
 
 @pytest.fixture(scope="session")
-def tiny_leo(tmp_path_factory) -> str:
-    """A TOML file of the tiny LEO scenario."""
+def tiny_leo(small_leo_toml, tmp_path_factory) -> str:
+    """A TOML file of the small LEO scenario (tests/conftest.py)."""
     p = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    p.write_text(TINY_LEO)
+    p.write_text(small_leo_toml)
     return str(p)
 
 

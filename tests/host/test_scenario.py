@@ -19,17 +19,6 @@ from ifproc import Emulator, IfprocError
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile
 
-SMALL_LEO = """[scenario]
-kind = "leo"
-name = "small"
-n_antennas = 8
-pols = ["X"]
-settle_ms = 0.1
-window_ms = 0.2
-tone_spacing_hz = 1e6
-tone_span_hz = 4e6
-"""
-
 
 def test_builtins_are_the_documented_names_and_kinds():
     assert builtin_names() == ["ata350", "ci", "corners", "default", "paper-11ghz", "rtl"]
@@ -122,9 +111,9 @@ def test_a_file_sets_widths_and_the_scenario_topology_and_rates(tmp_path):
     assert cfg.coeff.reg_bits == 14 and cfg.topology.n_antennas == 3 and cfg.rates.coeff_period_samples == 2060
 
 
-def test_nulls_the_array_cannot_form_are_a_scenario_error(tmp_path, capsys):
+def test_nulls_the_array_cannot_form_are_a_scenario_error(tmp_path, capsys, small_leo_toml):
     p = tmp_path / "tiny.toml"
-    p.write_text(SMALL_LEO.replace("n_antennas = 8", "n_antennas = 4"))
+    p.write_text(small_leo_toml.replace("n_antennas = 8", "n_antennas = 4"))
     assert main(["run", "--scenario", str(p), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "scenario small: rfi_rel_delay_s: nulling this emitter would cut the source gain" in err
@@ -140,11 +129,11 @@ def test_cli_run_and_golden_share_names(tmp_path, capsys):
     assert "needs a 'leo' scenario" in capsys.readouterr().err
 
 
-def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path):
+def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path, small_leo_toml):
     """A LEO scenario recorded as golden vectors: its ADC input and register loads, fed back
     through the emulator, give the recorded beams again, bit for bit."""
     p = tmp_path / "small.toml"
-    p.write_text(SMALL_LEO)
+    p.write_text(small_leo_toml)
     sc = load_scenario(str(p))
     assert isinstance(sc, LeoScenario)
     path = str(tmp_path / "leo.mcap")

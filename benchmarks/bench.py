@@ -762,16 +762,20 @@ def stream_child(seconds: float) -> None:
     )
 
 
-def bench_rss(durations: tuple[float, ...]) -> dict:
-    out = {}
+def in_child(func: str, *args) -> dict:
+    """Call this module's `func`(*args) in a fresh process (its own peak RSS, cold start) and
+    return the JSON object it prints last."""
     here = str(Path(__file__).resolve().parent)
-    for s in durations:
-        code = f"import sys; sys.path.insert(0, {here!r}); from bench import stream_child; stream_child({s!r})"
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"streaming child for {s} s failed:\n{proc.stderr}")
-        out[f"{s:g}s"] = json.loads(proc.stdout.strip().splitlines()[-1])
-    return out
+    call = ", ".join(repr(a) for a in args)
+    code = f"import sys; sys.path.insert(0, {here!r}); from bench import {func}; {func}({call})"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{func}({call}) failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def bench_rss(durations: tuple[float, ...]) -> dict:
+    return {f"{s:g}s": in_child("stream_child", s) for s in durations}
 
 
 # -- 8: the full ATA configuration ------------------------------------------------------------------------
@@ -805,17 +809,9 @@ def ata_child(n_antennas: int, block_in: int, rounds: int) -> None:
 
 def bench_ata(configs: tuple[tuple[int, int, int], ...]) -> dict:
     """Section 8, one child process per (antennas, input samples per block, rounds)."""
-    here = str(Path(__file__).resolve().parent)
     out = {}
     for n_ant, block_in, rounds in configs:
-        code = (
-            f"import sys; sys.path.insert(0, {here!r}); from bench import ata_child; "
-            f"ata_child({n_ant}, {block_in}, {rounds})"
-        )
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"ATA child ({n_ant} antennas) failed:\n{proc.stderr}")
-        child = json.loads(proc.stdout.strip().splitlines()[-1])
+        child = in_child("ata_child", n_ant, block_in, rounds)
         n_paths = n_ant * 32
         rows = {}
         for name, tm in child["timings"].items():
@@ -898,20 +894,12 @@ def bench_sweep(spec: dict) -> dict:
     """Section 7: the input simulation, the point computing its reference, the point reading it."""
     import tempfile
 
-    here = str(Path(__file__).resolve().parent)
     rows = {}
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ifproc-bench-sweep-") as work:
         Path(work, "spec.json").write_text(json.dumps(spec))
         for name, stage in (("input", "input"), ("point_with_reference", "point"), ("point", "point")):
-            code = (
-                f"import sys; sys.path.insert(0, {here!r}); from bench import sweep_child; "
-                f"sweep_child({stage!r}, {work!r})"
-            )
-            proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"sweep child {name} failed:\n{proc.stderr}")
-            rows[name] = json.loads(proc.stdout.strip().splitlines()[-1])
+            rows[name] = in_child("sweep_child", stage, work)
     return {"spec": spec, "plan": rows["input"]["plan"], **rows, "wall_s": time.perf_counter() - t0}
 
 

@@ -494,6 +494,14 @@ def source_taps(freqs_hz: np.ndarray, amps: np.ndarray, fs_in_hz: float, scale: 
     return None
 
 
+def source_envelope(src_spec, idx, f_bins, n_period: int, delay_s: float) -> np.ndarray:
+    """The source's envelope (n_pols, n_period) complex, delayed by `delay_s` exactly in the
+    frequency domain: its amplitudes `src_spec` on the IFFT bins `idx` (frequencies `f_bins`)."""
+    env = np.zeros((len(src_spec), n_period), complex)
+    env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * delay_s)[None, :]
+    return np.fft.ifft(env, axis=1) * n_period
+
+
 def _check(cfg, n_period: int, window_s: float, src_bins, fs_in: float) -> np.ndarray:
     """The source bins' indices in an n_period-point IFFT (bin b at b / window_s); one tuning."""
     if cfg.topology.n_tunings != 1:
@@ -573,9 +581,7 @@ def simulate(
     src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
 
     def envelope(delay_s: float) -> np.ndarray:
-        env = np.zeros((n_pols, n_period), complex)
-        env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * delay_s)[None, :]
-        env = np.fft.ifft(env, axis=1) * n_period
+        env = source_envelope(src_spec, idx, f_bins, n_period, delay_s)
         ext = env[:, np.arange(src_len) % n_period]  # periodic, also where n_period < src_len - n_period
         return np.ascontiguousarray(np.stack([ext.real, ext.imag], axis=-1).ravel())
 
@@ -670,9 +676,7 @@ def simulate_direct(
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(topo.n_antennas)]
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
-        env = np.zeros((n_pols, n_period), complex)
-        env[:, idx] = src_spec * np.exp(-2j * np.pi * f_bins * src_delay_s[mid, a])[None, :]
-        env = np.fft.ifft(env, axis=1) * n_period
+        env = source_envelope(src_spec, idx, f_bins, n_period, src_delay_s[mid, a])
         env_arr = wp.array(
             np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64, device=device
         )

@@ -23,8 +23,21 @@ import tempfile
 import time
 from pathlib import Path
 
+from ifproc.errors import IfprocError
+from ifproc.files import check_output_file, write_text_atomic
+
 STAGES = ("simulate_s", "registers_s", "emulate_s", "measure_s")
 FIGURES = ("null_depth_db", "null_cost_db")  # results.json "fixed" keys printed beside the times
+
+
+def check_json(ap: argparse.ArgumentParser, path: str | None) -> None:
+    """--json: its folder made (out/ on a fresh clone), the file checked writable before any work."""
+    if path:
+        try:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            check_output_file(path, "--json")
+        except (OSError, IfprocError) as e:
+            ap.error(str(e))
 
 
 def one_round(work: Path, k: int) -> dict:
@@ -52,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="timed rounds after the first (default 3)")
     ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args(argv)
+    if args.rounds < 1:
+        ap.error(f"--rounds: {args.rounds} must be at least 1")
+    check_json(ap, args.json)
     with tempfile.TemporaryDirectory(prefix="bench_run_") as tmp:
         rows = [one_round(Path(tmp), k) for k in range(args.rounds + 1)]
     first, timed_rows = rows[0], rows[1:]
@@ -64,8 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  first round (may compile kernels): {first['wall_s']:.2f} s wall")
     print(f"  figures: {timed_rows[-1]['fixed']}")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"median": med, "best": best, "rounds": rows}, indent=1))
+        write_text_atomic(args.json, json.dumps({"median": med, "best": best, "rounds": rows}, indent=1))
     return 0
 
 

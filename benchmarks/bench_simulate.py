@@ -24,7 +24,10 @@ import json
 import platform
 import statistics
 import time
-from pathlib import Path
+
+from bench_run import check_json  # benchmarks/ is on sys.path: the scripts run from there
+
+from ifproc.files import write_text_atomic
 
 QUICK = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms": 0.1}
 
@@ -100,11 +103,11 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.rounds < 1:
         ap.error(f"--rounds: {a.rounds} must be at least 1")
+    check_json(ap, a.json)
     rep = measure(a.rounds, a.quick)
     print_report(rep)
     if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(json.dumps(rep, indent=2) + "\n")
+        write_text_atomic(a.json, json.dumps(rep, indent=2) + "\n")
     return 0
 
 

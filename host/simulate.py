@@ -85,6 +85,10 @@ NOISE_CHUNK = 1 << 15  # values per numpy call in receiver_noise: the chunk stay
 
 INV_2_24 = wp.constant(wp.float32(1.0 / 16777216.0))
 PCG_MUL, PCG_INC, PCG_XMUL = (wp.constant(wp.uint32(v)) for v in (747796405, 2891336453, 277803737))
+LANES = 8  # noise samples per vector step: 8 uint32 / float32 lanes, one AVX2 register
+NOISE_GROUPS = 256  # LANES-sample groups per kernel thread of noise_uniforms_kernel
+vec8u = wp.types.vector(length=LANES, dtype=wp.uint32)
+vec8f = wp.types.vector(length=LANES, dtype=wp.float32)
 
 
 @wp.func
@@ -96,6 +100,14 @@ def pcg(state: wp.uint32) -> wp.uint32:
 
 
 @wp.func
+def pcg8(state: vec8u) -> vec8u:
+    """:func:`pcg` on LANES states at once (warp has no vector-by-scalar shift: every operand is a vector)."""
+    b = wp.cw_mul(state, vec8u(PCG_MUL)) + vec8u(PCG_INC)
+    c = wp.cw_mul((b >> ((b >> vec8u(wp.uint32(28))) + vec8u(wp.uint32(4)))) ^ b, vec8u(PCG_XMUL))
+    return (c >> vec8u(wp.uint32(22))) ^ c
+
+
+@wp.func
 def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
     """The state of warp's PCG hash from which the noise of (stream, input sample m) is drawn
     (``wp.rand_init(seed + 7919 stream, m)``; tests/host/test_simulate.py checks the two agree)."""
@@ -104,9 +116,9 @@ def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
 
 
 @wp.func
-def unit_f32(state: wp.uint32) -> wp.float32:
-    """randf's value of a state it has just stepped to: the top 24 bits times 2**-24."""
-    return wp.float32(state >> wp.uint32(8)) * INV_2_24
+def unit8(state: vec8u) -> vec8f:
+    """randf's values of LANES states it has just stepped to: the top 24 bits times 2**-24."""
+    return vec8f(state >> vec8u(wp.uint32(8))) * INV_2_24
 
 
 @wp.kernel(enable_backward=False)
@@ -114,35 +126,48 @@ def noise_uniforms_kernel(
     seed: wp.int32,
     stream0: wp.int32,  # the antenna's first stream; pol p is stream0 + p * stream_step
     stream_step: wp.int32,
-    n_in: wp.int32,
-    chunk: wp.int32,  # samples per kernel thread
-    x: wp.array(dtype=wp.float32),  # [(p * n_in + m) * 2 + c]: randn's log argument u1 + RANDN_EPS
-    a: wp.array(dtype=wp.float32),  # the same: its cosine argument 2 pi u2
+    n_groups: wp.int32,  # LANES-sample groups per plane: the planes hold n_groups * LANES samples
+    x: wp.array(dtype=vec8f),  # [(2 p + c) * n_groups + m / LANES]: randn's log argument u1 + RANDN_EPS
+    a: wp.array(dtype=vec8f),  # the same: its cosine argument 2 pi u2
 ):
-    """The uniforms of warp's ``randn`` (Box-Muller, native/rand.h) for both components of every
-    sample and pol of one antenna, in float32 as randn computes them; receiver_noise finishes.
+    """The uniforms of warp's ``randn`` (Box-Muller, native/rand.h) for both components c of every
+    sample m and pol p of one antenna, in float32 as randn computes them, LANES samples at a time
+    (the same integer and float32 operations per lane: bit-identical); receiver_noise finishes.
     randn(state) steps the state twice (u1, then u2); the I component's randn comes first."""
     p, i = wp.tid()
-    m = i * chunk
-    m1 = wp.min(m + chunk, n_in)
-    at = 2 * (p * n_in + m)
-    stream = stream0 + p * stream_step
-    while m < m1:
-        s1 = pcg(noise_key(seed, stream, m))
-        s2 = pcg(s1)
-        s3 = pcg(s2)
-        s4 = pcg(s3)
-        x[at] = unit_f32(s1) + RANDN_EPS
-        a[at] = TWO_PI_F32 * unit_f32(s2)
-        x[at + 1] = unit_f32(s3) + RANDN_EPS
-        a[at + 1] = TWO_PI_F32 * unit_f32(s4)
-        at = at + 2
-        m = m + 1
+    g = i * NOISE_GROUPS
+    g1 = wp.min(g + NOISE_GROUPS, n_groups)
+    key = vec8u(wp.uint32(seed) + wp.uint32(stream0 + p * stream_step) * wp.uint32(7919))  # noise_key's
+    m = vec8u(wp.uint32(0), wp.uint32(1), wp.uint32(2), wp.uint32(3), wp.uint32(4), wp.uint32(5), wp.uint32(6), wp.uint32(7))
+    m = m + vec8u(wp.uint32(g * LANES))
+    step = vec8u(wp.uint32(LANES))
+    eps = vec8f(RANDN_EPS)
+    two_pi = vec8f(TWO_PI_F32)
+    at_i = 2 * p * n_groups
+    at_q = at_i + n_groups
+    while g < g1:
+        s1 = pcg8(pcg8(key + pcg8(m)))  # noise_key, then randf's first step
+        s2 = pcg8(s1)
+        s3 = pcg8(s2)
+        s4 = pcg8(s3)
+        x[at_i + g] = unit8(s1) + eps  # whole vectors stored: one store each
+        a[at_i + g] = wp.cw_mul(unit8(s2), two_pi)
+        x[at_q + g] = unit8(s3) + eps
+        a[at_q + g] = wp.cw_mul(unit8(s4), two_pi)
+        m = m + step
+        g = g + 1
+
+
+def noise_groups(n_in: int) -> int:
+    """LANES-sample groups of one plane of :func:`receiver_noise` for n_in samples."""
+    return -(-n_in // LANES)
 
 
 def receiver_noise(seed: int, stream0: int, stream_step: int, n_pols: int, n_in: int, device: str = "cpu") -> wp.array:
-    """Standard normal noise (n_pols * n_in * 2,) float32 of one antenna, pol-major: the values of
-    warp's ``randn`` drawn as the direct form draws them (:func:`noise_key`, I then Q).
+    """Standard normal noise (n_pols * 2 * noise_groups(n_in) * LANES,) float32 of one antenna,
+    planar: component c of sample m of pol p at ``(2 p + c) * noise_groups(n_in) * LANES + m``
+    (each plane padded to whole groups); the values of warp's ``randn`` drawn as the direct form
+    draws them (:func:`noise_key`, I then Q).
 
     randn is sqrt(-2 ln x) cos(a) in float32 with the C library's logf and cosf; here NumPy's
     vectorized float32 log and cos finish what noise_uniforms_kernel started (in place, on the
@@ -150,24 +175,25 @@ def receiver_noise(seed: int, stream0: int, stream_step: int, n_pols: int, n_in:
     most 4 ulps, 3.3e-7 relative; tests/host/test_simulate.py checks NOISE_ULPS), so an ADC code can
     differ from the direct form's only where a value lies within ~1e-6 LSB of a rounding boundary.
     """
-    n = n_pols * n_in * 2
-    x = wp.empty(n, dtype=wp.float32, device=device)
-    a = wp.empty(n, dtype=wp.float32, device=device)
+    n_groups = noise_groups(n_in)
+    n = n_pols * 2 * n_groups
+    x = wp.empty(n, dtype=vec8f, device=device)
+    a = wp.empty(n, dtype=vec8f, device=device)
     wp.launch(
         noise_uniforms_kernel,
-        dim=(n_pols, -(-n_in // NODE_STEP)),
-        inputs=[seed, stream0, stream_step, n_in, NODE_STEP, x, a],
+        dim=(n_pols, -(-n_groups // NOISE_GROUPS)),
+        inputs=[seed, stream0, stream_step, n_groups, x, a],
         device=device,
     )
-    g, c = x.numpy(), a.numpy()  # views of the same memory on the CPU
-    for lo in range(0, n, NOISE_CHUNK):  # chunk by chunk, in the cache (NumPy releases the GIL)
+    g, c = x.numpy().reshape(-1), a.numpy().reshape(-1)  # views of the same memory on the CPU
+    for lo in range(0, g.size, NOISE_CHUNK):  # chunk by chunk, in the cache (NumPy releases the GIL)
         gs, cs = g[lo : lo + NOISE_CHUNK], c[lo : lo + NOISE_CHUNK]
         np.log(gs, out=gs)
         gs *= np.float32(-2.0)
         np.sqrt(gs, out=gs)
         np.cos(cs, out=cs)
         gs *= cs
-    return x if x.device.is_cpu else wp.array(g, device=device)
+    return wp.array(g, dtype=wp.float32, device=device, copy=False) if x.device.is_cpu else wp.array(g, device=device)
 
 
 @functools.cache
@@ -194,7 +220,8 @@ def segment_kernel(n_taps: int, n_pols: int):
         n_period: wp.int32,
         shift: wp.int32,
         lag_w: wp.array(dtype=wp.float64),
-        noise: wp.array(dtype=wp.float32),  # [(p * n_in + m) * 2 + c]: receiver_noise, standard normal
+        noise: wp.array(dtype=wp.float32),  # [(2 p + c) * noise_len + m]: receiver_noise, standard normal
+        noise_len: wp.int32,  # samples per plane of `noise`
         noise_rms: wp.float64,
         stream0: wp.int32,
         stream_step: wp.int32,
@@ -270,9 +297,9 @@ def segment_kernel(n_taps: int, n_pols: int):
                 xr = cr + er * lr - ei * li
                 xi = ci + er * li + ei * lr
                 s = stream0 + p * stream_step
-                g = 2 * (p * n_in + m)
+                g = 2 * p * noise_len + m
                 xr = (xr + noise_rms * wp.float64(noise[g])) * scale
-                xi = (xi + noise_rms * wp.float64(noise[g + 1])) * scale
+                xi = (xi + noise_rms * wp.float64(noise[g + noise_len])) * scale
                 at = 2 * (s * n_in + m)
                 if want_analog != 0:
                     analog[at] = xr
@@ -617,6 +644,7 @@ def simulate(
                 shift,
                 wp.array(w, dtype=wp.float64, device=device),
                 receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device),
+                noise_groups(n_in) * LANES,
                 noise_rms,
                 s0,
                 topo.n_tunings,

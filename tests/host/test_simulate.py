@@ -236,8 +236,10 @@ def test_receiver_noise_is_warps_randn():
         if key != wp.rand_init(seed + stream * 7919, m):  # noise_key is warp's rand_init
             out[2 * m] = wp.float32(1.0e30)
 
-    n_in, seed = 50_000, 11
-    got = sim.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, n_in, 2)  # streams 5 and 8
+    n_in, seed = 50_003, 11  # not a whole number of LANES-sample groups, nor of kernel threads
+    planes = sim.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, 2, -1)  # streams 5 and 8
+    assert planes.shape[2] == sim.noise_groups(n_in) * sim.LANES >= n_in
+    got = planes[:, :, :n_in].transpose(0, 2, 1)  # (pol, sample, component)
     for p, stream in enumerate((5, 8)):
         want = wp.empty(2 * n_in, dtype=wp.float32)
         wp.launch(randn_at, dim=n_in, inputs=[seed, stream, want])

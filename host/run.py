@@ -45,6 +45,7 @@ from ifproc.files import OutputSet, new_run_id
 from . import simulate as simulation  # called as simulation.simulate: tests count the calls
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import C_M_S, ata42, ata350
+from .plot import render_png
 from .scenario import LeoScenario, ScenarioError
 from .simulate import GUARD_BINS, NODE_STEP, Stimulus, make_comb, source_spectrum
 from .sky import CelestialSource, PolarLeo
@@ -342,8 +343,12 @@ def run_scenario(
     device: str = "cpu",
     base_config=None,
     json_path: str | None = None,
+    plotter: Callable[[dict], bytes] | None = None,
 ) -> Run:
     """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`.
+
+    `plotter` turns :func:`plot_data` into PNG bytes: default :func:`host.plot.render_png`, in
+    this process (`ifproc run` passes a :class:`host.plot.PlotHelper`'s ``png``).
 
     The files (and `json_path`, a copy of results.json elsewhere) are one set
     (:class:`ifproc.files.OutputSet`): written under temporary names and renamed together once
@@ -417,8 +422,9 @@ def run_scenario(
                 stale.append(str(out / MCAP))
             if plot:
                 fig["files"]["plot"] = str(out / PLOT)
+                png = (plotter or render_png)(plot_data(run))
                 with outputs.open(str(out / PLOT), "wb") as f:
-                    write_plot(run, f)
+                    f.write(png)
             else:
                 stale.append(str(out / PLOT))
         text = json.dumps(fig, indent=2, default=float)
@@ -630,41 +636,36 @@ def float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out, n_d
     return {"p": out_p, "dense_hz": dense, "dense": out_d, "gain_db": gain}
 
 
-def write_plot(run: Run, path) -> None:
-    """The RFI response plot as PNG to `path` (a name or a binary file), with the run's id,
-    seed and scenario in text chunks (:data:`PNG_RUN_KEYS`)."""
-    from matplotlib.figure import Figure  # not pyplot: no GUI state, ~0.3 s less to import
-
-    c, fig_d, rs = run.tones, run.figures, run.scenario
-
-    def db(x):
-        return 10 * np.log10(np.maximum(x, 1e-14))
-
-    f = c["tone_hz"] / 1e6
-    fig = Figure(figsize=(9, 5))
-    ax = fig.subplots()
-    ax.axvspan(-rs.null_bandwidth_hz / 2e6, rs.null_bandwidth_hz / 2e6, color="0.92", label="null band")
-    ax.plot(c["dense_hz"] / 1e6, db(c["dense_off"]), color="C0", lw=0.8, alpha=0.6, label="float model, nulling off")
-    ax.plot(c["dense_hz"] / 1e6, db(c["dense_on"]), color="C3", lw=0.8, alpha=0.6, label="float model, nulling on")
-    ax.plot(f, db(c["fixed_off"]), "o", color="C0", ms=5, label="bit-exact emulator, nulling off")
-    ax.plot(f, db(c["fixed_on"]), "s", color="C3", ms=5, label="bit-exact emulator, nulling on")
-    ax.plot(f, db(c["noise_on"]), "_", color="0.4", ms=8, label="noise floor of one DFT bin (subtracted)")
-    ax.set_xlabel(f"baseband frequency (MHz; sky frequency - {rs.freq_hz / 1e6:g} MHz)")
-    ax.set_ylabel("beam response toward the LEO (dB re beam max)")
+def plot_data(run: Run) -> dict:
+    """What the RFI response plot shows (:func:`host.plot.render_png`'s argument): plain data that
+    another process can draw, with the run's id, seed and scenario as PNG text chunks
+    (:data:`PNG_RUN_KEYS`)."""
+    fig_d, rs = run.figures, run.scenario
     fx, fl = fig_d["fixed"], fig_d["float"]
-    ax.set_title(
+    title = (
         f"{rs.name}: {rs.array.upper()} ({fig_d['antennas']} ant.), {rs.freq_hz / 1e6:g} MHz, "
         f"{rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, LEO at "
         f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {fx['null_depth_db']:.1f} dB (float model "
-        f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB",
-        fontsize=10,
+        f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB"
     )
-    ax.set_ylim(max(-110, db(c["noise_on"]).min() - 15), 5)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
     meta = (fig_d.get("run_id", ""), str(rs.seed), rs.name)
-    fig.savefig(path, dpi=100, format="png", metadata=dict(zip(PNG_RUN_KEYS, meta)))
+    return {
+        "curves": dict(run.tones),
+        "title": title,
+        "xlabel": f"baseband frequency (MHz; sky frequency - {rs.freq_hz / 1e6:g} MHz)",
+        "null_bandwidth_hz": float(rs.null_bandwidth_hz),
+        "text": dict(zip(PNG_RUN_KEYS, meta)),
+    }
+
+
+def write_plot(run: Run, path) -> None:
+    """The RFI response plot as PNG to `path` (a name or a binary file), drawn in this process."""
+    png = render_png(plot_data(run))
+    if hasattr(path, "write"):
+        path.write(png)
+    else:
+        with open(path, "wb") as f:
+            f.write(png)
 
 
 def print_table(run: Run) -> None:

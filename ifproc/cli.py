@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -84,11 +85,29 @@ def cmd_run(args) -> int:
     if args.json:
         check_output_file(args.json, "--json")
     check_output_dir(args.out, "--out")
+    with _plot_helper() as helper:
+        return _run(args, helper)
+
+
+def _plot_helper():
+    """host.plot.PlotHelper, started before warp is imported (its matplotlib import then runs on
+    another core); a null context where the host package is missing (_scenario says so)."""
+    try:
+        from host.plot import PlotHelper
+    except ImportError:
+        return contextlib.nullcontext(None)
+    return PlotHelper()
+
+
+def _run(args, helper) -> int:
     sc = _scenario(args, "run")
     _check_device(args.device)
     base = _scenario_config(args.config)
     if sc.kind == "tone":
         from host.tone import run_tone
+
+        if helper:
+            helper.close()  # no plot
 
         figures = run_tone(sc, base, device=args.device)
         if args.json:
@@ -106,6 +125,7 @@ def cmd_run(args) -> int:
         device=args.device,
         base_config=base,
         json_path=args.json,
+        plotter=helper.png if helper else None,
     )
     print_table(run)
     return 0

@@ -225,8 +225,8 @@ def _dc_steps(q, scaled, lo, hi, step, need):
     def val(k, j):  # the residual of tap k after j steps, as the one-at-a-time rule computes it
         return (scaled[k] - (q[k] + j * step)) * step
 
-    def before(i, v, k):  # units of tap i that come before a unit of value v of tap k (i != k)
-        lo_j, hi_j = 0, room[i]  # val(i, .) falls with j: bisect the first unit not before
+    def before(i, v, k):  # units of tap i that come before a unit of value v of tap k (i != k), at most `need`
+        lo_j, hi_j = 0, min(room[i], need)  # val(i, .) falls with j: bisect the first unit not before
         while lo_j < hi_j:
             mid = (lo_j + hi_j) // 2
             w = val(i, mid)
@@ -236,13 +236,13 @@ def _dc_steps(q, scaled, lo, hi, step, need):
                 hi_j = mid
         return lo_j
 
-    def rank(k, j):  # units taken before unit (k, j)
+    def rank(k, j):  # units taken before unit (k, j); exact below `need` (all rank() is compared with)
         v = val(k, j)
         return j + sum(before(i, v, k) for i in range(N_TAPS) if i != k)
 
     counts = []
     for k in range(N_TAPS):
-        lo_j, hi_j = 0, room[k]  # the number of units of tap k among the first `need`
+        lo_j, hi_j = 0, min(room[k], need)  # the number of units of tap k among the first `need`
         while lo_j < hi_j:
             mid = (lo_j + hi_j) // 2
             if rank(k, mid) < need:

@@ -145,3 +145,4 @@ def _helper_main() -> None:
         return
     sys.stdout.buffer.write(render_png(pickle.loads(raw)))
     sys.stdout.buffer.flush()
+    os._exit(0)  # the parent waits for the exit: skip the interpreter's tear-down (~0.2 s)

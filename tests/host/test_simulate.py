@@ -220,7 +220,7 @@ def test_noise_deterministic_and_thread_invariant(small):
     assert np.mean(reseeded.samples != one.samples) > 0.3  # another realization
 
 
-NOISE_ULPS = 8  # receiver_noise vs warp's randn: NumPy's float32 log and cos vs the C library's (4 measured)
+NOISE_ULPS = 8  # receiver_noise vs warp's randn: float64 series rounded to float32 vs the C library's logf, cosf (3 measured)
 
 
 def test_receiver_noise_is_warps_randn():
@@ -246,7 +246,7 @@ def test_receiver_noise_is_warps_randn():
         want = want.numpy().reshape(n_in, 2)
         ulp = np.spacing(np.abs(want))
         assert np.all(np.abs(got[p] - want) <= NOISE_ULPS * ulp)
-        assert np.mean(got[p] == want) > 0.5  # mostly the very same float32
+        assert np.mean(got[p] == want) > 0.95  # mostly the very same float32 (98.5 % measured)
 
 
 @pytest.mark.parametrize("n_threads", [1, 2])

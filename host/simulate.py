@@ -65,6 +65,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -240,7 +241,9 @@ def noise_groups(n_in: int) -> int:
     return -(-n_in // LANES)
 
 
-def receiver_noise(seed: int, stream0: int, stream_step: int, n_pols: int, n_in: int, device: str = "cpu") -> wp.array:
+def receiver_noise(
+    seed: int, stream0: int, stream_step: int, n_pols: int, n_in: int, device: str = "cpu", out: wp.array | None = None
+) -> wp.array:
     """Standard normal noise (n_pols * 2 * noise_groups(n_in) * LANES,) float32 of one antenna,
     planar: component c of sample m of pol p at ``(2 p + c) * noise_groups(n_in) * LANES + m``
     (each plane padded to whole groups); the values of warp's ``randn`` drawn as the direct form
@@ -251,9 +254,15 @@ def receiver_noise(seed: int, stream0: int, stream_step: int, n_pols: int, n_in:
     two libraries' roundings: a few float32 ulps (measured: at most 3 ulps, 98.5 % of the values
     identical; tests/host/test_simulate.py checks NOISE_ULPS), and an ADC code can differ from the
     direct form's only where a value lies within ~1e-6 LSB of a rounding boundary.
+
+    `out`, if given, is filled and returned instead (an array of that shape and type on `device`,
+    e.g. the previous antenna's: :func:`simulate` keeps one per host thread, not one per antenna).
     """
     n_groups = noise_groups(n_in)
-    noise = wp.empty(n_pols * 2 * n_groups * LANES, dtype=wp.float32, device=device)
+    shape = (n_pols * 2 * n_groups * LANES,)
+    noise = wp.empty(shape, dtype=wp.float32, device=device) if out is None else out
+    if noise.shape != shape or noise.dtype != wp.float32 or str(noise.device) != str(wp.get_device(device)):
+        raise ValueError(f"receiver_noise: out is {noise.shape} {noise.dtype} on {noise.device}, not {shape} float32")
     lanes = wp.array(ptr=noise.ptr, dtype=vec8f, shape=(n_pols * 2 * n_groups,), device=device, copy=False)  # a view
     wp.launch(
         noise_kernel,
@@ -682,9 +691,12 @@ def simulate(
 
     shared = wp.array(envelope(0.0), dtype=wp.float64, device=device) if n_taps else None
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(n_ant)]
+    per_thread = threading.local()  # a noise buffer per host thread, not per antenna: ~2,700 fewer page faults each
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
         s0 = topo.stream_index(a, 0, 0)
+        noise = receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device, getattr(per_thread, "noise", None))
+        per_thread.noise = noise  # a thread's launches run in order (on a GPU: one stream): reused after its kernel
         if n_taps:  # circular shift by q, Lagrange delay by phi
             y = src_delay_s[mid, a] * fs_in
             q = math.floor(y)
@@ -711,7 +723,7 @@ def simulate(
                 n_period,
                 shift,
                 wp.array(w, dtype=wp.float64, device=device),
-                receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device),
+                noise,
                 noise_groups(n_in) * LANES,
                 noise_rms,
                 s0,

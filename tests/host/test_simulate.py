@@ -220,7 +220,9 @@ def test_noise_deterministic_and_thread_invariant(small):
     assert np.mean(reseeded.samples != one.samples) > 0.3  # another realization
 
 
-NOISE_ULPS = 8  # receiver_noise vs warp's randn: float64 series rounded to float32 vs the C library's logf, cosf (3 measured)
+NOISE_ULPS = (
+    8  # receiver_noise vs warp's randn: float64 series rounded to float32 vs the C library's logf, cosf (3 measured)
+)
 
 
 def test_receiver_noise_is_warps_randn():
@@ -240,6 +242,11 @@ def test_receiver_noise_is_warps_randn():
     planes = sim.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, 2, -1)  # streams 5 and 8
     assert planes.shape[2] == sim.noise_groups(n_in) * sim.LANES >= n_in
     got = planes[:, :, :n_in].transpose(0, 2, 1)  # (pol, sample, component)
+    reused = sim.receiver_noise(seed + 1, 5, 3, 2, n_in)  # another antenna's buffer, filled again
+    assert sim.receiver_noise(seed, 5, 3, 2, n_in, out=reused) is reused
+    assert np.array_equal(reused.numpy().reshape(2, 2, -1), planes)
+    with pytest.raises(ValueError, match="receiver_noise: out is"):
+        sim.receiver_noise(seed, 5, 3, 2, n_in + sim.LANES, out=reused)
     for p, stream in enumerate((5, 8)):
         want = wp.empty(2 * n_in, dtype=wp.float32)
         wp.launch(randn_at, dim=n_in, inputs=[seed, stream, want])

@@ -4,10 +4,16 @@ A signal that arrives while Python imports the command line (before :func:`ifpro
 its handlers) would end in a KeyboardInterrupt traceback, or kill the process without a word.
 Nothing has been read or written by then, so the handlers set here end the process at once, with
 the documented exit code and one line; :func:`ifproc.cli.main` replaces them with its own.
+
+When the command is done, :func:`console` ends the process without the interpreter's tear-down
+(warp's objects alone take ~0.2 s to dismantle): only where nothing is left that an exit handler
+would finish, one thread and no child process, with standard output and error flushed.
 """
 
 import os
 import signal
+import sys
+import threading
 
 
 def _stop_early(signum, frame):
@@ -30,3 +36,17 @@ def main() -> int:
         for sig, default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGTERM, signal.SIG_DFL)):
             if signal.getsignal(sig) is _stop_early:
                 signal.signal(sig, default)
+
+
+def console() -> int:
+    """The console script: :func:`main`, then the process ends at once where that loses nothing."""
+    rc = main()
+    mp = sys.modules.get("multiprocessing")
+    if isinstance(rc, int) and threading.active_count() == 1 and not (mp and mp.active_children()):
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # a closed or broken stream: Python's own exit reports it
+            return rc
+        os._exit(rc)
+    return rc

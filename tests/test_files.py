@@ -157,3 +157,18 @@ def test_the_console_script_leaves_no_start_up_handler_behind():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip().splitlines()[-1] == "True True", r
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_console_script_ends_without_tear_down_only_when_nothing_is_left(threads):
+    """ifproc._entry.console: after the command, the process ends at once (its output flushed)
+    when one thread is left; with another thread alive it returns, as a plain exit would."""
+    code = (
+        "import sys, threading; import ifproc._entry as e; sys.argv = ['ifproc', 'config']\n"
+        "done = threading.Event()\n"
+        f"if {threads} > 1: threading.Thread(target=done.wait).start()\n"
+        "rc = e.console(); print('returned', rc); done.set()"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "[rates]" in r.stdout, r
+    assert ("returned 0" in r.stdout) == (threads > 1), r.stdout[-200:]

@@ -1,6 +1,6 @@
 """`make run` timed per stage: the default end-to-end run as a user starts it, a fresh process each round.
 
-Each round runs ``ifproc run --out DIR`` (the embedded default scenario: ATA-42, both pols, 168
+Each round runs ``ifproc run --out DIR`` (the console script beside this Python; the embedded default scenario: ATA-42, both pols, 168
 paths, 4.5 ms) in a new Python process, as `make run` does, and reads the per-stage times the run
 records in its results.json (``timing_s``): simulate (the antenna voltages, host.simulate),
 registers (the delay and coefficient streams), emulate (the bit-exact emulator, MCAP recording
@@ -45,7 +45,7 @@ def one_round(work: Path, k: int) -> dict:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     t = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "ifproc.cli", "run", "--out", str(out)],
+        [str(Path(sys.executable).with_name("ifproc")), "run", "--out", str(out)],  # `make run`'s console script
         check=True,
         env=env,
         stdout=subprocess.DEVNULL,

@@ -86,7 +86,10 @@ Sections (default widths and modes, ``Config()`` apart from the topology):
    4 beams of a tuning, and one coefficient load per path (each beam steered by its own).  The
    same emulator runs alternately with ``share_fir`` on (one position/FIR computation per stream:
    336 for 1,344 paths) and off (one per path), in path-MS/s and as a fraction of real time
-   (103 MS/s for each of the 1,344 paths).  The ATA-350 (350 antennas, 11,200 paths, 2,800
+   (103 MS/s for each of the 1,344 paths).  Then the same on one host thread, timed by that
+   thread's CPU time (``time.thread_time``) in blocks of 0.1 ms: the work the shared FIR saves,
+   which a neighbour busy on the other vCPU of a shared machine does not blur as it does the wall
+   time of two threads (only the ATA-42).  The ATA-350 (350 antennas, 11,200 paths, 2,800
    streams) follows with blocks of 0.1 ms, which keep its history near 1 GiB.
 """
 
@@ -133,8 +136,9 @@ FULL = {
     "ref_in": 4_650,
     "beam": ((1, 1 << 18), (42, 1 << 16), (350, 1 << 13)),
     "rss_s": (0.01, 1.0),
-    # section 8: (antennas, input samples per block, timed rounds): the ATA-42 and the ATA-350
-    "ata": ((42, 155_000, 7), (350, 15_500, 5)),
+    # section 8: (antennas, input samples per block, timed rounds, input samples per block of the
+    # one-thread CPU-time measurement or 0 for none): the ATA-42 and the ATA-350
+    "ata": ((42, 155_000, 7, 15_500), (350, 15_500, 5, 0)),
 }
 QUICK = {
     "block_in": 387_500,
@@ -142,7 +146,7 @@ QUICK = {
     "ref_in": 1_550,
     "beam": ((1, 1 << 17), (42, 1 << 15), (350, 1 << 12)),
     "rss_s": (0.01, 0.1),
-    "ata": ((42, 155_000, 3),),
+    "ata": ((42, 155_000, 3, 15_500),),
 }
 # Tiny sizes for tests/benchmarks/test_bench_smoke.py: every section but the streaming children, figures meaningless.
 SMOKE = {
@@ -151,7 +155,7 @@ SMOKE = {
     "ref_in": 310,
     "beam": ((1, 1 << 12), (42, 1 << 10), (350, 1 << 9)),
     "rss_s": (),
-    "ata": ((42, 1_550, 1),),
+    "ata": ((42, 1_550, 1, 1_550),),
 }
 TAU0_SAMPLES = 1000.5  # delays of about 1000 input samples (the paper's tau_max)
 # What Emulator.process launches, in order: warp kernel key -> the name used in rows and JSON keys.
@@ -779,39 +783,54 @@ def bench_rss(durations: tuple[float, ...]) -> dict:
 
 
 # -- 8: the full ATA configuration ------------------------------------------------------------------------
-def ata_child(n_antennas: int, block_in: int, rounds: int) -> None:
+def ata_child(n_antennas: int, block_in: int, rounds: int, cpu_block_in: int) -> None:
     """Run in a fresh process: the full configuration of `n_antennas` antennas (2 pols, 4 tunings, 4
-    beams per tuning) on all cores, shared FIR on and off alternately (interleave); print the timings,
-    the FIR computations per block and VmHWM as JSON."""
+    beams per tuning), shared FIR on and off alternately (interleave): on all cores, wall time; then
+    on one thread, its CPU time (``time.thread_time``: the work itself, which a neighbour busy on
+    the other core does not inflate; host work included, so blocks of 0.1 ms or more) in blocks of
+    `cpu_block_in` input samples (0: not measured).  Print the timings, the FIR computations per
+    block and VmHWM as JSON."""
     cfg = Config(topology=Topology(n_antennas=n_antennas))
     n_paths = len(cfg.topology.paths)
-    block = make_input(cfg, block_in, np.random.default_rng(SEED))
-    emu = Emulator(cfg)
-    queue_loads(emu, make_shared_loads(cfg, (2 * (WARMUP + rounds) * 2 + 1) * outputs_per_block(cfg, block_in) + 1))
-    firs = {}
+    out, threads = {}, None
+    modes = [("all", None, block_in, time.perf_counter)]
+    if cpu_block_in:
+        modes.append(("cpu1", 1, cpu_block_in, time.thread_time))
+    for mode, n_threads, b_in, clock in modes:
+        block = make_input(cfg, b_in, np.random.default_rng(SEED))
+        emu = Emulator(cfg, n_threads=n_threads)
+        queue_loads(emu, make_shared_loads(cfg, (2 * (WARMUP + rounds) * 2 + 1) * outputs_per_block(cfg, b_in) + 1))
+        firs = {}
 
-    def variant(share: bool) -> Variant:
-        def call():
-            emu.share_fir = share
-            t, result = timed(lambda: emu.process(block))
-            firs[share] = emu.fir_groups
-            return n_paths * result.n_samples, {"chain": t}
+        def variant(share: bool, emu=emu, block=block, firs=firs, clock=clock) -> Variant:
+            def call():
+                emu.share_fir = share
+                t0 = clock()
+                result = emu.process(block)
+                t = clock() - t0
+                firs[share] = emu.fir_groups
+                return n_paths * result.n_samples, {"chain": t}
 
-        return call
+            return call
 
-    timings = interleave({"shared": variant(True), "unshared": variant(False)}, rounds)
-    out = {
-        name: {"samples": tm["samples"], "seconds": tm["seconds"]["chain"], "fir_groups": firs[name == "shared"]}
-        for name, tm in timings.items()
-    }
-    print(json.dumps({"timings": out, "threads": emu.n_threads, "peak_rss_kib": peak_rss_kib()}))
+        timings = interleave({"shared": variant(True), "unshared": variant(False)}, rounds)
+        key = "" if mode == "all" else "_cpu1"
+        for name, tm in timings.items():
+            out[name + key] = {
+                "samples": tm["samples"],
+                "seconds": tm["seconds"]["chain"],
+                "fir_groups": firs[name == "shared"],
+            }
+        threads = threads or emu.n_threads
+        emu.close()
+    print(json.dumps({"timings": out, "threads": threads, "peak_rss_kib": peak_rss_kib()}))
 
 
-def bench_ata(configs: tuple[tuple[int, int, int], ...]) -> dict:
-    """Section 8, one child process per (antennas, input samples per block, rounds)."""
+def bench_ata(configs: tuple[tuple[int, int, int, int], ...]) -> dict:
+    """Section 8, one child process per (antennas, input samples per block, rounds, CPU-time block)."""
     out = {}
-    for n_ant, block_in, rounds in configs:
-        child = in_child("ata_child", n_ant, block_in, rounds)
+    for n_ant, block_in, rounds, cpu_block_in in configs:
+        child = in_child("ata_child", n_ant, block_in, rounds, cpu_block_in)
         n_paths = n_ant * 32
         rows = {}
         for name, tm in child["timings"].items():
@@ -823,9 +842,13 @@ def bench_ata(configs: tuple[tuple[int, int, int], ...]) -> dict:
             "antennas": n_ant,
             "paths": n_paths,
             "block_in": block_in,
+            "cpu_block_in": cpu_block_in,
             "threads": child["threads"],
             **rows,
             "shared_over_unshared": ratio(rows["shared"], rows["unshared"]),
+            **(
+                {"shared_over_unshared_cpu1": ratio(rows["shared_cpu1"], rows["unshared_cpu1"])} if cpu_block_in else {}
+            ),
             "peak_rss_kib": child["peak_rss_kib"],
         }
     return out
@@ -848,6 +871,15 @@ def print_ata(rep: dict) -> None:
             )
         q = r["shared_over_unshared"]
         print(f"  shared / unshared: {q['median']:.2f} (median of per-round ratios) / {q['best']:.2f} (bests)")
+        if not r["cpu_block_in"]:
+            continue
+        ns = {name: r[name + "_cpu1"]["ns_per_sample"]["median"] for name in ("shared", "unshared")}
+        q = r["shared_over_unshared_cpu1"]
+        print(
+            f"  one thread, CPU time (blocks of {r['cpu_block_in']:,}): shared "
+            f"{ns['shared']:.2f} ns, unshared {ns['unshared']:.2f} ns per "
+            f"path-sample: {q['median']:.2f} (median of per-round ratios) / {q['best']:.2f} (bests)"
+        )
 
 
 # -- 7: the sweep ---------------------------------------------------------------------------------------

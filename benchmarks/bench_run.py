@@ -1,7 +1,8 @@
 """`make run` timed per stage: the default end-to-end run as a user starts it, a fresh process each round.
 
-Each round runs ``ifproc run --out DIR`` (the console script beside this Python; the embedded default scenario: ATA-42, both pols, 168
-paths, 4.5 ms) in a new Python process, as `make run` does, and reads the per-stage times the run
+Each round runs ``ifproc run --out DIR`` (the console script beside this Python; the embedded
+default scenario: ATA-42, both pols, 168 paths, 4.5 ms) in a new process, as `make run` does, and
+reads the per-stage times the run
 records in its results.json (``timing_s``): simulate (the antenna voltages, host.simulate),
 registers (the delay and coefficient streams), emulate (the bit-exact emulator, MCAP recording
 included), measure (the analysis).  "rest" is the wall time less those: interpreter start-up,

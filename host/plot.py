@@ -77,13 +77,18 @@ class PlotHelper:
             return
         from ifproc.files import signals_held
 
+        # The helper imports this very package: its folder first on the path, and not the current
+        # directory (-P), where a folder of the same name would be taken instead.
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
         try:
             with signals_held():  # an interrupt now ends the run, but never leaves a child behind
                 self._proc = subprocess.Popen(
-                    [sys.executable, "-c", _HELPER],
+                    [sys.executable, "-P", "-c", _HELPER],
                     stdin=subprocess.PIPE,
                     stdout=subprocess.PIPE,
                     stderr=subprocess.PIPE,
+                    env=env,
                 )
         except OSError:  # no process to be had: the plot is drawn here
             self._proc = None

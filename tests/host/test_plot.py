@@ -102,3 +102,16 @@ def test_a_signal_while_the_helper_starts_ends_it(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         plot.PlotHelper()
     assert len(started) == 1 and _gone(started[0])
+
+
+def test_the_helper_imports_this_package_not_a_namesake_here(data, png, tmp_path, monkeypatch):
+    """A folder named host in the current directory is not what the helper imports."""
+    fake = tmp_path / "host"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("raise ImportError('the namesake')\n")
+    monkeypatch.chdir(tmp_path)
+    with plot.PlotHelper() as helper:
+        proc = helper._proc
+        out, err = proc.communicate(__import__("pickle").dumps(data), timeout=120)
+        helper._proc = None
+    assert proc.returncode == 0 and out == png, err

@@ -101,8 +101,10 @@ class PlotHelper:
         proc, self._proc = self._proc, None
         if proc is not None:
             try:
-                out, _ = proc.communicate(pickle.dumps(data), timeout=HELPER_TIMEOUT_S)
+                out, err = proc.communicate(pickle.dumps(data), timeout=HELPER_TIMEOUT_S)
                 if proc.returncode == 0 and out.startswith(b"\x89PNG"):
+                    if err:  # matplotlib's own warnings (an unwritable config folder): as if drawn here
+                        sys.stderr.write(err.decode(errors="replace"))
                     return out
             except (OSError, subprocess.TimeoutExpired):
                 pass
@@ -149,5 +151,6 @@ def _helper_main() -> None:
     if not raw:  # the parent ended without asking
         return
     sys.stdout.buffer.write(render_png(pickle.loads(raw)))
-    sys.stdout.buffer.flush()
-    os._exit(0)  # the parent waits for the exit: skip the interpreter's tear-down (~0.2 s)
+    from ifproc.files import end_now
+
+    end_now(0)  # the parent waits for the exit: skip the interpreter's tear-down (~0.2 s)

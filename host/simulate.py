@@ -92,7 +92,7 @@ vec8u = wp.types.vector(length=LANES, dtype=wp.uint32)
 vec8i = wp.types.vector(length=LANES, dtype=wp.int32)
 vec8f = wp.types.vector(length=LANES, dtype=wp.float32)
 vec8d = wp.types.vector(length=LANES, dtype=wp.float64)
-vec10d = wp.types.vector(length=10, dtype=wp.float64)
+vec12d = wp.types.vector(length=12, dtype=wp.float64)
 vec9d = wp.types.vector(length=9, dtype=wp.float64)
 
 
@@ -129,7 +129,7 @@ def unit8(state: vec8u) -> vec8f:
 # Box-Muller's log and cosine in float64 lanes (warp has no vector log or cos, and a scalar call per
 # value costs ~26 ns): series whose truncation error is below 1e-12 relative, rounded to float32.
 LOG_SERIES = wp.constant(vec9d(*(1.0 / (2 * j + 1) for j in reversed(range(9)))))  # atanh: 1/17 ... 1/1
-COS_SERIES = wp.constant(vec10d(*((-1) ** j / math.factorial(2 * j) for j in reversed(range(10)))))  # r**18 ... 1
+COS_SERIES = wp.constant(vec12d(*((-1) ** j / math.factorial(2 * j) for j in reversed(range(12)))))  # r**22 ... 1
 LN2 = wp.constant(wp.float64(math.log(2.0)))
 SQRT2_MANT = wp.constant(wp.uint32(round(math.sqrt(2.0) * 2**23)))  # sqrt(2) as a 24-bit mantissa
 PI_HI = wp.constant(wp.float64(math.pi))  # q PI_HI is exact for q = 0, 1, 2
@@ -158,7 +158,8 @@ def log8(k: vec8u, u: vec8f) -> vec8f:
     """ln u rounded to float32 for randn's log argument u = fl32(k 2**-24 + RANDN_EPS), k < 2**24.
 
     u = m 2**-e with m in [~0.7, ~1.42) chosen from k's bits (exact scalings), then
-    ln m = 2 atanh f, f = (m - 1) / (m + 1), |f| <= 0.172: nine terms of the series (< 1e-12)."""
+    ln m = 2 atanh f, f = (m - 1) / (m + 1): nine terms of the series, a truncation below 1e-12
+    for |f| <= 0.172 and below 2e-10 at f = 1/3 (k <= 1, where RANDN_EPS ~ 2**-24 doubles u)."""
     one = vec8u(wp.uint32(1))
     bl = wp.max(bit_length8(k), one)  # k = 0: u = RANDN_EPS, just below 2**-24, like k = 1's
     top = k << (vec8u(wp.uint32(24)) - bl)  # k with its top bit at bit 23
@@ -177,14 +178,14 @@ def cos8(a: vec8f) -> vec8f:
     """cos a rounded to float32 for randn's cosine argument 0 <= a <= 2 pi (float32).
 
     a = q pi + r, q the nearest multiple (0, 1, 2), |r| <= pi/2 (pi in two parts, q PI_HI exact),
-    then (-1)**q times the cosine series of r: ten terms (< 1e-14)."""
+    then (-1)**q times the cosine series of r: twelve terms ((pi/2)**24 / 24! < 1e-19)."""
     x = vec8d(a)
     q = vec8i(x * INV_PI + vec8d(HALF))  # x >= 0: truncation rounds
     qd = vec8d(q)
     r = (x - qd * PI_HI) - qd * PI_LO
     r2 = wp.cw_mul(r, r)
     c = vec8d(COS_SERIES[0])
-    for j in range(1, 10):
+    for j in range(1, 12):
         c = wp.cw_mul(c, r2) + vec8d(COS_SERIES[j])
     sign = vec8d(ONE) - vec8d(q & vec8i(1)) * TWO
     return vec8f(wp.cw_mul(sign, c))
@@ -261,8 +262,15 @@ def receiver_noise(
     n_groups = noise_groups(n_in)
     shape = (n_pols * 2 * n_groups * LANES,)
     noise = wp.empty(shape, dtype=wp.float32, device=device) if out is None else out
-    if noise.shape != shape or noise.dtype != wp.float32 or str(noise.device) != str(wp.get_device(device)):
-        raise ValueError(f"receiver_noise: out is {noise.shape} {noise.dtype} on {noise.device}, not {shape} float32")
+    if (
+        noise.shape != shape
+        or noise.dtype != wp.float32
+        or not noise.is_contiguous
+        or str(noise.device) != str(wp.get_device(device))
+    ):
+        raise ValueError(
+            f"receiver_noise: out is {noise.shape} {noise.dtype} on {noise.device}, not a contiguous {shape} float32"
+        )
     lanes = wp.array(ptr=noise.ptr, dtype=vec8f, shape=(n_pols * 2 * n_groups,), device=device, copy=False)  # a view
     wp.launch(
         noise_kernel,

@@ -6,8 +6,9 @@ Nothing has been read or written by then, so the handlers set here end the proce
 the documented exit code and one line; :func:`ifproc.cli.main` replaces them with its own.
 
 When the command is done, :func:`console` ends the process without the interpreter's tear-down
-(warp's objects alone take ~0.2 s to dismantle): only where nothing is left that an exit handler
-would finish, one thread and no child process, with standard output and error flushed.
+(warp's objects alone take ~0.2 s to dismantle), where one thread and no child process are left:
+the exit handlers run and standard output and error are flushed first
+(:func:`ifproc.files.end_now`).
 """
 
 import os
@@ -43,10 +44,7 @@ def console() -> int:
     rc = main()
     mp = sys.modules.get("multiprocessing")
     if isinstance(rc, int) and threading.active_count() == 1 and not (mp and mp.active_children()):
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        except (OSError, ValueError):  # a closed or broken stream: Python's own exit reports it
-            return rc
-        os._exit(rc)
+        from .files import end_now
+
+        end_now(rc)
     return rc

@@ -9,10 +9,12 @@ staged the same way and renamed together by an :class:`OutputSet`.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import secrets
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -224,3 +226,18 @@ def _rename(tmp: str, path: str) -> None:
 def _remove(path: str) -> None:
     with contextlib.suppress(OSError):
         os.remove(path)
+
+
+def end_now(rc: int) -> None:
+    """End the process with `rc` as Python's exit would, less the tear-down of its objects: the exit
+    handlers run (matplotlib's temporary folder, logging, weakref finalizers) and standard output
+    and error are flushed, then os._exit.  A stream that cannot be flushed: return, and Python's
+    own exit reports it as it always did."""
+    atexit._run_exitfuncs()
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:  # None where the descriptor was closed when Python started
+                stream.flush()
+    except (OSError, ValueError):  # a broken pipe, a closed file
+        return
+    os._exit(rc)

@@ -172,3 +172,32 @@ def test_the_console_script_ends_without_tear_down_only_when_nothing_is_left(thr
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "[rates]" in r.stdout, r
     assert ("returned 0" in r.stdout) == (threads > 1), r.stdout[-200:]
+
+
+@pytest.mark.parametrize("closed", ["stdout", "stderr"])
+def test_the_console_script_with_a_closed_stream_keeps_its_exit_code(closed):
+    """A descriptor closed when Python started (sys.stdout or sys.stderr None): the exit code is
+    the command's, as with a plain exit (not an AttributeError from the flush), and no traceback."""
+    redirect = ">&-" if closed == "stdout" else "2>&-"
+
+    def run(call: str) -> subprocess.CompletedProcess:
+        code = f"import sys; import ifproc._entry as e; sys.argv = ['ifproc', 'config']; sys.exit(e.{call}())"
+        return subprocess.run(
+            ["sh", "-c", f'"$0" -c "$1" {redirect}', sys.executable, code], capture_output=True, text=True
+        )
+
+    plain, console = run("main"), run("console")
+    assert console.returncode == plain.returncode == (0 if closed == "stderr" else 3), (plain, console)
+    assert "Traceback" not in console.stderr, console
+
+
+def test_end_now_runs_the_exit_handlers(tmp_path):
+    """ifproc.files.end_now runs what Python's exit would run before it ends the process."""
+    mark = tmp_path / "ran"
+    code = (
+        "import atexit, pathlib, sys; from ifproc.files import end_now\n"
+        f"atexit.register(lambda: pathlib.Path({str(mark)!r}).write_text('yes'))\n"
+        "print('out'); end_now(3)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3 and r.stdout == "out\n" and mark.read_text() == "yes", r

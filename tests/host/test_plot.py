@@ -12,6 +12,12 @@ import pytest
 from host import plot
 
 
+@pytest.fixture(autouse=True)
+def several_cores(monkeypatch):
+    """The helper is started only where there are several cores: as if there were, also on one."""
+    monkeypatch.setattr(plot, "_several_cores", lambda: True)
+
+
 @pytest.fixture(scope="module")
 def data() -> dict:
     f = np.linspace(-5e6, 5e6, 9)
@@ -115,3 +121,14 @@ def test_the_helper_imports_this_package_not_a_namesake_here(data, png, tmp_path
         out, err = proc.communicate(__import__("pickle").dumps(data), timeout=120)
         helper._proc = None
     assert proc.returncode == 0 and out == png, err
+
+
+def test_the_helper_passes_on_what_it_says_and_cleans_up(data, png, tmp_path, monkeypatch, capsys):
+    """matplotlib's warnings reach this process's stderr, and its exit handlers run: with an
+    unwritable config folder it makes a temporary one, which is gone when the helper has ended."""
+    monkeypatch.setenv("MPLCONFIGDIR", "/proc/not-writable")
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    with plot.PlotHelper() as helper:
+        assert helper.png(data) == png
+    assert "matplotlib" in capsys.readouterr().err.lower()
+    assert list(tmp_path.iterdir()) == []

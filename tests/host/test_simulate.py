@@ -247,6 +247,9 @@ def test_receiver_noise_is_warps_randn():
     assert np.array_equal(reused.numpy().reshape(2, 2, -1), planes)
     with pytest.raises(ValueError, match="receiver_noise: out is"):
         sim.receiver_noise(seed, 5, 3, 2, n_in + sim.LANES, out=reused)
+    strided = wp.empty(2 * reused.shape[0], dtype=wp.float32)[::2]  # the right shape, not contiguous
+    with pytest.raises(ValueError, match="not a contiguous"):
+        sim.receiver_noise(seed, 5, 3, 2, n_in, out=strided)
     for p, stream in enumerate((5, 8)):
         want = wp.empty(2 * n_in, dtype=wp.float32)
         wp.launch(randn_at, dim=n_in, inputs=[seed, stream, want])

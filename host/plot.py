@@ -79,7 +79,7 @@ class PlotHelper:
 
         # The helper imports this very package: its folder first on the path, and not the current
         # directory (-P), where a folder of the same name would be taken instead.
-        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        root = os.path.dirname(os.path.abspath(next(iter(sys.modules[__package__].__path__))))  # host's parent
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
         try:
             with signals_held():  # an interrupt now ends the run, but never leaves a child behind

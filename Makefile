@@ -44,7 +44,7 @@ iverilog:
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json
-	$(BIN)/python -m host.bench_streams --json out/bench_streams.json
+	$(BIN)/python benchmarks/bench_streams.py --json out/bench_streams.json
 	$(BIN)/python benchmarks/bench_simulate.py --json out/bench_simulate.json
 	$(BIN)/python benchmarks/bench_run.py --json out/bench_run.json
 

@@ -3,7 +3,7 @@
 Each round runs ``ifproc run --out DIR`` (the console script beside this Python; the embedded
 default scenario: ATA-42, both pols, 168 paths, 4.5 ms) in a new process, as `make run` does, and
 reads the per-stage times the run
-records in its results.json (``timing_s``): simulate (the antenna voltages, host.simulate),
+records in its results.json (``timing_s``): simulate (the antenna voltages, host.leo.simulate),
 registers (the delay and coefficient streams), emulate (the bit-exact emulator, MCAP recording
 included), measure (the analysis).  "rest" is the wall time less those: interpreter start-up,
 imports, warp's start-up and kernel loading, the plot and the output files.  The first round

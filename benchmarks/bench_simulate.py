@@ -1,9 +1,9 @@
-"""Speed of the antenna simulator (host.simulate): the fast form against the direct form, in one run.
+"""Speed of the antenna simulator (host.leo.simulate): the fast form against the direct form, in one run.
 
     python benchmarks/bench_simulate.py [--json out/bench_simulate.json] [--rounds 3] [--quick]
 
 Both forms get the same inputs, those `ifproc run` gives the simulator for the default scenario
-(host.simulate.run_inputs: ATA-42, both pols, 4.5 ms: 84 streams of ~697,500 input samples, 33
+(host.leo.simulate.run_inputs: ATA-42, both pols, 4.5 ms: 84 streams of ~697,500 input samples, 33
 tones), and both use every core (host threads over antennas).  --quick: an 8-antenna, 0.6 ms
 version of it (the smoke test's size).  Each round times the direct form, the fast form on every
 core and the fast form on one thread, the order rotated every round so that a burst of foreign
@@ -33,7 +33,7 @@ QUICK = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms
 
 
 def _inputs(quick: bool):
-    from host import simulate as sim
+    from host.leo import simulate as sim
     from host.scenario import load_scenario
 
     sc = load_scenario("default")
@@ -42,7 +42,7 @@ def _inputs(quick: bool):
 
 def measure(rounds: int = 3, quick: bool = False) -> dict:
     """Time both forms over `rounds` rounds; returns the figures (seconds, ns per sample and pol)."""
-    from host import simulate as sim
+    from host.leo import simulate as sim
 
     warm_args, warm_kwargs = _inputs(True)
     sim.simulate_direct(*warm_args, **warm_kwargs)

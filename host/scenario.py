@@ -5,13 +5,13 @@ A scenario is one of two kinds, both frozen dataclasses with validated fields:
 * ``kind = "leo"`` (:class:`LeoScenario`): the end-to-end job.  An array (ATA-42 or the
   ATA-350-like layout) tracks a celestial source and nulls a band on a passing low-earth-orbit
   satellite; the host computes the geometry, the delay and coefficient register streams and every
-  antenna's ADC samples (host.run).  ``run`` measures the null and the source gain against the
+  antenna's ADC samples (host.leo.run).  ``run`` measures the null and the source gain against the
   float model; ``sweep`` does so per configuration point; ``golden`` records the traffic.
 * ``kind = "tone"`` (:class:`ToneScenario`): register traffic that exercises what RTL gets wrong,
-  on a few ATA-42 antennas fed a tone from (az, el) plus receiver noise (host.tone): coefficient
+  on a few ATA-42 antennas fed a tone from (az, el) plus receiver noise (host.vectors.tone): coefficient
   loads at every epoch with non-zero slopes, a delay rate that carries tau across an
   integer-sample boundary and a load that steps it back and reverses the rate.  With
-  ``traffic = "corners"`` (host.corners) the traffic and input are instead derived from the
+  ``traffic = "corners"`` (host.vectors.corners) the traffic and input are instead derived from the
   configuration to reach every rounding and saturation corner, and the coverage is measured.
   ``golden`` records it (the regression fixtures are ``ci`` and ``corners``); ``run`` prints
   per-stage statistics and checks a prefix against the pure-Python reference.
@@ -40,9 +40,12 @@ from ifproc.datapath.config import Config, Rates, Topology, as_int, need_int, ne
 from ifproc.errors import ConfigError, IfprocError
 
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
-TRAFFIC_KINDS = ("rtl", "corners")  # ToneScenario.traffic: host.tone.Traffic or host.corners.CornerTraffic
+TRAFFIC_KINDS = (
+    "rtl",
+    "corners",
+)  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
-# host.weights.NullBand's fields by the LeoScenario fields that set them (its messages name its own)
+# host.model.weights.NullBand's fields by the LeoScenario fields that set them (its messages name its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
 
@@ -119,7 +122,7 @@ class Scenario:
 
 @dataclass(frozen=True)
 class LeoScenario(Scenario):
-    """The end-to-end LEO nulling run (host.run): per pol, beam 0 nulls the LEO, beam 1 only tracks."""
+    """The end-to-end LEO nulling run (host.leo.run): per pol, beam 0 nulls the LEO, beam 1 only tracks."""
 
     kind: ClassVar[str] = "leo"
     array: str = "ata42"  # ata42 | ata350
@@ -128,7 +131,7 @@ class LeoScenario(Scenario):
     null_bandwidth_hz: float = 3e6
     null_points: int = 9  # point nulls across the band (the paper's 9); 0: from the delay spread
     depth_db: float = 60.0
-    method: str = "tikhonov"  # host.weights.NullBand methods
+    method: str = "tikhonov"  # host.model.weights.NullBand methods
     source_az_deg: float = 0.0
     source_el_deg: float = 90.0
     leo_altitude_m: float = 350e3
@@ -162,7 +165,7 @@ class LeoScenario(Scenario):
         if abs(us - round(us)) > 1e-9:
             raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
         _check(self, "tone_spacing_hz", need_number, 0, 1e9, lo_open=True)
-        from .simulate import GUARD_BINS
+        from .leo.simulate import GUARD_BINS
 
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
         if abs(bins - round(bins)) > 1e-6:
@@ -206,7 +209,7 @@ class LeoScenario(Scenario):
         return cfg
 
     def antenna_count(self) -> int:
-        from .geometry import ata42, ata350
+        from .model.geometry import ata42, ata350
 
         full = len(ata42() if self.array == "ata42" else ata350())
         n = self.n_antennas or full
@@ -229,7 +232,7 @@ class LeoScenario(Scenario):
 
     @property
     def null_band(self):
-        from .weights import NullBand
+        from .model.weights import NullBand
 
         return NullBand(
             self.freq_hz, self.null_bandwidth_hz, self.depth_db, n_points=self.null_points or None, method=self.method
@@ -238,7 +241,7 @@ class LeoScenario(Scenario):
 
 @dataclass(frozen=True)
 class ToneScenario(Scenario):
-    """Register traffic for RTL verification on a few ATA-42 antennas (host.tone; host.corners with
+    """Register traffic for RTL verification on a few ATA-42 antennas (host.vectors.tone; host.vectors.corners with
     ``traffic = "corners"``)."""
 
     kind: ClassVar[str] = "tone"
@@ -258,7 +261,9 @@ class ToneScenario(Scenario):
     tone_amplitude: float = 0.25  # of ADC full scale
     noise_rms: float = 0.15  # per component, of ADC full scale
     beam0_rotation_hz: float = 1000.0
-    traffic: str = "rtl"  # rtl: the tone traffic above; corners: host.corners (every rounding and saturation corner)
+    traffic: str = (
+        "rtl"  # rtl: the tone traffic above; corners: host.vectors.corners (every rounding and saturation corner)
+    )
     tunings: int = 1
     subsets: tuple = ()  # per (tuning, beam), the antenna indices it sums (Topology.subsets); empty: all
     start_sample: int = 0  # output sample index of the reset (docs/fixed-point.md section 2)
@@ -284,7 +289,7 @@ class ToneScenario(Scenario):
         if len(set(a)) != len(a):
             dup = next(x for x in a if a.count(x) > 1)
             raise ScenarioError(f"antennas: {dup!r} is listed twice")
-        from .geometry import ata42
+        from .model.geometry import ata42
 
         names = ata42().names
         unknown = [x for x in a if x not in names]

@@ -80,8 +80,8 @@ def _scenario(args, command: str):
 
 
 def cmd_run(args) -> int:
-    """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.run), or a tone
-    scenario's per-stage report with a reference check (host.tone)."""
+    """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.leo.run), or a tone
+    scenario's per-stage report with a reference check (host.vectors.tone)."""
     if args.json:
         check_output_file(args.json, "--json")
     check_output_dir(args.out, "--out")
@@ -90,10 +90,10 @@ def cmd_run(args) -> int:
 
 
 def _plot_helper():
-    """host.plot.PlotHelper, started before warp is imported (its matplotlib import then runs on
+    """host.leo.plot.PlotHelper, started before warp is imported (its matplotlib import then runs on
     another core); a null context where the host package is missing (_scenario says so)."""
     try:
-        from host.plot import PlotHelper
+        from host.leo.plot import PlotHelper
     except ImportError:
         return contextlib.nullcontext(None)
     return PlotHelper()
@@ -104,7 +104,7 @@ def _run(args, helper) -> int:
     _check_device(args.device)
     base = _scenario_config(args.config)
     if sc.kind == "tone":
-        from host.tone import run_tone
+        from host.vectors.tone import run_tone
 
         if helper:
             helper.close()  # no plot
@@ -113,7 +113,7 @@ def _run(args, helper) -> int:
         if args.json:
             write_text_atomic(args.json, json.dumps(figures, indent=2))
         return EXIT_OK if figures["reference_bit_exact"] else EXIT_NEGATIVE
-    from host.run import print_table, run_scenario
+    from host.leo.run import print_table, run_scenario
 
     os.makedirs(args.out, exist_ok=True)  # fails now, naming it, not after the simulation
 
@@ -188,7 +188,7 @@ def cmd_fir(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from host.paper import main as paper_main
+    from host.paper.report import main as paper_main
 
     check_output_dir(args.out, "--out")
     paper_main(args.out, quick=args.quick, sidereal=args.sidereal)
@@ -260,7 +260,7 @@ def cmd_golden(args) -> int:
     from .formats.schema import TAP_STAGES
 
     sc = _scenario(args, "golden")
-    from host.golden import run_golden
+    from host.vectors.golden import run_golden
 
     base = _scenario_config(args.config)
     taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
@@ -500,7 +500,7 @@ def _check_run_set(path: str) -> None:
     if os.path.basename(path) != "run.mcap" or not os.path.exists(os.path.join(beside, "results.json")):
         return
     try:
-        from host.run import load_results
+        from host.leo.run import load_results
     except ImportError:  # host/ needs numpy: nothing to compare with
         return
     try:
@@ -509,7 +509,7 @@ def _check_run_set(path: str) -> None:
         print(f"ifproc info: warning: {e}", file=sys.stderr)
 
 
-# Column heads of `info`'s coverage table, in host.corners.POINT_KINDS order (docs/mcap.md, "Coverage").
+# Column heads of `info`'s coverage table, in host.vectors.corners.POINT_KINDS order (docs/mcap.md, "Coverage").
 COVERAGE_COLUMNS = {
     "tie_even_pos": "t+even",
     "tie_odd_pos": "t+odd",
@@ -528,7 +528,7 @@ COVERAGE_COLUMNS = {
 def _print_coverage(cov: dict | None) -> None:
     """The ifproc-golden-coverage record as a table (events per requantization point and kind)."""
     if cov is None:
-        print('  coverage: not measured (recorded without traffic = "corners"; host.corners.measure counts it)')
+        print('  coverage: not measured (recorded without traffic = "corners"; host.vectors.corners.measure counts it)')
         return
     print("  coverage (measured by the reference model while recording; docs/mcap.md, Coverage):")
     print(f"    {'point':<8} {'bits':>4} {'values':>8} " + " ".join(f"{h:>7}" for h in COVERAGE_COLUMNS.values()))
@@ -553,7 +553,7 @@ def _print_coverage(cov: dict | None) -> None:
         f"outputs [{o['first']}, {o['end']}) of {o['paths']} paths, {o['beams']} beams"
     )
     try:
-        from host.corners import missing
+        from host.vectors.corners import missing
     except ImportError:  # host/ needs numpy: the table stands without the verdict
         return
     gaps = missing(cov)

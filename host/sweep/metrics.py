@@ -1,12 +1,12 @@
 """One point's figures: what the bit-exact datapath does at these widths, against the ideal.
 
 Per input realization (host.sweep.plan.Realization) the point's configuration runs the scenario
-through host.run on the cached ADC input (host.sweep.store), one emulator thread, and is measured:
+through host.leo.run on the cached ADC input (host.sweep.store), one emulator thread, and is measured:
 
 * coefficient error: the coefficient the datapath applies, a + ib after ``coeff.out``, computed from
   the loaded registers with the datapath's own arithmetic (ifproc.datapath.coeff.coeff_value, the
   executable specification that the emulator equals bit for bit), against the ideal c_j(t) of
-  host.streams.coefficients at the model delay, on :data:`COEFF_SAMPLES` output samples spread
+  host.model.streams.coefficients at the model delay, on :data:`COEFF_SAMPLES` output samples spread
   over the run, every coefficient column (both pols share one), in units of the steering weight
   |w0| (Tracking.weight_scale): phase error (deg) = |arg(c_fx / c)| |c| / |w0|, amplitude error
   (%) = 100 | |c_fx| - |c| | / |w0|; max and RMS.  For a coefficient of magnitude |w0| these are
@@ -23,7 +23,7 @@ through host.run on the cached ADC input (host.sweep.store), one emulator thread
   distance from an ideal one, since the reference rounds too.  Cached per (input, reference
   configuration): a width sweep computes it once.
 * null depth (dB) and its noise floor, in-band RFI and source gain, fixed point and float model
-  (host.run.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
+  (host.leo.run.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
   and the update rate cost against ideal weights in the same measurement.  ``null_floor_limited``:
   the residual lies below the floor of its bins; the depth is then the floor (an upper bound), not
   a measurement.
@@ -73,14 +73,14 @@ def _input(plan: Plan, r: Realization, config: dict, store: Store):
 
 
 def _prepare(plan: Plan, config: dict, r: Realization, inp):
-    from ..run import prepare
+    from ..leo.run import prepare
 
     rs = plan.scenario_for(config["rates"]["coeff_period_samples"], r)
     return prepare(rs, Config.from_dict(config), antennas=plan.antennas, adc=(inp.samples, inp.clips), n_threads=1)
 
 
 def _emulate(prep, inp):
-    from ..run import emulate
+    from ..leo.run import emulate
 
     beams, sat, _ = emulate(prep, on_block=lambda _blk: inp.release(), n_threads=1)
     inp.release()
@@ -162,14 +162,14 @@ def sample_grid(n_total: int) -> np.ndarray:
 
 
 def float_doc(prep) -> dict:
-    """The float model of `prep` (host.run.float_model: ideal weights, no registers or rounding) as plain
+    """The float model of `prep` (host.leo.run.float_model: ideal weights, no registers or rounding) as plain
     data, with its null depth; it depends on the scenario geometry alone, not on a point."""
-    from ..run import float_model
+    from ..leo.run import float_model
 
     rs = prep.scenario
     fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
                      prep.n_w0, prep.n_w, float(prep.config.rates.fs_out_hz))  # fmt: skip
-    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.run.measure
+    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.leo.run.measure
     return {
         "null_depth_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(fl["p"][1][inband]))),
         "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
@@ -181,8 +181,8 @@ def float_doc(prep) -> dict:
 
 def ideal_coefficients(prep) -> np.ndarray:
     """The ideal coefficients (2 beams, T, N) on the sample grid: what the registers approximate."""
-    from ..delays import bulk_delay_s, set_delay_s
-    from ..streams import coefficients
+    from ..model.delays import bulk_delay_s, set_delay_s
+    from ..model.streams import coefficients
 
     cfg = prep.config
     n_s = sample_grid(prep.n_total)
@@ -196,7 +196,7 @@ def ideal_coefficients(prep) -> np.ndarray:
 
 
 def float_model_from(doc: dict) -> dict:
-    """host.run.float_model's result back from its cached form."""
+    """host.leo.run.float_model's result back from its cached form."""
     return {
         "p": {b: np.array(doc["p"][b]) for b in (0, 1)},
         "dense_hz": np.array(doc["dense_hz"]),
@@ -208,7 +208,7 @@ def float_model_from(doc: dict) -> dict:
 def coefficient_errors(prep, c_id: np.ndarray) -> dict:
     """Phase and amplitude error of the applied coefficients against `c_id` (2, T, N), and the
     applied delay's error (module docstring)."""
-    from ..delays import bulk_delay_s, set_delay_s
+    from ..model.delays import bulk_delay_s, set_delay_s
 
     cfg = prep.config
     fs_in, fs_out = float(cfg.rates.fs_in_hz), float(cfg.rates.fs_out_hz)
@@ -249,7 +249,7 @@ def coefficient_errors(prep, c_id: np.ndarray) -> dict:
 
 def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store) -> dict:
     """Every figure of `point` on realization `r` (module docstring)."""
-    from ..run import measure
+    from ..leo.run import measure
 
     t0 = time.perf_counter()
     inp = _input(plan, r, point.config, store)
@@ -327,7 +327,7 @@ def make_ideal(plan: Plan, r: Realization, out_dir: str, check=None) -> dict:
 
     check(float_doc), if given, sees the float model first (:func:`float_doc`, seconds) and may raise
     before the ideal coefficients (tens of seconds on the full array) are computed."""
-    from ..run import prepare
+    from ..leo.run import prepare
 
     store = Store(out_dir)
     key = ideal_key(plan, r)
@@ -349,7 +349,7 @@ def make_ideal(plan: Plan, r: Realization, out_dir: str, check=None) -> dict:
 
 def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads: int | None = None) -> str:
     """Simulate the ADC input of `r` in `config`'s ADC format into the cache, unless it is there."""
-    from ..run import prepare
+    from ..leo.run import prepare
 
     key = plan.input_key(r, config["adc"])
     store = Store(out_dir)
@@ -357,7 +357,7 @@ def make_input(plan: Plan, r: Realization, config: dict, out_dir: str, n_threads
     cfg = Config.from_dict(config)
 
     def make():
-        from ..run import BLOCK_IN
+        from ..leo.run import BLOCK_IN
 
         t0 = time.perf_counter()
         prep = prepare(rs, cfg, antennas=plan.antennas, n_threads=n_threads)

@@ -232,7 +232,7 @@ def realizations(sc, k: int) -> tuple[Realization, ...]:
 
 def _prepare_or_refuse(plan: Plan, period: int, r: Realization):
     """Register streams only (no samples); nulls the antennas cannot form are refused with what to change."""
-    from ..run import prepare
+    from ..leo.run import prepare
     from ..scenario import ScenarioError
 
     try:
@@ -251,9 +251,9 @@ def pin_null_points(plan: Plan) -> None:
     """A scenario that chooses its null points from the delay spread (null_points = 0) gets that count
     fixed, from the spread over the run: otherwise the count could follow the epoch grid, and so the
     update rate, and the points would not null the same band."""
-    from ..delays import plane_wave_delay_s, spherical_wave_delay_s
+    from ..model.delays import plane_wave_delay_s, spherical_wave_delay_s
+    from ..model.weights import delay_spread_s
     from ..scenario import replace
-    from ..weights import delay_spread_s
 
     sc = plan.scenario
     if sc.null_points:
@@ -378,7 +378,7 @@ def build_plan(
         An unknown parameter or scenario field, a value Config or the scenario refuses, a window
         too short for an update-rate sweep, nulls the antennas cannot form.
     """
-    from ..geometry import ata42, ata350
+    from ..model.geometry import ata42, ata350
     from ..scenario import LeoScenario, ScenarioError, load_scenario, replace
 
     if not params:

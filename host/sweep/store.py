@@ -50,10 +50,9 @@ def _sources(node, prefix: str) -> Iterator[tuple[str, object]]:
 # What a sweep's inputs and figures are computed by: the datapath, the host modules of the LEO run, the
 # sweep's measuring modules, and their data.  Not: how points are judged, reported or scheduled (judge,
 # report, execute), the command line, the file formats, the tone and paper code.
-CODE = ("ifproc/datapath", "host/data", "host/scenarios") + tuple(
+CODE = ("ifproc/datapath", "host/model", "host/scenarios") + tuple(
     f"host/{m}.py"
-    for m in ("run", "simulate", "streams", "weights", "delays", "geometry", "sky", "scenario")
-    + tuple(f"sweep/{s}" for s in ("metrics", "params", "plan", "store"))
+    for m in ("leo/run", "leo/simulate", "scenario", "sweep/metrics", "sweep/params", "sweep/plan", "sweep/store")
 )
 
 
@@ -138,7 +137,7 @@ class Blocked:
 
 class BlockedSamples:
     """A read-only (streams, n_in, 2) view of block-major samples (blocks, streams, block, 2): what
-    host.run.emulate slices, ``[:, lo:hi]``, is one block of the file when lo is on a block boundary."""
+    host.leo.run.emulate slices, ``[:, lo:hi]``, is one block of the file when lo is on a block boundary."""
 
     def __init__(self, blocks: np.ndarray, n_in: int):
         self.blocks = blocks

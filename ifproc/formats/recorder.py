@@ -374,7 +374,7 @@ class Recorder:
         saturation : dict, optional
             The saturation counters per stage, per path or beam (``Emulator.saturation_totals``).
         coverage : dict, optional
-            Measured corner coverage (plain data, ``host.corners.Coverage.to_dict``), written as
+            Measured corner coverage (plain data, ``host.vectors.corners.Coverage.to_dict``), written as
             the metadata record ``ifproc-golden-coverage`` before the end record.
         """
         if self._finished:

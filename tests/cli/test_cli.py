@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from host.scenario import load_scenario
-from host.tone import run_tone
+from host.vectors.tone import run_tone
 from ifproc import Config, __version__
 from ifproc.cli import main
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-import host.simulate
+import host.leo.simulate
 from host import sweep as sw
 from ifproc.cli import main
 
@@ -27,17 +27,17 @@ REG = {"coeff.reg_bits": [8, 10, 18]}
 
 
 class Counter:
-    """Counts host.simulate.simulate calls (this process)."""
+    """Counts host.leo.simulate.simulate calls (this process)."""
 
     def __init__(self, mp):
         self.calls = 0
-        real = host.simulate.simulate
+        real = host.leo.simulate.simulate
 
         def counted(*a, **k):
             self.calls += 1
             return real(*a, **k)
 
-        mp.setattr(host.simulate, "simulate", counted)
+        mp.setattr(host.leo.simulate, "simulate", counted)
 
 
 @pytest.fixture(scope="module")
@@ -290,23 +290,23 @@ def test_sigterm_stops_every_worker_and_the_sweep_resumes(reg_sweep, tmp_path):
 
 
 def _count_simulations():
-    import host.simulate
+    import host.leo.simulate
 
-    if not hasattr(host.simulate.simulate, "calls"):
-        real = host.simulate.simulate
+    if not hasattr(host.leo.simulate.simulate, "calls"):
+        real = host.leo.simulate.simulate
 
         def counted(*a, **k):
             counted.calls += 1
             return real(*a, **k)
 
         counted.calls = 0
-        host.simulate.simulate = counted
+        host.leo.simulate.simulate = counted
 
 
 def _simulations() -> int:
-    import host.simulate
+    import host.leo.simulate
 
-    return getattr(host.simulate.simulate, "calls", 0)
+    return getattr(host.leo.simulate.simulate, "calls", 0)
 
 
 @pytest.mark.slow  # starts a two-worker dask cluster (~15 s)

@@ -30,7 +30,7 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
 BUILD_FILES = ("pyproject.toml", "README.md", "LICENSE", "LICENSE.txt", "MANIFEST.in", "setup.cfg", "setup.py")
 PACKAGES = ("ifproc", "host")
-DATA = ("host/data/ata42_enu.csv",)  # package data that the commands below need, at least
+DATA = ("host/model/data/ata42_enu.csv",)  # package data that the commands below need, at least
 
 
 def _can_build_without_isolation() -> bool:
@@ -141,7 +141,7 @@ def _ifproc(venv, cwd: Path, *args: str) -> subprocess.CompletedProcess:
 
 def test_the_new_environment_imports_the_wheel_not_the_checkout(venv, tmp_path):
     code = (
-        "import json, ifproc, host, host.geometry as g; "
+        "import json, ifproc, host, host.model.geometry as g; "
         "print(json.dumps([ifproc.__file__, host.__file__, str(g.ATA42_CSV), len(g.ata42())]))"
     )
     out = subprocess.run(

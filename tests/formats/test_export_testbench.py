@@ -11,8 +11,8 @@ import subprocess
 
 import pytest
 
-from host.golden import run_golden
 from host.scenario import load_scenario
+from host.vectors.golden import run_golden
 from ifproc import Config, IfprocError
 from ifproc.cli import main
 from ifproc.formats import testbench as tbx

@@ -11,8 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from host.golden import rerun, run_golden
 from host.scenario import load_scenario
+from host.vectors.golden import rerun, run_golden
 from ifproc import Emulator, IfprocError
 from ifproc.formats.reader import GoldenFile
 from ifproc.formats.schema import BLOCK_HEADER, Identity, decode_block, encode_block, time_ns

@@ -1,4 +1,4 @@
-"""host.analysis: Fig. 2's statistics over draws against sigma^2/N, the spectrum's edge against
+"""host.paper.analysis: Fig. 2's statistics over draws against sigma^2/N, the spectrum's edge against
 Eq. 9, the paper's iterated point nulls, and the null depth against the update rate."""
 
 import math
@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from host import analysis as A
-from host import geometry as geo
-from host import weights as W
-from host.sky import PolarLeo
+from host.model import geometry as geo
+from host.model import weights as W
+from host.model.sky import PolarLeo
+from host.paper import analysis as A
 
 LEO = PolarLeo()
 T50 = LEO.time_at_elevation_s(50.0)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from host import delays, sky
-from host import geometry as geo
+from host.model import delays, sky
+from host.model import geometry as geo
 
 
 def test_fixture_matches_the_shared_itrf_table(tmp_path):

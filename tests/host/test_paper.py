@@ -1,4 +1,4 @@
-"""host.paper quick run: every file is written, and the figures report what they say."""
+"""host.paper.report quick run: every file is written, and the figures report what they say."""
 
 import csv
 import json
@@ -22,8 +22,8 @@ FILES = (
 
 
 def test_paper_quick(tmp_path):
-    from host.paper import FIG2_CHOICES, UPDATE_RATES_HZ, main
-    from host.sky import PolarLeo
+    from host.model.sky import PolarLeo
+    from host.paper.report import FIG2_CHOICES, UPDATE_RATES_HZ, main
 
     n = main(str(tmp_path), quick=True)
     for name in FILES:

@@ -1,4 +1,4 @@
-"""host.plot: the RFI response plot, drawn in a helper process or here, the same bytes either way."""
+"""host.leo.plot: the RFI response plot, drawn in a helper process or here, the same bytes either way."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from host import plot
+from host.leo import plot
 
 
 @pytest.fixture(autouse=True)

@@ -12,7 +12,7 @@ import json
 
 import pytest
 
-from host.run import run_scenario
+from host.leo.run import run_scenario
 from host.scenario import LeoScenario, ScenarioError, load_scenario
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile
@@ -53,7 +53,7 @@ def test_source_gain_matches_float_model(default_run):
     assert abs(f["fixed"]["source_gain_off_db"] - f["float"]["source_gain_off_db"]) <= 0.2
     # The nulls cost gain.  The issue quotes "over 1 dB for the ATA-42 with 9 nulls"; the host's
     # minimum-norm (Tikhonov, 60 dB) weights for this geometry cost 0.73 dB, in the float model
-    # (host.weights' closed form gives the same) and in fixed point alike, so the test asserts what
+    # (host.model.weights' closed form gives the same) and in fixed point alike, so the test asserts what
     # the physics gives: a real cost, between 0.3 and 1.5 dB.
     assert -1.5 < f["fixed"]["null_cost_db"] < -0.3
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from host.golden import recorded_scenario, run_golden
 from host.scenario import (
     KINDS,
     LeoScenario,
@@ -15,6 +14,7 @@ from host.scenario import (
     from_dict,
     load_scenario,
 )
+from host.vectors.golden import recorded_scenario, run_golden
 from ifproc import Emulator, IfprocError
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile

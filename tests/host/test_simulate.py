@@ -1,6 +1,6 @@
-"""host.simulate: the fast form against the direct form (the oracle), the approximations' bounds, the noise.
+"""host.leo.simulate: the fast form against the direct form (the oracle), the approximations' bounds, the noise.
 
-The inputs are those `ifproc run` gives the simulator (host.simulate.run_inputs) for a small
+The inputs are those `ifproc run` gives the simulator (host.leo.simulate.run_inputs) for a small
 version of the default scenario (8 antennas, both pols, 0.6 ms: ~93,000 input samples per stream).
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from host import simulate as sim
+from host.leo import simulate as sim
 from host.scenario import load_scenario
 
 EPS = np.finfo(np.float64).eps
@@ -76,7 +76,7 @@ def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
     fs, scale = float(args[0].rates.fs_in_hz), float(1 << args[0].adc.frac)
     assert (sim.source_taps(f_bins, args[9], fs, scale) is None) == (bandwidth_hz > 100e6)  # the exact fallback
     diff = np.abs(fast.analog - direct.analog)
-    # The approximations' bounds (derived in host.simulate's docstrings) plus floating point.
+    # The approximations' bounds (derived in host.leo.simulate's docstrings) plus floating point.
     assert diff.max() <= approx + fp
     # A code can differ only where the direct value lies within that bound of a rounding boundary
     # (x.5 LSB; clamping is monotone, so it keeps equal codes equal).

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from host import geometry as geo
-from host import sky
-from host import streams as S
+from host.model import geometry as geo
+from host.model import sky
+from host.model import streams as S
 from ifproc import Config, Emulator, Rates, Topology
 
 LEO = sky.PolarLeo()
@@ -64,7 +64,7 @@ def test_least_squares_fit_beats_endpoint_in_mid_epoch():
     sc = _scenario(tuning_freqs_hz=(11.2e9,))
     ep = S.register_streams(cfg, sc, 0, 3)
     ls = S.register_streams(cfg, sc, 0, 3, fit="lsq")
-    from host.delays import bulk_delay_s, set_delay_s
+    from host.model.delays import bulk_delay_s, set_delay_s
 
     n = np.arange(0, 3 * 412_000, 4_000)
     t_s = sc.t0_s + n / 103e6
@@ -79,7 +79,7 @@ def test_least_squares_fit_beats_endpoint_in_mid_epoch():
 def test_fringe_term_rotates_with_the_model_delay():
     """Without a LEO, c_j = exp(-2 pi i f_LO tau_j) with the model (unquantized) set delay: the LO
     phase of the physical path, which the register line only approximates to its LSB."""
-    from host.delays import bulk_delay_s, set_delay_s
+    from host.model.delays import bulk_delay_s, set_delay_s
 
     sc = _scenario(leo=None, source=sky.CelestialSource(az_deg=90.0, el_deg=45.0))
     st = S.register_streams(SMALL, sc, 0, 2)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from host import sweep as sw
-from host.run import emulate, prepare
+from host.leo.run import emulate, prepare
 from host.sweep import metrics
 from host.sweep.store import Store
 from ifproc.datapath.config import Config
@@ -59,13 +59,13 @@ def test_applied_coefficients_equal_the_emulator_taps(tiny_plan):
 
 
 def test_cached_input_is_the_simulation(tiny_plan, tmp_path, monkeypatch):
-    import host.simulate
+    import host.leo.simulate
 
     plan = tiny_plan
     r, pt = plan.realizations[0], plan.points[0]
     calls = []
-    real = host.simulate.simulate
-    monkeypatch.setattr(host.simulate, "simulate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = host.leo.simulate.simulate
+    monkeypatch.setattr(host.leo.simulate, "simulate", lambda *a, **k: calls.append(1) or real(*a, **k))
     key = metrics.make_input(plan, r, pt.config, str(tmp_path))
     assert metrics.make_input(plan, r, pt.config, str(tmp_path)) == key and len(calls) == 1  # once
     inp = Store(tmp_path).open_input(key)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from host import sweep as sw
-from host.geometry import ata42, ata350
+from host.model.geometry import ata42, ata350
 from host.sweep import plan as pl
 
 TINY = {"window_ms": 0.4, "settle_ms": 0.1, "coeff_period_samples": 10300}
@@ -164,10 +164,10 @@ def test_config_file_update_period_is_used_or_refused(tmp_path):
 
 
 def test_paper_11ghz_on_8_antennas_refused_before_any_work(tmp_path, monkeypatch):
-    import host.simulate
+    import host.leo.simulate
 
     calls = []
-    monkeypatch.setattr(host.simulate, "simulate", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(host.leo.simulate, "simulate", lambda *a, **k: calls.append(1))
     with pytest.raises(sw.SweepError, match=r"on 8 antennas \(the first 8\) cannot null this band: .*--antennas all"):
         sw.sweep({"coeff.reg_bits": [18]}, out_dir=str(tmp_path / "o"), scenario_name="paper-11ghz", quiet=True)
     assert not calls and not (tmp_path / "o").exists()

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from host import analysis, sky
-from host import geometry as geo
-from host import weights as W
+from host.model import geometry as geo
+from host.model import sky
+from host.model import weights as W
+from host.paper import analysis
 
 LEO = sky.PolarLeo()
 T50 = LEO.time_at_elevation_s(50.0)

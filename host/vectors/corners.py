@@ -1,7 +1,7 @@
 """Corner traffic and measured coverage: golden vectors that reach what RTL gets wrong.
 
 A tone scenario with ``traffic = "corners"`` (the built-in ``corners``, or any scenario file and
-any ``--config``) replaces host.tone's tone traffic by :class:`CornerTraffic`, derived from the
+any ``--config``) replaces host.vectors.tone's tone traffic by :class:`CornerTraffic`, derived from the
 configuration's formats and modes alone:
 
 * **coefficients** per path and epoch, cycling through five designs so that every epoch mixes
@@ -44,7 +44,7 @@ from ifproc.datapath.fixed import Overflow, Requant, overflow, quantize, requant
 from ifproc.datapath.resampler import delay_register, input_floor, position
 from ifproc.errors import IfprocError
 
-from .scenario import ToneScenario
+from ..scenario import ToneScenario
 
 TIE_KINDS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")  # r = h, by q's parity and v's sign
 ROUND_KINDS = ("up_pos", "up_neg", "down_pos", "down_neg")  # r > h / 0 < r < h, by v's sign
@@ -464,7 +464,7 @@ class CornerTraffic:
 
     The whole run is planned at construction (register loads and ADC input): corner traffic is
     meant for short runs (a few thousand output samples; the input is held in memory).  The
-    interface is host.tone.Traffic's: :meth:`queue` and :meth:`stimulus`.
+    interface is host.vectors.tone.Traffic's: :meth:`queue` and :meth:`stimulus`.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Throughput of the register streams: one second of loads for the ATA-350, 16 beams x 2 pols.
 
-    python -m host.bench_streams [--seconds 1] [--json out.json]
+    python benchmarks/bench_streams.py [--seconds 1] [--json out.json]
 
 Worst case of the paper: every tuning nulls a 10 MHz band on a 350 km LEO near 50 deg elevation,
 at 1.42, 4, 8 and 11.2 GHz, four beams per tuning steered to different points in the primary
@@ -21,11 +21,10 @@ import time  # noqa: E402
 
 
 def measure(seconds: float = 1.0) -> dict:
+    from host.model.geometry import ata350
+    from host.model.sky import CelestialSource, PolarLeo
+    from host.model.streams import Tracking, register_streams
     from ifproc import Config, Topology
-
-    from .geometry import ata350
-    from .sky import CelestialSource, PolarLeo
-    from .streams import Tracking, register_streams
 
     cfg = Config(topology=Topology(n_antennas=350, pols=("X", "Y"), n_tunings=4, beams_per_tuning=4))
     leo = PolarLeo()

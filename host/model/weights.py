@@ -4,7 +4,7 @@ Narrowband model of the single-tap beamformer after the set delays have aligned 
 centre: a plane or spherical wave whose residual delay at antenna j is dg_j (its g_j minus the
 pointing centre's) reaches the beam sum with response  B(f) = sum_j w_j exp(-2 pi i f dg_j)  at
 sky frequency f.  The coefficient loaded into the IF processor is w_j times the fringe-rotation
-term of the model set delay (host.streams).
+term of the model set delay (host.model.streams).
 
 Nulls: K point constraints C w = 0, C_kj = exp(-2 pi i f_k dg_j), at frequencies spaced at a
 fraction of 1/(delay spread) across the null band, and the minimum-norm change to the steering

@@ -10,7 +10,7 @@ both fall on coefficient epoch boundaries (multiples of rates.coeff_period_sampl
 
 Coefficient of path (antenna j, pol, tuning t, beam b):
     c_j(t) = w_j(t) exp(-2 pi i f_LO,t tau_j(t))
-w_j the steering-plus-null weight (host.weights) and tau_j the model set delay T0 - g_j - fibre_j
+w_j the steering-plus-null weight (host.model.weights) and tau_j the model set delay T0 - g_j - fibre_j
 (continuous, in seconds; not the quantized register line): multiplying the baseband by
 exp(-2 pi i f_LO tau) turns the baseband delay into a sky-frequency delay (fringe rotation), the
 coefficient's triple duty.  The LO phase is set by the physical path, so the model delay cancels it

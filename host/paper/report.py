@@ -1,7 +1,7 @@
 """`ifproc paper --out DIR`: the paper's tables and figures from this package's simulations.
 
-    from host.paper import main; numbers = main("out/paper", quick=True)
-    python -m host.paper --out DIR [--quick] [--sidereal]
+    from host.paper.report import main; numbers = main("out/paper", quick=True)
+    python -m host.paper.report --out DIR [--quick] [--sidereal]
 
 Writes equations.csv, nu_max_scaling.csv, update_rate.csv, paper_vs_project.csv, summary.json and
 fig2.png, fig3.png, fig4.png, update_rate.png (matplotlib, Agg backend).  The source sits at
@@ -23,10 +23,10 @@ import numpy as np
 
 from ifproc.files import OutputSet, new_run_id
 
+from ..model.geometry import ata42, ata350
+from ..model.sky import CelestialSource, PolarLeo
+from ..model.weights import NullBand, null_weights
 from . import analysis as A
-from .geometry import ata42, ata350
-from .sky import CelestialSource, PolarLeo
-from .weights import NullBand, null_weights
 
 ANTENNA = 100  # the "randomly chosen" antenna of Figs. 3 and 4 (fixed for reproducibility)
 PAPER_DEPTH_DB = 50.0  # the paper iterates each point null to 50 dB below the beam maximum
@@ -635,7 +635,7 @@ def _write_all(out: _Outputs, quick: bool, sidereal: bool) -> dict:
 
 
 if __name__ == "__main__":
-    cli = argparse.ArgumentParser(prog="python -m host.paper", description=__doc__.splitlines()[0])
+    cli = argparse.ArgumentParser(prog="python -m host.paper.report", description=__doc__.splitlines()[0])
     cli.add_argument("--out", required=True)
     cli.add_argument("--quick", action="store_true", help="a smoke run: short series, few draws")
     cli.add_argument("--sidereal", action="store_true", help="the source turns with the sky from zenith")

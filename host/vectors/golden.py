@@ -1,8 +1,8 @@
 """Golden vectors (`ifproc golden`): any scenario's traffic recorded to an ifproc-golden MCAP file.
 
 The file holds the ADC input, every register load, the beams and, on request, the stage taps
-(docs/mcap.md).  A tone scenario (host.tone) is generated and emulated block by block, so memory
-does not grow with the run; a LEO scenario (host.run) is simulated whole first, as `ifproc run`
+(docs/mcap.md).  A tone scenario (host.vectors.tone) is generated and emulated block by block, so memory
+does not grow with the run; a LEO scenario (host.leo.run) is simulated whole first, as `ifproc run`
 does (its ADC input is ~26 MB per ms for the ATA-42: keep `--ms` short).
 """
 
@@ -17,7 +17,7 @@ from ifproc.datapath.config import Config
 from ifproc.formats.recorder import DEFAULT_COMPRESSION, Recorder
 from ifproc.formats.schema import TAP_STAGES
 
-from .scenario import LeoScenario, Scenario, ScenarioError, ToneScenario, from_dict
+from ..scenario import LeoScenario, Scenario, ScenarioError, ToneScenario, from_dict
 
 
 @dataclass
@@ -61,7 +61,7 @@ def run_golden(
     progress : callable, optional
         Called with the fraction done after each block.
     coverage : bool, optional
-        Tone scenarios: measure the corner coverage (host.corners.Coverage) with the pure-Python
+        Tone scenarios: measure the corner coverage (host.vectors.corners.Coverage) with the pure-Python
         reference run in lockstep, check its outputs against the recorded ones and store it in the
         file (``ifproc info`` prints it).  It costs about 30 us per path and output sample.
         Default: for ``traffic = "corners"`` only.
@@ -131,7 +131,7 @@ def _record_tone(path, sc, base, taps, compression, device, should_stop, progres
 
 
 def _record_leo(path, sc, base, taps, compression, device, should_stop, progress):
-    from .run import emulate, prepare
+    from ..leo.run import emulate, prepare
 
     prep = prepare(sc, base, device=device)
     rec = Recorder(

@@ -1,12 +1,12 @@
 """Tone scenarios (host.scenario.ToneScenario): stimulus, register traffic, and the tone run report.
 
-A few ATA-42 antennas (host.geometry), both pols, one tuning, beams_per_tuning beams, fed a
-complex tone from (az, el) at each antenna's plane-wave delay (host.delays) plus independent
+A few ATA-42 antennas (host.model.geometry), both pols, one tuning, beams_per_tuning beams, fed a
+complex tone from (az, el) at each antenna's plane-wave delay (host.model.delays) plus independent
 receiver noise (a warp kernel).  The register traffic (:class:`Traffic`) exercises what RTL gets
 wrong: coefficient loads at every epoch (beam 0 a rotating phase, so a1 and b1 are non-zero;
 other beams phases 2 pi a / N that cancel the aligned tone: a null), a delay rate that carries
 tau across an integer-sample boundary mid-run, and a delay load that steps tau back across one
-and reverses the rate.  `ifproc golden` records it (host.golden); `ifproc run` on a tone
+and reverses the rate.  `ifproc golden` records it (host.vectors.golden); `ifproc run` on a tone
 scenario prints per-stage statistics and the tone in each beam, and checks a prefix of the
 output against the pure-Python reference (:func:`run_tone`).
 """
@@ -22,10 +22,10 @@ import warp as wp
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 from ifproc.datapath.config import Config
 
-from .delays import plane_wave_delay_s
-from .geometry import ata42
-from .scenario import ScenarioError, ToneScenario
-from .sky import azel_to_enu
+from ..model.delays import plane_wave_delay_s
+from ..model.geometry import ata42
+from ..model.sky import azel_to_enu
+from ..scenario import ScenarioError, ToneScenario
 
 REFERENCE_CHECK_SAMPLES = 1550  # input samples per stream checked against the reference
 
@@ -181,7 +181,7 @@ class Traffic:
 
 def make_traffic(cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
     """The scenario's traffic: :class:`Traffic` (``traffic = "rtl"``) or
-    :class:`host.corners.CornerTraffic` (``"corners"``).  Both queue their register loads on `emu`
+    :class:`host.vectors.corners.CornerTraffic` (``"corners"``).  Both queue their register loads on `emu`
     (and record them on `rec`) with ``queue(n_until)`` and give the input with
     ``stimulus(m_first, n, device)``; `n_total` is one past the run's last output sample."""
     if sc.traffic == "corners":

@@ -1,7 +1,7 @@
 """The end-to-end job on a LEO scenario (`ifproc run`): a LEO nulled in the bit-exact beam output.
 
-    geometry + LEO pass (host)  ->  delay and coefficient register streams (host.streams)
-    antenna voltages (host.simulate)  ->  ifproc.Emulator  ->  beams  ->  measurements, plots, MCAP
+    geometry + LEO pass (host)  ->  delay and coefficient register streams (host.model.streams)
+    antenna voltages (host.leo.simulate)  ->  ifproc.Emulator  ->  beams  ->  measurements, plots, MCAP
 
 The scenario is a :class:`host.scenario.LeoScenario`.  Each polarization has two beams over the
 same antennas and the same ADC samples: beam 0 tracks the source and nulls the LEO ("nulling
@@ -21,7 +21,7 @@ source line and every tone falls exactly on a DFT bin; no taper needed):
 * Source gain: the least-squares complex gain of the beam against the known source waveform,
   G = sum_b X_b conj(R_b) / sum_b |R_b|^2 over the source's bins, R the source as the ideal aligned
   beam would deliver it; quoted as 20 log10 |G| / (N w): 0 dB is a perfect sum of N antennas.
-* Float model: the same path with the ideal (unquantized, continuous) c_j(t) of host.streams at
+* Float model: the same path with the ideal (unquantized, continuous) c_j(t) of host.model.streams at
   the exact set delays tau_j(t) (no registers, no FIR, no rounding), fed the same comb and source:
   H(f, t) = sum_j c_j(t) exp(-2 pi i [f tau_j(t) + (f_LO + f) D_j(t - tau_j(t))]), averaged over the
   window on a fine time grid (the DFT bin of a slowly modulated tone is the mean of its envelope).
@@ -42,14 +42,14 @@ import numpy as np
 from ifproc.errors import IfprocError
 from ifproc.files import OutputSet, new_run_id
 
+from ..model.delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
+from ..model.geometry import C_M_S, ata42, ata350
+from ..model.sky import CelestialSource, PolarLeo
+from ..model.streams import Tracking, coefficients, register_streams
+from ..scenario import LeoScenario, ScenarioError
 from . import simulate as simulation  # called as simulation.simulate: tests count the calls
-from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
-from .geometry import C_M_S, ata42, ata350
 from .plot import render_png
-from .scenario import LeoScenario, ScenarioError
 from .simulate import GUARD_BINS, NODE_STEP, Stimulus, make_comb, source_spectrum
-from .sky import CelestialSource, PolarLeo
-from .streams import Tracking, coefficients, register_streams
 
 FLOAT_TIMES = 64  # float-model time samples over the window
 NOISE_BINS = (3, GUARD_BINS)  # guard bins [3, 40) either side of a tone: the noise floor estimate
@@ -100,8 +100,8 @@ class Prepared:
     leo: PolarLeo
     tracking_on: Tracking
     tracking_off: Tracking
-    streams: dict  # beam b -> host.streams.RegisterStreams
-    stimulus: object  # host.simulate.Stimulus (None: prepared without samples)
+    streams: dict  # beam b -> host.model.streams.RegisterStreams
+    stimulus: object  # host.leo.simulate.Stimulus (None: prepared without samples)
     comb: object
     src_bins: np.ndarray
     src_spec: np.ndarray
@@ -158,8 +158,8 @@ def prepare(
         False: the register streams only, ``stimulus`` None (host.sweep checks that the nulls can
         be formed before any work).
     simulator : callable, optional
-        What makes the antenna voltages, called with host.simulate.simulate's arguments; default
-        that function (host.simulate.run_inputs passes a recorder of the arguments).
+        What makes the antenna voltages, called with host.leo.simulate.simulate's arguments; default
+        that function (host.leo.simulate.run_inputs passes a recorder of the arguments).
 
     Raises
     ------
@@ -205,7 +205,7 @@ def prepare(
     n_epochs = -(-n_total // rs.coeff_period_samples) + 1
     try:
         streams = {0: register_streams(cfg1, on, 0, n_epochs), 1: register_streams(cfg1, off, 0, n_epochs)}
-    except ValueError as e:  # host.weights: nulls the array cannot form, with the value named
+    except ValueError as e:  # host.model.weights: nulls the array cannot form, with the value named
         raise ScenarioError(f"scenario {rs.name}: {e}") from None
     timing["registers_s"] = time.perf_counter() - t
 
@@ -347,8 +347,8 @@ def run_scenario(
 ) -> Run:
     """Prepare, emulate and measure `rs`; write results.json, the plot and run.mcap into `out_dir`.
 
-    `plotter` turns :func:`plot_data` into PNG bytes: default :func:`host.plot.render_png`, in
-    this process (`ifproc run` passes a :class:`host.plot.PlotHelper`'s ``png``).
+    `plotter` turns :func:`plot_data` into PNG bytes: default :func:`host.leo.plot.render_png`, in
+    this process (`ifproc run` passes a :class:`host.leo.plot.PlotHelper`'s ``png``).
 
     The files (and `json_path`, a copy of results.json elsewhere) are one set
     (:class:`ifproc.files.OutputSet`): written under temporary names and renamed together once
@@ -637,7 +637,7 @@ def float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out, n_d
 
 
 def plot_data(run: Run) -> dict:
-    """What the RFI response plot shows (:func:`host.plot.render_png`'s argument): plain data that
+    """What the RFI response plot shows (:func:`host.leo.plot.render_png`'s argument): plain data that
     another process can draw, with the run's id, seed and scenario as PNG text chunks
     (:data:`PNG_RUN_KEYS`)."""
     fig_d, rs = run.figures, run.scenario

@@ -2,7 +2,7 @@
 
 Positions are local East-North-Up (ENU) metres at the array reference point (the origin); ITRF is
 converted on the WGS84 ellipsoid.  The converted ATA-42 table is package data,
-host/data/ata42_enu.csv (read through importlib.resources, so it works from an installed wheel
+host/model/data/ata42_enu.csv (read through importlib.resources, so it works from an installed wheel
 and without ../shared); :func:`write_ata42_fixture` regenerates it in the source tree.
 """
 
@@ -25,9 +25,9 @@ FIBRE_GROUP_INDEX = 1.468  # SMF-28 at 1310 nm: light in the fibre travels at c 
 ATA42_CSV = files(__package__).joinpath("data", "ata42_enu.csv")
 # Source-tree paths, never run-time data: the shared ITRF table beside the checkout and the file
 # under version control, which write_ata42_fixture() reads and rewrites in a checkout only.
-REPO_ROOT = Path(__file__).resolve().parents[1]  # layout-allow: write_ata42_fixture writes the source tree
+REPO_ROOT = Path(__file__).resolve().parents[2]  # layout-allow: write_ata42_fixture writes the source tree
 SHARED_ITRF_CSV = REPO_ROOT.parent / "shared" / "data" / "ata_antennas_itrf.csv"
-ATA42_SOURCE_CSV = REPO_ROOT / "host" / "data" / "ata42_enu.csv"
+ATA42_SOURCE_CSV = REPO_ROOT / "host" / "model" / "data" / "ata42_enu.csv"
 
 
 def _finite(name: str, value) -> np.ndarray:
@@ -86,7 +86,7 @@ def read_itrf_csv(path: Path = SHARED_ITRF_CSV):
 
 def write_ata42_fixture(src: Path = SHARED_ITRF_CSV, dst: Path | None = None) -> None:
     """Convert the shared ITRF table to ENU and write it, with its provenance, to `dst`: by default
-    the source tree's host/data/ata42_enu.csv, which needs a checkout (pyproject.toml beside host/):
+    the source tree's host/model/data/ata42_enu.csv, which needs a checkout (pyproject.toml beside host/):
     from an installed (non-editable) package pass `dst`, rather than rewrite site-packages."""
     if dst is None:
         if not (REPO_ROOT / "pyproject.toml").is_file():
@@ -98,7 +98,7 @@ def write_ata42_fixture(src: Path = SHARED_ITRF_CSV, dst: Path | None = None) ->
     enu = ecef_to_enu_m(xyz, lat, lon, alt)
     lines = [
         "# ATA-42 antenna positions, local East-North-Up metres at the array reference point.",
-        f"# Converted by host.geometry.write_ata42_fixture from {src.name} (WGS84 ellipsoid, "
+        f"# Converted by host.model.geometry.write_ata42_fixture from {src.name} (WGS84 ellipsoid, "
         "rotation of the ITRF offset from the reference point), whose header reads:",
     ]
     lines += [f"#   {c}" for c in comments]
@@ -172,7 +172,7 @@ class Array:
 
 
 def ata42(path: Path | None = None) -> Array:
-    """The ATA-42 from host/data/ata42_enu.csv, or `path` (positions converted from the published
+    """The ATA-42 from host/model/data/ata42_enu.csv, or `path` (positions converted from the published
     ITRF table)."""
     names, rows = [], []
     text = ATA42_CSV.read_text() if path is None else Path(path).read_text()

@@ -1,7 +1,7 @@
 """The paper's analysis from this package's own simulations: coefficient time series, their
 spectra and cutoff nu_max, the closed forms of Eqs. 1-3, 6, 8, 9, beam responses with errors
 (statistics over draws), data rates and the null depth against the coefficient update rate.
-host.paper turns these into figures and tables.
+host.paper.report turns these into figures and tables.
 
 The paper's setting is every default here: the source fixed at zenith (:data:`ZENITH`; a sidereal
 source is an argument away) and a 350 km polar LEO passing overhead.
@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from .delays import plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
-from .geometry import C_M_S, Array
-from .sky import CelestialSource, PolarLeo, eq1_angular_rate_deg_s
-from .weights import NullBand, beam_response, null_weights, phasor
+from ..model.delays import plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
+from ..model.geometry import C_M_S, Array
+from ..model.sky import CelestialSource, PolarLeo, eq1_angular_rate_deg_s
+from ..model.weights import NullBand, beam_response, null_weights, phasor
 
 FS_IN_HZ = 155e6
 PHASE_STEP_DEG = 1.0  # the paper's digital phase accuracy
@@ -58,12 +58,12 @@ def coefficient_series(
     source : CelestialSource, optional
         Default :data:`ZENITH`, fixed (the paper's).
     **band_kw
-        Further :class:`host.weights.NullBand` fields (``n_points``, ``method``, ``depth_db``, ...).
+        Further :class:`host.model.weights.NullBand` fields (``n_points``, ``method``, ``depth_db``, ...).
 
     Returns
     -------
     c : (T, N) complex ndarray
-    nulled : host.weights.Nulled
+    nulled : host.model.weights.Nulled
     """
     leo = PolarLeo() if leo is None else leo
     source = ZENITH if source is None else source
@@ -117,7 +117,7 @@ def nu_max_hz(c, rate_hz: float, fraction: float = 0.999) -> float:
 
 
 def track_half_extent_m(array: Array) -> float:
-    """Half the array's extent along the LEO's track (north-south for host.sky.PolarLeo): Eq. 9's d.
+    """Half the array's extent along the LEO's track (north-south for host.model.sky.PolarLeo): Eq. 9's d.
 
     The fastest fringe in c_j is that of the antenna pair farthest apart along the track, whose
     residual delays change at (separation) x (the LEO's angular rate) x sin(elevation) / c.
@@ -348,7 +348,7 @@ def update_rate_study(
 
     At each update k (times t_k = t0 + k / rate) the stream loads a0 = c(t_k) and, with two terms,
     the slope a1 = (c(t_{k+1}) - c(t_k)) / P per output sample (P = fs_out / rate: the endpoint fit
-    of host.streams); one term holds c(t_k) until the next update.  "quantized" rounds a0 to
+    of host.model.streams); one term holds c(t_k) until the next update.  "quantized" rounds a0 to
     coeff.c0_format and a1 to c1_format (saturating, counted) and evaluates a0 + a1 n in float: the
     register formats, not the datapath's own rounding (ifproc sweep measures that).  Each epoch is
     evaluated at dense_hz / rate points and at its end, just before the next load, where the hold's
@@ -358,7 +358,7 @@ def update_rate_study(
     ----------
     array : Array
     freq_hz, null_bandwidth_hz : float
-        Sky frequency and null band (points and method: host.weights.NullBand's defaults).
+        Sky frequency and null band (points and method: host.model.weights.NullBand's defaults).
     t0_s, duration_s : float
         The interval; duration_s x rate must be a whole number of epochs for every rate.
     update_rates_hz : iterable of float
@@ -389,7 +389,7 @@ def update_rate_study(
     ValueError
         If a rate does not divide dense_hz or the interval is not a whole number of its epochs.
     """
-    from .streams import quantize
+    from ..model.streams import quantize
 
     leo = PolarLeo() if leo is None else leo
     source = ZENITH if source is None else source

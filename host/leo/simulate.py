@@ -8,7 +8,7 @@ Signal model (every antenna j, pol p, tuning at LO frequency f_LO; complex baseb
 
 quantized to the ADC format (round to nearest, saturate; clipped samples are counted).
 
-* D_j(t) = g_j(t) + F_j: the LEO's exact near-field delay at antenna j (host.delays.spherical_wave_delay_s
+* D_j(t) = g_j(t) + F_j: the LEO's exact near-field delay at antenna j (host.model.delays.spherical_wave_delay_s
   toward its position at t, relative to the array reference point) plus the fibre delay.  The common
   range term is left out: the comb is defined as received at the reference point (no common Doppler).
   D_j is evaluated every NODE_STEP input samples and interpolated linearly (the curvature over
@@ -834,7 +834,7 @@ def simulate_direct(
 
 
 def run_inputs(rs) -> tuple[tuple, dict]:
-    """The arguments with which ``host.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`:
+    """The arguments with which ``host.leo.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`:
     (args, kwargs), recorded from that call itself, so that the benchmark and the tests feed both
     forms exactly what ``ifproc run`` feeds the simulator."""
     from . import run

@@ -1,0 +1,1 @@
+"""The LEO job (`ifproc run` on a LEO scenario): antenna voltages, the bit-exact beams, the figures, the plot."""

@@ -3,7 +3,7 @@
     python benchmarks/bench_simulate.py [--json out/bench_simulate.json] [--rounds 3] [--quick]
 
 Both forms get the same inputs, those `ifproc run` gives the simulator for the default scenario
-(host.leo.simulate.run_inputs: ATA-42, both pols, 4.5 ms: 84 streams of ~697,500 input samples, 33
+(host.leo.run.run_inputs: ATA-42, both pols, 4.5 ms: 84 streams of ~697,500 input samples, 33
 tones), and both use every core (host threads over antennas).  --quick: an 8-antenna, 0.6 ms
 version of it (the smoke test's size).  Each round times the direct form, the fast form on every
 core and the fast form on one thread, the order rotated every round so that a burst of foreign
@@ -33,11 +33,11 @@ QUICK = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms
 
 
 def _inputs(quick: bool):
-    from host.leo import simulate as sim
+    from host.leo.run import run_inputs
     from host.scenario import load_scenario
 
     sc = load_scenario("default")
-    return sim.run_inputs(dataclasses.replace(sc, **QUICK) if quick else sc)
+    return run_inputs(dataclasses.replace(sc, **QUICK) if quick else sc)
 
 
 def measure(rounds: int = 3, quick: bool = False) -> dict:

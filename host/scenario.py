@@ -39,11 +39,17 @@ from typing import Any, ClassVar
 from ifproc.datapath.config import Config, Rates, Topology, as_int, need_int, need_number
 from ifproc.errors import ConfigError, IfprocError
 
+from .model.delays import plane_wave_delay_s
+from .model.geometry import ata42, ata350
+from .model.sky import azel_to_enu
+from .model.weights import NullBand
+
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
 TRAFFIC_KINDS = (
     "rtl",
     "corners",
 )  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
+GUARD_BINS = 40  # source-free DFT bins on either side of each LEO tone (host.leo.simulate)
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
 # host.model.weights.NullBand's fields by the LeoScenario fields that set them (its messages name its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
@@ -165,8 +171,6 @@ class LeoScenario(Scenario):
         if abs(us - round(us)) > 1e-9:
             raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
         _check(self, "tone_spacing_hz", need_number, 0, 1e9, lo_open=True)
-        from .leo.simulate import GUARD_BINS
-
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
         if abs(bins - round(bins)) > 1e-6:
             raise ScenarioError(
@@ -209,8 +213,6 @@ class LeoScenario(Scenario):
         return cfg
 
     def antenna_count(self) -> int:
-        from .model.geometry import ata42, ata350
-
         full = len(ata42() if self.array == "ata42" else ata350())
         n = self.n_antennas or full
         if n > full:
@@ -232,8 +234,6 @@ class LeoScenario(Scenario):
 
     @property
     def null_band(self):
-        from .model.weights import NullBand
-
         return NullBand(
             self.freq_hz, self.null_bandwidth_hz, self.depth_db, n_points=self.null_points or None, method=self.method
         )
@@ -289,8 +289,6 @@ class ToneScenario(Scenario):
         if len(set(a)) != len(a):
             dup = next(x for x in a if a.count(x) > 1)
             raise ScenarioError(f"antennas: {dup!r} is listed twice")
-        from .model.geometry import ata42
-
         names = ata42().names
         unknown = [x for x in a if x not in names]
         if unknown:
@@ -324,6 +322,19 @@ class ToneScenario(Scenario):
             beams_per_tuning=self.beams_per_tuning,
             subsets=self.subsets or None,
         )
+
+    def delays_samples(self, fs_in_hz: int) -> tuple[float, ...]:
+        """Arrival delay of the source's wavefront at each antenna, input samples, the earliest = 0."""
+        sub = ata42().subset(list(self.antennas))  # names checked by validate
+        g = plane_wave_delay_s(sub.enu_m, azel_to_enu(self.source_az_deg, self.source_el_deg))[0] * fs_in_hz
+        return tuple(float(x) for x in g - g.min())
+
+    def input_extent(self, fs_in_hz: int) -> tuple[int, int]:
+        """(input samples per stream, input samples per block) of the scenario's run."""
+        n_in_total = round(self.duration_ms * 1e-3 * fs_in_hz)
+        if n_in_total <= 0:
+            raise ScenarioError(f"scenario {self.name}: duration_ms = {self.duration_ms} gives no input samples")
+        return n_in_total, max(8, round(self.block_ms * 1e-3 * fs_in_hz))
 
     def with_duration_ms(self, ms: float) -> ToneScenario:
         ms = need_number(ms, "--ms", 0, 60_000, lo_open=True, error=ScenarioError)

@@ -12,6 +12,10 @@
   ``runner``) load none of cocotb, mcap, warp, numpy when imported.
 * Nothing under ``ifproc/`` imports numpy; only ``ifproc/cli.py`` imports ``host``, and only
   inside functions.
+* ``host`` is by feature over a shared model (host/__init__.py's docstring): every module belongs to
+  one package of :data:`HOST_LAYERS` and imports, of host, only itself and the packages its line
+  names; ``host.model`` imports no ifproc (numpy and the standard library only).
+* No import circle among the modules of ``ifproc/`` and ``host/`` (lazy imports included).
 * No module under ``ifproc/`` or ``host/`` locates run-time data through ``__file__`` or
   ``.parents[`` (an installed wheel has no checkout around it: use importlib.resources).  A line
   that does so on purpose carries ``# layout-allow: <why>``.
@@ -46,6 +50,15 @@ FORMATS_OK = (
     "ifproc.datapath.fixed",
 )
 FORMATS_NEVER = ("warp", "numpy")
+# host's packages, lowest first -> the host packages each may import (host/__init__.py's docstring)
+HOST_LAYERS = {
+    "host.model": (),
+    "host.scenario": ("host.model",),
+    "host.leo": ("host.model", "host.scenario"),
+    "host.vectors": ("host.model", "host.scenario", "host.leo"),
+    "host.paper": ("host.model",),
+    "host.sweep": ("host.model", "host.scenario", "host.leo"),
+}
 TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version", "ifproc.files")
 
 
@@ -139,11 +152,48 @@ def _eager_closure(start: str, imports: dict[str, list[Import]]) -> dict[str, li
 class Violation:
     path: str  # relative to the checkout
     line: int | None
-    rule: str  # numpy | host | host-eager | datapath | formats | formats-loads | testbench | file-lookup
+    rule: str  # numpy | host | host-eager | host-map | host-layer | datapath | formats | formats-loads |
+    # testbench | circle | file-lookup
     text: str
 
     def __str__(self) -> str:
         return f"{self.path}:{self.line or ''}: [{self.rule}] {self.text}"
+
+
+def _host_package(mod: str) -> str | None:
+    """The HOST_LAYERS package `mod` belongs to (None: none; the ``host`` package itself is its own)."""
+    return next((p for p in HOST_LAYERS if _under(mod, (p,))), None)
+
+
+def circles(imports: dict[str, list[Import]]) -> list[list[str]]:
+    """The import circles (strongly connected components of two or more modules, Tarjan), sorted."""
+    graph = {
+        m: sorted({i.target for i in imps if i.target in imports and i.target != m}) for m, imps in imports.items()
+    }
+    index, low, stack, on, found = {}, {}, [], set(), []
+
+    def visit(v: str) -> None:  # recursion depth is bounded by the module count
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while not comp or comp[-1] != v:
+                comp.append(stack.pop())
+                on.discard(comp[-1])
+            if len(comp) > 1:
+                found.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
 
 
 def check_layout(root: Path) -> list[Violation]:
@@ -192,6 +242,28 @@ def check_layout(root: Path) -> list[Violation]:
                             f"importing {mod} loads {loaded}: {' -> '.join(chain)}",
                         )
                     )
+
+    for mod, imps in imports.items():
+        if not _under(mod, ("host",)):
+            continue
+        pkg = _host_package(mod)
+        if pkg is None and mod != "host":
+            bad.append(
+                Violation(
+                    str(modules[mod].relative_to(root)), None, "host-map", f"{mod} is in no package of HOST_LAYERS"
+                )
+            )
+            continue
+        for i in imps:
+            target = _host_package(i.target) if _under(i.target, ("host",)) else None
+            if _under(i.target, ("host",)) and target != pkg and target not in HOST_LAYERS.get(pkg, ()):
+                allowed = ", ".join(HOST_LAYERS.get(pkg, ())) or "no other host package"
+                report(i, "host-layer", f"{pkg or 'host'} may import {allowed}")
+            if pkg == "host.model" and i.target.split(".")[0] == "ifproc":
+                report(i, "host-layer", "host.model imports numpy and the standard library only")
+
+    for comp in circles(imports):
+        bad.append(Violation(str(modules[comp[0]].relative_to(root)), None, "circle", " <-> ".join(comp)))
 
     for path in modules.values():
         for n, line in enumerate(path.read_text().splitlines(), 1):
@@ -267,13 +339,19 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
             "ifproc/testbench/__init__.py": "",
             "ifproc/testbench/kit.py": "import cocotb\nfrom ..formats import schema\n",  # the kit reads no MCAP
             "host/__init__.py": "",
-            "host/x.py": """\
+            "host/model/__init__.py": "",
+            "host/model/x.py": """\
             from pathlib import Path
             import numpy  # host may
             DATA = Path(__file__).parent / "data"
             SRC = Path(__file__).resolve().parents[1]  # layout-allow: writes the checkout
             # Path(__file__) in a comment is not code
             """,
+            "host/model/y.py": "from ifproc import errors\nfrom ..leo import run\n",  # model: numpy only, lowest
+            "host/leo/__init__.py": "",
+            "host/leo/run.py": "from ..model import x\ndef f():\n    from . import sim\n",
+            "host/leo/sim.py": "def g():\n    from .run import f  # a lazy import closes the circle\n",
+            "host/misc.py": "",  # in no package of the map
         },
     )
     bad = check_layout(tmp_path)
@@ -290,6 +368,11 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         ("ifproc/formats/schema.py", None, "formats-loads"),
         ("ifproc/other.py", 2, "host"),
         ("ifproc/testbench/kit.py", 2, "testbench"),
-        ("host/x.py", 3, "file-lookup"),
+        ("host/model/x.py", 3, "file-lookup"),
+        ("host/model/y.py", 1, "host-layer"),  # ifproc
+        ("host/model/y.py", 2, "host-layer"),  # a higher package
+        ("host/misc.py", None, "host-map"),
+        ("host/leo/run.py", None, "circle"),  # host.leo.run <-> host.leo.sim
+        ("ifproc/datapath/config.py", None, "circle"),  # config <-> formats.schema
     }, "\n".join(map(str, bad))
-    assert len(bad) == 11
+    assert len(bad) == 16

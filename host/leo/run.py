@@ -46,10 +46,10 @@ from ..model.delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spheri
 from ..model.geometry import C_M_S, ata42, ata350
 from ..model.sky import CelestialSource, PolarLeo
 from ..model.streams import Tracking, coefficients, register_streams
-from ..scenario import LeoScenario, ScenarioError
+from ..scenario import GUARD_BINS, LeoScenario, ScenarioError
 from . import simulate as simulation  # called as simulation.simulate: tests count the calls
 from .plot import render_png
-from .simulate import GUARD_BINS, NODE_STEP, Stimulus, make_comb, source_spectrum
+from .simulate import NODE_STEP, Stimulus, make_comb, source_spectrum
 
 FLOAT_TIMES = 64  # float-model time samples over the window
 NOISE_BINS = (3, GUARD_BINS)  # guard bins [3, 40) either side of a tone: the noise floor estimate
@@ -707,3 +707,12 @@ def print_table(run: Run) -> None:
             print(f"  wrote {v}")
         if "recorded" in f:
             print(f"  MCAP holds: {f['recorded']}")
+
+
+def run_inputs(rs: LeoScenario) -> tuple[tuple, dict]:
+    """The arguments with which :func:`prepare` calls ``host.leo.simulate.simulate`` for the LEO scenario
+    `rs`: (args, kwargs), recorded from that call itself, so that the benchmark and the tests feed both
+    forms exactly what ``ifproc run`` feeds the simulator."""
+    calls = []
+    prepare(rs, simulator=lambda *args, **kwargs: calls.append((args, kwargs)))
+    return calls[0]

@@ -74,8 +74,9 @@ import warp as wp
 
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 
+from ..scenario import GUARD_BINS
+
 NODE_STEP = 1550  # input samples between delay nodes (10 us at 155 MS/s)
-GUARD_BINS = 40  # source-free bins on either side of each tone
 INTERP_ERR_LSB = 1e-5  # worst-case error of each approximation of simulate(), ADC LSB per component
 MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interpolator (exact IFFTs)
 
@@ -831,14 +832,3 @@ def simulate_direct(
         list(pool.map(one, range(topo.n_antennas)))
     n_clips = sum(int(c.numpy()[0]) for c in clips)
     return Stimulus(out.numpy(), comb, src_spec, np.asarray(src_bins), n_clips, ana.numpy() if analog else None)
-
-
-def run_inputs(rs) -> tuple[tuple, dict]:
-    """The arguments with which ``host.leo.run.prepare`` calls :func:`simulate` for the LEO scenario `rs`:
-    (args, kwargs), recorded from that call itself, so that the benchmark and the tests feed both
-    forms exactly what ``ifproc run`` feeds the simulator."""
-    from . import run
-
-    calls = []
-    run.prepare(rs, simulator=lambda *args, **kwargs: calls.append((args, kwargs)))
-    return calls[0]

@@ -482,13 +482,11 @@ class CornerTraffic:
     """
 
     def __init__(self, cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
-        from .tone import geometric_delays_samples, input_extent
-
-        geometric_delays_samples(sc, cfg.rates.fs_in_hz)  # the antennas must be ATA-42 names here too
+        sc.delays_samples(cfg.rates.fs_in_hz)  # the antennas must be ATA-42 names here too
         self.cfg, self.sc, self.emu, self.rec = cfg, sc, emu, rec
         self.n0, self.n_total = sc.start_sample, n_total
         self.m0 = input_floor(sc.start_sample, cfg)
-        self.n_in, _ = input_extent(sc, cfg.rates.fs_in_hz)
+        self.n_in, _ = sc.input_extent(cfg.rates.fs_in_hz)
         self._rng = np.random.default_rng(sc.seed)
         self.x = self._base_input()
         self.delays = [self._delay_plan(p) for p in range(len(cfg.topology.paths))]

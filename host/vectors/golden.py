@@ -85,10 +85,10 @@ def _record_tone(path, sc, base, taps, compression, device, should_stop, progres
     from ifproc import Emulator, ReferenceEmulator
 
     from .corners import Coverage, Tee, check_same
-    from .tone import input_extent, make_traffic
+    from .tone import make_traffic
 
     cfg = sc.configure(base)
-    n_in_total, block = input_extent(sc, cfg.rates.fs_in_hz)
+    n_in_total, block = sc.input_extent(cfg.rates.fs_in_hz)
     emu = Emulator(cfg, sc.start_sample, device=device)
     m0 = emu.next_input_sample
     rec = Recorder(

@@ -22,19 +22,10 @@ import warp as wp
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 from ifproc.datapath.config import Config
 
-from ..model.delays import plane_wave_delay_s
-from ..model.geometry import ata42
-from ..model.sky import azel_to_enu
 from ..scenario import ScenarioError, ToneScenario
+from .corners import CornerTraffic
 
 REFERENCE_CHECK_SAMPLES = 1550  # input samples per stream checked against the reference
-
-
-def geometric_delays_samples(sc: ToneScenario, fs_in_hz: int) -> tuple[float, ...]:
-    """Arrival delay of the source's wavefront at each antenna, input samples, the earliest = 0."""
-    sub = ata42().subset(list(sc.antennas))  # names checked by ToneScenario
-    g = plane_wave_delay_s(sub.enu_m, azel_to_enu(sc.source_az_deg, sc.source_el_deg))[0] * fs_in_hz
-    return tuple(float(x) for x in g - g.min())
 
 
 @wp.kernel(enable_backward=False)
@@ -117,7 +108,7 @@ class Traffic:
                 f"scenario {sc.name}: delay_rate_samples_per_s = {sc.delay_rate_samples_per_s} "
                 f"gives tau1 code {tau1}, outside {d.tau1_format.describe()}"
             )
-        geo = geometric_delays_samples(sc, cfg.rates.fs_in_hz)
+        geo = sc.delays_samples(cfg.rates.fs_in_hz)
         one = 1 << d.frac_bits
         n_cross = int(sc.delay_cross_fraction * n_total)
         self.n_step = n0 + max(1, int(sc.delay_step_fraction * n_total))
@@ -185,8 +176,6 @@ def make_traffic(cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
     (and record them on `rec`) with ``queue(n_until)`` and give the input with
     ``stimulus(m_first, n, device)``; `n_total` is one past the run's last output sample."""
     if sc.traffic == "corners":
-        from .corners import CornerTraffic
-
         return CornerTraffic(cfg, sc, n_total, emu, rec)
     return Traffic(cfg, sc, n_total, emu, rec)
 
@@ -220,14 +209,6 @@ def stimulus(
     return out
 
 
-def input_extent(sc: ToneScenario, fs_in_hz: int) -> tuple[int, int]:
-    """(input samples per stream, input samples per block) of the scenario's run."""
-    n_in_total = round(sc.duration_ms * 1e-3 * fs_in_hz)
-    if n_in_total <= 0:
-        raise ScenarioError(f"scenario {sc.name}: duration_ms = {sc.duration_ms} gives no input samples")
-    return n_in_total, max(8, round(sc.block_ms * 1e-3 * fs_in_hz))
-
-
 def _row_stats(arr: wp.array, device: str) -> tuple[list[float], list[int]]:
     rows = arr.shape[0]
     sumsq = wp.zeros(rows, dtype=wp.float64, device=device)
@@ -246,7 +227,7 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
     topo = cfg.topology
     emu = Emulator(cfg, sc.start_sample, device=device)
     fs_in = cfg.rates.fs_in_hz
-    n_in_total, block = input_extent(sc, fs_in)
+    n_in_total, block = sc.input_extent(fs_in)
     m0 = emu.next_input_sample
     n_total = emu.outputs_ready(m0 + n_in_total)
     traffic = make_traffic(cfg, sc, n_total, emu)

@@ -18,10 +18,9 @@ from functools import cached_property
 from typing import Any, NamedTuple
 
 from ..errors import ConfigError
+from .fir_design import N_TAPS, TAP_OFFSET, check_design, design_table  # noqa: F401  (the FIR's shape, re-exported)
 from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant, as_int
 
-N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-point.md)
-TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
 INT64_SAFE_BITS = 62  # every intermediate magnitude stays below 2**62: headroom for one rounding add
 MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) stay below 2**53
 # The requantization points in datapath order, each named by the stage whose output it forms
@@ -436,8 +435,6 @@ class Config:
         self.delay.validate()
         self.fir.validate()
         if self.fir.taps is None:  # the table is designed on first use: refuse now what the design would
-            from .fir_design import check_design
-
             fir = self.fir
             try:
                 check_design(
@@ -519,8 +516,6 @@ class Config:
     @cached_property
     def fir_table(self) -> tuple[tuple[int, ...], ...]:
         """fir.taps if given, else the quantized n_phases x 8 table designed by :mod:`ifproc.datapath.fir_design`."""
-        from .fir_design import design_table
-
         if self.fir.taps is not None:
             return self.fir.taps
         return design_table(

@@ -63,7 +63,8 @@ only on IEEE double arithmetic and libm sin/cos, so tables are reproducible.
 
 import math
 
-from .config import N_TAPS, TAP_OFFSET
+N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-point.md)
+TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
 
 DEFAULT_STOPBAND_WEIGHT = 0.006
 

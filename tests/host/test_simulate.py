@@ -1,6 +1,6 @@
 """host.leo.simulate: the fast form against the direct form (the oracle), the approximations' bounds, the noise.
 
-The inputs are those `ifproc run` gives the simulator (host.leo.simulate.run_inputs) for a small
+The inputs are those `ifproc run` gives the simulator (host.leo.run.run_inputs) for a small
 version of the default scenario (8 antennas, both pols, 0.6 ms: ~93,000 input samples per stream).
 """
 
@@ -15,6 +15,7 @@ import pytest
 import warp as wp
 
 from host.leo import simulate as sim
+from host.leo.run import run_inputs
 from host.scenario import load_scenario
 
 EPS = np.finfo(np.float64).eps
@@ -24,7 +25,7 @@ SMALL = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms
 def _inputs(**scenario):
     """(args, kwargs) of simulate for the small default scenario with `scenario`'s fields replaced."""
     sc = dataclasses.replace(load_scenario("default"), **{**SMALL, **scenario})
-    args, kwargs = sim.run_inputs(sc)
+    args, kwargs = run_inputs(sc)
     return list(args), kwargs
 
 
@@ -106,7 +107,7 @@ def test_source_period_shorter_than_a_segment(small):
 
 @pytest.mark.slow  # the default scenario in both forms (~30 s)
 def test_default_scenario_codes_without_noise():
-    args, kwargs = sim.run_inputs(load_scenario("default"))
+    args, kwargs = run_inputs(load_scenario("default"))
     args = _with(list(args), noise_rms=0.0)
     fast = sim.simulate(*args, **kwargs, analog=True)
     direct = sim.simulate_direct(*args, **kwargs, analog=True)

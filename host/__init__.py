@@ -12,9 +12,11 @@ the packages named on its line (tests/test_layout.py checks it, lazy imports inc
 
 * :mod:`host.model`: geometry, sky, delays, weights, streams and the ATA data: numpy only, no ifproc;
 * :mod:`host.scenario` (+ ``host/scenarios/``): the scenario vocabulary; model;
-* :mod:`host.leo`: the LEO job: the antenna simulator, the run pipeline, the plot; model, scenario;
+* :mod:`host.blocks`: the block loop every runner shares and the register tee; nothing of host;
+* :mod:`host.leo`: the LEO job: the antenna simulator, the run pipeline, the plot; model, scenario,
+  blocks;
 * :mod:`host.vectors`: register traffic for RTL (tone, corners, coverage) and ``ifproc golden``;
-  model, scenario, leo (a LEO golden file records the LEO job's inputs);
+  model, scenario, blocks, leo (a LEO golden file records the LEO job's inputs);
 * :mod:`host.paper`: the paper's analysis and figures; model;
 * :mod:`host.sweep`: the bit-width and update-rate sweep; model, scenario, leo.
 

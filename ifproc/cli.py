@@ -509,7 +509,7 @@ def _check_run_set(path: str) -> None:
         print(f"ifproc info: warning: {e}", file=sys.stderr)
 
 
-# Column heads of `info`'s coverage table, in host.vectors.corners.POINT_KINDS order (docs/mcap.md, "Coverage").
+# Column heads of `info`'s coverage table, in host.vectors.coverage.POINT_KINDS order (docs/mcap.md, "Coverage").
 COVERAGE_COLUMNS = {
     "tie_even_pos": "t+even",
     "tie_odd_pos": "t+odd",
@@ -528,7 +528,10 @@ COVERAGE_COLUMNS = {
 def _print_coverage(cov: dict | None) -> None:
     """The ifproc-golden-coverage record as a table (events per requantization point and kind)."""
     if cov is None:
-        print('  coverage: not measured (recorded without traffic = "corners"; host.vectors.corners.measure counts it)')
+        print(
+            '  coverage: not measured (recorded without traffic = "corners"; '
+            "host.vectors.coverage.measure counts it)"
+        )
         return
     print("  coverage (measured by the reference model while recording; docs/mcap.md, Coverage):")
     print(f"    {'point':<8} {'bits':>4} {'values':>8} " + " ".join(f"{h:>7}" for h in COVERAGE_COLUMNS.values()))
@@ -553,7 +556,7 @@ def _print_coverage(cov: dict | None) -> None:
         f"outputs [{o['first']}, {o['end']}) of {o['paths']} paths, {o['beams']} beams"
     )
     try:
-        from host.vectors.corners import missing
+        from host.vectors.coverage import missing
     except ImportError:  # host/ needs numpy: the table stands without the verdict
         return
     gaps = missing(cov)

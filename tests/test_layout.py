@@ -54,8 +54,9 @@ FORMATS_NEVER = ("warp", "numpy")
 HOST_LAYERS = {
     "host.model": (),
     "host.scenario": ("host.model",),
-    "host.leo": ("host.model", "host.scenario"),
-    "host.vectors": ("host.model", "host.scenario", "host.leo"),
+    "host.blocks": (),
+    "host.leo": ("host.model", "host.scenario", "host.blocks"),
+    "host.vectors": ("host.model", "host.scenario", "host.blocks", "host.leo"),
     "host.paper": ("host.model",),
     "host.sweep": ("host.model", "host.scenario", "host.leo"),
 }

@@ -42,6 +42,7 @@ import numpy as np
 from ifproc.errors import IfprocError
 from ifproc.files import OutputSet, new_run_id
 
+from ..blocks import Tee, run_blocks
 from ..model.delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from ..model.geometry import C_M_S, ata42, ata350
 from ..model.sky import CelestialSource, PolarLeo
@@ -125,6 +126,22 @@ class Prepared:
                 yield p, (a, pol, tun, b), "delay", ld
             for ld in coeff:
                 yield p, (a, pol, tun, b), "coeff", ld
+
+
+class _PreparedTraffic:
+    """A prepared run's register loads and ADC samples as host.blocks.Traffic (every load at once)."""
+
+    def __init__(self, prep: Prepared, sink):
+        self.prep, self.sink, self.queued = prep, sink, False
+
+    def queue(self, n_until: int) -> None:
+        if not self.queued:
+            self.queued = True
+            for p, _path, kind, ld in self.prep.loads():
+                (self.sink.load_delay if kind == "delay" else self.sink.load_coeff)(p, *ld)
+
+    def stimulus(self, m_first: int, n: int, device: str):
+        return self.prep.stimulus.samples[:, m_first : m_first + n]
 
 
 def prepare(
@@ -288,36 +305,31 @@ def emulate(
     from ifproc import Emulator
 
     cfg = prep.config
-    n_total, n_in = prep.n_total, prep.n_in
     emu = Emulator(cfg, device=device, n_threads=n_threads)
-    beams = np.zeros((cfg.topology.n_beams, n_total, 2), np.int32)
-    reason = None
+    beams = np.zeros((cfg.topology.n_beams, prep.n_total, 2), np.int32)
+
+    def keep(_x, r) -> None:
+        hi = min(r.first_sample + r.n_samples, prep.n_total)
+        if hi > r.first_sample:
+            beams[:, r.first_sample : hi] = r.beams.numpy()[:, : hi - r.first_sample]
+        if on_block is not None:
+            on_block(r)
+
     try:
-        for p, path, kind, ld in prep.loads():
-            if kind == "delay":
-                emu.load_delay(path, *ld)
-                if rec:
-                    rec.delay(p, *ld)
-            else:
-                emu.load_coeff(path, *ld)
-                if rec:
-                    rec.coeff(p, *ld)
-        for lo in range(0, n_in, BLOCK_IN):
-            reason = should_stop()
-            if reason:
-                break
-            blk = prep.stimulus.samples[:, lo : lo + BLOCK_IN]
-            r = emu.process(blk, taps=taps)
-            if on_block is not None:
-                on_block(r)
-            if rec:
-                rec.input_block(lo, blk)
-                rec.output_block(r)
-            hi = min(r.first_sample + r.n_samples, n_total)
-            if hi > r.first_sample:
-                beams[:, r.first_sample : hi] = r.beams.numpy()[:, : hi - r.first_sample]
-            if progress:
-                progress(min(1.0, (lo + BLOCK_IN) / n_in))
+        traffic = _PreparedTraffic(prep, Tee(emu, rec))
+        traffic.queue(prep.n_total)  # every load before the first block (the file records them first)
+        reason = run_blocks(
+            emu,
+            traffic,
+            prep.n_in,
+            BLOCK_IN,
+            device,
+            taps=taps,
+            rec=rec,
+            on_block=keep,
+            should_stop=should_stop,
+            progress=progress,
+        )
         sat = emu.saturation_totals  # the counters since reset, like the hardware's
     finally:
         emu.close()

@@ -139,6 +139,31 @@ def quantize(x, fmt, name: str, saturations: dict[str, int], weight=1) -> np.nda
     return codes
 
 
+def coeff_codes(c0, c1, coeff, saturations: dict[str, int], weight=1) -> dict[str, np.ndarray]:
+    """Register codes a0, a1, b0, b1 of the lines c(t) = c0 + c1 t (t in output samples since the epoch).
+
+    Each part rounds to the nearest code of ``coeff.c0_format`` (a0, b0) or ``coeff.c1_format`` (a1,
+    b1) and saturates, counted in `saturations` per register (:func:`quantize`).  The one encoding
+    of coefficient registers: the LEO streams, the tone and the corner traffic use it.
+    """
+    c0, c1 = np.asarray(c0), np.asarray(c1)
+    return {
+        name: quantize(x, fmt, name, saturations, weight)
+        for name, x, fmt in (
+            ("a0", c0.real, coeff.c0_format),
+            ("a1", c1.real, coeff.c1_format),
+            ("b0", c0.imag, coeff.c0_format),
+            ("b1", c1.imag, coeff.c1_format),
+        )
+    }
+
+
+def endpoint_registers(w0: complex, w1: complex, period: int, coeff) -> tuple[int, int, int, int]:
+    """(a0, a1, b0, b1) of one epoch whose line runs from `w0` at its start to `w1` one period later."""
+    codes = coeff_codes([w0], [(w1 - w0) / period], coeff, {})
+    return tuple(int(codes[k][0]) for k in ("a0", "a1", "b0", "b1"))
+
+
 def _rel_delays(sc: Tracking, t_s: np.ndarray, antennas: np.ndarray):
     """Per time: pointing direction (T, 3), the pointing centre's g (T, N) and the LEO's residual dg (T, N)."""
     enu = sc.array.enu_m[antennas]
@@ -261,14 +286,7 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
         c0 = cs.mean(axis=1) - c1 * dn.mean()
     path_row = np.array([col_of[(t, b, a)] for a, _, t, b in topo.paths])
     reps = np.bincount(path_row, minlength=c_all.shape[1])  # paths per column: saturations count per path
-    codes = {}
-    for name, x, fmt in (
-        ("a0", c0.real, cfg.coeff.c0_format),
-        ("a1", c1.real, cfg.coeff.c1_format),
-        ("b0", c0.imag, cfg.coeff.c0_format),
-        ("b1", c1.imag, cfg.coeff.c1_format),
-    ):
-        codes[name] = quantize(x, fmt, name, sats, reps)
+    codes = coeff_codes(c0, c1, cfg.coeff, sats, reps)
     coeff_n = n_b[:-1].astype(np.int64)
     return RegisterStreams(
         paths=topo.paths,

@@ -17,6 +17,7 @@ from ifproc.datapath.config import Config
 from ifproc.formats.recorder import DEFAULT_COMPRESSION, Recorder
 from ifproc.formats.schema import TAP_STAGES
 
+from ..blocks import Tee, run_blocks
 from ..scenario import LeoScenario, Scenario, ScenarioError, ToneScenario, from_dict
 
 
@@ -61,7 +62,7 @@ def run_golden(
     progress : callable, optional
         Called with the fraction done after each block.
     coverage : bool, optional
-        Tone scenarios: measure the corner coverage (host.vectors.corners.Coverage) with the pure-Python
+        Tone scenarios: measure the corner coverage (host.vectors.coverage.Coverage) with the pure-Python
         reference run in lockstep, check its outputs against the recorded ones and store it in the
         file (``ifproc info`` prints it).  It costs about 30 us per path and output sample.
         Default: for ``traffic = "corners"`` only.
@@ -84,13 +85,12 @@ def run_golden(
 def _record_tone(path, sc, base, taps, compression, device, should_stop, progress, coverage):
     from ifproc import Emulator, ReferenceEmulator
 
-    from .corners import Coverage, Tee, check_same
+    from .coverage import Coverage, check_same
     from .tone import make_traffic
 
     cfg = sc.configure(base)
     n_in_total, block = sc.input_extent(cfg.rates.fs_in_hz)
     emu = Emulator(cfg, sc.start_sample, device=device)
-    m0 = emu.next_input_sample
     rec = Recorder(
         path,
         cfg,
@@ -104,23 +104,21 @@ def _record_tone(path, sc, base, taps, compression, device, should_stop, progres
     # requantization); its outputs are checked against the recorded ones block by block.
     cov = Coverage(cfg) if (sc.traffic == "corners" if coverage is None else coverage) else None
     ref = ReferenceEmulator(cfg, sc.start_sample, observer=cov) if cov else None
-    reason = None
     try:
-        traffic = make_traffic(cfg, sc, emu.outputs_ready(m0 + n_in_total), Tee(emu, ref, cov) if cov else emu, rec)
-        for m in range(m0, m0 + n_in_total, block):
-            reason = should_stop()
-            if reason:
-                break
-            n = min(block, m0 + n_in_total - m)
-            traffic.queue(emu.outputs_ready(m + n) + 1)
-            x = traffic.stimulus(m, n, device)
-            r = emu.process(x, taps=bool(taps) or ref is not None)
-            if ref is not None:
-                check_same(r, ref.process(x, taps=True))
-            rec.input_block(m, x)
-            rec.output_block(r)
-            if progress:
-                progress((m - m0 + n) / n_in_total)
+        n_total = emu.outputs_ready(emu.next_input_sample + n_in_total)
+        traffic = make_traffic(cfg, sc, n_total, Tee(emu, ref, cov, rec))
+        reason = run_blocks(
+            emu,
+            traffic,
+            n_in_total,
+            block,
+            device,
+            taps=bool(taps) or ref is not None,
+            rec=rec,
+            check=(lambda x, r: check_same(r, ref.process(x, taps=True))) if ref is not None else None,
+            should_stop=should_stop,
+            progress=progress,
+        )
     except BaseException:
         rec.abort()
         raise

@@ -22,6 +22,8 @@ import warp as wp
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 from ifproc.datapath.config import Config
 
+from ..blocks import run_blocks
+from ..model.streams import endpoint_registers
 from ..scenario import ScenarioError, ToneScenario
 from .corners import CornerTraffic
 
@@ -91,14 +93,15 @@ def tone_kernel(
 
 
 class Traffic:
-    """The scenario's register loads, queued on an emulator (and recorded) up to a sample index.
+    """The scenario's register loads (``traffic = "rtl"``), sent to a sink up to a sample index.
 
     Loads are queued block by block (:meth:`queue`), so memory does not grow with the run; the
     traffic depends on the run's total output count `n_total` (where the delay crosses and steps).
+    `sink` takes the emulator's load calls (an emulator or a host.blocks.Tee).
     """
 
-    def __init__(self, cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
-        self.cfg, self.sc, self.emu, self.rec = cfg, sc, emu, rec
+    def __init__(self, cfg: Config, sc: ToneScenario, n_total: int, sink):
+        self.cfg, self.sc, self.sink = cfg, sc, sink
         n0 = sc.start_sample
         n_total -= n0  # the traffic's times are relative to the reset
         d = cfg.delay
@@ -125,23 +128,18 @@ class Traffic:
 
     def queue(self, n_until: int) -> None:
         """Queue every load with an effective sample below n_until."""
-        cfg, emu, rec, d = self.cfg, self.emu, self.rec, self.cfg.delay
+        cfg, sink, d = self.cfg, self.sink, self.cfg.delay
         if not self.start_queued:
             self.start_queued = True
             for p, (tau0, tau1) in enumerate(self.delays):
-                emu.load_delay(p, self.n0, tau0, tau1)
-                if rec:
-                    rec.delay(p, self.n0, tau0, tau1)
+                sink.load_delay(p, self.n0, tau0, tau1)
         if not self.step_queued and self.n_step < n_until:
             self.step_queued = True
             step = round(self.sc.delay_step_samples * (1 << d.frac_bits))
             for p, (tau0, tau1) in enumerate(self.delays):
                 tau = tau0 + (tau1 * (self.n_step - self.n0) >> d.rate_shift)
-                emu.load_delay(p, self.n_step, tau + step, -tau1)
-                if rec:
-                    rec.delay(p, self.n_step, tau + step, -tau1)
+                sink.load_delay(p, self.n_step, tau + step, -tau1)
         period = cfg.rates.coeff_period_samples
-        c0, c1 = 1 << cfg.coeff.c0_format.frac, 1 << cfg.coeff.c1_format.frac  # register scales of a0/b0 and a1/b1
         n_ant = cfg.topology.n_antennas
         fs = cfg.rates.fs_out_hz
         while self.n_queued < n_until:
@@ -153,16 +151,8 @@ class Traffic:
                         return cmath.exp(2j * math.pi * self.sc.beam0_rotation_hz * k / fs) / n_ant
                     return cmath.exp(2j * math.pi * a / n_ant) / n_ant
 
-                w0, w1 = weight(n), weight(n + period)  # endpoint interpolation over the epoch
-                regs = (
-                    round(w0.real * c0),
-                    round((w1.real - w0.real) / period * c1),
-                    round(w0.imag * c0),
-                    round((w1.imag - w0.imag) / period * c1),
-                )
-                emu.load_coeff(p, n, *regs)
-                if rec:
-                    rec.coeff(p, n, *regs)
+                # endpoint interpolation over the epoch
+                sink.load_coeff(p, n, *endpoint_registers(weight(n), weight(n + period), period, cfg.coeff))
             self.n_queued += period
 
     def stimulus(self, m_first: int, n: int, device: str) -> wp.array:
@@ -170,14 +160,11 @@ class Traffic:
         return stimulus(self.cfg, self.sc, self.geo, m_first, n, device)
 
 
-def make_traffic(cfg: Config, sc: ToneScenario, n_total: int, emu, rec=None):
-    """The scenario's traffic: :class:`Traffic` (``traffic = "rtl"``) or
-    :class:`host.vectors.corners.CornerTraffic` (``"corners"``).  Both queue their register loads on `emu`
-    (and record them on `rec`) with ``queue(n_until)`` and give the input with
-    ``stimulus(m_first, n, device)``; `n_total` is one past the run's last output sample."""
-    if sc.traffic == "corners":
-        return CornerTraffic(cfg, sc, n_total, emu, rec)
-    return Traffic(cfg, sc, n_total, emu, rec)
+def make_traffic(cfg: Config, sc: ToneScenario, n_total: int, sink):
+    """The scenario's traffic (host.blocks.Traffic): :class:`Traffic` (``traffic = "rtl"``) or
+    :class:`host.vectors.corners.CornerTraffic` (``"corners"``), its loads sent to `sink`; `n_total`
+    is one past the run's last output sample."""
+    return (CornerTraffic if sc.traffic == "corners" else Traffic)(cfg, sc, n_total, sink)
 
 
 def stimulus(
@@ -238,15 +225,13 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
     peaks = {s: [0] * len(v) for s, v in sums.items()}
     tone = [0j] * topo.n_beams
     n_out = 0
-    first_block = None
+    first_block = []
     t0 = time.perf_counter()
-    for m in range(m0, m0 + n_in_total, block):
-        n = min(block, m0 + n_in_total - m)
-        traffic.queue(emu.outputs_ready(m + n) + 1)
-        x = traffic.stimulus(m, n, device)
-        r = emu.process(x, taps=True)
-        if first_block is None:
-            first_block = (x, r)
+
+    def on_block(x, r) -> None:
+        nonlocal tone, n_out
+        if not first_block:
+            first_block[:] = (x, r)
         for s, arr in (*((s, r.taps[s]) for s in stages), ("beam", r.beams)):
             ss, pk = _row_stats(arr, device)
             sums[s] = [a + b for a, b in zip(sums[s], ss)]
@@ -264,6 +249,8 @@ def run_tone(sc: ToneScenario, base: Config | None = None, device: str = "cpu", 
                 )
         tone = [t + complex(a, b) * r.n_samples for t, a, b in zip(tone, re.list(), im.list())]
         n_out += r.n_samples
+
+    run_blocks(emu, traffic, n_in_total, block, device, taps=True, on_block=on_block)
     elapsed = time.perf_counter() - t0
     emu.close()
 

@@ -45,7 +45,7 @@ class ReferenceEmulator(StreamCore):
         block starts at input sample q(start_sample); earlier inputs are zeros.
     observer : object, optional
         Sees every requantization and every resampler position (coverage measurement, e.g.
-        ``host.vectors.corners.Coverage``): ``observer.requant(point, row, n, v, code)`` for each
+        ``host.vectors.coverage.Coverage``): ``observer.requant(point, row, n, v, code)`` for each
         component at each point (``point`` in config.STAGES, ``row`` the path or beam, ``v`` the
         exact value in front of the point, ``code`` what the stage produced) and
         ``observer.position(path, n, tau, m, phase)`` for each path and output sample.  None (the

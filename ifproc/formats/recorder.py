@@ -298,8 +298,9 @@ class Recorder:
             "n": n,
         }
 
-    def delay(self, path: int, n: int, tau0: int, tau1: int) -> None:
-        """Record a delay load (after the emulator accepted it); path is the path index."""
+    def load_delay(self, path: int, n: int, tau0: int, tau1: int = 0) -> None:
+        """Record a delay load (after the emulator accepted it): the emulator's call, with `path` the path
+        index, so that one tee (host.blocks.Tee) feeds both."""
         d = self.config.delay
         scale = float(1 << d.frac_bits)
         self._json(
@@ -314,8 +315,8 @@ class Recorder:
             },
         )
 
-    def coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
-        """Record a coefficient load (after the emulator accepted it)."""
+    def load_coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
+        """Record a coefficient load (after the emulator accepted it): the emulator's call, `path` the index."""
         scale = float(1 << self.config.coeff.reg_frac)
         self._json(
             self._reg_channels["coeff"][path],
@@ -374,7 +375,7 @@ class Recorder:
         saturation : dict, optional
             The saturation counters per stage, per path or beam (``Emulator.saturation_totals``).
         coverage : dict, optional
-            Measured corner coverage (plain data, ``host.vectors.corners.Coverage.to_dict``), written as
+            Measured corner coverage (plain data, ``host.vectors.coverage.Coverage.to_dict``), written as
             the metadata record ``ifproc-golden-coverage`` before the end record.
         """
         if self._finished:

@@ -12,8 +12,9 @@ import itertools
 
 import pytest
 
+from host.blocks import Tee
 from host.scenario import load_scenario, replace
-from host.vectors.corners import POINT_KINDS, Coverage, Tee, classify, measure, missing
+from host.vectors.coverage import POINT_KINDS, Coverage, classify, measure, missing
 from host.vectors.golden import run_golden
 from ifproc import ReferenceEmulator
 from ifproc.cli import main

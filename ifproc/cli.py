@@ -113,7 +113,8 @@ def _run(args, helper) -> int:
         if args.json:
             write_text_atomic(args.json, json.dumps(figures, indent=2))
         return EXIT_OK if figures["reference_bit_exact"] else EXIT_NEGATIVE
-    from host.leo.run import print_table, run_scenario
+    from host.leo.results import print_table
+    from host.leo.run import run_scenario
 
     os.makedirs(args.out, exist_ok=True)  # fails now, naming it, not after the simulation
 
@@ -500,7 +501,7 @@ def _check_run_set(path: str) -> None:
     if os.path.basename(path) != "run.mcap" or not os.path.exists(os.path.join(beside, "results.json")):
         return
     try:
-        from host.leo.run import load_results
+        from host.leo.results import load_results
     except ImportError:  # host/ needs numpy: nothing to compare with
         return
     try:
@@ -529,8 +530,7 @@ def _print_coverage(cov: dict | None) -> None:
     """The ifproc-golden-coverage record as a table (events per requantization point and kind)."""
     if cov is None:
         print(
-            '  coverage: not measured (recorded without traffic = "corners"; '
-            "host.vectors.coverage.measure counts it)"
+            '  coverage: not measured (recorded without traffic = "corners"; host.vectors.coverage.measure counts it)'
         )
         return
     print("  coverage (measured by the reference model while recording; docs/mcap.md, Coverage):")

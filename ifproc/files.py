@@ -133,7 +133,7 @@ class OutputSet:
     SIGTERM held, so an interrupt cannot leave half of the set renamed.  Leaving the ``with``
     block by an exception removes every temporary: the previous files stay as they were.  A
     crash between two renames can still mix two sets: writers record one run id in each member
-    so that readers can tell (host.leo.run.load_results).
+    so that readers can tell (host.leo.results.load_results).
     """
 
     def __init__(self) -> None:

@@ -1,6 +1,6 @@
 """The RFI response plot of a LEO run (PNG), drawn here or in a helper process.
 
-:func:`render_png` draws the plot from plain data (:func:`host.leo.run.plot_data`: arrays, strings and
+:func:`render_png` draws the plot from plain data (:func:`host.leo.results.plot_data`: arrays, strings and
 the PNG's text chunks), so that another process can draw it.  `ifproc run` starts a
 :class:`PlotHelper` before it imports warp: matplotlib's import (~0.8 s of Python, serial) then runs
 on another core while this process loads warp and simulates, and the helper draws the plot when
@@ -25,7 +25,7 @@ _HELPER = "from host.leo.plot import _helper_main; _helper_main()"
 
 
 def render_png(data: dict) -> bytes:
-    """The PNG of :func:`host.leo.run.plot_data`'s `data` (its keys: ``curves``, ``title``, ``xlabel``,
+    """The PNG of :func:`host.leo.results.plot_data`'s `data` (its keys: ``curves``, ``title``, ``xlabel``,
     ``null_bandwidth_hz``, ``text``: the PNG's text chunks)."""
     import numpy as np
     from matplotlib.figure import Figure  # not pyplot: no GUI state, ~0.3 s less to import

@@ -23,7 +23,7 @@ through host.leo.run on the cached ADC input (host.sweep.store), one emulator th
   distance from an ideal one, since the reference rounds too.  Cached per (input, reference
   configuration): a width sweep computes it once.
 * null depth (dB) and its noise floor, in-band RFI and source gain, fixed point and float model
-  (host.leo.run.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
+  (host.leo.measure.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
   and the update rate cost against ideal weights in the same measurement.  ``null_floor_limited``:
   the residual lies below the floor of its bins; the depth is then the floor (an upper bound), not
   a measurement.
@@ -162,14 +162,14 @@ def sample_grid(n_total: int) -> np.ndarray:
 
 
 def float_doc(prep) -> dict:
-    """The float model of `prep` (host.leo.run.float_model: ideal weights, no registers or rounding) as plain
+    """The float model of `prep` (host.leo.measure.float_model: ideal weights, no registers or rounding) as plain
     data, with its null depth; it depends on the scenario geometry alone, not on a point."""
-    from ..leo.run import float_model
+    from ..leo.measure import float_model
 
     rs = prep.scenario
     fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
                      prep.n_w0, prep.n_w, float(prep.config.rates.fs_out_hz))  # fmt: skip
-    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.leo.run.measure
+    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.leo.measure.measure
     return {
         "null_depth_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(fl["p"][1][inband]))),
         "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
@@ -196,7 +196,7 @@ def ideal_coefficients(prep) -> np.ndarray:
 
 
 def float_model_from(doc: dict) -> dict:
-    """host.leo.run.float_model's result back from its cached form."""
+    """host.leo.measure.float_model's result back from its cached form."""
     return {
         "p": {b: np.array(doc["p"][b]) for b in (0, 1)},
         "dense_hz": np.array(doc["dense_hz"]),
@@ -249,7 +249,7 @@ def coefficient_errors(prep, c_id: np.ndarray) -> dict:
 
 def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store) -> dict:
     """Every figure of `point` on realization `r` (module docstring)."""
-    from ..leo.run import measure
+    from ..leo.measure import measure
 
     t0 = time.perf_counter()
     inp = _input(plan, r, point.config, store)

@@ -139,7 +139,7 @@ def test_golden(disk, ci_mcap, snapshot, capsys):
 
 @pytest.mark.slow  # three small LEO runs
 def test_run_keeps_the_previous_set_and_refuses_a_mix(disk, previous_run, tiny_leo, snapshot, capsys):
-    from host.leo.run import load_results
+    from host.leo.results import load_results
     from ifproc.errors import IfprocError
 
     out = disk.path / "run"

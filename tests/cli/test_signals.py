@@ -100,7 +100,7 @@ def _temporary(root: Path, pattern: str) -> Callable[[], bool]:
 @pytest.mark.parametrize("moment", MOMENTS)
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
 def test_run(interrupt, previous_run, tiny_leo, snapshot, tmp_path, sig, moment):
-    from host.leo.run import load_results
+    from host.leo.results import load_results
 
     out = tmp_path / "run"
     shutil.copytree(previous_run, out)

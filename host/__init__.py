@@ -10,7 +10,8 @@
 The packages, lowest first; each imports only the standard library, numpy, ifproc, itself and
 the packages named on its line (tests/test_layout.py checks it, lazy imports included):
 
-* :mod:`host.model`: geometry, sky, delays, weights, streams and the ATA data: numpy only, no ifproc;
+* :mod:`host.model`: geometry, sky, delays, weights, streams and the ATA data: numpy, and of ifproc
+  only ``ifproc.errors`` (its checks and error types, standard library only);
 * :mod:`host.scenario` (+ ``host/scenarios/``): the scenario vocabulary; model;
 * :mod:`host.leo`: the LEO job: the antenna simulator, the run pipeline, the plot; model, scenario;
 * :mod:`host.vectors`: register traffic for RTL (tone, corners, coverage) and ``ifproc golden``;

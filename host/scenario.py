@@ -36,8 +36,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
 
-from ifproc.datapath.config import Config, Rates, Topology, as_int, need_int, need_number
-from ifproc.errors import ConfigError, IfprocError
+from ifproc.datapath.config import Config, Rates, Topology
+from ifproc.errors import ConfigError, IfprocError, as_int, need_int, need_number
 
 from .model.delays import plane_wave_delay_s
 from .model.geometry import ata42, ata350
@@ -51,23 +51,27 @@ TRAFFIC_KINDS = (
 )  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
 GUARD_BINS = 40  # source-free DFT bins on either side of each LEO tone (host.leo.simulate)
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
-# host.model.weights.NullBand's fields by the LeoScenario fields that set them (its messages name its own)
+# host.model.weights.NullBand's fields by the LeoScenario fields that set them (its errors carry its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
 
 class ScenarioError(IfprocError):
-    """A scenario that cannot be loaded or run: the message names the file, field and value."""
+    """A scenario that cannot be loaded or run: the message names the file, field and value.
+
+    The checks of a scenario's fields (its ``__post_init__``) raise it with `field` set, which
+    :func:`from_dict` names as the file's key."""
 
 
 def _check(sc: Scenario, attr: str, need, *bounds, **kw) -> None:
-    """Check field `attr` with `need` (ifproc's need_int or need_number: the one source of range
+    """Check field `attr` with `need` (ifproc.errors' need_int or need_number: the one source of range
     checks) and store the plain int or float it returns (a NumPy scalar becomes one)."""
     object.__setattr__(sc, attr, need(getattr(sc, attr), attr, *bounds, error=ScenarioError, **kw))
 
 
 def _pols(v: Any) -> None:
     if not isinstance(v, tuple) or not v or len(set(v)) != len(v) or not all(p in ("X", "Y") for p in v):
-        raise ScenarioError(f"pols: {list(v) if isinstance(v, tuple) else v!r} must be distinct names from X, Y")
+        shown = list(v) if isinstance(v, tuple) else v
+        raise ScenarioError("must be distinct names from X, Y", field="pols", value=shown)
 
 
 @dataclass(frozen=True)
@@ -83,7 +87,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
-            raise ScenarioError(f"name: {self.name!r} must be a non-empty string")
+            raise ScenarioError("must be a non-empty string", field="name", value=self.name)
         _pols(self.pols)
         _check(self, "coeff_period_samples", need_int, 1, 1 << 24)
         _check(self, "seed", need_int, 0, 2**31 - 1)
@@ -154,7 +158,7 @@ class LeoScenario(Scenario):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.array not in ("ata42", "ata350"):
-            raise ScenarioError(f"array: {self.array!r} must be 'ata42' or 'ata350'")
+            raise ScenarioError("must be 'ata42' or 'ata350'", field="array", value=self.array)
         _check(self, "n_antennas", need_int, 0, 100_000)
         self.antenna_count()  # more antennas than the array has: refused at load, naming the file
         _check(self, "freq_hz", need_number, 0, 1e12, lo_open=True)
@@ -169,19 +173,24 @@ class LeoScenario(Scenario):
         _check(self, "window_ms", need_number, 0, 1000, lo_open=True)
         us = self.window_ms * 1000
         if abs(us - round(us)) > 1e-9:
-            raise ScenarioError(f"window_ms: {self.window_ms!r} must be a positive whole number of microseconds")
+            raise ScenarioError(
+                "must be a positive whole number of microseconds", field="window_ms", value=self.window_ms
+            )
         _check(self, "tone_spacing_hz", need_number, 0, 1e9, lo_open=True)
         bins = self.tone_spacing_hz * self.window_ms * 1e-3
         if abs(bins - round(bins)) > 1e-6:
             raise ScenarioError(
-                f"tone_spacing_hz: {self.tone_spacing_hz!r} must be a multiple of the DFT bin "
-                f"1/window = {1e3 / self.window_ms:g} Hz"
+                f"must be a multiple of the DFT bin 1/window = {1e3 / self.window_ms:g} Hz",
+                field="tone_spacing_hz",
+                value=self.tone_spacing_hz,
             )
         if round(bins) <= 2 * GUARD_BINS:
             raise ScenarioError(
-                f"window_ms: {self.window_ms!r} gives tone spacings of {round(bins)} DFT bins; more than "
-                f"{2 * GUARD_BINS} are needed (the noise guard bins either side of each tone): a window of "
-                f"at least {(2 * GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms"
+                f"gives tone spacings of {round(bins)} DFT bins; more than {2 * GUARD_BINS} are needed (the "
+                "noise guard bins either side of each tone): a window of at least "
+                f"{(2 * GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms",
+                field="window_ms",
+                value=self.window_ms,
             )
         _check(self, "tone_span_hz", need_number, 0, 1e9)
         for name in ("tone_amplitude", "source_rms", "noise_rms"):
@@ -189,9 +198,8 @@ class LeoScenario(Scenario):
         _check(self, "source_bandwidth_hz", need_number, 0, 1e9)
         try:  # NullBand's own checks (a band within the tuning, the method, ...) at load, not mid-run
             _ = self.null_band
-        except ValueError as e:
-            field_name, _, why = str(e).partition(": ")
-            raise ScenarioError(f"{NULL_BAND_FIELDS.get(field_name, field_name)}: {why}") from None
+        except ConfigError as e:
+            raise e.renamed(NULL_BAND_FIELDS.get(e.field, e.field), ScenarioError) from None
 
     def topology(self) -> Topology:
         return Topology(n_antennas=self.antenna_count(), pols=self.pols, n_tunings=1, beams_per_tuning=2)
@@ -216,7 +224,7 @@ class LeoScenario(Scenario):
         full = len(ata42() if self.array == "ata42" else ata350())
         n = self.n_antennas or full
         if n > full:
-            raise ScenarioError(f"n_antennas: {n} must be in [1, {full}] for {self.array}")
+            raise ScenarioError(f"must be in [1, {full}] for {self.array}", field="n_antennas", value=n)
         return n
 
     def with_duration_ms(self, ms: float) -> LeoScenario:
@@ -271,7 +279,8 @@ class ToneScenario(Scenario):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.traffic not in TRAFFIC_KINDS:
-            raise ScenarioError(f"traffic: {self.traffic!r} must be one of {', '.join(map(repr, TRAFFIC_KINDS))}")
+            kinds = ", ".join(map(repr, TRAFFIC_KINDS))
+            raise ScenarioError(f"must be one of {kinds}", field="traffic", value=self.traffic)
         _check(self, "tunings", need_int, 1, 16)
         _check(self, "start_sample", need_int, 0, 1 << 50)
         subsets = (
@@ -280,27 +289,29 @@ class ToneScenario(Scenario):
             else ()
         )
         if len(subsets) != len(self.subsets) or any(a is None for s in subsets for a in s):
-            raise ScenarioError(f"subsets: {self.subsets!r} must be a list of lists of antenna indices")
+            raise ScenarioError("must be a list of lists of antenna indices", field="subsets", value=self.subsets)
         object.__setattr__(self, "subsets", subsets)  # TOML gives lists
         a = self.antennas
         if not isinstance(a, tuple) or not a or not all(isinstance(x, str) for x in a):
             shown = list(a) if isinstance(a, tuple) else a
-            raise ScenarioError(f"antennas: {shown!r} must be a non-empty list of ATA-42 antenna names")
+            raise ScenarioError("must be a non-empty list of ATA-42 antenna names", field="antennas", value=shown)
         if len(set(a)) != len(a):
             dup = next(x for x in a if a.count(x) > 1)
-            raise ScenarioError(f"antennas: {dup!r} is listed twice")
+            raise ScenarioError("is listed twice", field="antennas", value=dup)
         names = ata42().names
         unknown = [x for x in a if x not in names]
         if unknown:
-            raise ScenarioError(f"antennas: {unknown} are not ATA-42 names ({', '.join(names)})")
+            raise ScenarioError(f"are not ATA-42 names ({', '.join(names)})", field="antennas", value=unknown)
         _check(self, "beams_per_tuning", need_int, 1, 64)
         _check(self, "duration_ms", need_number, 0, 60_000, lo_open=True)
         _check(self, "block_ms", need_number, 0.001, 1000)
         if self.duration_ms / self.block_ms > MAX_TONE_BLOCKS:
             raise ScenarioError(
-                f"block_ms: {self.block_ms!r} cuts duration_ms = {self.duration_ms:g} into "
-                f"{math.ceil(self.duration_ms / self.block_ms)} blocks, more than {MAX_TONE_BLOCKS} (each is one "
-                "emulator call and one recorded message): lengthen block_ms"
+                f"cuts duration_ms = {self.duration_ms:g} into {math.ceil(self.duration_ms / self.block_ms)} "
+                f"blocks, more than {MAX_TONE_BLOCKS} (each is one emulator call and one recorded message): "
+                "lengthen block_ms",
+                field="block_ms",
+                value=self.block_ms,
             )
         _check(self, "source_az_deg", need_number, -360, 360)
         _check(self, "source_el_deg", need_number, 0, 90, lo_open=True)
@@ -390,16 +401,16 @@ def from_dict(data: dict, source: str = "scenario", config: dict | None = None) 
             if not isinstance(value, (list, tuple)):
                 raise ScenarioError(f"{source}: scenario.{key} must be a list, got {value!r}")
             value = tuple(value)
-        elif isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
+        elif type(default) in (int, float) and as_int(value) is not None:  # an integer, NumPy's too
+            value = type(default)(value)
         if type(value) is not type(default):
             what = {int: "an integer", float: "a number", str: "a string"}[type(default)]
             raise ScenarioError(f"{source}: scenario.{key} = {value!r} must be {what}")
         kw[key] = value
     try:
         return cls(**kw, config=dict(config or {}))
-    except ScenarioError as e:
-        raise ScenarioError(f"{source}: scenario.{e}") from None
+    except ScenarioError as e:  # a field's check: the file's key is scenario.FIELD
+        raise ScenarioError(f"{source}: {e.renamed(f'scenario.{e.field}')}") from None
 
 
 def _read(text_source, label: str) -> dict:

@@ -25,7 +25,8 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
   `_version`, `files`, cocotb and cocotb_tools, never the file formats (it reads no MCAP), warp or a
   kernel; `tbdir`, `report` and `runner` load no cocotb when imported.
 * ``ifproc.files``: atomic file writes (a temporary name beside the target, renamed when
-  complete); ``ifproc.errors``: the error types.  Both import only the standard library.
+  complete); ``ifproc.errors``: the error types and the one set of checks that raise them (the
+  integer test `as_int`, `need_int`, `need_number`).  Both import only the standard library.
 * ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc
   that reaches ``host`` (the geometry, scenarios and analysis, which use numpy), and only inside
   its command functions.

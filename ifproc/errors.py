@@ -1,8 +1,50 @@
-"""Errors raised for bad input. Each message names the field, file or line and the offending value."""
+"""Errors raised for bad input, and the one set of checks that raise them.
+
+Each message names the field, file or line and the offending value.  An error about one field
+keeps its parts as attributes (`field`, `value`, `why`), so that a caller that knows the field by
+another name (a file's key, a section prefix) re-raises it with :meth:`IfprocError.renamed`
+instead of parsing the message.
+
+:func:`as_int` is the one integer test (NumPy's integers are integers, bools are not);
+:func:`need_int` and :func:`need_number` are the one source of type and range checks.  This module
+imports only the standard library, so that every layer may use it (the datapath, the file
+formats, host.model).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+_NO_VALUE = object()  # `value` not given: the message shows none
 
 
 class IfprocError(ValueError):
-    """Base class: bad configuration or bad input, reported before any state changes."""
+    """Base class: bad configuration or bad input, reported before any state changes.
+
+    Parameters
+    ----------
+    why : str
+        The whole message; with `field`, what is wrong with the field's value.
+    field : str, optional
+        The field, key or argument at fault: the message is ``"{field}: {value!r} {why}"``
+        (``"{field}: {why}"`` without a value).
+    value : optional
+        The offending value.
+    """
+
+    def __init__(self, why: str, *, field: str | None = None, value: Any = _NO_VALUE):
+        shown = why if value is _NO_VALUE else f"{value!r} {why}"
+        super().__init__(shown if field is None else f"{field}: {shown}")
+        self.why = why
+        self.field = field
+        self.value = value
+
+    def renamed(self, field: str, error: type[IfprocError] | None = None, why: str | None = None) -> IfprocError:
+        """The same complaint about `field` (the caller's name for it), as `error` (default: this
+        error's class), with `why` in place of the reason if given."""
+        return (error or type(self))(self.why if why is None else why, field=field, value=self.value)
 
 
 class ConfigError(IfprocError):
@@ -11,3 +53,65 @@ class ConfigError(IfprocError):
 
 class InputError(IfprocError):
     """Invalid samples or register updates handed to the emulator."""
+
+
+def as_int(v: Any) -> int | None:
+    """`v` as a Python int when it is an integer (an int, or a ``numbers.Integral`` such as
+    numpy.int64); None for bools (Python's and NumPy's), floats, strings and the rest."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        return None
+    return int(v)
+
+
+def _span(lo, hi, lo_open: bool, hi_open: bool, spec: str) -> str:
+    """`` in [lo, hi]`` (brackets by openness), `` >= lo``, `` <= hi`` or nothing (None: no bound)."""
+    if lo is not None and hi is not None:
+        return f" in {'(' if lo_open else '['}{lo:{spec}}, {hi:{spec}}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f" {'>' if lo_open else '>='} {lo:{spec}}"
+    if hi is not None:
+        return f" {'<' if hi_open else '<='} {hi:{spec}}"
+    return ""
+
+
+def need_int(
+    value: Any, field: str, lo: int | None = None, hi: int | None = None, error: type[IfprocError] = ConfigError
+) -> int:
+    """`value` as a Python int in [lo, hi] (None: unbounded), by :func:`as_int`.
+
+    Raises
+    ------
+    ConfigError (or `error`)
+        ``"{field}: {value!r} must be an integer in [lo, hi]"``, the field as an attribute.
+    """
+    i = as_int(value)
+    if i is None or (lo is not None and i < lo) or (hi is not None and i > hi):
+        raise error(f"must be an integer{_span(lo, hi, False, False, '')}", field=field, value=value)
+    return i
+
+
+def need_number(
+    value: Any,
+    field: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    error: type[IfprocError] = ConfigError,
+) -> float:
+    """`value` as a finite float in the interval from lo to hi (each end closed unless open; None:
+    unbounded): NaN, infinities, bools and strings are refused.
+
+    Raises
+    ------
+    ConfigError (or `error`)
+        ``"{field}: {value!r} must be a finite number in [lo, hi]"``, the field as an attribute.
+    """
+    x = float(value) if isinstance(value, numbers.Real) and not isinstance(value, bool) else math.nan
+    if (
+        not math.isfinite(x)
+        or (lo is not None and (x < lo or (lo_open and x == lo)))
+        or (hi is not None and (x > hi or (hi_open and x == hi)))
+    ):
+        raise error(f"must be a finite number{_span(lo, hi, lo_open, hi_open, 'g')}", field=field, value=value)
+    return x

@@ -14,7 +14,8 @@
   inside functions.
 * ``host`` is by feature over a shared model (host/__init__.py's docstring): every module belongs to
   one package of :data:`HOST_LAYERS` and imports, of host, only itself and the packages its line
-  names; ``host.model`` imports no ifproc (numpy and the standard library only).
+  names; ``host.model`` imports numpy, the standard library and, of ifproc, only ``ifproc.errors``
+  (the checks and error types, standard library only).
 * No import circle among the modules of ``ifproc/`` and ``host/`` (lazy imports included).
 * No module under ``ifproc/`` or ``host/`` locates run-time data through ``__file__`` or
   ``.parents[`` (an installed wheel has no checkout around it: use importlib.resources).  A line
@@ -259,8 +260,8 @@ def check_layout(root: Path) -> list[Violation]:
             if _under(i.target, ("host",)) and target != pkg and target not in HOST_LAYERS.get(pkg, ()):
                 allowed = ", ".join(HOST_LAYERS.get(pkg, ())) or "no other host package"
                 report(i, "host-layer", f"{pkg or 'host'} may import {allowed}")
-            if pkg == "host.model" and i.target.split(".")[0] == "ifproc":
-                report(i, "host-layer", "host.model imports numpy and the standard library only")
+            if pkg == "host.model" and _under(i.target, ("ifproc",)) and not _under(i.target, ("ifproc.errors",)):
+                report(i, "host-layer", "host.model imports numpy, the standard library and ifproc.errors only")
 
     for comp in circles(imports):
         bad.append(Violation(str(modules[comp[0]].relative_to(root)), None, "circle", " <-> ".join(comp)))
@@ -347,7 +348,7 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
             SRC = Path(__file__).resolve().parents[1]  # layout-allow: writes the checkout
             # Path(__file__) in a comment is not code
             """,
-            "host/model/y.py": "from ifproc import errors\nfrom ..leo import run\n",  # model: numpy only, lowest
+            "host/model/y.py": "from ifproc import datapath\nfrom ..leo import run\nfrom ifproc import errors\n",
             "host/leo/__init__.py": "",
             "host/leo/run.py": "from ..model import x\ndef f():\n    from . import sim\n",
             "host/leo/sim.py": "def g():\n    from .run import f  # a lazy import closes the circle\n",
@@ -369,7 +370,7 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         ("ifproc/other.py", 2, "host"),
         ("ifproc/testbench/kit.py", 2, "testbench"),
         ("host/model/x.py", 3, "file-lookup"),
-        ("host/model/y.py", 1, "host-layer"),  # ifproc
+        ("host/model/y.py", 1, "host-layer"),  # of ifproc, only errors
         ("host/model/y.py", 2, "host-layer"),  # a higher package
         ("host/misc.py", None, "host-map"),
         ("host/leo/run.py", None, "circle"),  # host.leo.run <-> host.leo.sim

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ifproc.errors import need_int
+
 from .delays import bulk_delay_s, plane_wave_delay_s, set_delay_s, spherical_wave_delay_s
 from .geometry import Array, ata350
 from .sky import CelestialSource, PolarLeo
@@ -192,8 +194,8 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
     """Delay and coefficient loads of every path of `cfg` for epochs [first_epoch, first_epoch + n_epochs)."""
     if fit not in FITS:
         raise ValueError(f"fit: {fit!r} is not one of {FITS}")
-    if not (isinstance(first_epoch, int) and first_epoch >= 0 and isinstance(n_epochs, int) and n_epochs >= 1):
-        raise ValueError(f"first_epoch, n_epochs: ({first_epoch!r}, {n_epochs!r}) must be integers >= 0 and >= 1")
+    first_epoch = need_int(first_epoch, "first_epoch", 0)
+    n_epochs = need_int(n_epochs, "n_epochs", 1)
     topo, rates = cfg.topology, cfg.rates
     if topo.n_antennas > len(sc.array):
         raise ValueError(

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ifproc.errors import ConfigError, need_int
+
 METHODS = ("tikhonov", "svd", "iterated")
 CHUNK_ELEMENTS = 1 << 18  # complex elements per (T, K, N) work block: stays in cache
 # "iterated" loops in Python over points and sweeps of (T, K, B) arrays: 4x larger time blocks
@@ -51,23 +53,25 @@ class NullBand:
     min_source_gain: float = 0.5  # refuse nulls that would cost more than 6 dB toward the source
 
     def __post_init__(self) -> None:
+        # Each error carries its field (ConfigError.field): host.scenario names it by its own field.
         if not (math.isfinite(self.centre_hz) and self.centre_hz > 0):
-            raise ValueError(f"centre_hz: {self.centre_hz!r} must be a positive frequency")
+            raise ConfigError("must be a positive frequency", field="centre_hz", value=self.centre_hz)
         if not (math.isfinite(self.bandwidth_hz) and self.bandwidth_hz >= 0):
-            raise ValueError(f"bandwidth_hz: {self.bandwidth_hz!r} must be >= 0")
+            raise ConfigError("must be >= 0", field="bandwidth_hz", value=self.bandwidth_hz)
         if self.bandwidth_hz > self.tuning_bandwidth_hz:
-            raise ValueError(
-                f"bandwidth_hz: the null band {self.bandwidth_hz / 1e6:g} MHz is wider than the "
-                f"tuning's usable bandwidth {self.tuning_bandwidth_hz / 1e6:g} MHz"
+            raise ConfigError(
+                f"the null band {self.bandwidth_hz / 1e6:g} MHz is wider than the "
+                f"tuning's usable bandwidth {self.tuning_bandwidth_hz / 1e6:g} MHz",
+                field="bandwidth_hz",
             )
         if not (math.isfinite(self.depth_db) and self.depth_db > 0):
-            raise ValueError(f"depth_db: {self.depth_db!r} must be a positive number of dB")
+            raise ConfigError("must be a positive number of dB", field="depth_db", value=self.depth_db)
         if self.method not in METHODS:
-            raise ValueError(f"method: {self.method!r} is not one of {METHODS}")
-        if self.n_points is not None and (not isinstance(self.n_points, int) or self.n_points < 1):
-            raise ValueError(f"n_points: {self.n_points!r} must be a positive integer or None")
+            raise ConfigError(f"is not one of {METHODS}", field="method", value=self.method)
+        if self.n_points is not None:
+            object.__setattr__(self, "n_points", need_int(self.n_points, "n_points", 1))
         if not self.points_per_delay_spread > 0:
-            raise ValueError(f"points_per_delay_spread: {self.points_per_delay_spread!r} must be positive")
+            raise ConfigError("must be positive", field="points_per_delay_spread", value=self.points_per_delay_spread)
 
     def frequencies_hz(self, delay_spread_s: float) -> np.ndarray:
         """Equispaced null points: the response across the band is a sum of exponentials with delays

@@ -26,7 +26,8 @@ import os
 import time
 from pathlib import Path
 
-from ifproc.datapath.config import Config, as_int
+from ifproc.datapath.config import Config
+from ifproc.errors import as_int
 from ifproc.files import check_output_dir
 
 from . import metrics

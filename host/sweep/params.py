@@ -12,8 +12,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ifproc.datapath.config import as_int, read_toml
-from ifproc.errors import IfprocError
+from ifproc.datapath.config import read_toml
+from ifproc.errors import IfprocError, as_int
 
 SIM_ADC_MAX_BITS = 8  # host.leo.simulate writes int8 ADC codes
 MAX_POINTS = 10_000  # grid points of one sweep: each is a full emulator run (seconds to minutes)
@@ -49,8 +49,8 @@ class Param:
     kind : str
         ``"width"`` or ``"epoch"`` (acts within a coefficient epoch: slopes and update rates).
     apply : callable
-        ``apply(config_dict, scenario_kwargs, value)`` sets the fields; raises ValueError with the
-        reason for a value it cannot take.
+        ``apply(config_dict, scenario_kwargs, value)`` sets the fields; raises SweepError with the
+        reason for a value it cannot take (host.sweep.plan names the point and the parameter).
     """
 
     name: str
@@ -85,11 +85,11 @@ def _period(d: dict, s: dict, v: int) -> None:
 def _rate(d: dict, s: dict, v: int) -> None:
     fs = d["rates"]["fs_out_hz"]
     if v <= 0 or v > fs:
-        raise ValueError(f"must be in [1, {fs}] Hz")
+        raise SweepError(f"must be in [1, {fs}] Hz")
     if fs % v:
         lo, hi = fs // (fs // v + 1), fs // (fs // v)
         near = sorted({r for r in (lo, hi) if r > 0 and fs % r == 0})
-        raise ValueError(
+        raise SweepError(
             f"{fs} / {v} is not a whole number of output samples per epoch"
             + (f" (nearby rates that are: {', '.join(map(str, near))} Hz)" if near else "")
         )

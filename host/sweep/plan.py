@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ifproc.datapath.config import Config
-from ifproc.errors import ConfigError
+from ifproc.errors import ConfigError, as_int
 
 from .params import MAX_POINTS, PARAMS, POINTS_LIMIT, SIM_ADC_MAX_BITS, SweepError, reference_dict
 
@@ -121,7 +121,7 @@ class Plan:
         for n, v in values.items():
             try:
                 PARAMS[n].apply(d, s, v)
-            except ValueError as e:
+            except SweepError as e:
                 raise SweepError(f"point ({label}): {n} = {v}: {e}") from None
         if "adc.bits" in values and values["adc.bits"] > SIM_ADC_MAX_BITS:
             raise SweepError(
@@ -133,11 +133,12 @@ class Plan:
 
         try:
             cfg = Config.from_dict(d, source=f"point ({label})")
+        except ConfigError as e:  # from_dict's messages start with the source: the point
+            raise SweepError(str(e)) from None
+        try:
             dataclasses.replace(self.scenario, coeff_period_samples=s["coeff_period_samples"])
             Config.from_dict(reference_dict(cfg.to_dict()), source=f"reference for point ({label})")
-        except ConfigError as e:
-            raise SweepError(str(e) if str(e).startswith("point") else f"point ({label}): {e}") from None
-        except ScenarioError as e:
+        except (ConfigError, ScenarioError) as e:
             raise SweepError(f"point ({label}): {e}") from None
         cd = cfg.to_dict()
         key = digest(
@@ -215,7 +216,7 @@ def parse_pols(spec) -> tuple[str, ...]:
 
 def realizations(sc, k: int) -> tuple[Realization, ...]:
     """K realizations: seeds s, s+1, ... with the LEO elevation at 0, +1, -1, +2, ... LEO_STEP_DEG."""
-    if not isinstance(k, int) or isinstance(k, bool) or not 1 <= k <= MAX_SEEDS:
+    if as_int(k) is None or not 1 <= k <= MAX_SEEDS:
         raise SweepError(f"--seeds {k}: must be a whole number in [1, {MAX_SEEDS}]")
     out = []
     for i in range(k):

@@ -10,16 +10,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import os
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
 
-from ..errors import ConfigError
+from ..errors import ConfigError, as_int, need_int, need_number
 from .fir_design import N_TAPS, TAP_OFFSET, check_design, design_table  # noqa: F401  (the FIR's shape, re-exported)
-from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant, as_int
+from .fixed import MAX_BITS, Format, Overflow, Quantization, Requant
 
 INT64_SAFE_BITS = 62  # every intermediate magnitude stays below 2**62: headroom for one rounding add
 MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) stay below 2**53
@@ -28,32 +27,6 @@ MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) s
 # and the golden-vector files (ifproc.formats.schema) take their stage names from here.
 STAGES = ("fir", "coeff", "product", "beam")
 TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has one per beam
-
-
-def need_int(v: Any, name: str, lo: int, hi: int, error: type[Exception] = ConfigError) -> int:
-    """`v` as a Python int in [lo, hi] (NumPy integers too; bools and floats are not integers).
-
-    Raises
-    ------
-    ConfigError (or `error`)
-        Naming the field and the value.
-    """
-    i = as_int(v)
-    if i is None or not lo <= i <= hi:
-        raise error(f"{name}: {v!r} must be an integer in [{lo}, {hi}]")
-    return i
-
-
-def need_number(
-    v: Any, name: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False, error=ConfigError
-) -> float:
-    """`v` as a finite float in the interval from lo to hi (each end closed unless open), or `error`
-    naming the field and the value: NaN, infinities, bools and strings are refused."""
-    x = float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool) else math.nan
-    if not math.isfinite(x) or not lo <= x <= hi or (lo_open and x == lo) or (hi_open and x == hi):
-        span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-        raise error(f"{name}: {v!r} must be a finite number in {span}")
-    return x
 
 
 def _validate_requant(rq: Any, name: str) -> None:
@@ -445,8 +418,9 @@ class Config:
                     self.rates.fs_out_hz,
                     float(fir.passband_fraction),
                 )
-            except ValueError as e:
-                raise ConfigError(f"fir.{e} (for the designed table; fir.taps gives a table of any format)") from None
+            except ConfigError as e:  # it names its argument, a field of [fir] (the rates are checked above)
+                why = f"{e.why} (for the designed table; fir.taps gives a table of any format)"
+                raise e.renamed(f"fir.{e.field}", why=why) from None
         self.coeff.validate()
         _validate_requant(self.product, "product")
         _validate_requant(self.beam, "beam")

@@ -19,7 +19,7 @@ from typing import Any, NamedTuple
 
 import warp as wp
 
-from ..errors import InputError
+from ..errors import InputError, need_int
 from .config import TAP_STAGES, Config
 from .fir import swar_ok, wp_pack_iq
 from .fused_kernel import (
@@ -165,10 +165,8 @@ class Emulator(StreamCore):
             self._is_cpu = wp.get_device(self.device).is_cpu
         except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
             raise InputError(f"device: {device!r} is not available ({e})") from None
-        if n_threads is not None and (
-            not isinstance(n_threads, int) or isinstance(n_threads, bool) or not 1 <= n_threads <= 256
-        ):
-            raise InputError(f"n_threads: {n_threads!r} must be an integer in [1, 256]")
+        if n_threads is not None:
+            n_threads = need_int(n_threads, "n_threads", 1, 256, error=InputError)
         # A GPU launch is already parallel; host threads only help warp's serial CPU launches.
         self.n_threads = (n_threads or default_threads()) if self._is_cpu else 1
         self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None

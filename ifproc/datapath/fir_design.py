@@ -63,6 +63,8 @@ only on IEEE double arithmetic and libm sin/cos, so tables are reproducible.
 
 import math
 
+from ..errors import ConfigError, as_int, need_int, need_number
+
 N_TAPS = 8  # FIR taps per phase (the datapath's fixed structure, docs/fixed-point.md)
 TAP_OFFSET = 3  # tap k multiplies x[m - TAP_OFFSET + k]
 
@@ -74,42 +76,11 @@ _OFFSETS = tuple(k - TAP_OFFSET for k in range(N_TAPS))
 # ---------------------------------------------------------------- validation
 
 
-def _check_int(name, value, lo=None, hi=None):
-    # bool is an int subclass; a True/False here is always a caller bug.
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        lo_s = "-inf" if lo is None else str(lo)
-        hi_s = "inf" if hi is None else str(hi)
-        raise ValueError(f"{name} must be in [{lo_s}, {hi_s}], got {value!r}")
-
-
-def _check_rates(fs_in_hz, fs_out_hz, passband_fraction):
-    _check_int("fs_in_hz", fs_in_hz, lo=1)
-    _check_int("fs_out_hz", fs_out_hz, lo=1)
-    if fs_out_hz > fs_in_hz:
-        raise ValueError(f"fs_out_hz must be <= fs_in_hz ({fs_in_hz}), got {fs_out_hz}")
-    if not (
-        isinstance(passband_fraction, (int, float))
-        and not isinstance(passband_fraction, bool)
-        and 0.0 < passband_fraction < 1.0
-    ):
-        raise ValueError(f"passband_fraction must be in (0, 1), got {passband_fraction!r}")
-
-
-def _check_weight(stopband_weight):
-    if not (
-        isinstance(stopband_weight, (int, float))
-        and not isinstance(stopband_weight, bool)
-        and math.isfinite(stopband_weight)
-        and stopband_weight >= 0.0
-    ):
-        raise ValueError(f"stopband_weight must be a finite number >= 0, got {stopband_weight!r}")
-
-
-def _check_format(tap_bits, tap_frac):
-    _check_int("tap_bits", tap_bits, lo=2, hi=32)
-    _check_int("tap_frac", tap_frac, lo=0, hi=tap_bits + 7)
+def _rates(fs_in_hz, fs_out_hz, passband_fraction):
+    """(fs_in_hz, fs_out_hz, passband_fraction) as checked Python numbers."""
+    fs_in = need_int(fs_in_hz, "fs_in_hz", 1)
+    fs_out = need_int(fs_out_hz, "fs_out_hz", 1, fs_in)
+    return fs_in, fs_out, need_number(passband_fraction, "passband_fraction", 0, 1, lo_open=True, hi_open=True)
 
 
 def _bands(fs_in_hz, fs_out_hz, passband_fraction):
@@ -169,10 +140,9 @@ def design_row(d, fs_in_hz, fs_out_hz, passband_fraction=0.9, stopband_weight=DE
     much to fix by nudging rounded taps.  The constrained optimum (Lagrange multiplier, two solves with the same Q)
     costs almost nothing in ripple or rejection and leaves only rounding-level
     DC errors for ``design_table`` to correct."""
-    if not (isinstance(d, (int, float)) and not isinstance(d, bool) and 0.0 <= d < 1.0):
-        raise ValueError(f"d must be in [0, 1), got {d!r}")
-    _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
-    _check_weight(stopband_weight)
+    d = need_number(d, "d", 0, 1, hi_open=True)
+    fs_in_hz, fs_out_hz, passband_fraction = _rates(fs_in_hz, fs_out_hz, passband_fraction)
+    stopband_weight = need_number(stopband_weight, "stopband_weight", 0)
     fp, fsb = _bands(fs_in_hz, fs_out_hz, passband_fraction)
 
     def c_total(u):
@@ -257,11 +227,18 @@ def _dc_steps(q, scaled, lo, hi, step, need):
 def check_design(
     n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight=DEFAULT_STOPBAND_WEIGHT
 ):
-    """Raise ValueError (naming the argument and its value) where :func:`design_table` would refuse."""
-    _check_int("n_phases", n_phases, lo=1)
-    _check_format(tap_bits, tap_frac)
-    _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
-    _check_weight(stopband_weight)
+    """The arguments as Python numbers, in order; ConfigError (naming the argument and its value)
+    where :func:`design_table` would refuse them."""
+    n_phases = need_int(n_phases, "n_phases", 1)
+    tap_bits = need_int(tap_bits, "tap_bits", 2, 32)
+    tap_frac = need_int(tap_frac, "tap_frac", 0, tap_bits + 7)
+    return (
+        n_phases,
+        tap_bits,
+        tap_frac,
+        *_rates(fs_in_hz, fs_out_hz, passband_fraction),
+        need_number(stopband_weight, "stopband_weight", 0),
+    )
 
 
 def design_table(
@@ -280,7 +257,9 @@ def design_table(
     (default) they come from the DC-constrained design and are corrected so
     each sums to exactly 2**tap_frac (see the module docstring).  With
     ``unity_dc=False`` the rows are the plain LS design, merely rounded."""
-    check_design(n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight)
+    n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight = check_design(
+        n_phases, tap_bits, tap_frac, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight
+    )
     return tuple(
         _quantize_row(
             design_row(p / n_phases, fs_in_hz, fs_out_hz, passband_fraction, stopband_weight, unity_dc),
@@ -328,15 +307,16 @@ def table_report(table, tap_frac, fs_in_hz=155_000_000, fs_out_hz=103_000_000, p
     dc_gain_error             max over rows of |sum(h) / 2**tap_frac - 1|
     n_phases, tap_frac, tap_bits_used (two's-complement bits of the largest tap, sign included)
     """
-    rows = [tuple(r) for r in table]
-    if not rows:
-        raise ValueError("table must have at least one row, got 0")
+    given = [tuple(r) for r in table]
+    if not given:
+        raise ConfigError("table must have at least one row, got 0")
+    rows = [tuple(as_int(v) for v in r) for r in given]  # NumPy's integers too, as Python ints
     for i, r in enumerate(rows):
-        if len(r) != N_TAPS or any(isinstance(v, bool) or not isinstance(v, int) for v in r):
-            raise ValueError(f"table row {i} must hold {N_TAPS} integers, got {r!r}")
-    _check_int("tap_frac", tap_frac, lo=0)
-    _check_rates(fs_in_hz, fs_out_hz, passband_fraction)
-    _check_int("n_freq", n_freq, lo=2)
+        if len(r) != N_TAPS or None in r:
+            raise ConfigError(f"table row {i} must hold {N_TAPS} integers, got {given[i]!r}")
+    tap_frac = need_int(tap_frac, "tap_frac", 0)
+    fs_in_hz, fs_out_hz, passband_fraction = _rates(fs_in_hz, fs_out_hz, passband_fraction)
+    n_freq = need_int(n_freq, "n_freq", 2)
     fp, fsb = _bands(fs_in_hz, fs_out_hz, passband_fraction)
     n_phases = len(rows)
     pass_f = _grid(0.0, fp, n_freq)

@@ -11,11 +11,9 @@ the executable specification; :func:`ifproc.datapath.requant.wp_requantize` is t
 from __future__ import annotations
 
 import enum
-import operator
 from dataclasses import dataclass
-from typing import Any
 
-from ..errors import ConfigError
+from ..errors import ConfigError, as_int, need_int
 
 MAX_BITS = 32  # every datapath word is stored in an int32 container
 
@@ -39,17 +37,6 @@ class Overflow(enum.IntEnum):
     SAT_ZERO = 1  # replace by zero
     SAT_SYM = 2  # clamp to [-max, +max]: the most negative code is never produced (signed only)
     WRAP = 3  # keep the low `bits` bits, two's complement
-
-
-def as_int(v: Any) -> int | None:
-    """`v` as a Python int when it is an integer (an int, or an integer type such as numpy.int64
-    that implements ``__index__``); None for bools (Python's or NumPy's), floats and the rest."""
-    if isinstance(v, bool) or type(v).__name__ == "bool_":
-        return None
-    try:
-        return operator.index(v)
-    except TypeError:
-        return None
 
 
 def _parse_enum(enum_cls, value, field: str):
@@ -84,11 +71,8 @@ class Format:
     def validate(self, field: str) -> None:
         if not isinstance(self.signed, bool):
             raise ConfigError(f"{field}.signed: {self.signed!r} is not a boolean")
-        lo_bits = 2 if self.signed else 1
-        if not isinstance(self.bits, int) or isinstance(self.bits, bool) or not lo_bits <= self.bits <= MAX_BITS:
-            raise ConfigError(f"{field}.bits: {self.bits!r} must be an integer in [{lo_bits}, {MAX_BITS}]")
-        if not isinstance(self.frac, int) or isinstance(self.frac, bool) or not 0 <= self.frac <= 48:
-            raise ConfigError(f"{field}.frac: {self.frac!r} must be an integer in [0, 48]")
+        need_int(self.bits, f"{field}.bits", 2 if self.signed else 1, MAX_BITS)
+        need_int(self.frac, f"{field}.frac", 0, 48)
 
     @property
     def min_int(self) -> int:

@@ -19,8 +19,8 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import InputError
-from .config import MAX_SAMPLE_INDEX, STAGES, Config, as_int
+from ..errors import InputError, as_int, need_int
+from .config import MAX_SAMPLE_INDEX, STAGES, Config
 from .resampler import delay_register, input_floor
 
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
@@ -117,10 +117,7 @@ class StreamCore:
     def __init__(self, config: Config, start_sample: int = 0):
         if not isinstance(config, Config):
             raise InputError(f"config: expected an ifproc.Config, got {type(config).__name__}")
-        start = as_int(start_sample)
-        if start is None or not 0 <= start <= MAX_SAMPLE_INDEX:
-            raise InputError(f"start_sample: {start_sample!r} must be an integer in [0, {MAX_SAMPLE_INDEX}]")
-        start_sample = start
+        start_sample = need_int(start_sample, "start_sample", 0, MAX_SAMPLE_INDEX, error=InputError)
         self.config = config
         self._busy = threading.Lock()
         topo = config.topology

@@ -33,7 +33,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from ..datapath.config import STAGES, Config
-from ..errors import IfprocError
+from ..errors import IfprocError, as_int, need_int
 from ..files import write_atomic
 from .export import file_stem, read_hex
 from .reader import GoldenFile
@@ -491,7 +491,7 @@ def read_saturation_json(path: str) -> dict[str, list[int]]:
         for k, row in enumerate(rows):
             idx, n = (row.get("index"), row.get("count")) if isinstance(row, dict) else (None, None)
             for name, v in (("index", idx), ("count", n)):
-                if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                if as_int(v) is None or v < 0:
                     raise IfprocError(f"{path}: totals.{stage}[{k}].{name} = {v!r} is not a non-negative integer")
             counts[idx] = n
         if sorted(counts) != list(range(len(counts))):
@@ -566,9 +566,9 @@ class _TestbenchGolden:
                 topic = channel.get("topic") if isinstance(channel, dict) else None
                 if (
                     topic not in by_topic
-                    or not isinstance(entry.get("bits"), int)
+                    or as_int(entry.get("bits")) is None
                     or not isinstance(entry.get("path"), str)
-                    or not isinstance(first, int)
+                    or as_int(first) is None
                 ):
                     raise IfprocError(
                         f"{mpath}: files[{k}] ({entry.get('path')!r}): unknown channel, or a path, bits or "
@@ -681,8 +681,8 @@ def _check_args(opt: _Options) -> None:
         ("find_latency", 0, MAX_FIND_LATENCY),
     ):
         v = getattr(opt, name)
-        if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi):
-            raise IfprocError(f"{name}: {v!r} must be an integer in [{lo}, {hi}]")
+        if v is not None:
+            need_int(v, name, lo, hi, error=IfprocError)
     if opt.find_latency is not None and opt.skip_words:
         raise IfprocError("find_latency and skip_words: give one (find_latency searches the words to skip)")
 

@@ -65,7 +65,10 @@ RUN = [
     case("config-missing", ["run", "--config", "{tmp}/missing.toml"], "missing.toml: cannot read"),
     case("config-a-dir", ["run", "--config", "{tmp}/a_dir"], "a_dir: cannot read"),
     cfg(
-        "config-designed-fir", "[fir]\ntap_bits = 4\ntap_frac = 15\n", "fir.tap_frac must be in [0, 11], got 15", "run"
+        "config-designed-fir",
+        "[fir]\ntap_bits = 4\ntap_frac = 15\n",
+        "fir.tap_frac: 15 must be an integer in [0, 11] (for the designed table",
+        "run",
     ),
     cfg("config-topology", "[topology]\nn_antennas = 3\n", "c.toml: [topology] is set by the scenario", "run"),
     cfg(
@@ -199,7 +202,11 @@ GOLDEN = [
 ]
 
 CONFIG = [
-    cfg("designed-fir", "[fir]\ntap_bits = 4\ntap_frac = 15\n", "c.toml: fir.tap_frac must be in [0, 11], got 15"),
+    cfg(
+        "designed-fir",
+        "[fir]\ntap_bits = 4\ntap_frac = 15\n",
+        "c.toml: fir.tap_frac: 15 must be an integer in [0, 11] (for the designed",
+    ),
     case("latin-1", ["config", "--config", "{tmp}/c.toml"], "c.toml: not UTF-8 text", {"c.toml": b"[a]\nb='\xe9'\n"}),
     case("a-dir", ["config", "--config", "{tmp}/a_dir"], "a_dir: cannot read"),
     case("empty", ["config", "--config", ""], "--config '': empty"),

@@ -80,6 +80,46 @@ def test_bad_files_are_refused_naming_file_and_key(tmp_path, text, message):
     assert "s.toml" in str(e.value) and message in str(e.value), str(e.value)
 
 
+@pytest.mark.parametrize(
+    "cls, kw, field",
+    [
+        (ToneScenario, {"name": ""}, "name"),
+        (ToneScenario, {"pols": ("Z",)}, "pols"),
+        (ToneScenario, {"seed": True}, "seed"),
+        (ToneScenario, {"traffic": "x"}, "traffic"),
+        (ToneScenario, {"tunings": 0}, "tunings"),
+        (ToneScenario, {"subsets": ((1.5,),)}, "subsets"),
+        (ToneScenario, {"antennas": ()}, "antennas"),
+        (ToneScenario, {"antennas": ("1a", "1a")}, "antennas"),
+        (ToneScenario, {"antennas": ("zz",)}, "antennas"),
+        (ToneScenario, {"duration_ms": 60_000.0, "block_ms": 0.001}, "block_ms"),
+        (LeoScenario, {"array": "vla"}, "array"),
+        (LeoScenario, {"n_antennas": 43}, "n_antennas"),
+        (LeoScenario, {"freq_hz": float("nan")}, "freq_hz"),
+        (LeoScenario, {"window_ms": 4.0005}, "window_ms"),
+        (LeoScenario, {"window_ms": 0.2}, "window_ms"),
+        (LeoScenario, {"tone_spacing_hz": 250_001.0}, "tone_spacing_hz"),
+        # host.model.weights.NullBand's checks, named by the scenario's fields
+        (LeoScenario, {"null_bandwidth_hz": 200e6}, "null_bandwidth_hz"),
+        (LeoScenario, {"depth_db": 0.0}, "depth_db"),
+        (LeoScenario, {"method": "x"}, "method"),
+    ],
+)
+def test_each_field_check_names_its_field_as_an_attribute(cls, kw, field):
+    with pytest.raises(ScenarioError) as e:  # from_dict names the file's key scenario.FIELD by it
+        cls(**kw)
+    assert e.value.field == field and str(e.value).startswith(f"{field}: "), str(e.value)
+
+
+def test_integers_are_taken_numpy_s_too_and_bools_are_not():
+    sc = from_dict({"kind": "leo", "seed": np.int64(3), "freq_hz": np.int32(10**9), "null_points": np.uint8(5)})
+    assert (sc.seed, sc.freq_hz, sc.null_points) == (3, 1e9, 5) and type(sc.seed) is int
+    assert type(sc.freq_hz) is float and from_dict(sc.to_dict()) == sc
+    for key in ("seed", "freq_hz"):
+        with pytest.raises(ScenarioError, match=rf"scenario\.{key} = True must be an? (integer|number)"):
+            from_dict({"kind": "leo", key: True})
+
+
 def test_non_utf8_and_missing_files(tmp_path):
     p = tmp_path / "latin.toml"
     p.write_bytes(b"[scenario]\nkind = 'tone'\nname = '\xe9'\n")

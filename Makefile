@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run lint test test-fast bench clean iverilog
+.PHONY: run lint test test-fast bench clean simulators
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,26 +21,33 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: $(STAMP) iverilog
+test: $(STAMP) simulators
 	$(BIN)/python -m pytest -q
 
 # Everything but the tests marked slow (end-to-end runs, the paper figures, the long CLI runs).
-test-fast: $(STAMP) iverilog
+test-fast: $(STAMP) simulators
 	$(BIN)/python -m pytest -q -m "not slow"
 
-# The RTL tests (tests/rtl: the reference RTL under cocotb) simulate with Icarus Verilog, Debian's
-# iverilog: installed here when it is missing and we are root (CI); otherwise they are skipped,
-# and this says why.
-iverilog:
-	@command -v iverilog >/dev/null 2>&1 || { \
+# Two Debian packages the tests use where they are installed: Icarus Verilog (iverilog) simulates
+# the reference RTL under cocotb (tests/rtl), GHDL (ghdl) analyses the exported VHDL package
+# (tests/formats/test_export_testbench.py). The missing ones are installed here, with one
+# apt-get update, when we are root and have apt-get (CI); otherwise their tests are skipped, and
+# this says which.
+SIMULATORS := iverilog ghdl
+simulators:
+	@missing=; for tool in $(SIMULATORS); do command -v $$tool >/dev/null 2>&1 || missing="$$missing $$tool"; done; \
+	[ -z "$$missing" ] || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "make: installing Debian's iverilog for the RTL tests"; \
-	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq iverilog >/dev/null; } \
-	      || echo "make: apt-get could not install iverilog: the RTL tests (tests/rtl) will be skipped"; \
+	    echo "make: installing Debian's$$missing for the tests"; \
+	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; } \
+	      || echo "make: apt-get could not install$$missing"; \
 	  else \
-	    echo "make: iverilog is missing and this user cannot install it (not root or no apt-get): the RTL" \
-	         "tests (tests/rtl) will be skipped; install it with: sudo apt-get install iverilog"; \
-	  fi; }
+	    echo "make: missing$$missing and this user cannot install it (not root or no apt-get);" \
+	         "install it with: sudo apt-get install$$missing"; \
+	  fi; \
+	  command -v iverilog >/dev/null 2>&1 || echo "make: without iverilog the RTL tests (tests/rtl) are skipped"; \
+	  command -v ghdl >/dev/null 2>&1 || echo "make: without ghdl the VHDL package test" \
+	    "(tests/formats/test_export_testbench.py) is skipped"; }
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json

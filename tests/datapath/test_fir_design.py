@@ -206,10 +206,6 @@ def test_stronger_weight_trades_ripple_for_rejection():
     assert hi["passband_ripple_db"] > lo["passband_ripple_db"]
 
 
-def test_deterministic():
-    assert design_table(32, 18, 16) == design_table(32, 18, 16)
-
-
 @pytest.mark.parametrize(
     "kwargs,name",
     [

@@ -16,14 +16,17 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
   `emulator`); `fir_design` designs the default FIR table.  It imports only itself, `errors` and
   `_version`.
 * ``ifproc.formats``: the golden-vector files (MCAP `schema`, `recorder`, `reader`, `export`,
-  `verify`) and the testbench directory exported from them (`testbench`).  They import
+  `verify` and its `report`) and the testbench directory exported from them (`testbench` writes
+  it, `hdl` its configuration packages, `tbdir` its format and reader).  They import
   `errors`, `_version`, `files` and the warp-free part of the datapath (`fixed`, `config`), never warp
   or a kernel module, and hand out plain buffers
-  (objects with ``__array_interface__``) that the emulators accept.
-* ``ifproc.testbench``: the cocotb kit (`tbdir` reads an exported testbench directory, `kit`
-  drives and checks an RTL inside the simulator, `report`, `runner`).  It imports `errors`,
-  `_version`, `files`, cocotb and cocotb_tools, never the file formats (it reads no MCAP), warp or a
-  kernel; `tbdir`, `report` and `runner` load no cocotb when imported.
+  (objects with ``__array_interface__``) that the emulators accept; `tbdir` imports only the
+  standard library, `errors`, `config` and `fixed` (no mcap).
+* ``ifproc.testbench``: the cocotb kit (`kit` drives and checks an RTL inside the simulator,
+  `report`, `runner`).  It imports `errors`, `_version`, `files`, cocotb, cocotb_tools and, of the
+  file formats, only `ifproc.formats.tbdir` (it reads the testbench directory, no MCAP), never warp
+  or a kernel; `report`, `runner` and `ifproc.formats.tbdir` load none of cocotb, mcap, warp, numpy
+  when imported.
 * ``ifproc.files``: atomic file writes (a temporary name beside the target, renamed when
   complete); ``ifproc.errors``: the error types.  Both import only the standard library.
 * ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc

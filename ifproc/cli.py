@@ -336,7 +336,8 @@ def cmd_export(args) -> int:
 
 def _export_testbench(args, golden) -> int:
     """The whole testbench directory (ifproc.formats.testbench); warnings go to stderr."""
-    from .formats.testbench import MANIFEST, write_testbench
+    from .formats.tbdir import MANIFEST
+    from .formats.testbench import write_testbench
 
     tb = write_testbench(golden, args.out, force=args.force)
     for w in tb.warnings:
@@ -393,7 +394,8 @@ def _verify_args(args) -> dict:
 def cmd_verify(args) -> int:
     """Compare RTL output with a golden file; print mismatches, a table for several channels, a
     summary; exit 0 (bit-exact), 1 (samples or counters differ) or 2 (bad input)."""
-    from .formats.verify import Report, verify, write_junit
+    from .formats.report import Report, write_junit
+    from .formats.verify import verify
 
     opts = _verify_args(args)
     try:

@@ -6,10 +6,13 @@
   ``ifproc._version``, ``ifproc.files`` (atomic writes) and the warp-free datapath modules
   ``ifproc.datapath.config`` and ``ifproc.datapath.fixed``; what it imports at module level,
   followed through the tree (parent packages' ``__init__`` included), never reaches warp or numpy.
+  ``ifproc.formats.tbdir`` (the testbench directory's format and reader, which the kit shares)
+  imports only the standard library, ``ifproc.errors`` and those two datapath modules.
 * ``ifproc.testbench`` (the cocotb kit) imports only the standard library, cocotb, cocotb_tools,
-  itself, ``ifproc.errors``, ``ifproc._version`` and ``ifproc.files``: it reads the exported testbench directory,
-  never the MCAP file; its modules that run outside the simulator (``tbdir``, ``report``,
-  ``runner``) load none of cocotb, mcap, warp, numpy when imported.
+  itself, ``ifproc.errors``, ``ifproc._version``, ``ifproc.files`` and, of ``ifproc.formats``,
+  ``ifproc.formats.tbdir``: it reads the exported testbench directory, never the MCAP file; its
+  modules that run outside the simulator (``report``, ``runner``, and ``ifproc.formats.tbdir``) load
+  none of cocotb, mcap, warp, numpy when imported.
 * Nothing under ``ifproc/`` imports numpy; only ``ifproc/cli.py`` imports ``host``, and only
   inside functions.
 * ``host`` is by feature over a shared model (host/__init__.py's docstring): every module belongs to
@@ -50,6 +53,8 @@ FORMATS_OK = (
     "ifproc.datapath.fixed",
 )
 FORMATS_NEVER = ("warp", "numpy")
+TBDIR = "ifproc.formats.tbdir"
+TBDIR_OK = ("ifproc.errors", "ifproc.datapath.config", "ifproc.datapath.fixed")
 # host's packages, lowest first -> the host packages each may import (host/__init__.py's docstring)
 HOST_LAYERS = {
     "host.model": (),
@@ -59,7 +64,7 @@ HOST_LAYERS = {
     "host.paper": ("host.model",),
     "host.sweep": ("host.model", "host.scenario", "host.leo"),
 }
-TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version", "ifproc.files")
+TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version", "ifproc.files", TBDIR)
 
 
 @dataclass(frozen=True)
@@ -153,7 +158,7 @@ class Violation:
     path: str  # relative to the checkout
     line: int | None
     rule: str  # numpy | host | host-eager | host-map | host-layer | datapath | formats | formats-loads |
-    # testbench | circle | file-lookup
+    # tbdir | testbench | circle | file-lookup
     text: str
 
     def __str__(self) -> str:
@@ -225,11 +230,14 @@ def check_layout(root: Path) -> list[Violation]:
                     "ifproc.formats imports only stdlib, mcap, ifproc.formats.*, errors, "
                     "_version, ifproc.datapath.config and .fixed",
                 )
+            if mod == TBDIR and not (top in STDLIB or _under(i.target, TBDIR_OK)):
+                report(i, "tbdir", f"{TBDIR} imports only stdlib, errors, ifproc.datapath.config and .fixed")
             if _under(mod, ("ifproc.testbench",)) and not (top in STDLIB or _under(i.target, TESTBENCH_OK)):
                 report(
                     i,
                     "testbench",
-                    "ifproc.testbench imports only stdlib, cocotb, cocotb_tools, ifproc.testbench.*, errors, _version",
+                    "ifproc.testbench imports only stdlib, cocotb, cocotb_tools, ifproc.testbench.*, errors, "
+                    f"_version, files and {TBDIR}",
                 )
         if _under(mod, ("ifproc.formats",)):
             for loaded, chain in _eager_closure(mod, imports).items():
@@ -288,7 +296,8 @@ def test_the_tree_follows_the_layout_rules():
 def test_the_formats_modules_load_neither_warp_nor_numpy():
     code = (
         "import sys, ifproc.formats.reader, ifproc.formats.recorder, ifproc.formats.export, "
-        "ifproc.formats.verify; print(sorted(m for m in ('warp', 'numpy') if m in sys.modules))"
+        "ifproc.formats.verify, ifproc.formats.testbench; "
+        "print(sorted(m for m in ('warp', 'numpy') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -296,7 +305,7 @@ def test_the_formats_modules_load_neither_warp_nor_numpy():
 
 def test_the_testbench_kit_outside_the_simulator_loads_neither_cocotb_nor_mcap():
     code = (
-        "import sys, ifproc.testbench.tbdir, ifproc.testbench.report, ifproc.testbench.runner; "
+        "import sys, ifproc.formats.tbdir, ifproc.testbench.report, ifproc.testbench.runner; "
         "print(sorted(m for m in ('cocotb', 'mcap', 'warp', 'numpy') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
@@ -338,6 +347,8 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
             "ifproc/other.py": "def g():\n    from host.x import y\n",
             "ifproc/testbench/__init__.py": "",
             "ifproc/testbench/kit.py": "import cocotb\nfrom ..formats import schema\n",  # the kit reads no MCAP
+            "ifproc/testbench/runner.py": "from ..formats.tbdir import T\nfrom ..formats import tbdir\n",  # allowed
+            "ifproc/formats/tbdir.py": "from ..datapath import config\nfrom ..errors import E\nfrom .schema import S\n",
             "host/__init__.py": "",
             "host/model/__init__.py": "",
             "host/model/x.py": """\
@@ -368,6 +379,8 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         ("ifproc/formats/schema.py", None, "formats-loads"),
         ("ifproc/other.py", 2, "host"),
         ("ifproc/testbench/kit.py", 2, "testbench"),
+        ("ifproc/formats/tbdir.py", 3, "tbdir"),  # schema would load mcap into the kit
+        ("ifproc/formats/tbdir.py", None, "formats-loads"),  # config: ifproc.datapath's __init__ loads warp
         ("host/model/x.py", 3, "file-lookup"),
         ("host/model/y.py", 1, "host-layer"),  # ifproc
         ("host/model/y.py", 2, "host-layer"),  # a higher package
@@ -375,4 +388,4 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         ("host/leo/run.py", None, "circle"),  # host.leo.run <-> host.leo.sim
         ("ifproc/datapath/config.py", None, "circle"),  # config <-> formats.schema
     }, "\n".join(map(str, bad))
-    assert len(bad) == 16
+    assert len(bad) == 18

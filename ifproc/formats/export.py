@@ -3,7 +3,8 @@
 Hex words (one per line, no address records): a complex sample of a B-bit format is one 2B-bit
 word, I in the high half and Q in the low half (a, b for stage 'coeff'), each B-bit two's
 complement: {I[B-1:0], Q[B-1:0]}, ceil(2B/4) hex digits.  Line k holds sample first_sample + k.
-`read_hex` is the strict inverse used by `ifproc verify`.
+`ifproc.formats.tbdir` holds the word format (packing, digits) and `read_hex`, the strict inverse
+used by `ifproc verify`.
 """
 
 from __future__ import annotations
@@ -13,13 +14,13 @@ import contextlib
 import json
 import os
 import sys
-from collections.abc import Iterator
 
 from .._version import __version__
 from ..errors import IfprocError
 from ..files import OutputSet, open_atomic
 from .reader import GoldenFile
 from .schema import Identity, decode_block
+from .tbdir import component_names, hex_digits, hex_word, pack_word
 
 SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
 _TYPECODES = {1: "b", 2: "h", 4: "i"}
@@ -41,59 +42,6 @@ def file_stem(ident: Identity) -> str:
     return ident.topic.strip("/").replace("/", "_")
 
 
-def hex_digits(bits: int) -> int:
-    """The number of hex digits of one packed word.
-
-    Parameters
-    ----------
-    bits : int
-        Width B of each of I and Q.
-
-    Returns
-    -------
-    int
-        The digits of a 2B-bit ``{I, Q}`` word: ceil(2B / 4).
-    """
-    return -(-2 * bits // 4)
-
-
-def pack_word(i: int, q: int, bits: int) -> int:
-    """Pack one complex sample into a 2B-bit word ``{I[B-1:0], Q[B-1:0]}``.
-
-    Parameters
-    ----------
-    i, q : int
-        The components, signed integer codes (for stage ``'coeff'``: a, b).
-    bits : int
-        Width B of each component; its two's complement low B bits are kept.
-
-    Returns
-    -------
-    int
-        The unsigned word, I in the high half and Q in the low half.
-    """
-    mask = (1 << bits) - 1
-    return ((i & mask) << bits) | (q & mask)
-
-
-def to_signed(v: int, bits: int) -> int:
-    """Read an unsigned B-bit field as two's complement.
-
-    Parameters
-    ----------
-    v : int
-        The field, in [0, 2**bits).
-    bits : int
-        Its width B.
-
-    Returns
-    -------
-    int
-        The signed value, in [-2**(B-1), 2**(B-1)).
-    """
-    return v - (1 << bits) if v >> (bits - 1) else v
-
-
 def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
     """(bits, frac, first sample) of a channel, from its first block."""
     info = golden.channels[ident.topic]
@@ -104,7 +52,7 @@ def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
 
 def _header(golden: GoldenFile, ident: Identity, bits: int, frac: int, first: int, comment: str) -> list[str]:
     info = golden.channels[ident.topic]
-    names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
+    names = component_names(ident.stage)
     return [
         f"{comment} ifproc {__version__} export of {os.path.basename(golden.path)}: stage {ident.stage}, "
         f"{ident.describe()}, s{bits}.{frac} ({info.metadata.get('requant', '')})",
@@ -119,7 +67,7 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
 
     The file starts with two ``//`` comment lines (source, stage, channel, format, sample range
     and rate, word layout); line k after them holds sample ``first_sample + k`` as
-    :func:`pack_word` packs it, :func:`hex_digits` digits wide, lower case.
+    :func:`~ifproc.formats.tbdir.pack_word` packs it, :func:`~ifproc.formats.tbdir.hex_digits` digits wide, lower case.
 
     Parameters
     ----------
@@ -200,65 +148,6 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
     return counts
 
 
-def read_hex(path: str, bits: int) -> Iterator[tuple[int, int, int]]:
-    """Read a $readmemh hex file of ``{I, Q}`` words strictly: the inverse of :func:`write_hex`.
-
-    ``//`` comments, blank lines and ``_`` digit separators are accepted, upper or lower case;
-    anything else is an error that names the file, the line and the text.  The file is read
-    lazily, so errors are raised while iterating.
-
-    Parameters
-    ----------
-    path : str
-        The hex file (e.g. an RTL simulation's ``$writememh`` output).
-    bits : int
-        Width B of each of I and Q: a word has at most ``hex_digits(bits)`` digits (leading
-        zeros count: a longer word comes from a writer of another width) and 2B bits.
-
-    Yields
-    ------
-    tuple of (int, int, int)
-        ``(line number, I, Q)`` of each word, line numbers from 1, I and Q signed.
-
-    Raises
-    ------
-    IfprocError
-        If the file cannot be read, or a line holds an address record (``@...``), a non-hex
-        character (an X or Z from the simulation, say), a word wider than 2B bits, or more than
-        one word.
-    """
-    digits = hex_digits(bits)
-    try:
-        f = open(path)
-    except OSError as e:
-        raise IfprocError(f"{path}: cannot read ({e.strerror})") from None
-    with f:
-        for ln, line in enumerate(f, 1):
-            text = line.split("//", 1)[0].strip()
-            if not text:
-                continue
-            for word in text.split():
-                w = word.replace("_", "")
-                if w.startswith("@"):
-                    raise IfprocError(
-                        f"{path}:{ln}: address record {word!r}: expected one word per line, "
-                        "consecutive samples, no addresses"
-                    )
-                bad = next((c for c in w if c not in "0123456789abcdefABCDEF"), None)
-                if bad is not None:
-                    hint = " (an X or Z from the simulation?)" if bad in "xXzZ?" else ""
-                    raise IfprocError(f"{path}:{ln}: {word!r} has a non-hex character {bad!r}{hint}")
-                v = int(w, 16)
-                if len(w) > digits or v >> (2 * bits):  # more digits, even zeros: a writer of another width
-                    raise IfprocError(
-                        f"{path}:{ln}: word {word!r} is wider than {2 * bits} bits "
-                        f"({digits} hex digits: {{I[{bits - 1}:0], Q[{bits - 1}:0]}} of s{bits})"
-                    )
-                if len(text.split()) > 1:
-                    raise IfprocError(f"{path}:{ln}: {len(text.split())} words on one line; expected one per line")
-                yield ln, to_signed(v >> bits, bits), to_signed(v & ((1 << bits) - 1), bits)
-
-
 def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
     """Write one channel as CSV: two ``#`` comment lines, a header row, one row per sample.
 
@@ -288,7 +177,7 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
         file stays.
     """
     bits, frac, first = _stream_format(golden, ident)
-    names = ("a", "b") if ident.stage == "coeff" else ("I", "Q")
+    names = component_names(ident.stage)
     n = 0
     with open_atomic(path) as f:
         f.write("\n".join(_header(golden, ident, bits, frac, first, "#")) + "\n")
@@ -396,9 +285,7 @@ def write_coe(golden: GoldenFile, path: str) -> int:
     cfg = golden.config
     taps = golden.fir_table
     bits = cfg.fir.tap_bits
-    digits = -(-bits // 4)
-    mask = (1 << bits) - 1
-    words = [f"{h & mask:0{digits}x}" for row in taps for h in row]
+    words = [hex_word(h, bits) for row in taps for h in row]
     with open_atomic(path) as f:
         f.write(
             f"; ifproc {__version__} FIR table from {os.path.basename(golden.path)}: {cfg.fir.n_phases} phases x "

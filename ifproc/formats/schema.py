@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from ..datapath.config import STAGES, TAP_STAGES  # noqa: F401  (TAP_STAGES: for ifproc.cli)
 from ..errors import IfprocError
+from .tbdir import describe_channel
 
 FORMAT_NAME = "ifproc-golden"
 FORMAT_VERSION = 1
@@ -82,11 +83,7 @@ class Identity:
         return f"{self.antenna}/{self.pol}/{self.tuning}/{self.beam}"
 
     def describe(self) -> str:
-        if self.stage == "adc":
-            return f"stream (antenna {self.antenna}, pol {self.pol}, tuning {self.tuning})"
-        if self.stage == "beam":
-            return f"beam (pol {self.pol}, tuning {self.tuning}, beam {self.beam})"
-        return f"path (antenna {self.antenna}, pol {self.pol}, tuning {self.tuning}, beam {self.beam})"
+        return describe_channel(self.stage, self.antenna, self.pol, self.tuning, self.beam)
 
 
 def stage_identities(config, stage: str) -> list[Identity]:

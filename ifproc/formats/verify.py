@@ -1,7 +1,8 @@
 """Compare an RTL simulation's output with a golden file, sample by sample (`ifproc verify`).
 
 The golden side is an ``ifproc-golden`` MCAP file or a testbench directory that ``ifproc export
---format testbench`` wrote (its manifest.json lists every channel file).  The result is one of:
+--format testbench`` wrote (:class:`~ifproc.formats.tbdir.TestbenchDir` reads it and checks it
+whole, as the cocotb kit does).  The result is one of:
 
 * a $readmemh hex file of one channel, as ``ifproc export --format hex`` writes it (word k =
   golden sample first_sample + k);
@@ -18,9 +19,9 @@ after the golden channel's first sample, is an error.  RTL output usually starts
 latency: `skip_words` drops the first words of a hex result, `first_sample` names the golden
 sample its first kept word is, `find_latency` searches the offset (0 ... K words) at which the
 result matches.  A result that differs but matches the golden shifted by a few words says so
-(:attr:`ChannelResult.shift`).  Exit codes (:attr:`Report.exit_code`): 0 bit-exact, 1 samples or
-counters differ (or no latency matches), 2 bad input (including, per channel, a result of the
-wrong length or an unreadable file).
+(:attr:`ChannelResult.shift`).  The outcome is a :class:`~ifproc.formats.report.Report`; its exit
+codes (:attr:`Report.exit_code`): 0 bit-exact, 1 samples or counters differ (or no latency
+matches), 2 bad input (including, per channel, a result of the wrong length or an unreadable file).
 """
 
 from __future__ import annotations
@@ -29,15 +30,15 @@ import array
 import json
 import os
 import time
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..datapath.config import STAGES, Config
 from ..errors import IfprocError
-from ..files import write_atomic
-from .export import file_stem, read_hex
+from .export import file_stem
 from .reader import GoldenFile
+from .report import ChannelResult, Report, SaturationCheck, shift_note
 from .schema import SAMPLE_STAGES, Identity, decode_block, stage_identities
+from .tbdir import MANIFEST, SATURATION_FILE, Mismatch, TestbenchDir, read_hex, read_saturation_json
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 MAX_FIND_LATENCY = 1 << 20  # words searched by find_latency at most
@@ -45,244 +46,6 @@ MAX_REPORT = 1 << 20  # mismatches kept at most
 MAX_INDEX = (1 << 53) - 1  # sample indices and word counts
 HINT_SHIFTS = 64  # a differing result is tried shifted by up to this many words (or find_latency's K)
 MIN_SHIFT_OVERLAP = 16  # samples a shifted match must span to be reported
-MANIFEST = "manifest.json"  # of a testbench directory (ifproc.formats.testbench)
-SATURATION_FILE = "saturation.json"
-EXIT_OK, EXIT_MISMATCH, EXIT_ERROR = 0, 1, 2
-
-
-@dataclass(frozen=True)
-class Mismatch:
-    """One sample where the result differs from the golden file.
-
-    Attributes
-    ----------
-    ident : Identity
-        The channel.
-    sample : int
-        The golden sample index.
-    expected, got : tuple of (int, int)
-        The golden and the result's ``(I, Q)`` (``(a, b)`` for stage ``'coeff'``), signed
-        integer codes.
-    bits : int
-        Width of each component, for the hex rendering.
-    where : str
-        Where the result's sample is: ``'FILE:LINE'`` for a hex result, the topic for an MCAP
-        result.
-    """
-
-    ident: Identity
-    sample: int
-    expected: tuple[int, int]
-    got: tuple[int, int]
-    bits: int
-    where: str
-
-    def describe(self) -> str:
-        """One line for a person: stage, channel, sample, place, and both values in hex and decimal.
-
-        Returns
-        -------
-        str
-            E.g. ``stage beam, beam (pol X, tuning 0, beam 0), sample 17 (out.hex:19):
-            expected I=0x0012 (18) Q=0xfffe (-2), got I=0x0013 (19) Q=0xfffe (-2)``.
-        """
-        names = ("a", "b") if self.ident.stage == "coeff" else ("I", "Q")
-        digits = -(-self.bits // 4)
-        mask = (1 << self.bits) - 1
-
-        def fmt(pair: tuple[int, int]) -> str:
-            return " ".join(f"{nm}=0x{v & mask:0{digits}x} ({v})" for nm, v in zip(names, pair))
-
-        return (
-            f"stage {self.ident.stage}, {self.ident.describe()}, sample {self.sample} ({self.where}): "
-            f"expected {fmt(self.expected)}, got {fmt(self.got)}"
-        )
-
-
-@dataclass
-class ChannelResult:
-    """The comparison of one channel.
-
-    Attributes
-    ----------
-    ident : Identity
-        The channel.
-    result : str
-        The result file (or topic) it was compared with.
-    golden_range : tuple of (int, int)
-        The golden channel's samples ``[first, end)``.
-    compared : int
-        Samples compared.
-    first_compared : int or None
-        Golden index of the first compared sample.
-    mismatches : int
-        Samples that differ.
-    first : list of Mismatch
-        The first of them (at most the report's `max_report`, over all channels).
-    latency : int or None
-        Words of the result dropped before its first compared word (given, or found).
-    latency_searched : int or None
-        With find_latency: the largest offset tried; ``latency`` None then means none matched.
-    partial : bool
-        Whether less than the golden range was compared (only with allow_partial).
-    shift : int or None
-        For a differing result: the shift s (words) at which it matches the golden exactly, its
-        kept word k being golden sample ``first_compared + k + s``.
-    error : str or None
-        Why the channel could not be compared (a directory of results: the channel's line).
-    """
-
-    ident: Identity
-    result: str
-    golden_range: tuple[int, int]
-    compared: int = 0
-    first_compared: int | None = None
-    mismatches: int = 0
-    first: list[Mismatch] = field(default_factory=list)
-    latency: int | None = None
-    latency_searched: int | None = None
-    partial: bool = False
-    shift: int | None = None
-    error: str | None = None
-
-    @property
-    def status(self) -> str:
-        """``'error'``, ``'fail'`` (samples differ, or no latency matched) or ``'pass'``."""
-        if self.error is not None:
-            return "error"
-        if self.mismatches or (self.latency_searched is not None and self.latency is None):
-            return "fail"
-        return "pass"
-
-    def summary(self) -> str:
-        """The channel's verdict in a few words (the table's last column, JUnit's message)."""
-        if self.error is not None:
-            return f"ERROR {self.error}"
-        if self.latency_searched is not None and self.latency is None:
-            return f"no offset in [0, {self.latency_searched}] words matches" + _shift_note(self.shift)
-        span = f"[{self.first_compared}, {self.first_compared + self.compared})" if self.compared else "[]"
-        part = f" PARTIAL {span} of [{self.golden_range[0]}, {self.golden_range[1]})" if self.partial else ""
-        lat = f", latency {self.latency} words" if self.latency else ""
-        if not self.mismatches:
-            return f"bit-exact{lat}{part}"
-        at = f", first at sample {self.first[0].sample}" if self.first else ""
-        return f"{self.mismatches} of {self.compared} differ{at}{lat}{part}{_shift_note(self.shift)}"
-
-
-def _shift_note(shift: int | None) -> str:
-    if shift is None:
-        return ""
-    return f"; matches if shifted by {shift:+d} words" + (
-        " (the result starts later: fewer latency words to skip, or a later --first-sample)"
-        if shift > 0
-        else " (the result has more leading words: skip more)"
-    )
-
-
-@dataclass
-class SaturationCheck:
-    """The saturation counters of one requantization point, golden against result.
-
-    Attributes
-    ----------
-    stage : str
-        The point (``'fir'``, ``'coeff'``, ``'product'``, ``'beam'``).
-    counters : int
-        Counters compared (one per path, or per beam).
-    differ : list of tuple of (str, int, int)
-        ``(selector, expected, got)`` of each counter that differs.
-    result : str
-        Where the result's counters come from.
-    error : str or None
-        Why they could not be compared (another number of counters).
-    """
-
-    stage: str
-    counters: int
-    differ: list[tuple[str, int, int]]
-    result: str
-    error: str | None = None
-
-    @property
-    def status(self) -> str:
-        return "error" if self.error else "fail" if self.differ else "pass"
-
-    def summary(self) -> str:
-        if self.error:
-            return f"ERROR {self.error}"
-        if not self.differ:
-            return f"{self.counters} counters equal"
-        sel, want, got = self.differ[0]
-        return f"{len(self.differ)} of {self.counters} counters differ, first {sel}: expected {want}, got {got}"
-
-
-@dataclass
-class Report:
-    """The outcome of :func:`verify`.
-
-    Attributes
-    ----------
-    golden, result : str
-        What was compared.
-    results : list of ChannelResult
-        One per channel, in comparison order.
-    saturation : list of SaturationCheck
-        The counters checked (empty when the result provides none).
-    notes : list of str
-        What was not checked and why (e.g. a result without saturation counters).
-    seconds : float
-        Time the comparison took.
-    """
-
-    golden: str = ""
-    result: str = ""
-    results: list[ChannelResult] = field(default_factory=list)
-    saturation: list[SaturationCheck] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    seconds: float = 0.0
-
-    @property
-    def compared(self) -> int:
-        """Samples compared, over every channel."""
-        return sum(r.compared for r in self.results)
-
-    @property
-    def mismatches(self) -> int:
-        """Samples that differ, over every channel."""
-        return sum(r.mismatches for r in self.results)
-
-    @property
-    def first(self) -> list[Mismatch]:
-        """The first mismatches, in comparison order."""
-        return [m for r in self.results for m in r.first]
-
-    @property
-    def first_compared(self) -> int | None:
-        """Golden index of the first compared sample of the first channel compared."""
-        return next((r.first_compared for r in self.results if r.first_compared is not None), None)
-
-    @property
-    def channels(self) -> list[str]:
-        """Selectors (``A/POL/T/B``, ``POL/T/B`` ...) of the channels compared, in order."""
-        return [r.ident.selector for r in self.results]
-
-    @property
-    def partial(self) -> bool:
-        """Whether some channel was compared over less than its golden range."""
-        return any(r.partial for r in self.results)
-
-    @property
-    def exit_code(self) -> int:
-        """0 when everything compared is bit-exact, 2 if a channel or counter had an error, else 1."""
-        items = [*self.results, *self.saturation]
-        if any(i.status == "error" for i in items):
-            return EXIT_ERROR
-        return EXIT_MISMATCH if any(i.status == "fail" for i in items) else EXIT_OK
-
-    @property
-    def ok(self) -> bool:
-        """Whether every channel and counter compared matched (``exit_code == 0``)."""
-        return self.exit_code == EXIT_OK
 
 
 # -- the data of one channel -------------------------------------------------------------------------
@@ -306,9 +69,9 @@ class _Side:
         return memoryview(self.values).cast("B")
 
 
-def _hex_side(path: str, bits: int) -> _Side:
+def _hex_side(path: str, bits: int, expected: int | None = None) -> _Side:
     values, lines = array.array("q"), array.array("q")
-    for ln, i, q in read_hex(path, bits):
+    for ln, i, q in read_hex(path, bits, expected):
         values.append(i)
         values.append(q)
         lines.append(ln)
@@ -405,7 +168,11 @@ def _compare(ident: Identity, bits: int, exp: _Side, got: _Side, opt: _Options, 
             if ei != gi or eq != gq:
                 res.mismatches += 1
                 if len(res.first) < budget:
-                    res.first.append(Mismatch(ident, start + k, (ei, eq), (gi, gq), bits, got.where(skip + k)))
+                    res.first.append(
+                        Mismatch(
+                            ident.stage, ident.describe(), start + k, (ei, eq), (gi, gq), bits, got.where(skip + k)
+                        )
+                    )
         res.shift = _matching_shift(exp, got, off, skip, max(opt.find_latency or 0, HINT_SHIFTS))
     return res
 
@@ -427,7 +194,7 @@ def _check_count(ident, exp: _Side, got: _Side, start: int, skip: int, end: int,
     if kept > want:
         raise IfprocError(
             f"{got.name}: wrong word count: more than {want} words (word {want + 1} at line "
-            f"{got.lines[skip + want]}); {where}{_shift_note(_matching_shift(exp, got, start - exp.first, skip))}"
+            f"{got.lines[skip + want]}); {where}{shift_note(_matching_shift(exp, got, start - exp.first, skip))}"
         )
     if allow_partial:
         return
@@ -435,7 +202,7 @@ def _check_count(ident, exp: _Side, got: _Side, start: int, skip: int, end: int,
         raise IfprocError(
             f"{got.name}: wrong word count: {kept} words (ends at line {got.lines[-1]}); {where} "
             f"(--allow-partial compares only what the result holds)"
-            f"{_shift_note(_matching_shift(exp, got, start - exp.first, skip))}"
+            f"{shift_note(_matching_shift(exp, got, start - exp.first, skip))}"
         )
     if start > exp.first:
         raise IfprocError(
@@ -452,52 +219,6 @@ def _golden_saturation(golden: GoldenFile) -> dict[str, list[int]]:
     except ValueError as e:
         raise IfprocError(f"{golden.path}: its saturation counters cannot be read ({e})") from None
     return sat if isinstance(sat, dict) else {}
-
-
-def read_saturation_json(path: str) -> dict[str, list[int]]:
-    """The counters of a ``saturation.json`` in the testbench export's form.
-
-    Parameters
-    ----------
-    path : str
-        The file: ``{"totals": {stage: [{"index": i, "count": n}, ...]}}``.
-
-    Returns
-    -------
-    dict of str to list of int
-        Per stage, the counters in index order.
-
-    Raises
-    ------
-    IfprocError
-        If the file does not read, is not JSON, or a field is missing or not a non-negative integer
-        (the message names the file and the field).
-    """
-    try:
-        with open(path) as f:
-            doc = json.load(f)
-    except OSError as e:
-        raise IfprocError(f"{path}: cannot read ({e.strerror})") from None
-    except ValueError as e:
-        raise IfprocError(f"{path}: not JSON ({e})") from None
-    totals = doc.get("totals") if isinstance(doc, dict) else None
-    if not isinstance(totals, dict):
-        raise IfprocError(f"{path}: no 'totals' table (the export's saturation.json form)")
-    out = {}
-    for stage, rows in totals.items():
-        if not isinstance(rows, list):
-            raise IfprocError(f"{path}: totals.{stage} is not a list")
-        counts = {}
-        for k, row in enumerate(rows):
-            idx, n = (row.get("index"), row.get("count")) if isinstance(row, dict) else (None, None)
-            for name, v in (("index", idx), ("count", n)):
-                if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                    raise IfprocError(f"{path}: totals.{stage}[{k}].{name} = {v!r} is not a non-negative integer")
-            counts[idx] = n
-        if sorted(counts) != list(range(len(counts))):
-            raise IfprocError(f"{path}: totals.{stage}: indices {sorted(counts)[:6]} are not 0 .. {len(counts) - 1}")
-        out[stage] = [counts[i] for i in range(len(counts))]
-    return out
 
 
 def _check_saturation(cfg: Config, want: dict, got: dict, where: str) -> list[SaturationCheck]:
@@ -540,43 +261,23 @@ def result_files(directory: str, idents: list[Identity]) -> dict[str, str | None
 
 
 class _TestbenchGolden:
-    """The golden side read from a testbench directory (manifest.json, its hex files)."""
+    """The golden side read from a testbench directory (:class:`TestbenchDir` checks it), its
+    channels named as the golden file names them."""
 
     def __init__(self, directory: str):
-        self.path = directory
-        mpath = os.path.join(directory, MANIFEST)
-        try:
-            with open(mpath) as f:
-                self.manifest = json.load(f)
-        except OSError as e:
-            raise IfprocError(
-                f"{directory}: no readable {MANIFEST} ({e.strerror}): not a testbench directory"
-            ) from None
-        except ValueError as e:
-            raise IfprocError(f"{mpath}: not JSON ({e})") from None
-        files = self.manifest.get("files") if isinstance(self.manifest, dict) else None
-        if not isinstance(files, list):
-            raise IfprocError(f"{mpath}: no 'files' list (written by ifproc export --format testbench?)")
-        self.config = Config.from_toml(os.path.join(directory, "config", "config.toml"))
-        by_topic = {i.topic: i for s in SAMPLE_STAGES for i in stage_identities(self.config, s)}
+        self.tb = TestbenchDir(directory)
+        self.path, self.config = directory, self.tb.config
         self.entries: dict[str, tuple[Identity, dict]] = {}
-        for k, entry in enumerate(files):
-            if isinstance(entry, dict) and entry.get("kind") == "samples":
-                channel, first = entry.get("channel"), entry.get("first_sample", 0)
-                topic = channel.get("topic") if isinstance(channel, dict) else None
-                if (
-                    topic not in by_topic
-                    or not isinstance(entry.get("bits"), int)
-                    or not isinstance(entry.get("path"), str)
-                    or not isinstance(first, int)
-                ):
+        for stage in self.tb.stages:
+            idents = stage_identities(self.config, stage)
+            for entry in self.tb.channels(stage):
+                ident, topic = idents[entry["channel"]["index"]], entry["channel"].get("topic")
+                if topic != ident.topic:
                     raise IfprocError(
-                        f"{mpath}: files[{k}] ({entry.get('path')!r}): unknown channel, or a path, bits or "
-                        "first_sample of the wrong type"
+                        f"{self.tb.file(MANIFEST)}: {entry['path']}: unknown channel {topic!r} (channel "
+                        f"{ident.index} of stage {stage} is {ident.topic})"
                     )
-                self.entries[topic] = (by_topic[topic], entry)
-        if not self.entries:
-            raise IfprocError(f"{mpath}: its 'files' list holds no sample channel (kind 'samples')")
+                self.entries[topic] = (ident, entry)
 
     def select(self, stage: str | None, selector: str | None) -> list[Identity]:
         idents = [i for i, _ in self.entries.values() if stage is None or i.stage == stage]
@@ -588,13 +289,12 @@ class _TestbenchGolden:
 
     def side(self, ident: Identity) -> tuple[int, _Side]:
         _, entry = self.entries[ident.topic]
-        side = _hex_side(os.path.join(self.path, *entry["path"].split("/")), entry["bits"])
-        side.first = int(entry.get("first_sample", 0))
+        side = _hex_side(self.tb.file(entry["path"]), entry["bits"], entry["words"])
+        side.first = entry["first_sample"]
         return entry["bits"], side
 
     def saturation(self) -> dict[str, list[int]]:
-        path = os.path.join(self.path, SATURATION_FILE)
-        return read_saturation_json(path) if os.path.isfile(path) else {}
+        return self.tb.saturation()
 
 
 # -- the entry point -----------------------------------------------------------------------------
@@ -788,53 +488,4 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
 
 
 def _stages_of(golden) -> list[str]:
-    if isinstance(golden, _TestbenchGolden):
-        return sorted({i.stage for i, _ in golden.entries.values()}, key=SAMPLE_STAGES.index)
-    return list(golden.stages)
-
-
-# -- JUnit XML -----------------------------------------------------------------------------------
-def write_junit(report: Report, path: str, error: str | None = None) -> None:
-    """Write the report as JUnit XML: one test case per channel and per saturation point.
-
-    The file is written under a temporary name in its directory and renamed when complete
-    (:func:`ifproc.files.write_atomic`).
-
-    Parameters
-    ----------
-    report : Report
-        The outcome of :func:`verify` (possibly empty, with `error`).
-    path : str
-        The XML file.
-    error : str, optional
-        A failure of the whole comparison (bad input): written as one test case in error.
-
-    Raises
-    ------
-    IfprocError
-        If the file cannot be written.
-    """
-    cases = []
-    for r in report.results:
-        cases.append((f"ifproc.verify.{r.ident.stage}", r.ident.selector, r.status, r.summary(), r))
-    for s in report.saturation:
-        cases.append(("ifproc.verify.saturation", s.stage, s.status, s.summary(), None))
-    if error is not None:
-        cases.append(("ifproc.verify", os.path.basename(report.result) or "verify", "error", error, None))
-    n_fail = sum(c[2] == "fail" for c in cases)
-    n_err = sum(c[2] == "error" for c in cases)
-    counts = {"tests": str(len(cases)), "failures": str(n_fail), "errors": str(n_err), "time": f"{report.seconds:.3f}"}
-    suites = ET.Element("testsuites", name="ifproc verify", **counts)
-    suite = ET.SubElement(suites, "testsuite", name=f"ifproc verify {report.golden}", skipped="0", **counts)
-    props = ET.SubElement(suite, "properties")
-    for name, value in (("golden", report.golden), ("result", report.result), *(("note", n) for n in report.notes)):
-        ET.SubElement(props, "property", name=name, value=value)
-    for classname, name, status, summary, res in cases:
-        case = ET.SubElement(suite, "testcase", classname=classname, name=name, time="0")
-        if status == "pass":
-            ET.SubElement(case, "system-out").text = summary
-        else:
-            tag = "failure" if status == "fail" else "error"
-            el = ET.SubElement(case, tag, message=summary, type="mismatch" if tag == "failure" else "bad-input")
-            el.text = "\n".join(f"MISMATCH {m.describe()}" for m in res.first) if res is not None else summary
-    write_atomic(path, lambda f: ET.ElementTree(suites).write(f, encoding="utf-8", xml_declaration=True), mode="wb")
+    return golden.tb.stages if isinstance(golden, _TestbenchGolden) else list(golden.stages)

@@ -1,9 +1,10 @@
 """The cocotb kit: drives an RTL implementation of the datapath from an exported testbench directory
 and compares its outputs with the golden vectors, bit for bit (docs/rtl.md).
 
-* :mod:`~ifproc.testbench.tbdir` reads the directory that ``ifproc export --format testbench``
-  writes (manifest, hex samples, register-load words, saturation counters) with the standard
-  library only; the kit never opens the MCAP file.
+* :mod:`ifproc.formats.tbdir` (the one module of ``ifproc.formats`` the kit imports) reads the
+  directory that ``ifproc export --format testbench`` writes (manifest, hex samples,
+  register-load words, saturation counters) with the standard library only; the kit never opens
+  the MCAP file.
 * :mod:`~ifproc.testbench.kit` holds the cocotb components: the ADC stream driver (one sample of
   every stream per clock), the register-load driver, the output monitor and scoreboard that
   names the first mismatch by stage, path or beam and sample index, and the saturation check.

@@ -10,8 +10,8 @@ import os
 
 import cocotb
 
+from ..formats.tbdir import TestbenchDir
 from .kit import Kit
-from .tbdir import TestbenchDir
 
 
 @cocotb.test()

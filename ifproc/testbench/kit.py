@@ -26,8 +26,17 @@ import os
 from cocotb.clock import Clock
 from cocotb.triggers import RisingEdge
 
-from .report import Mismatch, Report, signed
-from .tbdir import OUTPUT_STAGES, REG_KIND_CODES, TestbenchDir, TestbenchError
+from ..formats.tbdir import (
+    REG_KIND_CODES,
+    SATURATION_FILE,
+    Mismatch,
+    TestbenchDir,
+    TestbenchError,
+    describe_channel,
+    hex_word,
+    unpack_word,
+)
+from .report import Report
 
 CLOCK_PS = 6452  # one input sample per clock: about 155 MHz
 RESET_CYCLES = 4
@@ -61,14 +70,12 @@ class AdcDriver:
         streams = tb.channels("adc")
         if not streams:
             raise TestbenchError(f"{tb.path}: the testbench holds no ADC input (stage adc)")
-        if len(streams) != len(tb.config["streams"]):
-            raise TestbenchError(f"{tb.path}: {len(streams)} ADC channels for {len(tb.config['streams'])} streams")
         self.dut = dut
         width = 2 * streams[0]["bits"]
         columns = [tb.words(e) for e in streams]
         self.beats = [sum(w << (s * width) for s, w in enumerate(ws)) for ws in zip(*columns)]
         self.m0 = streams[0]["first_sample"]
-        self.r_num, self.r_den = tb.config["ratio"]["r_num"], tb.config["ratio"]["r_den"]
+        self.r_num, self.r_den = tb.config_json["ratio"]["r_num"], tb.config_json["ratio"]["r_den"]
         self.sent = 0
         self.driven = -1  # the beat on the data lines
         self.valid = False
@@ -149,7 +156,7 @@ class Scoreboard:
     def __init__(self, tb: TestbenchDir):
         self.first_sample = tb.manifest["start_sample"]
         self.expected_count = tb.manifest["counts"]["output_samples"]
-        self.stages = [s for s in OUTPUT_STAGES if tb.channels(s)]
+        self.stages = tb.output_stages
         self.channels = {s: tb.channels(s) for s in self.stages}
         self.bits = {s: self.channels[s][0]["bits"] for s in self.stages}
         self.expected = {}
@@ -189,19 +196,16 @@ class Scoreboard:
 
     def _diff(self, stage: str, n: int, exp: int, got: int) -> None:
         bits = self.bits[stage]
-        width, mask = 2 * bits, (1 << bits) - 1
+        width = 2 * bits
         for c, entry in enumerate(self.channels[stage]):
             e, g = (exp >> (c * width)) & ((1 << width) - 1), (got >> (c * width)) & ((1 << width) - 1)
             if e != g:
                 self.mismatches[stage] += 1
                 if stage not in self.first:
+                    ch = entry["channel"]
+                    who = describe_channel(stage, ch["antenna"], ch["pol"], ch["tuning"], ch["beam"])
                     self.first[stage] = Mismatch(
-                        stage,
-                        n,
-                        entry["channel"],
-                        (signed(e >> bits, bits), signed(e & mask, bits)),
-                        (signed(g >> bits, bits), signed(g & mask, bits)),
-                        bits,
+                        stage, f"{who} [{ch['selector']}]", n, unpack_word(e, bits), unpack_word(g, bits), bits
                     )
 
     def channel_words(self, stage: str, c: int) -> list[int]:
@@ -295,7 +299,7 @@ class Kit:
     def dut_counters(self, stage: str) -> list[int]:
         """The DUT's saturation counters of one point, per path (fir, coeff, product) or beam."""
         handle = getattr(self.dut, f"sat_{stage}")
-        n = len(self.tb.config["beams" if stage == "beam" else "paths"])
+        n = len(self.tb.rows(stage))
         width = len(handle) // n
         bus = read(handle)
         return [(bus >> (i * width)) & ((1 << width) - 1) for i in range(n)]
@@ -303,7 +307,7 @@ class Kit:
     def _saturation(self) -> dict:
         out = {}
         for stage, want in self.tb.saturation().items():
-            rows = self.tb.config["beams" if stage == "beam" else "paths"]
+            rows = self.tb.rows(stage)
             try:
                 got = self.dut_counters(stage)
             except TestbenchError as e:
@@ -367,14 +371,13 @@ class Kit:
         board = self.board
         for s in board.stages:
             os.makedirs(os.path.join(out_dir, "samples", s), exist_ok=True)
-            digits = -(-2 * board.bits[s] // 4)
             for c, entry in enumerate(board.channels[s]):
                 with open(os.path.join(out_dir, *entry["path"].split("/")), "w") as f:
                     f.write(f"// DUT output, {entry['holds']}, from sample {board.first_sample}\n")
-                    f.write("".join(f"{w:0{digits}x}\n" for w in board.channel_words(s, c)))
+                    f.write("".join(f"{hex_word(w, 2 * board.bits[s])}\n" for w in board.channel_words(s, c)))
         totals = {}
         for stage in self.tb.saturation():
-            rows = self.tb.config["beams" if stage == "beam" else "paths"]
+            rows = self.tb.rows(stage)
             try:
                 counts = self.dut_counters(stage)
             except TestbenchError:  # X counters: the report says so; nothing to write
@@ -382,7 +385,7 @@ class Kit:
             totals[stage] = [
                 {"index": i, "selector": r["selector"], "count": c} for i, (r, c) in enumerate(zip(rows, counts))
             ]
-        with open(os.path.join(out_dir, "saturation.json"), "w") as f:
+        with open(os.path.join(out_dir, SATURATION_FILE), "w") as f:
             json.dump({"what": "the DUT's saturation counters at the end of the run", "totals": totals}, f, indent=1)
         with open(os.path.join(out_dir, "report.json"), "w") as f:
             json.dump(report.to_json(), f, indent=1)

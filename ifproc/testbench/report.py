@@ -1,69 +1,13 @@
 """The outcome of a kit run, as data: the first mismatch per stage, the counters, the verdict.
 
 Written by the kit inside the simulator (``report.json``) and read back by the runner; no cocotb
-here.
+here.  A mismatch is described by :class:`ifproc.formats.tbdir.Mismatch`, as ``ifproc verify``
+describes one.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-
-def names(stage: str) -> tuple[str, str]:
-    """The component names of a stage's samples: (a, b) for the coefficient, else (I, Q)."""
-    return ("a", "b") if stage == "coeff" else ("I", "Q")
-
-
-def signed(v: int, bits: int) -> int:
-    """Read an unsigned `bits`-wide field as two's complement."""
-    return v - (1 << bits) if v >> (bits - 1) else v
-
-
-@dataclass
-class Mismatch:
-    """The first differing sample of one stage.
-
-    Attributes
-    ----------
-    stage : str
-        ``'fir'``, ``'coeff'``, ``'product'`` or ``'beam'``.
-    sample : int
-        The output sample index n.
-    channel : dict
-        The channel's identity from the manifest (``antenna``, ``pol``, ``tuning``, ``beam``,
-        ``selector``, ...).
-    expected, got : tuple of (int, int)
-        ``(I, Q)`` (``(a, b)`` for coeff), signed integer codes.
-    bits : int
-        Width of each component.
-    """
-
-    stage: str
-    sample: int
-    channel: dict
-    expected: tuple[int, int]
-    got: tuple[int, int]
-    bits: int
-
-    def describe(self) -> str:
-        """One line: stage, path or beam, sample index and both values in hex and decimal."""
-        digits = -(-self.bits // 4)
-        mask = (1 << self.bits) - 1
-        pair_names = names(self.stage)
-
-        def fmt(pair: tuple[int, int]) -> str:
-            return " ".join(f"{nm}=0x{v & mask:0{digits}x} ({v})" for nm, v in zip(pair_names, pair))
-
-        ch = self.channel
-        who = (
-            f"beam (pol {ch['pol']}, tuning {ch['tuning']}, beam {ch['beam']})"
-            if self.stage == "beam"
-            else f"path (antenna {ch['antenna']}, pol {ch['pol']}, tuning {ch['tuning']}, beam {ch['beam']})"
-        )
-        return (
-            f"stage {self.stage}, {who} [{ch['selector']}], sample {self.sample}: "
-            f"expected {fmt(self.expected)}, got {fmt(self.got)}"
-        )
 
 
 @dataclass
@@ -80,7 +24,7 @@ class Report:
         Clock cycles after reset.
     stages : dict
         Per stage: ``channels``, ``compared`` (samples), ``mismatches`` (channel samples that
-        differ) and ``first`` (the first mismatch, :meth:`Mismatch.describe`, or None).
+        differ) and ``first`` (the first mismatch, ``Mismatch.describe()``, or None).
     first_stage : str or None
         The earliest stage of the datapath that differs: where to look first.
     saturation : dict

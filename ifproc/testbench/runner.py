@@ -11,8 +11,8 @@ import json
 import os
 import shutil
 
+from ..formats.tbdir import TestbenchDir, TestbenchError
 from .report import Report
-from .tbdir import TestbenchDir, TestbenchError
 
 TOPLEVEL = "ifproc_top"
 TEST_MODULE = "ifproc.testbench.cocotb_test"

@@ -9,7 +9,8 @@ value.  The flags of export, verify and sweep have further tables beside their t
 API has tests/test_bad_input_api.py.
 
 In argv, fragment and file texts, ``{tmp}`` is the test's directory, which holds ``a_dir/``,
-``a_file`` and the case's files; ``{ci}`` is fixtures/golden/ci.mcap.
+``a_file`` and the case's files; ``{ci}`` is fixtures/golden/ci.mcap.  A file given as a function
+is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ REG = ["sweep", "--param", "coeff.reg_bits=18", "--out", "{tmp}/o"]
 
 
 def case(id: str, argv: list[str], fragment: str, files: dict | None = None):
-    """One refused command line; `files` maps names under {tmp} to their text (str or bytes)."""
+    """One refused command line; `files` maps names under {tmp} to their text (str, bytes or an edit)."""
     return pytest.param(argv, fragment, files or {}, id=id)
 
 
@@ -413,23 +414,70 @@ VERIFY = [
 TB = ["verify", "{tmp}/tb", "{tmp}/tb"]  # a testbench directory as the golden side
 
 
-def manifest(topic: str = "/beam/X/t0/b0", path=3) -> str:
-    """A manifest.json of one sample channel file."""
-    return json.dumps({"files": [{"kind": "samples", "channel": {"topic": topic}, "bits": 16, "path": path}]})
+def manifest(edit):
+    """An edit of the exported manifest.json: `edit(m)` changes the manifest `m` in place."""
+
+    def apply(text: str) -> str:
+        m = json.loads(text)
+        edit(m)
+        return json.dumps(m)
+
+    return apply
+
+
+def _first_beam(m: dict) -> dict:
+    return next(e for e in m["files"] if e["kind"] == "samples" and e["stage"] == "beam")
 
 
 VERIFY_TESTBENCH = [
     case("manifest-not-json", TB, "tb/manifest.json: not JSON", {"tb/manifest.json": "{"}),
-    case("manifest-no-files", TB, "tb/manifest.json: no 'files' list", {"tb/manifest.json": "{}"}),
-    case("manifest-files-string", TB, "tb/manifest.json: no 'files' list", {"tb/manifest.json": '{"files": "x"}'}),
-    case("manifest-no-samples", TB, "its 'files' list holds no sample channel", {"tb/manifest.json": '{"files": [3]}'}),
-    case("manifest-path-int", TB, "files[0] (3): unknown channel, or a path", {"tb/manifest.json": manifest()}),
-    case("manifest-topic", TB, "files[0] ('x'): unknown channel", {"tb/manifest.json": manifest("/beam/Q", "x")}),
+    case(
+        "manifest-version",
+        TB,
+        "tb/manifest.json: format 'ifproc-testbench' version 2; ifproc reads ifproc-testbench version 1",
+        {"tb/manifest.json": manifest(lambda m: m.update(version=2))},
+    ),
+    case(
+        "manifest-no-files",
+        TB,
+        "tb/manifest.json: no 'files' list",
+        {"tb/manifest.json": manifest(lambda m: m.pop("files"))},
+    ),
+    case(
+        "manifest-files-string",
+        TB,
+        "tb/manifest.json: no 'files' list",
+        {"tb/manifest.json": manifest(lambda m: m.update(files="x"))},
+    ),
+    case(
+        "manifest-no-samples",
+        TB,
+        "its 'files' list holds no sample channel",
+        {"tb/manifest.json": manifest(lambda m: m.update(files=[e for e in m["files"] if e["kind"] != "samples"]))},
+    ),
+    case(
+        "manifest-path-int",
+        TB,
+        "tb/manifest.json: files[0]: not an entry with a 'path' and a 'kind'",
+        {"tb/manifest.json": manifest(lambda m: m["files"][0].update(path=3))},
+    ),
+    case(
+        "manifest-topic",
+        TB,
+        "samples/beam/beam_X_t0_b0.hex: unknown channel '/beam/Q' (channel 0 of stage beam is /beam/X/t0/b0)",
+        {"tb/manifest.json": manifest(lambda m: _first_beam(m)["channel"].update(topic="/beam/Q"))},
+    ),
     case(
         "golden-hex-bad",
         TB,
         "tb/samples/beam/beam_X_t0_b0.hex:1: 'zz' has a non-hex character",
         {"tb/samples/beam/beam_X_t0_b0.hex": "zz\n"},
+    ),
+    case(
+        "golden-hex-short",
+        TB,
+        "tb/samples/beam/beam_X_t0_b0.hex: 1 words; the manifest says 8237",
+        {"tb/samples/beam/beam_X_t0_b0.hex": "0\n"},
     ),
     case("no-manifest", ["verify", "{tmp}/a_dir", "{tmp}/a_dir"], "a_dir: no readable manifest.json"),
     case("result-a-file", ["verify", "{tmp}/tb", "{ci}"], "a file where a directory is expected"),
@@ -617,6 +665,8 @@ def refused(tmp_path, capsys, monkeypatch, ci_mcap, request):
         if any("{tmp}/tb" in a for a in argv):  # a copy of the exported testbench, edited by `files`
             shutil.copytree(request.getfixturevalue("testbench"), tmp_path / "tb")
         for name, text in files.items():
+            if callable(text):  # an edit of the copied testbench's file
+                text = text((tmp_path / name).read_text())
             (tmp_path / name).write_bytes(text if isinstance(text, bytes) else fill(text).encode())
         argv, fragment = [fill(a) for a in argv], fill(fragment)
         before = listing()

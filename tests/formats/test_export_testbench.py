@@ -6,8 +6,6 @@ import csv
 import json
 import os
 import re
-import shutil
-import subprocess
 
 import pytest
 
@@ -15,10 +13,9 @@ from host.scenario import load_scenario
 from host.vectors.golden import run_golden
 from ifproc import Config, IfprocError
 from ifproc.cli import main
+from ifproc.formats import hdl, tbdir
 from ifproc.formats import testbench as tbx
-from ifproc.formats.export import read_hex
 from ifproc.formats.reader import GoldenFile
-from ifproc.testbench import tbdir
 
 
 @pytest.fixture(scope="module", params=["ci", "corners"])
@@ -30,10 +27,6 @@ def exported(request, fixtures_dir, tmp_path_factory) -> tuple[GoldenFile, str]:
     return golden, out
 
 
-def _signed(v: int, bits: int) -> int:
-    return v - (1 << bits) if v >> (bits - 1) else v
-
-
 def _files_under(root: str) -> set[str]:
     return {os.path.relpath(os.path.join(d, f), root).replace(os.sep, "/") for d, _, fs in os.walk(root) for f in fs}
 
@@ -42,12 +35,11 @@ def test_manifest_lists_every_file_and_the_golden_identity(exported):
     golden, out = exported
     tb = tbdir.TestbenchDir(out)
     m = tb.manifest
-    assert _files_under(out) == {e["path"] for e in m["files"]} | {tbx.MANIFEST}
-    assert (m["format"], m["version"]) == (tbx.MANIFEST_FORMAT, tbx.MANIFEST_VERSION)
-    assert (tbdir.MANIFEST_FORMAT, tbdir.MANIFEST_VERSION) == (tbx.MANIFEST_FORMAT, tbx.MANIFEST_VERSION)
+    assert _files_under(out) == {e["path"] for e in m["files"]} | {tbdir.MANIFEST}
+    assert (m["format"], m["version"]) == ("ifproc-testbench", 1)
     assert m["complete"] and m["golden"]["complete"] and m["warnings"] == []
     assert m["golden"]["sha256"] == tbx._sha256(golden.path) and m["golden"]["bytes"] == os.path.getsize(golden.path)
-    assert m["start_sample"] == golden.start_sample == tb.config["start_sample"]
+    assert m["start_sample"] == golden.start_sample == tb.config_json["start_sample"]
     assert m["stages"] == list(golden.stages)
     assert m["golden"]["coverage"] == golden.coverage
     kinds = {e["kind"] for e in m["files"]}
@@ -67,7 +59,7 @@ def test_every_stage_channel_is_the_golden_bit_for_bit(exported):
                 info.samples,
                 info.bits,
             )
-            got = [(i, q) for _, i, q in read_hex(tb.file(entry["path"]), info.bits)]
+            got = [(i, q) for _, i, q in tbdir.read_hex(tb.file(entry["path"]), info.bits)]
             assert got == [(i, q) for _, i, q in golden.samples(ident)], entry["path"]
 
 
@@ -75,8 +67,8 @@ def test_register_loads_in_hex_csv_and_json_are_the_golden_loads(exported):
     golden, out = exported
     tb = tbdir.TestbenchDir(out)
     layouts = tb.manifest["word_layouts"]
-    assert {k: layouts[k] for k in tbx.REG_KINDS} == tbx.register_layouts(golden.config)
-    for kind in tbx.REG_KINDS:
+    assert {k: layouts[k] for k in tbdir.REG_KINDS} == tbdir.register_layouts(golden.config)
+    for kind in tbdir.REG_KINDS:
         names = [f["name"] for f in layouts[kind]["fields"]][1:]
         want = sorted((ld["path"], ld["n"], *(ld[k] for k in names)) for ld in golden.register_loads(kind))
         from_hex = sorted(
@@ -100,11 +92,11 @@ def test_register_loads_in_hex_csv_and_json_are_the_golden_loads(exported):
 
 def test_a_word_packs_and_unpacks_every_field_at_its_extremes():
     cfg = Config()
-    lay = tbx.register_layouts(cfg)["coeff"]
+    lay = tbdir.register_layouts(cfg)["coeff"]
     lo, hi = cfg.coeff.c0_format.min_int, cfg.coeff.c1_format.max_int
     values = {"n_eff": (1 << 53) - 1, "a0": lo, "a1": hi, "b0": -1, "b1": cfg.coeff.c1_format.min_int}
-    assert tbdir.unpack(lay, tbx.pack_fields(lay, values)) == values
-    assert tbx.pack_fields(lay, values) < 1 << lay["bits"] and lay["bits"] == 64 + 2 * 18 + 2 * 18
+    assert tbdir.unpack_fields(lay, tbdir.pack_fields(lay, values)) == values
+    assert tbdir.pack_fields(lay, values) < 1 << lay["bits"] and lay["bits"] == 64 + 2 * 18 + 2 * 18
 
 
 def test_saturation_and_configuration_are_the_golden_ones(exported):
@@ -112,7 +104,7 @@ def test_saturation_and_configuration_are_the_golden_ones(exported):
     tb = tbdir.TestbenchDir(out)
     end = json.loads(golden.metadata["ifproc-golden-end"]["saturation"])
     assert tb.saturation() == end
-    cj = tb.config
+    cj = tb.config_json
     assert Config.from_dict(cj["config"]) == golden.config
     assert cj["fir"]["table"] == golden.fir_table
     assert [p["selector"] for p in cj["paths"]] == [i.selector for i in golden.select("fir")]
@@ -126,35 +118,13 @@ def test_saturation_and_configuration_are_the_golden_ones(exported):
             rp.requant.format.bits,
             rp.requant.quantization.name,
         )
-    taps = tbdir.read_words(tb.file("config/fir_table.hex"))
     bits = golden.config.fir.tap_bits
-    assert [_signed(w, bits) for w in taps] == [h for row in golden.fir_table for h in row]
-
-
-@pytest.mark.skipif(shutil.which("iverilog") is None, reason="iverilog is not installed (make test installs it)")
-def test_the_systemverilog_package_elaborates(exported, tmp_path):
-    _, out = exported
-    probe = tmp_path / "probe.sv"
-    probe.write_text(
-        "module probe;\n"
-        "  import ifproc_cfg_pkg::*;\n"
-        '  initial $display("%0d %0d %0d %0d", N_PATHS, START_SAMPLE, '
-        "$signed(FIR_TABLE[FIR_TAP_BITS-1:0]), BEAM_FIRST_PATH[N_BEAMS*32 +: 32]);\n"
-        "endmodule\n"
-    )
-    vvp = tmp_path / "probe.vvp"
-    pkg = os.path.join(out, "config", "ifproc_cfg_pkg.sv")
-    subprocess.run(["iverilog", "-g2012", "-o", str(vvp), pkg, str(probe)], check=True)
-    got = subprocess.run(["vvp", str(vvp)], capture_output=True, text=True, check=True).stdout.split()
-    cj = tbdir.TestbenchDir(out).config
-    assert [int(x) for x in got] == [len(cj["paths"]), cj["start_sample"], cj["fir"]["table"][0][0], len(cj["paths"])]
-
-
-@pytest.mark.skipif(shutil.which("ghdl") is None, reason="ghdl is not installed (optional: the VHDL package check)")
-def test_the_vhdl_package_analyses(exported, tmp_path):
-    _, out = exported
-    pkg = os.path.join(out, "config", "ifproc_cfg_pkg.vhd")
-    subprocess.run(["ghdl", "-a", "--std=08", f"--workdir={tmp_path}", pkg], check=True, cwd=tmp_path)
+    taps = tbdir.read_words(tb.file("config/fir_table.hex"), bits, golden.config.fir.n_phases * 8)
+    assert [tbdir.to_signed(w, bits) for w in taps] == [h for row in golden.fir_table for h in row]
+    assert cj == json.loads(json.dumps(hdl.config_json(golden.config, golden.start_sample)))
+    for suffix, package in ((".sv", hdl.sv_package), (".vhd", hdl.vhdl_package)):
+        with open(tb.file(f"config/{hdl.PACKAGE}{suffix}")) as f:
+            assert f.read() == package(golden.config, golden.start_sample, os.path.basename(golden.path))
 
 
 def test_cli_writes_the_directory_and_refuses_to_overwrite(ci_mcap, tmp_path, capsys):

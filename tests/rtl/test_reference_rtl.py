@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 
 from ifproc.cli import main as cli_main
+from ifproc.formats.tbdir import TestbenchDir, read_words
 from ifproc.testbench.__main__ import main as kit_main
 from ifproc.testbench.runner import run
-from ifproc.testbench.tbdir import TestbenchDir, read_words
 
 pytestmark = pytest.mark.slow
 

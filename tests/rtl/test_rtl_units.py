@@ -12,7 +12,8 @@ import pytest
 
 from ifproc import Config
 from ifproc.datapath.fixed import Format, Overflow, Quantization, Requant, requantize
-from ifproc.formats.testbench import sv_package, write_testbench
+from ifproc.formats.hdl import sv_package
+from ifproc.formats.testbench import write_testbench
 
 MODES = [(q, o) for q in Quantization for o in Overflow]
 FRAC_OUT = 8

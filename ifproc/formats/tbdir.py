@@ -453,12 +453,13 @@ class RegisterLoad:
 class TestbenchDir:
     """An exported testbench directory, checked and open for reading.
 
-    Opening it checks the manifest (format and version, every listed file present, the golden
-    run's counts), that ``config/config.json`` holds the configuration of ``config/config.toml``
-    and its tables, that every recorded stage lists each of its channels once with the
-    run's sample range, that the register-load files and word layouts are those of the
-    configuration, and the saturation totals (one per path or beam).  The words of a file are
-    checked (strictly, count included) as they are read.
+    Opening it checks the whole directory: the manifest (format and version, every listed file
+    present, counts), that ``config/config.json`` holds the configuration of
+    ``config/config.toml`` and its stream, path and beam tables, that every recorded stage lists
+    each of its channels once, of one width, over the run's sample range, that the register word
+    layouts are those of the configuration and each path has one load file of each kind, and the
+    saturation totals (one counter per path, or per beam).  The words of a file are checked
+    (strictly, count included) as they are read.
 
     Parameters
     ----------
@@ -552,12 +553,13 @@ class TestbenchDir:
     def _check_samples(self) -> None:
         m, counts = self.manifest, self.manifest["counts"]
         stages = m.get("stages")
-        if not isinstance(stages, list) or any(s not in CHANNEL_TABLES for s in stages):
+        if not isinstance(stages, list) or not all(isinstance(s, str) and s in CHANNEL_TABLES for s in stages):
             raise self._fail(MANIFEST, f"stages = {stages!r}: not a list of {', '.join(CHANNEL_TABLES)}")
         if not any(e["kind"] == "samples" for e in m["files"]):
             raise self._fail(MANIFEST, "its 'files' list holds no sample channel (kind 'samples')")
         span = {"adc": ("first_input_sample", "input_samples_per_stream")}
         seen: dict[str, list[int]] = {s: [] for s in stages}
+        widths: dict[str, set[int]] = {s: set() for s in stages}
         for k, entry in enumerate(m["files"]):
             if entry["kind"] != "samples":
                 continue
@@ -566,7 +568,7 @@ class TestbenchDir:
             ints = [entry.get(f) for f in ("bits", "first_sample", "words")]
             if not (isinstance(ch, dict) and all(_is_count(v) for v in ints) and entry["bits"] > 0):
                 raise self._fail(MANIFEST, f"{where}: a channel, bits, first_sample or words of the wrong type")
-            if stage not in seen:
+            if not isinstance(stage, str) or stage not in seen:
                 raise self._fail(MANIFEST, f"{where}: stage {stage!r} is not one of the manifest's stages {stages}")
             rows, index = self.config_json[CHANNEL_TABLES[stage]], ch.get("index")
             if not (_is_count(index) and index < len(rows) and ch.get("selector") == rows[index].get("selector")):
@@ -583,6 +585,7 @@ class TestbenchDir:
                     f"= {counts.get(first)!r}, counts.{n} = {counts.get(n)!r}",
                 )
             seen[stage].append(index)
+            widths[stage].add(entry["bits"])
         for stage, indices in seen.items():
             n = len(self.config_json[CHANNEL_TABLES[stage]])
             if sorted(indices) != list(range(n)):
@@ -591,17 +594,28 @@ class TestbenchDir:
                     f"stage {stage}: channels {sorted(indices)[:6]} listed; {CONFIG_JSON} has {n} "
                     f"{CHANNEL_TABLES[stage]}, each listed once",
                 )
+            if len(widths[stage]) > 1:  # the DUT's ports carry a stage's channels side by side
+                raise self._fail(
+                    MANIFEST, f"stage {stage}: channels of {sorted(widths[stage])} bits; one width a stage"
+                )
 
     def _check_registers(self) -> None:
         m, layouts = self.manifest, register_layouts(self.config)
+        given = m.get("word_layouts") if isinstance(m.get("word_layouts"), dict) else {}
         n_paths = len(self.config_json["paths"])
         for kind in REG_KINDS:
-            if (m.get("word_layouts") or {}).get(kind) != layouts[kind]:
+            if given.get(kind) != layouts[kind]:
                 raise self._fail(MANIFEST, f"word_layouts.{kind} is not the layout of {CONFIG_TOML}'s register formats")
             entries = self._register_entries(kind)
             for k, e in entries:
-                if not (_is_count(e.get("path_index")) and e["path_index"] < n_paths and _is_count(e.get("words"))):
-                    raise self._fail(MANIFEST, f"files[{k}] ({e['path']!r}): no path_index of a path, or no words")
+                if not (_is_count(e.get("path_index")) and _is_count(e.get("words"))):
+                    raise self._fail(MANIFEST, f"files[{k}] ({e['path']!r}): path_index or words not a whole number")
+            indices = sorted(e["path_index"] for _, e in entries)
+            if indices != list(range(n_paths)):
+                raise self._fail(
+                    MANIFEST,
+                    f"{kind} load files of paths {indices[:6]}; {CONFIG_JSON} has {n_paths} paths, one file each",
+                )
             total, want = sum(e["words"] for _, e in entries), m["counts"].get(f"{kind}_loads")
             if total != want:
                 raise self._fail(MANIFEST, f"{kind} load files hold {total} words; counts.{kind}_loads = {want!r}")
@@ -616,12 +630,13 @@ class TestbenchDir:
     def _read_saturation(self) -> dict[str, list[int]]:
         sat = read_saturation_json(self.file(SATURATION_FILE))
         for stage, counts in sat.items():
-            rows = self.config_json[CHANNEL_TABLES[stage]] if stage in STAGES else None
-            if rows is None or len(counts) != len(rows):
+            if stage not in STAGES:
+                raise self._fail(SATURATION_FILE, f"totals.{stage}: not a requantization point ({', '.join(STAGES)})")
+            if len(counts) != len(self.rows(stage)):
                 raise self._fail(
                     SATURATION_FILE,
-                    f"totals.{stage}: {len(counts)} counters; {CONFIG_JSON} has "
-                    + (f"{len(rows)} {CHANNEL_TABLES[stage]}" if rows is not None else "no such requantization point"),
+                    f"totals.{stage}: {len(counts)} counters; {CONFIG_JSON} has {len(self.rows(stage))} "
+                    f"{CHANNEL_TABLES[stage]}",
                 )
         return sat
 
@@ -664,10 +679,6 @@ class TestbenchDir:
     def words(self, entry: dict) -> list[int]:
         """The unsigned ``{I, Q}`` words of one sample file (:func:`read_words`, width and count checked)."""
         return read_words(self.file(entry["path"]), 2 * entry["bits"], entry["words"])
-
-    def samples(self, entry: dict) -> Iterator[tuple[int, int, int]]:
-        """``(line, I, Q)`` of one sample file (:func:`read_hex`, count checked)."""
-        return read_hex(self.file(entry["path"]), entry["bits"], entry["words"])
 
     def register_loads(self) -> list[RegisterLoad]:
         """Every register load, in the order the driver sends them: by n_eff, delay first, then path.

@@ -40,6 +40,10 @@ def _samples(m: dict, stage: str) -> list[dict]:
     return [e for e in m["files"] if e["kind"] == "samples" and e["stage"] == stage]
 
 
+def _coeff_hex(m: dict) -> list[dict]:
+    return [e for e in m["files"] if e["kind"] == "coeff_loads" and e["format"] == "hex"]
+
+
 def test_it_reads_what_the_export_wrote(exported):
     tb = tbdir.TestbenchDir(exported("corners"))
     assert tb.output_stages == list(STAGES) and tb.stages == ["adc", *STAGES]
@@ -116,6 +120,10 @@ REFUSED = {
         lambda tb: _edit_json(tb / "manifest.json", lambda m: _samples(m, "fir")[0].update(bits="18")),
         "('samples/fir/fir_a0_X_t0_b0.hex'): a channel, bits, first_sample or words of the wrong type",
     ),
+    "stage-of-two-widths": (
+        lambda tb: _edit_json(tb / "manifest.json", lambda m: _samples(m, "coeff")[3].update(bits=17)),
+        "manifest.json: stage coeff: channels of [17, 18] bits; one width a stage",
+    ),
     "channel-short-of-the-run": (
         lambda tb: _edit_json(tb / "manifest.json", lambda m: _samples(m, "product")[2].update(words=8000)),
         "samples from 0, 8000 words; counts.first_output_sample = 0, counts.output_samples = 8237",
@@ -123,6 +131,10 @@ REFUSED = {
     "layout-not-the-configuration": (
         lambda tb: _edit_json(tb / "manifest.json", lambda m: m["word_layouts"]["coeff"]["fields"][1].update(lsb=0)),
         "manifest.json: word_layouts.coeff is not the layout of config/config.toml's register formats",
+    ),
+    "coeff-file-twice": (
+        lambda tb: _edit_json(tb / "manifest.json", lambda m: _coeff_hex(m)[1].update(path_index=0)),
+        "manifest.json: coeff load files of paths [0, 0, 2, 3, 4, 5]; config/config.json has 8 paths, one file each",
     ),
     "delay-load-count": (
         lambda tb: _edit_json(tb / "manifest.json", lambda m: m["counts"].update(delay_loads=17)),

@@ -68,9 +68,13 @@ def measure(prep, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -
     Returns
     -------
     figures : dict
-        What ``results.json`` holds (without timing and files).  ``fixed.null_depth_floor_limited``
-        says that the nulled residual lies below the noise floor of its bins: the depth quoted is
-        then the floor's (``fixed.null_floor_db``), an upper bound, not a measurement.
+        What ``results.json`` holds (without timing and files).  The null in two references:
+        ``null_re_max_db``, the nulled beam's in-band power re the beam maximum (the paper's
+        reference: "nulls 50 dB below the synthetic beam maximum"), and ``null_depth_db``, re the
+        un-nulled beam toward the LEO (the rejection the nulling adds: the first minus the
+        un-nulled sidelobe).  ``fixed.null_depth_floor_limited`` says that the nulled residual lies
+        below the noise floor of its bins: both figures are then the floor's
+        (``fixed.null_re_max_floor_db``, ``fixed.null_floor_db``), upper bounds, not measurements.
     curves : dict
         Per-tone responses re beam max for the plot.
     """
@@ -83,16 +87,13 @@ def measure(prep, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -
     t0_s = sc_on.t0_s
     fx = measure_fixed(cfg, rs, beams, n_w0, n_w, comb, prep.src_bins, prep.src_spec, window_s, bulk_delay_s(array))
     fl = float_fig or float_model(rs, sc_on, sc_off, array, leo, src, comb, n_w0, n_w, fs_out)
-    inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
-    norm = (
-        len(rs.pols) * (n_ant * sc_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2
-    )  # beam maximum per tone, pols summed
+    inband, norm = inband_and_max(prep)
     topo2 = cfg.topology
 
-    def depth(p_on, p_off, floor_on=None):
+    def depth(p_on, p_ref, floor_on=None):
         # A residual below the measurement's noise floor is not measured: claim only the floor.
         resid = np.sum(p_on[inband]) if floor_on is None else max(np.sum(p_on[inband]), np.sum(floor_on[inband]))
-        return 10 * math.log10(max(resid, 1e-30) / np.sum(p_off[inband]))
+        return 10 * math.log10(max(resid, 1e-30) / np.sum(p_ref[inband]))
 
     fig = {
         "scenario": rs.name,
@@ -112,6 +113,8 @@ def measure(prep, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -
         "saturation_total": {k: int(sum(v)) for k, v in sat.items()},
         "register_saturations": {b: s.saturations for b, s in prep.streams.items()},
         "fixed": {
+            "null_re_max_db": depth(fx["p"][0], norm, fx["noise"][0]),
+            "null_re_max_floor_db": depth(fx["noise"][0], norm),
             "null_depth_db": depth(fx["p"][0], fx["p"][1], fx["noise"][0]),
             "null_depth_floor_limited": bool(np.sum(fx["p"][0][inband]) < np.sum(fx["noise"][0][inband])),
             "null_floor_db": 10 * math.log10(np.sum(fx["noise"][0][inband]) / np.sum(fx["p"][1][inband])),
@@ -123,6 +126,7 @@ def measure(prep, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -
             "source_gain_off_db": fx["gain_db"][1],
         },
         "float": {
+            "null_re_max_db": depth(fl["p"][0], norm),
             "null_depth_db": depth(fl["p"][0], fl["p"][1]),
             "inband_on_re_max_db": 10 * math.log10(np.mean(fl["p"][0][inband] / norm[inband])),
             "inband_off_re_max_db": 10 * math.log10(np.mean(fl["p"][1][inband] / norm[inband])),
@@ -146,6 +150,16 @@ def measure(prep, beams: np.ndarray, sat: dict, float_fig: dict | None = None) -
         "dense_off": fl["dense"][1],
     }
     return fig, curves
+
+
+def inband_and_max(prep) -> tuple[np.ndarray, np.ndarray]:
+    """The comb's in-band tones (mask) and each tone's power through the beam maximum, pols summed:
+    n_pols |a_k|^2 (N w)^2, N antennas of weight w (the tone as the un-nulled beam pointed at it
+    would deliver it): the reference of every "re beam max" figure."""
+    rs, comb = prep.scenario, prep.comb
+    inband = np.abs(comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6
+    norm = len(rs.pols) * (len(prep.array) * prep.tracking_on.weight_scale) ** 2 * np.abs(comb.amps) ** 2
+    return inband, norm
 
 
 def measure_fixed(cfg, rs, beams, n_w0, n_w, comb, src_bins, src_spec, window_s, t0_bulk_s):

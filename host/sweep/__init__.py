@@ -106,25 +106,32 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
     return [done[p.key] for p in points]
 
 
+# The null requirements the ideal weights must meet themselves -> (their figure in the float model, its reference).
+IDEAL_NULLS = {"null_db": ("null_re_max_db", "re beam max"), "null_rejection_db": ("null_depth_db", "re nulling off")}
+
+
 def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> None:
     """Refuse, before any simulation, a null requirement that the ideal weights (float model) miss themselves
     (and so cache every realization's float model and ideal coefficients)."""
-    limit = thresholds.get("null_db")
-    if limit is None:
+    limits = {name: thresholds.get(name) for name in IDEAL_NULLS if thresholds.get(name) is not None}
+    if not limits:
         return
     for r in plan.realizations:
 
         def check(doc: dict, r=r) -> None:
-            ideal_db = doc["null_depth_db"]
-            if ideal_db <= limit:
-                return
+            for name, limit in limits.items():
+                figure, ref = IDEAL_NULLS[name]
+                if doc[figure] > limit:
+                    refuse(name, limit, doc[figure], ref, r)
+
+        def refuse(name: str, limit: float, ideal_db: float, ref: str, r) -> None:
             sc = plan.scenario
             raise SweepError(
-                f"--require null_db={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
-                f"{ideal_db:.1f} dB on scenario {plan.scenario_name} ({len(plan.antennas)} antennas, "
+                f"--require {name}={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
+                f"{ideal_db:.1f} dB {ref} on scenario {plan.scenario_name} ({len(plan.antennas)} antennas, "
                 f"{sc.window_ms:g} ms window, seed {r.seed}, LEO at {r.leo_elevation_deg:g} deg): no width or "
                 "update rate can meet it.  "
-                "Judge what the datapath loses against them instead (--require null_db=off --require null_loss_db=1), "
+                f"Judge what the datapath loses against them instead (--require {name}=off --require null_loss_db=1), "
                 "relax the limit, or change the null design (null_points, depth_db in [sweep.scenario])"
             )
 

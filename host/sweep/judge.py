@@ -32,14 +32,28 @@ class Requirement:
 REQUIREMENTS = {
     "phase_deg": Requirement("phase_max_deg", "max", 1.0, "the paper: coefficient phase within +-1 deg"),
     "amp_pct": Requirement("amp_max_pct", "max", 1.0, "the paper: coefficient amplitude within +-1 %"),
-    "null_db": Requirement("null_depth_db", "max", -50.0, "the paper: 50 dB nulls"),
+    "null_db": Requirement(
+        "null_re_max_db",
+        "max",
+        -50.0,
+        "the paper (Fig. 2): nulls 50 dB below the synthetic beam maximum: the nulled beam's in-band "
+        "response, dB re beam max",
+    ),
+    "null_rejection_db": Requirement(
+        "null_depth_db",
+        "max",
+        None,
+        "off by default: the nulled beam's in-band response re the un-nulled beam toward the LEO (dB re "
+        "nulling off), stricter than null_db by the un-nulled sidelobe level (-15 dB re max on the ATA-42, "
+        "-26 dB at 11.2 GHz on the ATA-350)",
+    ),
     "delay_samples": Requirement("delay_max_samples", "max", 0.1, "the paper: delays within 0.1 sample"),
     "null_loss_db": Requirement(
         "null_loss_db",
         "max",
         None,
-        "off by default: the null's loss against the ideal weights (float model) in the same window, for "
-        "scenarios whose ideal weights miss null_db themselves",
+        "off by default: the null's loss against the ideal weights (float model) in the same window, dB "
+        "(fixed point re beam max minus the float model's), for scenarios whose ideal weights miss null_db",
     ),
     "snr_db": Requirement(
         "snr_db",
@@ -56,6 +70,19 @@ REQUIREMENTS = {
         "sat_registers", "max", 0, "a clipped register load is a wrong weight or delay: allowed only explicitly"
     ),
 }
+NULL_REQUIREMENTS = ("null_db", "null_rejection_db", "null_loss_db")  # unresolved below the noise floor
+# The parameters that move each requirement's figure (for the text of a minimum that does not exist).
+MOVED_BY = {
+    "phase_deg": ("coeff.reg_bits", "coeff.slope_bits", "coeff.slope_shift", "coeff.out.bits", "rates.coeff_rate_hz"),
+    "amp_pct": ("coeff.reg_bits", "coeff.slope_bits", "coeff.slope_shift", "coeff.out.bits", "rates.coeff_rate_hz"),
+    "null_db": ("rates.coeff_rate_hz", "fir.n_phases", "coeff.reg_bits", "coeff.out.bits", "product.bits"),
+    "null_rejection_db": ("rates.coeff_rate_hz", "fir.n_phases", "coeff.reg_bits", "coeff.out.bits", "product.bits"),
+    "null_loss_db": ("rates.coeff_rate_hz", "fir.n_phases", "coeff.reg_bits", "coeff.out.bits", "product.bits"),
+    "delay_samples": ("delay.frac_bits", "fir.n_phases"),
+    "snr_db": ("fir.out.bits", "product.bits", "beam.bits", "fir.tap_bits", "coeff.out.bits"),
+    "saturations": ("fir.out.bits", "product.bits", "beam.bits"),
+    "register_saturations": ("coeff.reg_bits", "coeff.slope_bits"),
+}
 STATUS_ORDER = {"pass": 0, "unresolved": 1, "fail": 2}
 # Figures compared for "no effect" and "does not improve": (metric, larger is worse, the requirement whose
 # default limit scales its tolerance; None: a dB figure, absolute tolerance).  Scaled by the limit, not by
@@ -65,7 +92,7 @@ FIGURES = (
     ("amp_max_pct", True, "amp_pct"),
     ("delay_max_samples", True, "delay_samples"),
     ("snr_db", False, None),
-    ("null_depth_db", True, None),
+    ("null_re_max_db", True, None),
 )
 NO_EFFECT_FRACTION = 0.1  # "no effect": every figure within 10 % of its requirement's default limit ...
 NO_EFFECT_DB = 0.5  # ... and every dB figure within 0.5 dB, over the swept values
@@ -120,7 +147,7 @@ def check_metrics(m: dict, thresholds: dict) -> dict[str, str]:
         if limit is None:
             continue
         req = REQUIREMENTS[name]
-        if name in ("null_db", "null_loss_db") and m["null_floor_limited"]:
+        if name in NULL_REQUIREMENTS and m["null_floor_limited"]:
             out[name] = "unresolved"
             continue
         v = m[req.metric]
@@ -188,13 +215,33 @@ def not_improving(line: list[dict], name: str) -> list[str]:
     return out
 
 
+def _failing_text(record: dict, thresholds: dict, name: str) -> str:
+    """What fails at the finest swept value of `name`, by how much, and what else moves it."""
+    fails = [k for k, s in check(record, thresholds).items() if s == "fail"]
+    parts = []
+    for k in fails:
+        req, limit = REQUIREMENTS[k], thresholds[k]
+        v = (
+            max(m["metrics"][req.metric] for m in record["realizations"])
+            if req.kind == "max"
+            else min(m["metrics"][req.metric] for m in record["realizations"])
+        )
+        others = [p for p in MOVED_BY.get(k, ()) if p != name]
+        hint = f"; moved also by {', '.join(others)}" if others else ""
+        parts.append(f"{k} ({req.metric} {v:.3g} against the limit {limit:g}{hint})")
+    return f"at the finest, {name} = {record['params'][name]}, " + (
+        "; ".join(parts) + " fail(s): this parameter alone cannot meet it"
+    )
+
+
 def knee(line: list[dict], name: str) -> int | None:
-    """For an update-rate parameter: the lowest swept rate whose null depth is within KNEE_DB of the fastest's."""
+    """For an update-rate parameter: the lowest swept rate whose null (dB re beam max) is within KNEE_DB
+    of the fastest's."""
     if name not in RATE_PARAMS or len(line) < 2:
         return None
-    best = line[-1]["metrics"]["null_depth_db"]
+    best = line[-1]["metrics"]["null_re_max_db"]
     for r in line:
-        if r["metrics"]["null_depth_db"] <= best + KNEE_DB:
+        if r["metrics"]["null_re_max_db"] <= best + KNEE_DB:
             return r["params"][name]
     return None
 
@@ -245,7 +292,7 @@ def minimum(
                 unres = ", ".join(str(v) for v, s in zip(vals, st) if s == "unresolved")
                 why = f"no swept value passes; {unres} unresolved (null below the window's noise floor: lengthen --ms)"
             else:
-                why = "no swept value passes"
+                why = "no swept value passes: " + _failing_text(line[-1], thresholds, name)
             flags.append({"flag": "none", "text": why})
         else:
             if best == 0:

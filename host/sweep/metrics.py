@@ -22,11 +22,13 @@ through host.leo.run on the cached ADC input (host.sweep.store), one emulator th
   same 8-bit ADC, update period and modes) on the same input: a lower bound on the datapath's
   distance from an ideal one, since the reference rounds too.  Cached per (input, reference
   configuration): a width sweep computes it once.
-* null depth (dB) and its noise floor, in-band RFI and source gain, fixed point and float model
-  (host.leo.measure.measure); null loss (dB): fixed-point depth minus the float model's, what the widths
-  and the update rate cost against ideal weights in the same measurement.  ``null_floor_limited``:
-  the residual lies below the floor of its bins; the depth is then the floor (an upper bound), not
-  a measurement.
+* the null in two references (host.leo.measure.measure), fixed point and float model, with its
+  noise floor: ``null_re_max_db``, the nulled beam's in-band power re the beam maximum (the
+  paper's reference), and ``null_depth_db``, re the un-nulled beam toward the LEO (the rejection);
+  null loss (dB): the fixed-point null re beam max minus the float model's, what the widths and
+  the update rate cost against ideal weights in the same measurement.  ``null_floor_limited``: the
+  residual lies below the floor of its bins; the figures are then the floor (upper bounds), not
+  measurements.  Also the in-band RFI and the source gain.
 * saturations: datapath words (fir, coeff, product, beam), register loads the host had to clip,
   ADC clips.
 
@@ -56,6 +58,9 @@ WORST = {
     "delay_max_samples": max,
     "delay_rms_samples": max,
     "snr_db": min,
+    "null_re_max_db": max,
+    "null_re_max_floor_db": max,
+    "float_null_re_max_db": max,
     "null_depth_db": max,
     "null_loss_db": max,
     "null_floor_db": max,
@@ -164,13 +169,14 @@ def sample_grid(n_total: int) -> np.ndarray:
 def float_doc(prep) -> dict:
     """The float model of `prep` (host.leo.measure.float_model: ideal weights, no registers or rounding) as plain
     data, with its null depth; it depends on the scenario geometry alone, not on a point."""
-    from ..leo.measure import float_model
+    from ..leo.measure import float_model, inband_and_max
 
     rs = prep.scenario
     fl = float_model(rs, prep.tracking_on, prep.tracking_off, prep.array, prep.leo, prep.source, prep.comb,
                      prep.n_w0, prep.n_w, float(prep.config.rates.fs_out_hz))  # fmt: skip
-    inband = np.abs(prep.comb.freqs_hz) <= rs.null_bandwidth_hz / 2 + 1e-6  # as host.leo.measure.measure
+    inband, norm = inband_and_max(prep)
     return {
+        "null_re_max_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(norm[inband]))),
         "null_depth_db": float(10 * np.log10(np.sum(fl["p"][0][inband]) / np.sum(fl["p"][1][inband]))),
         "p": [fl["p"][0].tolist(), fl["p"][1].tolist()],
         "dense_hz": fl["dense_hz"].tolist(),
@@ -267,8 +273,11 @@ def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store)
     out.update(
         {
             "snr_db": float(snr),
+            "null_re_max_db": float(fx["null_re_max_db"]),
+            "null_re_max_floor_db": float(fx["null_re_max_floor_db"]),
+            "float_null_re_max_db": float(fig["float"]["null_re_max_db"]),
             "null_depth_db": float(fx["null_depth_db"]),
-            "null_loss_db": float(fx["null_depth_db"] - fig["float"]["null_depth_db"]),
+            "null_loss_db": float(fx["null_re_max_db"] - fig["float"]["null_re_max_db"]),
             "null_floor_db": float(fx["null_floor_db"]),
             "null_floor_limited": bool(fx["null_depth_floor_limited"]),
             "float_null_depth_db": float(fig["float"]["null_depth_db"]),
@@ -288,7 +297,7 @@ def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store)
 def combine(per: list[dict]) -> tuple[dict, dict]:
     """The worst case over realizations (:data:`WORST`) and the spread [min, max] of each figure."""
     worst = {k: f(m[k] for m in per) for k, f in WORST.items()}
-    i_null = max(range(len(per)), key=lambda i: per[i]["null_depth_db"])
+    i_null = max(range(len(per)), key=lambda i: per[i]["null_re_max_db"])
     worst["null_floor_limited"] = per[i_null]["null_floor_limited"]
     worst["saturation_by_stage"] = {
         k: max(m["saturation_by_stage"][k] for m in per) for k in per[0]["saturation_by_stage"]

@@ -17,7 +17,7 @@ TABLE_COLS = (
     ("amp_max_pct", "amp_pct"),
     ("delay_max_samples", "delay_smp"),
     ("snr_db", "snr_db"),
-    ("null_depth_db", "null_db"),
+    ("null_re_max_db", "null_db(re max)"),
     ("sat_datapath", "sat_dp"),
     ("sat_registers", "sat_reg"),
 )
@@ -29,9 +29,9 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def null_text(m: dict) -> str:
-    """The null depth as a reader should take it: ``<=X (floor)`` when it is the window's noise floor."""
-    return f"<={m['null_depth_db']:.1f} (floor)" if m["null_floor_limited"] else f"{m['null_depth_db']:.1f}"
+def null_text(m: dict, key: str = "null_re_max_db") -> str:
+    """A null figure as a reader should take it: ``<=X (floor)`` when it is the window's noise floor."""
+    return f"<={m[key]:.1f} (floor)" if m["null_floor_limited"] else f"{m[key]:.1f}"
 
 
 def status_text(checks: dict) -> str:
@@ -42,14 +42,14 @@ def status_text(checks: dict) -> str:
 
 def table(records: list[dict], params: list[str], thresholds: dict, spread: bool = False) -> str:
     """The terminal table: one row per point, worst case over realizations."""
-    heads = [*params, *(h for _, h in TABLE_COLS)] + (["null range"] if spread else []) + ["result"]
+    heads = [*params, *(h for _, h in TABLE_COLS)] + (["null range (re max)"] if spread else []) + ["result"]
     rows = []
     for r in records:
         m = r["metrics"]
         row = [str(r["params"][p]) for p in params]
-        row += [null_text(m) if k == "null_depth_db" else _fmt(m[k]) for k, _ in TABLE_COLS]
+        row += [null_text(m) if k == "null_re_max_db" else _fmt(m[k]) for k, _ in TABLE_COLS]
         if spread:
-            lo, hi = r["spread"]["null_depth_db"]
+            lo, hi = r["spread"]["null_re_max_db"]
             row.append(f"{lo:.1f}..{hi:.1f}")
         row.append(status_text(check(r, thresholds)))
         rows.append(row)
@@ -72,7 +72,10 @@ def minimum_lines(mins: dict, params: dict, fs_out_hz: int) -> list[str]:
         else:
             head = f"minimum {name}: {v} {unit}"
         if m.get("knee") is not None:
-            head += f"; knee at {rate_hz(name, m['knee'], fs_out_hz):g} Hz (null within {KNEE_DB:g} dB of the fastest)"
+            head += (
+                f"; knee at {rate_hz(name, m['knee'], fs_out_hz):g} Hz (null re beam max within {KNEE_DB:g} dB "
+                "of the fastest's)"
+            )
         if len(params) > 1:
             head += "  (the other parameters at their finest swept values)"
         out.append(head)
@@ -107,6 +110,9 @@ METRIC_COLS = (
     "delay_max_samples",
     "delay_rms_samples",
     "snr_db",
+    "null_re_max_db",
+    "null_re_max_floor_db",
+    "float_null_re_max_db",
     "null_depth_db",
     "null_floor_db",
     "null_floor_limited",
@@ -120,13 +126,14 @@ METRIC_COLS = (
 
 
 def write_csv(path: Path, records: list[dict], params: list[str], thresholds: dict, code_version: str) -> None:
-    """sweep.csv: the swept values, every width, the worst-case figures, one column per requirement."""
-    widths = list(flat_config(records[0]["config"]))
+    """sweep.csv: the swept values, every other width, the worst-case figures, one column per requirement
+    (a swept field has one column: its value, first)."""
+    widths = [k for k in flat_config(records[0]["config"]) if k not in params]
     reqs = list(REQUIREMENTS)
     with open_atomic(str(path)) as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(
-            [*params, "coeff_rate_hz", *widths, *METRIC_COLS, "null_depth_db_min", "null_depth_db_max"]
+            [*params, "coeff_rate_hz", *widths, *METRIC_COLS, "null_re_max_db_min", "null_re_max_db_max"]
             + [f"pass_{k}" for k in reqs]
             + ["result", "realizations", "code_version"]
         )
@@ -139,7 +146,7 @@ def write_csv(path: Path, records: list[dict], params: list[str], thresholds: di
                 + [f"{rate:g}"]
                 + [fc[k] for k in widths]
                 + [m[k] for k in METRIC_COLS]
-                + list(r["spread"]["null_depth_db"])
+                + list(r["spread"]["null_re_max_db"])
                 + [c.get(k, "off") for k in reqs]
                 + [status(c), len(r["realizations"]), code_version]
             )
@@ -155,7 +162,7 @@ PANELS = (
     ("amp_max_pct", "amp_rms_pct", "coefficient amplitude error (%)", "amp_pct", True),
     ("delay_max_samples", "delay_rms_samples", "delay error (input samples)", "delay_samples", True),
     ("snr_db", None, "beam SNR vs wide-width reference (dB)", "snr_db", False),
-    ("null_depth_db", "float_null_depth_db", "null depth (dB; open: <= noise floor)", "null_db", False),
+    ("null_re_max_db", "float_null_re_max_db", "null (dB re beam max; open: <= noise floor)", "null_db", False),
     ("sat_datapath", "sat_registers", "saturations (datapath, register loads)", "saturations", False),
 )
 
@@ -178,11 +185,12 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
             if logy:
                 ys = [max(y, 1e-12) for y in ys]
             ax.plot(xs, ys, "-", color="C0", lw=1)
-            if m == "null_depth_db":
+            if m == "null_re_max_db":
                 for x, r, y in zip(xs, line, ys):
                     floor = r["metrics"]["null_floor_limited"]
                     ax.plot(x, y, "v" if floor else "o", mfc="none" if floor else "C0", color="C0", ms=7)
-                ax.plot(xs, [r["metrics"]["null_floor_db"] for r in line], "_", color="0.4", ms=10, label="noise floor")
+                floors = [r["metrics"]["null_re_max_floor_db"] for r in line]
+                ax.plot(xs, floors, "_", color="0.4", ms=10, label="noise floor")
             else:
                 ax.plot(xs, ys, "o", color="C0", label=m)
             if m2:

@@ -72,14 +72,17 @@ def test_floor_limited_null_is_unresolved(reg_sweep, capsys):
     m18 = by[18]["metrics"]
     # 18 bits: the residual is below the 0.4 ms window's noise floor; the depth quoted is that floor
     assert m18["null_floor_limited"] and m18["null_depth_db"] == m18["null_floor_db"]
+    assert m18["null_re_max_db"] == m18["null_re_max_floor_db"]  # the same floor, re beam max
     c = sw.judge.check(by[18], res["thresholds"])
     assert c["null_db"] == "unresolved" and sw.judge.status(c) == "unresolved"
-    assert by[8]["metrics"]["null_depth_db"] > -50 and not by[10]["metrics"]["null_floor_limited"]
+    assert by[8]["metrics"]["null_re_max_db"] > -50 and not by[10]["metrics"]["null_floor_limited"]
     mins = res["minimum"]["coeff.reg_bits"]
     assert mins["value"] == 10 and mins["statuses"] == {"8": "fail", "10": "pass", "18": "unresolved"}
     assert [f["flag"] for f in mins["flags"]] == ["unresolved_finer"]
     text = sw.report.table(res["records"], ["coeff.reg_bits"], res["thresholds"])
-    assert f"<={m18['null_depth_db']:.1f} (floor)" in text and "unresolved: null_db" in text
+    assert f"<={m18['null_re_max_db']:.1f} (floor)" in text and "unresolved: null_db" in text
+    # the paper's reference sits below the rejection by the un-nulled sidelobe level (8 antennas)
+    assert all(r["metrics"]["null_re_max_db"] < r["metrics"]["null_depth_db"] - 3 for r in res["records"])
 
 
 def test_coefficient_errors_halve_per_bit(reg_sweep):
@@ -128,15 +131,17 @@ def test_resume_after_an_interruption_mid_line(reg_sweep, tmp_path, monkeypatch)
 
 def test_a_null_the_ideal_weights_miss_is_refused_before_simulating(tmp_path, monkeypatch):
     sims = Counter(monkeypatch)
-    with pytest.raises(sw.SweepError, match=r"--require null_db=-80: the ideal weights .* reach only -6\d\.\d dB"):
-        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_db=-80"], quiet=True)
+    with pytest.raises(sw.SweepError, match=r"null_db=-90: the ideal weights .* only -7\d\.\d dB re beam max"):
+        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_db=-90"], quiet=True)
+    with pytest.raises(sw.SweepError, match=r"null_rejection_db=-80: the ideal .* only -6\d\.\d dB re nulling off"):
+        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_rejection_db=-80"], quiet=True)
     assert sims.calls == 0 and not (tmp_path / "points.jsonl").exists()
     res = sw.sweep(
         {"coeff.reg_bits": [8, 12]}, out_dir=str(tmp_path), scenario=TINY, workers=1, quiet=True,
         thresholds=["null_db=off", "null_loss_db=3"],
     )  # fmt: skip
     m = {r["params"]["coeff.reg_bits"]: r["metrics"] for r in res["records"]}
-    assert m[8]["null_loss_db"] == m[8]["null_depth_db"] - m[8]["float_null_depth_db"] > 3  # 8 bits: the null is lost
+    assert m[8]["null_loss_db"] == m[8]["null_re_max_db"] - m[8]["float_null_re_max_db"] > 3  # 8 bits: the null is lost
     assert res["minimum"]["coeff.reg_bits"]["statuses"]["8"] == "fail"
 
 

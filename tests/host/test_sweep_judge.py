@@ -12,7 +12,8 @@ GOOD = {
     "amp_max_pct": 0.1,
     "delay_max_samples": 0.02,
     "snr_db": 50.0,
-    "null_depth_db": -55.0,
+    "null_re_max_db": -55.0,
+    "null_depth_db": -40.0,
     "null_floor_limited": False,
     "sat_datapath": 0,
     "sat_registers": 0,
@@ -32,6 +33,7 @@ def test_defaults_fail_saturations_and_need_snr():
         "phase_deg": 1.0,
         "amp_pct": 1.0,
         "null_db": -50.0,
+        "null_rejection_db": None,
         "delay_samples": 0.1,
         "null_loss_db": None,
         "snr_db": 40.0,
@@ -46,10 +48,25 @@ def test_defaults_fail_saturations_and_need_snr():
 
 
 def test_floor_limited_null_is_unresolved_and_worst_realization_counts():
-    c = judge.check(rec({}, {"null_depth_db": -58.3, "null_floor_limited": True}), TH)
+    c = judge.check(rec({}, {"null_re_max_db": -58.3, "null_floor_limited": True}), TH)
     assert c["null_db"] == "unresolved" and judge.status(c) == "unresolved"
-    two = rec({}, {}, {"null_depth_db": -45.0})  # one realization of two fails
+    two = rec({}, {}, {"null_re_max_db": -45.0})  # one realization of two fails
     assert judge.check(two, TH)["null_db"] == "fail"
+
+
+def test_null_db_is_re_beam_max_and_the_rejection_is_its_own_requirement():
+    """The paper's null (re the synthetic beam maximum) and the rejection (re the un-nulled beam) are
+    two requirements on two figures: a null 55 dB below the beam maximum passes null_db although the
+    nulling adds only 40 dB to the un-nulled sidelobe (-15 dB re max on the ATA-42)."""
+    assert judge.REQUIREMENTS["null_db"].metric == "null_re_max_db"
+    assert judge.REQUIREMENTS["null_rejection_db"].metric == "null_depth_db"
+    assert "re beam max" in judge.REQUIREMENTS["null_db"].why
+    assert judge.check(rec({}), TH)["null_db"] == "pass" and "null_rejection_db" not in judge.check(rec({}), TH)
+    strict = judge.parse_thresholds(["null_rejection_db=-50"])
+    c = judge.check(rec({}), strict)
+    assert c["null_db"] == "pass" and c["null_rejection_db"] == "fail"
+    floor = judge.check(rec({}, {"null_floor_limited": True}), strict)
+    assert floor["null_db"] == floor["null_rejection_db"] == "unresolved"
 
 
 def test_null_loss_against_the_ideal_weights():
@@ -78,7 +95,7 @@ def test_minimum_is_the_coarsest_value_with_no_finer_failure():
 
 
 def test_minimum_flags_edge_unresolved_and_no_effect():
-    floor = {"null_depth_db": -58.3, "null_floor_limited": True}
+    floor = {"null_re_max_db": -58.3, "null_floor_limited": True}
     vals = [10, 12, 14]
     m = judge.minimum(line(vals, {14: floor}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
     flags = [f["flag"] for f in m["flags"]]
@@ -105,12 +122,12 @@ def test_rate_minimum_and_knee_in_hz():
     name = "rates.coeff_rate_hz"
     vals = [250, 500, 1000, 2000, 4000]
     null = {250: -35.0, 500: -41.5, 1000: -50.1, 2000: -50.2, 4000: -52.0}
-    recs = [rec({name: v}, {"null_depth_db": null[v], "phase_max_deg": 2.0 if v <= 1000 else 0.5}) for v in vals]
+    recs = [rec({name: v}, {"null_re_max_db": null[v], "phase_max_deg": 2.0 if v <= 1000 else 0.5}) for v in vals]
     m = judge.minimum(recs, {name: vals}, TH, {}, FS_OUT)[name]
     assert m["value"] == 2000 and m["rate_hz"] == 2000.0 and not m["flags"]
     assert m["knee"] == 1000 and m["knee_hz"] == 1000.0  # -50.1 is within 3 dB of -52.0; -41.5 is not
     per = "rates.coeff_period_samples"
-    recs = [rec({per: FS_OUT // v}, {"null_depth_db": null[v]}) for v in vals]
+    recs = [rec({per: FS_OUT // v}, {"null_re_max_db": null[v]}) for v in vals]
     m = judge.minimum(recs, {per: [FS_OUT // v for v in vals]}, TH, {}, FS_OUT)[per]
     assert m["value"] == FS_OUT // 1000 and m["rate_hz"] == 1000.0  # finer is the smaller period
 
@@ -127,3 +144,13 @@ def test_only_the_finest_passing_says_where_the_minimum_lies():
 def test_bad_limits(bad):
     with pytest.raises(judge.SweepError, match="--require null_db="):
         judge.parse_thresholds([f"null_db={bad}"])
+
+
+def test_a_missing_minimum_names_what_fails_and_what_else_moves_it():
+    vals = [10, 12, 14]
+    slow = {"phase_max_deg": 2.5}  # the update rate, not the width, is what fails
+    m = judge.minimum(line(vals, dict.fromkeys(vals, slow)), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)
+    text = m["coeff.reg_bits"]["flags"][0]["text"]
+    assert m["coeff.reg_bits"]["value"] is None
+    assert "at the finest, coeff.reg_bits = 14, phase_deg (phase_max_deg 2.5 against the limit 1" in text
+    assert "moved also by" in text and "rates.coeff_rate_hz" in text and "coeff.reg_bits," not in text

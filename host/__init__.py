@@ -18,6 +18,6 @@ the packages named on its line (tests/test_layout.py checks it, lazy imports inc
 * :mod:`host.paper`: the paper's analysis and figures; model;
 * :mod:`host.sweep`: the bit-width and update-rate sweep; model, scenario, leo.
 
-No import circle anywhere in ifproc/ or host/.  ifproc/ imports host only from ifproc/cli.py,
-inside its command functions.  docs/host.md documents the methods.
+No import circle anywhere in ifproc/ or host/.  ifproc/ imports host only from
+ifproc/host_commands.py, inside its functions.  docs/host.md documents the methods.
 """

@@ -26,9 +26,10 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
   kernel; `tbdir`, `report` and `runner` load no cocotb when imported.
 * ``ifproc.files``: atomic file writes (a temporary name beside the target, renamed when
   complete); ``ifproc.errors``: the error types.  Both import only the standard library.
-* ``ifproc.cli``: the command line, a thin layer over the library; the only module of ifproc
-  that reaches ``host`` (the geometry, scenarios and analysis, which use numpy), and only inside
-  its command functions.
+* ``ifproc.cli``: the command line, a thin layer (arguments, dispatch, exit codes) over the
+  commands: ``ifproc.commands`` (over the library), ``ifproc.host_commands`` (run, golden, sweep,
+  paper: the only module of ifproc that reaches ``host``, the geometry, scenarios and analysis,
+  which use numpy, and only inside its functions) and ``ifproc.presentation`` (what they print).
 * ``ifproc._entry``: the ``ifproc`` console script; it sets its signal handlers before it imports
   the command line.
 * Nothing under ``ifproc/`` imports numpy.

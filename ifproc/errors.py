@@ -1,4 +1,11 @@
-"""Errors raised for bad input. Each message names the field, file or line and the offending value."""
+"""Errors raised for bad input, and the exit codes the command line turns them into.
+
+Each message names the field, file or line and the offending value.  Exit codes (docs/errors.md): 1
+is a negative answer (verify found mismatches, a reference check failed), not an error.
+"""
+
+EXIT_OK, EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_BROKEN_PIPE, EXIT_SIGINT, EXIT_SIGTERM = 141, 130, 143
 
 
 class IfprocError(ValueError):
@@ -11,3 +18,8 @@ class ConfigError(IfprocError):
 
 class InputError(IfprocError):
     """Invalid samples or register updates handed to the emulator."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised wherever the command is, as SIGINT raises KeyboardInterrupt: every
+    cleanup on the way out runs (temporaries removed, children stopped)."""

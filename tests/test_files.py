@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import ifproc.cli as cli
+import ifproc.commands as commands
 from ifproc.errors import IfprocError
 from ifproc.files import check_output_file, write_atomic, write_text_atomic
 
@@ -45,7 +46,7 @@ def test_unexpected_errors_are_one_line_and_debug_shows_the_traceback(monkeypatc
     def boom(args):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr(cli, "cmd_config", boom)
+    monkeypatch.setattr(commands, "cmd_config", boom)
     monkeypatch.delenv("IFPROC_DEBUG", raising=False)
     assert cli.main(["config"]) == cli.EXIT_INTERNAL
     err = capsys.readouterr().err
@@ -61,7 +62,7 @@ def test_os_errors_name_the_file(monkeypatch, capsys):
     def missing(args):
         raise FileNotFoundError(2, "No such file or directory", "/no/such/file")
 
-    monkeypatch.setattr(cli, "cmd_config", missing)
+    monkeypatch.setattr(commands, "cmd_config", missing)
     assert cli.main(["config"]) == cli.EXIT_BAD_INPUT
     assert "ifproc config: error: /no/such/file: No such file or directory" in capsys.readouterr().err
 

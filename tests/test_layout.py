@@ -10,8 +10,8 @@
   itself, ``ifproc.errors``, ``ifproc._version`` and ``ifproc.files``: it reads the exported testbench directory,
   never the MCAP file; its modules that run outside the simulator (``tbdir``, ``report``,
   ``runner``) load none of cocotb, mcap, warp, numpy when imported.
-* Nothing under ``ifproc/`` imports numpy; only ``ifproc/cli.py`` imports ``host``, and only
-  inside functions.
+* Nothing under ``ifproc/`` imports numpy; only ``ifproc/host_commands.py`` (the commands over
+  host) imports ``host``, and only inside functions.
 * ``host`` is by feature over a shared model (host/__init__.py's docstring): every module belongs to
   one package of :data:`HOST_LAYERS` and imports, of host, only itself and the packages its line
   names; ``host.model`` imports no ifproc (numpy and the standard library only).
@@ -59,6 +59,7 @@ HOST_LAYERS = {
     "host.paper": ("host.model",),
     "host.sweep": ("host.model", "host.scenario", "host.leo"),
 }
+HOST_IMPORTER = "ifproc.host_commands"  # the one module of ifproc that imports host (inside functions)
 TESTBENCH_OK = ("cocotb", "cocotb_tools", "ifproc.testbench", "ifproc.errors", "ifproc._version", "ifproc.files")
 
 
@@ -212,10 +213,10 @@ def check_layout(root: Path) -> list[Violation]:
             top = i.target.split(".")[0]
             if top == "numpy":
                 report(i, "numpy", "nothing under ifproc/ imports numpy")
-            if top == "host" and mod != "ifproc.cli":
-                report(i, "host", "only ifproc/cli.py imports host")
-            if top == "host" and mod == "ifproc.cli" and not i.in_function:
-                report(i, "host-eager", "ifproc/cli.py imports host only inside its command functions")
+            if top == "host" and mod != HOST_IMPORTER:
+                report(i, "host", "only ifproc/host_commands.py imports host")
+            if top == "host" and mod == HOST_IMPORTER and not i.in_function:
+                report(i, "host-eager", "ifproc/host_commands.py imports host only inside its functions")
             if _under(mod, ("ifproc.datapath",)) and not (top in STDLIB or _under(i.target, DATAPATH_OK)):
                 report(i, "datapath", "ifproc.datapath imports only stdlib, warp, ifproc.datapath.*, errors, _version")
             if _under(mod, ("ifproc.formats",)) and not (top in STDLIB or _under(i.target, FORMATS_OK)):
@@ -330,12 +331,12 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
             "ifproc/formats/schema.py": "import mcap.reader\nfrom ..datapath import config, fixed\n",
             "ifproc/formats/reader.py": "from . import schema\nfrom ..datapath.kern import k\nimport zstandard\n",
             "ifproc/datapath/fixed.py": "import math\n",
-            "ifproc/cli.py": """\
+            "ifproc/host_commands.py": """\
             import host.paper
             def cmd():
                 from host import sweep  # allowed: inside a function
             """,
-            "ifproc/other.py": "def g():\n    from host.x import y\n",
+            "ifproc/cli.py": "def g():\n    from host.x import y\n",  # not the command line either, not even lazily
             "ifproc/testbench/__init__.py": "",
             "ifproc/testbench/kit.py": "import cocotb\nfrom ..formats import schema\n",  # the kit reads no MCAP
             "host/__init__.py": "",
@@ -356,7 +357,7 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
     )
     bad = check_layout(tmp_path)
     assert {(v.path, v.line, v.rule) for v in bad} == {
-        ("ifproc/cli.py", 1, "host-eager"),
+        ("ifproc/host_commands.py", 1, "host-eager"),
         ("ifproc/datapath/config.py", 4, "datapath"),  # formats
         ("ifproc/datapath/config.py", 6, "datapath"),  # numpy, also inside a function
         ("ifproc/datapath/config.py", 6, "numpy"),
@@ -366,7 +367,7 @@ def test_the_checker_reports_each_kind_of_violation(tmp_path):
         # reach the datapath load warp.
         ("ifproc/formats/reader.py", None, "formats-loads"),
         ("ifproc/formats/schema.py", None, "formats-loads"),
-        ("ifproc/other.py", 2, "host"),
+        ("ifproc/cli.py", 2, "host"),
         ("ifproc/testbench/kit.py", 2, "testbench"),
         ("host/model/x.py", 3, "file-lookup"),
         ("host/model/y.py", 1, "host-layer"),  # ifproc

@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import warp as wp
 
 from ..errors import InputError
+from ._warp import warp_device
 from .config import TAP_STAGES, Config
 from .fir import swar_ok, wp_pack_iq
 from .fused_kernel import (
@@ -161,10 +162,7 @@ class Emulator(StreamCore):
         super().__init__(config, start_sample)
         self.share_fir = share_fir
         self.device = device or "cpu"
-        try:
-            self._is_cpu = wp.get_device(self.device).is_cpu
-        except Exception as e:  # warp raises RuntimeError/ValueError for unknown devices
-            raise InputError(f"device: {device!r} is not available ({e})") from None
+        self._is_cpu = warp_device(self.device).is_cpu
         if n_threads is not None and (
             not isinstance(n_threads, int) or isinstance(n_threads, bool) or not 1 <= n_threads <= 256
         ):

@@ -205,8 +205,9 @@ def test_sigterm_stops_in_process_as_sigint_does(monkeypatch, capsys):
         raise AssertionError("SIGTERM did not stop the command")
 
     import ifproc.cli as cli
+    import ifproc.commands as commands
 
-    monkeypatch.setattr(cli, "cmd_config", stopped)
+    monkeypatch.setattr(commands, "cmd_config", stopped)
     before = signal.getsignal(signal.SIGTERM)
     assert main(["config"]) == cli.EXIT_SIGTERM
     assert "ifproc config: interrupted (SIGTERM)" in capsys.readouterr().err

@@ -1,0 +1,274 @@
+"""The commands over host (run, golden, sweep, paper), the help texts that name host's things, and
+`info`'s two look-ups in host.
+
+The only module of ifproc that imports ``host`` (the geometry, scenarios and analysis, which use
+numpy), and only inside its functions: the command line starts without numpy, and a command that
+needs host and cannot import it says so in one line.  Each ``cmd_NAME(args)`` returns the exit
+code (:mod:`ifproc.errors`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import sys
+
+from .errors import EXIT_NEGATIVE, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM, IfprocError, Terminated
+from .files import check_output_dir, check_output_file, signal_handlers, write_text_atomic
+
+
+def _host(command: str):
+    """The host package (geometry, scenarios, analysis; numpy), imported on first use."""
+    try:
+        import host.scenario
+    except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
+        raise IfprocError(f"ifproc {command} needs the host package ({e})") from None
+    return host.scenario
+
+
+def _scenario(args, command: str):
+    """The scenario named by --scenario (or run's positional SCENARIO), with --ms and --seed applied."""
+    sc_mod = _host(command)
+    spec = getattr(args, "scenario", None)
+    pos = getattr(args, "scenario_pos", None)
+    if pos is not None and spec is not None and pos != spec:
+        raise IfprocError(f"scenario: given twice ({pos!r} and --scenario {spec!r}); give one")
+    sc = sc_mod.load_scenario(pos or spec or args.default_scenario)
+    if getattr(args, "ms", None) is not None:
+        sc = sc.with_duration_ms(args.ms)
+    if getattr(args, "seed", None) is not None:
+        try:
+            sc = sc_mod.replace(sc, seed=args.seed)
+        except sc_mod.ScenarioError as e:
+            raise sc_mod.ScenarioError(f"--seed {args.seed}: {e}") from None
+    return sc
+
+
+def _scenario_config(path: str | None):
+    """run's and golden's --config: its widths and modes; the scenario sets the topology and the
+    update period, so a file that changes them (from the defaults `ifproc config` prints) is
+    refused rather than silently overridden."""
+    from .datapath.config import Config
+
+    if path is None:
+        return None
+    cfg, default = Config.from_toml(path), Config()
+    for what, mine, theirs in (
+        ("[topology]", cfg.topology, default.topology),
+        ("rates.coeff_period_samples", cfg.rates.coeff_period_samples, default.rates.coeff_period_samples),
+    ):
+        if mine != theirs:
+            raise IfprocError(f"--config {path}: {what} is set by the scenario, not by --config; remove it")
+    return cfg
+
+
+def scenario_help(default: str, kind: str | None = None) -> str:
+    """--scenario's help: the built-in scenarios (host/scenarios/) by kind, or those of `kind` only."""
+    try:
+        from host.scenario import KINDS, builtin_names, load_scenario
+    except ImportError as e:  # host/ needs numpy: files only, and why
+        return f"a TOML file with a [scenario] table (the built-in scenarios need the host package: {e})"
+    kind_of = {name: load_scenario(name).kind for name in builtin_names()}
+    listed = "; ".join(
+        f"{k}: {', '.join(n for n, nk in kind_of.items() if nk == k)}" for k in KINDS if kind in (None, k)
+    )
+    return f"a built-in scenario ({listed}) or a TOML file with a [scenario] table (host.scenario); default: {default}"
+
+
+def require_help() -> str:
+    """sweep --require's help: the requirements and their default limits (host.sweep.judge.REQUIREMENTS)."""
+    try:
+        from host.sweep.judge import REQUIREMENTS
+    except ImportError as e:  # host/ needs numpy
+        return f"a limit over the default requirements (listed with the host package: {e}); LIMIT 'off' drops one"
+    on = ", ".join(f"{name}={r.default:g}" for name, r in REQUIREMENTS.items() if r.default is not None)
+    off = ", ".join(name for name, r in REQUIREMENTS.items() if r.default is None)
+    return f"limits over the defaults {on} (off by default: {off}); LIMIT 'off' drops one"
+
+
+def cmd_run(args) -> int:
+    """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.leo.run), or a tone
+    scenario's per-stage report with a reference check (host.vectors.tone)."""
+    if args.json:
+        check_output_file(args.json, "--json")
+    check_output_dir(args.out, "--out")
+    with _plot_helper() as helper:
+        return _run(args, helper)
+
+
+def _plot_helper():
+    """host.leo.plot.PlotHelper, started before warp is imported (its matplotlib import then runs on
+    another core); a null context where the host package is missing (_scenario says so)."""
+    try:
+        from host.leo.plot import PlotHelper
+    except ImportError:
+        return contextlib.nullcontext(None)
+    return PlotHelper()
+
+
+def _run(args, helper) -> int:
+    sc = _scenario(args, "run")
+    from .datapath._warp import warp_device  # warp loads after the scenario is checked
+
+    warp_device(args.device)  # refused now, not after the simulation
+    base = _scenario_config(args.config)
+    if sc.kind == "tone":
+        from host.vectors.tone import run_tone
+
+        if helper:
+            helper.close()  # no plot
+
+        figures = run_tone(sc, base, device=args.device)
+        if args.json:
+            write_text_atomic(args.json, json.dumps(figures, indent=2))
+        return EXIT_OK if figures["reference_bit_exact"] else EXIT_NEGATIVE
+    from host.leo.run import print_table, run_scenario
+
+    os.makedirs(args.out, exist_ok=True)  # fails now, naming it, not after the simulation
+
+    run = run_scenario(
+        sc,
+        out_dir=args.out,
+        record=not args.no_record,
+        record_adc=args.record_adc,
+        device=args.device,
+        base_config=base,
+        json_path=args.json,
+        plotter=helper.png if helper else None,
+    )
+    print_table(run)
+    return EXIT_OK
+
+
+def cmd_paper(args) -> int:
+    from host.paper.report import main as paper_main
+
+    check_output_dir(args.out, "--out")
+    paper_main(args.out, quick=args.quick, sidereal=args.sidereal)
+    print(f"wrote the paper's figures, tables and numbers to {args.out}")
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    """Bit-width and update-rate sweep (host.sweep): pass/fail per grid point, minimum widths, the lowest rate."""
+    try:
+        from host import sweep as sw
+    except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
+        raise IfprocError(f"ifproc sweep needs the host package ({e})") from None
+    spec = sw.load_toml(args.toml) if args.toml else {"params": {}, "thresholds": {}, "scenario": {}}
+    params = dict(spec["params"])
+    for name, vals in sw.parse_cli_params(args.param or []).items():
+        params[name] = vals  # the command line overrides the file
+    th = {**spec["thresholds"], **sw.require_items(args.require or [])}  # --require overrides the file
+
+    def pick(flag: str, key: str):
+        v = getattr(args, flag)
+        return v if v is not None else spec.get(key)
+
+    try:
+        sw.sweep(
+            params,
+            out_dir=args.out,
+            thresholds=th,
+            scenario=spec["scenario"],
+            scenario_name=args.scenario or args.default_scenario,
+            config_path=args.config,
+            antennas=pick("antennas", "antennas"),
+            pols=pick("pols", "pols"),
+            ms=pick("ms", "ms"),
+            seeds=1 if pick("seeds", "seeds") is None else pick("seeds", "seeds"),
+            workers=args.workers,
+            scheduler=args.scheduler,
+        )
+    except sw.Interrupted as e:
+        print(
+            f"ifproc sweep: interrupted ({e.signal_name}): every worker stopped; finished points are in "
+            f"{args.out}/points.jsonl, the same command resumes",
+            file=sys.stderr,
+        )
+        return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
+    return EXIT_OK
+
+
+def cmd_golden(args) -> int:
+    from .datapath.config import TAP_STAGES
+    from .formats.recorder import DEFAULT_COMPRESSION
+
+    sc = _scenario(args, "golden")
+    from host.vectors.golden import run_golden
+
+    base = _scenario_config(args.config)
+    taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
+    twice = next((t for t in taps if taps.count(t) > 1), None)
+    if twice is not None:
+        raise IfprocError(f"--taps {args.taps}: {twice!r} is listed twice")
+    stop: list[str] = []
+    recording = [False]  # the first block boundary was reached
+
+    def on_signal(signum, _frame):  # stop at the next block boundary; the file is then finalized
+        if not recording[0]:  # nothing recorded yet (a LEO scenario's simulation): stop at once, write nothing
+            raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        stop.append(signal.Signals(signum).name)
+
+    def should_stop() -> str | None:
+        recording[0] = True
+        return stop[0] if stop else None
+
+    def progress(done: float) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * round(30 * done)
+            sys.stderr.write(f"\rifproc golden: [{bar:<30}] {done:4.0%}")
+            sys.stderr.flush()
+
+    with signal_handlers({signal.SIGINT: on_signal, signal.SIGTERM: on_signal}):
+        run = run_golden(
+            args.out,
+            sc,
+            base,
+            taps=taps,
+            compression=args.compression or DEFAULT_COMPRESSION,
+            device=args.device,
+            should_stop=should_stop,
+            progress=progress,
+        )
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    print(
+        f"wrote {run.path}: scenario {sc.name}, {run.blocks} blocks, {run.input_samples} input samples per "
+        f"stream, {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB in "
+        f"{run.seconds:.2f} s"
+    )
+    if run.stop_reason != "complete":
+        print(
+            f"ifproc golden: interrupted by {run.stop_reason}: the file is finalized with the "
+            f"{run.blocks} complete blocks",
+            file=sys.stderr,
+        )
+        return EXIT_SIGINT if run.stop_reason == "SIGINT" else EXIT_SIGTERM
+    return EXIT_OK
+
+
+def warn_run_set(path: str) -> None:
+    """`info`: warn when `path` is the run.mcap of an `ifproc run` directory whose other files are of another run."""
+    beside = os.path.dirname(os.path.abspath(path))
+    if os.path.basename(path) != "run.mcap" or not os.path.exists(os.path.join(beside, "results.json")):
+        return
+    try:
+        from host.leo.run import load_results
+    except ImportError:  # host/ needs numpy: nothing to compare with
+        return
+    try:
+        load_results(beside)
+    except IfprocError as e:
+        print(f"ifproc info: warning: {e}", file=sys.stderr)
+
+
+def corners_missed(coverage: dict) -> list[str] | None:
+    """`info`: the corners a golden file's coverage record does not reach (None: host is missing)."""
+    try:
+        from host.vectors.corners import missing
+    except ImportError:  # host/ needs numpy: the table stands without the verdict
+        return None
+    return missing(coverage)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import functools
 import os
 import signal
@@ -23,6 +24,7 @@ from collections.abc import Callable, Iterable, Sequence
 from . import commands, host_commands
 from ._version import __version__
 from .errors import (
+    DEBUG_ENV,
     EXIT_BAD_INPUT,
     EXIT_BROKEN_PIPE,
     EXIT_INTERNAL,
@@ -31,6 +33,7 @@ from .errors import (
     EXIT_SIGTERM,
     IfprocError,
     Terminated,
+    debug_from_env,
 )
 from .files import signal_handlers
 
@@ -63,8 +66,6 @@ class _HelpFormatter(argparse.HelpFormatter):
 
     def _format_action(self, action):
         if callable(action.help):
-            import copy
-
             action = copy.copy(action)
             action.help = action.help()
         return super()._format_action(action)
@@ -292,7 +293,7 @@ def _main(argv: list[str] | None) -> int:
     if not args.command:
         ap.print_help()
         return EXIT_OK
-    debug = args.debug or os.environ.get("IFPROC_DEBUG", "") not in ("", "0")
+    debug = args.debug or debug_from_env()
     with _debug_environ() if args.debug else contextlib.nullcontext():
         return _dispatch(args, debug)
 
@@ -301,15 +302,15 @@ def _main(argv: list[str] | None) -> int:
 def _debug_environ():
     """IFPROC_DEBUG=1 while the command runs: warp's messages appear too (ifproc.datapath._warp reads
     it when warp starts), in this process and in the workers it starts."""
-    before = os.environ.get("IFPROC_DEBUG")
-    os.environ["IFPROC_DEBUG"] = "1"
+    before = os.environ.get(DEBUG_ENV)
+    os.environ[DEBUG_ENV] = "1"
     try:
         yield
     finally:
         if before is None:
-            del os.environ["IFPROC_DEBUG"]
+            del os.environ[DEBUG_ENV]
         else:
-            os.environ["IFPROC_DEBUG"] = before
+            os.environ[DEBUG_ENV] = before
 
 
 def _dispatch(args, debug: bool) -> int:

@@ -4,8 +4,16 @@ Each message names the field, file or line and the offending value.  Exit codes 
 is a negative answer (verify found mismatches, a reference check failed), not an error.
 """
 
+import os
+
 EXIT_OK, EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_BROKEN_PIPE, EXIT_SIGINT, EXIT_SIGTERM = 141, 130, 143
+DEBUG_ENV = "IFPROC_DEBUG"  # set (not "0"): tracebacks and warp's own messages, as the CLI's --debug
+
+
+def debug_from_env() -> bool:
+    """Whether the environment asks for debugging output (:data:`DEBUG_ENV`)."""
+    return os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 class IfprocError(ValueError):

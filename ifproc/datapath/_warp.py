@@ -19,9 +19,9 @@ import tempfile
 
 import warp as wp
 
-from ..errors import InputError
+from ..errors import InputError, debug_from_env
 
-DEBUG = os.environ.get("IFPROC_DEBUG", "") not in ("", "0")
+DEBUG = debug_from_env()
 DRIVER_WARNING = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
 
 if "-fwrapv" not in (wp.config.cpu_compiler_flags or ""):
@@ -58,8 +58,20 @@ CUDA_DRIVER_MISSING = _init()  # the native library said it could not load the C
 
 
 def warp_device(name: str):
-    """The warp device `name` ('cpu', 'cuda', 'cuda:0'), or InputError naming it and why it is not available."""
-    if name.startswith("cuda") and not wp.is_cuda_available():
+    """The warp device called `name`.
+
+    Parameters
+    ----------
+    name : str
+        'cpu', 'cuda' or 'cuda:N' (whatever :func:`warp.get_device` takes).
+
+    Raises
+    ------
+    InputError
+        Warp has no such device; the message names it and says why (a CUDA device on a machine
+        without the driver: that the driver could not be loaded).
+    """
+    if isinstance(name, str) and name.startswith("cuda") and not wp.is_cuda_available():
         why = "warp could not load the NVIDIA CUDA driver" if CUDA_DRIVER_MISSING else "warp finds no CUDA device"
         raise InputError(f"device: {name!r} is not available ({why})")
     try:

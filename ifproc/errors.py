@@ -1,4 +1,4 @@
-"""Errors raised for bad input, and the one set of checks that raise them.
+"""Errors raised for bad input, the one set of checks that raise them, and the exit codes.
 
 Each message names the field, file or line and the offending value.  An error about one field
 keeps its parts as attributes (`field`, `value`, `why`), so that a caller that knows the field by
@@ -8,16 +8,26 @@ instead of parsing the message.
 :func:`as_int` is the one integer test (NumPy's integers are integers, bools are not);
 :func:`need_int` and :func:`need_number` are the one source of type and range checks.  This module
 imports only the standard library, so that every layer may use it (the datapath, the file
-formats, host.model).
+formats, host.model).  Exit codes (docs/errors.md): 1 is a negative answer (verify found
+mismatches, a reference check failed), not an error.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import os
 from typing import Any
 
 _NO_VALUE = object()  # `value` not given: the message shows none
+EXIT_OK, EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_BROKEN_PIPE, EXIT_SIGINT, EXIT_SIGTERM = 141, 130, 143
+DEBUG_ENV = "IFPROC_DEBUG"  # set (not "0"): tracebacks and warp's own messages, as the CLI's --debug
+
+
+def debug_from_env() -> bool:
+    """Whether the environment asks for debugging output (:data:`DEBUG_ENV`)."""
+    return os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 class IfprocError(ValueError):
@@ -115,3 +125,8 @@ def need_number(
     ):
         raise error(f"must be a finite number{_span(lo, hi, lo_open, hi_open, 'g')}", field=field, value=value)
     return x
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised wherever the command is, as SIGINT raises KeyboardInterrupt: every
+    cleanup on the way out runs (temporaries removed, children stopped)."""

@@ -13,9 +13,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ifproc.datapath.config import Config
+from ifproc.datapath.config import TAP_STAGES, Config
 from ifproc.formats.recorder import DEFAULT_COMPRESSION, Recorder
-from ifproc.formats.schema import TAP_STAGES
 
 from ..blocks import Tee, run_blocks
 from ..scenario import LeoScenario, Scenario, ScenarioError, ToneScenario, from_dict

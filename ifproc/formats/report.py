@@ -11,11 +11,10 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
+from ..errors import EXIT_BAD_INPUT, EXIT_NEGATIVE, EXIT_OK
 from ..files import write_atomic
 from .schema import Identity
 from .tbdir import Mismatch
-
-EXIT_OK, EXIT_MISMATCH, EXIT_ERROR = 0, 1, 2
 
 
 @dataclass
@@ -196,8 +195,8 @@ class Report:
         """0 when everything compared is bit-exact, 2 if a channel or counter had an error, else 1."""
         items = [*self.results, *self.saturation]
         if any(i.status == "error" for i in items):
-            return EXIT_ERROR
-        return EXIT_MISMATCH if any(i.status == "fail" for i in items) else EXIT_OK
+            return EXIT_BAD_INPUT
+        return EXIT_NEGATIVE if any(i.status == "fail" for i in items) else EXIT_OK
 
     @property
     def ok(self) -> bool:

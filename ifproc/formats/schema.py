@@ -16,7 +16,7 @@ import struct
 import sys
 from dataclasses import dataclass
 
-from ..datapath.config import STAGES, TAP_STAGES  # noqa: F401  (TAP_STAGES: for ifproc.cli)
+from ..datapath.config import STAGES
 from ..errors import IfprocError
 from .tbdir import describe_channel
 

@@ -14,6 +14,8 @@ per concern:
 * :mod:`host.sweep.judge`: pass / fail / unresolved, minima and the flags that qualify them;
 * :mod:`host.sweep.execute`: in this process, local workers or Dask; SIGINT/SIGTERM stop every worker;
 * :mod:`host.sweep.report`: table, sweep.csv, sweep.json, plots.
+* :mod:`host.sweep.cost`: the FPGA cost of a configuration (multipliers, block RAM, registers,
+  host link; docs/cost.md), the objective of a design search.
 
 After a grid of two or more parameters, the combination of the per-parameter minima runs as one
 confirmation point.  docs/sweep.md has the measured answers and how to read the outputs.

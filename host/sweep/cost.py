@@ -9,12 +9,12 @@ the rules with hand-worked examples and the figures of the default design.
 signed ``n``-bit operand on a port of ``p`` signed (``u`` unsigned) bits takes one piece if
 ``n <= p``, else a signed top piece of ``p`` bits and unsigned low pieces of ``u`` bits:
 ``1 + ceil((n - p) / u)`` (:func:`operand_pieces`).  The product takes ``pieces(a) * pieces(b)``
-multipliers of the mode, the cheapest mode and orientation (``a`` on either port) counting
-(:func:`multiplier_blocks`).  The DSP48E2 multiplier is two's complement only, so its unsigned
-pieces are 26 and 17 bits (a zero-extended 27- and 18-bit operand, as UG579's wide multiplies
-split them, the partial products aligned by the 17-bit cascade shift); Intel's ports take 18, 18
-(18x19 mode) and 27, 27 (27x27 mode) unsigned bits.  Tiling adds its partial products in the
-blocks' adders and cascades; that logic is not counted.
+multipliers of a mode (half a block each where a block holds two), on the cheapest mode and
+orientation, either operand on either port (:func:`multiplier_blocks`).  The DSP48E2 multiplier
+is two's complement only, so its unsigned pieces are 26 and 17 bits (a zero-extended 27- and
+18-bit operand, as UG579's wide multiplies split them, the partial products aligned by the 17-bit
+cascade shift); Intel's ports take 18, 18 (18x19 mode) and 27, 27 (27x27 mode) unsigned bits.
+Tiling adds its partial products in the blocks' adders and cascades; that logic is not counted.
 
 **Products per path**, each output sample (docs/fixed-point.md sections 4-7; every path has its own
 delay, FIR and coefficient, and every multiply runs at the output rate):
@@ -53,7 +53,9 @@ form the ``n - n_eff`` counter (``dn_bits``; ``t`` is one counter for every path
 
 **Host link**: every path takes a delay load each ``delay_period_samples`` and a coefficient load
 each ``coeff_period_samples``; a load is one beat of the reference RTL's register port: kind (1
-bit), path index (``ceil(log2 n_paths)`` bits) and the load word (:func:`ifproc.formats.testbench.register_layouts`).
+bit), path index (``ceil(log2 n_paths)`` bits) and the load word
+(:func:`ifproc.formats.testbench.register_layouts`).  Each path has its own delay registers, so
+its delay loads are its own even where the host gives an antenna's paths one delay.
 
 **Beam sums**: per beam of ``n`` paths, ``2 (n - 1)`` fabric adders, each counted at the sum's full
 width ``product.bits + ceil(log2 n)`` bits.
@@ -349,21 +351,20 @@ class Cost:
         mux = f"floor({clock} / {_num(self.fs_out_hz / 1e6)} MS/s) = {self.mux_factor}"
         ln = self.link
         out = [
-            f"cost on {t.name} ({t.block}, {mem.name} of {mem.kbits} Kb) at {clock}: {topo.n_antennas} antennas "
-            f"x {len(topo.pols)} pols x {topo.n_tunings} tunings x {topo.beams_per_tuning} beams per tuning = "
-            f"{topo.n_streams} streams, {self.n_paths} paths, {topo.n_beams} beams",
-            (
-                f"  sharing: one multiplier per {self.mux_factor} products of a stage ({mux})"
-                if self.share
-                else f"  no sharing: one multiplier per product (time-multiplexing factor {mux} unused)"
-            )
-            + f"; {self.form} form; complex multiply of {'3 (Karatsuba)' if self.karatsuba else '4'} real products",
+            f"cost on {t.name} ({t.block}, {mem.name} of {mem.kbits} Kb) at {clock}",
+            f"  {topo.n_antennas} antennas x {len(topo.pols)} pols x {topo.n_tunings} tunings x "
+            f"{topo.beams_per_tuning} beams per tuning: {topo.n_streams} streams, {self.n_paths} paths, "
+            f"{topo.n_beams} beams",
+            f"  sharing: one multiplier per {self.mux_factor} products of a stage ({mux})"
+            if self.share
+            else f"  no sharing: one multiplier per product (time-multiplexing factor {mux} unused)",
+            f"  {self.form} form; complex multiply of {'3 (Karatsuba)' if self.karatsuba else '4'} real products",
             "per path:",
         ]
         for p in self.products:
             tl = p.tiling
             out.append(
-                f"  {p.stage:<7} {p.count:>2} x {p.a_bits:>2}x{p.b_bits:<2}  {p.what:<34} {_num(tl.blocks)} each "
+                f"  {p.stage:<7} {p.count:>2} x {p.a_bits:>2}x{p.b_bits:<2}  {p.what:<35} {_num(tl.blocks)} each "
                 f"({tl.pieces[0]}x{tl.pieces[1]} of {tl.mode}): {_num(p.blocks)}"
             )
         r = self.registers
@@ -386,9 +387,12 @@ class Cost:
             )
         out += [
             f"  memory {self.memory_per_stream} {mem.name}{self._tiles(self.memory_per_stream)}",
-            f"array: {self.blocks} {t.block}, {self.memory} {mem.name}{self._tiles(self.memory)}, "
-            f"{self.register_bits} register bits, {self.beam_adder_bits} beam adder bits, host link "
-            f"{_mbps(self.link_bps)} Mbit/s (delay {_mbps(ln.delay_bps * self.n_paths)}, coefficient "
+            "array:",
+            f"  multipliers {self.blocks} {t.block}",
+            f"  memory {self.memory} {mem.name}{self._tiles(self.memory)}",
+            f"  registers {self.register_bits} bits",
+            f"  beam adders {self.beam_adder_bits} bits",
+            f"  host link {_mbps(self.link_bps)} Mbit/s (delay {_mbps(ln.delay_bps * self.n_paths)}, coefficient "
             f"{_mbps(ln.coeff_bps * self.n_paths)})",
         ]
         return out

@@ -15,8 +15,12 @@ G = C C^H = U diag(lam) U^H (Hermitian Toeplitz: equispaced f_k) and u = C w0,
     "tikhonov": h = 1 / (lam + delta^2)     (argmin |w - w0|^2 + |C w|^2 / delta^2: smooth in time)
     "svd":      h = 1 / lam if lam > delta^2 else 0   (projection onto the significant null space)
 
-delta = 2 N 10^(-depth_db / 20) |w0| / sqrt(N) puts the residual of a marginal constraint at the
-target depth below the beam maximum.  "iterated" is the paper's method [Harp 2002]: point nulls
+delta^2 = 4 N 10^(-depth_db / 10) (:func:`regularization`): the rows of C are unit phasors, and a
+singular direction of C with singular value s keeps the residual delta^2 s / (s^2 + delta^2) |v^H w0|
+<= (delta / 2) ||w0|| (at s = delta; ||.|| the Euclidean norm of the N-vector), while the beam
+maximum of phase-only steering weights is sqrt(N) ||w0||: so delta = 2 sqrt(N) 10^(-depth_db / 20)
+keeps every constraint's residual at least depth_db below the beam maximum, whatever the weights'
+scale.  "iterated" is the paper's method [Harp 2002]: point nulls
 imposed one at a time, sweep after sweep, until every point is depth_db below the beam maximum
 (Gauss-Seidel on G y = u, w = w0 - C^H y); it stops at a different sweep from one time to the
 next, so its weights step where the regularized ones are smooth.  docs/host.md compares them.
@@ -196,7 +200,7 @@ def null_weights(
         d = np.broadcast_to(dg, (t_n, n_ant))[sl]
         ws = np.asarray(np.broadcast_to(w0, (t_n, n_beam, n_ant))[sl], dtype)
         norm2 = np.sum(ws.real**2 + ws.imag**2, axis=-1, dtype=float)  # (t, B)
-        d2 = _delta2(band.depth_db, n_ant, norm2)
+        d2 = np.full_like(norm2, regularization(band, n_ant))
         z = phasor(-df * d, dtype)
         zk = np.empty((len(d), k_n, n_ant), dtype)
         zk[:, 0] = phasor(-offsets[0] * d, dtype)
@@ -260,11 +264,10 @@ def constraint_spectrum(rfi_rel_delay_s, band: NullBand, spread_s: float | None 
     return lam / lam[0]
 
 
-def regularization(band: NullBand, w0) -> float:
-    """delta^2 of `null_weights` for steering weights w0 (N,): the eigenvalue level that separates
-    significant constraints from the rest."""
-    w0 = np.asarray(w0)
-    return float(_delta2(band.depth_db, len(w0), np.sum(np.abs(w0) ** 2)))
+def regularization(band: NullBand, n_antennas: int) -> float:
+    """delta^2 = 4 N 10^(-depth_db / 10) of `null_weights` (module docstring): the eigenvalue level of
+    G = C C^H that separates the constraints imposed (lam >> delta^2) from those left (lam << delta^2)."""
+    return 4.0 * n_antennas * 10 ** (-band.depth_db / 10)
 
 
 def _iterated_point_nulls(g, u, norm2, n_antennas: int, depth_db: float) -> tuple[np.ndarray, np.ndarray]:
@@ -323,8 +326,3 @@ def _iterated_point_nulls(g, u, norm2, n_antennas: int, depth_db: float) -> tupl
         f"depth_db: {depth_db:g} dB not reached by the iterated point nulls in {MAX_SWEEPS} sweeps "
         "(use method 'tikhonov' for this band)"
     )
-
-
-def _delta2(depth_db: float, n_antennas: int, w0_norm2):
-    # A constraint with eigenvalue delta^2 keeps a residual ~ delta |v^H w0| / 2 ~ 10^(-depth/20) N |w0| / sqrt(N)
-    return (2.0 * 10 ** (-depth_db / 20)) ** 2 * n_antennas * w0_norm2

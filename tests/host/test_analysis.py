@@ -125,13 +125,19 @@ def test_iterated_nulls_step_where_the_regularized_are_smooth(arrays):
     assert rough["iterated"] > 10 * rough["regularized"]
 
 
-def test_two_terms_at_1_khz_hold_the_null_and_one_term_does_not(arrays):
+def test_the_linear_term_buys_the_null_at_half_the_update_rate(arrays):
+    """The paper's a = a0 + a1 t against a0 alone: at 11.2 GHz on the ATA-350 the slope gains more
+    than 10 dB of null at 500 Hz and 1 kHz; at 500 Hz only the two-term form holds -50 dB (with the
+    regularization of host.model.weights, one term holds it at 1 kHz by ~1 dB: the paper's "two
+    terms at 1 kHz" is met with margin by the two-term form, -69 dB)."""
     from ifproc import Config
 
-    rows = A.update_rate_study(arrays["ATA-350"], 11.2e9, 10e6, T50, 0.01, (1e3, 8e3), Config())
+    rows = A.update_rate_study(arrays["ATA-350"], 11.2e9, 10e6, T50, 0.01, (500, 1e3, 8e3), Config())
     r = {(x["update_hz"], x["terms"], x["registers"]): x for x in rows}
-    assert r[1e3, 2, "float"]["null_worst_db"] < -50 < r[1e3, 1, "float"]["null_worst_db"]
-    assert r[1e3, 1, "float"]["null_worst_db"] - r[1e3, 2, "float"]["null_worst_db"] > 10
+    assert r[500, 2, "float"]["null_worst_db"] < -50 < r[500, 1, "float"]["null_worst_db"]
+    assert r[1e3, 2, "float"]["null_worst_db"] < -60
+    for rate in (500, 1e3):
+        assert r[rate, 1, "float"]["null_worst_db"] - r[rate, 2, "float"]["null_worst_db"] > 10
     # The register codes: a1's LSB, 2^-31 per sample, grows to 2.4e-5 of |c| over the P = 103000
     # samples of a 1 kHz epoch (a0's LSB is 2^-16); that puts their error ~55 dB under these nulls
     # in power, and it moves them by at most 20 log10(1 + 10^(-55/20)) ~ 0.02 dB: 0.1 dB holds.

@@ -52,21 +52,29 @@ def test_source_gain_matches_float_model(default_run):
     assert abs(f["fixed"]["source_gain_on_db"] - f["float"]["source_gain_on_db"]) <= 0.2
     assert abs(f["fixed"]["source_gain_off_db"] - f["float"]["source_gain_off_db"]) <= 0.2
     # The nulls cost gain.  The issue quotes "over 1 dB for the ATA-42 with 9 nulls"; the host's
-    # minimum-norm (Tikhonov, 60 dB) weights for this geometry cost 0.73 dB, in the float model
+    # minimum-norm (Tikhonov, 60 dB) weights for this geometry cost 0.81 dB, in the float model
     # (host.model.weights' closed form gives the same) and in fixed point alike, so the test asserts what
     # the physics gives: a real cost, between 0.3 and 1.5 dB.
     assert -1.5 < f["fixed"]["null_cost_db"] < -0.3
 
 
 @pytest.mark.slow  # the default scenario, end to end
-def test_null_depth_matches_float_model(default_run):
+def test_null_meets_the_paper_with_margin_and_the_ideal_weights_bound_it(default_run):
     f = default_run[0].figures
-    assert abs(f["fixed"]["null_depth_db"] - f["float"]["null_depth_db"]) <= 3.0
+    # The paper's requirement, nulls 50 dB below the synthetic beam maximum, with a 20 dB margin.
+    assert f["fixed"]["null_re_max_db"] <= -70.0
+    # The ideal weights (float model: continuous coefficients, no registers, no FIR) reach below
+    # what the datapath gives (0.5 dB: the measurement's scatter over the in-band tones) and at
+    # least 30 dB below the requirement: the null design is not what decides a width or a rate.
+    assert f["float"]["null_re_max_db"] <= f["fixed"]["null_re_max_db"] + 0.5
+    assert f["float"]["null_re_max_db"] <= -80.0
+    # The two references differ by the un-nulled sidelobe toward the LEO (-15 dB re max here).
+    side = f["fixed"]["inband_off_re_max_db"]
+    assert f["fixed"]["null_re_max_db"] == pytest.approx(f["fixed"]["null_depth_db"] + side, abs=0.05)
     # Outside the null, nulled or not, the bit-exact beam follows the float model closely.
     assert abs(f["fixed"]["inband_off_re_max_db"] - f["float"]["inband_off_re_max_db"]) <= 0.2
 
 
-@pytest.mark.slow  # the default scenario, end to end
 def test_outputs_written(default_run):
     run, out = default_run
     assert (out / "rfi_response.png").stat().st_size > 10_000

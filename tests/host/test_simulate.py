@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import warp as wp
 
+from host.leo import noise
 from host.leo import simulate as sim
 from host.leo.run import run_inputs
 from host.scenario import load_scenario
@@ -232,7 +233,7 @@ def test_receiver_noise_is_warps_randn():
     @wp.kernel(enable_backward=False)
     def randn_at(seed: int, stream: int, out: wp.array(dtype=wp.float32)):
         m = wp.tid()
-        key = sim.noise_key(seed, stream, m)
+        key = noise.noise_key(seed, stream, m)
         rng = wp.rand_init(seed + stream * 7919, m)
         out[2 * m] = wp.randn(rng)
         out[2 * m + 1] = wp.randn(rng)
@@ -240,17 +241,17 @@ def test_receiver_noise_is_warps_randn():
             out[2 * m] = wp.float32(1.0e30)
 
     n_in, seed = 50_003, 11  # not a whole number of LANES-sample groups, nor of kernel threads
-    planes = sim.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, 2, -1)  # streams 5 and 8
-    assert planes.shape[2] == sim.noise_groups(n_in) * sim.LANES >= n_in
+    planes = noise.receiver_noise(seed, 5, 3, 2, n_in).numpy().reshape(2, 2, -1)  # streams 5 and 8
+    assert planes.shape[2] == noise.noise_groups(n_in) * noise.LANES >= n_in
     got = planes[:, :, :n_in].transpose(0, 2, 1)  # (pol, sample, component)
-    reused = sim.receiver_noise(seed + 1, 5, 3, 2, n_in)  # another antenna's buffer, filled again
-    assert sim.receiver_noise(seed, 5, 3, 2, n_in, out=reused) is reused
+    reused = noise.receiver_noise(seed + 1, 5, 3, 2, n_in)  # another antenna's buffer, filled again
+    assert noise.receiver_noise(seed, 5, 3, 2, n_in, out=reused) is reused
     assert np.array_equal(reused.numpy().reshape(2, 2, -1), planes)
     with pytest.raises(ValueError, match="receiver_noise: out is"):
-        sim.receiver_noise(seed, 5, 3, 2, n_in + sim.LANES, out=reused)
+        noise.receiver_noise(seed, 5, 3, 2, n_in + noise.LANES, out=reused)
     strided = wp.empty(2 * reused.shape[0], dtype=wp.float32)[::2]  # the right shape, not contiguous
     with pytest.raises(ValueError, match="not a contiguous"):
-        sim.receiver_noise(seed, 5, 3, 2, n_in, out=strided)
+        noise.receiver_noise(seed, 5, 3, 2, n_in, out=strided)
     for p, stream in enumerate((5, 8)):
         want = wp.empty(2 * n_in, dtype=wp.float32)
         wp.launch(randn_at, dim=n_in, inputs=[seed, stream, want])

@@ -44,16 +44,16 @@ def measure(rounds: int = 3, quick: bool = False) -> dict:
     """Time both forms over `rounds` rounds; returns the figures (seconds, ns per sample and pol)."""
     from host.leo import simulate as sim
 
-    warm_args, warm_kwargs = _inputs(True)
-    sim.simulate_direct(*warm_args, **warm_kwargs)
-    sim.simulate(*warm_args, **warm_kwargs)
-    args, kwargs = _inputs(quick)
-    cfg, n_in = args[0], args[1]
+    warm = _inputs(True)
+    sim.simulate_direct(warm)
+    sim.simulate(warm)
+    inputs = _inputs(quick)
+    cfg, n_in = inputs.config, inputs.n_in
     n_values = cfg.topology.n_streams * n_in  # complex samples, all streams
     variants = {
-        "direct": lambda: sim.simulate_direct(*args, **kwargs),
-        "fast": lambda: sim.simulate(*args, **kwargs),
-        "fast_1thread": lambda: sim.simulate(*args, **{**kwargs, "n_threads": 1}),
+        "direct": lambda: sim.simulate_direct(inputs),
+        "fast": lambda: sim.simulate(inputs),
+        "fast_1thread": lambda: sim.simulate(inputs, n_threads=1),
     }
     times: dict[str, list[float]] = {k: [] for k in variants}
     names = list(variants)
@@ -67,7 +67,7 @@ def measure(rounds: int = 3, quick: bool = False) -> dict:
         "scenario": "default" + (" (quick: 8 antennas, 0.6 ms)" if quick else ""),
         "streams": cfg.topology.n_streams,
         "samples_per_stream": n_in,
-        "tones": len(args[7].amps),
+        "tones": len(inputs.comb.amps),
         "threads": os.cpu_count(),
         "rounds": rounds,
         "seconds": {

@@ -110,6 +110,7 @@ class Prepared:
     n_in: int  # input samples per stream
     n_epochs: int
     timing: dict = field(default_factory=dict)
+    sim_inputs: simulation.SimInputs | None = None  # what the simulator is given (None: prepared with `adc`)
 
     @property
     def n_total(self) -> int:
@@ -135,7 +136,6 @@ def prepare(
     antennas=None,
     adc: tuple | None = None,
     simulate: bool = True,
-    simulator: Callable | None = None,
 ) -> Prepared:
     """Geometry, register streams and antenna voltages of `rs` on `base_config`'s widths and modes.
 
@@ -155,11 +155,8 @@ def prepare(
         simulation of the same scenario, antennas and ADC format (host.sweep's input cache, e.g. a
         memory map): used instead of simulating.  Their shape is checked, not their content.
     simulate : bool
-        False: the register streams only, ``stimulus`` None (host.sweep checks that the nulls can
-        be formed before any work).
-    simulator : callable, optional
-        What makes the antenna voltages, called with host.leo.simulate.simulate's arguments; default
-        that function (host.leo.simulate.run_inputs passes a recorder of the arguments).
+        False: the register streams and ``sim_inputs`` only, ``stimulus`` None (host.sweep checks
+        that the nulls can be formed before any work).
 
     Raises
     ------
@@ -213,6 +210,7 @@ def prepare(
     t = time.perf_counter()
     comb = make_comb(rs.tone_span_hz, rs.tone_spacing_hz, rs.tone_amplitude, rng)
     src_bins, src_spec = source_spectrum(len(rs.pols), window_s, rs.source_bandwidth_hz, rs.source_rms, comb, rng)
+    inputs = None
     if adc is not None:
         samples, clips = adc
         want = (cfg.topology.n_streams, n_in, 2)
@@ -222,29 +220,26 @@ def prepare(
                 f"{getattr(samples, 'dtype', '')}, expected {want} int8"
             )
         stim = Stimulus(samples, comb, src_spec, np.asarray(src_bins), int(clips))
-    elif not simulate:
-        stim = None
     else:
         nodes_t = t0_s + np.arange(n_in // NODE_STEP + 3) * NODE_STEP / fs_in
         fib = array.fibre_delay_s[None, :]
         leo_d = spherical_wave_delay_s(array.enu_m, leo.position_enu_m(nodes_t)) + fib
         src_d = plane_wave_delay_s(array.enu_m, src.direction_enu(nodes_t)) + fib
-        stim = (simulator or simulation.simulate)(
-            cfg,
-            n_in,
-            n_period,
-            window_s,
-            leo_d,
-            src_d,
-            rs.freq_hz,
-            comb,
-            src_bins,
-            src_spec,
-            rs.noise_rms,
-            rs.seed,
-            device=device,
-            n_threads=n_threads,
+        inputs = simulation.SimInputs(
+            config=cfg,
+            n_in=n_in,
+            n_period=n_period,
+            window_s=window_s,
+            leo_delay_s=leo_d,
+            src_delay_s=src_d,
+            f_lo_hz=rs.freq_hz,
+            comb=comb,
+            src_bins=src_bins,
+            src_spec=src_spec,
+            noise_rms=rs.noise_rms,
+            seed=rs.seed,
         )
+        stim = simulation.simulate(inputs, device=device, n_threads=n_threads) if simulate else None
     timing["simulate_s"] = time.perf_counter() - t
     return Prepared(
         rs,
@@ -265,6 +260,7 @@ def prepare(
         n_in,
         n_epochs,
         timing,
+        inputs,
     )
 
 
@@ -709,10 +705,8 @@ def print_table(run: Run) -> None:
             print(f"  MCAP holds: {f['recorded']}")
 
 
-def run_inputs(rs: LeoScenario) -> tuple[tuple, dict]:
-    """The arguments with which :func:`prepare` calls ``host.leo.simulate.simulate`` for the LEO scenario
-    `rs`: (args, kwargs), recorded from that call itself, so that the benchmark and the tests feed both
-    forms exactly what ``ifproc run`` feeds the simulator."""
-    calls = []
-    prepare(rs, simulator=lambda *args, **kwargs: calls.append((args, kwargs)))
-    return calls[0]
+def run_inputs(rs: LeoScenario) -> simulation.SimInputs:
+    """The :class:`host.leo.simulate.SimInputs` that :func:`prepare` gives the simulator for the LEO
+    scenario `rs`, so that the benchmark and the tests feed both forms exactly what ``ifproc run``
+    feeds it."""
+    return prepare(rs, simulate=False).sim_inputs

@@ -48,7 +48,7 @@ Two evaluations of the same model:
   and the baseline of benchmarks/bench_simulate.py; the simulator before issue 15): every sample
   from the closed form, the comb as a sum over the tones, one exact frequency-domain delay (IFFT)
   per antenna and pol, warp's Box-Muller ``randn`` per component.  Both forms take the same
-  arguments and return the same :class:`Stimulus`.
+  :class:`SimInputs` and return the same :class:`Stimulus`.
 
 What the fast form changes in the ADC codes, and why it does not matter: the values before
 rounding differ from the direct form's by at most the approximations' bounds above plus a few
@@ -317,6 +317,53 @@ class Stimulus:
     analog: np.ndarray | None = None  # (n_streams, n_in, 2) float64: the values before rounding, in LSB
 
 
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value (identity compares)
+class SimInputs:
+    """What :func:`simulate` and :func:`simulate_direct` evaluate the model on (the module docstring).
+
+    host.leo.run.prepare builds it from a scenario (host.leo.run.run_inputs returns it, so that the
+    tests and the benchmark feed both forms exactly what ``ifproc run`` does).
+
+    Attributes
+    ----------
+    config : ifproc.Config
+        Topology (one tuning), rates and ADC format.
+    n_in : int
+        Input samples per stream.
+    n_period : int
+        The source's period in input samples: the measurement window.
+    window_s : float
+        The measurement window (n_period input samples), seconds.
+    leo_delay_s, src_delay_s : ndarray (nodes, n_antennas)
+        D_j and E_j at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).
+    f_lo_hz : float
+        The tuning's LO frequency.
+    comb : Comb
+        The LEO's tones (baseband).
+    src_bins : ndarray of int
+        The source's window bins: baseband frequency bin / window_s (:func:`source_spectrum`).
+    src_spec : ndarray (n_pols, len(src_bins)) complex
+        The source's amplitude per pol and bin, full-scale units.
+    noise_rms : float
+        Receiver noise per component, full-scale units.
+    seed : int
+        The receiver noise's seed (:func:`host.leo.noise.noise_key`).
+    """
+
+    config: object
+    n_in: int
+    n_period: int
+    window_s: float
+    leo_delay_s: np.ndarray
+    src_delay_s: np.ndarray
+    f_lo_hz: float
+    comb: Comb
+    src_bins: np.ndarray
+    src_spec: np.ndarray
+    noise_rms: float
+    seed: int
+
+
 def make_comb(span_hz: float, spacing_hz: float, amplitude: float, rng) -> Comb:
     n = int(round(span_hz / spacing_hz)) + 1
     f0 = -spacing_hz * (n - 1) / 2
@@ -417,55 +464,28 @@ def source_envelope(src_spec, idx, f_bins, n_period: int, delay_s: float) -> np.
     return np.fft.ifft(env, axis=1) * n_period
 
 
-def _check(cfg, n_period: int, window_s: float, src_bins, fs_in: float) -> np.ndarray:
+def _check(inputs: SimInputs) -> np.ndarray:
     """The source bins' indices in an n_period-point IFFT (bin b at b / window_s); one tuning."""
-    if cfg.topology.n_tunings != 1:
+    if inputs.config.topology.n_tunings != 1:
         raise ValueError("simulate: one tuning per run (give each tuning its own run)")
-    freq_grid = np.fft.fftfreq(n_period, 1.0 / fs_in)
-    idx = np.asarray(src_bins) % n_period
-    assert np.allclose(freq_grid[idx], np.asarray(src_bins) / window_s)
+    freq_grid = np.fft.fftfreq(inputs.n_period, 1.0 / float(inputs.config.rates.fs_in_hz))
+    idx = np.asarray(inputs.src_bins) % inputs.n_period
+    assert np.allclose(freq_grid[idx], np.asarray(inputs.src_bins) / inputs.window_s)
     return idx
 
 
-def simulate(
-    cfg,
-    n_in: int,
-    n_period: int,
-    window_s: float,
-    leo_delay_s,
-    src_delay_s,
-    f_lo_hz: float,
-    comb: Comb,
-    src_bins,
-    src_spec,
-    noise_rms: float,
-    seed: int,
-    device: str = "cpu",
-    n_threads: int | None = None,
-    analog: bool = False,
-) -> Stimulus:
-    """ADC codes of every antenna and pol for tuning 0 of `cfg` (the module docstring: the model).
+def simulate(inputs: SimInputs, device: str = "cpu", n_threads: int | None = None, analog: bool = False) -> Stimulus:
+    """ADC codes of every antenna and pol for tuning 0 of the inputs' configuration (the module
+    docstring: the model and how this form evaluates it).
 
     Parameters
     ----------
-    cfg : ifproc.Config
-        Topology (one tuning), rates and ADC format.
-    n_in : int
-        Input samples per stream.
-    n_period, window_s : int, float
-        The source is periodic with n_period input samples (the measurement window, window_s).
-    leo_delay_s, src_delay_s : array (nodes, N)
-        D_j and E_j at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).
-    f_lo_hz : float
-        The tuning's LO frequency.
-    comb : Comb
-        The LEO's tones (baseband).
-    src_bins, src_spec : arrays
-        The source's window bins and their amplitudes per pol (source_spectrum).
-    noise_rms, seed : float, int
-        Receiver noise per component (full-scale units) and its seed.
-    device, n_threads : str, int, optional
-        Warp device; host threads (antennas run in parallel; the result does not depend on it).
+    inputs : SimInputs
+        The model's inputs.
+    device : str, optional
+        Warp device.
+    n_threads : int, optional
+        Host threads (antennas run in parallel; the result does not depend on it); default every core.
     analog : bool
         Also return the values before rounding (Stimulus.analog, LSB units).
 
@@ -474,9 +494,10 @@ def simulate(
     Stimulus
         ``samples`` (n_streams, n_in, 2) int8 and the count of clipped components.
     """
+    cfg, n_in, n_period, comb, src_spec = inputs.config, inputs.n_in, inputs.n_period, inputs.comb, inputs.src_spec
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)
-    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
+    idx = _check(inputs)
     n_pols, n_ant = len(topo.pols), topo.n_antennas
     if 2 * topo.n_streams * n_in >= 2**31:  # the kernel's flat indices are int32
         raise ValueError(f"simulate: {topo.n_streams} streams of {n_in} samples exceed the kernel's int32 index")
@@ -490,9 +511,9 @@ def simulate(
 
     # The source: the shortest Lagrange interpolator within INTERP_ERR_LSB; one IFFT per pol,
     # extended periodically by a segment and the taps (no wrap inside a kernel thread).
-    f_bins = np.asarray(src_bins) / window_s
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
     n_taps = source_taps(f_bins, src_spec, fs_in, scale)
-    mid = len(src_delay_s) // 2
+    mid = len(inputs.src_delay_s) // 2
     src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
 
     def envelope(delay_s: float) -> np.ndarray:
@@ -506,14 +527,16 @@ def simulate(
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
         s0 = topo.stream_index(a, 0, 0)
-        noise = receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device, getattr(per_thread, "noise", None))
+        buf = getattr(per_thread, "noise", None)
+        noise = receiver_noise(inputs.seed, s0, topo.n_tunings, n_pols, n_in, device, buf)
         per_thread.noise = noise  # a thread's launches run in order (on a GPU: one stream): reused after its kernel
         if n_taps:  # circular shift by q, Lagrange delay by phi
-            y = src_delay_s[mid, a] * fs_in
+            y = inputs.src_delay_s[mid, a] * fs_in
             q = math.floor(y)
             src_wp, shift, w = shared, q % n_period, lagrange_weights(n_taps, y - q)
         else:  # a band too wide for a short interpolator: the exact delay (one IFFT per antenna and pol)
-            src_wp, shift, w = wp.array(envelope(src_delay_s[mid, a]), dtype=wp.float64, device=device), 0, np.ones(1)
+            env = envelope(inputs.src_delay_s[mid, a])
+            src_wp, shift, w = wp.array(env, dtype=wp.float64, device=device), 0, np.ones(1)
         wp.launch(
             kernel,
             dim=-(-n_in // NODE_STEP),
@@ -522,9 +545,9 @@ def simulate(
                 fs_in,
                 NODE_STEP,
                 n_in,
-                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
-                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
-                f_lo_hz,
+                wp.array(np.ascontiguousarray(inputs.leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(inputs.src_delay_s[:, a]), dtype=wp.float64, device=device),
+                inputs.f_lo_hz,
                 f_c,
                 comb.df_hz,
                 n_tab,
@@ -536,7 +559,7 @@ def simulate(
                 wp.array(w, dtype=wp.float64, device=device),
                 noise,
                 noise_groups(n_in) * LANES,
-                noise_rms,
+                inputs.noise_rms,
                 s0,
                 topo.n_tunings,
                 scale,
@@ -556,46 +579,33 @@ def simulate(
     wp.synchronize_device(device)
     n_clips = sum(int(c.numpy()[0]) for c in clips)
     ana = ana_wp.numpy().reshape(shape) if analog else None
-    return Stimulus(out_wp.numpy().reshape(shape), comb, src_spec, np.asarray(src_bins), n_clips, ana)
+    return Stimulus(out_wp.numpy().reshape(shape), comb, src_spec, np.asarray(inputs.src_bins), n_clips, ana)
 
 
 def simulate_direct(
-    cfg,
-    n_in: int,
-    n_period: int,
-    window_s: float,
-    leo_delay_s,
-    src_delay_s,
-    f_lo_hz: float,
-    comb: Comb,
-    src_bins,
-    src_spec,
-    noise_rms: float,
-    seed: int,
-    device: str = "cpu",
-    n_threads: int | None = None,
-    analog: bool = False,
+    inputs: SimInputs, device: str = "cpu", n_threads: int | None = None, analog: bool = False
 ) -> Stimulus:
     """The same model evaluated directly (the module docstring): the reference for :func:`simulate`.
 
     Same parameters and result as :func:`simulate`, the same noise (warp's ``randn`` per
     component).  4-5x slower on the default scenario (benchmarks/bench_simulate.py).
     """
+    cfg, n_in, n_period, comb, src_spec = inputs.config, inputs.n_in, inputs.n_period, inputs.comb, inputs.src_spec
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)
-    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
+    idx = _check(inputs)
     out = wp.empty((topo.n_streams, n_in, 2), dtype=wp.int8, device=device)
     ana = wp.empty((topo.n_streams, n_in, 2) if analog else (1, 1, 2), dtype=wp.float64, device=device)
     n_pols = len(topo.pols)
-    f_bins = np.asarray(src_bins) / window_s
-    mid = len(src_delay_s) // 2
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
+    mid = len(inputs.src_delay_s) // 2
     tone_re = wp.array(comb.amps.real, dtype=wp.float64, device=device)
     tone_im = wp.array(comb.amps.imag, dtype=wp.float64, device=device)
     scale = float(1 << cfg.adc.frac)
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(topo.n_antennas)]
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
-        env = source_envelope(src_spec, idx, f_bins, n_period, src_delay_s[mid, a])
+        env = source_envelope(src_spec, idx, f_bins, n_period, inputs.src_delay_s[mid, a])
         env_arr = wp.array(
             np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64, device=device
         )
@@ -606,17 +616,17 @@ def simulate_direct(
             inputs=[
                 fs_in,
                 NODE_STEP,
-                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
-                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
-                f_lo_hz,
+                wp.array(np.ascontiguousarray(inputs.leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(inputs.src_delay_s[:, a]), dtype=wp.float64, device=device),
+                inputs.f_lo_hz,
                 comb.f0_hz,
                 comb.df_hz,
                 tone_re,
                 tone_im,
                 env_arr,
                 n_period,
-                noise_rms,
-                seed,
+                inputs.noise_rms,
+                inputs.seed,
                 topo.stream_index(a, 0, 0),
                 topo.n_tunings,
                 scale,
@@ -633,4 +643,4 @@ def simulate_direct(
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
         list(pool.map(one, range(topo.n_antennas)))
     n_clips = sum(int(c.numpy()[0]) for c in clips)
-    return Stimulus(out.numpy(), comb, src_spec, np.asarray(src_bins), n_clips, ana.numpy() if analog else None)
+    return Stimulus(out.numpy(), comb, src_spec, np.asarray(inputs.src_bins), n_clips, ana.numpy() if analog else None)

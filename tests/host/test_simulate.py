@@ -23,20 +23,9 @@ EPS = np.finfo(np.float64).eps
 SMALL = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms": 0.1}
 
 
-def _inputs(**scenario):
-    """(args, kwargs) of simulate for the small default scenario with `scenario`'s fields replaced."""
-    sc = dataclasses.replace(load_scenario("default"), **{**SMALL, **scenario})
-    args, kwargs = run_inputs(sc)
-    return list(args), kwargs
-
-
-def _with(args, **named):
-    """args with simulate's named positional parameters replaced (noise_rms, seed)."""
-    names = ("noise_rms", "seed")
-    out = list(args)
-    for k, v in named.items():
-        out[10 + names.index(k)] = v
-    return out
+def _inputs(**scenario) -> sim.SimInputs:
+    """The simulator's inputs for the small default scenario with `scenario`'s fields replaced."""
+    return run_inputs(dataclasses.replace(load_scenario("default"), **{**SMALL, **scenario}))
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +33,7 @@ def small():
     return _inputs()
 
 
-def _bound_lsb(args) -> tuple[float, float]:
+def _bound_lsb(inputs: sim.SimInputs) -> tuple[float, float]:
     """The worst-case difference |simulate - simulate_direct| per component before rounding, in LSB.
 
     Returns (approximations, floating point).  The approximations: the comb table's Hermite bound
@@ -54,29 +43,28 @@ def _bound_lsb(args) -> tuple[float, float]:
     f_LO max|D| cycles is exact to ~2 eps of that (2 pi times, in radians); the direct form's tone
     recurrence adds ~4 eps per tone.  Both scale the amplitude they multiply: sum |a_k| + sum |X_b|.
     """
-    cfg, _, _, window_s, leo_d, src_d, f_lo, comb, src_bins, src_spec = args[:10]
+    cfg, comb, src_spec = inputs.config, inputs.comb, inputs.src_spec
     scale = float(1 << cfg.adc.frac)
     fs = float(cfg.rates.fs_in_hz)
     n_tab, _ = sim.comb_table(comb, scale)
-    f_bins = np.asarray(src_bins) / window_s
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
     n_taps = sim.source_taps(f_bins, src_spec, fs, scale)
     approx = sim.hermite_bound(comb, n_tab) + (sim.lagrange_bound(n_taps, f_bins, src_spec, fs) if n_taps else 0.0)
     amp = np.sum(np.abs(comb.amps)) + np.max(np.sum(np.abs(src_spec), axis=1))
-    cycles = f_lo * max(np.max(np.abs(leo_d)), np.max(np.abs(src_d)))
+    cycles = inputs.f_lo_hz * max(np.max(np.abs(inputs.leo_delay_s)), np.max(np.abs(inputs.src_delay_s)))
     fp = 2 * amp * EPS * (4 * sim.NODE_STEP + 2 * 2 * np.pi * cycles + 4 * len(comb.amps))
     return approx * scale, fp * scale
 
 
 @pytest.mark.parametrize("bandwidth_hz", [10e6, 140e6])  # the Lagrange delay; too wide for it: exact IFFTs
 def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
-    args, kwargs = _inputs(source_bandwidth_hz=bandwidth_hz)
-    args = _with(args, noise_rms=0.0)
-    fast = sim.simulate(*args, **kwargs, analog=True)
-    direct = sim.simulate_direct(*args, **kwargs, analog=True)
-    approx, fp = _bound_lsb(args)
-    f_bins = np.asarray(args[8]) / args[3]
-    fs, scale = float(args[0].rates.fs_in_hz), float(1 << args[0].adc.frac)
-    assert (sim.source_taps(f_bins, args[9], fs, scale) is None) == (bandwidth_hz > 100e6)  # the exact fallback
+    inputs = dataclasses.replace(_inputs(source_bandwidth_hz=bandwidth_hz), noise_rms=0.0)
+    fast = sim.simulate(inputs, analog=True)
+    direct = sim.simulate_direct(inputs, analog=True)
+    approx, fp = _bound_lsb(inputs)
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
+    fs, scale = float(inputs.config.rates.fs_in_hz), float(1 << inputs.config.adc.frac)
+    assert (sim.source_taps(f_bins, inputs.src_spec, fs, scale) is None) == (bandwidth_hz > 100e6)  # the exact fallback
     diff = np.abs(fast.analog - direct.analog)
     # The approximations' bounds (derived in host.leo.simulate's docstrings) plus floating point.
     assert diff.max() <= approx + fp
@@ -91,28 +79,26 @@ def test_fast_form_equals_direct_form_without_noise(bandwidth_hz):
 
 def test_source_period_shorter_than_a_segment(small):
     # A source period of 1000 samples (< NODE_STEP + the taps): the kernel's source buffer wraps.
-    args, kwargs = small
-    args = _with(list(args), noise_rms=0.0)
-    cfg = args[0]
     n_period = 1000
-    window_s = n_period / float(cfg.rates.fs_in_hz)
+    window_s = n_period / float(small.config.rates.fs_in_hz)
     bins = np.arange(-30, 31)  # +-4.65 MHz
     rng = np.random.default_rng(5)
     spec = 0.05 * (rng.standard_normal((2, len(bins))) + 1j * rng.standard_normal((2, len(bins)))) / 8
-    args[2:4], args[8:10] = [n_period, window_s], [bins, spec]
-    fast = sim.simulate(*args, **kwargs, analog=True)
-    direct = sim.simulate_direct(*args, **kwargs, analog=True)
-    approx, fp = _bound_lsb(args)
+    inputs = dataclasses.replace(
+        small, noise_rms=0.0, n_period=n_period, window_s=window_s, src_bins=bins, src_spec=spec
+    )
+    fast = sim.simulate(inputs, analog=True)
+    direct = sim.simulate_direct(inputs, analog=True)
+    approx, fp = _bound_lsb(inputs)
     assert np.abs(fast.analog - direct.analog).max() <= approx + fp
 
 
 @pytest.mark.slow  # the default scenario in both forms (~30 s)
 def test_default_scenario_codes_without_noise():
-    args, kwargs = run_inputs(load_scenario("default"))
-    args = _with(list(args), noise_rms=0.0)
-    fast = sim.simulate(*args, **kwargs, analog=True)
-    direct = sim.simulate_direct(*args, **kwargs, analog=True)
-    approx, fp = _bound_lsb(args)
+    inputs = dataclasses.replace(run_inputs(load_scenario("default")), noise_rms=0.0)
+    fast = sim.simulate(inputs, analog=True)
+    direct = sim.simulate_direct(inputs, analog=True)
+    approx, fp = _bound_lsb(inputs)
     diff = np.abs(fast.analog - direct.analog).max()
     assert diff <= approx + fp
     differs = fast.samples != direct.samples
@@ -172,9 +158,9 @@ def test_lagrange_bound_holds():
 @pytest.fixture(scope="module")
 def noise_only():
     # No comb, no source: the values before rounding are the receiver noise alone (LSB units).
-    args, kwargs = _inputs(tone_amplitude=0.0, source_rms=0.0, noise_rms=0.05)
-    st = sim.simulate(*args, **kwargs, analog=True)
-    return st.analog / float(1 << args[0].adc.frac) / 0.05, args[0]  # unit variance per component
+    inputs = _inputs(tone_amplitude=0.0, source_rms=0.0, noise_rms=0.05)
+    st = sim.simulate(inputs, analog=True)
+    return st.analog / float(1 << inputs.config.adc.frac) / 0.05, inputs.config  # unit variance per component
 
 
 def test_noise_statistics(noise_only):
@@ -211,14 +197,13 @@ def test_noise_statistics(noise_only):
 
 
 def test_noise_deterministic_and_thread_invariant(small):
-    args, kwargs = small
-    one = sim.simulate(*args, **{**kwargs, "n_threads": 1})
+    one = sim.simulate(small, n_threads=1)
     for n_threads in (2, 3):
-        other = sim.simulate(*args, **{**kwargs, "n_threads": n_threads})
+        other = sim.simulate(small, n_threads=n_threads)
         assert np.array_equal(other.samples, one.samples) and other.clips == one.clips
-    again = sim.simulate(*args, **{**kwargs, "n_threads": 1})
+    again = sim.simulate(small, n_threads=1)
     assert np.array_equal(again.samples, one.samples)
-    reseeded = sim.simulate(*_with(args, seed=args[11] + 1), **kwargs)
+    reseeded = sim.simulate(dataclasses.replace(small, seed=small.seed + 1))
     assert np.mean(reseeded.samples != one.samples) > 0.3  # another realization
 
 
@@ -266,13 +251,10 @@ def test_fast_form_equals_direct_form_with_noise(small, n_threads):
     # The same draws in both forms: the values differ by the approximations' bounds plus NOISE_ULPS
     # float32 ulps of the noise value: noise_rms * scale * |g| LSB with |g| <= sqrt(-2 ln 5.96e-8) = 5.77,
     # randn's largest value (its log argument is at least RANDN_EPSILON).
-    args, kwargs = small
-    kwargs = {**kwargs, "n_threads": n_threads}
-    fast = sim.simulate(*args, **kwargs, analog=True)
-    direct = sim.simulate_direct(*args, **kwargs, analog=True)
-    approx, fp = _bound_lsb(args)
-    cfg, noise_rms = args[0], args[10]
-    noise_lsb = noise_rms * float(1 << cfg.adc.frac) * 6.0 * NOISE_ULPS * 2.0**-23
+    fast = sim.simulate(small, n_threads=n_threads, analog=True)
+    direct = sim.simulate_direct(small, n_threads=n_threads, analog=True)
+    approx, fp = _bound_lsb(small)
+    noise_lsb = small.noise_rms * float(1 << small.config.adc.frac) * 6.0 * NOISE_ULPS * 2.0**-23
     bound = approx + fp + noise_lsb
     assert np.abs(fast.analog - direct.analog).max() <= bound
     differs = fast.samples != direct.samples

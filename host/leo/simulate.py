@@ -84,42 +84,115 @@ MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interp
 TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
 
 
+@wp.func
+def adc_quantize(x: wp.float64, lo: wp.float64, hi: wp.float64):
+    """The ADC on one component of x LSB: (its code, 1 if it clipped else 0).  The code is x
+    rounded to nearest (halves away from zero) and saturated to [lo, hi]."""
+    y = wp.round(x)
+    clipped = wp.int32(0)
+    if y < lo or y > hi:
+        clipped = wp.int32(1)
+    return wp.int8(wp.clamp(y, lo, hi)), clipped
+
+
+@wp.func
+def hermite_q(table: wp.array(dtype=wp.float64), x: wp.float64):
+    """(Re Q, Im Q) at table coordinate 0 <= x < n_tab: the cubic Hermite interpolation between
+    nodes k = floor(x) and k + 1 of :func:`comb_table` (rows [Re Q, Im Q, Re dQ/dy, Im dQ/dy])."""
+    k = wp.int32(x)
+    t = x - wp.float64(k)
+    t2 = t * t
+    t3 = t2 * t
+    h01 = wp.float64(3.0) * t2 - wp.float64(2.0) * t3  # the basis: values h00, h01, slopes h10, h11
+    h00 = wp.float64(1.0) - h01
+    h10 = t3 - wp.float64(2.0) * t2 + t
+    h11 = t3 - t2
+    k4 = 4 * k
+    qr = h00 * table[k4] + h10 * table[k4 + 2] + h01 * table[k4 + 4] + h11 * table[k4 + 6]
+    qi = h00 * table[k4 + 1] + h10 * table[k4 + 3] + h01 * table[k4 + 5] + h11 * table[k4 + 7]
+    return qr, qi
+
+
 @functools.cache
 def segment_kernel(n_taps: int, n_pols: int):
     """The kernel of :func:`simulate` for an n_taps-point source interpolator and n_pols pols.
 
     Both are compile-time constants (the loops over them unroll): one kernel per pair, cached.
+    Kernel thread i computes delay segment i, input samples [m0, m1) of one antenna, both pols:
+    it sets up the segment's phasors from the closed form at m0, then for each sample m
+
+    1. the comb, shared by the pols: Q from the table (:func:`hermite_q`) times the centre tone's
+       carrier;
+    2. for each pol, the source: its envelope delayed by the Lagrange interpolator (the thread's
+       ``lagrange``), times the LO phasor of -f_LO E; plus the comb and the receiver noise, scaled
+       to LSB;
+    3. the ADC (:func:`adc_quantize`): the codes and the clipped components;
+
+    and steps the carrier and LO phasors by one sample.
+
+    Names in the kernel code (phases in cycles; a phasor is exp(2 pi i phase)):
+
+    =================  =========================================================================
+    i, m0, m1          the segment, its input samples [m0, m1) (NODE_STEP of them, fewer at the end)
+    m, j               input sample, and m - m0
+    dl, ds             slopes of D (leo_d_s) and E (src_d_s) inside the segment, s per sample
+    u0                 t - D at m0: the time at which the comb left the LEO, s
+    c0, dc             phase of the comb's centre tone (f_c u - f_LO D) at m0, its step per sample
+    pr, pim / rr, ri   that tone's phasor at m (re, im) / its step's phasor
+    e0, de             the source's LO phase -f_LO E at m0, its step per sample
+    lr, li / sr, si    the LO phasor at m / its step's phasor
+    x0, dx, x          table coordinate of Q: the fraction of the comb's period at m0, its step per
+                       sample; at m, in table steps (n_tab per period)
+    qr, qi / cr, ci    Q at m / the comb: Q times the centre tone's phasor
+    b0                 index in `src` of the first tap at m0 (circular shift `shift`, half the taps back)
+    er, ei             the source's envelope at m, delayed
+    xr, xi             the sample of pol p before rounding, LSB (full-scale units before scaling)
+    s, g, at           stream of pol p, index of its noise (I; Q one plane on), of its codes (I; Q next)
+    n_clip             the segment's clipped components (added to clips[0] once)
+    =================  =========================================================================
     """
+
+    @wp.func(module="unique")
+    def lagrange(src: wp.array(dtype=wp.float64), lag_w: wp.array(dtype=wp.float64), base: wp.int32):
+        """The delayed envelope: the n_taps-point Lagrange interpolator `lag_w` on the complex source
+        samples base .. base + n_taps - 1 of `src` (re, im interleaved)."""
+        er = wp.float64(0.0)
+        ei = wp.float64(0.0)
+        for o in range(n_taps):
+            w = lag_w[o]
+            er = er + w * src[2 * (base + o)]
+            ei = ei + w * src[2 * (base + o) + 1]
+        return er, ei
 
     @wp.kernel(enable_backward=False, module="unique")
     def kernel(
-        fs_in_hz: wp.float64,
-        node_step: wp.int32,
-        n_in: wp.int32,
-        leo_d_s: wp.array(dtype=wp.float64),
-        src_d_s: wp.array(dtype=wp.float64),
-        f_lo_hz: wp.float64,
-        f_c_hz: wp.float64,
-        df_hz: wp.float64,
-        n_tab: wp.int32,
-        table: wp.array(dtype=wp.float64),
-        src: wp.array(dtype=wp.float64),
-        src_len: wp.int32,
-        n_period: wp.int32,
-        shift: wp.int32,
-        lag_w: wp.array(dtype=wp.float64),
+        fs_in_hz: wp.float64,  # input sample rate
+        node_step: wp.int32,  # input samples per delay segment (NODE_STEP)
+        n_in: wp.int32,  # input samples per stream
+        leo_d_s: wp.array(dtype=wp.float64),  # [i]: D of the antenna at input sample i node_step
+        src_d_s: wp.array(dtype=wp.float64),  # [i]: E of the antenna at the same nodes
+        f_lo_hz: wp.float64,  # the tuning's LO frequency
+        f_c_hz: wp.float64,  # the comb's centre tone (baseband)
+        df_hz: wp.float64,  # the comb's tone spacing: Q's period is 1 / df_hz
+        n_tab: wp.int32,  # table nodes per period of Q (a power of two)
+        table: wp.array(dtype=wp.float64),  # [4 k + c]: comb_table's row k, column c
+        src: wp.array(dtype=wp.float64),  # [2 (p src_len + b) + c]: the source envelope, extended periodically
+        src_len: wp.int32,  # samples per pol in src
+        n_period: wp.int32,  # the source's period, input samples
+        shift: wp.int32,  # the antenna's whole-sample source delay q mod n_period
+        lag_w: wp.array(dtype=wp.float64),  # [o]: Lagrange weights of its fractional delay
         noise: wp.array(dtype=wp.float32),  # [(2 p + c) * noise_len + m]: receiver_noise, standard normal
         noise_len: wp.int32,  # samples per plane of `noise`
-        noise_rms: wp.float64,
-        stream0: wp.int32,
+        noise_rms: wp.float64,  # receiver noise per component, full-scale units
+        stream0: wp.int32,  # the antenna's stream of pol 0; pol p is stream0 + p stream_step
         stream_step: wp.int32,
-        scale: wp.float64,
-        lo: wp.float64,
+        scale: wp.float64,  # LSB per full-scale unit: 2**adc.frac
+        lo: wp.float64,  # the ADC's smallest and largest code
         hi: wp.float64,
-        out: wp.array(dtype=wp.int8),
-        want_analog: wp.int32,
-        analog: wp.array(dtype=wp.float64),
-        clips: wp.array(dtype=wp.int32),
+        out: wp.array(dtype=wp.int8),  # [2 (s n_in + m) + c]: the codes, c = 0 (I), 1 (Q)
+        want_analog: wp.int32,  # 1: also store the values before rounding in `analog`
+        analog: wp.array(dtype=wp.float64),  # laid out as `out`, LSB
+        clips: wp.array(dtype=wp.int32),  # [0]: the count of clipped components, atomically added to
     ):
         i = wp.tid()  # one delay segment [m0, m1) of one antenna, both pols
         m0 = i * node_step
@@ -161,27 +234,11 @@ def segment_kernel(n_taps: int, n_pols: int):
             j = m - m0
             x = x0 + wp.float64(j) * dx
             x = (x - wp.floor(x)) * tab_n  # < n_tab: n_tab is a power of two
-            k = wp.int32(x)
-            t = x - wp.float64(k)
-            t2 = t * t
-            t3 = t2 * t
-            h01 = wp.float64(3.0) * t2 - wp.float64(2.0) * t3
-            h00 = wp.float64(1.0) - h01
-            h10 = t3 - wp.float64(2.0) * t2 + t
-            h11 = t3 - t2
-            k4 = 4 * k
-            qr = h00 * table[k4] + h10 * table[k4 + 2] + h01 * table[k4 + 4] + h11 * table[k4 + 6]
-            qi = h00 * table[k4 + 1] + h10 * table[k4 + 3] + h01 * table[k4 + 5] + h11 * table[k4 + 7]
+            qr, qi = hermite_q(table, x)
             cr = pr * qr - pim * qi
             ci = pr * qi + pim * qr
             for p in range(n_pols):
-                base = p * src_len + b0 + j
-                er = wp.float64(0.0)
-                ei = wp.float64(0.0)
-                for o in range(n_taps):
-                    w = lag_w[o]
-                    er = er + w * src[2 * (base + o)]
-                    ei = ei + w * src[2 * (base + o) + 1]
+                er, ei = lagrange(src, lag_w, p * src_len + b0 + j)
                 xr = cr + er * lr - ei * li
                 xi = ci + er * li + ei * lr
                 s = stream0 + p * stream_step
@@ -192,14 +249,11 @@ def segment_kernel(n_taps: int, n_pols: int):
                 if want_analog != 0:
                     analog[at] = xr
                     analog[at + 1] = xi
-                yr = wp.round(xr)
-                yi = wp.round(xi)
-                if yr < lo or yr > hi:
-                    n_clip = n_clip + 1
-                if yi < lo or yi > hi:
-                    n_clip = n_clip + 1
-                out[at] = wp.int8(wp.clamp(yr, lo, hi))
-                out[at + 1] = wp.int8(wp.clamp(yi, lo, hi))
+                code_r, clip_r = adc_quantize(xr, lo, hi)
+                code_i, clip_i = adc_quantize(xi, lo, hi)
+                out[at] = code_r
+                out[at + 1] = code_i
+                n_clip = n_clip + clip_r + clip_i
             nr = pr * rr - pim * ri
             pim = pr * ri + pim * rr
             pr = nr
@@ -279,17 +333,12 @@ def antenna_kernel(
     if want_analog != 0:
         analog[s, m, 0] = xr
         analog[s, m, 1] = xi
-    qr = wp.round(xr)
-    qi = wp.round(xi)
-    n_clip = wp.int32(0)
-    if qr < lo or qr > hi:
-        n_clip = n_clip + 1
-    if qi < lo or qi > hi:
-        n_clip = n_clip + 1
-    if n_clip > 0:
-        wp.atomic_add(clips, 0, n_clip)
-    out[s, m, 0] = wp.int8(wp.clamp(qr, lo, hi))
-    out[s, m, 1] = wp.int8(wp.clamp(qi, lo, hi))
+    code_r, clip_r = adc_quantize(xr, lo, hi)
+    code_i, clip_i = adc_quantize(xi, lo, hi)
+    if clip_r + clip_i > 0:
+        wp.atomic_add(clips, 0, clip_r + clip_i)
+    out[s, m, 0] = code_r
+    out[s, m, 1] = code_i
 
 
 @dataclass(frozen=True)

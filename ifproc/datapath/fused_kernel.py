@@ -27,9 +27,12 @@ a run, a delay segment or a coefficient epoch starts.  The bits are those of the
 reference functions; the stage arithmetic lives in the stage modules.
 
 Every array is one-dimensional with explicit offsets: warp then specializes the kernel for unit
-strides, which removes a multiply per index.  A slot is the scratch of one kernel thread at a time:
-on the CPU a launch runs its threads one after another, so each launch (part) needs one slot; on a
-GPU every kernel thread has its own.
+strides, which removes a multiply per index.  The scratch and each output are passed as two views
+of one memory, by word and by LANES words (whole-vector loads and stores): a @wp.struct of the two
+views, one argument per output, compiled to the same vector code but made the SIMD form 2-3 %
+slower (issue 22, measured against these separate arguments), so they stay two arguments.  A slot
+is the scratch of one kernel thread at a time: on the CPU a launch runs its threads one after
+another, so each launch (part) needs one slot; on a GPU every kernel thread has its own.
 
 Names in the kernel code (``8`` at the end of a name: the same for eight outputs in SIMD lanes):
 

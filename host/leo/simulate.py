@@ -123,7 +123,7 @@ def segment_kernel(n_taps: int, n_pols: int):
 
     1. the comb, shared by the pols: Q from the table (:func:`hermite_q`) times the centre tone's
        carrier;
-    2. for each pol, the source: its envelope delayed by the Lagrange interpolator (the thread's
+    2. for each pol, the source: its envelope delayed by the Lagrange interpolator (the kernel's
        ``lagrange``), times the LO phasor of -f_LO E; plus the comb and the receiver noise, scaled
        to LSB;
     3. the ADC (:func:`adc_quantize`): the codes and the clipped components;
@@ -136,7 +136,7 @@ def segment_kernel(n_taps: int, n_pols: int):
     i, m0, m1          the segment, its input samples [m0, m1) (NODE_STEP of them, fewer at the end)
     m, j               input sample, and m - m0
     dl, ds             slopes of D (leo_d_s) and E (src_d_s) inside the segment, s per sample
-    u0                 t - D at m0: the time at which the comb left the LEO, s
+    u0                 u = t - D at m0: the comb's time argument (its retarded time), s
     c0, dc             phase of the comb's centre tone (f_c u - f_LO D) at m0, its step per sample
     pr, pim / rr, ri   that tone's phasor at m (re, im) / its step's phasor
     e0, de             the source's LO phase -f_LO E at m0, its step per sample
@@ -152,6 +152,8 @@ def segment_kernel(n_taps: int, n_pols: int):
     =================  =========================================================================
     """
 
+    # One per kernel: n_taps is a compile-time constant (the loop unrolls).  A module of its own: in
+    # this module's, a later definition would replace the other kernels' and reload antenna_kernel.
     @wp.func(module="unique")
     def lagrange(src: wp.array(dtype=wp.float64), lag_w: wp.array(dtype=wp.float64), base: wp.int32):
         """The delayed envelope: the n_taps-point Lagrange interpolator `lag_w` on the complex source

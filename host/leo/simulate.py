@@ -41,14 +41,14 @@ Two evaluations of the same model:
   is at most INTERP_ERR_LSB of the ADC LSB per component; a source band too wide for
   MAX_LAGRANGE_TAPS taps is delayed exactly instead (one IFFT per antenna, as the direct form
   does).  The noise: the direct form's draws (warp's Box-Muller ``randn`` on its PCG hash, keyed
-  by :func:`noise_key`), eight samples at a time in vector lanes: the PCG steps and uniforms
-  bit-identical, the log and the cosine float64 series rounded to float32 instead of the C
-  library's logf and cosf (:func:`receiver_noise`).
+  by :func:`host.leo.noise.noise_key`), eight samples at a time in vector lanes: the PCG steps and
+  uniforms bit-identical, the log and the cosine float64 series rounded to float32 instead of the
+  C library's logf and cosf (:mod:`host.leo.noise`).
 * :func:`simulate_direct` (the reference evaluation: the oracle of tests/host/test_simulate.py
   and the baseline of benchmarks/bench_simulate.py; the simulator before issue 15): every sample
   from the closed form, the comb as a sum over the tones, one exact frequency-domain delay (IFFT)
   per antenna and pol, warp's Box-Muller ``randn`` per component.  Both forms take the same
-  arguments and return the same :class:`Stimulus`.
+  :class:`SimInputs` and return the same :class:`Stimulus`.
 
 What the fast form changes in the ADC codes, and why it does not matter: the values before
 rounding differ from the direct form's by at most the approximations' bounds above plus a few
@@ -75,211 +75,42 @@ import warp as wp
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 
 from ..scenario import GUARD_BINS
+from .noise import LANES, noise_groups, noise_key, receiver_noise
 
 NODE_STEP = 1550  # input samples between delay nodes (10 us at 155 MS/s)
 INTERP_ERR_LSB = 1e-5  # worst-case error of each approximation of simulate(), ADC LSB per component
 MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interpolator (exact IFFTs)
 
 TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
-RANDN_EPS = wp.constant(wp.float32(5.96e-8))  # warp's RANDN_EPSILON (native/rand.h): log's argument > 0
-TWO_PI_F32 = wp.constant(wp.float32(6.2831855))  # 2.f * M_PI_F, as warp's randn has it
-
-
-INV_2_24 = wp.constant(wp.float32(1.0 / 16777216.0))
-PCG_MUL, PCG_INC, PCG_XMUL = (wp.constant(wp.uint32(v)) for v in (747796405, 2891336453, 277803737))
-LANES = 8  # noise samples per vector step: 8 uint32 / float32 lanes, one AVX2 register
-NOISE_GROUPS = 256  # LANES-sample groups per kernel thread of noise_kernel
-vec8u = wp.types.vector(length=LANES, dtype=wp.uint32)
-vec8i = wp.types.vector(length=LANES, dtype=wp.int32)
-vec8f = wp.types.vector(length=LANES, dtype=wp.float32)
-vec8d = wp.types.vector(length=LANES, dtype=wp.float64)
-vec12d = wp.types.vector(length=12, dtype=wp.float64)
-vec9d = wp.types.vector(length=9, dtype=wp.float64)
 
 
 @wp.func
-def pcg(state: wp.uint32) -> wp.uint32:
-    """warp's PCG hash (native/rand.h, rand_pcg), as a value: randf's state steps through it."""
-    b = state * PCG_MUL + PCG_INC
-    c = ((b >> ((b >> wp.uint32(28)) + wp.uint32(4))) ^ b) * PCG_XMUL
-    return (c >> wp.uint32(22)) ^ c
+def adc_quantize(x: wp.float64, lo: wp.float64, hi: wp.float64):
+    """The ADC on one component of x LSB: (its code, 1 if it clipped else 0).  The code is x
+    rounded to nearest (halves away from zero) and saturated to [lo, hi]."""
+    y = wp.round(x)
+    clipped = wp.int32(0)
+    if y < lo or y > hi:
+        clipped = wp.int32(1)
+    return wp.int8(wp.clamp(y, lo, hi)), clipped
 
 
 @wp.func
-def pcg8(state: vec8u) -> vec8u:
-    """:func:`pcg` on LANES states at once (warp has no vector-by-scalar shift: every operand is a vector)."""
-    b = wp.cw_mul(state, vec8u(PCG_MUL)) + vec8u(PCG_INC)
-    c = wp.cw_mul((b >> ((b >> vec8u(wp.uint32(28))) + vec8u(wp.uint32(4)))) ^ b, vec8u(PCG_XMUL))
-    return (c >> vec8u(wp.uint32(22))) ^ c
-
-
-@wp.func
-def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
-    """The state of warp's PCG hash from which the noise of (stream, input sample m) is drawn
-    (``wp.rand_init(seed + 7919 stream, m)``; tests/host/test_simulate.py checks the two agree)."""
-    key = wp.uint32(seed) + wp.uint32(stream) * wp.uint32(7919)  # unsigned: wraps, never overflows
-    return pcg(key + pcg(wp.uint32(m)))
-
-
-@wp.func
-def unit8(state: vec8u) -> vec8f:
-    """randf's values of LANES states it has just stepped to: the top 24 bits times 2**-24."""
-    return vec8f(state >> vec8u(wp.uint32(8))) * INV_2_24
-
-
-# Box-Muller's log and cosine in float64 lanes (warp has no vector log or cos, and a scalar call per
-# value costs ~26 ns): series whose truncation error is below 1e-12 relative, rounded to float32.
-LOG_SERIES = wp.constant(vec9d(*(1.0 / (2 * j + 1) for j in reversed(range(9)))))  # atanh: 1/17 ... 1/1
-COS_SERIES = wp.constant(vec12d(*((-1) ** j / math.factorial(2 * j) for j in reversed(range(12)))))  # r**22 ... 1
-LN2 = wp.constant(wp.float64(math.log(2.0)))
-SQRT2_MANT = wp.constant(wp.uint32(round(math.sqrt(2.0) * 2**23)))  # sqrt(2) as a 24-bit mantissa
-PI_HI = wp.constant(wp.float64(math.pi))  # q PI_HI is exact for q = 0, 1, 2
-PI_LO = wp.constant(wp.float64(1.2246467991473532e-16))  # pi - PI_HI
-INV_PI = wp.constant(wp.float64(1.0 / math.pi))
-HALF, ONE, TWO = (wp.constant(wp.float64(v)) for v in (0.5, 1.0, 2.0))
-
-
-@wp.func
-def bit_length8(k: vec8u) -> vec8u:
-    """The bit length of each lane (0 for 0), by bisection: warp has no vector count-leading-zeros."""
-    one = vec8u(wp.uint32(1))
-    n = vec8u(wp.uint32(0))
-    t = k
-    for j in range(4):
-        sh = vec8u(wp.uint32(16 >> j))
-        s = wp.cw_mul(wp.min(t >> sh, one), sh)  # sh where t >= 2**sh, else 0
-        t = t >> s
-        n = n + s
-    s = wp.min(t >> one, one)
-    return n + s + (t >> s)
-
-
-@wp.func
-def log8(k: vec8u, u: vec8f) -> vec8f:
-    """ln u rounded to float32 for randn's log argument u = fl32(k 2**-24 + RANDN_EPS), k < 2**24.
-
-    u = m 2**-e with m in [~0.7, ~1.42) chosen from k's bits (exact scalings), then
-    ln m = 2 atanh f, f = (m - 1) / (m + 1): nine terms of the series, a truncation below 1e-12
-    for |f| <= 0.172 and below 2e-10 at f = 1/3 (k <= 1, where RANDN_EPS ~ 2**-24 doubles u)."""
-    one = vec8u(wp.uint32(1))
-    bl = wp.max(bit_length8(k), one)  # k = 0: u = RANDN_EPS, just below 2**-24, like k = 1's
-    top = k << (vec8u(wp.uint32(24)) - bl)  # k with its top bit at bit 23
-    e = vec8u(wp.uint32(25)) - bl - ((top + vec8u(wp.uint32(1 << 24) - SQRT2_MANT)) >> vec8u(wp.uint32(24)))
-    m = wp.cw_mul(vec8d(u), vec8d(one << e))  # u 2**e
-    f = wp.cw_div(m - vec8d(ONE), m + vec8d(ONE))
-    f2 = wp.cw_mul(f, f)
-    p = vec8d(LOG_SERIES[0])
-    for j in range(1, 9):
-        p = wp.cw_mul(p, f2) + vec8d(LOG_SERIES[j])
-    return vec8f(wp.cw_mul(f + f, p) - vec8d(vec8i(e)) * LN2)
-
-
-@wp.func
-def cos8(a: vec8f) -> vec8f:
-    """cos a rounded to float32 for randn's cosine argument 0 <= a <= 2 pi (float32).
-
-    a = q pi + r, q the nearest multiple (0, 1, 2), |r| <= pi/2 (pi in two parts, q PI_HI exact),
-    then (-1)**q times the cosine series of r: twelve terms ((pi/2)**24 / 24! < 1e-19)."""
-    x = vec8d(a)
-    q = vec8i(x * INV_PI + vec8d(HALF))  # x >= 0: truncation rounds
-    qd = vec8d(q)
-    r = (x - qd * PI_HI) - qd * PI_LO
-    r2 = wp.cw_mul(r, r)
-    c = vec8d(COS_SERIES[0])
-    for j in range(1, 12):
-        c = wp.cw_mul(c, r2) + vec8d(COS_SERIES[j])
-    sign = vec8d(ONE) - vec8d(q & vec8i(1)) * TWO
-    return vec8f(wp.cw_mul(sign, c))
-
-
-@wp.func
-def randn8(s1: vec8u, s2: vec8u) -> vec8f:
-    """warp's ``randn`` for LANES states, given the two states it steps to: sqrt(-2 ln u1) cos(2 pi u2)
-    in float32, u1 = randf + RANDN_EPS, as randn computes it but for the log and the cosine."""
-    lg = log8(s1 >> vec8u(wp.uint32(8)), unit8(s1) + vec8f(RANDN_EPS)) * wp.float32(-2.0)
-    rad = vec8f(
-        wp.sqrt(lg[0]), wp.sqrt(lg[1]), wp.sqrt(lg[2]), wp.sqrt(lg[3]),
-        wp.sqrt(lg[4]), wp.sqrt(lg[5]), wp.sqrt(lg[6]), wp.sqrt(lg[7]),
-    )  # fmt: skip
-    return wp.cw_mul(rad, cos8(wp.cw_mul(unit8(s2), vec8f(TWO_PI_F32))))
-
-
-@wp.kernel(enable_backward=False)
-def noise_kernel(
-    seed: wp.int32,
-    stream0: wp.int32,  # the antenna's first stream; pol p is stream0 + p * stream_step
-    stream_step: wp.int32,
-    n_groups: wp.int32,  # LANES-sample groups per plane: the planes hold n_groups * LANES samples
-    out: wp.array(dtype=vec8f),  # [(2 p + c) * n_groups + m / LANES]: component c of sample m, pol p
-):
-    """Warp's ``randn`` (Box-Muller, native/rand.h) for both components c of every sample m and pol
-    p of one antenna, drawn as the direct form draws it (:func:`noise_key`; randn steps the state
-    twice, u1 then u2; the I component's randn comes first), LANES samples at a time: the PCG steps
-    and the uniforms are bit-identical, the log and the cosine are :func:`log8` and :func:`cos8`."""
-    p, i = wp.tid()
-    g = i * NOISE_GROUPS
-    g1 = wp.min(g + NOISE_GROUPS, n_groups)
-    key = vec8u(wp.uint32(seed) + wp.uint32(stream0 + p * stream_step) * wp.uint32(7919))  # noise_key's
-    m = vec8u(
-        wp.uint32(0), wp.uint32(1), wp.uint32(2), wp.uint32(3), wp.uint32(4), wp.uint32(5), wp.uint32(6), wp.uint32(7)
-    )
-    m = m + vec8u(wp.uint32(g * LANES))
-    step = vec8u(wp.uint32(LANES))
-    at_i = 2 * p * n_groups
-    at_q = at_i + n_groups
-    while g < g1:
-        s1 = pcg8(pcg8(key + pcg8(m)))  # noise_key, then randf's first step
-        s2 = pcg8(s1)
-        s3 = pcg8(s2)
-        s4 = pcg8(s3)
-        out[at_i + g] = randn8(s1, s2)  # whole vectors stored: one store each
-        out[at_q + g] = randn8(s3, s4)
-        m = m + step
-        g = g + 1
-
-
-def noise_groups(n_in: int) -> int:
-    """LANES-sample groups of one plane of :func:`receiver_noise` for n_in samples."""
-    return -(-n_in // LANES)
-
-
-def receiver_noise(
-    seed: int, stream0: int, stream_step: int, n_pols: int, n_in: int, device: str = "cpu", out: wp.array | None = None
-) -> wp.array:
-    """Standard normal noise (n_pols * 2 * noise_groups(n_in) * LANES,) float32 of one antenna,
-    planar: component c of sample m of pol p at ``(2 p + c) * noise_groups(n_in) * LANES + m``
-    (each plane padded to whole groups); the values of warp's ``randn`` drawn as the direct form
-    draws them (:func:`noise_kernel`).
-
-    randn is sqrt(-2 ln u1) cos(a) in float32 with the C library's logf and cosf; here the log and
-    the cosine are float64 series rounded to float32, so a value can differ from randn's by the
-    two libraries' roundings: a few float32 ulps (measured: at most 3 ulps, 98.5 % of the values
-    identical; tests/host/test_simulate.py checks NOISE_ULPS), and an ADC code can differ from the
-    direct form's only where a value lies within ~1e-6 LSB of a rounding boundary.
-
-    `out`, if given, is filled and returned instead (an array of that shape and type on `device`,
-    e.g. the previous antenna's: :func:`simulate` keeps one per host thread, not one per antenna).
-    """
-    n_groups = noise_groups(n_in)
-    shape = (n_pols * 2 * n_groups * LANES,)
-    noise = wp.empty(shape, dtype=wp.float32, device=device) if out is None else out
-    if (
-        noise.shape != shape
-        or noise.dtype != wp.float32
-        or not noise.is_contiguous
-        or str(noise.device) != str(wp.get_device(device))
-    ):
-        raise ValueError(
-            f"receiver_noise: out is {noise.shape} {noise.dtype} on {noise.device}, not a contiguous {shape} float32"
-        )
-    lanes = wp.array(ptr=noise.ptr, dtype=vec8f, shape=(n_pols * 2 * n_groups,), device=device, copy=False)  # a view
-    wp.launch(
-        noise_kernel,
-        dim=(n_pols, -(-n_groups // NOISE_GROUPS)),
-        inputs=[seed, stream0, stream_step, n_groups, lanes],
-        device=device,
-    )
-    return noise
+def hermite_q(table: wp.array(dtype=wp.float64), x: wp.float64):
+    """(Re Q, Im Q) at table coordinate 0 <= x < n_tab: the cubic Hermite interpolation between
+    nodes k = floor(x) and k + 1 of :func:`comb_table` (rows [Re Q, Im Q, Re dQ/dy, Im dQ/dy])."""
+    k = wp.int32(x)
+    t = x - wp.float64(k)
+    t2 = t * t
+    t3 = t2 * t
+    h01 = wp.float64(3.0) * t2 - wp.float64(2.0) * t3  # the basis: values h00, h01, slopes h10, h11
+    h00 = wp.float64(1.0) - h01
+    h10 = t3 - wp.float64(2.0) * t2 + t
+    h11 = t3 - t2
+    k4 = 4 * k
+    qr = h00 * table[k4] + h10 * table[k4 + 2] + h01 * table[k4 + 4] + h11 * table[k4 + 6]
+    qi = h00 * table[k4 + 1] + h10 * table[k4 + 3] + h01 * table[k4 + 5] + h11 * table[k4 + 7]
+    return qr, qi
 
 
 @functools.cache
@@ -287,37 +118,83 @@ def segment_kernel(n_taps: int, n_pols: int):
     """The kernel of :func:`simulate` for an n_taps-point source interpolator and n_pols pols.
 
     Both are compile-time constants (the loops over them unroll): one kernel per pair, cached.
+    Kernel thread i computes delay segment i, input samples [m0, m1) of one antenna, both pols:
+    it sets up the segment's phasors from the closed form at m0, then for each sample m
+
+    1. the comb, shared by the pols: Q from the table (:func:`hermite_q`) times the centre tone's
+       carrier;
+    2. for each pol, the source: its envelope delayed by the Lagrange interpolator (the kernel's
+       ``lagrange``), times the LO phasor of -f_LO E; plus the comb and the receiver noise, scaled
+       to LSB;
+    3. the ADC (:func:`adc_quantize`): the codes and the clipped components;
+
+    and steps the carrier and LO phasors by one sample.
+
+    Names in the kernel code (phases in cycles; a phasor is exp(2 pi i phase)):
+
+    =================  =========================================================================
+    i, m0, m1          the segment, its input samples [m0, m1) (NODE_STEP of them, fewer at the end)
+    m, j               input sample, and m - m0
+    dl, ds             slopes of D (leo_d_s) and E (src_d_s) inside the segment, s per sample
+    u0                 u = t - D at m0: the comb's time argument (its retarded time), s
+    c0, dc             phase of the comb's centre tone (f_c u - f_LO D) at m0, its step per sample
+    pr, pim / rr, ri   that tone's phasor at m (re, im) / its step's phasor
+    e0, de             the source's LO phase -f_LO E at m0, its step per sample
+    lr, li / sr, si    the LO phasor at m / its step's phasor
+    x0, dx, x          table coordinate of Q: the fraction of the comb's period at m0, its step per
+                       sample; at m, in table steps (n_tab per period)
+    qr, qi / cr, ci    Q at m / the comb: Q times the centre tone's phasor
+    b0                 index in `src` of the first tap at m0 (circular shift `shift`, half the taps back)
+    er, ei             the source's envelope at m, delayed
+    xr, xi             the sample of pol p before rounding, LSB (full-scale units before scaling)
+    s, g, at           stream of pol p, index of its noise (I; Q one plane on), of its codes (I; Q next)
+    n_clip             the segment's clipped components (added to clips[0] once)
+    =================  =========================================================================
     """
+
+    # One per kernel: n_taps is a compile-time constant (the loop unrolls).  A module of its own: in
+    # this module's, a later definition would replace the other kernels' and reload antenna_kernel.
+    @wp.func(module="unique")
+    def lagrange(src: wp.array(dtype=wp.float64), lag_w: wp.array(dtype=wp.float64), base: wp.int32):
+        """The delayed envelope: the n_taps-point Lagrange interpolator `lag_w` on the complex source
+        samples base .. base + n_taps - 1 of `src` (re, im interleaved)."""
+        er = wp.float64(0.0)
+        ei = wp.float64(0.0)
+        for o in range(n_taps):
+            w = lag_w[o]
+            er = er + w * src[2 * (base + o)]
+            ei = ei + w * src[2 * (base + o) + 1]
+        return er, ei
 
     @wp.kernel(enable_backward=False, module="unique")
     def kernel(
-        fs_in_hz: wp.float64,
-        node_step: wp.int32,
-        n_in: wp.int32,
-        leo_d_s: wp.array(dtype=wp.float64),
-        src_d_s: wp.array(dtype=wp.float64),
-        f_lo_hz: wp.float64,
-        f_c_hz: wp.float64,
-        df_hz: wp.float64,
-        n_tab: wp.int32,
-        table: wp.array(dtype=wp.float64),
-        src: wp.array(dtype=wp.float64),
-        src_len: wp.int32,
-        n_period: wp.int32,
-        shift: wp.int32,
-        lag_w: wp.array(dtype=wp.float64),
+        fs_in_hz: wp.float64,  # input sample rate
+        node_step: wp.int32,  # input samples per delay segment (NODE_STEP)
+        n_in: wp.int32,  # input samples per stream
+        leo_d_s: wp.array(dtype=wp.float64),  # [i]: D of the antenna at input sample i node_step
+        src_d_s: wp.array(dtype=wp.float64),  # [i]: E of the antenna at the same nodes
+        f_lo_hz: wp.float64,  # the tuning's LO frequency
+        f_c_hz: wp.float64,  # the comb's centre tone (baseband)
+        df_hz: wp.float64,  # the comb's tone spacing: Q's period is 1 / df_hz
+        n_tab: wp.int32,  # table nodes per period of Q (a power of two)
+        table: wp.array(dtype=wp.float64),  # [4 k + c]: comb_table's row k, column c
+        src: wp.array(dtype=wp.float64),  # [2 (p src_len + b) + c]: the source envelope, extended periodically
+        src_len: wp.int32,  # samples per pol in src
+        n_period: wp.int32,  # the source's period, input samples
+        shift: wp.int32,  # the antenna's whole-sample source delay q mod n_period
+        lag_w: wp.array(dtype=wp.float64),  # [o]: Lagrange weights of its fractional delay
         noise: wp.array(dtype=wp.float32),  # [(2 p + c) * noise_len + m]: receiver_noise, standard normal
         noise_len: wp.int32,  # samples per plane of `noise`
-        noise_rms: wp.float64,
-        stream0: wp.int32,
+        noise_rms: wp.float64,  # receiver noise per component, full-scale units
+        stream0: wp.int32,  # the antenna's stream of pol 0; pol p is stream0 + p stream_step
         stream_step: wp.int32,
-        scale: wp.float64,
-        lo: wp.float64,
+        scale: wp.float64,  # LSB per full-scale unit: 2**adc.frac
+        lo: wp.float64,  # the ADC's smallest and largest code
         hi: wp.float64,
-        out: wp.array(dtype=wp.int8),
-        want_analog: wp.int32,
-        analog: wp.array(dtype=wp.float64),
-        clips: wp.array(dtype=wp.int32),
+        out: wp.array(dtype=wp.int8),  # [2 (s n_in + m) + c]: the codes, c = 0 (I), 1 (Q)
+        want_analog: wp.int32,  # 1: also store the values before rounding in `analog`
+        analog: wp.array(dtype=wp.float64),  # laid out as `out`, LSB
+        clips: wp.array(dtype=wp.int32),  # [0]: the count of clipped components, atomically added to
     ):
         i = wp.tid()  # one delay segment [m0, m1) of one antenna, both pols
         m0 = i * node_step
@@ -359,27 +236,11 @@ def segment_kernel(n_taps: int, n_pols: int):
             j = m - m0
             x = x0 + wp.float64(j) * dx
             x = (x - wp.floor(x)) * tab_n  # < n_tab: n_tab is a power of two
-            k = wp.int32(x)
-            t = x - wp.float64(k)
-            t2 = t * t
-            t3 = t2 * t
-            h01 = wp.float64(3.0) * t2 - wp.float64(2.0) * t3
-            h00 = wp.float64(1.0) - h01
-            h10 = t3 - wp.float64(2.0) * t2 + t
-            h11 = t3 - t2
-            k4 = 4 * k
-            qr = h00 * table[k4] + h10 * table[k4 + 2] + h01 * table[k4 + 4] + h11 * table[k4 + 6]
-            qi = h00 * table[k4 + 1] + h10 * table[k4 + 3] + h01 * table[k4 + 5] + h11 * table[k4 + 7]
+            qr, qi = hermite_q(table, x)
             cr = pr * qr - pim * qi
             ci = pr * qi + pim * qr
             for p in range(n_pols):
-                base = p * src_len + b0 + j
-                er = wp.float64(0.0)
-                ei = wp.float64(0.0)
-                for o in range(n_taps):
-                    w = lag_w[o]
-                    er = er + w * src[2 * (base + o)]
-                    ei = ei + w * src[2 * (base + o) + 1]
+                er, ei = lagrange(src, lag_w, p * src_len + b0 + j)
                 xr = cr + er * lr - ei * li
                 xi = ci + er * li + ei * lr
                 s = stream0 + p * stream_step
@@ -390,14 +251,11 @@ def segment_kernel(n_taps: int, n_pols: int):
                 if want_analog != 0:
                     analog[at] = xr
                     analog[at + 1] = xi
-                yr = wp.round(xr)
-                yi = wp.round(xi)
-                if yr < lo or yr > hi:
-                    n_clip = n_clip + 1
-                if yi < lo or yi > hi:
-                    n_clip = n_clip + 1
-                out[at] = wp.int8(wp.clamp(yr, lo, hi))
-                out[at + 1] = wp.int8(wp.clamp(yi, lo, hi))
+                code_r, clip_r = adc_quantize(xr, lo, hi)
+                code_i, clip_i = adc_quantize(xi, lo, hi)
+                out[at] = code_r
+                out[at + 1] = code_i
+                n_clip = n_clip + clip_r + clip_i
             nr = pr * rr - pim * ri
             pim = pr * ri + pim * rr
             pr = nr
@@ -477,17 +335,12 @@ def antenna_kernel(
     if want_analog != 0:
         analog[s, m, 0] = xr
         analog[s, m, 1] = xi
-    qr = wp.round(xr)
-    qi = wp.round(xi)
-    n_clip = wp.int32(0)
-    if qr < lo or qr > hi:
-        n_clip = n_clip + 1
-    if qi < lo or qi > hi:
-        n_clip = n_clip + 1
-    if n_clip > 0:
-        wp.atomic_add(clips, 0, n_clip)
-    out[s, m, 0] = wp.int8(wp.clamp(qr, lo, hi))
-    out[s, m, 1] = wp.int8(wp.clamp(qi, lo, hi))
+    code_r, clip_r = adc_quantize(xr, lo, hi)
+    code_i, clip_i = adc_quantize(xi, lo, hi)
+    if clip_r + clip_i > 0:
+        wp.atomic_add(clips, 0, clip_r + clip_i)
+    out[s, m, 0] = code_r
+    out[s, m, 1] = code_i
 
 
 @dataclass(frozen=True)
@@ -513,6 +366,53 @@ class Stimulus:
     src_bins: np.ndarray  # signed bin numbers (baseband frequency = bin / window_s) of the source
     clips: int
     analog: np.ndarray | None = None  # (n_streams, n_in, 2) float64: the values before rounding, in LSB
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value (identity compares)
+class SimInputs:
+    """What :func:`simulate` and :func:`simulate_direct` evaluate the model on (the module docstring).
+
+    host.leo.run.prepare builds it from a scenario (host.leo.run.run_inputs returns it, so that the
+    tests and the benchmark feed both forms exactly what ``ifproc run`` does).
+
+    Attributes
+    ----------
+    config : ifproc.Config
+        Topology (one tuning), rates and ADC format.
+    n_in : int
+        Input samples per stream.
+    n_period : int
+        The source's period in input samples: the measurement window.
+    window_s : float
+        The measurement window (n_period input samples), seconds.
+    leo_delay_s, src_delay_s : ndarray (nodes, n_antennas)
+        D_j and E_j at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).
+    f_lo_hz : float
+        The tuning's LO frequency.
+    comb : Comb
+        The LEO's tones (baseband).
+    src_bins : ndarray of int
+        The source's window bins: baseband frequency bin / window_s (:func:`source_spectrum`).
+    src_spec : ndarray (n_pols, len(src_bins)) complex
+        The source's amplitude per pol and bin, full-scale units.
+    noise_rms : float
+        Receiver noise per component, full-scale units.
+    seed : int
+        The receiver noise's seed (:func:`host.leo.noise.noise_key`).
+    """
+
+    config: object
+    n_in: int
+    n_period: int
+    window_s: float
+    leo_delay_s: np.ndarray
+    src_delay_s: np.ndarray
+    f_lo_hz: float
+    comb: Comb
+    src_bins: np.ndarray
+    src_spec: np.ndarray
+    noise_rms: float
+    seed: int
 
 
 def make_comb(span_hz: float, spacing_hz: float, amplitude: float, rng) -> Comb:
@@ -615,55 +515,28 @@ def source_envelope(src_spec, idx, f_bins, n_period: int, delay_s: float) -> np.
     return np.fft.ifft(env, axis=1) * n_period
 
 
-def _check(cfg, n_period: int, window_s: float, src_bins, fs_in: float) -> np.ndarray:
+def _check(inputs: SimInputs) -> np.ndarray:
     """The source bins' indices in an n_period-point IFFT (bin b at b / window_s); one tuning."""
-    if cfg.topology.n_tunings != 1:
+    if inputs.config.topology.n_tunings != 1:
         raise ValueError("simulate: one tuning per run (give each tuning its own run)")
-    freq_grid = np.fft.fftfreq(n_period, 1.0 / fs_in)
-    idx = np.asarray(src_bins) % n_period
-    assert np.allclose(freq_grid[idx], np.asarray(src_bins) / window_s)
+    freq_grid = np.fft.fftfreq(inputs.n_period, 1.0 / float(inputs.config.rates.fs_in_hz))
+    idx = np.asarray(inputs.src_bins) % inputs.n_period
+    assert np.allclose(freq_grid[idx], np.asarray(inputs.src_bins) / inputs.window_s)
     return idx
 
 
-def simulate(
-    cfg,
-    n_in: int,
-    n_period: int,
-    window_s: float,
-    leo_delay_s,
-    src_delay_s,
-    f_lo_hz: float,
-    comb: Comb,
-    src_bins,
-    src_spec,
-    noise_rms: float,
-    seed: int,
-    device: str = "cpu",
-    n_threads: int | None = None,
-    analog: bool = False,
-) -> Stimulus:
-    """ADC codes of every antenna and pol for tuning 0 of `cfg` (the module docstring: the model).
+def simulate(inputs: SimInputs, device: str = "cpu", n_threads: int | None = None, analog: bool = False) -> Stimulus:
+    """ADC codes of every antenna and pol for tuning 0 of the inputs' configuration (the module
+    docstring: the model and how this form evaluates it).
 
     Parameters
     ----------
-    cfg : ifproc.Config
-        Topology (one tuning), rates and ADC format.
-    n_in : int
-        Input samples per stream.
-    n_period, window_s : int, float
-        The source is periodic with n_period input samples (the measurement window, window_s).
-    leo_delay_s, src_delay_s : array (nodes, N)
-        D_j and E_j at input samples 0, NODE_STEP, ... (at least n_in / NODE_STEP + 2 nodes).
-    f_lo_hz : float
-        The tuning's LO frequency.
-    comb : Comb
-        The LEO's tones (baseband).
-    src_bins, src_spec : arrays
-        The source's window bins and their amplitudes per pol (source_spectrum).
-    noise_rms, seed : float, int
-        Receiver noise per component (full-scale units) and its seed.
-    device, n_threads : str, int, optional
-        Warp device; host threads (antennas run in parallel; the result does not depend on it).
+    inputs : SimInputs
+        The model's inputs.
+    device : str, optional
+        Warp device.
+    n_threads : int, optional
+        Host threads (antennas run in parallel; the result does not depend on it); default every core.
     analog : bool
         Also return the values before rounding (Stimulus.analog, LSB units).
 
@@ -672,9 +545,10 @@ def simulate(
     Stimulus
         ``samples`` (n_streams, n_in, 2) int8 and the count of clipped components.
     """
+    cfg, n_in, n_period, comb, src_spec = inputs.config, inputs.n_in, inputs.n_period, inputs.comb, inputs.src_spec
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)
-    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
+    idx = _check(inputs)
     n_pols, n_ant = len(topo.pols), topo.n_antennas
     if 2 * topo.n_streams * n_in >= 2**31:  # the kernel's flat indices are int32
         raise ValueError(f"simulate: {topo.n_streams} streams of {n_in} samples exceed the kernel's int32 index")
@@ -688,9 +562,9 @@ def simulate(
 
     # The source: the shortest Lagrange interpolator within INTERP_ERR_LSB; one IFFT per pol,
     # extended periodically by a segment and the taps (no wrap inside a kernel thread).
-    f_bins = np.asarray(src_bins) / window_s
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
     n_taps = source_taps(f_bins, src_spec, fs_in, scale)
-    mid = len(src_delay_s) // 2
+    mid = len(inputs.src_delay_s) // 2
     src_len = n_period + NODE_STEP + MAX_LAGRANGE_TAPS
 
     def envelope(delay_s: float) -> np.ndarray:
@@ -704,14 +578,16 @@ def simulate(
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
         s0 = topo.stream_index(a, 0, 0)
-        noise = receiver_noise(seed, s0, topo.n_tunings, n_pols, n_in, device, getattr(per_thread, "noise", None))
+        buf = getattr(per_thread, "noise", None)
+        noise = receiver_noise(inputs.seed, s0, topo.n_tunings, n_pols, n_in, device, buf)
         per_thread.noise = noise  # a thread's launches run in order (on a GPU: one stream): reused after its kernel
         if n_taps:  # circular shift by q, Lagrange delay by phi
-            y = src_delay_s[mid, a] * fs_in
+            y = inputs.src_delay_s[mid, a] * fs_in
             q = math.floor(y)
             src_wp, shift, w = shared, q % n_period, lagrange_weights(n_taps, y - q)
         else:  # a band too wide for a short interpolator: the exact delay (one IFFT per antenna and pol)
-            src_wp, shift, w = wp.array(envelope(src_delay_s[mid, a]), dtype=wp.float64, device=device), 0, np.ones(1)
+            env = envelope(inputs.src_delay_s[mid, a])
+            src_wp, shift, w = wp.array(env, dtype=wp.float64, device=device), 0, np.ones(1)
         wp.launch(
             kernel,
             dim=-(-n_in // NODE_STEP),
@@ -720,9 +596,9 @@ def simulate(
                 fs_in,
                 NODE_STEP,
                 n_in,
-                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
-                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
-                f_lo_hz,
+                wp.array(np.ascontiguousarray(inputs.leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(inputs.src_delay_s[:, a]), dtype=wp.float64, device=device),
+                inputs.f_lo_hz,
                 f_c,
                 comb.df_hz,
                 n_tab,
@@ -734,7 +610,7 @@ def simulate(
                 wp.array(w, dtype=wp.float64, device=device),
                 noise,
                 noise_groups(n_in) * LANES,
-                noise_rms,
+                inputs.noise_rms,
                 s0,
                 topo.n_tunings,
                 scale,
@@ -754,46 +630,33 @@ def simulate(
     wp.synchronize_device(device)
     n_clips = sum(int(c.numpy()[0]) for c in clips)
     ana = ana_wp.numpy().reshape(shape) if analog else None
-    return Stimulus(out_wp.numpy().reshape(shape), comb, src_spec, np.asarray(src_bins), n_clips, ana)
+    return Stimulus(out_wp.numpy().reshape(shape), comb, src_spec, np.asarray(inputs.src_bins), n_clips, ana)
 
 
 def simulate_direct(
-    cfg,
-    n_in: int,
-    n_period: int,
-    window_s: float,
-    leo_delay_s,
-    src_delay_s,
-    f_lo_hz: float,
-    comb: Comb,
-    src_bins,
-    src_spec,
-    noise_rms: float,
-    seed: int,
-    device: str = "cpu",
-    n_threads: int | None = None,
-    analog: bool = False,
+    inputs: SimInputs, device: str = "cpu", n_threads: int | None = None, analog: bool = False
 ) -> Stimulus:
     """The same model evaluated directly (the module docstring): the reference for :func:`simulate`.
 
     Same parameters and result as :func:`simulate`, the same noise (warp's ``randn`` per
     component).  4-5x slower on the default scenario (benchmarks/bench_simulate.py).
     """
+    cfg, n_in, n_period, comb, src_spec = inputs.config, inputs.n_in, inputs.n_period, inputs.comb, inputs.src_spec
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)
-    idx = _check(cfg, n_period, window_s, src_bins, fs_in)
+    idx = _check(inputs)
     out = wp.empty((topo.n_streams, n_in, 2), dtype=wp.int8, device=device)
     ana = wp.empty((topo.n_streams, n_in, 2) if analog else (1, 1, 2), dtype=wp.float64, device=device)
     n_pols = len(topo.pols)
-    f_bins = np.asarray(src_bins) / window_s
-    mid = len(src_delay_s) // 2
+    f_bins = np.asarray(inputs.src_bins) / inputs.window_s
+    mid = len(inputs.src_delay_s) // 2
     tone_re = wp.array(comb.amps.real, dtype=wp.float64, device=device)
     tone_im = wp.array(comb.amps.imag, dtype=wp.float64, device=device)
     scale = float(1 << cfg.adc.frac)
     clips = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(topo.n_antennas)]
 
     def one(a: int) -> None:  # warp CPU launches release the GIL: antennas run on host threads
-        env = source_envelope(src_spec, idx, f_bins, n_period, src_delay_s[mid, a])
+        env = source_envelope(src_spec, idx, f_bins, n_period, inputs.src_delay_s[mid, a])
         env_arr = wp.array(
             np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64, device=device
         )
@@ -804,17 +667,17 @@ def simulate_direct(
             inputs=[
                 fs_in,
                 NODE_STEP,
-                wp.array(np.ascontiguousarray(leo_delay_s[:, a]), dtype=wp.float64, device=device),
-                wp.array(np.ascontiguousarray(src_delay_s[:, a]), dtype=wp.float64, device=device),
-                f_lo_hz,
+                wp.array(np.ascontiguousarray(inputs.leo_delay_s[:, a]), dtype=wp.float64, device=device),
+                wp.array(np.ascontiguousarray(inputs.src_delay_s[:, a]), dtype=wp.float64, device=device),
+                inputs.f_lo_hz,
                 comb.f0_hz,
                 comb.df_hz,
                 tone_re,
                 tone_im,
                 env_arr,
                 n_period,
-                noise_rms,
-                seed,
+                inputs.noise_rms,
+                inputs.seed,
                 topo.stream_index(a, 0, 0),
                 topo.n_tunings,
                 scale,
@@ -831,4 +694,4 @@ def simulate_direct(
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
         list(pool.map(one, range(topo.n_antennas)))
     n_clips = sum(int(c.numpy()[0]) for c in clips)
-    return Stimulus(out.numpy(), comb, src_spec, np.asarray(src_bins), n_clips, ana.numpy() if analog else None)
+    return Stimulus(out.numpy(), comb, src_spec, np.asarray(inputs.src_bins), n_clips, ana.numpy() if analog else None)

@@ -117,6 +117,28 @@ def _add_scenario(p, default: str, kind: str | None = None) -> None:
     p.set_defaults(default_scenario=default)
 
 
+def _add_judged(p, out_default: str, out_what: str) -> None:
+    """The options of the commands that judge designs on a LEO scenario (sweep, optimize)."""
+    p.add_argument("--require", action="append", metavar="NAME=LIMIT", help=host_commands.require_help)
+    _add_scenario(p, "default", kind="leo")  # the judge measures null depth (host.sweep.plan)
+    p.add_argument(
+        "--antennas",
+        metavar="all|N|outer:N",
+        help="every antenna, the first N, or the N farthest from the centre (longest baselines); default 8",
+    )
+    p.add_argument("--pols", metavar="X|Y|X,Y", help="default: the scenario's first pol")
+    p.add_argument(
+        "--ms", type=float, metavar="MS", help="emulated ms: settle (0.1) + window; default 1.1, lengthened for rates"
+    )
+    p.add_argument(
+        "--seeds", type=int, metavar="K", help="input realizations per point (worst case decides); default 1"
+    )
+    p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept or searched fields are replaced)")
+    p.add_argument("--out", default=out_default, metavar="DIR", help=f"{out_what} (default {out_default})")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask distributed scheduler")
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="ifproc",
@@ -179,31 +201,23 @@ def _parser() -> argparse.ArgumentParser:
         "repeat for a grid",
     )
     p.add_argument("--toml", metavar="FILE", help="[sweep.params], [sweep.thresholds], [sweep.scenario] tables")
-    p.add_argument("--require", action="append", metavar="NAME=LIMIT", help=host_commands.require_help)
-    _add_scenario(p, "default", kind="leo")  # the sweep measures null depth (host.sweep.plan)
-    p.add_argument(
-        "--antennas",
-        metavar="all|N|outer:N",
-        help="every antenna, the first N, or the N farthest from the centre (longest baselines); default 8",
+    _add_judged(
+        p, "out/sweep", "points.jsonl (resume log), inputs/ (cached ADC input), sweep.csv, sweep.json, sweep_*.png"
     )
-    p.add_argument("--pols", metavar="X|Y|X,Y", help="default: the scenario's first pol")
-    p.add_argument(
-        "--ms", type=float, metavar="MS", help="emulated ms: settle (0.1) + window; default 1.1, lengthened for rates"
-    )
-    p.add_argument(
-        "--seeds", type=int, metavar="K", help="input realizations per point (worst case decides); default 1"
-    )
-    p.add_argument("--config", metavar="TOML", help="base widths and modes (the swept fields are replaced)")
-    p.add_argument(
-        "--out",
-        default="out/sweep",
-        metavar="DIR",
-        help="points.jsonl (resume log), inputs/ (cached ADC input), sweep.csv, sweep.json, sweep_*.png "
-        "(default out/sweep)",
-    )
-    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask distributed scheduler")
     p.set_defaults(func=host_commands.cmd_sweep)
+
+    p = add(
+        "optimize",
+        help="the cheapest design (FPGA cost) that meets every requirement, searched jointly over the widths and "
+        "the update rate, with a proof of local minimality (design.toml, report.md; docs/sweep.md)",
+    )
+    p.add_argument("--fields", metavar="NAME,...", help=host_commands.fields_help)
+    p.add_argument(
+        "--min-rate-hz", type=int, default=1000, metavar="HZ", help="the lowest update rate tried (default 1000)"
+    )
+    p.add_argument("--target", default="xilinx-dsp48e2", metavar="NAME", help=host_commands.target_help)
+    _add_judged(p, "out/optimize", "design.toml, optimize.json, report.md and the sweep's store (a rerun resumes)")
+    p.set_defaults(func=host_commands.cmd_optimize)
 
     p = add("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
     p.add_argument("--out", required=True, metavar="FILE.mcap")

@@ -46,22 +46,27 @@ def _scenario(args, command: str):
     return sc
 
 
-def _scenario_config(path: str | None):
-    """run's and golden's --config: its widths and modes; the scenario sets the topology and the
-    update period, so a file that changes them (from the defaults `ifproc config` prints) is
-    refused rather than silently overridden."""
-    from .datapath.config import Config
+def _scenario_config(path: str | None, sc):
+    """run's and golden's --config: its widths and modes, and the scenario `sc` with the file's update
+    period if it sets one (``ifproc optimize``'s design.toml does).  The scenario sets the topology,
+    so a file that changes it (from the defaults `ifproc config` prints) is refused rather than
+    silently overridden.  Returns (Config or None, scenario)."""
+    from .datapath.config import Config, read_toml
 
     if path is None:
-        return None
-    cfg, default = Config.from_toml(path), Config()
-    for what, mine, theirs in (
-        ("[topology]", cfg.topology, default.topology),
-        ("rates.coeff_period_samples", cfg.rates.coeff_period_samples, default.rates.coeff_period_samples),
-    ):
-        if mine != theirs:
-            raise IfprocError(f"--config {path}: {what} is set by the scenario, not by --config; remove it")
-    return cfg
+        return None, sc
+    cfg = Config.from_toml(path)
+    if cfg.topology != Config().topology:
+        raise IfprocError(f"--config {path}: [topology] is set by the scenario, not by --config; remove it")
+    period = read_toml(path).get("rates", {}).get("coeff_period_samples")
+    if period is None:
+        return cfg, sc
+    import host.scenario
+
+    try:
+        return cfg, host.scenario.replace(sc, coeff_period_samples=period)
+    except host.scenario.ScenarioError as e:
+        raise IfprocError(f"--config {path}: rates.coeff_period_samples: {e}") from None
 
 
 def scenario_help(default: str, kind: str | None = None) -> str:
@@ -113,7 +118,7 @@ def _run(args, helper) -> int:
     from .datapath._warp import warp_device  # warp loads after the scenario is checked
 
     warp_device(args.device)  # refused now, not after the simulation
-    base = _scenario_config(args.config)
+    base, sc = _scenario_config(args.config, sc)
     if sc.kind == "tone":
         from host.vectors.tone import run_tone
 
@@ -193,6 +198,62 @@ def cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+def fields_help() -> str:
+    """optimize --fields' help: the fields searched and their floors (host.sweep.optimize.FLOORS)."""
+    try:
+        from host.sweep.optimize import FLOORS
+    except ImportError as e:  # host/ needs numpy
+        return f"the fields searched (listed with the host package: {e})"
+    return "the fields searched, comma-separated (default all): " + ", ".join(
+        f"{n} (>= {v})" for n, v in FLOORS.items()
+    )
+
+
+def target_help() -> str:
+    """optimize --target's help: the FPGA families of the cost model (host.sweep.cost.TARGETS)."""
+    try:
+        from host.sweep.cost import TARGETS
+    except ImportError as e:  # host/ needs numpy
+        return f"the FPGA family of the cost (listed with the host package: {e})"
+    return "the FPGA family of the cost: " + ", ".join(TARGETS) + " (default xilinx-dsp48e2; docs/cost.md)"
+
+
+def cmd_optimize(args) -> int:
+    """The cheapest design meeting every requirement (host.sweep.optimize), with its proof and report."""
+    try:
+        from host import sweep as sw
+        from host.sweep.optimize import optimize
+    except ImportError as e:  # host/ needs numpy and matplotlib (installed with ifproc)
+        raise IfprocError(f"ifproc optimize needs the host package ({e})") from None
+    fields = [f.strip() for f in args.fields.split(",")] if args.fields else None
+    if fields is not None and not all(fields):
+        raise IfprocError(f"--fields {args.fields!r}: an empty name")
+    try:
+        optimize(
+            fields,
+            out_dir=args.out,
+            thresholds=sw.require_items(args.require or []),
+            scenario_name=args.scenario or args.default_scenario,
+            config_path=args.config,
+            antennas=args.antennas,
+            pols=args.pols,
+            ms=args.ms,
+            seeds=1 if args.seeds is None else args.seeds,
+            min_rate_hz=args.min_rate_hz,
+            target=args.target,
+            workers=args.workers,
+            scheduler=args.scheduler,
+        )
+    except sw.Interrupted as e:
+        print(
+            f"ifproc optimize: interrupted ({e.signal_name}): every worker stopped; the designs evaluated are in "
+            f"{args.out}/points.jsonl, the same command resumes",
+            file=sys.stderr,
+        )
+        return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
+    return EXIT_OK
+
+
 def cmd_golden(args) -> int:
     from .datapath.config import TAP_STAGES
     from .formats.recorder import DEFAULT_COMPRESSION
@@ -200,7 +261,7 @@ def cmd_golden(args) -> int:
     sc = _scenario(args, "golden")
     from host.vectors.golden import run_golden
 
-    base = _scenario_config(args.config)
+    base, sc = _scenario_config(args.config, sc)
     taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
     twice = next((t for t in taps if taps.count(t) > 1), None)
     if twice is not None:

@@ -1,9 +1,10 @@
 """Requirements, pass/fail per point, and the minimum value per parameter with what limits it.
 
 Each requirement gives one of three answers per point: ``pass``, ``fail``, or ``unresolved``: a
-null whose residual lies below the noise floor of the window's DFT bins is not measured (the depth
-is then only the floor), so it can neither pass nor fail the null requirement; a longer window
-(``--ms``) lowers the floor by 3 dB per doubling.  Over input realizations the worst answer
+null whose residual lies below the noise floor of the window's DFT bins is not measured (the figure
+is then the floor, an upper bound): it passes a null requirement when the floor itself meets the
+limit, and is otherwise unresolved (it can neither pass nor fail); a longer window (``--ms``)
+lowers the floor by 3 dB per doubling.  Over input realizations the worst answer
 counts (fail, then unresolved, then pass).  A point passes when every requirement passes.
 
 The minimum of a parameter P is read along P with the other parameters at their finest swept
@@ -147,12 +148,11 @@ def check_metrics(m: dict, thresholds: dict) -> dict[str, str]:
         if limit is None:
             continue
         req = REQUIREMENTS[name]
-        if name in NULL_REQUIREMENTS and m["null_floor_limited"]:
-            out[name] = "unresolved"
-            continue
         v = m[req.metric]
         ok = v <= limit if req.kind == "max" else v >= limit
-        out[name] = "pass" if ok else "fail"
+        # Below the floor the null figure is the floor, an upper bound: it proves a pass, not a fail.
+        unmeasured = name in NULL_REQUIREMENTS and m["null_floor_limited"]
+        out[name] = "pass" if ok else "unresolved" if unmeasured else "fail"
     return out
 
 
@@ -215,22 +215,38 @@ def not_improving(line: list[dict], name: str) -> list[str]:
     return out
 
 
+def margins(record: dict, thresholds: dict) -> dict[str, dict]:
+    """Per active requirement: its status, the worst figure over the realizations, the limit and the
+    margin (positive: met by that much; in the figure's unit)."""
+    checks = check(record, thresholds)
+    out = {}
+    for k, st in checks.items():
+        req, limit = REQUIREMENTS[k], thresholds[k]
+        vals = [m["metrics"][req.metric] for m in record["realizations"]]
+        v = max(vals) if req.kind == "max" else min(vals)
+        out[k] = {"status": st, "metric": req.metric, "value": v, "limit": limit,
+                  "margin": (limit - v) if req.kind == "max" else (v - limit)}  # fmt: skip
+    return out
+
+
+def failures_text(record: dict, thresholds: dict, exclude: str | None = None) -> str:
+    """The requirements that fail at `record`, each with its figure and limit and the parameters
+    that move it (`exclude` left out of that list)."""
+    parts = []
+    for k, m in margins(record, thresholds).items():
+        if m["status"] != "fail":
+            continue
+        others = [p for p in MOVED_BY.get(k, ()) if p != exclude]
+        hint = f"; moved also by {', '.join(others)}" if others else ""
+        parts.append(f"{k} ({m['metric']} {m['value']:.3g} against the limit {m['limit']:g}{hint})")
+    return "; ".join(parts)
+
+
 def _failing_text(record: dict, thresholds: dict, name: str) -> str:
     """What fails at the finest swept value of `name`, by how much, and what else moves it."""
-    fails = [k for k, s in check(record, thresholds).items() if s == "fail"]
-    parts = []
-    for k in fails:
-        req, limit = REQUIREMENTS[k], thresholds[k]
-        v = (
-            max(m["metrics"][req.metric] for m in record["realizations"])
-            if req.kind == "max"
-            else min(m["metrics"][req.metric] for m in record["realizations"])
-        )
-        others = [p for p in MOVED_BY.get(k, ()) if p != name]
-        hint = f"; moved also by {', '.join(others)}" if others else ""
-        parts.append(f"{k} ({req.metric} {v:.3g} against the limit {limit:g}{hint})")
-    return f"at the finest, {name} = {record['params'][name]}, " + (
-        "; ".join(parts) + " fail(s): this parameter alone cannot meet it"
+    return (
+        f"at the finest, {name} = {record['params'][name]}, {failures_text(record, thresholds, name)} fail(s): "
+        "this parameter alone cannot meet it"
     )
 
 

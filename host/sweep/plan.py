@@ -350,6 +350,7 @@ def build_plan(
     ms: float | None = None,
     seeds: int = 1,
     code_version: str = "",
+    points: list[dict] | None = None,
 ) -> Plan:
     """Every grid point on the swept scenario, validated before any work.
 
@@ -372,6 +373,9 @@ def build_plan(
         ``--antennas``, ``--pols``, ``--ms``, ``--seeds`` (module docstring).
     code_version : str
         Keys the points and the cached inputs (host.sweep.store.code_version).
+    points : list of dict, optional
+        The points to validate instead of the whole grid (host.sweep.optimize: its start design;
+        `params` then only names the fields and the values the window rule sees).
 
     Raises
     ------
@@ -387,7 +391,7 @@ def build_plan(
     for n in params:
         if n not in PARAMS:
             raise SweepError(f"--param {n}: unknown parameter (known: {', '.join(PARAMS)})")
-    size = math.prod(len(v) for v in params.values())
+    size = math.prod(len(v) for v in params.values()) if points is None else len(points)
     if size > MAX_POINTS:
         raise SweepError(f"--param: {' x '.join(str(len(v)) for v in params.values())} = {size} points; {POINTS_LIMIT}")
     tables = config_tables or {}
@@ -467,7 +471,11 @@ def build_plan(
         fs = plan.base_config["rates"]["fs_out_hz"]
         plan.notes.append(f"update period from --config: {config_period} samples ({fs / config_period:g} Hz)")
     names_ = list(params)
-    grid = [dict(zip(names_, c)) for c in itertools.product(*(params[n] for n in names_))]
+    grid = (
+        points
+        if points is not None
+        else [dict(zip(names_, c)) for c in itertools.product(*(params[n] for n in names_))]
+    )
     plan.points = [plan.point(v) for v in grid]
     check_window(plan)
     pin_null_points(plan)

@@ -74,8 +74,8 @@ RUN = [
     cfg("config-topology", "[topology]\nn_antennas = 3\n", "c.toml: [topology] is set by the scenario", "run"),
     cfg(
         "config-update-period",
-        "[rates]\ncoeff_period_samples = 1000\n",
-        "c.toml: rates.coeff_period_samples is set by the scenario",
+        "[rates]\ncoeff_period_samples = 103000000\n",
+        "rates.coeff_period_samples: 103000000 must be an integer in [1, 16777216]",
         "run",
     ),
     case("json-a-dir", ["run", "--json", "{tmp}/a_dir"], "--json {tmp}/a_dir: is a directory"),

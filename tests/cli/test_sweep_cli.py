@@ -66,20 +66,22 @@ def test_input_simulated_once_per_sweep_and_resume_does_no_work(reg_sweep, monke
     assert metrics_of(again) == metrics_of(res)
 
 
-def test_floor_limited_null_is_unresolved(reg_sweep, capsys):
+def test_floor_limited_null_passes_when_the_floor_meets_the_limit_else_is_unresolved(reg_sweep, capsys):
     _, res, _ = reg_sweep
     by = {r["params"]["coeff.reg_bits"]: r for r in res["records"]}
     m18 = by[18]["metrics"]
-    # 18 bits: the residual is below the 0.4 ms window's noise floor; the depth quoted is that floor
+    # 18 bits: the residual is below the 0.4 ms window's noise floor; the figure quoted is that floor
     assert m18["null_floor_limited"] and m18["null_depth_db"] == m18["null_floor_db"]
     assert m18["null_re_max_db"] == m18["null_re_max_floor_db"]  # the same floor, re beam max
-    c = sw.judge.check(by[18], res["thresholds"])
+    # The floor is an upper bound: below -50 it proves the pass; below a stricter limit it cannot.
+    assert sw.judge.check(by[18], res["thresholds"])["null_db"] == "pass"
+    strict = sw.judge.parse_thresholds([f"null_db={m18['null_re_max_db'] - 1:.1f}"])
+    c = sw.judge.check(by[18], strict)
     assert c["null_db"] == "unresolved" and sw.judge.status(c) == "unresolved"
     assert by[8]["metrics"]["null_re_max_db"] > -50 and not by[10]["metrics"]["null_floor_limited"]
     mins = res["minimum"]["coeff.reg_bits"]
-    assert mins["value"] == 10 and mins["statuses"] == {"8": "fail", "10": "pass", "18": "unresolved"}
-    assert [f["flag"] for f in mins["flags"]] == ["unresolved_finer"]
-    text = sw.report.table(res["records"], ["coeff.reg_bits"], res["thresholds"])
+    assert mins["value"] == 10 and mins["statuses"] == {"8": "fail", "10": "pass", "18": "pass"}
+    text = sw.report.table(res["records"], ["coeff.reg_bits"], strict)
     assert f"<={m18['null_re_max_db']:.1f} (floor)" in text and "unresolved: null_db" in text
     # the paper's reference sits below the rejection by the un-nulled sidelobe level (8 antennas)
     assert all(r["metrics"]["null_re_max_db"] < r["metrics"]["null_depth_db"] - 3 for r in res["records"])
@@ -107,13 +109,13 @@ def test_outputs_carry_every_width_requirement_and_version(reg_sweep):
     assert doc["plan"]["scenario"]["window_ms"] == 0.4 and doc["thresholds"]["snr_db"] == 40
     assert "8-bit ADC" in doc["requirements"]["snr_db"]["why"]
     assert [p["config"]["coeff"]["reg_bits"] for p in doc["points"]] == [8, 10, 18]
-    assert doc["points"][0]["checks"]["null_db"] == "fail" and doc["points"][2]["result"] == "unresolved"
+    assert doc["points"][0]["checks"]["null_db"] == "fail" and doc["points"][2]["result"] == "pass"
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [r["coeff.reg_bits"] for r in rows] == ["8", "10", "18"]
     for col in ("coeff.slope_bits", "fir.out.bits", "beam.frac", "coeff_rate_hz", "code_version"):
         assert col in rows[0]
     assert {k for k in rows[0] if k.startswith("pass_")} == {f"pass_{k}" for k in sw.REQUIREMENTS}
-    assert rows[2]["pass_null_db"] == "unresolved" and rows[0]["pass_null_db"] == "fail" and rows[1]["result"] == "pass"
+    assert rows[2]["pass_null_db"] == "pass" and rows[0]["pass_null_db"] == "fail" and rows[1]["result"] == "pass"
     assert (out / "sweep_coeff_reg_bits.png").stat().st_size > 10_000
 
 
@@ -131,10 +133,10 @@ def test_resume_after_an_interruption_mid_line(reg_sweep, tmp_path, monkeypatch)
 
 def test_a_null_the_ideal_weights_miss_is_refused_before_simulating(tmp_path, monkeypatch):
     sims = Counter(monkeypatch)
-    with pytest.raises(sw.SweepError, match=r"null_db=-90: the ideal weights .* only -7\d\.\d dB re beam max"):
-        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_db=-90"], quiet=True)
-    with pytest.raises(sw.SweepError, match=r"null_rejection_db=-80: the ideal .* only -6\d\.\d dB re nulling off"):
-        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_rejection_db=-80"], quiet=True)
+    with pytest.raises(sw.SweepError, match=r"null_db=-120: the ideal weights .* only -\d+\.\d dB re beam max"):
+        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_db=-120"], quiet=True)
+    with pytest.raises(sw.SweepError, match=r"null_rejection_db=-100: the ideal .* only -\d+\.\d dB re nulling off"):
+        sw.sweep(REG, out_dir=str(tmp_path), scenario=TINY, thresholds=["null_rejection_db=-100"], quiet=True)
     assert sims.calls == 0 and not (tmp_path / "points.jsonl").exists()
     res = sw.sweep(
         {"coeff.reg_bits": [8, 12]}, out_dir=str(tmp_path), scenario=TINY, workers=1, quiet=True,

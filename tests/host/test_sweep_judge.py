@@ -48,7 +48,7 @@ def test_defaults_fail_saturations_and_need_snr():
 
 
 def test_floor_limited_null_is_unresolved_and_worst_realization_counts():
-    c = judge.check(rec({}, {"null_re_max_db": -58.3, "null_floor_limited": True}), TH)
+    c = judge.check(rec({}, {"null_re_max_db": -45.0, "null_floor_limited": True}), TH)
     assert c["null_db"] == "unresolved" and judge.status(c) == "unresolved"
     two = rec({}, {}, {"null_re_max_db": -45.0})  # one realization of two fails
     assert judge.check(two, TH)["null_db"] == "fail"
@@ -65,15 +65,17 @@ def test_null_db_is_re_beam_max_and_the_rejection_is_its_own_requirement():
     strict = judge.parse_thresholds(["null_rejection_db=-50"])
     c = judge.check(rec({}), strict)
     assert c["null_db"] == "pass" and c["null_rejection_db"] == "fail"
+    # Below the noise floor a figure is the floor, an upper bound: a floor that meets the limit
+    # proves a pass (-55 <= -50), one that does not leaves it unresolved (-40 > -50).
     floor = judge.check(rec({}, {"null_floor_limited": True}), strict)
-    assert floor["null_db"] == floor["null_rejection_db"] == "unresolved"
+    assert floor["null_db"] == "pass" and floor["null_rejection_db"] == "unresolved"
 
 
 def test_null_loss_against_the_ideal_weights():
     th = judge.parse_thresholds(["null_db=off", "null_loss_db=1"])
     assert judge.check(rec({}, {"null_loss_db": 0.4}), th)["null_loss_db"] == "pass"
     assert judge.check(rec({}, {"null_loss_db": 2.5}), th)["null_loss_db"] == "fail"
-    floor = {"null_loss_db": -3.0, "null_floor_limited": True}
+    floor = {"null_loss_db": 1.5, "null_floor_limited": True}  # an upper bound above the limit: unmeasured
     assert judge.check(rec({}, floor), th)["null_loss_db"] == "unresolved"
 
 
@@ -95,7 +97,7 @@ def test_minimum_is_the_coarsest_value_with_no_finer_failure():
 
 
 def test_minimum_flags_edge_unresolved_and_no_effect():
-    floor = {"null_re_max_db": -58.3, "null_floor_limited": True}
+    floor = {"null_re_max_db": -45.0, "null_floor_limited": True}
     vals = [10, 12, 14]
     m = judge.minimum(line(vals, {14: floor}), {"coeff.reg_bits": vals}, TH, {}, FS_OUT)["coeff.reg_bits"]
     flags = [f["flag"] for f in m["flags"]]

@@ -61,7 +61,7 @@ def _selector(args) -> str | None:
 
 
 def cmd_export(args) -> int:
-    from .formats.export import export
+    from .formats.export import export, incomplete_warning
     from .formats.reader import GoldenFile
 
     if args.format in ("testbench", "coe"):
@@ -78,6 +78,9 @@ def cmd_export(args) -> int:
     check_output_dir(args.out, "--out")
     for path, n in export(golden, args.format, args.out, args.stage, selector):
         print(f"wrote {path} ({n} words)")
+    warning = None if args.format == "coe" else incomplete_warning(golden, "the exported files hold")
+    if warning:  # (the FIR table is whole in any golden file)
+        print(f"ifproc export: warning: {warning}", file=sys.stderr)
     return EXIT_OK
 
 

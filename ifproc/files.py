@@ -4,15 +4,24 @@ Every output a command writes goes to a temporary name in the destination's own 
 renamed over the final name only once it is complete (a rename within one file system is
 atomic): an interrupt, a full disk or a vanished directory leaves the previous file, never a
 truncated one that looks complete.  Files that belong together (one run's MCAP, JSON and PNG) are
-staged the same way and renamed together by an :class:`OutputSet`.
+staged the same way and renamed together by an :class:`OutputSet`; a directory that is one
+output (the testbench export) is built under a temporary name and swapped in by
+:func:`replace_dir`.
+
+Concurrent writers of one output never share a temporary (each name has random digits of its
+own, :func:`temporary_name`), and the renames of a set or a directory happen under an exclusive
+lock of their directory (:func:`directory_lock`): two commands writing the same output leave the
+whole output of the one that finished last.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import fcntl
 import os
 import secrets
+import shutil
 import signal
 import sys
 import threading
@@ -32,6 +41,33 @@ class WriteError(IfprocError):
         self.reason = reason
 
 
+def temporary_name(path: str) -> str:
+    """A new name beside `path` for its temporary: ``.NAME.XXXXXXXX.part``, 8 random hex digits.
+
+    Each writer draws its own, so two writers of one output never share a temporary (create it
+    with O_EXCL all the same).  A writer killed outright (SIGKILL, a power cut) leaves its
+    temporary behind: a hidden name that no reader opens, left for a person to remove, because a
+    live writer's temporary looks the same."""
+    directory, name = os.path.split(os.path.abspath(path))
+    return os.path.join(directory, f".{name}.{secrets.token_hex(4)}.part")
+
+
+@contextlib.contextmanager
+def directory_lock(directory: str) -> Iterator[None]:
+    """Hold an exclusive ``flock`` of `directory` itself (no lock file) while the block runs.
+
+    Writers take it only to rename their finished outputs into `directory`, so one writer's
+    renames never interleave with another's.  On a file system without ``flock`` the block runs
+    unlocked."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        with contextlib.suppress(OSError):  # EOPNOTSUPP, ENOLCK: a file system without flock
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # and the lock with it
+
+
 @contextlib.contextmanager
 def _staged(path: str, mode: str, staged: list[tuple[str, str]]) -> Iterator[IO]:
     """A file written under a temporary name beside `path`, complete (flushed to disk) when the
@@ -40,8 +76,7 @@ def _staged(path: str, mode: str, staged: list[tuple[str, str]]) -> Iterator[IO]
     interrupt that lands in between removes it too."""
     if os.path.isdir(path):
         raise IfprocError(f"{path}: is a directory; give a file name")
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(4)}.part")
+    tmp = temporary_name(path)
     staged.append((tmp, path))
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # open()'s permissions
@@ -130,10 +165,11 @@ class OutputSet:
 
     Each file is written under a temporary name beside its final one, as :func:`open_atomic`
     does, and :meth:`commit` renames them all, in the order they were staged, with SIGINT and
-    SIGTERM held, so an interrupt cannot leave half of the set renamed.  Leaving the ``with``
-    block by an exception removes every temporary: the previous files stay as they were.  A
-    crash between two renames can still mix two sets: writers record one run id in each member
-    so that readers can tell (host.leo.results.load_results).
+    SIGTERM held and the lock of each of their directories (:func:`directory_lock`) taken, so
+    neither an interrupt nor another writer's commit can leave half of the set renamed.  Leaving
+    the ``with`` block by an exception removes every temporary: the previous files stay as they
+    were.  A crash between two renames can still mix two sets: writers record one run id in
+    each member so that readers can tell (host.leo.results.load_results).
     """
 
     def __init__(self) -> None:
@@ -143,15 +179,22 @@ class OutputSet:
         """``with s.open(path) as f:`` writes the member `path` (renamed by :meth:`commit`)."""
         return _staged(path, mode, self._staged)
 
-    def add(self, tmp: str, path: str) -> None:
-        """Stage `tmp`, the temporary a writer of its own makes beside `path` (register it before
-        the writer creates it, so that an interrupt in between cannot leave it behind)."""
+    def temporary(self, path: str) -> str:
+        """A temporary name (:func:`temporary_name`) for a writer of its own to create (O_EXCL)
+        and write `path` under, staged now, before the file exists, so that an interrupt in
+        between cannot leave it behind."""
+        tmp = temporary_name(path)
         self._staged.append((tmp, path))
+        return tmp
 
     def commit(self, remove: tuple[str, ...] = ()) -> None:
         """Rename every staged file to its final name; first remove the files `remove` (members
         of an earlier set that this one does not write), so no other set's member stays beside it."""
-        with signals_held():
+        directories = {os.path.dirname(os.path.abspath(p)) for p in (*remove, *(p for _, p in self._staged))}
+        with contextlib.ExitStack() as locks:
+            for d in sorted(filter(os.path.isdir, directories)):  # in one order: two commits cannot deadlock
+                locks.enter_context(directory_lock(d))
+            locks.enter_context(signals_held())
             for path in remove:
                 if os.path.lexists(path):
                     try:
@@ -173,6 +216,39 @@ class OutputSet:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.discard()  # after commit nothing is staged: only an exception leaves temporaries
+
+
+@contextlib.contextmanager
+def member_of(outputs: OutputSet | None) -> Iterator[OutputSet]:
+    """``with member_of(outputs) as s:`` stages a writer's files in `outputs` (whose owner
+    commits it), or, if None, in a set of their own, committed when the block ends without an
+    exception."""
+    if outputs is not None:
+        yield outputs
+        return
+    with OutputSet() as own:
+        yield own
+        own.commit()
+
+
+def replace_dir(tmp: str, path: str, check: Callable[[], None]) -> None:
+    """Rename the complete directory `tmp` (built under a :func:`temporary_name` of `path`) to
+    `path`, with the lock of their directory taken.
+
+    ``check()`` first sees `path` as it is then (another writer may have made it meanwhile) and
+    raises to refuse it; an existing `path` is then swapped out and removed, with SIGINT and
+    SIGTERM held: a reader sees the old directory, the new one, or for an instant none, never a
+    mix."""
+    with directory_lock(os.path.dirname(os.path.abspath(path))):
+        check()
+        with signals_held():
+            if os.path.lexists(path):
+                old = temporary_name(path)
+                os.rename(path, old)
+                os.rename(tmp, path)
+                shutil.rmtree(old)
+            else:
+                os.rename(tmp, path)
 
 
 def new_run_id() -> str:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ifproc.errors import IfprocError
+from ifproc.files import open_atomic
 
 from ..scenario import LeoScenario
 from .plot import render_png
@@ -88,12 +89,13 @@ def plot_data(run: Run) -> dict:
 
 
 def write_plot(run: Run, path) -> None:
-    """The RFI response plot as PNG to `path` (a name or a binary file), drawn in this process."""
+    """The RFI response plot as PNG to `path` (a name, written atomically, or a binary file), drawn in
+    this process."""
     png = render_png(plot_data(run))
     if hasattr(path, "write"):
         path.write(png)
     else:
-        with open(path, "wb") as f:
+        with open_atomic(str(path), "wb") as f:
             f.write(png)
 
 

@@ -48,7 +48,7 @@ def run_golden(
     Parameters
     ----------
     path : str
-        The MCAP file (written as ``path + ".part"`` and renamed when complete).
+        The MCAP file (written under a temporary name beside it and renamed when complete).
     sc : Scenario
         A tone or LEO scenario (host.scenario).
     base : Config, optional

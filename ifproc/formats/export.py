@@ -5,6 +5,11 @@ word, I in the high half and Q in the low half (a, b for stage 'coeff'), each B-
 complement: {I[B-1:0], Q[B-1:0]}, ceil(2B/4) hex digits.  Line k holds sample first_sample + k.
 `ifproc.formats.tbdir` holds the word format (packing, digits) and `read_hex`, the strict inverse
 used by `ifproc verify`.
+
+The files of one export are one set (:class:`ifproc.files.OutputSet`): all of them appear, each
+complete, or none does.  An INCOMPLETE golden file (stopped early) says so in every file: a
+header line (hex, CSV) or ``ifproc:incomplete`` (SigMF), and :func:`incomplete_warning` is the
+line to show a person.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import sys
 
 from .._version import __version__
 from ..errors import IfprocError
-from ..files import OutputSet, open_atomic
+from ..files import OutputSet, member_of, open_atomic
 from .reader import GoldenFile
 from .schema import Identity, decode_block
 from .tbdir import component_names, hex_digits, hex_word, pack_word
@@ -42,6 +47,29 @@ def file_stem(ident: Identity) -> str:
     return ident.topic.strip("/").replace("/", "_")
 
 
+def incomplete_warning(golden: GoldenFile, holder: str) -> str | None:
+    """What to tell a person about an export of an INCOMPLETE golden file; None if it is complete.
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    holder : str
+        What holds the recorded blocks only, with its verb (``'the testbench holds'``).
+
+    Returns
+    -------
+    str or None
+        ``'G is INCOMPLETE (stop reason: SIGINT): the testbench holds the 2 recorded blocks only'``.
+    """
+    if golden.complete:
+        return None
+    blocks = golden.metadata.get("ifproc-golden-end", {}).get("blocks", "?")
+    return (
+        f"{golden.path} is INCOMPLETE (stop reason: {golden.stop_reason}): {holder} the {blocks} recorded blocks only"
+    )
+
+
 def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
     """(bits, frac, first sample) of a channel, from its first block."""
     info = golden.channels[ident.topic]
@@ -50,23 +78,50 @@ def _stream_format(golden: GoldenFile, ident: Identity) -> tuple[int, int, int]:
     return info.bits, info.frac, info.first_sample
 
 
-def _header(golden: GoldenFile, ident: Identity, bits: int, frac: int, first: int, comment: str) -> list[str]:
+def header_lines(golden: GoldenFile, ident: Identity, comment: str) -> list[str]:
+    """The comment lines that head a hex or CSV file of one channel: source, stage, channel,
+    format, sample range and rate, word layout; and, for an INCOMPLETE golden file, a third
+    saying so (``// INCOMPLETE golden file (stop reason: SIGINT): ...``).
+
+    Parameters
+    ----------
+    golden : GoldenFile
+        The open golden file.
+    ident : Identity
+        The channel.
+    comment : str
+        The comment mark: ``'//'`` (hex) or ``'#'`` (CSV).
+
+    Returns
+    -------
+    list of str
+        The lines, without line ends.
+
+    Raises
+    ------
+    IfprocError
+        If the channel holds no samples.
+    """
+    bits, frac, first = _stream_format(golden, ident)
     info = golden.channels[ident.topic]
     names = component_names(ident.stage)
-    return [
+    lines = [
         f"{comment} ifproc {__version__} export of {os.path.basename(golden.path)}: stage {ident.stage}, "
         f"{ident.describe()}, s{bits}.{frac} ({info.metadata.get('requant', '')})",
         f"{comment} {info.samples} samples from sample index {first} "
         f"({info.metadata.get('sample_index', '')}) at {info.metadata.get('sample_rate_hz', '?')} Hz; "
         f"word = {{{names[0]}[{bits - 1}:0], {names[1]}[{bits - 1}:0]}}, two's complement",
     ]
+    if not golden.complete:
+        lines.append(f"{comment} INCOMPLETE golden file (stop reason: {golden.stop_reason}): the recorded blocks only")
+    return lines
 
 
-def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
+def write_hex(golden: GoldenFile, ident: Identity, path: str, outputs: OutputSet | None = None) -> int:
     """Write one channel as a $readmemh hex file, one packed word per sample.
 
-    The file starts with two ``//`` comment lines (source, stage, channel, format, sample range
-    and rate, word layout); line k after them holds sample ``first_sample + k`` as
+    The file starts with the ``//`` comment lines of :func:`header_lines` (two; three for an
+    INCOMPLETE golden file); line k after them holds sample ``first_sample + k`` as
     :func:`~ifproc.formats.tbdir.pack_word` packs it, :func:`~ifproc.formats.tbdir.hex_digits` digits wide, lower case.
 
     Parameters
@@ -77,6 +132,9 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
         The channel, as ``golden.select`` returns it.
     path : str
         The file to write (replaced if it exists).
+    outputs : OutputSet, optional
+        The set to stage the file in (its owner commits it); default: the file alone, renamed
+        when complete.
 
     Returns
     -------
@@ -91,10 +149,12 @@ def write_hex(golden: GoldenFile, ident: Identity, path: str) -> int:
         If `path` cannot be written (a full disk): the message names it; the previous
         file stays.
     """
-    return write_hex_channels(golden, {path: ident})[path]
+    return write_hex_channels(golden, {path: ident}, outputs)[path]
 
 
-def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[str, int]:
+def write_hex_channels(
+    golden: GoldenFile, files: dict[str, Identity], outputs: OutputSet | None = None
+) -> dict[str, int]:
     """Write several channels as $readmemh hex files (:func:`write_hex`'s layout) in one pass.
 
     The golden file is read once for all of them, which matters when a testbench directory
@@ -106,6 +166,9 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
         The open golden file.
     files : dict of str to Identity
         The file to write (replaced if it exists) for each channel.
+    outputs : OutputSet, optional
+        The set to stage the files in (its owner commits it); default: a set of their own, all
+        renamed when every one is complete.
 
     Returns
     -------
@@ -124,12 +187,12 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
     handles = {}
     counts = dict.fromkeys(files, 0)
     # Every file appears complete when all are, or none does.
-    with OutputSet() as outputs, contextlib.ExitStack() as stack:
+    with member_of(outputs) as staged, contextlib.ExitStack() as stack:
         for path, ident in files.items():
-            bits, frac, first = _stream_format(golden, ident)
-            by_topic[ident.topic] = (path, bits)
-            handles[path] = f = stack.enter_context(outputs.open(path))
-            f.write("\n".join(_header(golden, ident, bits, frac, first, "//")) + "\n")
+            head = header_lines(golden, ident, "//")
+            by_topic[ident.topic] = (path, golden.channels[ident.topic].bits)
+            handles[path] = f = stack.enter_context(staged.open(path))
+            f.write("\n".join(head) + "\n")
         # GoldenFile streams single channels; one scan of the file for all of them is this
         # package's use of its message iterator.
         seen: dict[str, int] = {}
@@ -144,12 +207,12 @@ def write_hex_channels(golden: GoldenFile, files: dict[str, Identity]) -> dict[s
             )
             counts[path] += blk.n_samples
         stack.close()  # every file complete and flushed
-        outputs.commit()
     return counts
 
 
-def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
-    """Write one channel as CSV: two ``#`` comment lines, a header row, one row per sample.
+def write_csv(golden: GoldenFile, ident: Identity, path: str, outputs: OutputSet | None = None) -> int:
+    """Write one channel as CSV: the ``#`` comment lines of :func:`header_lines` (two; three for
+    an INCOMPLETE golden file), a header row, one row per sample.
 
     The header is ``sample,I,Q`` (``sample,a,b`` for stage ``'coeff'``); the values are the
     signed integer codes of the channel's sB.F format.
@@ -162,6 +225,8 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
         The channel, as ``golden.select`` returns it.
     path : str
         The file to write (replaced if it exists).
+    outputs : OutputSet, optional
+        The set to stage the file in (its owner commits it); default: the file alone.
 
     Returns
     -------
@@ -176,11 +241,11 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
         If `path` cannot be written (a full disk): the message names it; the previous
         file stays.
     """
-    bits, frac, first = _stream_format(golden, ident)
+    head = header_lines(golden, ident, "#")
     names = component_names(ident.stage)
     n = 0
-    with open_atomic(path) as f:
-        f.write("\n".join(_header(golden, ident, bits, frac, first, "#")) + "\n")
+    with member_of(outputs) as staged, staged.open(path) as f:
+        f.write("\n".join(head) + "\n")
         f.write(f"sample,{names[0]},{names[1]}\n")
         for s, i, q in golden.samples(ident):
             f.write(f"{s},{i},{q}\n")
@@ -188,14 +253,15 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str) -> int:
     return n
 
 
-def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
+def write_sigmf(golden: GoldenFile, ident: Identity, stem: str, outputs: OutputSet | None = None) -> int:
     """Write one channel as a SigMF recording: ``STEM.sigmf-data`` and ``STEM.sigmf-meta``.
 
     The data file holds the interleaved I/Q integer codes in the smallest SigMF complex integer
     type that fits the channel's width (``ci8``, ``ci16_le`` or ``ci32_le``: see
     :data:`SIGMF_TYPES`), little-endian on any host.  The metadata gives the sample rate, the
     global index of the first sample, and the ``ifproc:`` stage, format (value = code *
-    2**-frac), requantization and selector.
+    2**-frac), requantization and selector; for an INCOMPLETE golden file also
+    ``ifproc:incomplete``, its stop reason (``'SIGINT'``).
 
     Parameters
     ----------
@@ -205,6 +271,8 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
         The channel, as ``golden.select`` returns it.
     stem : str
         The path of both files without their extensions (replaced if they exist).
+    outputs : OutputSet, optional
+        The set to stage both files in (its owner commits it); default: the pair alone.
 
     Returns
     -------
@@ -241,18 +309,19 @@ def write_sigmf(golden: GoldenFile, ident: Identity, stem: str) -> int:
         "captures": [{"core:sample_start": 0, "core:global_index": first}],
         "annotations": [],
     }
-    with OutputSet() as outputs:  # the pair, renamed together: never new data beside old metadata
-        with outputs.open(stem + ".sigmf-data", "wb") as f:
+    if not golden.complete:
+        meta["global"]["ifproc:incomplete"] = golden.stop_reason
+    with member_of(outputs) as staged:  # the pair, renamed together: never new data beside old metadata
+        with staged.open(stem + ".sigmf-data", "wb") as f:
             for blk in golden.blocks(ident):
                 out = array.array(_TYPECODES[width], blk.values)
                 if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
                     out.byteswap()
                 f.write(out.tobytes())
                 n += blk.n_samples
-        with outputs.open(stem + ".sigmf-meta") as f:
+        with staged.open(stem + ".sigmf-meta") as f:
             json.dump(meta, f, indent=2)
             f.write("\n")
-        outputs.commit()
     return n
 
 
@@ -305,8 +374,9 @@ def export(
 ) -> list[tuple[str, int]]:
     """Export channels of a golden file for an HDL testbench (``ifproc export``).
 
-    One file (two for SigMF) per selected channel, named by :func:`file_stem`, or, for
-    ``'coe'``, the FIR table as ``fir_table.coe``.
+    One file (two for SigMF) per selected channel, named by :func:`file_stem`, all of them one
+    set (renamed together when every one is complete: an error or an interrupt leaves the
+    previous files), or, for ``'coe'``, the FIR table as ``fir_table.coe``.
 
     Parameters
     ----------
@@ -337,7 +407,7 @@ def export(
         holds no such stage or channel, a selected channel holds no samples, or the golden file has no FIR table
         (``'coe'``).
     OSError, ifproc.files.WriteError
-        If `out_dir` or a file in it cannot be written (the previous files stay, each complete).
+        If `out_dir` or a file in it cannot be written (the previous files stay, as they were).
     """
     if fmt == "coe" and (stage is not None or selector is not None):
         raise IfprocError(
@@ -354,8 +424,11 @@ def export(
     channels = golden.select(stage, selector)  # refused here, before out_dir is made
     ext, writer = FORMATS[fmt]
     os.makedirs(out_dir, exist_ok=True)
-    written = []
-    for ident in channels:
-        path = os.path.join(out_dir, file_stem(ident) + ext)
-        written.append((path + (".sigmf-data" if fmt == "sigmf" else ""), writer(golden, ident, path)))
-    return written
+    paths = [os.path.join(out_dir, file_stem(ident) + ext) for ident in channels]
+    with OutputSet() as outputs:
+        if fmt == "hex":  # every channel in one pass over the golden file
+            counts = write_hex_channels(golden, dict(zip(paths, channels)), outputs)
+        else:
+            counts = {path: writer(golden, ident, path, outputs) for path, ident in zip(paths, channels)}
+        outputs.commit()
+    return [(path + (".sigmf-data" if fmt == "sigmf" else ""), counts[path]) for path in paths]

@@ -2,9 +2,11 @@
 
 Each input block and each BlockResult is written as one message per stream / path / beam and then
 dropped: memory stays bounded by one block plus one MCAP chunk, whatever the run length.  The file
-is written as FILE.part and renamed when `finish` has written the summary and footer, so a file
-under the final name is always complete; a run stopped early (Ctrl-C, SIGTERM: the caller stops
-at a block boundary and calls finish) says so in its end metadata.
+is written under a temporary name of its own (``.FILE.XXXXXXXX.part``, :mod:`ifproc.files`) and
+renamed when `finish` has written the summary and footer, so a file under the final name is
+always complete, also when two runs write the same file at once (the last to finish wins); a
+run stopped early (Ctrl-C, SIGTERM: the caller stops at a block boundary and calls finish) says
+so in its end metadata.
 """
 
 from __future__ import annotations
@@ -106,13 +108,13 @@ def host_bytes(arr: Any) -> tuple[memoryview, int]:
 
 
 class _PartFile:
-    """FILE.part, the stream the MCAP writer writes: a failed write (a full disk, a vanished
-    directory) raises :class:`~ifproc.files.WriteError` naming FILE."""
+    """FILE's temporary, the stream the MCAP writer writes: a failed write (a full disk, a
+    vanished directory) raises :class:`~ifproc.files.WriteError` naming FILE."""
 
     def __init__(self, path: str, part: str):
         self._path = path
         try:
-            self._f = open(part, "wb")
+            self._f = open(part, "xb")
         except OSError as e:
             raise WriteError(path, e.strerror) from None
 
@@ -141,7 +143,8 @@ class Recorder:
     Parameters
     ----------
     path : str
-        The file to write; it is written as ``path + ".part"`` and renamed by :meth:`finish`.
+        The file to write; it is written under a temporary name beside it and renamed by
+        :meth:`finish`.
     config : Config
         The configuration of the run (recorded as the attachment ``config.toml``).
     stages : tuple of str
@@ -161,8 +164,8 @@ class Recorder:
         The id of the run whose outputs the file belongs to (``ifproc run``), recorded in the
         metadata so that a file of another run beside them can be told.
     output_set : OutputSet, optional
-        The set the file belongs to: the ``.part`` file is staged in it, and :meth:`finish`
-        leaves it for the set's commit to rename.
+        The set the file belongs to: its temporary is staged in it, and :meth:`finish` leaves
+        it for the set's commit to rename.  Without one the file is a set of its own.
     """
 
     def __init__(
@@ -185,11 +188,10 @@ class Recorder:
         self.path = path
         self.config = config
         self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
-        check_output_file(path, "golden file")  # before FILE.part exists: nothing left behind
-        self._part = path + ".part"
-        self._set = output_set
-        if output_set is not None:  # before the file exists: the set's unwinding removes it too
-            output_set.add(self._part, path)
+        check_output_file(path, "golden file")  # before the temporary exists: nothing left behind
+        self._own_set = output_set is None
+        self._set = OutputSet() if output_set is None else output_set
+        self._part = self._set.temporary(path)  # before the file exists: the set's unwinding removes it too
         self._file = None
         self._finished = False
         try:
@@ -365,8 +367,8 @@ class Recorder:
     def finish(
         self, stop_reason: str = "complete", saturation: dict | None = None, coverage: dict | None = None
     ) -> None:
-        """Write the end metadata, summary and footer; rename FILE.part to FILE (or stage it in
-        the output set).  If that fails (a full disk), FILE.part is removed.
+        """Write the end metadata, summary and footer; rename the temporary to FILE (or leave it
+        staged in the output set).  If that fails (a full disk), the temporary is removed.
 
         Parameters
         ----------
@@ -386,8 +388,8 @@ class Recorder:
             self.abort()
             raise
         self._finished = True
-        if self._set is None:  # (in a set, its commit renames the file)
-            os.replace(self._part, self.path)
+        if self._own_set:  # (in a caller's set, its commit renames the file)
+            self._set.commit()
 
     def _end(self, stop_reason: str, saturation: dict | None, coverage: dict | None) -> None:
         if coverage is not None:

@@ -425,6 +425,36 @@ def read_saturation_json(path: str) -> dict[str, list[int]]:
     return out
 
 
+def export_listing(path: str) -> set[str] | None:
+    """What the testbench export in directory `path` consists of, as its manifest says.
+
+    Parameters
+    ----------
+    path : str
+        The directory.
+
+    Returns
+    -------
+    set of str or None
+        The manifest, every file it lists and their directories (relative, ``/``-separated);
+        None if `path` holds no readable manifest of format ``ifproc-testbench`` (any version)
+        with a list of files.
+    """
+    try:
+        with open(os.path.join(path, MANIFEST), "rb") as f:
+            m = json.load(f)
+    except (OSError, ValueError):
+        return None
+    files = m.get("files") if isinstance(m, dict) and m.get("format") == MANIFEST_FORMAT else None
+    if not isinstance(files, list) or not all(isinstance(e, dict) and isinstance(e.get("path"), str) for e in files):
+        return None
+    listed = {MANIFEST}
+    for e in files:
+        parts = e["path"].split("/")
+        listed.update("/".join(parts[:k]) for k in range(1, len(parts) + 1))
+    return listed
+
+
 # -- the reader ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RegisterLoad:

@@ -16,8 +16,11 @@ what it holds, its word layout and counts, and the golden file's identity and co
     saturation.json, saturation.csv          the counters per point and path / beam
 
 The directory is written under a temporary name beside `out_dir` and renamed when complete, so
-a directory under the final name is whole.  :mod:`ifproc.formats.tbdir` holds the format's facts
-(names, words, layouts) and its reader; :mod:`ifproc.formats.hdl` the configuration packages.
+a directory under the final name is whole.  An existing directory is replaced only with `force`,
+and only if it is a testbench export that holds nothing its manifest does not list and not the
+input golden file: a person's files are never removed.  :mod:`ifproc.formats.tbdir` holds the
+format's facts (names, words, layouts) and its reader; :mod:`ifproc.formats.hdl` the
+configuration packages.
 """
 
 from __future__ import annotations
@@ -27,15 +30,14 @@ import hashlib
 import io
 import json
 import os
-import secrets
 import shutil
 from dataclasses import dataclass
 
 from .._version import __version__
 from ..datapath.config import N_TAPS, STAGES, TAP_OFFSET, Config
 from ..errors import IfprocError
-from ..files import WriteError, signals_held
-from .export import file_stem, write_hex_channels
+from ..files import WriteError, replace_dir, temporary_name
+from .export import file_stem, header_lines, incomplete_warning, write_hex_channels
 from .hdl import PACKAGE, config_json, sv_package, vhdl_package
 from .reader import GoldenFile
 from .schema import SAMPLE_STAGES, Identity, stage_identities
@@ -48,6 +50,7 @@ from .tbdir import (
     REG_KINDS,
     SATURATION_FILE,
     component_names,
+    export_listing,
     hex_digits,
     hex_word,
     pack_fields,
@@ -183,7 +186,7 @@ def _sample_files(golden: GoldenFile, w: _Writer) -> None:
                 first_sample=info.first_sample,
                 words=words,
                 hex_digits=hex_digits(info.bits),
-                header_lines=2,
+                header_lines=len(header_lines(golden, ident, "//")),
                 word_layout="{" + ", ".join(f"{c}[{info.bits - 1}:0]" for c in component_names(stage)) + "}",
             )
 
@@ -330,42 +333,70 @@ def _config_files(golden: GoldenFile, cfg: Config, start: int, w: _Writer) -> No
     )
 
 
-def _temporary_name(out_dir: str, what: str) -> str:
-    """A name beside `out_dir` for its temporary (``.DIR.part-XXXXXXXX``) or its old copy."""
+def _entries(root: str) -> list[str]:
+    """Every file and directory under `root`, relative and ``/``-separated, in sorted walk order."""
+    out = []
+    for d, dirs, files in os.walk(root):
+        dirs.sort()
+        rel = os.path.relpath(d, root).replace(os.sep, "/")
+        out += [n if rel == "." else f"{rel}/{n}" for n in dirs + sorted(files)]
+    return out
+
+
+def _some(names: list[str]) -> str:
+    """The first few of `names` and their count, for a one-line message."""
+    more = ", ..." if len(names) > 3 else ""
+    return f"{len(names)} entr{'y' if len(names) == 1 else 'ies'}: {', '.join(names[:3])}{more}"
+
+
+def _check_out_dir(out_dir: str, golden_path: str, force: bool) -> None:
+    """Refuse an `out_dir` this export may not create or replace: a file, a missing parent, the
+    directory of the input, a non-empty one without `force`, and with it anything but a testbench
+    export that holds only what its manifest lists."""
+    if os.path.lexists(out_dir) and (not os.path.isdir(out_dir) or os.path.islink(out_dir)):
+        raise IfprocError(f"--out {out_dir}: exists and is not a directory")
     parent = os.path.dirname(out_dir) or "."
-    return os.path.join(parent, f".{os.path.basename(out_dir)}.{what}-{secrets.token_hex(4)}")
-
-
-def _replace_dir(tmp: str, out_dir: str, force: bool) -> None:
-    """Rename the finished `tmp` to `out_dir`; an existing `out_dir` goes only if empty or `force`."""
-    if os.path.lexists(out_dir):
-        if not os.path.isdir(out_dir) or os.path.islink(out_dir):
-            raise IfprocError(f"--out {out_dir}: exists and is not a directory")
-        if os.listdir(out_dir) and not force:
-            raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
-        old = _temporary_name(out_dir, "old")
-        with signals_held():  # an interrupt between the renames would leave no directory, or the old one
-            os.rename(out_dir, old)
-            os.rename(tmp, out_dir)
-            shutil.rmtree(old)
-    else:
-        os.rename(tmp, out_dir)
+    if not os.path.isdir(parent):
+        raise IfprocError(f"--out {out_dir}: the directory {parent} does not exist")
+    if not os.path.isdir(out_dir) or not os.listdir(out_dir):
+        return
+    inside = os.path.realpath(golden_path)
+    if os.path.commonpath([inside, os.path.realpath(out_dir)]) == os.path.realpath(out_dir):
+        raise IfprocError(f"--out {out_dir}: holds the golden file {golden_path}, the input; give another directory")
+    if not force:
+        raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
+    listed = export_listing(out_dir)
+    if listed is None:
+        raise IfprocError(
+            f"--out {out_dir}: not a testbench export (no {MANIFEST} of {MANIFEST_FORMAT}); it holds "
+            f"{_some(sorted(os.listdir(out_dir)))}; --force replaces only an export"
+        )
+    foreign = [e for e in _entries(out_dir) if e not in listed]
+    if foreign:
+        raise IfprocError(
+            f"--out {out_dir}: holds what its {MANIFEST} does not list, {_some(foreign)}; --force replaces "
+            "only an export's own files"
+        )
 
 
 def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> TestbenchExport:
     """Write the testbench directory of a golden file (``ifproc export --format testbench``).
 
     Everything is written into a temporary directory beside `out_dir`, which is renamed to
-    `out_dir` when complete: a directory under the final name is never half-written.
+    `out_dir` when complete: a directory under the final name is never half-written.  Two
+    exports to one `out_dir` at once leave the whole directory of the one that finished last
+    (with `force`; without it the second is refused, as the first made `out_dir`).
 
     Parameters
     ----------
     golden : GoldenFile
         The open golden file.
     out_dir : str
-        The directory to create.  If it exists it must be empty, unless `force`.
+        The directory to create, in an existing directory.  If it exists it must be empty,
+        unless `force`.
     force : bool, optional
-        Replace an existing, non-empty `out_dir` (default False).
+        Replace an existing, non-empty `out_dir` (default False), if it is a testbench export
+        holding only the files its manifest lists, and not the golden file.
 
     Returns
     -------
@@ -375,16 +406,16 @@ def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> Te
     Raises
     ------
     IfprocError
-        If `out_dir` exists and is not an empty directory (without `force`), its parent cannot be
-        written, or the golden file holds no output samples or cannot be read.
+        If `out_dir` exists and is not an empty directory (without `force`; with it, if it is not
+        such an export), holds the golden file, its parent is missing or cannot be written, or
+        the golden file holds no output samples or cannot be read.  The message names what
+        `out_dir` holds.
     """
     out_dir = os.path.normpath(out_dir)
-    if os.path.isdir(out_dir) and os.listdir(out_dir) and not force:
-        raise IfprocError(f"--out {out_dir}: exists and is not empty (give --force to replace it)")
+    _check_out_dir(out_dir, golden.path, force)  # before any work
     parent = os.path.dirname(out_dir) or "."
-    tmp = _temporary_name(out_dir, "part")
+    tmp = temporary_name(out_dir)
     try:
-        os.makedirs(parent, exist_ok=True)
         os.mkdir(tmp)
     except OSError as e:
         raise IfprocError(f"--out {out_dir}: cannot write in {parent} ({e.strerror})") from None
@@ -402,11 +433,9 @@ def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> Te
         _saturation_files(golden, cfg, w)
         ident = _golden_identity(golden)
         warnings = []
-        if not golden.complete:
-            warnings.append(
-                f"{golden.path} is INCOMPLETE (stop reason: {golden.stop_reason}): the testbench holds the "
-                f"{ident['blocks']} recorded blocks only"
-            )
+        warning = incomplete_warning(golden, "the testbench holds")
+        if warning:
+            warnings.append(warning)
         channels = [c for c in golden.channels.values() if c.ident is not None]
         counts = {
             "streams": cfg.topology.n_streams,
@@ -440,7 +469,7 @@ def write_testbench(golden: GoldenFile, out_dir: str, force: bool = False) -> Te
             "files": w.files,
         }
         w.write(MANIFEST, json.dumps(manifest, indent=1) + "\n")
-        _replace_dir(tmp, out_dir, force)
+        replace_dir(tmp, out_dir, lambda: _check_out_dir(out_dir, golden.path, force))  # as out_dir is now
     except WriteError as e:
         shutil.rmtree(tmp, ignore_errors=True)
         rel = os.path.relpath(e.path, tmp)

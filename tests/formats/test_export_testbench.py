@@ -136,9 +136,12 @@ def test_cli_writes_the_directory_and_refuses_to_overwrite(ci_mcap, tmp_path, ca
     assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"ifproc export: error: --out {out}: exists and is not empty (give --force to replace it)"
-    (out / "stale.txt").write_text("old")
+    (out / "notes.txt").write_text("mine")  # a person's file: --force does not remove it
+    assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out), "--force"]) == 2
+    assert "does not list, 1 entry: notes.txt;" in capsys.readouterr().err and (out / "notes.txt").exists()
+    (out / "notes.txt").unlink()
     assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out), "--force"]) == 0
-    assert not (out / "stale.txt").exists() and (out / "manifest.json").exists()
+    assert (out / "manifest.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tb"]  # no temporary directory left
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ import pytest
 import ifproc.cli as cli
 import ifproc.commands as commands
 from ifproc.errors import IfprocError
-from ifproc.files import check_output_file, write_atomic, write_text_atomic
+from ifproc.files import OutputSet, check_output_file, directory_lock, write_atomic, write_text_atomic
 
 
 def test_a_failed_write_leaves_the_previous_file_and_no_temporary(tmp_path):
@@ -73,6 +74,30 @@ def test_a_closed_pipe_is_not_an_error():
     p.stdout.close()  # like `ifproc fir | head -0`
     assert p.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
     assert b"Traceback" not in p.stderr.read()
+
+
+def test_a_commit_waits_for_its_directory_lock(tmp_path):
+    """Another writer renaming its set holds the directory's lock: a commit waits for it, so two
+    writers' renames never interleave (docs/errors.md: the last complete writer wins)."""
+    go_r, go_w = os.pipe()
+    pid = os.fork()  # before the lock is taken: a child would hold it through the inherited descriptor
+    if pid == 0:  # the other writer: never returns into pytest
+        rc = 1
+        try:
+            with OutputSet() as s:
+                with s.open(str(tmp_path / "a.txt")) as f:
+                    f.write("a")
+                os.read(go_r, 1)
+                s.commit()
+            rc = 0
+        finally:
+            os._exit(rc)
+    with directory_lock(str(tmp_path)):
+        os.write(go_w, b"1")
+        time.sleep(0.3)
+        assert not (tmp_path / "a.txt").exists()  # it waits
+    assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 0
+    assert os.listdir(tmp_path) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "a"
 
 
 def test_atomic_files_get_the_usual_permissions(tmp_path):

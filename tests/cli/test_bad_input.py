@@ -10,7 +10,8 @@ API has tests/test_bad_input_api.py.
 
 In argv, fragment and file texts, ``{tmp}`` is the test's directory, which holds ``a_dir/``,
 ``a_file`` and the case's files; ``{ci}`` is fixtures/golden/ci.mcap.  A file given as a function
-is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one.
+is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one;
+one given as a Path is a copy of that file.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import dataclasses
 import json
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -43,6 +45,17 @@ def scen(id: str, body: str, fragment: str, head: str = TONE):
 def cfg(id: str, body: str, fragment: str, command: str = "config"):
     """A configuration file given to `command`'s --config."""
     return case(id, [command, "--config", "{tmp}/c.toml"], fragment, {"c.toml": body})
+
+
+def manifest(edit):
+    """An edit of the exported manifest.json: `edit(m)` changes the manifest `m` in place."""
+
+    def apply(text: str) -> str:
+        m = json.loads(text)
+        edit(m)
+        return json.dumps(m)
+
+    return apply
 
 
 RUN = [
@@ -332,6 +345,39 @@ EXPORT = [
         "--out {tmp}/a_file: exists and is not a directory",
     ),
     case("out-empty", ["export", "{ci}", "--format", "hex", "--stage", "beam", "--out", ""], "--out '': empty"),
+    case(
+        "testbench-no-parent",
+        ["export", "{ci}", "--format", "testbench", "--out", "{tmp}/no/tb"],
+        "--out {tmp}/no/tb: the directory {tmp}/no does not exist",
+    ),
+    # --force replaces a testbench export, and nothing else: a person's files are never removed.
+    case(
+        "testbench-force-not-an-export",
+        ["export", "{ci}", "--format", "testbench", "--out", "{tmp}/a_dir", "--force"],
+        "--out {tmp}/a_dir: not a testbench export (no manifest.json of ifproc-testbench); it holds 1 entry: "
+        "notes.txt; --force replaces only an export",
+        {"a_dir/notes.txt": "mine"},
+    ),
+    case(
+        "testbench-force-other-manifest",
+        ["export", "{ci}", "--format", "testbench", "--out", "{tmp}/tb", "--force"],
+        "--out {tmp}/tb: not a testbench export (no manifest.json of ifproc-testbench); it holds 6 entries: "
+        "config, manifest.json, regs, ...",
+        {"tb/manifest.json": manifest(lambda m: m.update(format="my-notes"))},
+    ),
+    case(
+        "testbench-force-unlisted-files",
+        ["export", "{ci}", "--format", "testbench", "--out", "{tmp}/tb", "--force"],
+        "--out {tmp}/tb: holds what its manifest.json does not list, 2 entries: notes.txt, samples/beam/mine.hex; "
+        "--force replaces only an export's own files",
+        {"tb/notes.txt": "mine", "tb/samples/beam/mine.hex": "0\n"},
+    ),
+    case(
+        "testbench-force-holds-the-input",
+        ["export", "{tmp}/tb/g.mcap", "--format", "testbench", "--out", "{tmp}/tb", "--force"],
+        "--out {tmp}/tb: holds the golden file {tmp}/tb/g.mcap, the input; give another directory",
+        {"tb/g.mcap": Path("{ci}")},
+    ),
 ]
 
 VERIFY = [
@@ -419,17 +465,6 @@ VERIFY = [
 ]
 
 TB = ["verify", "{tmp}/tb", "{tmp}/tb"]  # a testbench directory as the golden side
-
-
-def manifest(edit):
-    """An edit of the exported manifest.json: `edit(m)` changes the manifest `m` in place."""
-
-    def apply(text: str) -> str:
-        m = json.loads(text)
-        edit(m)
-        return json.dumps(m)
-
-    return apply
 
 
 def _first_beam(m: dict) -> dict:
@@ -672,7 +707,9 @@ def refused(tmp_path, capsys, monkeypatch, ci_mcap, request):
         if any("{tmp}/tb" in a for a in argv):  # a copy of the exported testbench, edited by `files`
             shutil.copytree(request.getfixturevalue("testbench"), tmp_path / "tb")
         for name, text in files.items():
-            if callable(text):  # an edit of the copied testbench's file
+            if isinstance(text, Path):  # a copy
+                text = Path(fill(str(text))).read_bytes()
+            elif callable(text):  # an edit of the copied testbench's file
                 text = text((tmp_path / name).read_text())
             (tmp_path / name).write_bytes(text if isinstance(text, bytes) else fill(text).encode())
         argv, fragment = [fill(a) for a in argv], fill(fragment)
@@ -745,6 +782,18 @@ def test_info(refused, argv, fragment, files):
 @pytest.mark.parametrize("argv, fragment, files", SWEEP)
 def test_sweep(refused, argv, fragment, files):
     refused(argv, fragment, files)
+
+
+def test_export_force_compares_real_paths(ci_mcap, testbench, tmp_path, capsys):
+    """The golden file named through a symlink from outside --out is still in it: refused as the input."""
+    tb = tmp_path / "tb"
+    shutil.copytree(testbench, tb)
+    shutil.copy(ci_mcap, tb / "g.mcap")
+    (tmp_path / "link.mcap").symlink_to(tb / "g.mcap")
+    argv = ["export", str(tmp_path / "link.mcap"), "--format", "testbench", "--out", str(tb), "--force"]
+    assert main(argv) == EXIT_BAD_INPUT
+    assert f"--out {tb}: holds the golden file {tmp_path}/link.mcap, the input" in capsys.readouterr().err
+    assert (tb / "g.mcap").is_file() and (tb / "manifest.json").is_file()
 
 
 @pytest.mark.parametrize(

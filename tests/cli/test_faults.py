@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import builtins
 import errno
+import hashlib
 import io
 import json
 import os
@@ -193,6 +194,51 @@ def test_export(disk, fmt, two_goldens, snapshot, capsys):
     no_temporaries(disk.path)
 
 
+@pytest.fixture(scope="module")
+def cut_golden(tmp_path_factory) -> str:
+    """A recording of the ci scenario stopped after 2 blocks (by SIGINT): INCOMPLETE."""
+    from host.scenario import load_scenario
+    from host.vectors.golden import run_golden
+
+    polls = []
+
+    def stop_after_two_blocks():
+        polls.append(1)
+        return "SIGINT" if len(polls) > 2 else None
+
+    path = str(tmp_path_factory.mktemp("cut") / "cut.mcap")
+    run_golden(path, load_scenario("ci"), should_stop=stop_after_two_blocks)
+    return path
+
+
+@pytest.mark.parametrize("fmt", ["hex", "csv", "sigmf"])
+def test_an_incomplete_golden_file_is_said_by_every_export(fmt, cut_golden, ci_mcap, tmp_path, capsys):
+    """On the terminal (one warning line, as the testbench export gives) and in every file: a header
+    line (hex, CSV) or ifproc:incomplete (SigMF); an export of a complete file says nothing."""
+    for golden, out in ((ci_mcap, tmp_path / "whole"), (cut_golden, tmp_path / "cut")):
+        assert main(["export", golden, "--format", fmt, "--stage", "beam", "--out", str(out)]) == 0
+        err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("Warp ")]
+        if golden == ci_mcap:
+            assert err == []
+            assert all("INCOMPLETE" not in p.read_text() for p in out.iterdir() if p.suffix != ".sigmf-data")
+            continue
+        warning = (
+            f"{cut_golden} is INCOMPLETE (stop reason: SIGINT): the exported files hold the 2 recorded blocks only"
+        )
+        assert err == [f"ifproc export: warning: {warning}"]
+        files = sorted(out.iterdir())
+        assert len(files) == 4 * (2 if fmt == "sigmf" else 1)
+        for p in files:
+            if p.suffix == ".sigmf-meta":
+                assert json.loads(p.read_text())["global"]["ifproc:incomplete"] == "SIGINT"
+            elif p.suffix != ".sigmf-data":
+                mark = "//" if fmt == "hex" else "#"
+                line = f"{mark} INCOMPLETE golden file (stop reason: SIGINT): the recorded blocks only"
+                assert p.read_text().splitlines()[2] == line
+    if fmt == "hex":  # the third header line is a comment: verify reads the file as before
+        assert main(["verify", cut_golden, str(out / "beam_X_t0_b0.hex"), "--stage", "beam", "--beam", "X/0/0"]) == 0
+
+
 def test_verify_junit(disk, ci_mcap, fixtures_dir, snapshot, capsys):
     report = disk.path / "report.xml"
     assert main(["verify", ci_mcap, ci_mcap, "--junit", str(report)]) == 0
@@ -242,3 +288,88 @@ def test_sweep(disk, capsys):
 def test_sweep_names_the_file(disk, capsys):
     out = disk.path / "sweep"
     check_failed(capsys, main([*SWEEP, "--out", str(out)]), str(out))
+
+
+# -- two writers of one output at once -------------------------------------------------------------
+def _digest(path: Path) -> dict[str, str]:
+    """Every file of `path` (a file, or a directory with its hidden files) and a hash of its content."""
+    if path.is_file():
+        return {path.name: hashlib.sha256(path.read_bytes()).hexdigest()}
+    return {
+        str(p.relative_to(path)): hashlib.sha256(p.read_bytes()).hexdigest() for p in path.rglob("*") if p.is_file()
+    }
+
+
+def _together(argvs: list[list[str]], errs: list[Path]) -> list[int]:
+    """Run `ifproc` with each of `argvs` at once, in children forked from this process (ifproc is
+    imported: they start within microseconds of each other); their exit codes."""
+    pids = []
+    for argv, err in zip(argvs, errs):
+        pid = os.fork()
+        if pid == 0:  # the child: never returns into pytest
+            rc = 3
+            try:
+                fd = os.open(err, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+                os.dup2(fd, 2)
+                os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+                rc = main(argv)
+            finally:
+                os._exit(rc)
+        pids.append(pid)
+    return [os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) for pid in pids]
+
+
+def _writers(tmp: Path, goldens: list[str]) -> dict[str, tuple[Path, list[list[str]]]]:
+    """Per case, the output and the two command lines that write it with other contents."""
+    g = tmp / "g.mcap"
+    cases = {
+        "golden": (g, [["golden", "--scenario", "ci", "--ms", "0.02", "--seed", s, "--out", str(g)] for s in "12"]),
+        "run-tone": (
+            tmp / "r.json",
+            [["run", "--scenario", "ci", "--ms", "0.02", "--seed", s, "--json", str(tmp / "r.json")] for s in "12"],
+        ),
+    }
+    for fmt in ("hex", "csv", "sigmf", "coe", "testbench"):
+        extra = {"coe": [], "testbench": ["--force"]}.get(fmt, ["--stage", "beam"])
+        out = tmp / fmt
+        cases[f"export-{fmt}"] = (out, [["export", p, "--format", fmt, "--out", str(out), *extra] for p in goldens])
+    return cases
+
+
+ROUNDS = 20
+
+
+@pytest.mark.parametrize(
+    "case", ["golden", "run-tone", *(f"export-{f}" for f in ("hex", "csv", "sigmf", "coe", "testbench"))]
+)
+def test_two_writers_at_once_leave_one_whole_output(case, two_goldens, tmp_path):
+    """Two commands started together on one output, 20 times: both succeed and the output is the
+    whole output of one of them (docs/errors.md: the last complete writer wins), no temporary left."""
+    out, argvs = _writers(tmp_path, two_goldens)[case]
+    whole = []
+    for argv in argvs:  # each alone: what a whole output of each is
+        assert main(argv) == 0
+        whole.append(_digest(out))
+    assert whole[0] != whole[1]
+    errs = [tmp_path / f"err{k}" for k in (0, 1)]
+    for k in range(ROUNDS):
+        rcs = _together(argvs, errs)
+        said = [e.read_text() for e in errs]
+        assert rcs == [0, 0], (k, said)
+        assert _digest(out) in whole, f"round {k}: a mix of two writers' outputs"
+        left = [str(p) for p in tmp_path.rglob("*") if p.name.endswith(".part")]
+        assert not left, (k, left)
+
+
+@pytest.mark.slow  # two small LEO runs at once, 3 times
+def test_two_runs_at_once_leave_one_whole_set(tiny_leo, tmp_path):
+    from host.leo.results import load_results
+
+    out = tmp_path / "run"
+    argvs = [["run", "--scenario", tiny_leo, "--seed", s, "--out", str(out)] for s in "12"]
+    errs = [tmp_path / f"err{k}" for k in (0, 1)]
+    for k in range(3):
+        rcs = _together(argvs, errs)
+        assert rcs == [0, 0], (k, [e.read_text() for e in errs])
+        assert load_results(str(out))["seed"] in (1, 2)  # one run's set: the run ids agree
+        assert not [p for p in out.iterdir() if p.name.endswith(".part")]

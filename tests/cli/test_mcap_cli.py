@@ -185,14 +185,14 @@ def test_a_signal_mid_run_leaves_a_readable_file(tmp_path, sig, rc):
         stderr=subprocess.PIPE,
         text=True,
     )
-    part = Path(str(out) + ".part")
     deadline = time.monotonic() + 30
-    while (not part.exists() or part.stat().st_size < 3_000_000) and time.monotonic() < deadline:
+    while not any(p.stat().st_size >= 3_000_000 for p in tmp_path.glob(".long.mcap.*.part")):
+        assert time.monotonic() < deadline
         time.sleep(0.05)  # until a few blocks are written
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == rc, err
-    assert "interrupted by" in err and not part.exists()
+    assert "interrupted by" in err and os.listdir(tmp_path) == ["long.mcap"]  # no temporary left
     g = GoldenFile(str(out))
     assert not g.complete and g.stop_reason == signal.Signals(sig).name
     counts = {c.samples for c in g.channels.values() if c.kind == "beam" and c.ident}

@@ -106,7 +106,7 @@ def test_run(interrupt, previous_run, tiny_leo, snapshot, tmp_path, sig, moment)
     shutil.copytree(previous_run, out)
     before = snapshot(out)
     argv = ["run", "--scenario", tiny_leo, "--seed", "2", "--out", str(out), "--json", str(tmp_path / "r.json")]
-    rc, err = interrupt(argv, moment, sig, _temporary(out, "run.mcap.part"))  # recording: after the simulation
+    rc, err = interrupt(argv, moment, sig, _temporary(out, ".run.mcap.*.part"))  # recording: after the simulation
     check_stopped(rc, err, sig, moment)
     assert snapshot(out) == before and load_results(str(out))["seed"] == 1
     assert not (tmp_path / "r.json").exists() and os.listdir(tmp_path) == ["run"]
@@ -142,9 +142,25 @@ def test_export_testbench(interrupt, testbench_dir, fixtures_dir, snapshot, tmp_
     before = snapshot(tmp_path)
     other = str(fixtures_dir / "golden" / "corners.mcap")
     argv = ["export", other, "--format", "testbench", "--out", str(out), "--force"]
-    rc, err = interrupt(argv, moment, sig, _temporary(tmp_path, ".tb.part-*/samples"))
+    rc, err = interrupt(argv, moment, sig, _temporary(tmp_path, ".tb.*.part/samples"))
     check_stopped(rc, err, sig, moment)
     assert snapshot(tmp_path) == before and os.listdir(tmp_path) == ["tb"]  # the temporary directory is gone
+
+
+@pytest.mark.parametrize("fmt", ["hex", "csv", "sigmf"])
+@pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
+def test_export_is_all_or_none(interrupt, ci_mcap, fixtures_dir, snapshot, tmp_path, sig, fmt):
+    """Stopped mid-export, once channel fir_a0_X_t0_b1 is begun (files written one by one would have
+    finished the channels before it): the previous export's 8 channels stay as they were, none of
+    this one's is renamed in (docs/errors.md: all or none)."""
+    out = tmp_path / "x"
+    argv = ["export", "--format", fmt, "--stage", "fir", "--out", str(out)]
+    assert main([*argv[:1], str(fixtures_dir / "golden" / "ci_modes.mcap"), *argv[1:]]) == 0
+    before = snapshot(tmp_path)
+    assert len(before) == 8 * (2 if fmt == "sigmf" else 1)
+    rc, err = interrupt([*argv[:1], ci_mcap, *argv[1:]], "work", sig, _temporary(out, ".fir_a0_X_t0_b1.*.part"))
+    check_stopped(rc, err, sig, "work")
+    assert snapshot(tmp_path) == before
 
 
 @pytest.mark.parametrize("moment", MOMENTS)
@@ -170,10 +186,9 @@ def test_golden(interrupt, ci_mcap, snapshot, tmp_path, sig, moment):
     out = tmp_path / "g.mcap"
     shutil.copy(ci_mcap, out)
     before = snapshot(tmp_path)
-    part = tmp_path / "g.mcap.part"
 
     def recording() -> bool:  # a first MCAP chunk (1 MiB) is written: blocks are done
-        return part.exists() and part.stat().st_size > 1 << 20
+        return any(p.stat().st_size > 1 << 20 for p in tmp_path.glob(".g.mcap.*.part"))
 
     rc, err = interrupt(["golden", "--scenario", "rtl", "--out", str(out)], moment, sig, recording)
     assert "Traceback" not in err and os.listdir(tmp_path) == ["g.mcap"], err

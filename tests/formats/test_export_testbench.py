@@ -187,3 +187,4 @@ def test_an_incomplete_golden_file_is_said_on_the_terminal_and_in_the_manifest(t
     m = tbdir.TestbenchDir(str(out)).manifest
     assert not m["complete"] and m["golden"]["stop_reason"] == "SIGINT" and "INCOMPLETE" in m["warnings"][0]
     assert m["golden"]["blocks"] == 2 and m["counts"]["output_samples"] < 8237
+    assert {e["header_lines"] for e in m["files"] if e["kind"] == "samples"} == {3}  # the INCOMPLETE line

@@ -57,15 +57,20 @@ def directory_lock(directory: str) -> Iterator[None]:
     """Hold an exclusive ``flock`` of `directory` itself (no lock file) while the block runs.
 
     Writers take it only to rename their finished outputs into `directory`, so one writer's
-    renames never interleave with another's.  On a file system without ``flock`` the block runs
-    unlocked."""
-    fd = os.open(directory, os.O_RDONLY)
+    renames never interleave with another's.  On a file system without ``flock``, or in a
+    directory this user may write but not read, the block runs unlocked."""
     try:
-        with contextlib.suppress(OSError):  # EOPNOTSUPP, ENOLCK: a file system without flock
-            fcntl.flock(fd, fcntl.LOCK_EX)
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        fd = None
+    try:
+        if fd is not None:
+            with contextlib.suppress(OSError):  # EOPNOTSUPP, ENOLCK: a file system without flock
+                fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
-        os.close(fd)  # and the lock with it
+        if fd is not None:
+            os.close(fd)  # and the lock with it
 
 
 @contextlib.contextmanager

@@ -340,7 +340,12 @@ ROUNDS = 20
 
 
 @pytest.mark.parametrize(
-    "case", ["golden", "run-tone", *(f"export-{f}" for f in ("hex", "csv", "sigmf", "coe", "testbench"))]
+    "case",
+    [
+        "golden",
+        pytest.param("run-tone", marks=pytest.mark.slow),  # its reference check: ~1 s a run
+        *(f"export-{f}" for f in ("hex", "csv", "sigmf", "coe", "testbench")),
+    ],
 )
 def test_two_writers_at_once_leave_one_whole_output(case, two_goldens, tmp_path):
     """Two commands started together on one output, 20 times: both succeed and the output is the

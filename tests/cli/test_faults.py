@@ -5,6 +5,9 @@ left (docs/errors.md, Outputs).
 The disk is a 2 MiB tmpfs (mounted as root, unmounted after), filled up to the space a test
 leaves; where mounting is refused, a plain directory whose writes fail with ENOSPC past that
 space, injected at Python's file layer.
+
+Other faults of the outputs: two writers of one output started together (the output is the whole
+output of one of them), and an INCOMPLETE golden file exported (every file says so).
 """
 
 from __future__ import annotations

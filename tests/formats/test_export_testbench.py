@@ -136,9 +136,12 @@ def test_cli_writes_the_directory_and_refuses_to_overwrite(ci_mcap, tmp_path, ca
     assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"ifproc export: error: --out {out}: exists and is not empty (give --force to replace it)"
-    (out / "stale.txt").write_text("old")
+    (out / "notes.txt").write_text("mine")  # a person's file: --force does not remove it
+    assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out), "--force"]) == 2
+    assert "does not list, 1 entry: notes.txt;" in capsys.readouterr().err and (out / "notes.txt").exists()
+    (out / "notes.txt").unlink()
     assert main(["export", ci_mcap, "--format", "testbench", "--out", str(out), "--force"]) == 0
-    assert not (out / "stale.txt").exists() and (out / "manifest.json").exists()
+    assert (out / "manifest.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tb"]  # no temporary directory left
 
 
@@ -184,3 +187,4 @@ def test_an_incomplete_golden_file_is_said_on_the_terminal_and_in_the_manifest(t
     m = tbdir.TestbenchDir(str(out)).manifest
     assert not m["complete"] and m["golden"]["stop_reason"] == "SIGINT" and "INCOMPLETE" in m["warnings"][0]
     assert m["golden"]["blocks"] == 2 and m["counts"]["output_samples"] < 8237
+    assert {e["header_lines"] for e in m["files"] if e["kind"] == "samples"} == {3}  # the INCOMPLETE line

@@ -229,14 +229,14 @@ def margins(record: dict, thresholds: dict) -> dict[str, dict]:
     return out
 
 
-def failures_text(record: dict, thresholds: dict, exclude: str | None = None) -> str:
-    """The requirements that fail at `record`, each with its figure and limit and the parameters
-    that move it (`exclude` left out of that list)."""
+def failures_text(record: dict, thresholds: dict, exclude: str | None = None, hints: bool = True) -> str:
+    """The requirements that fail at `record`, each with its figure and limit and (`hints`) the
+    parameters that move it (`exclude` left out of that list)."""
     parts = []
     for k, m in margins(record, thresholds).items():
         if m["status"] != "fail":
             continue
-        others = [p for p in MOVED_BY.get(k, ()) if p != exclude]
+        others = [p for p in MOVED_BY.get(k, ()) if p != exclude] if hints else []
         hint = f"; moved also by {', '.join(others)}" if others else ""
         parts.append(f"{k} ({m['metric']} {m['value']:.3g} against the limit {m['limit']:g}{hint})")
     return "; ".join(parts)

@@ -37,7 +37,7 @@ from ifproc.errors import as_int
 from ifproc.files import check_output_dir, open_atomic
 
 from . import check_reachable, run_plan
-from .cost import Cost, cost, get_target
+from .cost import Cost, CostError, cost, get_target
 from .execute import Runner, check_scheduler, stop_on_signals
 from .judge import REQUIREMENTS, check, failures_text, margins, parse_thresholds, status
 from .params import SweepError
@@ -172,7 +172,10 @@ def optimize(
         raise SweepError(f"--fields: {next(f for f in fields if fields.count(f) > 1)} is listed twice")
     if as_int(min_rate_hz) not in RATES_HZ:
         raise SweepError(f"--min-rate-hz {min_rate_hz}: must be one of {', '.join(map(str, RATES_HZ))}")
-    get_target(target)  # an unknown name is refused before any work
+    try:
+        get_target(target)  # an unknown name is refused before any work
+    except CostError as e:
+        raise SweepError(f"--target {target}: {e.why}") from None
     if workers is not None and (as_int(workers) is None or as_int(workers) < 1):
         raise SweepError(f"--workers {workers}: must be a whole number >= 1")
     if scheduler is not None:
@@ -221,6 +224,7 @@ def optimize(
                 break
     proof = _proof(s, design, lad)
     doc = _document(s, plan, fields, start, design, lad, proof, rounds, time.perf_counter() - t0, target, n_full)
+    doc["command"] = _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, config_path, thresholds)
     doc["files"] = _write(out, plan, design, doc)
     if not quiet:
         for line in _summary(doc):
@@ -272,9 +276,24 @@ def _proof(s: Search, design: dict, lad: dict) -> dict:
             "edge": False,
             "status": st,
             "margins": margins(rec, s.th),
-            "text": failures_text(rec, s.th) if st == "fail" else "unresolved: a null below the window's noise floor",
+            "text": failures_text(rec, s.th, hints=False)
+            if st == "fail"
+            else "unresolved: a null below the noise floor",
         }
     return out
+
+
+def _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, config_path, thresholds) -> str:
+    """The command line that reproduces this search (into DIR)."""
+    args = ["ifproc optimize", f"--scenario {plan.scenario_name}", f"--fields {','.join(fields)}"]
+    args += [f"--antennas {antennas}"] if antennas is not None else []
+    args += [f"--pols {pols}"] if pols is not None else []
+    args += [f"--ms {ms:g}"] if ms is not None else []
+    args += [f"--seeds {seeds}", f"--min-rate-hz {min_rate_hz}", f"--target {target}"]
+    args += [f"--config {config_path}"] if config_path is not None else []
+    items = thresholds.items() if isinstance(thresholds, dict) else (t.split("=", 1) for t in thresholds or [])
+    args += [f"--require {k}={v}" for k, v in items]
+    return " ".join(args) + " --out DIR"
 
 
 def _document(s, plan, fields, start, design, lad, proof, rounds, wall_s, target, n_full) -> dict:
@@ -351,7 +370,7 @@ def report_lines(doc: dict) -> list[str]:
     lines = [
         "# Design review (`ifproc optimize`)",
         "",
-        f"Scenario: {doc['scenario']}. Requirements: "
+        f"On {doc['scenario']}. Requirements: "
         + ", ".join(
             f"`{k}` {'<=' if doc['requirements'][k]['kind'] == 'max' else '>='} {v:g}"
             for k, v in doc["thresholds"].items()
@@ -364,7 +383,7 @@ def report_lines(doc: dict) -> list[str]:
         "",
         "## The design",
         "",
-        "| field | start | chosen | one step below |",
+        "| field | start | chosen | one step below (the others as chosen) |",
         "|---|---|---|---|",
     ]
     for f, v in doc["design"].items():
@@ -402,9 +421,7 @@ def report_lines(doc: dict) -> list[str]:
         "",
         "## Reproduce",
         "",
-        "    ifproc optimize --scenario "
-        + plan["scenario_name"]
-        + f" --antennas {plan['antenna_selection']} --seeds {len(plan['realizations'])} --out DIR",
+        "    " + doc["command"],
         "    ifproc run --scenario " + plan["scenario_name"] + " --config DIR/design.toml",
         "",
         "Not in this report yet: margin-against-width curves per field and the null error budget "

@@ -42,6 +42,7 @@ from ifproc.errors import ConfigError, IfprocError, as_int, need_int, need_numbe
 from .model.delays import plane_wave_delay_s
 from .model.geometry import ata42, ata350
 from .model.sky import azel_to_enu
+from .model.streams import FITS
 from .model.weights import NullBand
 
 CONFIG_SECTIONS = ("adc", "delay", "fir", "coeff", "product", "beam")  # a scenario may set these
@@ -142,6 +143,7 @@ class LeoScenario(Scenario):
     null_points: int = 9  # point nulls across the band (the paper's 9); 0: from the delay spread
     depth_db: float = 60.0
     method: str = "tikhonov"  # host.model.weights.NullBand methods
+    coeff_fit: str = "endpoint"  # the host's coefficient line per epoch (host.model.streams.FITS)
     source_az_deg: float = 0.0
     source_el_deg: float = 90.0
     leo_altitude_m: float = 350e3
@@ -165,6 +167,8 @@ class LeoScenario(Scenario):
         _check(self, "null_bandwidth_hz", need_number, 0, 1e9)
         _check(self, "null_points", need_int, 0, 1000)
         _check(self, "depth_db", need_number, 0, 200)
+        if self.coeff_fit not in FITS:
+            raise ScenarioError(f"must be one of {', '.join(FITS)}", field="coeff_fit", value=self.coeff_fit)
         _check(self, "source_az_deg", need_number, -360, 360)
         _check(self, "source_el_deg", need_number, 0, 90, lo_open=True)
         _check(self, "leo_altitude_m", need_number, 0, 1e8, lo_open=True)

@@ -175,8 +175,7 @@ def _parser() -> argparse.ArgumentParser:
         "--param",
         action="append",
         metavar="NAME=VALUES",
-        help="e.g. coeff.reg_bits=8:18:2 (inclusive), fir.n_phases=8,16,32 or rates.coeff_rate_hz=500,1000,2000; "
-        "repeat for a grid",
+        help=host_commands.param_help,
     )
     p.add_argument("--toml", metavar="FILE", help="[sweep.params], [sweep.thresholds], [sweep.scenario] tables")
     p.add_argument("--require", action="append", metavar="NAME=LIMIT", help=host_commands.require_help)

@@ -88,6 +88,19 @@ def require_help() -> str:
     return f"limits over the defaults {on} (off by default: {off}); LIMIT 'off' drops one"
 
 
+def param_help() -> str:
+    """sweep --param's help: every sweepable name with its valid values (host.sweep.params.PARAMS)."""
+    how = (
+        "e.g. coeff.reg_bits=8:18:2 (inclusive), fir.n_phases=8,16,32, fir.out.quantization=TRN,RND_CONV or "
+        "rates.coeff_rate_hz=500,1000,2000; repeat for a grid"
+    )
+    try:
+        from host.sweep.params import PARAMS
+    except ImportError as e:  # host/ needs numpy
+        return f"{how} (the names are listed with the host package: {e})"
+    return f"{how}. Names and values: " + "; ".join(f"{n} {p.domain.text(p.unit)}" for n, p in PARAMS.items())
+
+
 def cmd_run(args) -> int:
     """The main job on a scenario: a LEO nulled in the bit-exact beam output (host.leo.run), or a tone
     scenario's per-stage report with a reference check (host.vectors.tone)."""

@@ -190,7 +190,7 @@ def prepare(
     t = time.perf_counter()
     n_epochs = -(-n_total // rs.coeff_period_samples) + 1
     try:
-        streams = {0: register_streams(cfg1, on, 0, n_epochs), 1: register_streams(cfg1, off, 0, n_epochs)}
+        streams = {b: register_streams(cfg1, tr, 0, n_epochs, fit=rs.coeff_fit) for b, tr in ((0, on), (1, off))}
     except ValueError as e:  # host.model.weights: nulls the array cannot form, with the value named
         raise ScenarioError(f"scenario {rs.name}: {e}") from None
     timing["registers_s"] = time.perf_counter() - t

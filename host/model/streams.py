@@ -32,8 +32,10 @@ from .geometry import Array, ata350
 from .sky import CelestialSource, PolarLeo
 from .weights import NullBand, null_weights, phasor, steering_weights
 
-FITS = ("endpoint", "lsq")
+FITS = ("endpoint", "lsq", "minimax")  # the host's line per epoch: coarse to fine (host.sweep's host.fit)
 LSQ_NODES = 4  # samples per epoch for the least-squares line fit
+MINIMAX_NODES = 17  # samples per epoch, both ends included, whose largest error the minimax line minimizes
+MINIMAX_STEPS = 32  # exchange steps at most: the levelled error grows at each, so a few suffice
 QUANTIZE_BLOCK = 1 << 16  # values per quantization block
 
 
@@ -92,7 +94,7 @@ class RegisterStreams:
     b0: np.ndarray
     b1: np.ndarray
     saturations: dict[str, int]  # out-of-range values per register, saturated (counted per path)
-    ideal_c: np.ndarray  # (samples, columns) ideal c_j where the fit sampled it: E + 1 boundaries or E x LSQ_NODES
+    ideal_c: np.ndarray  # (samples, columns) ideal c_j where the fit sampled it: E + 1 boundaries or E x fit_nodes
     path_row: np.ndarray  # (P,) coefficient column of each path
     path_antenna: np.ndarray  # (P,) delay column of each path
 
@@ -164,6 +166,76 @@ def endpoint_registers(w0: complex, w1: complex, period: int, coeff) -> tuple[in
     """(a0, a1, b0, b1) of one epoch whose line runs from `w0` at its start to `w1` one period later."""
     codes = coeff_codes([w0], [(w1 - w0) / period], coeff, {})
     return tuple(int(codes[k][0]) for k in ("a0", "a1", "b0", "b1"))
+
+
+def fit_nodes(fit: str, period: int) -> np.ndarray:
+    """Offsets (output samples since the epoch start) at which `fit` samples the ideal coefficient.
+
+    ``endpoint``: the start (the line runs to the next epoch's start, sampled as that epoch's);
+    ``lsq``: LSQ_NODES interior nodes; ``minimax``: MINIMAX_NODES over the whole epoch, both ends included.
+    """
+    if fit == "endpoint":
+        return np.zeros(1)
+    if fit == "lsq":
+        return (np.arange(LSQ_NODES) + 0.5) * period / LSQ_NODES
+    return np.linspace(0.0, period, MINIMAX_NODES)
+
+
+def minimax_line(t, y) -> tuple[np.ndarray, np.ndarray]:
+    """The line c0 + c1 t with the smallest largest error max_k |y_k - c0 - c1 t_k|, per column of `y`.
+
+    Remez exchange on the nodes: the best line's error alternates in sign with equal magnitude at
+    three nodes (the reference); the line levelled on a reference is solved in closed form, and the
+    node of largest error replaces the reference node that keeps the signs alternating, until no
+    node exceeds the levelled error.  The levelled error grows at every step, so the exchange ends
+    (MINIMAX_STEPS at most; a handful in practice).
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Increasing nodes, K >= 3.
+    y : array_like, shape (K, M)
+        Real values at the nodes, one column per line.
+
+    Returns
+    -------
+    c0, c1 : ndarray, shape (M,)
+        Value at t = 0 and slope of each column's line.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    k, m = y.shape
+    cols = np.arange(m)
+    tol = 1e-12 * np.max(np.abs(y), axis=0)  # rounding of the levelled solve, relative to the data
+    ref = np.empty((3, m), np.intp)
+    ref[0], ref[1], ref[2] = 0, k // 2, k - 1
+    for _ in range(MINIMAX_STEPS):
+        tr, yr = t[ref], y[ref, cols]
+        c1 = (yr[2] - yr[0]) / (tr[2] - tr[0])  # errors at references 0 and 2 are equal (+h)
+        h = 0.5 * ((yr[0] - c1 * tr[0]) - (yr[1] - c1 * tr[1]))  # ... and -h at reference 1
+        c0 = yr[0] - c1 * tr[0] - h
+        err = y - c0 - c1 * t[:, None]
+        j = np.argmax(np.abs(err), axis=0)
+        ej = err[j, cols]
+        active = np.abs(ej) > np.abs(h) * (1 + 1e-12) + tol
+        if not active.any():
+            break
+        p = (j > ref[0]).astype(int) + (j > ref[1]) + (j > ref[2])  # where j falls among the references
+        same = np.sign(ej) == np.where(h >= 0, 1.0, -1.0)  # the sign of references 0 and 2
+        r0, r1, r2 = ref
+        new = np.stack(
+            [
+                np.where((p == 0) | ((p == 1) & same), j, np.where((p == 3) & ~same, r1, r0)),
+                np.where(
+                    (p == 0) & ~same,
+                    r0,
+                    np.where(((p == 1) & ~same) | ((p == 2) & ~same), j, np.where((p == 3) & ~same, r2, r1)),
+                ),
+                np.where((p == 0) & ~same, r1, np.where(((p == 2) & same) | (p == 3), j, r2)),
+            ]
+        )
+        ref = np.where(active, new, ref)
+    return c0, c1
 
 
 def _rel_delays(sc: Tracking, t_s: np.ndarray, antennas: np.ndarray):
@@ -247,13 +319,9 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
         (ends - tau0_a) / 2.0**cfg.delay.frac_bits / period, cfg.delay.tau1_format, "tau1", sats, paths_per_ant
     )
 
-    # Coefficient samples: the epoch boundaries (endpoint) or LSQ_NODES interior nodes per epoch.
-    if fit == "endpoint":
-        dn = np.zeros(1)
-        rows_n = n_b
-    else:
-        dn = (np.arange(LSQ_NODES) + 0.5) * period / LSQ_NODES
-        rows_n = (n_b[:-1, None] + dn[None, :]).ravel()
+    # Coefficient samples: the epoch boundaries (endpoint) or the fit's nodes in every epoch.
+    dn = fit_nodes(fit, period)
+    rows_n = n_b if fit == "endpoint" else (n_b[:-1, None] + dn[None, :]).ravel()
     t_c = sc.t0_s + rows_n / fs_out
     # The fringe term uses the model delay, not the quantized register line: the LO phase of each
     # antenna is set by the physical path (g_j), so exp(-2 pi i f_LO tau_model) cancels it exactly and
@@ -280,12 +348,18 @@ def register_streams(cfg, sc: Tracking, first_epoch: int, n_epochs: int, fit: st
         c0 = c_all[:-1]
         c1 = c_all[1:] - c0
         c1 /= period
-    else:
+    elif fit == "lsq":
         # Least squares line over the nodes of each epoch: slope = cov(t, c) / var(t).
         cs = c_all.reshape(n_epochs, LSQ_NODES, -1)
         x = (dn - dn.mean())[None, :, None]
         c1 = np.sum(cs * x, axis=1) / np.sum(x * x)
         c0 = cs.mean(axis=1) - c1 * dn.mean()
+    else:
+        # Minimax line per register (a and b are separate lines) over the epoch's nodes.
+        cs = c_all.reshape(n_epochs, MINIMAX_NODES, -1).transpose(1, 0, 2).reshape(MINIMAX_NODES, -1)
+        re, im = (minimax_line(dn, part) for part in (cs.real, cs.imag))
+        c0 = (re[0] + 1j * im[0]).reshape(n_epochs, -1)
+        c1 = (re[1] + 1j * im[1]).reshape(n_epochs, -1)
     path_row = np.array([col_of[(t, b, a)] for a, _, t, b in topo.paths])
     reps = np.bincount(path_row, minlength=c_all.shape[1])  # paths per column: saturations count per path
     codes = coeff_codes(c0, c1, cfg.coeff, sats, reps)

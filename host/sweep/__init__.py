@@ -76,7 +76,8 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
     store = Store(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for r in plan.realizations:
-        metrics.make_ideal(plan, r, str(out_dir))
+        for design in plan.null_designs(points):
+            metrics.make_ideal(plan, r, str(out_dir), design=design)
     missing = [(k, rc) for k, rc in inputs_needed(plan, points) if not store.has("adc", k)]
     if missing:
         threads = runner.threads_for(len(missing)) if runner.scheduler is None else None
@@ -112,32 +113,48 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
 IDEAL_NULLS = {"null_db": ("null_re_max_db", "re beam max"), "null_rejection_db": ("null_depth_db", "re nulling off")}
 
 
-def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> None:
+def check_reachable(plan: Plan, thresholds: dict, out_dir: Path) -> list[str]:
     """Refuse, before any simulation, a null requirement that the ideal weights (float model) miss themselves
-    (and so cache every realization's float model and ideal coefficients)."""
+    (and so cache every realization's float model and ideal coefficients).  With several null designs
+    swept, only one that every design misses is refused; the warnings returned name the designs that miss."""
     limits = {name: thresholds.get(name) for name in IDEAL_NULLS if thresholds.get(name) is not None}
     if not limits:
-        return
-    for r in plan.realizations:
+        return []
+    designs = plan.null_designs(plan.points)
+    missed: dict[int, str] = {}  # design index -> what it misses, first realization
 
-        def check(doc: dict, r=r) -> None:
-            for name, limit in limits.items():
-                figure, ref = IDEAL_NULLS[name]
-                if doc[figure] > limit:
-                    refuse(name, limit, doc[figure], ref, r)
+    def text(name: str, limit: float, ideal_db: float, ref: str, r, design: dict) -> str:
+        sc = plan.scenario
+        own = f", null design {', '.join(f'{k} = {v}' for k, v in design.items())}" if design else ""
+        return (
+            f"--require {name}={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
+            f"{ideal_db:.1f} dB {ref} on scenario {plan.scenario_name} ({len(plan.antennas)} antennas, "
+            f"{sc.window_ms:g} ms window, seed {r.seed}, LEO at {r.leo_elevation_deg:g} deg{own})"
+        )
 
-        def refuse(name: str, limit: float, ideal_db: float, ref: str, r) -> None:
-            sc = plan.scenario
-            raise SweepError(
-                f"--require {name}={limit:g}: the ideal weights (float model, no registers or rounding) reach only "
-                f"{ideal_db:.1f} dB {ref} on scenario {plan.scenario_name} ({len(plan.antennas)} antennas, "
-                f"{sc.window_ms:g} ms window, seed {r.seed}, LEO at {r.leo_elevation_deg:g} deg): no width or "
-                "update rate can meet it.  "
-                f"Judge what the datapath loses against them instead (--require {name}=off --require null_loss_db=1), "
-                "relax the limit, or change the null design (null_points, depth_db in [sweep.scenario])"
-            )
+    for i, design in enumerate(designs):
+        for r in plan.realizations:
 
-        metrics.make_ideal(plan, r, str(out_dir), check)
+            def check(doc: dict, r=r, i=i, design=design) -> None:
+                for name, limit in limits.items():
+                    figure, ref = IDEAL_NULLS[name]
+                    if doc[figure] > limit:
+                        missed.setdefault(i, text(name, limit, doc[figure], ref, r, design))
+                        if len(designs) == 1:
+                            raise SweepError(
+                                f"{missed[i]}: no width or update rate can meet it.  Judge what the datapath loses "
+                                f"against them instead (--require {name}=off --require null_loss_db=1), relax the "
+                                "limit, or change the null design (null_points, depth_db in [sweep.scenario], or "
+                                "--param null.depth_db, null.points, null.method)"
+                            )
+
+            metrics.make_ideal(plan, r, str(out_dir), check, design)
+    if len(missed) == len(designs):
+        raise SweepError(
+            f"every null design swept misses its null requirement with ideal weights, so no point can pass: "
+            f"{'; '.join(missed.values())}"
+        )
+    return [f"{t}: the points of this null design cannot pass" for t in missed.values()]
 
 
 def _confirmation(plan: Plan, mins: dict):
@@ -148,7 +165,7 @@ def _confirmation(plan: Plan, mins: dict):
 
 
 def sweep(
-    params: dict[str, list[int]],
+    params: dict[str, list],
     out_dir: str = "out/sweep",
     thresholds: dict | list | None = None,
     scenario: dict | None = None,
@@ -167,7 +184,7 @@ def sweep(
 
     Parameters
     ----------
-    params : dict of str to list of int
+    params : dict of str to list
         The grid, e.g. ``{"rates.coeff_rate_hz": [500, 1000, 2000]}``.
     out_dir : str
         points.jsonl (resume log), inputs/ and refs/ (caches), sweep.csv, sweep.json, sweep_*.png.
@@ -222,13 +239,16 @@ def sweep(
             print(f"  warning: {w}")
     n_workers = min(workers or os.cpu_count() or 1, len(plan.points))
     with stop_on_signals(), Runner(n_workers, scheduler) as runner:
-        check_reachable(plan, th, out)
+        unreachable = check_reachable(plan, th, out)
+        if not quiet:
+            for w in unreachable:
+                print(f"  warning: {w}")
         records = run_plan(plan, plan.points, out, runner, quiet)
         mins = minimum(records, plan.params, th, plan.flags, fs_out)
         conf_pt = _confirmation(plan, mins)
         conf = run_plan(plan, [conf_pt], out, runner, quiet=True)[0] if conf_pt is not None else None
     found = [f"{n}: {f['text']}" for n, m in mins.items() for f in m["flags"] if f.get("reason") == "no_effect"]
-    warnings = plan.warnings + found
+    warnings = plan.warnings + unreachable + found
     files = {"csv": str(out / "sweep.csv"), "json": str(out / "sweep.json")}
     write_csv(out / "sweep.csv", records, list(plan.params), th, plan.code_version)
     files.update(plot(records, plan.params, th, mins, fs_out, plan.describe(), out))

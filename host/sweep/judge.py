@@ -168,15 +168,14 @@ def status(checks: dict[str, str]) -> str:
 
 
 def finest(params: dict[str, list[int]], name: str) -> int:
-    vals = params[name]
-    return max(vals) if PARAMS[name].finer_is_larger else min(vals)
+    return max(params[name], key=PARAMS[name].rank)
 
 
 def along(records: list[dict], params: dict[str, list[int]], name: str) -> list[dict]:
     """The records along `name`, coarse to fine, with the other parameters at their finest swept values."""
     others = {n: finest(params, n) for n in params if n != name}
     line = [r for r in records if all(r["params"][n] == v for n, v in others.items())]
-    return sorted(line, key=lambda r: r["params"][name], reverse=not PARAMS[name].finer_is_larger)
+    return sorted(line, key=lambda r: PARAMS[name].rank(r["params"][name]))
 
 
 def _tolerance(req: str | None, fraction: float, tol_db: float) -> float:

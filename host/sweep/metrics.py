@@ -77,10 +77,10 @@ def _input(plan: Plan, r: Realization, config: dict, store: Store):
     return store.open_input(plan.input_key(r, config["adc"]))
 
 
-def _prepare(plan: Plan, config: dict, r: Realization, inp):
+def _prepare(plan: Plan, config: dict, r: Realization, inp, fields: dict):
     from ..leo.run import prepare
 
-    rs = plan.scenario_for(config["rates"]["coeff_period_samples"], r)
+    rs = plan.scenario_for(config["rates"]["coeff_period_samples"], r, **fields)
     return prepare(rs, Config.from_dict(config), antennas=plan.antennas, adc=(inp.samples, inp.clips), n_threads=1)
 
 
@@ -94,7 +94,8 @@ def _emulate(prep, inp):
 
 def reference_key(plan: Plan, point: Point, r: Realization) -> str:
     ref = reference_dict(point.config)
-    return digest({"input": plan.input_key(r, ref["adc"]), "config": ref, "scenario": plan.scenario.to_dict()})
+    sc = {**plan.scenario.to_dict(), **point.scenario}  # the point's fit and null design shape the reference too
+    return digest({"input": plan.input_key(r, ref["adc"]), "config": ref, "scenario": sc})
 
 
 def reference_beams(plan: Plan, point: Point, r: Realization, store: Store) -> np.ndarray:
@@ -104,7 +105,7 @@ def reference_beams(plan: Plan, point: Point, r: Realization, store: Store) -> n
 
     def make():
         inp = _input(plan, r, ref, store)
-        prep = _prepare(plan, ref, r, inp)
+        prep = _prepare(plan, ref, r, inp, point.scenario)
         beams, _ = _emulate(prep, inp)
         return beams[:, prep.n_w0 : prep.n_total], {"beam_frac": ref["beam"]["frac"], "what": "reference beams"}
 
@@ -259,9 +260,9 @@ def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store)
 
     t0 = time.perf_counter()
     inp = _input(plan, r, point.config, store)
-    prep = _prepare(plan, point.config, r, inp)
+    prep = _prepare(plan, point.config, r, inp, point.scenario)
     beams, sat = _emulate(prep, inp)
-    c_id, _, doc = store.open("ideal", ideal_key(plan, r))
+    c_id, _, doc = store.open("ideal", ideal_key(plan, r, point.null_design))
     fig, _ = measure(prep, beams, sat, float_model_from(doc["float_model"]))
     out = coefficient_errors(prep, np.asarray(c_id))
     ref = reference_beams(plan, point, r, store)
@@ -316,6 +317,7 @@ def evaluate_point(plan: Plan, point: Point, out_dir: str) -> dict:
         "key": point.key,
         "params": point.params,
         "config": point.config,
+        "scenario": point.scenario,
         "metrics": worst,
         "spread": spread,
         "realizations": [
@@ -327,22 +329,26 @@ def evaluate_point(plan: Plan, point: Point, out_dir: str) -> dict:
     }
 
 
-def ideal_key(plan: Plan, r: Realization) -> str:
-    return digest({"input": plan.input_key(r, plan.base_config["adc"]), "scenario": plan.scenario.to_dict()})
+def ideal_key(plan: Plan, r: Realization, design: dict | None = None) -> str:
+    """Key of the float model and ideal coefficients of `r` with null design `design` (a point's
+    :attr:`~host.sweep.plan.Point.null_design`; the plan's own when empty)."""
+    sc = {**plan.scenario.to_dict(), **(design or {})}
+    return digest({"input": plan.input_key(r, plan.base_config["adc"]), "scenario": sc})
 
 
-def make_ideal(plan: Plan, r: Realization, out_dir: str, check=None) -> dict:
-    """The float model and ideal coefficients of `r` into the cache, unless there; returns the metadata.
+def make_ideal(plan: Plan, r: Realization, out_dir: str, check=None, design: dict | None = None) -> dict:
+    """The float model and ideal coefficients of `r` with null design `design` into the cache, unless
+    there; returns the metadata.
 
     check(float_doc), if given, sees the float model first (:func:`float_doc`, seconds) and may raise
     before the ideal coefficients (tens of seconds on the full array) are computed."""
     from ..leo.run import prepare
 
     store = Store(out_dir)
-    key = ideal_key(plan, r)
+    key = ideal_key(plan, r, design)
 
     def make():
-        rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r)
+        rs = plan.scenario_for(plan.base_config["rates"]["coeff_period_samples"], r, **(design or {}))
         prep = prepare(rs, Config.from_dict(plan.base_config), antennas=plan.antennas, simulate=False)
         doc = float_doc(prep)
         if check:

@@ -34,15 +34,17 @@ import numpy as np
 from ifproc.datapath.config import Config
 from ifproc.errors import ConfigError, as_int
 
-from .params import MAX_POINTS, PARAMS, POINTS_LIMIT, SIM_ADC_MAX_BITS, SweepError, reference_dict
+from .params import MAX_POINTS, PARAMS, POINTS_LIMIT, SIM_ADC_MAX_BITS, SweepError, parse_values, reference_dict
 
 REDUCED = {"antennas": "8", "settle_ms": 0.1, "window_ms": 1.0}  # the default: ~0.5 s a point on ATA-42
 MIN_EPOCHS = 2  # update periods of the slowest swept rate in the window, for "epoch" parameters
 WINDOW_STEP_MS = 0.1  # a lengthened window is a whole number of these (a multiple of every DFT bin in use)
 LEO_STEP_DEG = 1.0  # LEO elevation step between input realizations (--seeds)
 MAX_SEEDS = 16
+# Scenario fields that set the ideal (float model) weights but not the ADC samples: the null design.
+NULL_DESIGN_FIELDS = ("null_points", "depth_db", "method")
 # Scenario fields that do not change the ADC samples (everything else keys the input cache).
-NOT_INPUT_FIELDS = ("name", "null_bandwidth_hz", "null_points", "depth_db", "method", "coeff_period_samples")
+NOT_INPUT_FIELDS = ("name", "null_bandwidth_hz", *NULL_DESIGN_FIELDS, "coeff_fit", "coeff_period_samples")
 
 
 def digest(obj) -> str:
@@ -60,11 +62,18 @@ class Realization:
 
 @dataclass(frozen=True)
 class Point:
-    """One grid point: the swept values and the full configuration they give (every width)."""
+    """One grid point: the swept values, the full configuration they give (every width) and the
+    scenario fields they set beyond the plan's (the fit, the null design)."""
 
     params: dict
     config: dict  # Config.to_dict(): topology, rates (the point's update period), every width and mode
     key: str
+    scenario: dict = field(default_factory=dict)  # LeoScenario fields: coeff_fit, depth_db, method, null_points
+
+    @property
+    def null_design(self) -> dict:
+        """The scenario fields of the point that set its ideal weights (:data:`NULL_DESIGN_FIELDS`)."""
+        return {k: v for k, v in self.scenario.items() if k in NULL_DESIGN_FIELDS}
 
     @property
     def period_samples(self) -> int:
@@ -84,7 +93,7 @@ class Plan:
     antennas: tuple[str, ...]
     antenna_spec: str
     realizations: tuple[Realization, ...]
-    params: dict[str, list[int]]
+    params: dict[str, list]
     base_config: dict
     points: list[Point]
     code_version: str
@@ -93,11 +102,20 @@ class Plan:
     warnings: list[str] = field(default_factory=list)
     flags: dict[str, list[dict]] = field(default_factory=dict)
 
-    def scenario_for(self, period_samples: int, r: Realization):
-        """The LeoScenario with update period `period_samples` on realization `r`."""
+    def scenario_for(self, period_samples: int, r: Realization, **fields):
+        """The LeoScenario with update period `period_samples` on realization `r`, and `fields` (a point's
+        :attr:`Point.scenario`) replaced."""
         return dataclasses.replace(
-            self.scenario, seed=r.seed, leo_elevation_deg=r.leo_elevation_deg, coeff_period_samples=period_samples
+            self.scenario,
+            seed=r.seed,
+            leo_elevation_deg=r.leo_elevation_deg,
+            coeff_period_samples=period_samples,
+            **fields,
         )
+
+    def null_designs(self, points) -> list[dict]:
+        """The distinct null designs of `points` (:attr:`Point.null_design`; {} is the scenario's own)."""
+        return list({digest(p.null_design): p.null_design for p in points}.values())
 
     def input_key(self, r: Realization, adc: dict) -> str:
         """Key of the ADC input of realization `r` in ADC format `adc` (config dict's ``adc``)."""
@@ -118,17 +136,23 @@ class Plan:
         label = ", ".join(f"{n}={v}" for n, v in values.items())
         d = json.loads(json.dumps(self.base_config))
         s = {"coeff_period_samples": d["rates"]["coeff_period_samples"]}
-        for n, v in values.items():
+        canonical = {}
+        for n in sorted(values, key=lambda n: PARAMS[n].frac_of is not None):  # a fraction after its width's tie
             try:
-                PARAMS[n].apply(d, s, v)
+                canonical[n] = PARAMS[n].check(values[n])
             except SweepError as e:
-                raise SweepError(f"point ({label}): {n} = {v}: {e}") from None
+                raise SweepError(f"point ({label}): {n}: {values[n]!r} {e}") from None
+            try:
+                PARAMS[n].apply(d, s, canonical[n])
+            except SweepError as e:
+                raise SweepError(f"point ({label}): {n} = {canonical[n]}: {e}") from None
+        values = {n: canonical[n] for n in values}
         if "adc.bits" in values and values["adc.bits"] > SIM_ADC_MAX_BITS:
             raise SweepError(
                 f"point ({label}): adc.bits {values['adc.bits']} exceeds {SIM_ADC_MAX_BITS}, "
                 "the host simulator's int8 ADC codes"
             )
-        d["rates"]["coeff_period_samples"] = s["coeff_period_samples"]
+        d["rates"]["coeff_period_samples"] = s.pop("coeff_period_samples")
         from ..scenario import ScenarioError
 
         try:
@@ -136,7 +160,7 @@ class Plan:
         except ConfigError as e:  # from_dict's messages start with the source: the point
             raise SweepError(str(e)) from None
         try:
-            dataclasses.replace(self.scenario, coeff_period_samples=s["coeff_period_samples"])
+            dataclasses.replace(self.scenario, coeff_period_samples=d["rates"]["coeff_period_samples"], **s)
             Config.from_dict(reference_dict(cfg.to_dict()), source=f"reference for point ({label})")
         except (ConfigError, ScenarioError) as e:
             raise SweepError(f"point ({label}): {e}") from None
@@ -151,7 +175,7 @@ class Plan:
                 "code": self.code_version,
             }
         )
-        return Point(dict(values), cd, key)
+        return Point(dict(values), cd, key, s)
 
     def describe(self) -> str:
         """One line: what is swept on."""
@@ -231,18 +255,24 @@ def realizations(sc, k: int) -> tuple[Realization, ...]:
     return tuple(out)
 
 
-def _prepare_or_refuse(plan: Plan, period: int, r: Realization):
-    """Register streams only (no samples); nulls the antennas cannot form are refused with what to change."""
+def _prepare_or_refuse(plan: Plan, period: int, r: Realization, design: dict | None = None):
+    """Register streams only (no samples) with null design `design` (scenario fields over the plan's);
+    nulls the antennas cannot form are refused with what to change."""
     from ..leo.run import prepare
     from ..scenario import ScenarioError
 
+    design = design or {}
     try:
         return prepare(
-            plan.scenario_for(period, r), Config.from_dict(plan.base_config), antennas=plan.antennas, simulate=False
+            plan.scenario_for(period, r, **design),
+            Config.from_dict(plan.base_config),
+            antennas=plan.antennas,
+            simulate=False,
         )
     except ScenarioError as e:
+        with_design = f" with the null design {', '.join(f'{k} = {v}' for k, v in design.items())}" if design else ""
         raise SweepError(
-            f"{e}.  Scenario {plan.scenario_name} on {len(plan.antennas)} antennas ({plan.antenna_spec}) "
+            f"{e}.  Scenario {plan.scenario_name} on {len(plan.antennas)} antennas ({plan.antenna_spec}){with_design} "
             "cannot null this band: sweep more antennas (--antennas all, or outer:N with a larger N), "
             "or set a narrower null_bandwidth_hz or a lower freq_hz in [sweep.scenario]"
         ) from None
@@ -272,10 +302,12 @@ def pin_null_points(plan: Plan) -> None:
 
 
 def check_nulls(plan: Plan) -> None:
-    """Refuse, before any work, a scenario whose nulls the selected antennas cannot form (any realization or rate)."""
+    """Refuse, before any work, a scenario whose nulls the selected antennas cannot form (any realization,
+    rate or null design)."""
     for r in plan.realizations:
         for period in sorted({p.period_samples for p in plan.points}):
-            _prepare_or_refuse(plan, period, r)
+            for design in plan.null_designs([p for p in plan.points if p.period_samples == period]):
+                _prepare_or_refuse(plan, period, r, design)
 
 
 def check_window(plan: Plan) -> None:
@@ -340,7 +372,7 @@ def config_file(path: str) -> tuple[Config, dict]:
 
 
 def build_plan(
-    params: dict[str, list[int]],
+    params: dict[str, list],
     scenario_name: str = "default",
     scenario: dict | None = None,
     base: Config | None = None,
@@ -355,7 +387,7 @@ def build_plan(
 
     Parameters
     ----------
-    params : dict of str to list of int
+    params : dict of str to list
         The grid (:data:`host.sweep.params.PARAMS` names).
     scenario_name : str
         A built-in LEO scenario or a ``.toml`` file (host.scenario.load_scenario).
@@ -384,9 +416,7 @@ def build_plan(
 
     if not params:
         raise SweepError("no parameters to sweep: give --param NAME=VALUES (known: " + ", ".join(PARAMS) + ")")
-    for n in params:
-        if n not in PARAMS:
-            raise SweepError(f"--param {n}: unknown parameter (known: {', '.join(PARAMS)})")
+    params = {n: parse_values(n, list(v) if isinstance(v, (list, tuple)) else v) for n, v in params.items()}
     size = math.prod(len(v) for v in params.values())
     if size > MAX_POINTS:
         raise SweepError(f"--param: {' x '.join(str(len(v)) for v in params.values())} = {size} points; {POINTS_LIMIT}")

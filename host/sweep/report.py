@@ -178,7 +178,13 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
     for name in params:
         line = along(records, params, name)
         is_rate = name in RATE_PARAMS
-        xs = [rate_hz(name, r["params"][name], fs_out_hz) if is_rate else r["params"][name] for r in line]
+        vals = [r["params"][name] for r in line]
+        named = PARAMS[name].domain.kind == "name"  # names at evenly spaced positions, coarse to fine
+
+        def x_of(v, vals=vals, named=named, is_rate=is_rate):
+            return vals.index(v) if named else rate_hz(name, v, fs_out_hz) if is_rate else v
+
+        xs = [x_of(v) for v in vals]
         fig, axes = plt.subplots(2, 3, figsize=(13, 7.5))
         for ax, (m, m2, label, req, logy) in zip(axes.ravel(), PANELS):
             ys = [r["metrics"][m] for r in line]
@@ -201,9 +207,9 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
                 ax.axhline(lim, color="r", lw=1.2, ls=":", label=f"requirement {lim:g}")
             mv = mins[name]["value"]
             if mv is not None:
-                ax.axvline(rate_hz(name, mv, fs_out_hz) if is_rate else mv, color="g", lw=1.2, ls="--", label="minimum")
+                ax.axvline(x_of(mv), color="g", lw=1.2, ls="--", label="minimum")
             if is_rate and mins[name].get("knee") is not None:
-                ax.axvline(rate_hz(name, mins[name]["knee"], fs_out_hz), color="C1", lw=1, ls="-.", label="knee")
+                ax.axvline(x_of(mins[name]["knee"]), color="C1", lw=1, ls="-.", label="knee")
             if logy:
                 ax.set_yscale("log")
             elif m == "sat_datapath":
@@ -211,7 +217,8 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
             if is_rate:
                 ax.set_xscale("log")
             ax.set_xticks(xs)
-            ax.set_xticklabels([f"{x:g}" for x in xs], rotation=45 if len(xs) > 6 else 0, fontsize=8)
+            labels = [str(v) for v in vals] if named else [f"{x:g}" for x in xs]
+            ax.set_xticklabels(labels, rotation=45 if named or len(xs) > 6 else 0, fontsize=8)
             if is_rate:
                 ax.minorticks_off()
             ax.set_xlabel("coefficient update rate (Hz)" if is_rate else f"{name} ({PARAMS[name].unit})", fontsize=9)

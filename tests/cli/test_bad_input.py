@@ -528,7 +528,7 @@ SWEEP = [
     case("antennas-outer-zero", [*REG, "--antennas", "outer:0"], "--antennas outer:0: N = 0 must be in [1, 42]"),
     case("pols-twice", [*REG, "--pols", "X,X"], "--pols X,X: expected X, Y or X,Y"),
     case("pols-empty", [*REG, "--pols", ""], "--pols : expected X, Y or X,Y"),
-    case("value-zero", ["sweep", "--param", "coeff.reg_bits=0"], "point (coeff.reg_bits=0): coeff.reg_bits: 0 must be"),
+    case("value-zero", ["sweep", "--param", "coeff.reg_bits=0"], "--param coeff.reg_bits=0: coeff.reg_bits: 0 must be"),
     case("value-negative", ["sweep", "--param", "coeff.reg_bits=-5"], "coeff.reg_bits: -5 must be an integer"),
     case("value-huge", ["sweep", "--param", "coeff.reg_bits=1000"], "coeff.reg_bits: 1000 must be an integer"),
     case("values-repeated", ["sweep", "--param", "coeff.reg_bits=8,8"], "--param coeff.reg_bits=8,8: repeated values"),
@@ -541,8 +541,8 @@ SWEEP = [
     ),
     case(
         "grid-huge",
-        ["sweep", "--param", "coeff.reg_bits=8:40", "--param", "fir.n_phases=1:400"],
-        "--param: 33 x 400 = 13200 points; a sweep has at most",
+        ["sweep", "--param", "coeff.reg_bits=3:32", "--param", "fir.n_phases=1:400"],
+        "--param: 30 x 400 = 12000 points; a sweep has at most",
     ),
     case(
         "param-twice",
@@ -552,10 +552,23 @@ SWEEP = [
     case(
         "rate-zero",
         ["sweep", "--param", "rates.coeff_rate_hz=0"],
-        "rates.coeff_rate_hz = 0: must be in [1, 103000000] Hz",
+        "rates.coeff_rate_hz: 0 must be an integer >= 1 (dividing fs_out)",
     ),
-    case("rate-negative", ["sweep", "--param", "rates.coeff_rate_hz=-1000"], "rates.coeff_rate_hz = -1000: must be in"),
+    case("rate-negative", ["sweep", "--param", "rates.coeff_rate_hz=-1000"], "rates.coeff_rate_hz: -1000 must be an"),
+    case(
+        "rate-huge",
+        ["sweep", "--param", "rates.coeff_rate_hz=200000000"],
+        "rates.coeff_rate_hz = 200000000: must be at most fs_out = 103000000 Hz",
+    ),
     case("phases-zero", ["sweep", "--param", "fir.n_phases=0"], "fir.n_phases: 0 must be an integer in [1, 4096]"),
+    case("mode-unknown", ["sweep", "--param", "beam.quantization=ROUND"], "beam.quantization: 'ROUND' must be one of"),
+    case("fit-unknown", ["sweep", "--param", "host.fit=spline"], "host.fit: 'spline' must be one of endpoint, lsq"),
+    case(
+        "passband-one",
+        ["sweep", "--param", "fir.passband_fraction=0.5,1"],
+        "fir.passband_fraction: 1.0 must be a finite number in (0, 1)",
+    ),
+    case("frac-range", ["sweep", "--param", "fir.tap_frac=8:60:4"], "fir.tap_frac: 52 must be an integer in [0, 48]"),
     case("phases-huge", ["sweep", "--param", "fir.n_phases=100000"], "fir.n_phases: 100000 must be an integer"),
     case("no-params", ["sweep", "--out", "{tmp}/o"], "no parameters to sweep: give --param NAME=VALUES"),
     case("out-empty", ["sweep", "--param", "coeff.reg_bits=18", "--out", " "], "--out ' ': empty"),
@@ -616,17 +629,17 @@ SWEEP = [
             (
                 "values-bool",
                 "[sweep.params]\ncoeff.reg_bits = [true]\n",
-                "s.toml: sweep.params coeff.reg_bits=[True]: need at least one integer",
+                "s.toml: sweep.params coeff.reg_bits=[True]: coeff.reg_bits: True must be an integer in [2, 32]",
             ),
             (
                 "values-float",
                 "[sweep.params]\ncoeff.reg_bits = [1.5]\n",
-                "s.toml: sweep.params coeff.reg_bits=[1.5]: need at least one integer",
+                "s.toml: sweep.params coeff.reg_bits=[1.5]: coeff.reg_bits: 1.5 must be an integer in [2, 32]",
             ),
             (
                 "values-empty",
                 "[sweep.params]\ncoeff.reg_bits = []\n",
-                "s.toml: sweep.params coeff.reg_bits=[]: need at least one integer",
+                "s.toml: sweep.params coeff.reg_bits=[]: need at least one value",
             ),
         )
     ),

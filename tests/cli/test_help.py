@@ -11,6 +11,7 @@ import pytest
 
 from host.scenario import KINDS, builtin_names, load_scenario
 from host.sweep.judge import REQUIREMENTS
+from host.sweep.params import PARAMS
 from ifproc.cli import main
 from ifproc.datapath.config import TAP_STAGES
 from ifproc.formats.export import FORMATS
@@ -89,3 +90,10 @@ def test_the_help_and_config_load_no_host_formats_or_warp(argv):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     loaded = {"host", "numpy"} if argv == ["run", "--help"] else set()  # run's help lists host's scenarios
     assert out.stdout.strip() == str(sorted(loaded)), out.stderr
+
+
+def test_sweep_help_lists_every_parameter_with_its_values(capsys, monkeypatch):
+    text = " ".join(_help(["sweep"], capsys, monkeypatch).split())
+    for name, p in PARAMS.items():
+        assert f"{name} {p.domain.text(p.unit)}" in text, name
+    assert "fir.passband_fraction (0, 1) of Nyquist" in text and "host.fit endpoint, lsq, minimax" in text

@@ -162,6 +162,37 @@ def test_confirmation_point_of_a_grid(tmp_path):
     assert doc["confirmation"]["result"] == "pass" and doc["confirmation"]["params"] == mins
 
 
+def test_fit_and_null_design_sweep_each_on_its_own_ideal_weights(tmp_path, capsys):
+    """A grid over the host's fit (from the file, a name in any case) and the null design (a number on the
+    command line): one ADC input, one float model per null design, one reference per point."""
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        '[sweep.params]\nhost.fit = ["endpoint", "MINIMAX"]\n[sweep.scenario]\n'
+        + "".join(f"{k} = {v}\n" for k, v in TINY.items())
+    )
+    out = tmp_path / "o"
+    argv = ["sweep", "--toml", str(toml), "--param", "null.depth_db=30,60", "--out", str(out), "--workers", "1"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out  # the design the ideal weights miss is a warning, not a refusal
+    assert "null design depth_db = 30.0): the points of this null design cannot pass" in text
+    cached = (("inputs", "adc"), ("inputs", "ideal"), ("refs", "ref"))
+    assert [len(list((out / d).glob(f"{k}-*.json"))) for d, k in cached] == [1, 2, 4]
+    doc = json.loads((out / "sweep.json").read_text())
+    m = {(p["params"]["host.fit"], p["params"]["null.depth_db"]): p["metrics"] for p in doc["points"]}
+    assert doc["points"][-1]["scenario"] == {"coeff_fit": "minimax", "depth_db": 60.0}
+    # the ideal weights are the null design's (measured -49.8 and -81.4 dB re beam max), whatever the fit
+    for fit in ("endpoint", "minimax"):
+        assert m[fit, 30.0]["float_null_re_max_db"] > m[fit, 60.0]["float_null_re_max_db"] + 20
+    assert m["endpoint", 30.0]["float_null_re_max_db"] == m["minimax", 30.0]["float_null_re_max_db"]
+    # the fit changes the registers: the deep design's weights move fast, the minimax line follows them
+    # closer than the endpoint line (measured 0.22 % and 0.27 %)
+    assert m["minimax", 60.0]["amp_max_pct"] < 0.9 * m["endpoint", 60.0]["amp_max_pct"]
+    assert doc["minimum"]["null.depth_db"]["statuses"] == {"30.0": "fail", "60.0": "unresolved"}
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [(r["host.fit"], r["null.depth_db"]) for r in rows][:2] == [("endpoint", "30.0"), ("endpoint", "60.0")]
+    assert (out / "sweep_host_fit.png").stat().st_size > 10_000
+
+
 @pytest.mark.slow  # the reduced default with a 2 ms window, 6 points (~10 s)
 def test_slopes_and_rates_on_the_reduced_default_warn_and_flag(tmp_path, capsys):
     args = ["sweep", "--param", "coeff.slope_bits=4,8,18", "--param", "rates.coeff_rate_hz=1000,2000"]

@@ -76,6 +76,54 @@ def test_least_squares_fit_beats_endpoint_in_mid_epoch():
     assert err["ls"] < err["ep"]
 
 
+def _levelled_errors(t, y):
+    """The levelled error |h| of the line through every reference of three nodes (K choose 3, per column):
+    on a finite set the best line's largest error is the largest of them (de la Vallee Poussin)."""
+    import itertools
+
+    best = np.zeros(y.shape[1])
+    for a, b, c in itertools.combinations(range(len(t)), 3):
+        c1 = (y[c] - y[a]) / (t[c] - t[a])
+        best = np.maximum(best, np.abs(0.5 * ((y[a] - c1 * t[a]) - (y[b] - c1 * t[b]))))
+    return best
+
+
+def test_minimax_line_is_the_best_line_on_its_nodes():
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 1030.0, 9)
+    smooth = np.cos(2 * np.pi * rng.uniform(0.2, 1.5, 40) * t[:, None] / 1030 + rng.uniform(0, 6, 40))
+    for y in (smooth, rng.normal(size=(9, 200))):  # a rotating coefficient, and data with no shape at all
+        c0, c1 = S.minimax_line(t, y)
+        peak = np.max(np.abs(y - c0 - c1 * t[:, None]), axis=0)
+        assert np.allclose(peak, _levelled_errors(t, y), rtol=1e-9, atol=1e-15)
+        a = np.stack([np.ones_like(t), t], axis=1)
+        lsq = np.max(np.abs(y - a @ np.linalg.lstsq(a, y, rcond=None)[0]), axis=0)
+        ends = np.max(np.abs(y - y[0] - (y[-1] - y[0]) * (t[:, None] - t[0]) / (t[-1] - t[0])), axis=0)
+        assert np.all(peak <= lsq * (1 + 1e-12)) and np.all(peak <= ends * (1 + 1e-12))
+        assert np.mean(peak) < 0.9 * np.mean(lsq)  # and strictly better where the data are not a line
+    line = 0.25 - 3e-4 * t[:, None] + np.zeros((1, 3))
+    c0, c1 = S.minimax_line(t, line)
+    assert np.allclose(c0, 0.25, rtol=0, atol=1e-15) and np.allclose(c1, -3e-4, rtol=0, atol=1e-18)
+
+
+def test_minimax_fit_has_the_smallest_peak_error():
+    cfg = SMALL.replace(rates=Rates(coeff_period_samples=103_000 * 4))  # 250 Hz epochs: curvature shows
+    sc = _scenario(tuning_freqs_hz=(11.2e9,))
+    from host.model.delays import bulk_delay_s, set_delay_s
+
+    n = np.arange(0, 3 * 412_000, 1_000)
+    t_s = sc.t0_s + n / 103e6
+    model_s = set_delay_s(sc.array.subset(sc.array.names[:8]), sc.source.direction_enu(t_s), bulk_delay_s(sc.array))
+    truth = S.coefficients(sc, t_s, np.arange(8), [(0, 0)], model_s)[:, 0, :]
+    peak = {}
+    for fit in S.FITS:
+        err = S.stream_value(S.register_streams(cfg, sc, 0, 3, fit=fit), cfg, n)[:, :8] - truth
+        peak[fit] = max(np.abs(err.real).max(), np.abs(err.imag).max())  # per register: a and b lines
+    assert peak["minimax"] < 0.8 * peak["lsq"] and peak["lsq"] < peak["endpoint"]  # measured 0.0052, 0.0072, 0.0103
+    with pytest.raises(ValueError, match="fit: 'cubic' is not one of"):
+        S.register_streams(cfg, sc, 0, 1, fit="cubic")
+
+
 def test_fringe_term_rotates_with_the_model_delay():
     """Without a LEO, c_j = exp(-2 pi i f_LO tau_j) with the model (unquantized) set delay: the LO
     phase of the physical path, which the register line only approximates to its LSB."""

@@ -58,6 +58,21 @@ def test_applied_coefficients_equal_the_emulator_taps(tiny_plan):
                 assert np.array_equal(got[:, a], want), (b, p)
 
 
+def test_cache_keys_follow_the_null_design_and_the_fit():
+    """The ideal weights (float model, ideal coefficients) change with the null design and nothing else a
+    point sets; the wide-width reference changes with the fit too.  No point reuses another's."""
+    plan = sw.build_plan({"null.depth_db": [40, 60], "host.fit": ["endpoint", "minimax"]}, scenario=TINY)
+    r = plan.realizations[0]
+    by = {(p.params["null.depth_db"], p.params["host.fit"]): p for p in plan.points}
+    ideal = {k: metrics.ideal_key(plan, r, p.null_design) for k, p in by.items()}
+    assert ideal[40.0, "endpoint"] == ideal[40.0, "minimax"] != ideal[60.0, "endpoint"] == ideal[60.0, "minimax"]
+    assert ideal[60.0, "endpoint"] == metrics.ideal_key(plan, r)  # 60 dB: the scenario's own design
+    assert len({metrics.reference_key(plan, p, r) for p in plan.points}) == 4
+    for method in ("svd", "iterated"):
+        other = sw.build_plan({"null.method": [method], "null.points": [5]}, scenario=TINY)
+        assert metrics.ideal_key(other, r, other.points[0].null_design) not in ideal.values()
+
+
 def test_cached_input_is_the_simulation(tiny_plan, tmp_path, monkeypatch):
     import host.leo.simulate
 

@@ -70,7 +70,8 @@ def test_bad_scenario_requests_name_flag_and_value(kw, msg):
     [
         ({"coeff.reg_bitz": [8]}, "--param coeff.reg_bitz: unknown parameter"),
         ({"rates.coeff_rate_hz": [333]}, r"rates.coeff_rate_hz = 333: 103000000 / 333 is not a whole number"),
-        ({"rates.coeff_rate_hz": [0]}, r"rates.coeff_rate_hz = 0: must be in \[1, 103000000\] Hz"),
+        ({"rates.coeff_rate_hz": [0]}, r"rates.coeff_rate_hz: 0 must be an integer >= 1 \(dividing fs_out\)"),
+        ({"rates.coeff_rate_hz": [206_000_000]}, r"rates.coeff_rate_hz = 206000000: must be at most fs_out"),
         ({"rates.coeff_rate_hz": [1000], "rates.coeff_period_samples": [103000]}, "sweep one of"),
         ({"rates.coeff_period_samples": [1 << 25]}, "coeff_period_samples"),
         ({"adc.bits": [10]}, "adc.bits 10 exceeds 8"),
@@ -95,6 +96,113 @@ def test_bad_parameters_name_the_point(params, msg):
 def test_bad_ranges(spec, msg):
     with pytest.raises(sw.SweepError, match=msg):
         sw.parse_values("coeff.reg_bits", spec)
+
+
+MODES = [n for n in sw.PARAMS if n.endswith((".quantization", ".overflow"))]
+
+
+@pytest.mark.parametrize(
+    ("name", "spec", "msg"),
+    [
+        ("coeff.reg_frac", "49", r"coeff.reg_frac: 49 must be an integer in \[0, 48\]"),
+        ("coeff.out.frac", "-1", r"coeff.out.frac: -1 must be an integer in \[0, 48\]"),
+        ("fir.tap_frac", "50", r"fir.tap_frac: 50 must be an integer in \[0, 48\]"),
+        ("fir.out.frac", "8,x", "not a range start:stop.* of integers"),
+        ("product.frac", "99", r"product.frac: 99 must be an integer in \[0, 48\]"),
+        ("beam.frac", "49", r"beam.frac: 49 must be an integer in \[0, 48\]"),
+        ("beam.bits", "7", r"beam.bits: 7 must be an integer in \[8, 32\]"),
+        ("fir.passband_fraction", "1", r"fir.passband_fraction: 1.0 must be a finite number in \(0, 1\)"),
+        ("fir.passband_fraction", "0", r"fir.passband_fraction: 0.0 must be a finite number in \(0, 1\)"),
+        ("fir.passband_fraction", "0.5,wide", "not a range start:stop.* of numbers"),
+        ("fir.passband_fraction", "0.5,0.5", "repeated values"),
+        ("delay.rate_bits", "1", r"delay.rate_bits: 1 must be an integer in \[2, 32\]"),
+        ("delay.rate_shift", "41", r"delay.rate_shift: 41 must be an integer in \[0, 40\]"),
+        *((n, f"{sw.PARAMS[n].domain.choices[0].lower()},NEAREST", f"{n}: 'NEAREST' must be one of ") for n in MODES),
+        ("fir.out.quantization", "TRN:RND", "takes names .*: give a list a,b,c"),
+        ("fir.out.overflow", ["SAT", 3], "fir.out.overflow: 3 must be one of WRAP, SAT_ZERO, SAT, SAT_SYM"),
+        ("host.fit", "lsq,cubic", "host.fit: 'cubic' must be one of endpoint, lsq, minimax"),
+        ("null.method", "qr", "null.method: 'qr' must be one of tikhonov, svd, iterated"),
+        ("null.depth_db", "0", r"null.depth_db: 0.0 must be a finite number in \(0, 200\]"),
+        ("null.depth_db", "201", r"null.depth_db: 201.0 must be a finite number in \(0, 200\]"),
+        ("null.points", "0", r"null.points: 0 must be an integer in \[1, 1000\]"),
+        ("null.points", "1001", r"null.points: 1001 must be an integer in \[1, 1000\]"),
+    ],
+)
+def test_new_parameters_refuse_values_outside_their_domain(name, spec, msg):
+    with pytest.raises(sw.SweepError, match=msg) as e:
+        sw.parse_values(name, spec)
+    assert "\n" not in str(e.value) and str(e.value).startswith(f"--param {name}=")
+
+
+def test_values_in_canonical_form_and_float_ranges():
+    assert sw.parse_values("fir.out.quantization", "trn, rnd_conv") == ["TRN", "RND_CONV"]
+    assert sw.parse_values("host.fit", "MiniMax") == ["minimax"]
+    assert sw.parse_values("fir.passband_fraction", "0.5:0.9:0.2") == [0.5, 0.7, 0.9]
+    assert sw.parse_values("null.depth_db", [40, 60.5]) == [40.0, 60.5]
+    p = sw.PARAMS
+    assert sorted(["SAT", "WRAP", "SAT_SYM"], key=p["beam.overflow"].rank) == ["WRAP", "SAT", "SAT_SYM"]
+    assert sorted([0.5, 0.9, 0.7], key=p["fir.passband_fraction"].rank) == [0.9, 0.7, 0.5]  # widest is coarsest
+    assert sorted(["minimax", "endpoint", "lsq"], key=p["host.fit"].rank) == ["endpoint", "lsq", "minimax"]
+
+
+@pytest.mark.parametrize(
+    ("values", "want"),
+    [
+        ({"coeff.reg_bits": 12}, {"reg_bits": 12, "reg_frac": 10}),  # the tie
+        ({"coeff.reg_bits": 12, "coeff.reg_frac": 11}, {"reg_bits": 12, "reg_frac": 11}),
+        ({"coeff.reg_frac": 11, "coeff.reg_bits": 12}, {"reg_bits": 12, "reg_frac": 11}),  # whatever the order
+        ({"coeff.reg_frac": 14}, {"reg_bits": 18, "reg_frac": 14}),
+    ],
+)
+def test_fraction_bits_apart_from_widths(values, want):
+    plan = _plan({n: [v] for n, v in values.items()})
+    assert {k: plan.points[0].config["coeff"][k] for k in want} == want
+
+
+def test_every_config_field_a_parameter_names_is_set():
+    values = {
+        "fir.out.bits": 16, "fir.out.frac": 15, "fir.out.quantization": "TRN", "fir.out.overflow": "WRAP",
+        "coeff.out.frac": 15, "coeff.out.quantization": "RND", "product.frac": 14, "product.overflow": "SAT_SYM",
+        "beam.bits": 12, "beam.frac": 2, "beam.quantization": "RND_ZERO", "fir.passband_fraction": 0.8,
+        "fir.tap_frac": 15, "delay.rate_bits": 20, "delay.rate_shift": 20,
+    }  # fmt: skip
+    cd = _plan({n: [v] for n, v in values.items()}).points[0].config
+    for name, v in values.items():
+        body = cd
+        for k in name.split("."):
+            body = body[k]
+        assert body == v, name
+
+
+def test_host_fit_and_null_design_are_scenario_fields_of_the_point():
+    plan = _plan({"host.fit": ["endpoint", "minimax"], "null.depth_db": [40, 60], "null.method": ["svd"]})
+    pt = plan.points[-1]
+    assert pt.scenario == {"coeff_fit": "minimax", "depth_db": 60.0, "method": "svd"}
+    assert pt.null_design == {"depth_db": 60.0, "method": "svd"}
+    sc = plan.scenario_for(pt.period_samples, plan.realizations[0], **pt.scenario)
+    assert (sc.coeff_fit, sc.depth_db, sc.method) == ("minimax", 60.0, "svd")
+    assert len(plan.null_designs(plan.points)) == 2 and len({p.key for p in plan.points}) == 4
+    # the input does not depend on them: one ADC input for every point
+    assert len({plan.input_key(plan.realizations[0], p.config["adc"]) for p in plan.points}) == 1
+
+
+@pytest.mark.parametrize(
+    ("params", "msg"),
+    [
+        # a designed FIR table takes at most tap_bits + 7 fraction bits: the field is named
+        ({"fir.tap_bits": [8], "fir.tap_frac": [16]}, r"point \(fir.tap_bits=8, fir.tap_frac=16\): .*fir.tap_frac: 16"),
+        ({"delay.rate_shift": [40]}, r"point \(delay.rate_shift=40\): .*delay.rate_shift: the delay accumulator"),
+        ({"coeff.out.bits": [32], "coeff.out.frac": [30], "fir.out.bits": [32]}, "the complex product needs"),
+        (
+            {"null.depth_db": [200], "null.points": [100]},
+            r"source gain .* with the null design depth_db = 200.0, "
+            "null_points = 100 cannot null this band",
+        ),
+    ],
+)
+def test_bad_combinations_refused_before_any_work_with_the_field_named(params, msg):
+    with pytest.raises(sw.SweepError, match=msg):
+        _plan(params)
 
 
 def test_bad_requirements():
@@ -174,7 +282,7 @@ def test_paper_11ghz_on_8_antennas_refused_before_any_work(tmp_path, monkeypatch
 
 
 def test_bad_grid_point_rejected_before_any_work(tmp_path):
-    with pytest.raises(sw.SweepError, match=r"point \(coeff.reg_bits=1, fir.n_phases=8\).*coeff.reg_bits"):
+    with pytest.raises(sw.SweepError, match=r"--param coeff.reg_bits=\[12, 1\]: coeff.reg_bits: 1 must be"):
         sw.sweep({"coeff.reg_bits": [12, 1], "fir.n_phases": [8]}, out_dir=str(tmp_path / "o"), scenario=TINY)
     with pytest.raises(sw.SweepError, match=r"point \(fir.out.bits=32, coeff.out.bits=32\).*complex product"):
         sw.sweep({"fir.out.bits": [18, 32], "coeff.out.bits": [32]}, out_dir=str(tmp_path / "o"), scenario=TINY)

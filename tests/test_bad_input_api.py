@@ -293,10 +293,15 @@ def _values(spec):
 
 
 SWEEP = [
-    case("grid", lambda tmp: _sweep(tmp, {"coeff.reg_bits": list(range(2, 20_003))}), "20001 = 20001 points"),
+    case(
+        "grid",
+        lambda tmp: _sweep(tmp, {"coeff.reg_bits": list(range(2, 33)), "fir.n_phases": list(range(1, 1001))}),
+        "31 x 1000 = 31000 points",
+    ),
     case("range", lambda tmp: _values("1:100000"), "--param coeff.reg_bits=1:100000: 100000 values"),
-    case("values-bool", lambda tmp: _values([True]), "need at least one integer value"),
-    case("values-spec", lambda tmp: _values(1.5), "not a range or a list of integers"),
+    case("values-bool", lambda tmp: _values([True]), "coeff.reg_bits: True must be an integer in [2, 32]"),
+    case("values-spec", lambda tmp: _values(1.5), "coeff.reg_bits=1.5: coeff.reg_bits: 1.5 must be an integer"),
+    case("values-long", lambda tmp: _values(list(range(40))), "=[0, 1, 2, ... (40 values)]: coeff.reg_bits: 0 must"),
     case("workers-zero", lambda tmp: _sweep(tmp, workers=0), "--workers 0: must be a whole number >= 1"),
     case("workers-bool", lambda tmp: _sweep(tmp, workers=True), "--workers True: must be a whole number"),
     case("scheduler", lambda tmp: _sweep(tmp, scheduler="a b"), "--scheduler 'a b': expected"),

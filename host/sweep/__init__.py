@@ -1,7 +1,8 @@
 """`ifproc sweep`: the smallest widths and the slowest update rate that meet the paper's requirements.
 
 A sweep runs a grid of configuration points (:data:`~host.sweep.params.PARAMS`: register and
-datapath widths, the coefficient update rate) through the bit-exact emulator on a LEO scenario
+datapath widths and fraction bits, requantization modes, the FIR passband, the coefficient update
+rate, the host's coefficient fit, the null design) through the bit-exact emulator on a LEO scenario
 and judges each point against requirements (:data:`~host.sweep.judge.REQUIREMENTS`).  One module
 per concern:
 

@@ -352,7 +352,12 @@ def parse_values(name: str, spec, flag: str = "--param") -> list:
     if name not in PARAMS:
         raise SweepError(f"{flag} {name}: unknown parameter (known: {', '.join(PARAMS)})")
     p = PARAMS[name]
-    where = f"{flag} {name}={spec}"
+    shown = (
+        f"[{', '.join(map(str, spec[:3]))}, ... ({len(spec)} values)]"
+        if isinstance(spec, list) and len(spec) > 8
+        else spec
+    )
+    where = f"{flag} {name}={shown}"
     if isinstance(spec, str) and ":" in spec:
         if p.domain.kind == "name":
             raise SweepError(f"{where}: {name} takes names ({p.domain.text()}): give a list a,b,c")

@@ -12,11 +12,11 @@ The swept scenario is a LEO scenario (host.scenario.LeoScenario) narrowed by the
   middle of the window stepped by :data:`LEO_STEP_DEG` (0, +1, -1, +2, ... degrees): the worst case
   decides, the spread is reported.
 
-Parameters of kind ``"epoch"`` (slopes, update rates) act within a coefficient epoch: the window must
-hold :data:`MIN_EPOCHS` update periods of the slowest swept rate.  A window the user did not set is
-lengthened to that (a note says so); a window the user set (``--ms``, ``[sweep.scenario]
-window_ms``) shorter than one period is refused, and one shorter than MIN_EPOCHS periods is swept
-with a warning and an ``unexercised`` flag.  A scenario whose nulls the selected antennas cannot
+Parameters of kind ``"epoch"`` (slopes, delay rates, update rates, the fit) act within a coefficient
+epoch: the window must hold :data:`MIN_EPOCHS` update periods of the slowest swept rate.  A window
+the user did not set is lengthened to that (a note says so); a window the user set (``--ms``,
+``[sweep.scenario] window_ms``) shorter than one period is refused, and one shorter than MIN_EPOCHS
+periods is swept with a warning and an ``unexercised`` flag.  A scenario whose nulls the selected antennas cannot
 form is refused before any work, with what to change.
 """
 
@@ -416,7 +416,7 @@ def build_plan(
 
     if not params:
         raise SweepError("no parameters to sweep: give --param NAME=VALUES (known: " + ", ".join(PARAMS) + ")")
-    params = {n: parse_values(n, list(v) if isinstance(v, (list, tuple)) else v) for n, v in params.items()}
+    params = {n: parse_values(n, list(v) if isinstance(v, (list, tuple, range)) else v) for n, v in params.items()}
     size = math.prod(len(v) for v in params.values())
     if size > MAX_POINTS:
         raise SweepError(f"--param: {' x '.join(str(len(v)) for v in params.values())} = {size} points; {POINTS_LIMIT}")

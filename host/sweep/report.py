@@ -70,7 +70,7 @@ def minimum_lines(mins: dict, params: dict, fs_out_hz: int) -> list[str]:
         elif name in RATE_PARAMS:
             head = f"lowest passing update rate: {rate_hz(name, v, fs_out_hz):g} Hz ({name} = {v})"
         else:
-            head = f"minimum {name}: {v} {unit}"
+            head = f"minimum {name}: {v}" + ("" if PARAMS[name].domain.kind == "name" else f" {unit}")
         if m.get("knee") is not None:
             head += (
                 f"; knee at {rate_hz(name, m['knee'], fs_out_hz):g} Hz (null re beam max within {KNEE_DB:g} dB "

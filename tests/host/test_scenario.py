@@ -13,6 +13,7 @@ from host.scenario import (
     builtin_names,
     from_dict,
     load_scenario,
+    replace,
 )
 from host.vectors.golden import recorded_scenario, run_golden
 from ifproc import Emulator, IfprocError
@@ -103,6 +104,7 @@ def test_bad_files_are_refused_naming_file_and_key(tmp_path, text, message):
         (LeoScenario, {"null_bandwidth_hz": 200e6}, "null_bandwidth_hz"),
         (LeoScenario, {"depth_db": 0.0}, "depth_db"),
         (LeoScenario, {"method": "x"}, "method"),
+        (LeoScenario, {"coeff_fit": "cubic"}, "coeff_fit"),
     ],
 )
 def test_each_field_check_names_its_field_as_an_attribute(cls, kw, field):
@@ -198,3 +200,15 @@ def test_a_leo_run_that_cannot_fit_in_memory_is_refused_before_work(monkeypatch)
     with pytest.raises(ScenarioError, match=r"100 ms of 84 streams would hold 2\.9 GiB .* half this machine's 4 GiB"):
         sc.configure()
     load_scenario("default").configure()  # the built-in's 4.5 ms (0.1 GiB) fits
+
+
+def test_the_scenario_s_fit_makes_the_coefficient_registers():
+    from host.leo.run import prepare
+    from host.model.streams import register_streams
+
+    base = LeoScenario(n_antennas=8, pols=("X",), settle_ms=0.1, window_ms=0.4, coeff_period_samples=10300)
+    preps = {fit: prepare(replace(base, coeff_fit=fit), simulate=False) for fit in ("endpoint", "minimax")}
+    assert not np.array_equal(preps["endpoint"].streams[0].a1, preps["minimax"].streams[0].a1)
+    p = preps["minimax"]
+    again = register_streams(p.config1, p.tracking_on, 0, p.n_epochs, fit="minimax")
+    assert np.array_equal(again.a0, p.streams[0].a0) and np.array_equal(again.b1, p.streams[0].b1)

@@ -25,21 +25,14 @@ from . import commands, host_commands
 from ._version import __version__
 from .errors import (
     DEBUG_ENV,
-    EXIT_BAD_INPUT,
-    EXIT_BROKEN_PIPE,
-    EXIT_INTERNAL,
     EXIT_OK,
-    EXIT_SIGINT,
-    EXIT_SIGTERM,
     IfprocError,
-    Terminated,
     debug_from_env,
+    interrupted,
+    raise_terminated,
+    reported,
 )
 from .files import signal_handlers
-
-
-def _raise_terminated(signum, frame):
-    raise Terminated()
 
 
 class _Names(Sequence):
@@ -277,11 +270,11 @@ def _refuse_blank_paths(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     # First thing: start-up is covered too (ifproc._entry covers the imports before this).  A
     # signal the parent ignores (a shell's `&` ignores SIGINT) stays ignored.
-    with signal_handlers({signal.SIGTERM: _raise_terminated, signal.SIGINT: signal.default_int_handler}):
+    with signal_handlers({signal.SIGTERM: raise_terminated, signal.SIGINT: signal.default_int_handler}):
         try:
             return _main(argv)
         except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
-            return _interrupted("", e)
+            return interrupted("ifproc", e)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -315,53 +308,12 @@ def _debug_environ():
 
 def _dispatch(args, debug: bool) -> int:
     """Run the command; an error becomes one line and its exit code (a traceback with `debug`)."""
-    try:
+
+    def command() -> int:
         _refuse_blank_paths(args)
         return args.func(args)
-    except IfprocError as e:
-        if debug:
-            raise
-        print(f"ifproc {args.command}: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt as e:
-        return _interrupted(f" {args.command}", e)
-    except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
-        _silence_stdout()
-        return EXIT_BROKEN_PIPE
-    except OSError as e:  # a file the command reads or writes: name it, no traceback
-        if debug:
-            raise
-        where = f"{e.filename}: " if e.filename else ""
-        print(f"ifproc {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as e:  # a bug: one line and how to see more
-        if debug:
-            raise
-        print(
-            f"ifproc {args.command}: internal error: {type(e).__name__}: {e} "
-            "(rerun with --debug or IFPROC_DEBUG=1 for the traceback, and please report it)",
-            file=sys.stderr,
-        )
-        return EXIT_INTERNAL
 
-
-def _interrupted(command: str, e: KeyboardInterrupt) -> int:
-    name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
-    print(
-        f"ifproc{command}: interrupted ({name}): stopped; the files it wrote are complete, none is left "
-        "half-written (docs/errors.md, Outputs)",
-        file=sys.stderr,
-    )
-    return EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT
-
-
-def _silence_stdout() -> None:
-    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except OSError:
-        pass
+    return reported(f"ifproc {args.command}", command, debug)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ instead of parsing the message.
 :func:`need_int` and :func:`need_number` are the one source of type and range checks.  This module
 imports only the standard library, so that every layer may use it (the datapath, the file
 formats, host.model).  Exit codes (docs/errors.md): 1 is a negative answer (verify found
-mismatches, a reference check failed), not an error.
+mismatches, a reference check failed), not an error; :func:`reported` turns whatever ends a
+command into one line and its exit code, for the command line and the cocotb kit's alike.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import sys
+from collections.abc import Callable
 from typing import Any
 
 _NO_VALUE = object()  # `value` not given: the message shows none
@@ -130,3 +133,67 @@ def need_number(
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised wherever the command is, as SIGINT raises KeyboardInterrupt: every
     cleanup on the way out runs (temporaries removed, children stopped)."""
+
+
+def raise_terminated(signum, frame) -> None:
+    """SIGTERM's handler while a command runs (SIGINT's is ``signal.default_int_handler``)."""
+    raise Terminated()
+
+
+def reported(prog: str, call: Callable[[], int], debug: bool = False) -> int:
+    """``call()``'s exit code; whatever ends it early becomes one line on standard error and its
+    exit code (docs/errors.md).
+
+    Bad input (:class:`IfprocError`) and a file that cannot be read or written (OSError):
+    ``{prog}: error: ...``, 2; SIGINT or SIGTERM: :func:`interrupted`; a broken pipe: nothing,
+    141; anything else is a bug: ``{prog}: internal error: ...``, 3.  With `debug` the
+    exception propagates instead (its traceback), except for interrupts and broken pipes.
+    """
+    try:
+        return call()
+    except KeyboardInterrupt as e:
+        return interrupted(prog, e)
+    except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except IfprocError as e:
+        if debug:
+            raise
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as e:  # a file the command reads or writes: name it, no traceback
+        if debug:
+            raise
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"{prog}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as e:  # a bug: one line and how to see more
+        if debug:
+            raise
+        print(
+            f"{prog}: internal error: {type(e).__name__}: {e} "
+            f"(rerun with --debug or {DEBUG_ENV}=1 for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+
+
+def interrupted(prog: str, e: KeyboardInterrupt) -> int:
+    """Say that SIGINT or SIGTERM (`e`: KeyboardInterrupt or :class:`Terminated`) stopped `prog`;
+    the exit code, 130 or 143."""
+    name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+    print(
+        f"{prog}: interrupted ({name}): stopped; the files it wrote are complete, none is left "
+        "half-written (docs/errors.md, Outputs)",
+        file=sys.stderr,
+    )
+    return EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass

@@ -1,24 +1,27 @@
 """The cocotb test module the simulator runs (``ifproc.testbench.runner`` starts it).
 
 Environment: ``IFPROC_TB_DIR``, the exported testbench directory; ``IFPROC_TB_OUT`` (optional),
-where the DUT's outputs and ``report.json`` are written.
+where the DUT's outputs and ``report.json`` are written; ``IFPROC_TB_RUN`` (optional), the
+runner's id of the run, recorded in ``report.json``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import cocotb
 
 from ..formats.tbdir import TestbenchDir
 from .kit import Kit
+from .runner import RUN_ENV
 
 
 @cocotb.test()
 async def golden_vectors(dut):
     """The whole exported run: every output sample of every stage and every saturation counter."""
     kit = Kit(dut, TestbenchDir(os.environ["IFPROC_TB_DIR"]))
-    report = await kit.run()
+    report = dataclasses.replace(await kit.run(), run_id=os.environ.get(RUN_ENV, ""))
     out = os.environ.get("IFPROC_TB_OUT")
     if out:
         kit.write_outputs(out, report)

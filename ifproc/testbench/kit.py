@@ -26,6 +26,7 @@ import os
 from cocotb.clock import Clock
 from cocotb.triggers import RisingEdge
 
+from ..files import OutputSet
 from ..formats.tbdir import (
     REG_KIND_CODES,
     SATURATION_FILE,
@@ -359,7 +360,9 @@ class Kit:
 
     def write_outputs(self, out_dir: str, report: Report) -> None:
         """Write what the DUT produced, laid out as the testbench directory: ``samples/<stage>/<stem>.hex``,
-        ``saturation.json`` (the DUT's counters) and ``report.json``.
+        ``saturation.json`` (the DUT's counters) and ``report.json``, as one set: renamed together
+        once all are complete, over the previous run's, whose channel files this run does not
+        write are removed (:class:`ifproc.files.OutputSet`).
 
         Parameters
         ----------
@@ -369,23 +372,30 @@ class Kit:
             The run's report (:meth:`run`).
         """
         board = self.board
-        for s in board.stages:
-            os.makedirs(os.path.join(out_dir, "samples", s), exist_ok=True)
-            for c, entry in enumerate(board.channels[s]):
-                with open(os.path.join(out_dir, *entry["path"].split("/")), "w") as f:
-                    f.write(f"// DUT output, {entry['holds']}, from sample {board.first_sample}\n")
-                    f.write("".join(f"{hex_word(w, 2 * board.bits[s])}\n" for w in board.channel_words(s, c)))
-        totals = {}
-        for stage in self.tb.saturation():
-            rows = self.tb.rows(stage)
-            try:
-                counts = self.dut_counters(stage)
-            except TestbenchError:  # X counters: the report says so; nothing to write
-                continue
-            totals[stage] = [
-                {"index": i, "selector": r["selector"], "count": c} for i, (r, c) in enumerate(zip(rows, counts))
-            ]
-        with open(os.path.join(out_dir, SATURATION_FILE), "w") as f:
-            json.dump({"what": "the DUT's saturation counters at the end of the run", "totals": totals}, f, indent=1)
-        with open(os.path.join(out_dir, "report.json"), "w") as f:
-            json.dump(report.to_json(), f, indent=1)
+        written = []
+        with OutputSet() as out:
+            for s in board.stages:
+                os.makedirs(os.path.join(out_dir, "samples", s), exist_ok=True)
+                for c, entry in enumerate(board.channels[s]):
+                    written.append(os.path.join(out_dir, *entry["path"].split("/")))
+                    with out.open(written[-1]) as f:
+                        f.write(f"// DUT output, {entry['holds']}, from sample {board.first_sample}\n")
+                        f.write("".join(f"{hex_word(w, 2 * board.bits[s])}\n" for w in board.channel_words(s, c)))
+            totals = {}
+            for stage in self.tb.saturation():
+                rows = self.tb.rows(stage)
+                try:
+                    counts = self.dut_counters(stage)
+                except TestbenchError:  # X counters: the report says so; nothing to write
+                    continue
+                totals[stage] = [
+                    {"index": i, "selector": r["selector"], "count": c} for i, (r, c) in enumerate(zip(rows, counts))
+                ]
+            with out.open(os.path.join(out_dir, SATURATION_FILE)) as f:
+                what = "the DUT's saturation counters at the end of the run"
+                json.dump({"what": what, "totals": totals}, f, indent=1)
+            with out.open(os.path.join(out_dir, "report.json")) as f:
+                json.dump(report.to_json(), f, indent=1)
+            samples = os.path.join(out_dir, "samples")
+            earlier = {os.path.join(d, n) for d, _, names in os.walk(samples) for n in names if n.endswith(".hex")}
+            out.commit(remove=tuple(sorted(earlier - set(written))))

@@ -33,6 +33,9 @@ class Report:
         Anything else (samples out of order, a timeout, a late register load).
     golden : dict
         The golden file's identity, from the manifest.
+    run_id : str
+        The id of the runner's run that wrote it (``ifproc.testbench.runner``): a report left by
+        an earlier run is not taken for this one's.
     """
 
     ok: bool
@@ -44,6 +47,7 @@ class Report:
     saturation: dict
     errors: list[str] = field(default_factory=list)
     golden: dict = field(default_factory=dict)
+    run_id: str = ""
 
     def summary(self) -> str:
         """Lines for a person: the verdict, then the first mismatch per stage and the counters."""

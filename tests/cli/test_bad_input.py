@@ -1,7 +1,8 @@
 """Every subcommand refuses bad input with one line naming the flag, file or field and the value.
 
 One table per subcommand, one test id per case (``pytest --co -q tests/cli/test_bad_input.py``
-lists them).  Each case runs in-process through ifproc.cli.main and must exit 2 (docs/errors.md)
+lists them).  Each case runs in-process through ifproc.cli.main (``testbench``: the cocotb kit's
+``python -m ifproc.testbench``, ifproc.testbench.__main__.main) and must exit 2 (docs/errors.md)
 with exactly one line on standard error, ``ifproc COMMAND: error: ...``, holding the case's
 fragment (the name and the value), no traceback, and nothing new under the test's directory.
 Scenario files get their own table: every float field of both kinds with NaN, infinity and a huge
@@ -22,7 +23,9 @@ import shutil
 
 import pytest
 
-from ifproc.cli import EXIT_BAD_INPUT, main
+from ifproc.cli import main
+from ifproc.errors import EXIT_BAD_INPUT
+from ifproc.testbench.__main__ import main as kit_main
 
 LEO = "[scenario]\nkind = 'leo'\n"
 TONE = "[scenario]\nkind = 'tone'\n"
@@ -645,6 +648,18 @@ SWEEP = [
 ]
 
 
+KIT = [
+    case("out-a-file", ["testbench", "{tmp}/tb", "--out", "{tmp}/a_file"], "--out {tmp}/a_file: exists and is not"),
+    case("out-under-a-file", ["testbench", "{tmp}/tb", "--out", "{tmp}/a_file/o"], "{tmp}/a_file is a file"),
+    case("out-empty", ["testbench", "{tmp}/tb", "--out", " "], "--out ' ': an empty name"),
+    case("define-empty", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "="], "--define: '' is not a"),
+    case("define-space", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "A B=1"], "--define: 'A B' is not"),
+    case("define-digit", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "1X"], "--define: '1X' is not"),
+    case("tb-missing", ["testbench", "{tmp}/none", "--out", "{tmp}/o"], "none: no readable manifest.json"),
+    case("rtl-no-files", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--rtl", "{tmp}/a_dir"], "files.f: cannot read"),
+]
+
+
 @pytest.fixture(scope="module")
 def testbench(tmp_path_factory, ci_mcap) -> str:
     """fixtures/golden/ci.mcap exported as a testbench directory (cases copy it under {tmp}/tb)."""
@@ -677,7 +692,7 @@ def refused(tmp_path, capsys, monkeypatch, ci_mcap, request):
             (tmp_path / name).write_bytes(text if isinstance(text, bytes) else fill(text).encode())
         argv, fragment = [fill(a) for a in argv], fill(fragment)
         before = listing()
-        rc = main(argv)
+        rc = kit_main(argv[1:]) if argv[0] == "testbench" else main(argv)
         err = capsys.readouterr().err
         assert rc == EXIT_BAD_INPUT, err
         assert err.startswith(f"ifproc {argv[0]}: error: ") and err.count("\n") == 1, err
@@ -744,6 +759,11 @@ def test_info(refused, argv, fragment, files):
 
 @pytest.mark.parametrize("argv, fragment, files", SWEEP)
 def test_sweep(refused, argv, fragment, files):
+    refused(argv, fragment, files)
+
+
+@pytest.mark.parametrize("argv, fragment, files", KIT)
+def test_kit(refused, argv, fragment, files):
     refused(argv, fragment, files)
 
 

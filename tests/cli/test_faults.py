@@ -242,3 +242,23 @@ def test_sweep(disk, capsys):
 def test_sweep_names_the_file(disk, capsys):
     out = disk.path / "sweep"
     check_failed(capsys, main([*SWEEP, "--out", str(out)]), str(out))
+
+
+@pytest.mark.slow  # a build and a whole simulation of ci
+def test_kit(disk, ci_mcap, fixtures_dir, tmp_path, capsys):
+    """The cocotb kit: nothing fits, then the build fits and the DUT's outputs do not (the simulator
+    writes them, outside Python's file layer here: the mounted disk only)."""
+    from ifproc.testbench.__main__ import main as kit_main
+
+    if not disk.mounted or shutil.which("iverilog") is None:
+        pytest.skip("needs the mounted tmpfs (root) and iverilog")
+    tb = str(tmp_path / "tb")
+    assert main(["export", ci_mcap, "--format", "testbench", "--out", tb]) == 0
+    out = disk.path / "rtl"
+    argv = [tb, "--rtl", str(fixtures_dir.parent / "rtl"), "--out", str(out)]
+    for leave, file in ((0, "build.log"), (1_800_000, "sim.log")):  # sim.vvp is 1.6 MB, the outputs 2.3 MB
+        disk.fill(leave)
+        check_failed(capsys, kit_main(argv), str(out / file))
+        assert not (out / "report.json").exists() and not list(out.rglob("*.hex"))  # no truncated output
+        no_temporaries(disk.path)
+        disk.free()

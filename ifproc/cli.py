@@ -23,12 +23,17 @@ from collections.abc import Callable, Iterable, Sequence
 
 from . import commands, host_commands
 from ._version import __version__
-from .errors import (
+from .errors import (  # main's exit codes, EXIT_*, are read from here too
     DEBUG_ENV,
+    EXIT_BAD_INPUT,  # noqa: F401
+    EXIT_BROKEN_PIPE,  # noqa: F401
+    EXIT_INTERNAL,  # noqa: F401
     EXIT_OK,
+    EXIT_SIGINT,  # noqa: F401
+    EXIT_SIGTERM,  # noqa: F401
     IfprocError,
+    complain,
     debug_from_env,
-    interrupted,
     raise_terminated,
     reported,
 )
@@ -248,6 +253,11 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="compare what the result holds when it covers less than the golden range (said in the summary)",
     )
+    p.add_argument(
+        "--allow-extra",
+        action="store_true",
+        help="a directory RESULT: ignore (and note) channel files that the golden side has no channel for",
+    )
     p.add_argument("--junit", metavar="FILE", help="also write the outcome as JUnit XML (one test case per channel)")
     p.set_defaults(func=commands.cmd_verify)
 
@@ -274,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             return _main(argv)
         except KeyboardInterrupt as e:  # while the parser is built: nothing started yet
-            return interrupted("ifproc", e)
+            return complain("ifproc", e)
 
 
 def _main(argv: list[str] | None) -> int:

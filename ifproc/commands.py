@@ -13,7 +13,7 @@ import os
 import sys
 
 from . import host_commands, presentation
-from .errors import EXIT_OK, IfprocError
+from .errors import EXIT_INTERNAL, EXIT_OK, IfprocError, describe, exit_code
 from .files import check_output_dir, check_output_file, write_text_atomic
 
 
@@ -115,13 +115,12 @@ def _verify_args(args) -> dict:
         "first_sample": _int_flag("--first-sample", args.first_sample, 0, MAX_INDEX),
         "find_latency": _int_flag("--find-latency", args.find_latency, 0, MAX_FIND_LATENCY),
         "allow_partial": args.allow_partial,
+        "allow_extra": args.allow_extra,
     }
     if opts["max_report"] is None:
         opts["max_report"] = 10
     if opts["find_latency"] is not None and opts["skip_words"]:
         raise IfprocError("--find-latency and --skip-words: give one (--find-latency finds the words to skip)")
-    if args.junit is not None:
-        check_output_file(args.junit, "--junit")
     for name, path in (("GOLDEN", args.golden), ("RESULT", args.result)):
         if not os.path.exists(path):
             raise IfprocError(f"{name} {path}: no such file or directory")
@@ -136,12 +135,15 @@ def cmd_verify(args) -> int:
     from .formats.report import Report, write_junit
     from .formats.verify import verify
 
-    opts = _verify_args(args)
+    if args.junit is not None:  # first: every other outcome is written there
+        check_output_file(args.junit, "--junit")
     try:
+        opts = _verify_args(args)
         rep = verify(args.golden, args.result, args.stage, _selector(args), **opts)
-    except IfprocError as e:
+    except Exception as e:  # an interrupt writes nothing more: the previous report stays
         if args.junit:  # CI reads the report even when the comparison could not run
-            write_junit(Report(args.golden, args.result), args.junit, error=str(e))
+            kind = "internal-error" if exit_code(e) == EXIT_INTERNAL else "bad-input"
+            write_junit(Report(args.golden, args.result), args.junit, error=describe(e), error_type=kind)
         raise
     if args.junit:
         write_junit(rep, args.junit)

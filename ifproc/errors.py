@@ -10,7 +10,8 @@ instead of parsing the message.
 imports only the standard library, so that every layer may use it (the datapath, the file
 formats, host.model).  Exit codes (docs/errors.md): 1 is a negative answer (verify found
 mismatches, a reference check failed), not an error; :func:`reported` turns whatever ends a
-command into one line and its exit code, for the command line and the cocotb kit's alike.
+command into one line (:func:`describe`) and its exit code, for the command line and the cocotb
+kit alike.
 """
 
 from __future__ import annotations
@@ -141,53 +142,51 @@ def raise_terminated(signum, frame) -> None:
 
 
 def reported(prog: str, call: Callable[[], int], debug: bool = False) -> int:
-    """``call()``'s exit code; whatever ends it early becomes one line on standard error and its
-    exit code (docs/errors.md).
-
-    Bad input (:class:`IfprocError`) and a file that cannot be read or written (OSError):
-    ``{prog}: error: ...``, 2; SIGINT or SIGTERM: :func:`interrupted`; a broken pipe: nothing,
-    141; anything else is a bug: ``{prog}: internal error: ...``, 3.  With `debug` the
-    exception propagates instead (its traceback), except for interrupts and broken pipes.
-    """
+    """``call()``'s exit code; whatever ends it early is one line on standard error,
+    ``{prog}: {describe(e)}``, and :func:`exit_code` (docs/errors.md); a broken pipe ends it
+    silently (141).  With `debug` an error propagates instead (its traceback); interrupts do not."""
     try:
         return call()
-    except KeyboardInterrupt as e:
-        return interrupted(prog, e)
     except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
         _silence_stdout()
         return EXIT_BROKEN_PIPE
-    except IfprocError as e:
-        if debug:
+    except (Exception, KeyboardInterrupt) as e:
+        if debug and not isinstance(e, KeyboardInterrupt):
             raise
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as e:  # a file the command reads or writes: name it, no traceback
-        if debug:
-            raise
-        where = f"{e.filename}: " if e.filename else ""
-        print(f"{prog}: error: {where}{e.strerror or e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as e:  # a bug: one line and how to see more
-        if debug:
-            raise
-        print(
-            f"{prog}: internal error: {type(e).__name__}: {e} "
-            f"(rerun with --debug or {DEBUG_ENV}=1 for the traceback, and please report it)",
-            file=sys.stderr,
+        return complain(prog, e)
+
+
+def complain(prog: str, e: BaseException) -> int:
+    """Say on standard error what ended `prog` (``{prog}: {describe(e)}``); its exit code."""
+    print(f"{prog}: {describe(e)}", file=sys.stderr)
+    return exit_code(e)
+
+
+def describe(e: BaseException) -> str:
+    """What ended a command, in one line: ``error: ...`` for bad input (:class:`IfprocError`) or a
+    file that cannot be read or written (OSError, named), ``interrupted (SIGINT): ...`` (or
+    SIGTERM), else ``internal error: ...`` (a bug, and how to see its traceback)."""
+    if isinstance(e, KeyboardInterrupt):
+        name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+        return (
+            f"interrupted ({name}): stopped; the files it wrote are complete, none is left half-written "
+            "(docs/errors.md, Outputs)"
         )
-        return EXIT_INTERNAL
-
-
-def interrupted(prog: str, e: KeyboardInterrupt) -> int:
-    """Say that SIGINT or SIGTERM (`e`: KeyboardInterrupt or :class:`Terminated`) stopped `prog`;
-    the exit code, 130 or 143."""
-    name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
-    print(
-        f"{prog}: interrupted ({name}): stopped; the files it wrote are complete, none is left "
-        "half-written (docs/errors.md, Outputs)",
-        file=sys.stderr,
+    if isinstance(e, IfprocError):
+        return f"error: {e}"
+    if isinstance(e, OSError):
+        return f"error: {f'{e.filename}: ' if e.filename else ''}{e.strerror or e}"
+    return (
+        f"internal error: {type(e).__name__}: {e} "
+        f"(rerun with --debug or {DEBUG_ENV}=1 for the traceback, and please report it)"
     )
-    return EXIT_SIGTERM if name == "SIGTERM" else EXIT_SIGINT
+
+
+def exit_code(e: BaseException) -> int:
+    """The exit code of what :func:`describe` says: 2 bad input, 130 SIGINT, 143 SIGTERM, 3 a bug."""
+    if isinstance(e, KeyboardInterrupt):
+        return EXIT_SIGTERM if isinstance(e, Terminated) else EXIT_SIGINT
+    return EXIT_BAD_INPUT if isinstance(e, (IfprocError, OSError)) else EXIT_INTERNAL
 
 
 def _silence_stdout() -> None:

@@ -81,6 +81,8 @@ def print_verify(rep, several: bool, first_sample_given: bool) -> None:
             print(f"  {r.ident.stage:<10} {r.ident.selector:<14} {r.compared:>9}  {r.summary()}")
         for c in rep.saturation:
             print(f"  {'saturation':<10} {c.stage:<14} {c.counters:>9}  {c.summary()}")
+        for p in rep.extra:
+            print(f"  {'extra':<10} {'':<14} {'':>9}  {rep.extra_summary(p)}")
     for note in rep.notes:
         print(f"verify: note: {note}")
     for r in rep.results if not several else ():
@@ -122,6 +124,11 @@ def verify_summary(rep, several: bool, first_sample_given: bool) -> str:
     said = [f"{rep.mismatches} of {rep.compared} samples differ{shown}"] if rep.compared or not lost else []
     if by["error"] and not rep.compared:  # not '0 of 0 samples differ': nothing could be compared
         said = [f"no channel could be compared ({by['error']} ERROR rows above)"]
+    if rep.extra:
+        n = len(rep.extra)
+        said.append(
+            f"{n} file{'s are' if n > 1 else ' is'} no golden channel's (ERROR above; --allow-extra ignores them)"
+        )
     if lost:  # --find-latency found no offset: those channels were not compared at all
         said.append(
             f"{len(lost)} channel{'s match' if len(lost) > 1 else ' matches'} at no offset in "

@@ -206,6 +206,13 @@ def _verify(ci: str, **kw):
     return verify(ci, ci, "beam", **kw)
 
 
+def _verify_hex(tmp, ci: str, data: bytes):
+    from ifproc.formats.verify import verify
+
+    (tmp / "r.hex").write_bytes(data)
+    return verify(ci, str(tmp / "r.hex"), "beam", "X/0/0")
+
+
 def _ci_golden(ci: str):
     from ifproc.formats.reader import GoldenFile
 
@@ -226,6 +233,9 @@ FILES = [
     case("verify-max-report", lambda tmp, ci: _verify(ci, max_report=-1), "max_report: -1 must be an integer"),
     case("verify-skip-bool", lambda tmp, ci: _verify(ci, skip_words=True), "skip_words: True must be an integer"),
     case("verify-latency-skip", lambda tmp, ci: _verify(ci, find_latency=3, skip_words=2), "give one"),
+    case(
+        "verify-hex-not-utf8", lambda tmp, ci: _verify_hex(tmp, ci, b"0\n\xe9\n"), "r.hex:2: not UTF-8 text (byte 0xe9)"
+    ),
     case("export-no-stage", lambda tmp, ci: _export(tmp, ci, "hex"), "stage: needed for format hex"),
     case("export-format", lambda tmp, ci: _export(tmp, ci, "vcd", "beam"), "format: 'vcd' is not one of"),
     case("export-channel", lambda tmp, ci: _export(tmp, ci, "hex", "beam", "X/0/7"), "holds no channel 'X/0/7'"),

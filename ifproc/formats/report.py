@@ -149,6 +149,9 @@ class Report:
         The counters checked (empty when the result provides none).
     notes : list of str
         What was not checked and why (e.g. a result without saturation counters).
+    extra : list of str
+        Channel files of a result directory that no golden channel has (an error each; with
+        ``allow_extra`` they are notes instead).
     seconds : float
         Time the comparison took.
     """
@@ -158,6 +161,7 @@ class Report:
     results: list[ChannelResult] = field(default_factory=list)
     saturation: list[SaturationCheck] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    extra: list[str] = field(default_factory=list)
     seconds: float = 0.0
 
     @property
@@ -192,11 +196,16 @@ class Report:
 
     @property
     def exit_code(self) -> int:
-        """0 when everything compared is bit-exact, 2 if a channel or counter had an error, else 1."""
+        """0 when everything compared is bit-exact, 2 if a channel or counter had an error or a
+        file is no golden channel's, else 1."""
         items = [*self.results, *self.saturation]
-        if any(i.status == "error" for i in items):
+        if self.extra or any(i.status == "error" for i in items):
             return EXIT_BAD_INPUT
         return EXIT_NEGATIVE if any(i.status == "fail" for i in items) else EXIT_OK
+
+    def extra_summary(self, path: str) -> str:
+        """What an extra file (one of :attr:`extra`) is: its row and JUnit message."""
+        return f"ERROR {path}: no channel of {self.golden} has this file name (--allow-extra ignores it)"
 
     @property
     def ok(self) -> bool:
@@ -204,8 +213,9 @@ class Report:
         return self.exit_code == EXIT_OK
 
 
-def write_junit(report: Report, path: str, error: str | None = None) -> None:
-    """Write the report as JUnit XML: one test case per channel and per saturation point.
+def write_junit(report: Report, path: str, error: str | None = None, error_type: str = "bad-input") -> None:
+    """Write the report as JUnit XML: one test case per channel, per saturation point and per
+    extra file.
 
     The file is written under a temporary name in its directory and renamed when complete
     (:func:`ifproc.files.write_atomic`).
@@ -217,7 +227,10 @@ def write_junit(report: Report, path: str, error: str | None = None) -> None:
     path : str
         The XML file.
     error : str, optional
-        A failure of the whole comparison (bad input): written as one test case in error.
+        Why the whole comparison could not run (bad input, an interrupt, a bug): written as one
+        test case in error.
+    error_type : str, optional
+        Its kind, the error's ``type`` (default ``bad-input``).
 
     Raises
     ------
@@ -229,6 +242,8 @@ def write_junit(report: Report, path: str, error: str | None = None) -> None:
         cases.append((f"ifproc.verify.{r.ident.stage}", r.ident.selector, r.status, r.summary(), r))
     for s in report.saturation:
         cases.append(("ifproc.verify.saturation", s.stage, s.status, s.summary(), None))
+    for p in report.extra:
+        cases.append(("ifproc.verify.extra", os.path.relpath(p, report.result), "error", report.extra_summary(p), None))
     if error is not None:
         cases.append(("ifproc.verify", os.path.basename(report.result) or "verify", "error", error, None))
     n_fail = sum(c[2] == "fail" for c in cases)
@@ -245,6 +260,7 @@ def write_junit(report: Report, path: str, error: str | None = None) -> None:
             ET.SubElement(case, "system-out").text = summary
         else:
             tag = "failure" if status == "fail" else "error"
-            el = ET.SubElement(case, tag, message=summary, type="mismatch" if tag == "failure" else "bad-input")
+            kind = "mismatch" if tag == "failure" else error_type if classname == "ifproc.verify" else "bad-input"
+            el = ET.SubElement(case, tag, message=summary, type=kind)
             el.text = "\n".join(f"MISMATCH {m.describe()}" for m in res.first) if res is not None else summary
     write_atomic(path, lambda f: ET.ElementTree(suites).write(f, encoding="utf-8", xml_declaration=True), mode="wb")

@@ -119,12 +119,12 @@ def _hex_words(path: str, bits: int | None, layout: str = "") -> Iterator[tuple[
     """(line number, word) of each word of a $readmemh file, strictly (:func:`read_hex`)."""
     digits = None if bits is None else word_digits(bits)
     try:
-        f = open(path)
+        f = open(path, "rb")
     except OSError as e:
         raise TestbenchError(f"{path}: cannot read ({e.strerror})") from None
     with f:
-        for ln, line in enumerate(f, 1):
-            text = line.split("//", 1)[0].strip()
+        for ln, raw in enumerate(f, 1):
+            text = _utf8(raw, path, ln).split("//", 1)[0].strip()
             if not text:
                 continue
             for word in text.split():
@@ -148,6 +148,16 @@ def _hex_words(path: str, bits: int | None, layout: str = "") -> Iterator[tuple[
                 if len(text.split()) > 1:
                     raise TestbenchError(f"{path}:{ln}: {len(text.split())} words on one line; expected one per line")
                 yield ln, v
+
+
+def _utf8(data: bytes, path: str, first_line: int = 1) -> str:
+    """`data` (from line `first_line` of `path`) as text; a byte that is not UTF-8 is a
+    TestbenchError naming the file, the line and the byte."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        ln = first_line + data.count(b"\n", 0, e.start)
+        raise TestbenchError(f"{path}:{ln}: not UTF-8 text (byte 0x{data[e.start]:02x})") from None
 
 
 def _count(path: str, n: int, expected: int | None) -> None:
@@ -372,10 +382,16 @@ class Mismatch:
 # -- JSON files --------------------------------------------------------------------------------------
 def _read_json(path: str):
     try:
-        with open(path) as f:
-            return json.load(f)
+        with open(path, "rb") as f:
+            return _json(f.read(), path)
     except OSError as e:
         raise TestbenchError(f"{path}: cannot read ({e.strerror})") from None
+
+
+def _json(data: bytes, path: str):
+    """The JSON document `data` (the content of `path`); not UTF-8 or not JSON: a TestbenchError."""
+    try:
+        return json.loads(_utf8(data, path))
     except ValueError as e:
         raise TestbenchError(f"{path}: not JSON ({e})") from None
 
@@ -493,12 +509,11 @@ class TestbenchDir:
         self.path = path
         mpath = self.file(MANIFEST)
         try:
-            with open(mpath) as f:
-                m = self.manifest = json.load(f)
+            with open(mpath, "rb") as f:
+                data = f.read()
         except OSError as e:
             raise TestbenchError(f"{path}: no readable {MANIFEST} ({e.strerror}): not a testbench directory") from None
-        except ValueError as e:
-            raise TestbenchError(f"{mpath}: not JSON ({e})") from None
+        m = self.manifest = _json(data, mpath)
         fmt, version = (m.get("format"), m.get("version")) if isinstance(m, dict) else (None, None)
         if (fmt, version) != (MANIFEST_FORMAT, MANIFEST_VERSION):
             raise TestbenchError(

@@ -11,8 +11,9 @@ whole, as the cocotb kit does).  The result is one of:
 * a directory laid out like the testbench export: ``samples/<stage>/<stem>.hex`` (or
   ``<stem>.hex`` at its top), stems as :func:`~ifproc.formats.export.file_stem` names them, and
   optionally ``saturation.json`` in the export's form (its counters are then checked).  Every
-  output stage with at least one file there is compared, each of its channels must be present;
-  :func:`result_files` is the one place that knows the layout.
+  output stage with at least one file there is compared, each of its channels must be present,
+  and a channel file that is none of the golden side's (:func:`extra_files`) is an error unless
+  `allow_extra`; :func:`result_files` is the one place that knows the layout.
 
 The whole golden range is compared unless `allow_partial`: a result that ends early, or starts
 after the golden channel's first sample, is an error.  RTL output usually starts with pipeline
@@ -29,6 +30,7 @@ from __future__ import annotations
 import array
 import json
 import os
+import re
 import time
 from dataclasses import dataclass
 
@@ -46,6 +48,10 @@ MAX_REPORT = 1 << 20  # mismatches kept at most
 MAX_INDEX = (1 << 53) - 1  # sample indices and word counts
 HINT_SHIFTS = 64  # a differing result is tried shifted by up to this many words (or find_latency's K)
 MIN_SHIFT_OVERLAP = 16  # samples a shifted match must span to be reported
+# A channel's file name, file_stem of a topic of one of Identity.topic's shapes (any pol name).
+_CHANNEL_NAME = re.compile(
+    r"(adc_a\d+_[^_]+_t\d+|beam_[^_]+_t\d+_b\d+|(fir|coeff|product)_a\d+_[^_]+_t\d+_b\d+)\.hex\Z"
+)
 
 
 # -- the data of one channel -------------------------------------------------------------------------
@@ -100,6 +106,7 @@ class _Options:
     allow_partial: bool = False
     find_latency: int | None = None
     max_report: int = 10
+    allow_extra: bool = False
 
 
 def _equal(a: memoryview, b: memoryview) -> bool:
@@ -252,12 +259,38 @@ def result_files(directory: str, idents: list[Identity]) -> dict[str, str | None
         Per topic, ``DIR/samples/<stage>/<stem>.hex`` if it exists, else ``DIR/<stem>.hex`` if
         that exists (``ifproc export --format hex`` names), else None.
     """
-    out = {}
-    for ident in idents:
-        stem = file_stem(ident) + ".hex"
-        cands = (os.path.join(directory, "samples", ident.stage, stem), os.path.join(directory, stem))
-        out[ident.topic] = next((c for c in cands if os.path.isfile(c)), None)
-    return out
+    return {i.topic: next((c for c in _candidates(directory, i) if os.path.isfile(c)), None) for i in idents}
+
+
+def extra_files(directory: str, idents: list[Identity]) -> list[str]:
+    """The channel files of a directory of RTL output that are none of the golden channels'.
+
+    Parameters
+    ----------
+    directory : str
+        The result directory.
+    idents : list of Identity
+        Every channel of the golden side, of every stage.
+
+    Returns
+    -------
+    list of str
+        Every ``.hex`` file under ``DIR/samples/`` and every file at the top of `directory` with
+        a channel's name (``beam_Z_t9_b9.hex``, not ``fir_table.hex``) that no channel of
+        `idents` has, sorted.
+    """
+    known = {os.path.normpath(c) for i in idents for c in _candidates(directory, i)}
+    samples = os.path.join(directory, "samples")
+    found = [os.path.join(d, n) for d, _, names in os.walk(samples) for n in names if n.endswith(".hex")]
+    with os.scandir(directory) as top:
+        found += [e.path for e in top if _CHANNEL_NAME.match(e.name)]
+    return sorted(p for p in found if os.path.normpath(p) not in known)
+
+
+def _candidates(directory: str, ident: Identity) -> tuple[str, str]:
+    """Where a result directory may hold a channel, in the order looked at."""
+    stem = file_stem(ident) + ".hex"
+    return os.path.join(directory, "samples", ident.stage, stem), os.path.join(directory, stem)
 
 
 class _TestbenchGolden:
@@ -308,6 +341,7 @@ def verify(
     first_sample: int | None = None,
     allow_partial: bool = False,
     find_latency: int | None = None,
+    allow_extra: bool = False,
 ) -> Report:
     """Compare an RTL simulation's output with a golden file, sample by sample (``ifproc verify``).
 
@@ -341,6 +375,10 @@ def verify(
     find_latency : int, optional
         Hex results: find the offset in [0, K] words at which the result matches (instead of
         `skip_words`), per channel.
+    allow_extra : bool, optional
+        A directory result: channel files that the golden side has no channel for
+        (:func:`extra_files`) are noted and ignored.  Default False: each is an error
+        (:attr:`Report.extra`).
 
     Returns
     -------
@@ -355,7 +393,7 @@ def verify(
         a directory result against a single golden channel file, or (single result files) a
         result of the wrong shape.
     """
-    opt = _Options(skip_words, first_sample, allow_partial, find_latency, max_report)
+    opt = _Options(skip_words, first_sample, allow_partial, find_latency, max_report, allow_extra)
     _check_args(opt)
     t0 = time.perf_counter()
     if os.path.isdir(golden_path) and not os.path.isdir(result_path):
@@ -451,13 +489,20 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
         idents = [i for s in _output_stages(golden.stages, stage) for i in golden.select(s, selector)]
     idents = [i for i in idents if i.stage != "adc" or stage == "adc"]
     files = result_files(result_dir, idents)
+    every = [i for s in _stages_of(golden) for i in golden.select(s, None)]
+    extra = extra_files(result_dir, every)
     present = {i.stage for i in idents if files[i.topic]}
     if not present:
+        unknown = f"; {len(extra)} files are no golden channel's: {', '.join(extra[:3])}" if extra else ""
         raise IfprocError(
             f"{result_dir}: no channel file of stage{'s' if stage is None else ''} "
             f"{stage or ', '.join(sorted({i.stage for i in idents}))} (expected samples/<stage>/<stem>.hex, "
-            f"e.g. samples/{idents[0].stage}/{file_stem(idents[0])}.hex, or {file_stem(idents[0])}.hex)"
+            f"e.g. samples/{idents[0].stage}/{file_stem(idents[0])}.hex, or {file_stem(idents[0])}.hex){unknown}"
         )
+    if opt.allow_extra:
+        report.notes += [f"{p}: no channel of {golden.path} (ignored: --allow-extra)" for p in extra]
+    else:
+        report.extra = extra
     idents = [i for i in idents if i.stage in present]  # a stage the RTL does not dump is not compared
     skipped = sorted(set(_output_stages(_stages_of(golden), stage)) - present)
     report.notes += [f"stage {s}: no file in {result_dir} (not compared)" for s in skipped]

@@ -12,7 +12,7 @@ import argparse
 import signal
 import sys
 
-from ..errors import EXIT_NEGATIVE, EXIT_OK, debug_from_env, interrupted, raise_terminated, reported
+from ..errors import EXIT_NEGATIVE, EXIT_OK, complain, debug_from_env, raise_terminated, reported
 from ..files import signal_handlers
 
 PROG = "ifproc testbench"  # its messages' prefix
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             args = ap.parse_args(argv)
         except KeyboardInterrupt as e:
-            return interrupted(PROG, e)
+            return complain(PROG, e)
         return reported(PROG, lambda: _run(args), args.debug or debug_from_env())
 
 

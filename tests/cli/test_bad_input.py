@@ -11,7 +11,8 @@ API has tests/test_bad_input_api.py.
 
 In argv, fragment and file texts, ``{tmp}`` is the test's directory, which holds ``a_dir/``,
 ``a_file`` and the case's files; ``{ci}`` is fixtures/golden/ci.mcap.  A file given as a function
-is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one.
+is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one
+(bytes: written as they are).
 """
 
 from __future__ import annotations
@@ -387,6 +388,7 @@ VERIFY = [
         "--path 0/X/0/0: stage beam is per beam",
     ),
     case("hex-non-hex", BEAM_HEX, "r.hex:1: 'zz' has a non-hex character 'z'", {"r.hex": "zz\n"}),
+    case("hex-not-utf8", BEAM_HEX, "r.hex:2: not UTF-8 text (byte 0xe9)", {"r.hex": b"0\n// caf\xe9\n0\n"}),
     case(
         "hex-x-bits", BEAM_HEX, "r.hex:2: '0000x000' has a non-hex character 'x' (an X or Z", {"r.hex": "0\n0000x000\n"}
     ),
@@ -488,6 +490,24 @@ VERIFY_TESTBENCH = [
         TB,
         "tb/samples/beam/beam_X_t0_b0.hex: 1 words; the manifest says 8237",
         {"tb/samples/beam/beam_X_t0_b0.hex": "0\n"},
+    ),
+    case(
+        "golden-hex-not-utf8",
+        TB,
+        "tb/samples/beam/beam_X_t0_b0.hex:1: not UTF-8 text (byte 0xff)",
+        {"tb/samples/beam/beam_X_t0_b0.hex": b"\xff\n"},
+    ),
+    case(
+        "manifest-not-utf8",
+        TB,
+        "tb/manifest.json:2: not UTF-8 text (byte 0xe9)",
+        {"tb/manifest.json": lambda text: text.encode().replace(b'"', b'"\xe9', 1)},  # its first key, line 2
+    ),
+    case(
+        "saturation-not-utf8",
+        TB,
+        "tb/saturation.json:1: not UTF-8 text (byte 0xe9)",
+        {"tb/saturation.json": b'{"what": "\xe9"}'},
     ),
     case("no-manifest", ["verify", "{tmp}/a_dir", "{tmp}/a_dir"], "a_dir: no readable manifest.json"),
     case("result-a-file", ["verify", "{tmp}/tb", "{ci}"], "a file where a directory is expected"),

@@ -1,9 +1,11 @@
 """`ifproc verify` for CI: a directory of RTL output against a golden file, one table,
-saturation counters, JUnit XML, exit codes, and bad flag values."""
+saturation counters, JUnit XML in every outcome, exit codes, bad flag values, undecodable input
+and channel files the golden side lacks."""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -185,3 +187,84 @@ def test_a_file_where_a_directory_is_expected(ci_mcap, tmp_path, capsys):
 def test_a_directory_without_channel_files(ci_mcap, tmp_path, capsys):
     rc, _, err = _run(capsys, ci_mcap, str(tmp_path))
     assert rc == 2 and "no channel file of stages" in err and "samples/fir/fir_a0_X_t0_b0.hex" in err
+
+
+def _junit_cases(path: Path) -> list:
+    return ET.parse(path).getroot().findall("testsuite/testcase")
+
+
+def test_a_byte_that_is_not_utf8_is_an_error_row_naming_file_and_line(ci_mcap, rtl, tmp_path, capsys):
+    beam = rtl / "samples" / "beam" / "beam_X_t0_b1.hex"
+    lines = beam.read_bytes().splitlines(keepends=True)
+    lines[4] = b"0000\xe900\n"
+    beam.write_bytes(b"".join(lines))
+    junit = tmp_path / "j.xml"
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--junit", str(junit))
+    assert rc == 2 and f"ERROR {beam}:5: not UTF-8 text (byte 0xe9)" in out
+    error = next(c for c in _junit_cases(junit) if c.get("name") == "X/0/1").find("error")
+    assert error is not None and "beam_X_t0_b1.hex:5: not UTF-8 text" in error.get("message")
+    rc, _, err = _run(capsys, ci_mcap, str(beam), "--stage", "beam", "--beam", "X/0/1", "--junit", str(junit))
+    assert rc == 2 and err == f"ifproc verify: error: {beam}:5: not UTF-8 text (byte 0xe9)\n"
+    (case,) = _junit_cases(junit)
+    assert case.find("error").get("type") == "bad-input" and ":5: not UTF-8 text" in case.find("error").get("message")
+
+
+@pytest.mark.parametrize("where", ["samples/beam", "samples/bogus", "."])
+def test_a_channel_file_the_golden_side_lacks_is_an_error_unless_allowed(where, ci_mcap, rtl, tmp_path, capsys):
+    extra = rtl / where / "beam_Z_t9_b9.hex"
+    extra.parent.mkdir(exist_ok=True)
+    shutil.copy(rtl / "samples" / "beam" / "beam_X_t0_b0.hex", extra)
+    junit = tmp_path / "j.xml"
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--junit", str(junit))
+    assert rc == 2, out
+    assert f"ERROR {os.path.normpath(extra)}: no channel of {ci_mcap} has this file name (--allow-extra" in out
+    assert "1 file is no golden channel's (ERROR above; --allow-extra ignores them) [12 bit-exact" in out
+    (case,) = [c for c in _junit_cases(junit) if c.get("classname") == "ifproc.verify.extra"]
+    assert case.find("error") is not None and case.get("name") == os.path.relpath(extra, rtl)
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--allow-extra")
+    assert (
+        rc == 0 and f"verify: note: {os.path.normpath(extra)}: no channel of {ci_mcap} (ignored: --allow-extra)" in out
+    )
+
+
+def test_a_file_that_only_looks_like_a_channel_name_is_not_one(ci_mcap, rtl, capsys):
+    """Only channel names count at the top of a result directory: a memory image is no channel."""
+    (rtl / "fir_table.hex").write_text("0\n")  # config/fir_table.hex in a testbench export
+    (rtl / "beam_X_t0.hex").write_text("0\n")
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl))
+    assert rc == 0 and "fir_table.hex" not in out and "beam_X_t0.hex" not in out, out
+
+
+@pytest.mark.parametrize(
+    "raised, rc, kind, message",
+    [
+        (RuntimeError("a bug"), 3, "internal-error", "internal error: RuntimeError: a bug"),
+        (OSError(5, "Input/output error", "r.hex"), 2, "bad-input", "error: r.hex: Input/output error"),
+    ],
+    ids=["bug", "os-error"],
+)
+def test_junit_is_written_in_every_outcome_but_an_interrupt(
+    raised, rc, kind, message, ci_mcap, tmp_path, capsys, monkeypatch
+):
+    import ifproc.formats.verify
+
+    def fail(*args, **kwargs):
+        raise raised
+
+    monkeypatch.setattr(ifproc.formats.verify, "verify", fail)
+    junit = tmp_path / "j.xml"
+    assert _run(capsys, ci_mcap, ci_mcap, "--junit", str(junit))[0] == rc
+    (case,) = _junit_cases(junit)
+    assert case.find("error").get("type") == kind and message in case.find("error").get("message")
+    before = junit.read_bytes()
+    raised = KeyboardInterrupt()  # a signal stops it: the previous report stays (tests/cli/test_signals.py)
+    assert _run(capsys, ci_mcap, ci_mcap, "--junit", str(junit))[0] == 130
+    assert junit.read_bytes() == before
+
+
+def test_junit_is_written_for_a_bad_flag_too(ci_mcap, tmp_path, capsys):
+    junit = tmp_path / "j.xml"
+    rc, _, err = _run(capsys, ci_mcap, ci_mcap, "--max-report", "-5", "--junit", str(junit))
+    assert rc == 2 and "--max-report: -5 is outside" in err
+    (case,) = _junit_cases(junit)
+    assert "--max-report: -5 is outside" in case.find("error").get("message")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from .judge import REQUIREMENTS, check, minimum, parse_thresholds, require_items
 from .params import PARAMS, Interrupted, SweepError, load_toml, parse_cli_params, parse_values
 from .plan import Plan, build_plan, config_file
 from .report import minimum_lines, plot, table, write_csv, write_json
-from .store import Store, code_version
+from .store import Store, code_version, sign
 
 __all__ = [
     "PARAMS",
@@ -85,18 +86,14 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
         runner.map(tasks, lambda _k: prog and prog.step())
         if prog:
             prog.end()
-    done = store.done()
+    done = store.done(metrics.check_record, None if quiet else _warn)  # a damaged line is set aside
     todo = [p for p in points if p.key not in done]
     if todo:
         prog = Progress(len(points), len(points) - len(todo)) if not quiet else None
-        log = store.log
-        if log.exists() and log.stat().st_size and not log.read_bytes().endswith(b"\n"):
-            with open(log, "a") as f:
-                f.write("\n")  # a line cut short by an interruption stays alone on its line
-        with open(log, "a") as f:
+        with open(store.log, "a") as f:
 
             def finish(rec: dict) -> None:
-                f.write(json.dumps(rec) + "\n")
+                f.write(json.dumps(sign(rec)) + "\n")
                 f.flush()
                 done[rec["key"]] = rec
                 if prog:
@@ -106,6 +103,10 @@ def run_plan(plan: Plan, points, out_dir: Path, runner: Runner, quiet: bool = Fa
         if prog:
             prog.end()
     return [done[p.key] for p in points]
+
+
+def _warn(message: str) -> None:
+    print(f"ifproc sweep: warning: {message}", file=sys.stderr)
 
 
 # The null requirements the ideal weights must meet themselves -> (their figure in the float model, its reference).

@@ -43,8 +43,9 @@ import time
 import numpy as np
 
 from ifproc.datapath.config import Config
+from ifproc.errors import IfprocError, need_int, need_number
 
-from .params import reference_dict
+from .params import PARAMS, SweepError, reference_dict
 from .plan import Plan, Point, Realization, digest
 from .store import Blocked, Store
 
@@ -325,6 +326,82 @@ def evaluate_point(plan: Plan, point: Point, out_dir: str) -> dict:
         "seconds": time.perf_counter() - t0,
         "code_version": plan.code_version,
     }
+
+
+COUNTS = ("sat_datapath", "sat_registers", "adc_clips")  # figures that count events: integers >= 0
+_MISSING = object()
+
+
+def check_record(rec: dict) -> None:
+    """Refuse a point record (:func:`evaluate_point`'s, read back from the resume log) whose
+    schema, types or ranges are wrong: every field there, the configuration valid, each figure a
+    finite number (errors, seconds >= 0; dB any sign) or a count; SweepError naming the field."""
+    try:
+        rec = _fields(rec, "", ("key", "params", "config", "metrics", "spread", "realizations", "seconds"))
+        if not (len(rec["key"]) == 16 and set(rec["key"]) <= set("0123456789abcdef")):
+            raise SweepError(f"key: {rec['key']!r} is not a point key")
+        for name, v in _table(rec["params"], "params").items():
+            if name not in PARAMS:
+                raise SweepError(f"params: {name!r} is not a sweep parameter")
+            need_int(v, f"params.{name}")
+        Config.from_dict(_table(rec["config"], "config"), source="config")
+        _check_figures(rec["metrics"], "metrics", realization=False)
+        for name in WORST:
+            lo_hi = _table(rec["spread"], "spread").get(name, _MISSING)
+            if not (isinstance(lo_hi, list) and len(lo_hi) == 2):
+                raise SweepError(f"spread.{name}: {_shown(lo_hi)} is not a [min, max] pair")
+            for k, v in enumerate(lo_hi):
+                _check_figure(name, v, f"spread.{name}[{k}]")
+        if not isinstance(rec["realizations"], list) or not rec["realizations"]:
+            raise SweepError(f"realizations: {_shown(rec['realizations'])} is not a list of realizations")
+        for k, r in enumerate(rec["realizations"]):
+            r = _fields(r, f"realizations[{k}].", ("seed", "leo_elevation_deg", "metrics"))
+            need_int(r["seed"], f"realizations[{k}].seed", 0)
+            need_number(r["leo_elevation_deg"], f"realizations[{k}].leo_elevation_deg", -90, 90)
+            _check_figures(r["metrics"], f"realizations[{k}].metrics", realization=True)
+        need_number(rec["seconds"], "seconds", 0)
+    except IfprocError as e:
+        raise SweepError(str(e)) from None
+
+
+def _check_figures(m, field: str, realization: bool) -> None:
+    m = _table(m, field)
+    for name in WORST:
+        _check_figure(name, m.get(name, _MISSING), f"{field}.{name}")
+    if not isinstance(m.get("null_floor_limited", _MISSING), bool):
+        raise SweepError(f"{field}.null_floor_limited: {_shown(m.get('null_floor_limited', _MISSING))} is not a bool")
+    for table in ("saturation_by_stage", "register_saturations") if realization else ("saturation_by_stage",):
+        for k, v in _table(m.get(table, _MISSING), f"{field}.{table}").items():
+            need_int(v, f"{field}.{table}.{k}", 0)
+    if realization:
+        need_number(m.get("seconds", _MISSING), f"{field}.seconds", 0)
+
+
+def _check_figure(name: str, v, field: str) -> None:
+    if v is _MISSING:
+        raise SweepError(f"{field}: missing")
+    if name in COUNTS:
+        need_int(v, field, 0)
+    else:  # a level or a ratio in dB has either sign; an error (deg, %, samples) is a magnitude
+        need_number(v, field, None if name.endswith("_db") else 0)
+
+
+def _fields(rec, prefix: str, names: tuple[str, ...]) -> dict:
+    rec = _table(rec, prefix.rstrip(".") or "record")
+    missing = [n for n in names if n not in rec]
+    if missing:
+        raise SweepError(f"{prefix}{missing[0]}: missing")
+    return rec
+
+
+def _table(v, field: str) -> dict:
+    if not isinstance(v, dict):
+        raise SweepError(f"{field}: {_shown(v)} is not a table")
+    return v
+
+
+def _shown(v) -> str:
+    return "missing" if v is _MISSING else repr(v)
 
 
 def ideal_key(plan: Plan, r: Realization) -> str:

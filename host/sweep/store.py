@@ -1,6 +1,7 @@
 """The sweep's files in its output directory: the resume log, the cached inputs, the cached references.
 
-    OUT/points.jsonl                 one finished point per line (the resume log)
+    OUT/points.jsonl                 one finished point per line (the resume log), each record signed
+    OUT/points.damaged.jsonl         lines of the log found damaged on reading, moved here (Store.done)
     OUT/inputs/adc-KEY.npy, .json    the ADC input of one (scenario, antennas, seed, ADC format, code
                                      version): int8, block-major (blocks, streams, BLOCK_IN, 2) so that
                                      the emulator's block is one contiguous piece of the file, the last
@@ -13,6 +14,14 @@ Every cache file is written under a temporary name and renamed into place, the `
 its ``.json`` last: an entry is complete exactly when its ``.json`` exists, so an interrupted sweep
 leaves no half entry that looks complete.  A lock file per entry keeps two workers (local or Dask,
 on one shared filesystem) from computing the same entry twice; the second waits and reads.
+
+A record of the resume log carries ``sig``, a hash of its content (:func:`sign`), which holds the
+point's key (a digest of its inputs: values, configuration, scenario, antennas, realizations, code
+version) and the code version.  On reading, every line is checked (UTF-8 JSON, the record's schema,
+types and ranges, the hash): a damaged one (bytes that are not UTF-8, a missing field, a figure
+edited after the fact, a line cut short by an interruption) is moved to ``points.damaged.jsonl``
+and said, and its point computed again.  The hash guards against damage and edits, not against a
+forger (it has no secret).
 
 The input is read through a memory map; :meth:`MappedInput.release` drops the mapped pages from the
 process's resident set (they stay in the page cache), so a point's RSS holds about one block of
@@ -34,7 +43,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ifproc.errors import IfprocError
+from ifproc.files import open_atomic
+
 from .params import SweepError
+
+DAMAGED_LOG = "points.damaged.jsonl"
+MAX_DAMAGED_SAID = 5  # damaged lines said one by one; the rest in one line
 
 
 def _sources(node, prefix: str) -> Iterator[tuple[str, object]]:
@@ -257,14 +272,86 @@ class Store:
     def log(self) -> Path:
         return self.out / "points.jsonl"
 
-    def done(self) -> dict[str, dict]:
-        """Finished points by key; a line cut short by an interruption is skipped."""
-        done = {}
-        if self.log.exists():
-            for line in self.log.read_text().splitlines():
-                try:
-                    r = json.loads(line)
-                    done[r["key"]] = r
-                except (json.JSONDecodeError, KeyError, TypeError):
-                    continue
+    def done(self, check: Callable[[dict], None] | None = None, warn: Callable[[str], None] | None = None):
+        """Finished points by key (a later line wins), every line checked.
+
+        Parameters
+        ----------
+        check : callable, optional
+            ``check(record)`` raises an IfprocError naming the field when the record's schema,
+            types or ranges are wrong (host.sweep.metrics.check_record).
+        warn : callable, optional
+            Told, one line each, of the damaged lines: those not UTF-8, not a JSON object with a
+            ``key``, refused by `check`, or whose ``sig`` does not match their content.  They are
+            moved to ``points.damaged.jsonl`` (the log is rewritten atomically without them), so
+            that their points are computed again and said once.
+
+        Returns
+        -------
+        dict of str to dict
+            The records, by point key.
+        """
+        done, kept, damaged = {}, [], []
+        raw = self.log.read_bytes() if self.log.exists() else b""
+        for ln, line in enumerate(raw.splitlines(keepends=True), 1):
+            if not line.strip():
+                continue
+            try:
+                rec = _record(line, check)
+            except IfprocError as e:
+                damaged.append((ln, line, str(e)))
+                continue
+            done[rec["key"]] = rec
+            kept.append(line if line.endswith(b"\n") else line + b"\n")
+        if damaged:
+            self._move_damaged(kept, damaged, warn)
         return done
+
+    def _move_damaged(self, kept: list[bytes], damaged: list[tuple[int, bytes, str]], warn) -> None:
+        """Append the damaged lines to DAMAGED_LOG, then rewrite the log with the others."""
+        moved = self.out / DAMAGED_LOG
+        try:
+            with open(moved, "ab") as f:
+                f.write(b"".join(line if line.endswith(b"\n") else line + b"\n" for _, line, _ in damaged))
+                f.flush()
+                os.fsync(f.fileno())
+            with open_atomic(str(self.log), "wb") as f:
+                f.write(b"".join(kept))
+        except OSError as e:
+            raise SweepError(f"{self.log}: cannot set its damaged lines aside ({e.strerror or e})") from None
+        if warn is None:
+            return
+        for ln, _, why in damaged[:MAX_DAMAGED_SAID]:
+            warn(f"{self.log}:{ln}: {why}; moved to {moved}, its point is computed again")
+        if len(damaged) > MAX_DAMAGED_SAID:
+            warn(f"{self.log}: {len(damaged) - MAX_DAMAGED_SAID} more damaged lines moved to {moved}")
+
+
+def sign(record: dict) -> dict:
+    """`record` with ``sig``, the hash of its content (module docstring), as the log stores it."""
+    return {**record, "sig": _signature(record)}
+
+
+def _signature(record: dict) -> str:
+    body = json.dumps({k: v for k, v in record.items() if k != "sig"}, sort_keys=True)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def _record(line: bytes, check: Callable[[dict], None] | None) -> dict:
+    """The record one line of the log holds; SweepError saying what is wrong with it."""
+    try:
+        text = line.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SweepError(f"not UTF-8 text (byte 0x{line[e.start]:02x})") from None
+    try:
+        rec = json.loads(text)
+    except ValueError:
+        raise SweepError("not a complete JSON record (cut short by an interruption?)") from None
+    if not isinstance(rec, dict) or not isinstance(rec.get("key"), str):
+        raise SweepError("not a point record (no 'key')")
+    if check is not None:
+        check(rec)
+    if rec.get("sig") != _signature(rec):
+        what = "no signature" if "sig" not in rec else "its signature does not match its content"
+        raise SweepError(f"point {rec['key']}: {what} (edited, or written by another version)")
+    return rec

@@ -51,6 +51,7 @@ TRAFFIC_KINDS = (
 )  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
 GUARD_BINS = 40  # source-free DFT bins on either side of each LEO tone (host.leo.simulate)
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
+SIM_ADC_MAX_BITS = 8  # the widest ADC a LEO scenario runs: host.leo.simulate writes int8 ADC codes
 # host.model.weights.NullBand's fields by the LeoScenario fields that set them (its errors carry its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
@@ -206,6 +207,11 @@ class LeoScenario(Scenario):
 
     def configure(self, base: Config | None = None, source: str | None = None) -> Config:
         cfg = super().configure(base, source)
+        if cfg.adc.bits > SIM_ADC_MAX_BITS:  # wider codes would wrap in the simulator's int8 output
+            raise ScenarioError(
+                f"{source or f'scenario {self.name}'}: adc.bits {cfg.adc.bits} exceeds {SIM_ADC_MAX_BITS}, "
+                "the host simulator's int8 ADC codes"
+            )
         # The run holds every antenna's ADC input (int8 I/Q) and the beams (int32 I/Q) in memory:
         # refuse, before any work, a run that cannot fit rather than swap for hours.
         n_in = (self.settle_ms + self.window_ms) * 1e-3 * cfg.rates.fs_in_hz

@@ -46,10 +46,11 @@ def _scenario(args, command: str):
     return sc
 
 
-def _scenario_config(path: str | None):
+def _scenario_config(path: str | None, sc):
     """run's and golden's --config: its widths and modes; the scenario sets the topology and the
     update period, so a file that changes them (from the defaults `ifproc config` prints) is
-    refused rather than silently overridden."""
+    refused rather than silently overridden, as is what scenario `sc` cannot run (a LEO
+    scenario's ADC wider than its simulator's codes), naming the file."""
     from .datapath.config import Config
 
     if path is None:
@@ -61,6 +62,7 @@ def _scenario_config(path: str | None):
     ):
         if mine != theirs:
             raise IfprocError(f"--config {path}: {what} is set by the scenario, not by --config; remove it")
+    sc.configure(cfg, source=f"--config {path}")
     return cfg
 
 
@@ -113,7 +115,7 @@ def _run(args, helper) -> int:
     from .datapath._warp import warp_device  # warp loads after the scenario is checked
 
     warp_device(args.device)  # refused now, not after the simulation
-    base = _scenario_config(args.config)
+    base = _scenario_config(args.config, sc)
     if sc.kind == "tone":
         from host.vectors.tone import run_tone
 
@@ -200,7 +202,7 @@ def cmd_golden(args) -> int:
     sc = _scenario(args, "golden")
     from host.vectors.golden import run_golden
 
-    base = _scenario_config(args.config)
+    base = _scenario_config(args.config, sc)
     taps = TAP_STAGES if args.taps == "all" else () if args.taps == "none" else tuple(args.taps.split(","))
     twice = next((t for t in taps if taps.count(t) > 1), None)
     if twice is not None:

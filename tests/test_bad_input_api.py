@@ -35,6 +35,7 @@ NAN, INF = math.nan, math.inf
 ONE_BEAM = {"n_antennas": 2, "n_tunings": 1, "beams_per_tuning": 1}
 SMALL = Config(topology=Topology(**ONE_BEAM), rates=Rates(coeff_period_samples=100))
 NS = SMALL.topology.n_streams  # 4 streams: antennas 0, 1 x pols X, Y
+ADC12 = Config(adc=Format(True, 12, 11))  # wider than the LEO simulator's int8 codes
 
 
 def case(id: str, call, fragment: str):
@@ -287,6 +288,7 @@ SCENARIO = [
     case("tone-subsets", lambda: _sc().ToneScenario(subsets=((0, 1.5),)), "subsets: ((0, 1.5),) must be a list"),
     case("tone-blocks", lambda: _sc().ToneScenario(duration_ms=1000.0, block_ms=0.001), "1000000 blocks, more"),
     case("replace-pols", lambda: _sc().replace(_scenario(), pols=("X", "Z")), "pols: ['X', 'Z'] must be distinct"),
+    case("leo-adc-12", lambda: _scenario("default").configure(ADC12), "scenario default: adc.bits 12 exceeds 8"),
 ]
 
 
@@ -315,6 +317,7 @@ SWEEP = [
     case("seeds-zero", lambda tmp: _sweep(tmp, seeds=0), "--seeds 0: must be a whole number in [1, 16]"),
     case("ms-inf", lambda tmp: _sweep(tmp, ms=INF), "--ms: inf must be a finite number"),
     case("scenario-key", lambda tmp: _sweep(tmp, scenario={"window": 1.0}), "[sweep.scenario]: unknown key 'window'"),
+    case("base-adc-12", lambda tmp: _sweep(tmp, base=ADC12), "--config: adc.bits 12 exceeds 8, the host simulator"),
 ]
 
 OUT_DIRS = [  # ifproc.files.check_output_dir, as sweep() calls it (an IfprocError, not a SweepError)

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from ifproc.datapath.config import read_toml
 from ifproc.errors import IfprocError, as_int
 
-SIM_ADC_MAX_BITS = 8  # host.leo.simulate writes int8 ADC codes
+from ..scenario import SIM_ADC_MAX_BITS
+
 MAX_POINTS = 10_000  # grid points of one sweep: each is a full emulator run (seconds to minutes)
 POINTS_LIMIT = f"a sweep has at most {MAX_POINTS} points (each one emulator run of seconds to minutes)"
 

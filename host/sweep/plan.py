@@ -450,7 +450,10 @@ def build_plan(
         sc = replace(sc, n_antennas=len(names))
     except ScenarioError as e:
         raise SweepError(f"--antennas: {e}") from None
-    base_cfg = sc.configure(base, source="--config" if base is not None else None)
+    try:
+        base_cfg = sc.configure(base, source="--config" if base is not None else None)
+    except ScenarioError as e:  # a width the LEO simulation cannot run, a run too large for memory
+        raise SweepError(str(e)) from None
     plan = Plan(
         scenario_name=scenario_name,
         scenario=sc,

@@ -30,6 +30,7 @@ from ifproc.testbench.__main__ import main as kit_main
 
 LEO = "[scenario]\nkind = 'leo'\n"
 TONE = "[scenario]\nkind = 'tone'\n"
+ADC12 = "[adc]\nbits = 12\nfrac = 11\n"  # wider than the LEO simulator's int8 codes
 BEAM_HEX = ["verify", "{ci}", "{tmp}/r.hex", "--stage", "beam", "--beam", "X/0/0"]
 REG = ["sweep", "--param", "coeff.reg_bits=18", "--out", "{tmp}/o"]
 
@@ -76,6 +77,7 @@ RUN = [
         "run",
     ),
     cfg("config-topology", "[topology]\nn_antennas = 3\n", "c.toml: [topology] is set by the scenario", "run"),
+    cfg("config-adc-12-leo", ADC12, "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8", "run"),
     cfg(
         "config-update-period",
         "[rates]\ncoeff_period_samples = 1000\n",
@@ -139,6 +141,7 @@ SCENARIO_FILES = [
     scen("fir-taps-rows", "[fir]\ntaps = [[1]]\n", "s.toml: fir.taps: need fir.n_phases = 32 rows, got 1"),
     scen("beam-quantization", "[beam]\nquantization = 'X'\n", "s.toml: beam.quantization: 'X' is not a"),
     scen("adc-bits-nan", "[adc]\nbits = nan\n", "s.toml: adc.bits: nan must be an integer in [2, 32]"),
+    scen("leo-adc-12", ADC12, "s.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes", head=LEO),
 ]
 
 
@@ -197,6 +200,12 @@ GOLDEN = [
         ["golden", "--out", "{tmp}/g.mcap", "--config", "{tmp}/c.toml"],
         "c.toml: [topology] is set by the scenario",
         {"c.toml": "[topology]\nn_tunings = 2\n"},
+    ),
+    case(
+        "config-adc-12-leo",
+        ["golden", "--out", "{tmp}/g.mcap", "--scenario", "default", "--config", "{tmp}/c.toml"],
+        "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
+        {"c.toml": ADC12},
     ),
     case(
         "config-rates",
@@ -659,6 +668,13 @@ SWEEP = [
         "--config {tmp}/c.toml: {tmp}/c.toml: fir.n_phases: 0",
         "sweep",
     ),
+    case(
+        "config-adc-12",
+        [*REG, "--config", "{tmp}/c.toml"],
+        "--config: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
+        {"c.toml": ADC12},
+    ),
+    case("param-adc-12", ["sweep", "--param", "adc.bits=12"], "point (adc.bits=12): adc.bits 12 exceeds 8, the host"),
     case(
         "scenario-freq-negative",
         [*REG, "--scenario", "{tmp}/s.toml"],

@@ -432,8 +432,9 @@ def _read(text_source, label: str) -> dict:
         raise ScenarioError(f"{label}: invalid TOML ({e})") from None
 
 
-def load_scenario(spec: str | None) -> Scenario:
-    """A built-in name (:func:`builtin_names`) or a path to a ``.toml`` file.
+def load_scenario(spec: str | os.PathLike | None) -> Scenario:
+    """A built-in name (:func:`builtin_names`) or a path to a ``.toml`` file (a str or a path
+    object); None: the default scenario.
 
     Raises
     ------
@@ -441,9 +442,11 @@ def load_scenario(spec: str | None) -> Scenario:
         Neither a built-in nor a readable TOML file, an unknown table or key, a value of the wrong
         type or out of range: the message names the file, the key and the value.
     """
-    spec = spec or "default"
+    spec = "default" if spec is None else os.fspath(spec) if isinstance(spec, os.PathLike) else spec
     if not isinstance(spec, str):
         raise ScenarioError(f"scenario: {spec!r} is not a name or a file name")
+    if not spec.strip():  # as the command line refuses --scenario '': not the default in disguise
+        raise ScenarioError(f"scenario: {spec!r} is empty; give a name or a file name (None: the default)")
     if spec in builtin_names():
         label = f"scenario {spec} (built-in)"
         data = _read((_builtin_dir() / f"{spec}.toml").read_bytes, label)

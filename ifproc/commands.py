@@ -85,7 +85,10 @@ def _export_testbench(args, golden) -> int:
     """The whole testbench directory (ifproc.formats.testbench); warnings go to stderr."""
     from .formats.testbench import write_testbench
 
-    tb = write_testbench(golden, args.out, force=args.force)
+    out = args.out
+    if os.path.islink(out) and os.path.isdir(out):  # a link to a directory: the export goes where it points
+        out = os.path.realpath(out)
+    tb = write_testbench(golden, out, force=args.force)
     for w in tb.warnings:
         print(f"ifproc export: warning: {w}", file=sys.stderr)
     print(presentation.testbench_summary(tb))

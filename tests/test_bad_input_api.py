@@ -4,7 +4,8 @@ One table per part of the API, one test id per case (``pytest --co -q tests/test
 lists them): the configuration (``Config`` and its sections), both emulators (constructors, path
 keys, register loads, ``process``), the MCAP reader and ``verify``, ``host.scenario`` and
 ``host.sweep``.  Each case raises the table's ``IfprocError`` subclass with a one-line message that
-holds the case's fragment; NumPy integers are taken wherever Python ints are (the last tests).
+holds the case's fragment; NumPy integers are taken wherever Python ints are, and legitimate input
+once refused is accepted (the last tests).
 The command line has tests/cli/test_bad_input.py.
 """
 
@@ -288,6 +289,8 @@ SCENARIO = [
     case("tone-subsets", lambda: _sc().ToneScenario(subsets=((0, 1.5),)), "subsets: ((0, 1.5),) must be a list"),
     case("tone-blocks", lambda: _sc().ToneScenario(duration_ms=1000.0, block_ms=0.001), "1000000 blocks, more"),
     case("replace-pols", lambda: _sc().replace(_scenario(), pols=("X", "Z")), "pols: ['X', 'Z'] must be distinct"),
+    case("name-empty", lambda: _sc().load_scenario(""), "scenario: '' is empty; give a name or a file name"),
+    case("name-blank", lambda: _sc().load_scenario("  "), "scenario: '  ' is empty"),
     case("leo-adc-12", lambda: _scenario("default").configure(ADC12), "scenario default: adc.bits 12 exceeds 8"),
 ]
 
@@ -317,6 +320,10 @@ SWEEP = [
     case("seeds-zero", lambda tmp: _sweep(tmp, seeds=0), "--seeds 0: must be a whole number in [1, 16]"),
     case("ms-inf", lambda tmp: _sweep(tmp, ms=INF), "--ms: inf must be a finite number"),
     case("scenario-key", lambda tmp: _sweep(tmp, scenario={"window": 1.0}), "[sweep.scenario]: unknown key 'window'"),
+    case("phase-negative", lambda tmp: _sweep(tmp, thresholds=["phase_deg=-1"]), "phase_deg=-1: must be >= 0"),
+    case("delay-negative", lambda tmp: _sweep(tmp, thresholds={"delay_samples": -0.1}), "delay_samples=-0.1: must"),
+    case("saturations-half", lambda tmp: _sweep(tmp, thresholds=["saturations=0.5"]), "saturations=0.5: must be a"),
+    case("saturations-negative", lambda tmp: _sweep(tmp, thresholds={"register_saturations": -1}), "a whole number"),
     case("base-adc-12", lambda tmp: _sweep(tmp, base=ADC12), "--config: adc.bits 12 exceeds 8, the host simulator"),
 ]
 
@@ -470,3 +477,37 @@ def test_numpy_integers_in_sweep_values_become_ints():
 
     vals = parse_values("coeff.reg_bits", [np.int64(8), np.int32(10)])
     assert vals == [8, 10] and all(type(v) is int for v in vals)
+
+
+def test_a_scenario_file_given_as_a_path_object():
+    from pathlib import Path
+
+    from host.scenario import builtin_names, load_scenario
+
+    path = Path(__file__).resolve().parents[1] / "host" / "scenarios" / "ci.toml"
+    assert "ci" in builtin_names() and load_scenario(path).to_dict() == load_scenario(str(path)).to_dict()
+    assert load_scenario(None).name == load_scenario("default").name  # None, not '', is the default
+
+
+def test_numpy_integers_in_from_dict_become_ints():
+    from host.scenario import from_dict
+
+    sc = from_dict({"kind": "tone", "seed": np.int64(3), "tunings": np.int8(1)})
+    cfg = Config.from_dict({"fir": {"n_phases": np.int64(16)}, "coeff": {"reg_bits": np.uint8(12)}})
+    assert (sc.seed, type(sc.seed)) == (3, int) and (cfg.fir.n_phases, type(cfg.coeff.reg_bits)) == (16, int)
+
+
+@pytest.mark.parametrize("cls", [Emulator, ReferenceEmulator], ids=["warp", "reference"])
+@pytest.mark.parametrize("dtype", [np.int8, np.int16, np.int64])
+def test_a_memoryview_of_samples_gives_the_same_bits(cls, dtype):
+    x = np.random.default_rng(7).integers(-128, 128, size=(NS, 300, 2)).astype(dtype)
+    a, b = cls(SMALL).process(x), cls(SMALL).process(memoryview(x))
+    rows = (lambda v: v.numpy().tolist()) if hasattr(a.beams, "numpy") else list
+    assert a.n_samples > 0 and rows(a.beams) == rows(b.beams)
+
+
+@pytest.mark.parametrize("cls", [Emulator, ReferenceEmulator], ids=["warp", "reference"])
+@pytest.mark.parametrize("dtype", ["<u2", ">i2", "<f4"])
+def test_a_memoryview_of_another_type_is_refused(cls, dtype):
+    view = memoryview(np.zeros((NS, 5, 2), dtype))
+    raises(InputError, lambda: cls(SMALL).process(view), f"samples: memoryview format {view.format!r} is not a")

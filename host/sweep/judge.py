@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+from .metrics import figure_kind
 from .params import PARAMS, RATE_PARAMS, SweepError
 
 
@@ -118,7 +119,9 @@ def parse_thresholds(items: list[str] | dict | None) -> dict:
     Raises
     ------
     SweepError
-        An unknown requirement or a limit that is not a number or ``off``.
+        An unknown requirement, a limit that is not a number or ``off``, or one that its figure
+        cannot reach: negative for an error (deg, %, samples), not a whole number >= 0 for a
+        count (host.sweep.metrics.figure_kind).
     """
     th = {k: r.default for k, r in REQUIREMENTS.items()}
     pairs = list(items.items()) if isinstance(items, dict) else list(require_items(items or []).items())
@@ -137,6 +140,13 @@ def parse_thresholds(items: list[str] | dict | None) -> dict:
             raise SweepError(f"--require {k}={v}: not a number (or 'off')") from None
         if th[k] != th[k] or th[k] in (float("inf"), float("-inf")):
             raise SweepError(f"--require {k}={v}: not a finite number (or 'off')")
+        kind = figure_kind(REQUIREMENTS[k].metric)
+        if kind == "count":
+            if th[k] < 0 or not th[k].is_integer():
+                raise SweepError(f"--require {k}={v}: must be a whole number >= 0 (a count of events)")
+            th[k] = int(th[k])
+        elif kind == "magnitude" and th[k] < 0:
+            raise SweepError(f"--require {k}={v}: must be >= 0 (a limit of an error's magnitude)")
     return th
 
 

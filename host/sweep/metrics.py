@@ -377,13 +377,20 @@ def _check_figures(m, field: str, realization: bool) -> None:
         need_number(m.get("seconds", _MISSING), f"{field}.seconds", 0)
 
 
+def figure_kind(name: str) -> str:
+    """What figure `name` is: ``count`` (an integer >= 0: events), ``level`` (dB: either sign) or
+    ``magnitude`` (an error in deg, %, samples, or a time: >= 0)."""
+    return "count" if name in COUNTS else "level" if name.endswith("_db") else "magnitude"
+
+
 def _check_figure(name: str, v, field: str) -> None:
     if v is _MISSING:
         raise SweepError(f"{field}: missing")
-    if name in COUNTS:
+    kind = figure_kind(name)
+    if kind == "count":
         need_int(v, field, 0)
-    else:  # a level or a ratio in dB has either sign; an error (deg, %, samples) is a magnitude
-        need_number(v, field, None if name.endswith("_db") else 0)
+    else:
+        need_number(v, field, 0 if kind == "magnitude" else None)
 
 
 def _fields(rec, prefix: str, names: tuple[str, ...]) -> dict:

@@ -14,7 +14,9 @@ output is computed, so a failing block changes nothing.
 
 from __future__ import annotations
 
+import array
 import bisect
+import sys
 import threading
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,8 +28,38 @@ from .resampler import delay_register, input_floor
 # Accepted sample containers: signed integers, little-endian (array-interface typestr -> name).
 INPUT_DTYPES = {"|i1": "int8", "<i2": "int16", "<i4": "int32", "<i8": "int64"}
 MAX_BLOCK_SAMPLES = 1 << 30  # input samples per process() call
+_BUFFER_CODES = "bhilq"  # the buffer protocol's (struct's) signed integer formats
 # The FIR window reaches input sample m + 4 and m can be q(n) + 1 after rounding to the phase grid.
 LOOKAHEAD_SAMPLES = 5
+
+
+class _BufferSamples:
+    """A memoryview's samples seen as the emulators read an array: through the array interface
+    (the warp emulator) or ``tolist`` (the reference).  A copy in C order, so any view will do."""
+
+    def __init__(self, view: memoryview):
+        order, code = view.format[:-1], view.format[-1:]
+        if not (code and code in _BUFFER_CODES and order in ("", "@", "=", "<") and sys.byteorder == "little"):
+            raise InputError(
+                f"samples: memoryview format {view.format!r} is not a little-endian signed integer "
+                f"({', '.join(INPUT_DTYPES.values())})"
+            )
+        self.data = array.array(code, view.tobytes())
+        self.shape = tuple(view.shape)
+        self._typestr = "|i1" if view.itemsize == 1 else f"<i{view.itemsize}"
+
+    @property
+    def __array_interface__(self) -> dict:
+        return {
+            "data": (self.data.buffer_info()[0], False),
+            "shape": self.shape,
+            "typestr": self._typestr,
+            "strides": None,
+            "version": 3,
+        }
+
+    def tolist(self) -> list:
+        return memoryview(self.data).cast("B").cast(self.data.typecode, self.shape).tolist()
 
 
 @dataclass(frozen=True)
@@ -430,7 +462,7 @@ class StreamCore:
         samples : array
             Shape (n_streams, n, 2), stream index ``Topology.stream_index``, I and Q last: int8,
             int16, int32 or int64 codes of the ADC format, as a NumPy array (or any object with the
-            array interface), a warp array, or nested lists.
+            array interface), a warp array, a memoryview (copied), or nested lists.
         taps : bool, optional
             Also return the per-path FIR, coefficient and product outputs.
 
@@ -456,7 +488,7 @@ class StreamCore:
                 "at once?); use one emulator per thread"
             )
         try:
-            return self._process(samples, taps)
+            return self._process(_BufferSamples(samples) if isinstance(samples, memoryview) else samples, taps)
         finally:
             self._busy.release()
 

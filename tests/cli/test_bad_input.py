@@ -536,6 +536,10 @@ SWEEP = [
     case("require-nan", [*REG, "--require", "phase_deg=nan"], "--require phase_deg=nan: not a finite number"),
     case("require-inf", [*REG, "--require", "phase_deg=inf"], "--require phase_deg=inf: not a finite number"),
     case("require-no-limit", [*REG, "--require", "phase_deg"], "--require phase_deg: expected NAME=LIMIT"),
+    case("require-phase-negative", [*REG, "--require", "phase_deg=-1"], "--require phase_deg=-1: must be >= 0"),
+    case("require-amp-negative", [*REG, "--require", "amp_pct=-0.5"], "--require amp_pct=-0.5: must be >= 0"),
+    case("require-sat-half", [*REG, "--require", "saturations=0.5"], "--require saturations=0.5: must be a whole"),
+    case("require-sat-negative", [*REG, "--require", "register_saturations=-1"], "register_saturations=-1: must"),
     case(
         "scheduler-malformed",
         [*REG, "--scheduler", "not a url"],
@@ -801,6 +805,26 @@ def test_sweep(refused, argv, fragment, files):
 @pytest.mark.parametrize("argv, fragment, files", KIT)
 def test_kit(refused, argv, fragment, files):
     refused(argv, fragment, files)
+
+
+# Legitimate input once refused: `made` is what the command writes there.
+ACCEPTED = [
+    pytest.param(["export", "{ci}", "--format", "testbench", "--out", "{tmp}/link"], "manifest.json", id="link-tb"),
+    pytest.param(
+        ["export", "{ci}", "--format", "hex", "--stage", "beam", "--out", "{tmp}/link"],
+        "beam_X_t0_b0.hex",
+        id="link-hex",
+    ),
+]
+
+
+@pytest.mark.parametrize("argv, made", ACCEPTED)
+def test_an_out_link_to_an_empty_directory_is_taken(argv, made, tmp_path, ci_mcap, capsys):
+    """--out a symbolic link to an empty directory: written where it points, the link kept."""
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "empty")
+    assert main([a.replace("{tmp}", str(tmp_path)).replace("{ci}", ci_mcap) for a in argv]) == 0, capsys.readouterr()
+    assert (tmp_path / "link").is_symlink() and (tmp_path / "empty" / made).is_file()
 
 
 @pytest.mark.parametrize(

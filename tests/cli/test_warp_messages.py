@@ -70,3 +70,28 @@ def test_a_cuda_device_without_the_driver_says_so(device, tmp_path, capfd):
     why = "warp could not load the NVIDIA CUDA driver"
     assert err == f"ifproc run: error: device: {device!r} is not available ({why})\n"  # no native lines
     assert not out
+
+
+ADC12 = "[adc]\nbits = 12\nfrac = 11\n"  # refused on a LEO scenario, after warp has loaded
+
+
+@pytest.mark.parametrize(
+    "argv, said",
+    [
+        (["run", "--config", "{tmp}/c.toml", "--out", "{tmp}/o"], "ifproc run: error: --config {tmp}/c.toml: adc.bits"),
+        (["run", "ci", "--device", "cuda:1", "--out", "{tmp}/o"], "ifproc run: error: device: 'cuda:1' is not"),
+        (["golden", "--scenario", "ci", "--device", "cuda", "--out", "{tmp}/g.mcap"], "ifproc golden: error: device:"),
+    ],
+    ids=["run-config", "run-device", "golden-device"],
+)
+def test_an_error_after_warp_loads_is_one_line(argv, said, tmp_path):
+    """In a fresh process, where warp initializes (and, without the driver, its native library
+    warns): the error is the only line on stderr, no warp line before it.  (golden refuses every
+    other bad input before it loads warp.)"""
+    (tmp_path / "c.toml").write_text(ADC12)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    code = f"import sys; from ifproc.cli import main; rc = main({argv!r}); print('warp' in sys.modules); sys.exit(rc)"
+    env = {k: v for k, v in os.environ.items() if k != "IFPROC_DEBUG"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 2 and out.stdout == "True\n", (out.stdout, out.stderr)  # warp was loaded
+    assert out.stderr.count("\n") == 1 and out.stderr.startswith(said.replace("{tmp}", str(tmp_path))), out.stderr

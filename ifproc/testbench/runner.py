@@ -96,9 +96,14 @@ def run(
 
     Raises
     ------
-    TestbenchError
-        If iverilog is not installed, the directory or the RTL is incomplete, the build fails,
-        or the simulation ends without a report (the message names the log).
+    IfprocError
+        Before any work: `out_dir` a file, under a file or not writable, a define whose name is
+        not a Verilog identifier (TestbenchError), the directory or the RTL incomplete, iverilog
+        not installed.  After: the build fails, or the simulation ends without a report (the
+        message names the log, and a full disk).
+    KeyboardInterrupt
+        SIGINT (or SIGTERM, as ifproc.errors.Terminated, where the caller's handler raises it):
+        the compiler or simulator was stopped first.
     """
     check_output_dir(out_dir, "--out")
     out_dir = os.path.abspath(out_dir)

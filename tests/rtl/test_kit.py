@@ -21,14 +21,14 @@ from ifproc.testbench.__main__ import main as kit_main
 from ifproc.testbench.report import Report
 
 
-def test_the_runner_says_what_is_missing(testbench, tmp_path, monkeypatch, capsys):
+def test_the_runner_says_what_is_missing(testbench, rtl_dir, tmp_path, monkeypatch, capsys):
     with pytest.raises(TestbenchError, match=r"files.f: cannot read \(No such file or directory\); --rtl names"):
         runner.rtl_sources(str(tmp_path))
     (tmp_path / "files.f").write_text("# sources\nnope.sv\n")
     with pytest.raises(TestbenchError, match=r"names .*nope.sv, which is missing"):
         runner.rtl_sources(str(tmp_path))
     monkeypatch.setattr(runner.shutil, "which", lambda _name: None)
-    assert kit_main([testbench("ci"), "--out", str(tmp_path / "out")]) == 2
+    assert kit_main([testbench("ci"), "--rtl", str(rtl_dir), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.startswith("ifproc testbench: error: iverilog: not found on PATH (Debian: apt-get")
 
 

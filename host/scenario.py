@@ -52,6 +52,7 @@ TRAFFIC_KINDS = (
 )  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
 GUARD_BINS = 40  # source-free DFT bins on either side of each LEO tone (host.leo.simulate)
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
+SIM_ADC_MAX_BITS = 8  # the widest ADC a LEO scenario runs: host.leo.simulate writes int8 ADC codes
 # host.model.weights.NullBand's fields by the LeoScenario fields that set them (its errors carry its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
@@ -210,6 +211,11 @@ class LeoScenario(Scenario):
 
     def configure(self, base: Config | None = None, source: str | None = None) -> Config:
         cfg = super().configure(base, source)
+        if cfg.adc.bits > SIM_ADC_MAX_BITS:  # wider codes would wrap in the simulator's int8 output
+            raise ScenarioError(
+                f"{source or f'scenario {self.name}'}: adc.bits {cfg.adc.bits} exceeds {SIM_ADC_MAX_BITS}, "
+                "the host simulator's int8 ADC codes"
+            )
         # The run holds every antenna's ADC input (int8 I/Q) and the beams (int32 I/Q) in memory:
         # refuse, before any work, a run that cannot fit rather than swap for hours.
         n_in = (self.settle_ms + self.window_ms) * 1e-3 * cfg.rates.fs_in_hz
@@ -430,8 +436,9 @@ def _read(text_source, label: str) -> dict:
         raise ScenarioError(f"{label}: invalid TOML ({e})") from None
 
 
-def load_scenario(spec: str | None) -> Scenario:
-    """A built-in name (:func:`builtin_names`) or a path to a ``.toml`` file.
+def load_scenario(spec: str | os.PathLike | None) -> Scenario:
+    """A built-in name (:func:`builtin_names`) or a path to a ``.toml`` file (a str or a path
+    object); None: the default scenario.
 
     Raises
     ------
@@ -439,9 +446,11 @@ def load_scenario(spec: str | None) -> Scenario:
         Neither a built-in nor a readable TOML file, an unknown table or key, a value of the wrong
         type or out of range: the message names the file, the key and the value.
     """
-    spec = spec or "default"
+    spec = "default" if spec is None else os.fspath(spec) if isinstance(spec, os.PathLike) else spec
     if not isinstance(spec, str):
         raise ScenarioError(f"scenario: {spec!r} is not a name or a file name")
+    if not spec.strip():  # as the command line refuses --scenario '': not the default in disguise
+        raise ScenarioError(f"scenario: {spec!r} is empty; give a name or a file name (None: the default)")
     if spec in builtin_names():
         label = f"scenario {spec} (built-in)"
         data = _read((_builtin_dir() / f"{spec}.toml").read_bytes, label)

@@ -9,7 +9,9 @@ instead of parsing the message.
 :func:`need_int` and :func:`need_number` are the one source of type and range checks.  This module
 imports only the standard library, so that every layer may use it (the datapath, the file
 formats, host.model).  Exit codes (docs/errors.md): 1 is a negative answer (verify found
-mismatches, a reference check failed), not an error.
+mismatches, a reference check failed), not an error; :func:`reported` turns whatever ends a
+command into one line (:func:`describe`) and its exit code, for the command line and the cocotb
+kit alike.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import sys
+from collections.abc import Callable
 from typing import Any
 
 _NO_VALUE = object()  # `value` not given: the message shows none
@@ -130,3 +134,65 @@ def need_number(
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised wherever the command is, as SIGINT raises KeyboardInterrupt: every
     cleanup on the way out runs (temporaries removed, children stopped)."""
+
+
+def raise_terminated(signum, frame) -> None:
+    """SIGTERM's handler while a command runs (SIGINT's is ``signal.default_int_handler``)."""
+    raise Terminated()
+
+
+def reported(prog: str, call: Callable[[], int], debug: bool = False) -> int:
+    """``call()``'s exit code; whatever ends it early is one line on standard error,
+    ``{prog}: {describe(e)}``, and :func:`exit_code` (docs/errors.md); a broken pipe ends it
+    silently (141).  With `debug` an error propagates instead (its traceback); interrupts do not."""
+    try:
+        return call()
+    except BrokenPipeError:  # the reader went away (`ifproc info f | head`): nothing more to say
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except (Exception, KeyboardInterrupt) as e:
+        if debug and not isinstance(e, KeyboardInterrupt):
+            raise
+        return complain(prog, e)
+
+
+def complain(prog: str, e: BaseException) -> int:
+    """Say on standard error what ended `prog` (``{prog}: {describe(e)}``); its exit code."""
+    print(f"{prog}: {describe(e)}", file=sys.stderr)
+    return exit_code(e)
+
+
+def describe(e: BaseException) -> str:
+    """What ended a command, in one line: ``error: ...`` for bad input (:class:`IfprocError`) or a
+    file that cannot be read or written (OSError, named), ``interrupted (SIGINT): ...`` (or
+    SIGTERM), else ``internal error: ...`` (a bug, and how to see its traceback)."""
+    if isinstance(e, KeyboardInterrupt):
+        name = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+        return (
+            f"interrupted ({name}): stopped; the files it wrote are complete, none is left half-written "
+            "(docs/errors.md, Outputs)"
+        )
+    if isinstance(e, IfprocError):
+        return f"error: {e}"
+    if isinstance(e, OSError):
+        return f"error: {f'{e.filename}: ' if e.filename else ''}{e.strerror or e}"
+    return (
+        f"internal error: {type(e).__name__}: {e} "
+        f"(rerun with --debug or {DEBUG_ENV}=1 for the traceback, and please report it)"
+    )
+
+
+def exit_code(e: BaseException) -> int:
+    """The exit code of what :func:`describe` says: 2 bad input, 130 SIGINT, 143 SIGTERM, 3 a bug."""
+    if isinstance(e, KeyboardInterrupt):
+        return EXIT_SIGTERM if isinstance(e, Terminated) else EXIT_SIGINT
+    return EXIT_BAD_INPUT if isinstance(e, (IfprocError, OSError)) else EXIT_INTERNAL
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass

@@ -50,7 +50,8 @@ def _scenario_config(path: str | None, sc):
     """run's and golden's --config: its widths and modes, and the scenario `sc` with the file's update
     period if it sets one (``ifproc optimize``'s design.toml does).  The scenario sets the topology,
     so a file that changes it (from the defaults `ifproc config` prints) is refused rather than
-    silently overridden.  Returns (Config or None, scenario)."""
+    silently overridden, as is what the scenario cannot run (a LEO scenario's ADC wider than its
+    simulator's codes), naming the file.  Returns (Config or None, scenario)."""
     from .datapath.config import Config, read_toml
 
     if path is None:
@@ -59,14 +60,15 @@ def _scenario_config(path: str | None, sc):
     if cfg.topology != Config().topology:
         raise IfprocError(f"--config {path}: [topology] is set by the scenario, not by --config; remove it")
     period = read_toml(path).get("rates", {}).get("coeff_period_samples")
-    if period is None:
-        return cfg, sc
-    import host.scenario
+    if period is not None:
+        import host.scenario
 
-    try:
-        return cfg, host.scenario.replace(sc, coeff_period_samples=period)
-    except host.scenario.ScenarioError as e:
-        raise IfprocError(f"--config {path}: rates.coeff_period_samples: {e}") from None
+        try:
+            sc = host.scenario.replace(sc, coeff_period_samples=period)
+        except host.scenario.ScenarioError as e:
+            raise IfprocError(f"--config {path}: rates.coeff_period_samples: {e}") from None
+    sc.configure(cfg, source=f"--config {path}")  # what the scenario cannot run (a LEO ADC wider than its codes)
+    return cfg, sc
 
 
 def scenario_help(default: str, kind: str | None = None) -> str:

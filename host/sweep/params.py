@@ -23,8 +23,8 @@ from ifproc.errors import IfprocError, need_int, need_number
 
 from ..model.streams import FITS
 from ..model.weights import METHODS
+from ..scenario import SIM_ADC_MAX_BITS
 
-SIM_ADC_MAX_BITS = 8  # host.leo.simulate writes int8 ADC codes
 MAX_POINTS = 10_000  # grid points of one sweep: each is a full emulator run (seconds to minutes)
 POINTS_LIMIT = f"a sweep has at most {MAX_POINTS} points (each one emulator run of seconds to minutes)"
 MAX_FRAC = 48  # ifproc.datapath.fixed.Format: fraction bits of any word

@@ -1,7 +1,8 @@
 """Every subcommand refuses bad input with one line naming the flag, file or field and the value.
 
 One table per subcommand, one test id per case (``pytest --co -q tests/cli/test_bad_input.py``
-lists them).  Each case runs in-process through ifproc.cli.main and must exit 2 (docs/errors.md)
+lists them).  Each case runs in-process through ifproc.cli.main (``testbench``: the cocotb kit's
+``python -m ifproc.testbench``, ifproc.testbench.__main__.main) and must exit 2 (docs/errors.md)
 with exactly one line on standard error, ``ifproc COMMAND: error: ...``, holding the case's
 fragment (the name and the value), no traceback, and nothing new under the test's directory.
 Scenario files get their own table: every float field of both kinds with NaN, infinity and a huge
@@ -10,8 +11,8 @@ API has tests/test_bad_input_api.py.
 
 In argv, fragment and file texts, ``{tmp}`` is the test's directory, which holds ``a_dir/``,
 ``a_file`` and the case's files; ``{ci}`` is fixtures/golden/ci.mcap.  A file given as a function
-is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one;
-one given as a Path is a copy of that file.
+is an edit: it gets the file's text (of the testbench copied to ``{tmp}/tb``) and returns the new one
+(bytes: written as they are); one given as a Path is a copy of that file.
 """
 
 from __future__ import annotations
@@ -24,10 +25,13 @@ from pathlib import Path
 
 import pytest
 
-from ifproc.cli import EXIT_BAD_INPUT, main
+from ifproc.cli import main
+from ifproc.errors import EXIT_BAD_INPUT
+from ifproc.testbench.__main__ import main as kit_main
 
 LEO = "[scenario]\nkind = 'leo'\n"
 TONE = "[scenario]\nkind = 'tone'\n"
+ADC12 = "[adc]\nbits = 12\nfrac = 11\n"  # wider than the LEO simulator's int8 codes
 BEAM_HEX = ["verify", "{ci}", "{tmp}/r.hex", "--stage", "beam", "--beam", "X/0/0"]
 REG = ["sweep", "--param", "coeff.reg_bits=18", "--out", "{tmp}/o"]
 
@@ -85,6 +89,7 @@ RUN = [
         "run",
     ),
     cfg("config-topology", "[topology]\nn_antennas = 3\n", "c.toml: [topology] is set by the scenario", "run"),
+    cfg("config-adc-12-leo", ADC12, "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8", "run"),
     cfg(
         "config-update-period",
         "[rates]\ncoeff_period_samples = 103000000\n",
@@ -148,6 +153,7 @@ SCENARIO_FILES = [
     scen("fir-taps-rows", "[fir]\ntaps = [[1]]\n", "s.toml: fir.taps: need fir.n_phases = 32 rows, got 1"),
     scen("beam-quantization", "[beam]\nquantization = 'X'\n", "s.toml: beam.quantization: 'X' is not a"),
     scen("adc-bits-nan", "[adc]\nbits = nan\n", "s.toml: adc.bits: nan must be an integer in [2, 32]"),
+    scen("leo-adc-12", ADC12, "s.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes", head=LEO),
 ]
 
 
@@ -206,6 +212,12 @@ GOLDEN = [
         ["golden", "--out", "{tmp}/g.mcap", "--config", "{tmp}/c.toml"],
         "c.toml: [topology] is set by the scenario",
         {"c.toml": "[topology]\nn_tunings = 2\n"},
+    ),
+    case(
+        "config-adc-12-leo",
+        ["golden", "--out", "{tmp}/g.mcap", "--scenario", "default", "--config", "{tmp}/c.toml"],
+        "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
+        {"c.toml": ADC12},
     ),
     case(
         "config-rates",
@@ -430,6 +442,7 @@ VERIFY = [
         "--path 0/X/0/0: stage beam is per beam",
     ),
     case("hex-non-hex", BEAM_HEX, "r.hex:1: 'zz' has a non-hex character 'z'", {"r.hex": "zz\n"}),
+    case("hex-not-utf8", BEAM_HEX, "r.hex:2: not UTF-8 text (byte 0xe9)", {"r.hex": b"0\n// caf\xe9\n0\n"}),
     case(
         "hex-x-bits", BEAM_HEX, "r.hex:2: '0000x000' has a non-hex character 'x' (an X or Z", {"r.hex": "0\n0000x000\n"}
     ),
@@ -521,6 +534,24 @@ VERIFY_TESTBENCH = [
         "tb/samples/beam/beam_X_t0_b0.hex: 1 words; the manifest says 8237",
         {"tb/samples/beam/beam_X_t0_b0.hex": "0\n"},
     ),
+    case(
+        "golden-hex-not-utf8",
+        TB,
+        "tb/samples/beam/beam_X_t0_b0.hex:1: not UTF-8 text (byte 0xff)",
+        {"tb/samples/beam/beam_X_t0_b0.hex": b"\xff\n"},
+    ),
+    case(
+        "manifest-not-utf8",
+        TB,
+        "tb/manifest.json:2: not UTF-8 text (byte 0xe9)",
+        {"tb/manifest.json": lambda text: text.encode().replace(b'"', b'"\xe9', 1)},  # its first key, line 2
+    ),
+    case(
+        "saturation-not-utf8",
+        TB,
+        "tb/saturation.json:1: not UTF-8 text (byte 0xe9)",
+        {"tb/saturation.json": b'{"what": "\xe9"}'},
+    ),
     case("no-manifest", ["verify", "{tmp}/a_dir", "{tmp}/a_dir"], "a_dir: no readable manifest.json"),
     case("result-a-file", ["verify", "{tmp}/tb", "{ci}"], "a file where a directory is expected"),
 ]
@@ -539,6 +570,10 @@ SWEEP = [
     case("require-nan", [*REG, "--require", "phase_deg=nan"], "--require phase_deg=nan: not a finite number"),
     case("require-inf", [*REG, "--require", "phase_deg=inf"], "--require phase_deg=inf: not a finite number"),
     case("require-no-limit", [*REG, "--require", "phase_deg"], "--require phase_deg: expected NAME=LIMIT"),
+    case("require-phase-negative", [*REG, "--require", "phase_deg=-1"], "--require phase_deg=-1: must be >= 0"),
+    case("require-amp-negative", [*REG, "--require", "amp_pct=-0.5"], "--require amp_pct=-0.5: must be >= 0"),
+    case("require-sat-half", [*REG, "--require", "saturations=0.5"], "--require saturations=0.5: must be a whole"),
+    case("require-sat-negative", [*REG, "--require", "register_saturations=-1"], "register_saturations=-1: must"),
     case(
         "scheduler-malformed",
         [*REG, "--scheduler", "not a url"],
@@ -685,11 +720,30 @@ SWEEP = [
         "sweep",
     ),
     case(
+        "config-adc-12",
+        [*REG, "--config", "{tmp}/c.toml"],
+        "--config: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
+        {"c.toml": ADC12},
+    ),
+    case("param-adc-12", ["sweep", "--param", "adc.bits=12"], "point (adc.bits=12): adc.bits 12 exceeds 8, the host"),
+    case(
         "scenario-freq-negative",
         [*REG, "--scenario", "{tmp}/s.toml"],
         "--scenario: {tmp}/s.toml: scenario.freq_hz: -1.0 must be",
         {"s.toml": LEO + "freq_hz = -1.0\n"},
     ),
+]
+
+
+KIT = [
+    case("out-a-file", ["testbench", "{tmp}/tb", "--out", "{tmp}/a_file"], "--out {tmp}/a_file: exists and is not"),
+    case("out-under-a-file", ["testbench", "{tmp}/tb", "--out", "{tmp}/a_file/o"], "{tmp}/a_file is a file"),
+    case("out-empty", ["testbench", "{tmp}/tb", "--out", " "], "--out ' ': an empty name"),
+    case("define-empty", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "="], "--define: '' is not a"),
+    case("define-space", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "A B=1"], "--define: 'A B' is not"),
+    case("define-digit", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--define", "1X"], "--define: '1X' is not"),
+    case("tb-missing", ["testbench", "{tmp}/none", "--out", "{tmp}/o"], "none: no readable manifest.json"),
+    case("rtl-no-files", ["testbench", "{tmp}/tb", "--out", "{tmp}/o", "--rtl", "{tmp}/a_dir"], "files.f: cannot read"),
 ]
 
 
@@ -727,7 +781,7 @@ def refused(tmp_path, capsys, monkeypatch, ci_mcap, request):
             (tmp_path / name).write_bytes(text if isinstance(text, bytes) else fill(text).encode())
         argv, fragment = [fill(a) for a in argv], fill(fragment)
         before = listing()
-        rc = main(argv)
+        rc = kit_main(argv[1:]) if argv[0] == "testbench" else main(argv)
         err = capsys.readouterr().err
         assert rc == EXIT_BAD_INPUT, err
         assert err.startswith(f"ifproc {argv[0]}: error: ") and err.count("\n") == 1, err
@@ -807,6 +861,31 @@ def test_export_force_compares_real_paths(ci_mcap, testbench, tmp_path, capsys):
     assert main(argv) == EXIT_BAD_INPUT
     assert f"--out {tb}: holds the golden file {tmp_path}/link.mcap, the input" in capsys.readouterr().err
     assert (tb / "g.mcap").is_file() and (tb / "manifest.json").is_file()
+
+
+@pytest.mark.parametrize("argv, fragment, files", KIT)
+def test_kit(refused, argv, fragment, files):
+    refused(argv, fragment, files)
+
+
+# Legitimate input once refused: `made` is what the command writes there.
+ACCEPTED = [
+    pytest.param(["export", "{ci}", "--format", "testbench", "--out", "{tmp}/link"], "manifest.json", id="link-tb"),
+    pytest.param(
+        ["export", "{ci}", "--format", "hex", "--stage", "beam", "--out", "{tmp}/link"],
+        "beam_X_t0_b0.hex",
+        id="link-hex",
+    ),
+]
+
+
+@pytest.mark.parametrize("argv, made", ACCEPTED)
+def test_an_out_link_to_an_empty_directory_is_taken(argv, made, tmp_path, ci_mcap, capsys):
+    """--out a symbolic link to an empty directory: written where it points, the link kept."""
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "empty")
+    assert main([a.replace("{tmp}", str(tmp_path)).replace("{ci}", ci_mcap) for a in argv]) == 0, capsys.readouterr()
+    assert (tmp_path / "link").is_symlink() and (tmp_path / "empty" / made).is_file()
 
 
 @pytest.mark.parametrize(

@@ -204,13 +204,17 @@ def cmd_sweep(args) -> int:
             scheduler=args.scheduler,
         )
     except sw.Interrupted as e:
-        print(
-            f"ifproc sweep: interrupted ({e.signal_name}): every worker stopped; finished points are in "
-            f"{args.out}/points.jsonl, the same command resumes",
-            file=sys.stderr,
-        )
-        return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
+        return _interrupted("sweep", e, f"finished points are in {args.out}/points.jsonl")
     return EXIT_OK
+
+
+def _interrupted(command: str, e, kept: str) -> int:
+    """A sweep or an optimization stopped by a signal: one line, and the signal's exit code."""
+    print(
+        f"ifproc {command}: interrupted ({e.signal_name}): every worker stopped; {kept}, the same command resumes",
+        file=sys.stderr,
+    )
+    return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
 
 
 def fields_help() -> str:
@@ -260,12 +264,7 @@ def cmd_optimize(args) -> int:
             scheduler=args.scheduler,
         )
     except sw.Interrupted as e:
-        print(
-            f"ifproc optimize: interrupted ({e.signal_name}): every worker stopped; the designs evaluated are in "
-            f"{args.out}/points.jsonl, the same command resumes",
-            file=sys.stderr,
-        )
-        return EXIT_SIGINT if e.signal_name == "SIGINT" else EXIT_SIGTERM
+        return _interrupted("optimize", e, f"the designs evaluated are in {args.out}/points.jsonl")
     return EXIT_OK
 
 

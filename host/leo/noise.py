@@ -7,7 +7,7 @@ randn steps the state twice, u1 then u2; the I component's draw first).  :func:`
 steps and the float32 uniforms are randn's, bit for bit (:func:`pcg8`, :func:`unit8`); the log
 and the cosine are float64 series rounded to float32 (:func:`log8`, :func:`cos8`) instead of the
 C library's logf and cosf, so a value can differ from randn's by a few float32 ulps
-(tests/host/test_simulate.py checks it).  Every value is a function of (seed, stream, sample)
+(tests/host/leo/test_simulate.py checks it).  Every value is a function of (seed, stream, sample)
 alone: the same whatever the thread count or the order of evaluation.
 """
 
@@ -52,7 +52,7 @@ def pcg8(state: vec8u) -> vec8u:
 @wp.func
 def noise_key(seed: wp.int32, stream: wp.int32, m: wp.int32) -> wp.uint32:
     """The state of warp's PCG hash from which the noise of (stream, input sample m) is drawn
-    (``wp.rand_init(seed + 7919 stream, m)``; tests/host/test_simulate.py checks the two agree)."""
+    (``wp.rand_init(seed + 7919 stream, m)``; tests/host/leo/test_simulate.py checks the two agree)."""
     key = wp.uint32(seed) + wp.uint32(stream) * wp.uint32(7919)  # unsigned: wraps, never overflows
     return pcg(key + pcg(wp.uint32(m)))
 
@@ -190,7 +190,7 @@ def receiver_noise(
     randn is sqrt(-2 ln u1) cos(a) in float32 with the C library's logf and cosf; here the log and
     the cosine are float64 series rounded to float32, so a value can differ from randn's by the
     two libraries' roundings: a few float32 ulps (measured: at most 3 ulps, 98.5 % of the values
-    identical; tests/host/test_simulate.py checks NOISE_ULPS), and an ADC code can differ from the
+    identical; tests/host/leo/test_simulate.py checks NOISE_ULPS), and an ADC code can differ from the
     direct form's only where a value lies within ~1e-6 LSB of a rounding boundary.
 
     `out`, if given, is filled and returned instead (an array of that shape and type on `device`,

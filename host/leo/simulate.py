@@ -44,7 +44,7 @@ Two evaluations of the same model:
   by :func:`host.leo.noise.noise_key`), eight samples at a time in vector lanes: the PCG steps and
   uniforms bit-identical, the log and the cosine float64 series rounded to float32 instead of the
   C library's logf and cosf (:mod:`host.leo.noise`).
-* :func:`simulate_direct` (the reference evaluation: the oracle of tests/host/test_simulate.py
+* :func:`simulate_direct` (the reference evaluation: the oracle of tests/host/leo/test_simulate.py
   and the baseline of benchmarks/bench_simulate.py; the simulator before issue 15): every sample
   from the closed form, the comb as a sum over the tones, one exact frequency-domain delay (IFFT)
   per antenna and pol, warp's Box-Muller ``randn`` per component.  Both forms take the same
@@ -55,7 +55,7 @@ rounding differ from the direct form's by at most the approximations' bounds abo
 float32 ulps of the noise (the default scenario: 5.4e-6 LSB measured; 1.04e-5 LSB the bound of
 the approximations), so a code can differ only where a value lies that close to a rounding
 boundary: 103 of the default scenario's 117,181,344 components (8.8e-7), noise included
-(tests/host/test_simulate.py checks that every one of them is such a value).  That is far below
+(tests/host/leo/test_simulate.py checks that every one of them is such a value).  That is far below
 the ADC's own rounding (1/sqrt(12) LSB rms), and `ifproc run`'s figures are those of the direct
 form to 0.01 dB.
 """

@@ -315,6 +315,10 @@ def _document(s, plan, fields, start, design, lad, proof, rounds, wall_s, target
         "margins": margins(rec, s.th),
         "metrics": rec["metrics"],
         "proof": proof,
+        "candidates": [  # every design evaluated, in order: its answer and its cost on the array
+            {"design": r["params"], "result": status(check(r, s.th)), "cost": s.cost(r["params"]).to_dict()["array"]}
+            for r in s.records.values()
+        ],
         "evaluations": len(s.records),
         "rounds": rounds,
         "wall_s": wall_s,

@@ -477,7 +477,8 @@ def build_plan(
         except ScenarioError as e:  # the message names --ms
             raise SweepError(str(e)) from None
     arr = ata42() if sc.array == "ata42" else ata350()
-    if antennas is None:  # the reduced default, or the scenario's own count if that is smaller
+    quick = antennas is None
+    if quick:  # the reduced default, or the scenario's own count if that is smaller
         antennas = str(min(int(REDUCED["antennas"]), sc.n_antennas or len(arr)))
     names, label = select_antennas(arr, antennas)
     try:
@@ -500,6 +501,11 @@ def build_plan(
         code_version=code_version,
         window_pinned=pinned,
     )
+    if quick:
+        plan.notes.append(
+            f"a quick check: {antennas} antennas, one realization unless --seeds (the reduced default); its "
+            "minima can move on the full array (--antennas all --seeds 3): quote those"
+        )
     if config_period is not None:
         fs = plan.base_config["rates"]["fs_out_hz"]
         plan.notes.append(f"update period from --config: {config_period} samples ({fs / config_period:g} Hz)")

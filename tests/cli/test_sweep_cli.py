@@ -189,7 +189,8 @@ def test_fit_and_null_design_sweep_each_on_its_own_ideal_weights(tmp_path, capsy
     # the fit changes the registers: the deep design's weights move fast, the minimax line follows them
     # closer than the endpoint line (measured 0.22 % and 0.27 %)
     assert m["minimax", 60.0]["amp_max_pct"] < 0.9 * m["endpoint", 60.0]["amp_max_pct"]
-    assert doc["minimum"]["null.depth_db"]["statuses"] == {"30.0": "fail", "60.0": "unresolved"}
+    # 60 dB: below the window's noise floor, whose upper bound meets -50: a pass
+    assert doc["minimum"]["null.depth_db"]["statuses"] == {"30.0": "fail", "60.0": "pass"}
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [(r["host.fit"], r["null.depth_db"]) for r in rows][:2] == [("endpoint", "30.0"), ("endpoint", "60.0")]
     assert (out / "sweep_host_fit.png").stat().st_size > 10_000

@@ -120,3 +120,24 @@ def test_many_null_points_make_the_constraints_rank_deficient(ata350):
     significant = int(np.sum(dense > 1e-10))
     assert dof < significant < dof + 12 and len(dense) - significant >= 10
     assert np.min(sparse) > 1e-3
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.25])
+def test_regularized_nulls_meet_their_documented_depth_like_the_iterated_ones(scale):
+    """The regularization's promise (host.model.weights, docs/host.md): every constraint's residual at
+    least depth_db below the beam maximum, whatever the weights' scale; the paper's iterated point
+    nulls stop at the same depth by construction.  Both then sit well below the paper's requirement
+    (-50 dB re the synthetic beam maximum): the null design is not what a width or a rate is judged by."""
+    arr = geo.ata42()
+    _, dg = _geometry(arr)
+    w0 = np.full((1, len(arr)), scale, complex)
+    depth = 60.0
+    worst = {}
+    for method in ("tikhonov", "iterated"):
+        nl = W.null_weights(w0, dg, W.NullBand(1420e6, 3e6, depth_db=depth, n_points=9, method=method))
+        points = np.abs(W.beam_response(nl.weights, dg, nl.freqs_hz))[0, 0]
+        beam_max = np.sum(np.abs(w0)) * nl.source_gain[0, 0]  # the beam maximum of these weights
+        worst[method] = 20 * np.log10(points.max() / beam_max)
+    assert worst["tikhonov"] <= -depth and worst["iterated"] <= -depth
+    assert max(worst.values()) <= -50.0 - 10.0
+    assert W.regularization(W.NullBand(1420e6, 3e6, depth_db=depth), len(arr)) == pytest.approx(4 * 42 * 1e-6)

@@ -24,7 +24,7 @@ from ifproc.datapath.config import Config, FirConfig, Topology
 from ifproc.datapath.fixed import Format, Requant
 from ifproc.errors import IfprocError
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "cost.md"
+DOC = Path(__file__).resolve().parents[3] / "docs" / "cost.md"
 CFG = Config()
 HALF = Fraction(1, 2)
 

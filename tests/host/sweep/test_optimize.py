@@ -106,3 +106,11 @@ def test_the_cli_refuses_an_unknown_field_in_one_line(tmp_path, capsys):
     assert main(["optimize", "--fields", "coeff.nope", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--fields coeff.nope" in err and "Traceback" not in err
+
+
+def test_every_candidate_carries_its_answer_and_cost(searched):
+    _, doc = searched
+    assert len(doc["candidates"]) == doc["evaluations"]
+    assert {c["result"] for c in doc["candidates"]} >= {"pass", "fail"}
+    chosen = next(c for c in doc["candidates"] if c["design"] == doc["design"])
+    assert chosen["result"] == "pass" and chosen["cost"] == doc["cost"]["array"]

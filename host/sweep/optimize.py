@@ -184,7 +184,10 @@ def optimize(
     base_dict = (base or Config()).to_dict()
     lad = ladders(fields, base_dict, min_rate_hz)
     start = {f: lad[f][-1] for f in fields}
-    plan = build_plan(lad, scenario_name, None, base, tables, antennas, pols, ms, seeds, code_version(), [start])
+    slowest = [{**start, f: lad[f][0]} for f in fields if f == "rates.coeff_rate_hz"]  # sets the window
+    plan = build_plan(
+        lad, scenario_name, None, base, tables, antennas, pols, ms, seeds, code_version(), [start, *slowest]
+    )
     check_output_dir(out_dir, "--out")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -224,6 +227,8 @@ def optimize(
                 break
     proof = _proof(s, design, lad)
     doc = _document(s, plan, fields, start, design, lad, proof, rounds, time.perf_counter() - t0, target, n_full)
+    default = {f: value_of(base_dict, f) for f in fields}  # the base design at its own update rate
+    doc["default"], doc["default_cost"] = default, s.cost(default).to_dict()
     doc["command"] = _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, config_path, thresholds)
     doc["files"] = _write(out, plan, design, doc)
     if not quiet:
@@ -351,12 +356,13 @@ def _arr(c: dict) -> dict:
 
 
 def _summary(doc: dict) -> list[str]:
-    c, c0 = _arr(doc["cost"]), _arr(doc["start_cost"])
+    c, c0 = _arr(doc["cost"]), _arr(doc["default_cost"])
     out = [
         "design: " + ", ".join(f"{k}={v}" for k, v in doc["design"].items()),
         f"cost on {doc['target']} ({doc['array_antennas']} antennas x 2 pols x 16 beams): "
-        f"{c['multiplier_blocks']} multipliers (start {c0['multiplier_blocks']}), {c['memory_blocks']} memory "
-        f"blocks (start {c0['memory_blocks']}), host link {c['link_bps'] / 1e6:.1f} Mbit/s",
+        f"{c['multiplier_blocks']} multipliers (default design {c0['multiplier_blocks']}), {c['memory_blocks']} "
+        f"memory blocks ({c0['memory_blocks']}), {c['register_bits']} register bits ({c0['register_bits']}), host "
+        f"link {c['link_bps'] / 1e6:.1f} Mbit/s ({c0['link_bps'] / 1e6:.1f})",
         "locally minimal: "
         + "; ".join(
             f"{f} {p['below']} {p['status']}" if not p["edge"] else f"{f} at its floor (edge)"
@@ -369,7 +375,7 @@ def _summary(doc: dict) -> list[str]:
 
 def report_lines(doc: dict) -> list[str]:
     """report.md: the design review (what was chosen, its cost, margins, the proof, how to reproduce)."""
-    c, c0 = _arr(doc["cost"]), _arr(doc["start_cost"])
+    c, c0 = _arr(doc["cost"]), _arr(doc["default_cost"])
     plan = doc["plan"]
     lines = [
         "# Design review (`ifproc optimize`)",
@@ -387,18 +393,18 @@ def report_lines(doc: dict) -> list[str]:
         "",
         "## The design",
         "",
-        "| field | start | chosen | one step below (the others as chosen) |",
-        "|---|---|---|---|",
+        "| field | default | start | chosen | one step below (the others as chosen) |",
+        "|---|---|---|---|---|",
     ]
     for f, v in doc["design"].items():
         p = doc["proof"][f]
         why = "floor of the ladder (edge: the minimum may lie below)" if p["edge"] else f"{p['below']}: {p['text']}"
-        lines.append(f"| `{f}` | {doc['start'][f]} | **{v}** | {why} |")
+        lines.append(f"| `{f}` | {doc['default'][f]} | {doc['start'][f]} | **{v}** | {why} |")
     lines += [
         "",
         "## Cost",
         "",
-        "| | start | chosen |",
+        "| | default design | chosen |",
         "|---|---|---|",
         f"| multiplier blocks | {c0['multiplier_blocks']} | {c['multiplier_blocks']} |",
         f"| memory blocks | {c0['memory_blocks']} | {c['memory_blocks']} |",

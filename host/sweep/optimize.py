@@ -301,6 +301,38 @@ def _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, confi
     return " ".join(args) + " --out DIR"
 
 
+COUNT_LIMITED = ("saturations", "register_saturations")  # limit 0: tight only when they fail
+
+
+def _tightest(margins_: dict) -> tuple[str, float]:
+    """The requirement closest to its limit (margin relative to the limit) and its margin."""
+
+    def rel(k: str) -> float:
+        m = margins_[k]
+        if k in COUNT_LIMITED:
+            return m["margin"] if m["margin"] < 0 else float("inf")
+        return m["margin"] / max(abs(m["limit"]), 1e-12)
+
+    k = min(margins_, key=rel)
+    return k, margins_[k]["margin"]
+
+
+def _curves(s: Search, design: dict) -> dict[str, list[dict]]:
+    """Per field, the evaluated designs that differ from `design` in that field only, coarse to fine:
+    the value, the answer and the requirement closest to its limit (margin against width, from what
+    the search evaluated: no extra runs)."""
+    out = {}
+    for f in design:
+        rows = []
+        for r in s.records.values():
+            v = r["params"]
+            if all(v[g] == design[g] for g in design if g != f):
+                name, margin = _tightest(margins(r, s.th))
+                rows.append({"value": v[f], "result": status(check(r, s.th)), "tightest": name, "margin": margin})
+        out[f] = sorted(rows, key=lambda x: x["value"])
+    return out
+
+
 def _document(s, plan, fields, start, design, lad, proof, rounds, wall_s, target, n_full) -> dict:
     rec = s.evaluate([design])[0]
     return {
@@ -320,6 +352,7 @@ def _document(s, plan, fields, start, design, lad, proof, rounds, wall_s, target
         "margins": margins(rec, s.th),
         "metrics": rec["metrics"],
         "proof": proof,
+        "curves": _curves(s, design),
         "candidates": [  # every design evaluated, in order: its answer and its cost on the array
             {"design": r["params"], "result": status(check(r, s.th)), "cost": s.cost(r["params"]).to_dict()["array"]}
             for r in s.records.values()
@@ -422,6 +455,21 @@ def report_lines(doc: dict) -> list[str]:
         )
     lines += [
         "",
+        "## Margin against each field",
+        "",
+        "The designs the search evaluated that differ from the chosen one in that field only: the "
+        "value, the answer and the requirement closest to its limit, with its margin (no extra runs: "
+        "a value the bisection skipped is not listed).",
+        "",
+        "| field | value: answer, tightest requirement (margin) |",
+        "|---|---|",
+        *(
+            f"| `{f}` | "
+            + "; ".join(f"{x['value']}: {x['result']}, {x['tightest']} ({x['margin']:.3g})" for x in rows)
+            + " |"
+            for f, rows in doc["curves"].items()
+        ),
+        "",
         "## Proof of local minimality",
         "",
         "Each field one step below the chosen design, the others unchanged, fails (or is unresolved, "
@@ -434,8 +482,8 @@ def report_lines(doc: dict) -> list[str]:
         "    " + doc["command"],
         "    ifproc run --scenario " + plan["scenario_name"] + " --config DIR/design.toml",
         "",
-        "Not in this report yet: margin-against-width curves per field and the null error budget "
-        "(what each stage costs of the null).",
+        "Not in this report yet: margin-against-width plots (the table above lists the evaluated "
+        "values only) and the null error budget (what each stage costs of the null).",
     ]
     return lines
 

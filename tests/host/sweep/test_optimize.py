@@ -8,6 +8,7 @@ costs a few tenths of a second.  The start is a narrow --config so that the grid
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -114,3 +115,15 @@ def test_every_candidate_carries_its_answer_and_cost(searched):
     assert {c["result"] for c in doc["candidates"]} >= {"pass", "fail"}
     chosen = next(c for c in doc["candidates"] if c["design"] == doc["design"])
     assert chosen["result"] == "pass" and chosen["cost"] == doc["cost"]["array"]
+
+
+def test_the_margin_table_holds_each_fields_evaluated_values(searched):
+    _, doc = searched
+    for f, rows in doc["curves"].items():
+        values = [x["value"] for x in rows]
+        assert doc["design"][f] in values and doc["proof"][f]["below"] in values and values == sorted(values)
+        at = next(x for x in rows if x["value"] == doc["design"][f])
+        assert at["result"] == "pass" and at["margin"] >= 0
+        below = next(x for x in rows if x["value"] == doc["proof"][f]["below"])
+        assert below["result"] == "fail" and below["margin"] < 0
+    assert "## Margin against each field" in (Path(doc["files"]["report"])).read_text()

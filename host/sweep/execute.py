@@ -67,6 +67,9 @@ def stop_on_signals() -> Iterator[None]:
 
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent decides
+    # The parent stops a worker with SIGTERM (pool.terminate): die quietly, not through the console
+    # script's start-up handler, which the spawned worker inherits by importing the parent's __main__.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):  # die with the parent even if it is killed outright
         import ctypes
 

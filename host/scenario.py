@@ -50,7 +50,18 @@ TRAFFIC_KINDS = (
     "rtl",
     "corners",
 )  # ToneScenario.traffic: host.vectors.tone.Traffic or host.vectors.corners.CornerTraffic
-GUARD_BINS = 40  # source-free DFT bins on either side of each LEO tone (host.leo.simulate)
+# Source-free DFT bins either side of each LEO tone (host.leo.simulate places none there): at least
+# MIN_GUARD_BINS and at least GUARD_HZ, so that a long window still holds a tone's fringe spread and
+# its coefficient-update sidebands (host.leo.measure counts them) with noise bins beyond them.
+MIN_GUARD_BINS = 40
+GUARD_HZ = 10e3
+
+
+def guard_bins(window_ms: float) -> int:
+    """Source-free DFT bins either side of each tone for a measurement window of `window_ms`."""
+    return max(MIN_GUARD_BINS, math.ceil(GUARD_HZ * window_ms * 1e-3 - 1e-9))
+
+
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
 SIM_ADC_MAX_BITS = 8  # the widest ADC a LEO scenario runs: host.leo.simulate writes int8 ADC codes
 # host.model.weights.NullBand's fields by the LeoScenario fields that set them (its errors carry its own)
@@ -189,11 +200,13 @@ class LeoScenario(Scenario):
                 field="tone_spacing_hz",
                 value=self.tone_spacing_hz,
             )
-        if round(bins) <= 2 * GUARD_BINS:
+        guard = guard_bins(self.window_ms)
+        if round(bins) <= 2 * guard:
             raise ScenarioError(
-                f"gives tone spacings of {round(bins)} DFT bins; more than {2 * GUARD_BINS} are needed (the "
+                f"gives tone spacings of {round(bins)} DFT bins; more than {2 * guard} are needed (the "
                 "noise guard bins either side of each tone): a window of at least "
-                f"{(2 * GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms",
+                f"{(2 * MIN_GUARD_BINS + 1) / self.tone_spacing_hz * 1e3:g} ms and a tone spacing above "
+                f"{2 * GUARD_HZ / 1e3:g} kHz",
                 field="window_ms",
                 value=self.window_ms,
             )

@@ -10,6 +10,7 @@ from ifproc.errors import IfprocError
 from ifproc.files import open_atomic
 
 from ..scenario import LeoScenario
+from .measure import FLOOR_SIGMAS
 from .plot import render_png
 
 
@@ -132,6 +133,19 @@ def print_table(run: Run) -> None:
     for label, key in rows:
         print(f"  {label:<50} {fx[key]:>12.2f} {fl[key]:>12.2f} {fx[key] - fl[key]:>+11.2f}")
     print(f"  {'noise floor of one DFT bin (dB re beam max)':<50} {fx['noise_floor_re_max_db']:>12.2f}")
+    print(f"  {'resolution floor of the null (dB re beam max)':<50} {fx['null_re_max_floor_db']:>12.2f}")
+    tb = f["tone_measure"]
+    khz = [f"+-{h * tb['update_hz'] / 1e3:g}" for h in range(1, 1 + tb["update_harmonics"])]
+    sidebands = f"its update sidebands at {', '.join(khz)} kHz" if khz else "no update sideband (none fits)"
+    print(
+        f"  each tone's power over {tb['bins_per_tone']} DFT bins: the tone and {sidebands},\n"
+        f"  each +-{tb['fringe_bins']} bins for a fringe of {tb['fringe_hz']:.0f} Hz; the floor: "
+        f"{FLOOR_SIGMAS:g} standard deviations of the noise-subtracted sum"
+    )
+    if fx["null_depth_floor_limited"]:
+        print("  the nulled residual lies below the resolution floor: the null figures are the floor, upper bounds")
+    if not tb["fringe_fits"]:
+        print("  the fringe spread is wider than the guard bins: the tone powers are low (shorten window_ms)")
     if "files" in f:
         print()
         for _k, v in f["files"].items():

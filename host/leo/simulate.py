@@ -15,7 +15,7 @@ quantized to the ADC format (round to nearest, saturate; clipped samples are cou
   10 us is below 1e-20 s).  Each tone carries the LO phase: its sky frequency is f_LO + f_k.
 * E_j(t) = g_src,j(t) + F_j: the source's plane-wave delay.  The source s_p is a band-limited complex
   Gaussian process, periodic over the measurement window: independent complex Gaussian amplitudes
-  on the window's DFT bins within +-bandwidth/2, none within GUARD_BINS of a comb tone (so the tones
+  on the window's DFT bins within +-bandwidth/2, none within host.scenario.guard_bins of a comb tone (so the tones
   and the source occupy disjoint bins, and the noise floor next to each tone can be measured).  Its
   envelope is delayed by E_j at mid-run (E_j changes by < 1e-12 s over a run: < 1e-5 rad at
   5 MHz); the LO phase uses E_j(t).  Pols X and Y get independent sources (unpolarized) and
@@ -74,7 +74,7 @@ import warp as wp
 
 from ifproc.datapath import _warp  # noqa: F401  (compiler flags and log level before any kernel loads)
 
-from ..scenario import GUARD_BINS
+from ..scenario import guard_bins
 from .noise import LANES, noise_groups, noise_key, receiver_noise
 
 NODE_STEP = 1550  # input samples between delay nodes (10 us at 155 MS/s)
@@ -428,7 +428,7 @@ def source_spectrum(n_pols: int, window_s: float, bandwidth_hz: float, rms: floa
     kmax = int(bandwidth_hz / 2 * window_s)
     bins = np.arange(-kmax, kmax + 1)
     tone_bins = np.rint(comb.freqs_hz * window_s).astype(int)
-    keep = np.min(np.abs(bins[:, None] - tone_bins[None, :]), axis=1) > GUARD_BINS
+    keep = np.min(np.abs(bins[:, None] - tone_bins[None, :]), axis=1) > guard_bins(window_s * 1e3)
     bins = bins[keep]
     spec = rng.standard_normal((n_pols, len(bins))) + 1j * rng.standard_normal((n_pols, len(bins)))
     spec *= rms / np.sqrt(len(bins))  # E|s|^2 = 2 rms^2 (rms per component)

@@ -213,7 +213,17 @@ def _parser() -> argparse.ArgumentParser:
         "--min-rate-hz", type=int, default=1000, metavar="HZ", help="the lowest update rate tried (default 1000)"
     )
     p.add_argument("--target", default="xilinx-dsp48e2", metavar="NAME", help=host_commands.target_help)
-    _add_judged(p, "out/optimize", "design.toml, optimize.json, report.md and the sweep's store (a rerun resumes)")
+    p.add_argument(
+        "--curve-steps",
+        type=int,
+        default=0,
+        metavar="K",
+        help="evaluate K ladder steps above each chosen value for the report's margin curves (default 0: "
+        "the curves show what the search evaluated)",
+    )
+    _add_judged(
+        p, "out/optimize", "design.toml, optimize.json, report.md, margins.png and the sweep's store (a rerun resumes)"
+    )
     p.set_defaults(func=host_commands.cmd_optimize)
 
     p = add("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")

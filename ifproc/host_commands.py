@@ -262,6 +262,7 @@ def cmd_optimize(args) -> int:
             target=args.target,
             workers=args.workers,
             scheduler=args.scheduler,
+            curve_steps=args.curve_steps,
         )
     except sw.Interrupted as e:
         return _interrupted("optimize", e, f"the designs evaluated are in {args.out}/points.jsonl")

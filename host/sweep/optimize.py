@@ -37,11 +37,13 @@ from ifproc.errors import as_int
 from ifproc.files import check_output_dir, open_atomic
 
 from . import check_reachable, run_plan
+from .budget import budget, budget_lines
 from .cost import Cost, CostError, cost, get_target
 from .execute import Runner, check_scheduler, stop_on_signals
 from .judge import REQUIREMENTS, check, failures_text, margins, parse_thresholds, status
 from .params import SweepError
 from .plan import Plan, build_plan, config_file
+from .report import margin_plot
 from .store import code_version
 
 # The fields searched by default and the lowest value each ladder goes to.
@@ -134,6 +136,7 @@ def optimize(
     workers: int | None = None,
     scheduler: str | None = None,
     quiet: bool = False,
+    curve_steps: int = 0,
 ) -> dict:
     """Search the cheapest design that meets every requirement; write design.toml, optimize.json, report.md.
 
@@ -149,6 +152,9 @@ def optimize(
         The lowest update rate tried (one of :data:`RATES_HZ`).
     target : str
         The FPGA family of the cost (host.sweep.cost.TARGETS).
+    curve_steps : int
+        Ladder steps above each chosen value evaluated for the report's margin curves (each a full
+        evaluation; 0: the curves show what the search evaluated).
 
     Returns
     -------
@@ -178,6 +184,8 @@ def optimize(
         raise SweepError(f"--target {target}: {e.why}") from None
     if workers is not None and (as_int(workers) is None or as_int(workers) < 1):
         raise SweepError(f"--workers {workers}: must be a whole number >= 1")
+    if as_int(curve_steps) is None or not 0 <= as_int(curve_steps) <= 8:
+        raise SweepError(f"--curve-steps {curve_steps}: must be a whole number from 0 to 8")
     if scheduler is not None:
         check_scheduler(scheduler)
     base, tables = config_file(config_path) if config_path is not None else (None, None)
@@ -226,7 +234,14 @@ def optimize(
             if not changed:
                 break
     proof = _proof(s, design, lad)
+    extra = [
+        {**design, f: lad[f][i]}
+        for f in design
+        for i in range(lad[f].index(design[f]) + 1, min(len(lad[f]), lad[f].index(design[f]) + 1 + curve_steps))
+    ]
+    s.evaluate(extra)  # the margin curves above the chosen values (--curve-steps)
     doc = _document(s, plan, fields, start, design, lad, proof, rounds, time.perf_counter() - t0, target, n_full)
+    doc["null_budget"] = budget(design, s.evaluate)  # after the candidates: its designs are not the search's
     default = {f: value_of(base_dict, f) for f in fields}  # the base design at its own update rate
     doc["default"], doc["default_cost"] = default, s.cost(default).to_dict()
     doc["command"] = _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, config_path, thresholds)
@@ -304,8 +319,8 @@ def _command(plan, fields, antennas, pols, ms, seeds, min_rate_hz, target, confi
 COUNT_LIMITED = ("saturations", "register_saturations")  # limit 0: tight only when they fail
 
 
-def _tightest(margins_: dict) -> tuple[str, float]:
-    """The requirement closest to its limit (margin relative to the limit) and its margin."""
+def _tightest(margins_: dict) -> tuple[str, float, float]:
+    """The requirement closest to its limit (margin relative to the limit), its margin and that ratio."""
 
     def rel(k: str) -> float:
         m = margins_[k]
@@ -314,7 +329,7 @@ def _tightest(margins_: dict) -> tuple[str, float]:
         return m["margin"] / max(abs(m["limit"]), 1e-12)
 
     k = min(margins_, key=rel)
-    return k, margins_[k]["margin"]
+    return k, margins_[k]["margin"], rel(k)
 
 
 def _curves(s: Search, design: dict) -> dict[str, list[dict]]:
@@ -327,8 +342,16 @@ def _curves(s: Search, design: dict) -> dict[str, list[dict]]:
         for r in s.records.values():
             v = r["params"]
             if all(v[g] == design[g] for g in design if g != f):
-                name, margin = _tightest(margins(r, s.th))
-                rows.append({"value": v[f], "result": status(check(r, s.th)), "tightest": name, "margin": margin})
+                name, margin, ratio = _tightest(margins(r, s.th))
+                rows.append(
+                    {
+                        "value": v[f],
+                        "result": status(check(r, s.th)),
+                        "tightest": name,
+                        "margin": margin,
+                        "relative_margin": ratio,
+                    }
+                )
         out[f] = sorted(rows, key=lambda x: x["value"])
     return out
 
@@ -374,7 +397,13 @@ def design_toml(config: dict, scenario: str) -> str:
 
 
 def _write(out: Path, plan: Plan, design: dict, doc: dict) -> dict:
-    files = {"design": str(out / "design.toml"), "json": str(out / "optimize.json"), "report": str(out / "report.md")}
+    files = {
+        "design": str(out / "design.toml"),
+        "json": str(out / "optimize.json"),
+        "report": str(out / "report.md"),
+        "plot": str(out / "margins.png"),
+    }
+    margin_plot(doc["curves"], design, doc["scenario"], Path(files["plot"]))
     with open_atomic(files["design"]) as f:
         f.write(design_toml(doc["config"], plan.scenario_name))
     with open_atomic(files["json"]) as f:
@@ -457,9 +486,10 @@ def report_lines(doc: dict) -> list[str]:
         "",
         "## Margin against each field",
         "",
-        "The designs the search evaluated that differ from the chosen one in that field only: the "
-        "value, the answer and the requirement closest to its limit, with its margin (no extra runs: "
-        "a value the bisection skipped is not listed).",
+        "The designs evaluated that differ from the chosen one in that field only: the value, the "
+        "answer and the requirement closest to its limit, with its margin (margins.png: relative to "
+        "the limit). The search's own evaluations, and `--curve-steps` values above the chosen one; a "
+        "value the bisection skipped is not listed.",
         "",
         "| field | value: answer, tightest requirement (margin) |",
         "|---|---|",
@@ -469,6 +499,19 @@ def report_lines(doc: dict) -> list[str]:
             + " |"
             for f, rows in doc["curves"].items()
         ),
+        "",
+        "![margin against each field](margins.png)",
+        "",
+        "## Null error budget",
+        "",
+        "What each stage costs of the nulled beam's residual toward the LEO, in power re the synthetic "
+        "beam maximum (host.sweep.budget): a stage's row is the design with that stage as chosen and "
+        "every other searched field fine ("
+        + ", ".join(f"{k}={v}" for k, v in doc["null_budget"]["fine"].items())
+        + ") minus the all-fine design; rows below the window's resolution floor "
+        f"({doc['null_budget']['floor_db']:.1f} dB) are not figures.",
+        "",
+        *budget_lines(doc["null_budget"]),
         "",
         "## Proof of local minimality",
         "",
@@ -481,9 +524,6 @@ def report_lines(doc: dict) -> list[str]:
         "",
         "    " + doc["command"],
         "    ifproc run --scenario " + plan["scenario_name"] + " --config DIR/design.toml",
-        "",
-        "Not in this report yet: margin-against-width plots (the table above lists the evaluated "
-        "values only) and the null error budget (what each stage costs of the null).",
     ]
     return lines
 

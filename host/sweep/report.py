@@ -234,3 +234,46 @@ def plot(records: list[dict], params: dict, thresholds: dict, mins: dict, fs_out
         plt.close(fig)
         files[f"plot {name}"] = str(p)
     return files
+
+
+def margin_plot(curves: dict, design: dict, title: str, path: Path) -> None:
+    """margins.png: per field, the tightest requirement's margin (relative to its limit) at each value
+    evaluated with the other fields as chosen; the chosen value marked (optimize's report)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(curves)
+    cols = min(n, 4)
+    rows_ = -(-n // cols)
+    fig, axes = plt.subplots(rows_, cols, figsize=(max(3.6 * cols, 9.0), 3.0 * rows_ + 0.6), squeeze=False)
+    colour = {"pass": "C2", "fail": "C3", "unresolved": "0.5"}
+    for ax, (f, rows) in zip(axes.ravel(), curves.items()):
+        xs = [r["value"] for r in rows]
+        ys = [100 * r["relative_margin"] for r in rows]
+        ax.plot(xs, ys, "-", color="0.6", lw=1)
+        for x, y, r in zip(xs, ys, rows):
+            ax.plot(x, y, "o", color=colour[r["result"]], ms=6)
+            ax.annotate(r["tightest"], (x, y), fontsize=6, xytext=(2, 3), textcoords="offset points")
+        ax.axhline(0, color="r", lw=1, ls=":")
+        ax.axvline(design[f], color="g", lw=1, ls="--")
+        if f == "rates.coeff_rate_hz" or f == "fir.n_phases":
+            ax.set_xscale("log", base=2)
+        ax.set_xticks(xs)
+        ax.set_xticklabels([str(x) for x in xs], fontsize=7)
+        ax.minorticks_off()
+        ax.set_title(f, fontsize=9)
+        ax.set_ylabel("margin (% of the limit)", fontsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.suptitle(
+        f"ifproc optimize: the tightest requirement's margin per field (green pass, red fail, grey "
+        f"unresolved; dashed: chosen)\n{title}",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    with open_atomic(str(path), "wb") as fh:
+        fig.savefig(fh, format="png", dpi=90)
+    plt.close(fig)

@@ -65,7 +65,26 @@ def test_the_design_loads_as_a_config_and_the_report_names_its_references(search
     assert json.loads((d / "out" / "optimize.json").read_text())["design"] == doc["design"]
     report = (d / "out" / "report.md").read_text()
     assert "re the synthetic beam maximum" in report and "## Proof of local minimality" in report
-    assert doc["command"] in report and "Not in this report yet" in report
+    assert doc["command"] in report and "## Null error budget" in report and "(margins.png)" in report
+    assert (d / "out" / "margins.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_null_budget_splits_the_designs_residual_by_stage(searched):
+    """Each stage's row: that stage as chosen, the others fine, minus all fine.  On this start the
+    coefficient registers and the FIR phases are both at their minimum: each costs a resolved share."""
+    _, doc = searched
+    b = doc["null_budget"]
+    rows = {r["name"]: r for r in b["rows"]}
+    assert b["fine"] == {"coeff.reg_bits": 28, "fir.n_phases": 256}
+    assert b["total_db"] == doc["metrics"]["null_re_max_db"]
+    assert rows["ideal weights (float model)"]["db"] == doc["metrics"]["float_null_re_max_db"]
+    for name in ("coefficient quantization", "FIR taps, phases and output"):
+        assert rows[name]["resolved"] and rows[name]["db"] > b["floor_db"], rows[name]
+    # the rows add up to the total in power (the last row is what the others leave)
+    assert sum(r["power"] for r in b["rows"]) == pytest.approx(10 ** (b["total_db"] / 10), rel=1e-9)
+    assert "delay fraction" not in rows  # not searched here
+    # the budget's designs are not the search's candidates
+    assert all(c["design"] != b["fine"] for c in doc["candidates"])
 
 
 def test_a_rerun_resumes_without_evaluating(searched, monkeypatch):
@@ -85,6 +104,7 @@ def test_a_rerun_resumes_without_evaluating(searched, monkeypatch):
         (dict(min_rate_hz=300), "--min-rate-hz 300: must be one of 250, 500"),
         (dict(target="altera-cyclone"), "--target altera-cyclone: is not a known target (one of intel-agilex"),
         (dict(workers=0), "--workers 0: must be a whole number >= 1"),
+        (dict(curve_steps=9), "--curve-steps 9: must be a whole number from 0 to 8"),
     ],
 )
 def test_bad_requests_are_refused_before_any_work(tmp_path, kw, msg):

@@ -63,7 +63,7 @@ def guard_bins(window_ms: float) -> int:
 
 
 MAX_TONE_BLOCKS = 100_000  # blocks of one tone run (duration_ms / block_ms)
-SIM_ADC_MAX_BITS = 8  # the widest ADC a LEO scenario runs: host.leo.simulate writes int8 ADC codes
+SIM_ADC_MAX_BITS = 16  # the widest ADC a LEO scenario runs: host.leo.simulate writes int8 or int16 codes
 # host.model.weights.NullBand's fields by the LeoScenario fields that set them (its errors carry its own)
 NULL_BAND_FIELDS = {"centre_hz": "freq_hz", "bandwidth_hz": "null_bandwidth_hz", "n_points": "null_points"}
 
@@ -224,10 +224,10 @@ class LeoScenario(Scenario):
 
     def configure(self, base: Config | None = None, source: str | None = None) -> Config:
         cfg = super().configure(base, source)
-        if cfg.adc.bits > SIM_ADC_MAX_BITS:  # wider codes would wrap in the simulator's int8 output
+        if cfg.adc.bits > SIM_ADC_MAX_BITS:  # wider codes would wrap in the simulator's int16 output
             raise ScenarioError(
                 f"{source or f'scenario {self.name}'}: adc.bits {cfg.adc.bits} exceeds {SIM_ADC_MAX_BITS}, "
-                "the host simulator's int8 ADC codes"
+                "the host simulator's int16 ADC codes"
             )
         # The run holds every antenna's ADC input (int8 I/Q) and the beams (int32 I/Q) in memory:
         # refuse, before any work, a run that cannot fit rather than swap for hours.

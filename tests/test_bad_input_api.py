@@ -36,7 +36,7 @@ NAN, INF = math.nan, math.inf
 ONE_BEAM = {"n_antennas": 2, "n_tunings": 1, "beams_per_tuning": 1}
 SMALL = Config(topology=Topology(**ONE_BEAM), rates=Rates(coeff_period_samples=100))
 NS = SMALL.topology.n_streams  # 4 streams: antennas 0, 1 x pols X, Y
-ADC12 = Config(adc=Format(True, 12, 11))  # wider than the LEO simulator's int8 codes
+ADC17 = Config(adc=Format(True, 17, 16))  # wider than the LEO simulator's int16 codes
 
 
 def case(id: str, call, fragment: str):
@@ -291,7 +291,7 @@ SCENARIO = [
     case("replace-pols", lambda: _sc().replace(_scenario(), pols=("X", "Z")), "pols: ['X', 'Z'] must be distinct"),
     case("name-empty", lambda: _sc().load_scenario(""), "scenario: '' is empty; give a name or a file name"),
     case("name-blank", lambda: _sc().load_scenario("  "), "scenario: '  ' is empty"),
-    case("leo-adc-12", lambda: _scenario("default").configure(ADC12), "scenario default: adc.bits 12 exceeds 8"),
+    case("leo-adc-17", lambda: _scenario("default").configure(ADC17), "scenario default: adc.bits 17 exceeds 16"),
 ]
 
 
@@ -329,7 +329,7 @@ SWEEP = [
     case("delay-negative", lambda tmp: _sweep(tmp, thresholds={"delay_samples": -0.1}), "delay_samples=-0.1: must"),
     case("saturations-half", lambda tmp: _sweep(tmp, thresholds=["saturations=0.5"]), "saturations=0.5: must be a"),
     case("saturations-negative", lambda tmp: _sweep(tmp, thresholds={"register_saturations": -1}), "a whole number"),
-    case("base-adc-12", lambda tmp: _sweep(tmp, base=ADC12), "--config: adc.bits 12 exceeds 8, the host simulator"),
+    case("base-adc-17", lambda tmp: _sweep(tmp, base=ADC17), "--config: adc.bits 17 exceeds 16, the host simulator"),
 ]
 
 OUT_DIRS = [  # ifproc.files.check_output_dir, as sweep() calls it (an IfprocError, not a SweepError)

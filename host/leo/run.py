@@ -137,9 +137,10 @@ def prepare(
         Names of the array's antennas to use, in this order (``rs.n_antennas`` of them); default:
         the first ``rs.n_antennas`` (host.sweep's ``--antennas outer:N`` picks others).
     adc : (array, int), optional
-        ADC codes (n_streams, n_in, 2) int8 and their clipped-component count from an earlier
-        simulation of the same scenario, antennas and ADC format (host.sweep's input cache, e.g. a
-        memory map): used instead of simulating.  Their shape is checked, not their content.
+        ADC codes (n_streams, n_in, 2; host.leo.simulate.adc_code_type) and their clipped-component
+        count from an earlier simulation of the same scenario, antennas and ADC format (host.sweep's
+        input cache, e.g. a memory map): used instead of simulating.  Their shape and type are
+        checked, not their content.
     simulate : bool
         False: the register streams and ``sim_inputs`` only, ``stimulus`` None (host.sweep checks
         that the nulls can be formed before any work).
@@ -200,10 +201,11 @@ def prepare(
     if adc is not None:
         samples, clips = adc
         want = (cfg.topology.n_streams, n_in, 2)
-        if tuple(getattr(samples, "shape", ())) != want or getattr(samples, "dtype", None) != np.int8:
+        code = np.dtype(simulation.adc_code_type(cfg.adc.bits)[1])
+        if tuple(getattr(samples, "shape", ())) != want or getattr(samples, "dtype", None) != code:
             raise ScenarioError(
                 f"scenario {rs.name}: cached ADC input of shape {getattr(samples, 'shape', None)} "
-                f"{getattr(samples, 'dtype', '')}, expected {want} int8"
+                f"{getattr(samples, 'dtype', '')}, expected {want} {code}"
             )
         stim = Stimulus(samples, comb, src_spec, np.asarray(src_bins), int(clips))
     else:

@@ -84,15 +84,22 @@ MAX_LAGRANGE_TAPS = 32  # beyond: the source band is too wide for a short interp
 TWO_PI = wp.constant(wp.float64(2.0 * math.pi))  # `2.0 * wp.pi` in a kernel is float32
 
 
+def adc_code_type(bits: int):
+    """The (warp, NumPy) integer types of the simulator's ADC codes for an ADC of `bits`: int8 up to
+    8 bits, int16 up to host.scenario.SIM_ADC_MAX_BITS."""
+    return (wp.int8, np.int8) if bits <= 8 else (wp.int16, np.int16)
+
+
 @wp.func
 def adc_quantize(x: wp.float64, lo: wp.float64, hi: wp.float64):
-    """The ADC on one component of x LSB: (its code, 1 if it clipped else 0).  The code is x
-    rounded to nearest (halves away from zero) and saturated to [lo, hi]."""
+    """The ADC on one component of x LSB: (its code as a float64, 1 if it clipped else 0).  The code
+    is x rounded to nearest (halves away from zero) and saturated to [lo, hi] (the kernel stores it
+    in its code type)."""
     y = wp.round(x)
     clipped = wp.int32(0)
     if y < lo or y > hi:
         clipped = wp.int32(1)
-    return wp.int8(wp.clamp(y, lo, hi)), clipped
+    return wp.clamp(y, lo, hi), clipped
 
 
 @wp.func
@@ -114,10 +121,11 @@ def hermite_q(table: wp.array(dtype=wp.float64), x: wp.float64):
 
 
 @functools.cache
-def segment_kernel(n_taps: int, n_pols: int):
-    """The kernel of :func:`simulate` for an n_taps-point source interpolator and n_pols pols.
+def segment_kernel(n_taps: int, n_pols: int, code_t=wp.int8):
+    """The kernel of :func:`simulate` for an n_taps-point source interpolator, n_pols pols and ADC
+    codes of warp type `code_t` (:func:`adc_code_type`).
 
-    Both are compile-time constants (the loops over them unroll): one kernel per pair, cached.
+    All are compile-time constants (the loops over them unroll): one kernel each, cached.
     Kernel thread i computes delay segment i, input samples [m0, m1) of one antenna, both pols:
     it sets up the segment's phasors from the closed form at m0, then for each sample m
 
@@ -191,7 +199,7 @@ def segment_kernel(n_taps: int, n_pols: int):
         scale: wp.float64,  # LSB per full-scale unit: 2**adc.frac
         lo: wp.float64,  # the ADC's smallest and largest code
         hi: wp.float64,
-        out: wp.array(dtype=wp.int8),  # [2 (s n_in + m) + c]: the codes, c = 0 (I), 1 (Q)
+        out: wp.array(dtype=code_t),  # [2 (s n_in + m) + c]: the codes, c = 0 (I), 1 (Q)
         want_analog: wp.int32,  # 1: also store the values before rounding in `analog`
         analog: wp.array(dtype=wp.float64),  # laid out as `out`, LSB
         clips: wp.array(dtype=wp.int32),  # [0]: the count of clipped components, atomically added to
@@ -253,8 +261,8 @@ def segment_kernel(n_taps: int, n_pols: int):
                     analog[at + 1] = xi
                 code_r, clip_r = adc_quantize(xr, lo, hi)
                 code_i, clip_i = adc_quantize(xi, lo, hi)
-                out[at] = code_r
-                out[at + 1] = code_i
+                out[at] = code_t(code_r)
+                out[at + 1] = code_t(code_i)
                 n_clip = n_clip + clip_r + clip_i
             nr = pr * rr - pim * ri
             pim = pr * ri + pim * rr
@@ -269,78 +277,84 @@ def segment_kernel(n_taps: int, n_pols: int):
     return kernel
 
 
-@wp.kernel(enable_backward=False)
-def antenna_kernel(
-    fs_in: wp.float64,
-    node_step: wp.int32,
-    leo_d: wp.array(dtype=wp.float64),
-    src_d: wp.array(dtype=wp.float64),
-    f_lo: wp.float64,
-    f0: wp.float64,
-    df: wp.float64,
-    tone_re: wp.array(dtype=wp.float64),
-    tone_im: wp.array(dtype=wp.float64),
-    src_env: wp.array3d(dtype=wp.float64),
-    n_period: wp.int32,
-    noise: wp.float64,
-    seed: wp.int32,
-    stream0: wp.int32,
-    stream_step: wp.int32,
-    scale: wp.float64,
-    lo: wp.float64,
-    hi: wp.float64,
-    out: wp.array3d(dtype=wp.int8),
-    want_analog: wp.int32,
-    analog: wp.array3d(dtype=wp.float64),
-    clips: wp.array(dtype=wp.int32),
-):
-    """The direct form (simulate_direct): every sample from the closed form."""
-    p, m = wp.tid()
-    i = m // node_step
-    fr = wp.float64(m - i * node_step) / wp.float64(node_step)
-    d_leo = leo_d[i] + fr * (leo_d[i + 1] - leo_d[i])
-    d_src = src_d[i] + fr * (src_d[i + 1] - src_d[i])
-    t = wp.float64(m) / fs_in
-    u = t - d_leo
-    # Whole cycles first, then the fraction: phases stay accurate at any t and f_LO.
-    c0 = f0 * u - f_lo * d_leo
-    c0 = c0 - wp.floor(c0)
-    c1 = df * u
-    c1 = c1 - wp.floor(c1)
-    br = wp.cos(TWO_PI * c0)
-    bi = wp.sin(TWO_PI * c0)
-    sr = wp.cos(TWO_PI * c1)
-    si = wp.sin(TWO_PI * c1)
-    xr = wp.float64(0.0)
-    xi = wp.float64(0.0)
-    for k in range(tone_re.shape[0]):
-        xr = xr + tone_re[k] * br - tone_im[k] * bi
-        xi = xi + tone_re[k] * bi + tone_im[k] * br
-        nr = br * sr - bi * si
-        bi = br * si + bi * sr
-        br = nr
-    cs = f_lo * d_src
-    cs = cs - wp.floor(cs)
-    lr = wp.cos(TWO_PI * cs)
-    li = -wp.sin(TWO_PI * cs)
-    j = m % n_period
-    er = src_env[p, j, 0]
-    ei = src_env[p, j, 1]
-    xr = xr + er * lr - ei * li
-    xi = xi + er * li + ei * lr
-    s = stream0 + p * stream_step
-    rng = noise_key(seed, s, m)
-    xr = (xr + noise * wp.float64(wp.randn(rng))) * scale
-    xi = (xi + noise * wp.float64(wp.randn(rng))) * scale
-    if want_analog != 0:
-        analog[s, m, 0] = xr
-        analog[s, m, 1] = xi
-    code_r, clip_r = adc_quantize(xr, lo, hi)
-    code_i, clip_i = adc_quantize(xi, lo, hi)
-    if clip_r + clip_i > 0:
-        wp.atomic_add(clips, 0, clip_r + clip_i)
-    out[s, m, 0] = code_r
-    out[s, m, 1] = code_i
+@functools.cache
+def antenna_kernel(code_t=wp.int8):
+    """The direct form's kernel (simulate_direct) for ADC codes of warp type `code_t`."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def kernel(
+        fs_in: wp.float64,
+        node_step: wp.int32,
+        leo_d: wp.array(dtype=wp.float64),
+        src_d: wp.array(dtype=wp.float64),
+        f_lo: wp.float64,
+        f0: wp.float64,
+        df: wp.float64,
+        tone_re: wp.array(dtype=wp.float64),
+        tone_im: wp.array(dtype=wp.float64),
+        src_env: wp.array3d(dtype=wp.float64),
+        n_period: wp.int32,
+        noise: wp.float64,
+        seed: wp.int32,
+        stream0: wp.int32,
+        stream_step: wp.int32,
+        scale: wp.float64,
+        lo: wp.float64,
+        hi: wp.float64,
+        out: wp.array3d(dtype=code_t),
+        want_analog: wp.int32,
+        analog: wp.array3d(dtype=wp.float64),
+        clips: wp.array(dtype=wp.int32),
+    ):
+        """The direct form (simulate_direct): every sample from the closed form."""
+        p, m = wp.tid()
+        i = m // node_step
+        fr = wp.float64(m - i * node_step) / wp.float64(node_step)
+        d_leo = leo_d[i] + fr * (leo_d[i + 1] - leo_d[i])
+        d_src = src_d[i] + fr * (src_d[i + 1] - src_d[i])
+        t = wp.float64(m) / fs_in
+        u = t - d_leo
+        # Whole cycles first, then the fraction: phases stay accurate at any t and f_LO.
+        c0 = f0 * u - f_lo * d_leo
+        c0 = c0 - wp.floor(c0)
+        c1 = df * u
+        c1 = c1 - wp.floor(c1)
+        br = wp.cos(TWO_PI * c0)
+        bi = wp.sin(TWO_PI * c0)
+        sr = wp.cos(TWO_PI * c1)
+        si = wp.sin(TWO_PI * c1)
+        xr = wp.float64(0.0)
+        xi = wp.float64(0.0)
+        for k in range(tone_re.shape[0]):
+            xr = xr + tone_re[k] * br - tone_im[k] * bi
+            xi = xi + tone_re[k] * bi + tone_im[k] * br
+            nr = br * sr - bi * si
+            bi = br * si + bi * sr
+            br = nr
+        cs = f_lo * d_src
+        cs = cs - wp.floor(cs)
+        lr = wp.cos(TWO_PI * cs)
+        li = -wp.sin(TWO_PI * cs)
+        j = m % n_period
+        er = src_env[p, j, 0]
+        ei = src_env[p, j, 1]
+        xr = xr + er * lr - ei * li
+        xi = xi + er * li + ei * lr
+        s = stream0 + p * stream_step
+        rng = noise_key(seed, s, m)
+        xr = (xr + noise * wp.float64(wp.randn(rng))) * scale
+        xi = (xi + noise * wp.float64(wp.randn(rng))) * scale
+        if want_analog != 0:
+            analog[s, m, 0] = xr
+            analog[s, m, 1] = xi
+        code_r, clip_r = adc_quantize(xr, lo, hi)
+        code_i, clip_i = adc_quantize(xi, lo, hi)
+        if clip_r + clip_i > 0:
+            wp.atomic_add(clips, 0, clip_r + clip_i)
+        out[s, m, 0] = code_t(code_r)
+        out[s, m, 1] = code_t(code_i)
+
+    return kernel
 
 
 @dataclass(frozen=True)
@@ -360,7 +374,7 @@ class Comb:
 class Stimulus:
     """What :func:`simulate` (or :func:`simulate_direct`) returns: the ADC codes and their model."""
 
-    samples: np.ndarray  # (n_streams, n_in, 2) int8 ADC codes
+    samples: np.ndarray  # (n_streams, n_in, 2) ADC codes, int8 or int16 (adc_code_type)
     comb: Comb
     src_spectrum: np.ndarray  # (n_pols, n_window_bins) complex: the source's amplitude per window bin
     src_bins: np.ndarray  # signed bin numbers (baseband frequency = bin / window_s) of the source
@@ -543,7 +557,8 @@ def simulate(inputs: SimInputs, device: str = "cpu", n_threads: int | None = Non
     Returns
     -------
     Stimulus
-        ``samples`` (n_streams, n_in, 2) int8 and the count of clipped components.
+        ``samples`` (n_streams, n_in, 2) ADC codes (:func:`adc_code_type`) and the count of clipped
+        components.
     """
     cfg, n_in, n_period, comb, src_spec = inputs.config, inputs.n_in, inputs.n_period, inputs.comb, inputs.src_spec
     topo = cfg.topology
@@ -554,7 +569,8 @@ def simulate(inputs: SimInputs, device: str = "cpu", n_threads: int | None = Non
         raise ValueError(f"simulate: {topo.n_streams} streams of {n_in} samples exceed the kernel's int32 index")
     scale = float(1 << cfg.adc.frac)
     shape = (topo.n_streams, n_in, 2)
-    out_wp = wp.empty(math.prod(shape), dtype=wp.int8, device=device)  # flat: unit strides in the kernel
+    code_t = adc_code_type(cfg.adc.bits)[0]
+    out_wp = wp.empty(math.prod(shape), dtype=code_t, device=device)  # flat: unit strides in the kernel
     ana_wp = wp.empty(math.prod(shape) if analog else 1, dtype=wp.float64, device=device)
     f_c = comb.f0_hz + comb_centre(comb) * comb.df_hz
     n_tab, table = comb_table(comb, scale)
@@ -623,7 +639,7 @@ def simulate(inputs: SimInputs, device: str = "cpu", n_threads: int | None = Non
             ],
         )
 
-    kernel = segment_kernel(n_taps or 1, n_pols)
+    kernel = segment_kernel(n_taps or 1, n_pols, code_t)
     wp.load_module(kernel.module, device=device)
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
         list(pool.map(one, range(n_ant)))
@@ -645,7 +661,8 @@ def simulate_direct(
     topo = cfg.topology
     fs_in = float(cfg.rates.fs_in_hz)
     idx = _check(inputs)
-    out = wp.empty((topo.n_streams, n_in, 2), dtype=wp.int8, device=device)
+    kernel = antenna_kernel(adc_code_type(cfg.adc.bits)[0])
+    out = wp.empty((topo.n_streams, n_in, 2), dtype=adc_code_type(cfg.adc.bits)[0], device=device)
     ana = wp.empty((topo.n_streams, n_in, 2) if analog else (1, 1, 2), dtype=wp.float64, device=device)
     n_pols = len(topo.pols)
     f_bins = np.asarray(inputs.src_bins) / inputs.window_s
@@ -661,7 +678,7 @@ def simulate_direct(
             np.ascontiguousarray(np.stack([env.real, env.imag], axis=-1)), dtype=wp.float64, device=device
         )
         wp.launch(
-            antenna_kernel,
+            kernel,
             dim=(n_pols, n_in),
             device=device,
             inputs=[
@@ -690,7 +707,7 @@ def simulate_direct(
             ],
         )
 
-    wp.load_module(antenna_kernel.module, device=device)
+    wp.load_module(kernel.module, device=device)
     with ThreadPoolExecutor(n_threads or os.cpu_count() or 1) as pool:
         list(pool.map(one, range(topo.n_antennas)))
     n_clips = sum(int(c.numpy()[0]) for c in clips)

@@ -63,11 +63,9 @@ __all__ = [
 
 def inputs_needed(plan: Plan, points) -> list[tuple]:
     """(realization, config) per distinct ADC input the points and their references read."""
-    from .params import reference_dict
-
     need = {}
     for p in points:
-        for cfg in (p.config, reference_dict(p.config)):
+        for cfg in (p.config, plan.reference(p.config)):
             for r in plan.realizations:
                 need.setdefault(plan.input_key(r, cfg["adc"]), (r, cfg))
     return list(need.items())

@@ -45,7 +45,7 @@ import numpy as np
 from ifproc.datapath.config import Config
 from ifproc.errors import IfprocError, need_int, need_number
 
-from .params import PARAMS, SweepError, reference_dict
+from .params import PARAMS, SweepError
 from .plan import Plan, Point, Realization, digest
 from .store import Blocked, Store
 
@@ -94,7 +94,7 @@ def _emulate(prep, inp):
 
 
 def reference_key(plan: Plan, point: Point, r: Realization) -> str:
-    ref = reference_dict(point.config)
+    ref = plan.reference(point.config)
     sc = {**plan.scenario.to_dict(), **point.scenario}  # the point's fit and null design shape the reference too
     return digest({"input": plan.input_key(r, ref["adc"]), "config": ref, "scenario": sc})
 
@@ -102,7 +102,7 @@ def reference_key(plan: Plan, point: Point, r: Realization) -> str:
 def reference_beams(plan: Plan, point: Point, r: Realization, store: Store) -> np.ndarray:
     """The wide-width reference's beam codes over the window, (n_beams, n_w, 2), computed once per key."""
     key = reference_key(plan, point, r)
-    ref = reference_dict(point.config)
+    ref = plan.reference(point.config)
 
     def make():
         inp = _input(plan, r, ref, store)
@@ -268,7 +268,7 @@ def evaluate_realization(plan: Plan, point: Point, r: Realization, store: Store)
     out = coefficient_errors(prep, np.asarray(c_id))
     ref = reference_beams(plan, point, r, store)
     y = beams[:, prep.n_w0 : prep.n_total] * 2.0**-prep.config.beam.format.frac
-    yr = ref * 2.0 ** -reference_dict(point.config)["beam"]["frac"]
+    yr = ref * 2.0 ** -plan.reference(point.config)["beam"]["frac"]
     snr = 10 * math.log10(np.sum(yr**2) / max(np.sum((y - yr) ** 2), 1e-300))
     fx = fig["fixed"]
     regs = {f"beam{b}.{k}": int(v) for b, d in fig["register_saturations"].items() for k, v in d.items() if v}

@@ -264,7 +264,7 @@ PARAMS: dict[str, Param] = {
         Param("delay.rate_shift", "tau1 extra fraction bits (tau1 LSB 2^-(frac_bits + rate_shift) samples per "
               "output sample)", True, "bits", "epoch", _set("delay", "rate_shift"), ints(0, 40)),
         Param("adc.bits", f"ADC width (frac = bits - 1: [-1, 1)), at most {SIM_ADC_MAX_BITS}", True, "bits", "width",
-              _set("adc", "bits", tie=("frac", 1)), ints(2, MAX_BITS, f"at most {SIM_ADC_MAX_BITS}: int8 codes")),
+              _set("adc", "bits", tie=("frac", 1)), ints(2, MAX_BITS, f"at most {SIM_ADC_MAX_BITS}: int16 codes")),
         Param("rates.coeff_rate_hz", "coefficient update rate (fs_out / rate samples per epoch)", True, "Hz",
               "epoch", _rate, ints(1, note="dividing fs_out")),
         Param("rates.coeff_period_samples", "output samples per coefficient epoch (smaller is finer)", False,
@@ -296,15 +296,16 @@ REFERENCE = {
     "product": {"signed": True, "bits": 32, "frac": 30},
     "beam": {"signed": True, "bits": 32, "frac": 24},
     "delay": {"frac_bits": 24},
-    "adc": {"signed": True, "bits": 8, "frac": 7},
 }
 
 
-def reference_dict(config: dict) -> dict:
-    """`config` (``Config.to_dict()`` form) with every width of :data:`REFERENCE`."""
+def reference_dict(config: dict, adc: dict) -> dict:
+    """`config` (``Config.to_dict()`` form) with every width of :data:`REFERENCE` and the ADC format
+    `adc` (host.sweep.plan.Plan.reference chooses it)."""
     import copy
 
     d = copy.deepcopy(config)
+    d["adc"] = dict(adc)
     for sec, body in REFERENCE.items():
         for k, v in body.items():
             d[sec][k] = {**d[sec][k], **v} if isinstance(v, dict) else v

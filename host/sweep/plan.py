@@ -117,6 +117,14 @@ class Plan:
         """The distinct null designs of `points` (:attr:`Point.null_design`; {} is the scenario's own)."""
         return list({digest(p.null_design): p.null_design for p in points}.values())
 
+    def reference(self, config: dict) -> dict:
+        """The wide-width reference of a point's configuration (the beam SNR's): every width of
+        host.sweep.params.REFERENCE and the widest ADC of the plan's points, so that a point's own
+        ADC quantization counts in its SNR where ``adc.bits`` is swept (elsewhere it is the point's
+        ADC: the SNR is the datapath's own error)."""
+        adcs = [p.config["adc"] for p in self.points] + [config["adc"]]
+        return reference_dict(config, max(adcs, key=lambda a: a["bits"]))
+
     def input_key(self, r: Realization, adc: dict) -> str:
         """Key of the ADC input of realization `r` in ADC format `adc` (config dict's ``adc``)."""
         sc = {
@@ -150,7 +158,7 @@ class Plan:
         if "adc.bits" in values and values["adc.bits"] > SIM_ADC_MAX_BITS:
             raise SweepError(
                 f"point ({label}): adc.bits {values['adc.bits']} exceeds {SIM_ADC_MAX_BITS}, "
-                "the host simulator's int8 ADC codes"
+                "the host simulator's int16 ADC codes"
             )
         d["rates"]["coeff_period_samples"] = s.pop("coeff_period_samples")
         from ..scenario import ScenarioError
@@ -161,7 +169,10 @@ class Plan:
             raise SweepError(str(e)) from None
         try:
             dataclasses.replace(self.scenario, coeff_period_samples=d["rates"]["coeff_period_samples"], **s)
-            Config.from_dict(reference_dict(cfg.to_dict()), source=f"reference for point ({label})")
+            Config.from_dict(
+                reference_dict(cfg.to_dict(), {"signed": True, "bits": SIM_ADC_MAX_BITS, "frac": SIM_ADC_MAX_BITS - 1}),
+                source=f"reference for point ({label})",
+            )
         except (ConfigError, ScenarioError) as e:
             raise SweepError(f"point ({label}): {e}") from None
         cd = cfg.to_dict()

@@ -3,7 +3,8 @@
     OUT/points.jsonl                 one finished point per line (the resume log), each record signed
     OUT/points.damaged.jsonl         lines of the log found damaged on reading, moved here (Store.done)
     OUT/inputs/adc-KEY.npy, .json    the ADC input of one (scenario, antennas, seed, ADC format, code
-                                     version): int8, block-major (blocks, streams, BLOCK_IN, 2) so that
+                                     version): int8 or int16 codes (host.leo.simulate.adc_code_type),
+                                     block-major (blocks, streams, BLOCK_IN, 2) so that
                                      the emulator's block is one contiguous piece of the file, the last
                                      block zero-padded; memory-mapped by every point
     OUT/inputs/ideal-KEY.npy, .json  per realization: the ideal coefficients on the metric's sample grid
@@ -189,7 +190,7 @@ def _write_json(path: Path, doc: dict) -> None:
 
 @dataclass
 class MappedInput:
-    """A cached ADC input: ``samples`` (streams, samples, 2) int8, read-only, memory-mapped block by block."""
+    """A cached ADC input: ``samples`` (streams, samples, 2) ADC codes, read-only, memory-mapped block by block."""
 
     samples: BlockedSamples
     clips: int

@@ -31,7 +31,7 @@ from ifproc.testbench.__main__ import main as kit_main
 
 LEO = "[scenario]\nkind = 'leo'\n"
 TONE = "[scenario]\nkind = 'tone'\n"
-ADC12 = "[adc]\nbits = 12\nfrac = 11\n"  # wider than the LEO simulator's int8 codes
+ADC17 = "[adc]\nbits = 17\nfrac = 16\n"  # wider than the LEO simulator's int16 codes
 BEAM_HEX = ["verify", "{ci}", "{tmp}/r.hex", "--stage", "beam", "--beam", "X/0/0"]
 REG = ["sweep", "--param", "coeff.reg_bits=18", "--out", "{tmp}/o"]
 
@@ -89,7 +89,7 @@ RUN = [
         "run",
     ),
     cfg("config-topology", "[topology]\nn_antennas = 3\n", "c.toml: [topology] is set by the scenario", "run"),
-    cfg("config-adc-12-leo", ADC12, "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8", "run"),
+    cfg("config-adc-17-leo", ADC17, "--config {tmp}/c.toml: adc.bits 17 exceeds 16, the host simulator's int16", "run"),
     cfg(
         "config-update-period",
         "[rates]\ncoeff_period_samples = 103000000\n",
@@ -153,7 +153,7 @@ SCENARIO_FILES = [
     scen("fir-taps-rows", "[fir]\ntaps = [[1]]\n", "s.toml: fir.taps: need fir.n_phases = 32 rows, got 1"),
     scen("beam-quantization", "[beam]\nquantization = 'X'\n", "s.toml: beam.quantization: 'X' is not a"),
     scen("adc-bits-nan", "[adc]\nbits = nan\n", "s.toml: adc.bits: nan must be an integer in [2, 32]"),
-    scen("leo-adc-12", ADC12, "s.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes", head=LEO),
+    scen("leo-adc-17", ADC17, "s.toml: adc.bits 17 exceeds 16, the host simulator's int16 ADC codes", head=LEO),
 ]
 
 
@@ -214,10 +214,10 @@ GOLDEN = [
         {"c.toml": "[topology]\nn_tunings = 2\n"},
     ),
     case(
-        "config-adc-12-leo",
+        "config-adc-17-leo",
         ["golden", "--out", "{tmp}/g.mcap", "--scenario", "default", "--config", "{tmp}/c.toml"],
-        "--config {tmp}/c.toml: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
-        {"c.toml": ADC12},
+        "--config {tmp}/c.toml: adc.bits 17 exceeds 16, the host simulator's int16 ADC codes",
+        {"c.toml": ADC17},
     ),
     case(
         "config-rates",
@@ -720,12 +720,12 @@ SWEEP = [
         "sweep",
     ),
     case(
-        "config-adc-12",
+        "config-adc-17",
         [*REG, "--config", "{tmp}/c.toml"],
-        "--config: adc.bits 12 exceeds 8, the host simulator's int8 ADC codes",
-        {"c.toml": ADC12},
+        "--config: adc.bits 17 exceeds 16, the host simulator's int16 ADC codes",
+        {"c.toml": ADC17},
     ),
-    case("param-adc-12", ["sweep", "--param", "adc.bits=12"], "point (adc.bits=12): adc.bits 12 exceeds 8, the host"),
+    case("param-adc-17", ["sweep", "--param", "adc.bits=17"], "point (adc.bits=17): adc.bits 17 exceeds 16, the host"),
     case(
         "scenario-freq-negative",
         [*REG, "--scenario", "{tmp}/s.toml"],

@@ -18,6 +18,7 @@ from host.leo import noise
 from host.leo import simulate as sim
 from host.leo.run import run_inputs
 from host.scenario import load_scenario
+from ifproc.datapath.fixed import Format
 
 EPS = np.finfo(np.float64).eps
 SMALL = {"n_antennas": 8, "window_ms": 0.5, "tone_spacing_hz": 500e3, "settle_ms": 0.1}
@@ -261,3 +262,22 @@ def test_fast_form_equals_direct_form_with_noise(small, n_threads):
     near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= bound
     assert not np.any(differs & ~near) and differs.mean() < 1e-5
     assert fast.clips == direct.clips
+
+
+def test_a_12_bit_adc_gets_int16_codes(small):
+    """An ADC wider than 8 bits (to host.scenario.SIM_ADC_MAX_BITS) is simulated in int16 codes: the
+    same analog input 16x the 8-bit LSB, rounded (halves away from zero) and clamped to 12 bits."""
+    i12 = dataclasses.replace(small, config=small.config.replace(adc=Format(True, 12, 11)))
+    fast = sim.simulate(i12, analog=True)
+    direct = sim.simulate_direct(i12, analog=True)
+    assert fast.samples.dtype == direct.samples.dtype == np.int16
+    s8 = sim.simulate(small, analog=True)
+    # the model is in full-scale units: 16x the LSB values, to the fast form's floating point
+    assert np.abs(fast.analog - 16 * s8.analog).max() <= 16 * sum(_bound_lsb(small))
+    a = fast.analog
+    want = np.clip(np.sign(a) * np.floor(np.abs(a) + 0.5), -2048, 2047)
+    assert np.array_equal(fast.samples, want.astype(np.int16))
+    assert np.abs(fast.samples).max() > 127  # codes an int8 would have wrapped
+    approx, fp = _bound_lsb(i12)
+    near = np.abs(np.abs(direct.analog - np.trunc(direct.analog)) - 0.5) <= approx + fp
+    assert not np.any((fast.samples != direct.samples) & ~near)

@@ -74,7 +74,7 @@ def test_bad_scenario_requests_name_flag_and_value(kw, msg):
         ({"rates.coeff_rate_hz": [206_000_000]}, r"rates.coeff_rate_hz = 206000000: must be at most fs_out"),
         ({"rates.coeff_rate_hz": [1000], "rates.coeff_period_samples": [103000]}, "sweep one of"),
         ({"rates.coeff_period_samples": [1 << 25]}, "coeff_period_samples"),
-        ({"adc.bits": [10]}, "adc.bits 10 exceeds 8"),
+        ({"adc.bits": [17]}, "adc.bits 17 exceeds 16"),
         ({}, "no parameters to sweep"),
     ],
 )
@@ -289,3 +289,15 @@ def test_bad_grid_point_rejected_before_any_work(tmp_path):
     with pytest.raises(sw.SweepError, match="--workers 0"):
         sw.sweep({"coeff.reg_bits": [12]}, out_dir=str(tmp_path / "o"), scenario=TINY, workers=0)
     assert not (tmp_path / "o").exists()
+
+
+def test_the_snr_reference_takes_the_widest_swept_adc():
+    """Where adc.bits is swept every point's reference has the widest ADC (its own quantization
+    counts in its SNR); elsewhere the point's own ADC (the SNR is the datapath's own error)."""
+    plan = _plan({"adc.bits": [6, 12]})
+    for p in plan.points:
+        assert plan.reference(p.config)["adc"] == {"signed": True, "bits": 12, "frac": 11}
+    plan = _plan()
+    (p,) = plan.points
+    ref = plan.reference(p.config)
+    assert ref["adc"] == p.config["adc"] and ref["coeff"]["reg_bits"] == 32 and p.config["coeff"]["reg_bits"] == 18

@@ -22,7 +22,7 @@ import warp as wp
 from ..errors import InputError, need_int
 from ._warp import warp_device
 from .config import TAP_STAGES, Config
-from .fir import swar_ok, wp_pack_iq
+from .fir import dup_taps, swar_ok, wp_pack_iq
 from .fused_kernel import (
     COEFF_FIELDS,
     COEFF_RECORD,
@@ -173,6 +173,7 @@ class Emulator(StreamCore):
         topo = cfg.topology
         dev = self.device
         self._taps = wp.array([list(r) for r in cfg.fir_table], dtype=vec8l, device=dev)
+        self._taps2 = wp.array(dup_taps(cfg), dtype=wp.int32, device=dev)
         self._stream_of = [topo.stream_index(a, p, t) for a, p, t, _ in topo.paths]
         self._path_stream = wp.array(self._stream_of, dtype=wp.int32, device=dev)
         self._beam_of = [topo.beam_index(p, t, b) for _, p, t, b in topo.paths]
@@ -182,7 +183,7 @@ class Emulator(StreamCore):
         self._plan: FirPlan | None = None  # the last block's, reused while the FIR groups stay the same
         self._fir_groups: tuple[int, int] | None = None
         self._chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
-        self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg))
+        self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg), fir_lanes=self._is_cpu)
         # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block
         # fields set at each launch) and status words [bad input samples, index error, saturations
         # (fir, coeff, product per path; beams)], all parts' words in one array read back once per block.
@@ -234,12 +235,19 @@ class Emulator(StreamCore):
         -------
         dict of str to bool
             "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
+            "fir_lanes": with swar on the CPU, the FIR sums of eight outputs at once in int32 SIMD
+            lanes (ifproc.datapath.fir.wp_fir_lanes_run);
             "lanes": stage 2 in SIMD lanes, every requantization point clamps
             (ifproc.datapath.requant.clamps);
             "share_fir": one position/FIR computation per stream and delay timeline, where a
             block's paths allow it (the constructor's `share_fir`; :attr:`fir_groups`).
         """
-        return {"swar": bool(self._prm.swar), "lanes": self._lanes, "share_fir": self.share_fir}
+        return {
+            "swar": bool(self._prm.swar),
+            "fir_lanes": bool(self._prm.fir_lanes),
+            "lanes": self._lanes,
+            "share_fir": self.share_fir,
+        }
 
     @property
     def fir_groups(self) -> tuple[int, int] | None:
@@ -429,7 +437,7 @@ class Emulator(StreamCore):
             self._scr8 = wp.array(ptr=scr.ptr, dtype=vec8l, shape=(scr.shape[0] // LANES,), device=dev, copy=False)
         path_inputs = []
         if n_out > 0:
-            path_inputs = [x, self._path_stream, plan.array, tl, self._taps]
+            path_inputs = [x, self._path_stream, plan.array, tl, self._taps, self._taps2]
             path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
 

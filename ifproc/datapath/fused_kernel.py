@@ -70,7 +70,7 @@ from .beam import wp_beam, wp_beam8
 from .cmul import wp_cmul, wp_cmul8
 from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
 from .config import Config
-from .fir import wp_fir, wp_fir8, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
+from .fir import wp_fir, wp_fir8, wp_fir_lanes_run, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
 from .requant import LANES, RequantParams, requant_params, vec8l
 from .resampler import wp_advance, wp_segment_start
 
@@ -141,6 +141,7 @@ class PathParams:
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.datapath.fir.swar_ok: one multiply per tap for I and Q
+    fir_lanes: wp.int32  # 1: pass 1's sums in int32 SIMD lanes (swar on the CPU: fir.wp_fir_lanes_run)
     seg_off: wp.int32  # the timeline's delay records start at tl[seg_off] (layout above)
     upd_ptr_off: wp.int32  # its per-path coefficient record indices at tl[upd_ptr_off]
     upd_off: wp.int32  # its coefficient records at tl[upd_off]
@@ -153,7 +154,7 @@ class PathParams:
     rq_beam: RequantParams
 
 
-def path_params(cfg: Config, chunk: int, swar: bool) -> PathParams:
+def path_params(cfg: Config, chunk: int, swar: bool, fir_lanes: bool = False) -> PathParams:
     """The fields of :class:`PathParams` that follow from the configuration, for a launch with
     `chunk` outputs per kernel thread; `swar` says whether the history's I and Q share one
     multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds).  The caller sets the
@@ -172,6 +173,7 @@ def path_params(cfg: Config, chunk: int, swar: bool) -> PathParams:
     prm.period = cfg.rates.coeff_period_samples
     prm.slope_scale = 1 << cfg.coeff.slope_shift
     prm.swar = int(swar)
+    prm.fir_lanes = int(swar and fir_lanes)
     prm.n_paths = len(cfg.topology.paths)
     points = cfg.requant_points
     prm.rq_fir = requant_params(points.fir.frac_in, points.fir.requant)
@@ -239,6 +241,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         path_stream: wp.array(dtype=wp.int32),  # [path]: the stream (history row) the path reads
         tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
         taps: wp.array(dtype=vec8l),  # [phase]: the FIR tap row
+        taps2: wp.array(dtype=wp.int32),  # the same, each tap twice (fir.dup_taps), where fir_lanes
         prm: PathParams,  # the launch's parameters
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
         index_error: wp.array(dtype=wp.int32),  # [0]: set if a window fell outside x (a bug, never data)
@@ -255,6 +258,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         m_hi = prm.x_base + wp.int64(prm.x_len - 5)
         m_off = m_lo - wp.int64(path_stream[p] * prm.x_len)  # history index of x[m - 3] is m - m_off
         swar = prm.swar
+        fir_lanes = prm.fir_lanes
         n_ph = prm.n_phases
         two_s = prm.r_den * (wp.int64(2) << prm.frac_bits)
         one_rs = wp.int64(1) << prm.rate_shift
@@ -316,6 +320,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             if m < m_lo or m > m_hi:
                 index_error[0] = 1
                 reload = 1
+            elif fir_lanes != 0:
+                # the position only (s_i: jj + ph * 2**32); the sums follow in lanes, below
+                s_i = wp.int64(m - m_off) + ph * wp.int64(4294967296)
             else:
                 jj = int(m - m_off)
                 dm = m - m_prev
@@ -343,14 +350,19 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 else:
                     s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
             m_prev = m
-            scr[r_si + r] = s_i
-            if swar == 0:
-                scr[r_sq + r] = s_q
+            if fir_lanes != 0:
+                scr[r_sq + r] = s_i  # out of range: position 0, read in range (the block is refused)
+            else:
+                scr[r_si + r] = s_i
+                if swar == 0:
+                    scr[r_sq + r] = s_q
             m, ph, rem, tacc = wp_advance(
                 m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
             )
             n = n + wp.int64(1)
             r = r + 1
+        if fir_lanes != 0:
+            wp_fir_lanes_run(x, taps2, scr, r_sq, r_si, n_run)
 
     @wp.func
     def _fir_out(
@@ -596,6 +608,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         plan: wp.array(dtype=wp.int32),  # the FIR plan of the block (layout above; Emulator._fir_plan)
         tl: wp.array(dtype=wp.int64),  # the register timeline of the block (layout above; Emulator._timeline)
         taps: wp.array(dtype=vec8l),  # [phase]
+        taps2: wp.array(dtype=wp.int32),  # [phase * 16 + 2 * k + iq] (fir.dup_taps), read where fir_lanes
         prm: PathParams,
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r] scratch
         scr8: wp.array(dtype=vec8l),  # the same memory, LANES words per element
@@ -623,7 +636,18 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             e = plan[fir_off + f]
             e_end = plan[fir_off + f + 1]
             _fir_run(
-                plan[ent_off + ENTRY * e + ENT_PATH], i0, i1, slot, x, path_stream, tl, taps, prm, scr, index_error
+                plan[ent_off + ENTRY * e + ENT_PATH],
+                i0,
+                i1,
+                slot,
+                x,
+                path_stream,
+                tl,
+                taps,
+                taps2,
+                prm,
+                scr,
+                index_error,
             )
             n_fir_sat = _fir_out(i0, i1, slot, prm, scr, scr8)
             while e < e_end:

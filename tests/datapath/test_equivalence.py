@@ -217,10 +217,44 @@ def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps, sharing
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
 
 
+@given(
+    cfg=configs(),
+    seed=st.integers(0, 2**32 - 1),
+    n_in=st.integers(0, 200),
+    n_threads=st.integers(1, 2),
+    full_scale=st.booleans(),
+)
+def test_fir_lanes_equal_scalar_form_and_reference(chain, cfg, seed, n_in, n_threads, full_scale):
+    """Pass 1's FIR sums in int32 lanes (fir.wp_fir_lanes_run, eight outputs at a time and the rest
+    one at a time) == the scalar packed form (the GPU's) == the reference, on runs of every length
+    (random block splits), with full-scale inputs too."""
+    assume(swar_ok(cfg))
+    rng = random.Random(seed)
+    emu, ref = chain.both(cfg, 0, n_threads=n_threads)
+    scalar = Emulator(cfg, n_threads=n_threads)
+    for prm in scalar._part_params:  # the scalar packed form on this CPU
+        prm.fir_lanes = 0
+    assert emu.fast_paths["fir_lanes"] and emu.fast_paths["swar"]
+    n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
+    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng)
+    for e in (emu, scalar, ref):
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng, full_scale=1.0 if full_scale else 0.5)
+    splits = sorted(rng.sample(range(n_in + 1), k=min(3, n_in + 1)))
+    got = chain.run_blocks(emu, x, splits, taps=True)
+    form = chain.run_blocks(scalar, x, splits, taps=True)
+    want = chain.run_blocks(ref, x, [], taps=True)
+    for k in ("fir", "beams"):
+        assert np.array_equal(got[k], want[k]), k
+        assert np.array_equal(form[k], want[k]), k
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+
+
 def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
     assert Emulator(
         Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1))
-    ).fast_paths == {"swar": True, "lanes": True, "share_fir": True}
+    ).fast_paths == {"swar": True, "fir_lanes": True, "lanes": True, "share_fir": True}
     wrap = Config(
         topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
         beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP),
@@ -253,7 +287,7 @@ def test_swar_bound_is_exact_at_the_edge(chain):
     for cfg in (fits, over):
         rng = random.Random(5)
         emu, ref = chain.both(cfg, 0)
-        assert emu.fast_paths["swar"] == swar_ok(cfg)
+        assert emu.fast_paths["swar"] == emu.fast_paths["fir_lanes"] == swar_ok(cfg)  # the lanes at the edge
         x = chain.random_samples(cfg, 3000, rng, full_scale=1.0)
         got, want = chain.run_blocks(emu, x, [1234]), chain.run_blocks(ref, x, [])
         for k in ("fir", "beams"):

@@ -49,7 +49,10 @@ simulators:
 	  command -v ghdl >/dev/null 2>&1 || echo "make: without ghdl the VHDL package test" \
 	    "(tests/formats/test_export_testbench.py) is skipped"; }
 
+# bench_cores first: the per-core table (a C model, one path on 1 and 2 threads, the ATA-42 and ATA-350);
+# `python benchmarks/bench_cores.py --quick` prints the same table in under 2 minutes.
 bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_cores.py --json out/bench_cores.json
 	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json
 	$(BIN)/python benchmarks/bench_streams.py --json out/bench_streams.json
 	$(BIN)/python benchmarks/bench_simulate.py --json out/bench_simulate.json

@@ -147,3 +147,15 @@ def test_the_margin_table_holds_each_fields_evaluated_values(searched):
         below = next(x for x in rows if x["value"] == doc["proof"][f]["below"])
         assert below["result"] == "fail" and below["margin"] < 0
     assert "## Margin against each field" in (Path(doc["files"]["report"])).read_text()
+
+
+def test_curve_steps_add_the_values_above_each_chosen_one(searched):
+    d, doc = searched
+    again = opt.optimize(
+        FIELDS, out_dir=str(d / "out"), config_path=str(d / "start.toml"), workers=2, quiet=True, curve_steps=2
+    )
+    assert again["design"] == doc["design"]
+    for f, rows in again["curves"].items():
+        lad, values = again["ladders"][f], [x["value"] for x in rows]
+        i = lad.index(again["design"][f])
+        assert set(lad[i + 1 : i + 3]) <= set(values), (f, values)

@@ -28,6 +28,7 @@ and the key named (:class:`ScenarioError`).
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import math
 import os
 import tomllib
@@ -157,6 +158,7 @@ class LeoScenario(Scenario):
     source_rms: float = 0.05  # per component, of ADC full scale
     source_bandwidth_hz: float = 10e6
     noise_rms: float = 0.01  # receiver noise per component, of ADC full scale
+    utc_start: str = "2026-12-22T12:00:00Z"  # UTC of emulated time 0 (output sample 0): the recordings' log_time
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -201,6 +203,7 @@ class LeoScenario(Scenario):
         for name in ("tone_amplitude", "source_rms", "noise_rms"):
             _check(self, name, need_number, 0, 1)
         _check(self, "source_bandwidth_hz", need_number, 0, 1e9)
+        _ = self.utc_start_ns
         try:  # NullBand's own checks (a band within the tuning, the method, ...) at load, not mid-run
             _ = self.null_band
         except ConfigError as e:
@@ -249,6 +252,22 @@ class LeoScenario(Scenario):
             return dataclasses.replace(self, window_ms=window)
         except ScenarioError as e:
             raise ScenarioError(f"--ms {ms:g} (window_ms = {window:g}): {e}") from None
+
+    @property
+    def utc_start_ns(self) -> int:
+        """`utc_start` in integer ns since the Unix epoch (ISO 8601 with a zone, e.g. 2026-12-22T12:00:00Z)."""
+        try:
+            t = datetime.datetime.fromisoformat(self.utc_start)
+        except (TypeError, ValueError):
+            t = None
+        if t is None or t.tzinfo is None or t.year < 1970:
+            raise ScenarioError(
+                "must be an ISO 8601 UTC time with its zone, from 1970 on (2026-12-22T12:00:00Z)",
+                field="utc_start",
+                value=self.utc_start,
+            )
+        delta = t - datetime.datetime(1970, 1, 1, tzinfo=datetime.UTC)
+        return (delta.days * 86_400 + delta.seconds) * 10**9 + delta.microseconds * 1000
 
     @property
     def null_band(self):

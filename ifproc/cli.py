@@ -241,6 +241,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--beam", metavar="POL/T/B", help="one beam; default all")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--force", action="store_true", help="testbench: replace a non-empty DIR")
+    p.add_argument("--archive", action="store_true", help="sigmf: one .sigmf archive per channel (a tar of the pair)")
     p.set_defaults(func=commands.cmd_export)
 
     p = add("verify", help="compare RTL output (hex, MCAP or a directory) with a golden file, bit for bit")

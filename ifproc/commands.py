@@ -64,6 +64,8 @@ def cmd_export(args) -> int:
     from .formats.export import export, incomplete_warning
     from .formats.reader import GoldenFile
 
+    if args.archive and args.format != "sigmf":
+        raise IfprocError(f"--archive: only for --format sigmf (format {args.format} has no archive form)")
     if args.format in ("testbench", "coe"):
         given = [flag for flag, v in (("--stage", args.stage), ("--path", args.path), ("--beam", args.beam)) if v]
         if given:
@@ -76,7 +78,7 @@ def cmd_export(args) -> int:
     selector = None if args.format == "coe" else _selector(args)
     golden = GoldenFile(args.golden)
     check_output_dir(args.out, "--out")
-    for path, n in export(golden, args.format, args.out, args.stage, selector):
+    for path, n in export(golden, args.format, args.out, args.stage, selector, archive=args.archive):
         print(f"wrote {path} ({n} words)")
     warning = None if args.format == "coe" else incomplete_warning(golden, "the exported files hold")
     if warning:  # (the FIR table is whole in any golden file)

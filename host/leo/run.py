@@ -262,7 +262,8 @@ def emulate(
 ):
     """Run the bit-exact emulator over the prepared samples.
 
-    rec, if given, is an ifproc.formats.recorder.Recorder that gets every register load and block;
+    rec, if given, is an ifproc.formats.recorder.Recorder that gets every register load and block,
+    stamped from the scenario's utc_start;
     on_block(BlockResult) sees every block (with taps only if `taps`) after it is processed.
     `should_stop` is polled between blocks: a reason ends the run there.  Returns (beams
     (n_beams, n_total, 2) int32, saturation totals, stop reason or None).
@@ -281,6 +282,8 @@ def emulate(
             on_block(r)
 
     try:
+        if rec is not None:
+            rec.set_time_origin(prep.scenario.utc_start_ns)
         traffic = _PreparedTraffic(prep, Tee(emu, rec))
         traffic.queue(prep.n_total)  # every load before the first block (the file records them first)
         reason = run_blocks(

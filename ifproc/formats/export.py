@@ -1,4 +1,4 @@
-"""Exports of a golden file for HDL testbenches: $readmemh hex, Xilinx COE, CSV and SigMF.
+"""Exports of a golden file for HDL testbenches: $readmemh hex, Xilinx COE, CSV and SigMF (:mod:`.sigmf`).
 
 Hex words (one per line, no address records): a complex sample of a B-bit format is one 2B-bit
 word, I in the high half and Q in the low half (a, b for stage 'coeff'), each B-bit two's
@@ -14,21 +14,16 @@ line to show a person.
 
 from __future__ import annotations
 
-import array
 import contextlib
-import json
 import os
-import sys
 
 from .._version import __version__
 from ..errors import IfprocError
 from ..files import OutputSet, member_of, open_atomic
 from .reader import GoldenFile
 from .schema import Identity, decode_block
+from .sigmf import write_sigmf
 from .tbdir import component_names, hex_digits, hex_word, pack_word
-
-SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
-_TYPECODES = {1: "b", 2: "h", 4: "i"}
 
 
 def file_stem(ident: Identity) -> str:
@@ -253,78 +248,6 @@ def write_csv(golden: GoldenFile, ident: Identity, path: str, outputs: OutputSet
     return n
 
 
-def write_sigmf(golden: GoldenFile, ident: Identity, stem: str, outputs: OutputSet | None = None) -> int:
-    """Write one channel as a SigMF recording: ``STEM.sigmf-data`` and ``STEM.sigmf-meta``.
-
-    The data file holds the interleaved I/Q integer codes in the smallest SigMF complex integer
-    type that fits the channel's width (``ci8``, ``ci16_le`` or ``ci32_le``: see
-    :data:`SIGMF_TYPES`), little-endian on any host.  The metadata gives the sample rate, the
-    global index of the first sample, and the ``ifproc:`` stage, format (value = code *
-    2**-frac), requantization and selector; for an INCOMPLETE golden file also
-    ``ifproc:incomplete``, its stop reason (``'SIGINT'``).
-
-    Parameters
-    ----------
-    golden : GoldenFile
-        The open golden file.
-    ident : Identity
-        The channel, as ``golden.select`` returns it.
-    stem : str
-        The path of both files without their extensions (replaced if they exist).
-    outputs : OutputSet, optional
-        The set to stage both files in (its owner commits it); default: the pair alone.
-
-    Returns
-    -------
-    int
-        The number of complex samples written.
-
-    Raises
-    ------
-    IfprocError
-        If the channel holds no samples, or reading the golden file fails.
-    ifproc.files.WriteError
-        If the files cannot be written (a full disk): the message names it; the previous
-        file stays.
-    """
-    bits, frac, first = _stream_format(golden, ident)
-    info = golden.channels[ident.topic]
-    width = 1 if bits <= 8 else 2 if bits <= 16 else 4
-    n = 0
-    meta = {
-        "global": {
-            "core:datatype": SIGMF_TYPES[width],
-            "core:sample_rate": float(info.metadata["sample_rate_hz"]),
-            "core:version": "1.0.0",
-            "core:recorder": f"ifproc {__version__}",
-            "core:description": f"{'ADC input' if ident.stage == 'adc' else ident.stage + ' output'}, "
-            f"{ident.describe()}, from {os.path.basename(golden.path)}; "
-            f"integer codes of s{bits}.{frac} (value = code * 2**-{frac})",
-            "core:extensions": [{"name": "ifproc", "version": "1.0.0", "optional": True}],
-            "ifproc:stage": ident.stage,
-            "ifproc:format": f"s{bits}.{frac}",
-            "ifproc:requant": info.metadata.get("requant", ""),
-            "ifproc:selector": ident.selector,
-        },
-        "captures": [{"core:sample_start": 0, "core:global_index": first}],
-        "annotations": [],
-    }
-    if not golden.complete:
-        meta["global"]["ifproc:incomplete"] = golden.stop_reason
-    with member_of(outputs) as staged:  # the pair, renamed together: never new data beside old metadata
-        with staged.open(stem + ".sigmf-data", "wb") as f:
-            for blk in golden.blocks(ident):
-                out = array.array(_TYPECODES[width], blk.values)
-                if out.itemsize > 1 and sys.byteorder == "big":  # SigMF _le: little-endian on any host
-                    out.byteswap()
-                f.write(out.tobytes())
-                n += blk.n_samples
-        with staged.open(stem + ".sigmf-meta") as f:
-            json.dump(meta, f, indent=2)
-            f.write("\n")
-    return n
-
-
 def write_coe(golden: GoldenFile, path: str) -> int:
     """Write the file's FIR table as a Xilinx COE ROM image.
 
@@ -370,7 +293,12 @@ FORMATS = {"hex": (".hex", write_hex), "csv": (".csv", write_csv), "sigmf": ("",
 
 
 def export(
-    golden: GoldenFile, fmt: str, out_dir: str, stage: str | None = None, selector: str | None = None
+    golden: GoldenFile,
+    fmt: str,
+    out_dir: str,
+    stage: str | None = None,
+    selector: str | None = None,
+    archive: bool = False,
 ) -> list[tuple[str, int]]:
     """Export channels of a golden file for an HDL testbench (``ifproc export``).
 
@@ -393,12 +321,14 @@ def export(
     selector : str, optional
         One channel of `stage`, as :meth:`GoldenFile.select` takes it; None (the default)
         exports every channel of the stage (``'coe'`` refuses one).
+    archive : bool
+        SigMF only: one ``.sigmf`` archive per channel instead of the meta/data pair.
 
     Returns
     -------
     list of tuple of (str, int)
         ``(file written, count)`` per channel, in row order: the count of words (hex, coe) or
-        samples (csv, sigmf); for SigMF the file is the ``.sigmf-data`` one.
+        samples (csv, sigmf); for SigMF the file is the ``.sigmf-data`` one (or the archive).
 
     Raises
     ------
@@ -409,6 +339,8 @@ def export(
     OSError, ifproc.files.WriteError
         If `out_dir` or a file in it cannot be written (the previous files stay, as they were).
     """
+    if archive and fmt != "sigmf":
+        raise IfprocError(f"archive: only for format sigmf, not {fmt}")
     if fmt == "coe" and (stage is not None or selector is not None):
         raise IfprocError(
             f"stage {stage}, channel {selector}: format coe is the FIR table, which has no stage or channel"
@@ -428,7 +360,10 @@ def export(
     with OutputSet() as outputs:
         if fmt == "hex":  # every channel in one pass over the golden file
             counts = write_hex_channels(golden, dict(zip(paths, channels)), outputs)
+        elif fmt == "sigmf":
+            counts = {path: write_sigmf(golden, ident, path, outputs, archive) for path, ident in zip(paths, channels)}
         else:
             counts = {path: writer(golden, ident, path, outputs) for path, ident in zip(paths, channels)}
         outputs.commit()
-    return [(path + (".sigmf-data" if fmt == "sigmf" else ""), counts[path]) for path in paths]
+    ext = (".sigmf" if archive else ".sigmf-data") if fmt == "sigmf" else ""
+    return [(path + ext, counts[path]) for path in paths]

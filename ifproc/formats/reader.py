@@ -1,5 +1,5 @@
-"""Reads an "ifproc-golden 1" MCAP file back: configuration, register loads, input blocks and the
-expected output of every recorded stage.
+"""Reads an "ifproc-golden" MCAP file back (format versions 1 and 2): configuration, register loads,
+input blocks, the expected output of every recorded stage and the per-block summaries.
 
 Opening a file reads it once from end to end with every CRC checked (chunks, the data section
 and the summary), so a file cut short or with one corrupted byte is refused before any of its data
@@ -23,10 +23,12 @@ from ..datapath.config import Config
 from ..errors import IfprocError
 from .schema import (
     BLOCK_ENCODING,
+    BLOCK_SCHEMA_NAME,
     COVERAGE_RECORD,
     FORMAT_NAME,
-    FORMAT_VERSION,
+    LEGACY_BLOCK_ENCODING,
     PROFILE,
+    READ_VERSIONS,
     SAMPLE_STAGES,
     Block,
     Identity,
@@ -49,8 +51,8 @@ class ChannelInfo:
     ident : Identity or None
         The signal a sample channel carries; None for a register-load channel.
     kind : str
-        The stage of a sample channel (``ident.stage``), or ``'delay'`` / ``'coeff'`` for
-        register loads.
+        The stage of a sample channel (``ident.stage``), ``'delay'`` / ``'coeff'`` for
+        register loads, ``'summary'`` for a per-block summary (:mod:`ifproc.formats.summary`).
     messages : int
         Number of messages on the channel.
     samples : int
@@ -66,8 +68,8 @@ class ChannelInfo:
     """
 
     topic: str
-    ident: Identity | None  # None for register channels
-    kind: str  # the stage of a sample channel (ident set), 'delay' or 'coeff' for register loads
+    ident: Identity | None  # None for register and summary channels
+    kind: str  # the stage of a sample channel (ident set), 'delay', 'coeff' or 'summary'
     messages: int = 0
     samples: int = 0
     first_sample: int | None = None  # of the first block (sample channels)
@@ -99,7 +101,7 @@ def _records(path: str, f) -> Iterator:
 
 
 class GoldenFile:
-    """A validated "ifproc-golden 1" MCAP file, open for queries.
+    """A validated "ifproc-golden" MCAP file (format version 1 or 2), open for queries.
 
     Opening reads the whole file once, checking every CRC (chunks, data section, summary), the
     MCAP profile, the format version, the configuration attachment and the continuity of every
@@ -161,6 +163,7 @@ class GoldenFile:
         with f:
             footer = None
             raw_channels: dict[int, Channel] = {}
+            self._schema_names: dict[int, str] = {}
             for rec in _records(path, f):
                 if isinstance(rec, Header):
                     profile = rec.profile
@@ -172,8 +175,10 @@ class GoldenFile:
                         self._check_version()
                 elif isinstance(rec, Attachment):
                     self.attachments[rec.name] = rec.data
-                elif isinstance(rec, (Channel, Schema)):
-                    if isinstance(rec, Channel) and rec.id not in raw_channels:
+                elif isinstance(rec, Schema):
+                    self._schema_names.setdefault(rec.id, rec.name)
+                elif isinstance(rec, Channel):
+                    if rec.id not in raw_channels:
                         raw_channels[rec.id] = rec
                 elif isinstance(rec, Message):
                     if not self._by_id:
@@ -194,10 +199,10 @@ class GoldenFile:
     def _check_version(self) -> None:
         meta = self.metadata[FORMAT_NAME]
         version = meta.get("format_version")
-        if version != str(FORMAT_VERSION):
+        if version not in [str(v) for v in READ_VERSIONS]:
             raise IfprocError(
-                f"{self.path}: {FORMAT_NAME} format version {version!r}; this ifproc reads version "
-                f"{FORMAT_VERSION} only (written by {meta.get('software', 'unknown software')})"
+                f"{self.path}: {FORMAT_NAME} format version {version!r}; this ifproc reads versions "
+                f"{' and '.join(map(str, READ_VERSIONS))} (written by {meta.get('software', 'unknown software')})"
             )
 
     def _check_summary_crc(self, f, footer: Footer | None) -> None:
@@ -214,7 +219,9 @@ class GoldenFile:
         self.config = self._config()
         idents = {i.topic: i for s in SAMPLE_STAGES for i in stage_identities(self.config, s)}
         for cid, ch in raw_channels.items():
-            if ch.message_encoding == BLOCK_ENCODING:
+            if ch.message_encoding == LEGACY_BLOCK_ENCODING or (
+                ch.message_encoding == BLOCK_ENCODING and self._schema_names.get(ch.schema_id) == BLOCK_SCHEMA_NAME
+            ):
                 ident = idents.get(ch.topic)
                 if ident is None:
                     raise IfprocError(f"{self.path}: channel {ch.topic} is not a signal of the recorded configuration")
@@ -398,6 +405,53 @@ class GoldenFile:
         topics = {c.topic for c in self.channels.values() if c.ident is None and c.kind == kind}
         for _, msg in self._messages(topics):
             yield json.loads(msg.data)
+
+    def summaries(self, topic: str) -> Iterator[dict]:
+        """Stream the per-block summaries of one summary channel, in file (= log_time) order.
+
+        Parameters
+        ----------
+        topic : str
+            A summary channel, e.g. ``/summary/beam/X/t0/b0`` or ``/summary/path/a0/X/t0/b0``.
+
+        Yields
+        ------
+        dict
+            One message, with the fields of :data:`ifproc.formats.summary.BEAM_SUMMARY_SCHEMA` or
+            :data:`~ifproc.formats.summary.PATH_SUMMARY_SCHEMA`.
+
+        Raises
+        ------
+        IfprocError
+            If the file has no such summary channel (files before format version 2 have none),
+            or no longer reads as it did at open.
+        """
+        info = self.channels.get(topic)
+        if info is None or info.kind != "summary":
+            some = [c.topic for c in self.channels.values() if c.kind == "summary"][:3]
+            raise IfprocError(f"{self.path}: no summary channel {topic!r} (held: {', '.join(some) or 'none'})")
+        for _, msg in self._messages({topic}):
+            yield json.loads(msg.data)
+
+    @property
+    def time_origin_ns(self) -> int:
+        """The log_time of emulated time 0, in ns since the Unix epoch (UTC).
+
+        Returns
+        -------
+        int
+            The end record's ``log_time_origin_ns``: a LEO scenario's ``utc_start``; 0 (log_time
+            is emulated time) for a tone scenario and for files written before it was recorded.
+
+        Raises
+        ------
+        IfprocError
+            If the recorded value is not a non-negative integer.
+        """
+        text = self.metadata.get(FORMAT_NAME + "-end", {}).get("log_time_origin_ns", "0")
+        if not text.isdigit():
+            raise IfprocError(f"{self.path}: metadata log_time_origin_ns = {text!r} is not a non-negative integer")
+        return int(text)
 
     def load_registers(self, emu) -> None:
         """Queue every recorded register load on an emulator: the delays first, then the coefficients.

@@ -1,7 +1,11 @@
-"""Streams an emulation to an "ifproc-golden 1" MCAP file while it runs.
+"""Streams an emulation to an "ifproc-golden 2" MCAP file while it runs.
 
-Each input block and each BlockResult is written as one message per stream / path / beam and then
-dropped: memory stays bounded by one block plus one MCAP chunk, whatever the run length.  The file
+Each input block and each BlockResult is written as one message per stream / path / beam (a
+protobuf SampleBlock), with one summary message per beam and path (JSON, :mod:`.summary`), and then
+dropped.  Messages are written in log_time order: each waits in a queue until nothing recorded
+later can be earlier (the next output sample's time, and the next input sample's when the input is
+recorded), so memory stays bounded by about one block plus one MCAP chunk, plus the register loads
+queued ahead of their time.  The file
 is written under a temporary name of its own (``.FILE.XXXXXXXX.part``, :mod:`ifproc.files`) and
 renamed when `finish` has written the summary and footer, so a file under the final name is
 always complete, also when two runs write the same file at once (the last to finish wins); a
@@ -13,7 +17,9 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import heapq
 import importlib.metadata
+import itertools
 import json
 import os
 import platform
@@ -26,8 +32,8 @@ from ..datapath.config import Config
 from ..errors import IfprocError
 from ..files import OutputSet, WriteError, check_output_file
 from .schema import (
+    BLOCK_DESCRIPTOR,
     BLOCK_ENCODING,
-    BLOCK_LAYOUT_TEXT,
     BLOCK_SCHEMA_NAME,
     COEFF_SCHEMA,
     COVERAGE_RECORD,
@@ -42,6 +48,14 @@ from .schema import (
     schema_bytes,
     stage_identities,
     time_ns,
+)
+from .summary import (
+    BEAM_SUMMARY_SCHEMA,
+    PATH_SUMMARY_SCHEMA,
+    SUMMARY_KIND,
+    Summarizer,
+    beam_summary_topic,
+    path_summary_topic,
 )
 
 if TYPE_CHECKING:  # the emulators' block result; importing it at run time would load warp
@@ -166,6 +180,8 @@ class Recorder:
     output_set : OutputSet, optional
         The set the file belongs to: its temporary is staged in it, and :meth:`finish` leaves
         it for the set's commit to rename.  Without one the file is a set of its own.
+    summaries : bool
+        Record the per-block summary channels (:mod:`ifproc.formats.summary`; default on).
     """
 
     def __init__(
@@ -179,6 +195,7 @@ class Recorder:
         start_sample: int = 0,
         run_id: str | None = None,
         output_set: OutputSet | None = None,
+        summaries: bool = True,
     ):
         if compression not in COMPRESSIONS:
             raise IfprocError(f"compression: {compression!r} is not one of {', '.join(COMPRESSIONS)}")
@@ -188,6 +205,7 @@ class Recorder:
         self.path = path
         self.config = config
         self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
+        self.summaries = summaries
         check_output_file(path, "golden file")  # before the temporary exists: nothing left behind
         self._own_set = output_set is None
         self._set = OutputSet() if output_set is None else output_set
@@ -209,12 +227,19 @@ class Recorder:
         self._w.start(profile=PROFILE, library=f"ifproc {__version__}")
         self.blocks = 0
         self.output_samples = 0
-        self.next_output_sample = 0
+        self.next_output_sample = start_sample
         self.input_samples = 0
+        self._next_input_sample = 0
         self._seq: dict[int, int] = {}
+        self._origin_ns = 0  # log_time of emulated time 0 (set_time_origin)
+        # Messages not yet written: (log_time, arrival, channel, payload, n_eff of a register load).
+        self._queue: list[tuple[int, int, int, bytes | dict, int | None]] = []
+        self._arrival = itertools.count()
+        self._written_ns = 0  # log_time of the last message written
+        self._topics: dict[int, str] = {}
         self._write_description(compression, scenario, seed, start_sample, run_id)
         self._channels: dict[str, dict[int, tuple[Identity, int]]] = {}
-        block_schema = self._w.register_schema(BLOCK_SCHEMA_NAME, BLOCK_ENCODING, BLOCK_LAYOUT_TEXT.encode())
+        block_schema = self._w.register_schema(BLOCK_SCHEMA_NAME, BLOCK_ENCODING, BLOCK_DESCRIPTOR)
         rates = config.rates
         for stage in self.stages:
             fmt, described = stage_requant(config, stage)
@@ -235,7 +260,7 @@ class Recorder:
                     meta["antenna"] = str(ident.antenna)
                 if ident.beam is not None:
                     meta["beam"] = str(ident.beam)
-                cid = self._w.register_channel(ident.topic, BLOCK_ENCODING, block_schema, meta)
+                cid = self._channel(ident.topic, BLOCK_ENCODING, block_schema, meta)
                 chans[ident.index] = (ident, cid)
             self._channels[stage] = chans
         self._paths = stage_identities(config, "fir")  # path identities, for the register messages
@@ -243,11 +268,67 @@ class Recorder:
         for kind, schema in (("delay", DELAY_SCHEMA), ("coeff", COEFF_SCHEMA)):
             sid = self._w.register_schema(schema["title"], "jsonschema", schema_bytes(schema))
             self._reg_channels[kind] = [
-                self._w.register_channel(
-                    register_topic(kind, ident), "json", sid, {"kind": kind, "path": str(ident.index)}
-                )
+                self._channel(register_topic(kind, ident), "json", sid, {"kind": kind, "path": str(ident.index)})
                 for ident in self._paths
             ]
+        self._summarizer = Summarizer(config, self._paths)
+        if self.summaries:
+            beam_sid = self._w.register_schema(
+                BEAM_SUMMARY_SCHEMA["title"], "jsonschema", schema_bytes(BEAM_SUMMARY_SCHEMA)
+            )
+            path_sid = self._w.register_schema(
+                PATH_SUMMARY_SCHEMA["title"], "jsonschema", schema_bytes(PATH_SUMMARY_SCHEMA)
+            )
+            kind = {"kind": SUMMARY_KIND}
+            self._beam_summary = [
+                self._channel(beam_summary_topic(i), "json", beam_sid, {**kind, "beam": str(i.index)})
+                for i in stage_identities(config, "beam")
+            ]
+            self._path_summary = [
+                self._channel(path_summary_topic(i), "json", path_sid, {**kind, "path": str(i.index)})
+                for i in self._paths
+            ]
+
+    def _channel(self, topic: str, encoding: str, schema_id: int, meta: dict) -> int:
+        cid = self._w.register_channel(topic, encoding, schema_id, meta)
+        self._topics[cid] = topic
+        return cid
+
+    def set_time_origin(self, utc_ns: int) -> None:
+        """Stamp messages in UTC: log_time = `utc_ns` + emulated time (a LEO scenario's
+        ``utc_start``); without it log_time is emulated time from 0.  Only before the first message.
+
+        Raises
+        ------
+        IfprocError
+            If a message was already recorded, or `utc_ns` is not a non-negative integer.
+        """
+        if self._queue or self._seq:
+            raise IfprocError("recorder: the time origin must be set before the first message")
+        if not isinstance(utc_ns, int) or utc_ns < 0:
+            raise IfprocError(f"recorder: time origin {utc_ns!r} is not a non-negative integer of ns")
+        self._origin_ns = utc_ns
+
+    def _time(self, sample: int, rate_hz: int) -> int:
+        return self._origin_ns + time_ns(sample, rate_hz)
+
+    # -- log_time order --------------------------------------------------------------------------
+    def _push(self, cid: int, t: int, payload: bytes | dict, load_n: int | None = None) -> None:
+        if t < self._written_ns:
+            raise IfprocError(
+                f"recorder: {self._topics[cid]}: a message at log_time {t} ns after one at {self._written_ns} ns was "
+                "written (a register load must not lie before the next output sample)"
+            )
+        heapq.heappush(self._queue, (t, next(self._arrival), cid, payload, load_n))
+
+    def _write_until(self, t_ns: int | None) -> None:
+        """Write every queued message with log_time <= `t_ns` (all of them for None), in order."""
+        q = self._queue
+        while q and (t_ns is None or q[0][0] <= t_ns):
+            t, _, cid, payload, _ = heapq.heappop(q)
+            data = json.dumps(payload).encode() if isinstance(payload, dict) else payload
+            self._w.add_message(cid, t, data, t, self._next_seq(cid))
+            self._written_ns = t
 
     def _write_description(
         self, compression: str, scenario: dict, seed: int | None, start_sample: int, run_id: str | None
@@ -281,9 +362,8 @@ class Recorder:
         self._w.add_attachment(0, 0, "fir_table.json", "application/json", json.dumps(fir).encode())
 
     # -- register traffic ---------------------------------------------------------------------
-    def _json(self, cid: int, n: int, msg: dict) -> None:
-        t = time_ns(n, self.config.rates.fs_out_hz)
-        self._w.add_message(cid, t, json.dumps(msg).encode(), t, self._next_seq(cid))
+    def _load(self, cid: int, n: int, msg: dict) -> None:
+        self._push(cid, self._time(n, self.config.rates.fs_out_hz), msg, n)
 
     def _next_seq(self, cid: int) -> int:
         self._seq[cid] = self._seq.get(cid, -1) + 1
@@ -305,7 +385,7 @@ class Recorder:
         index, so that one tee (host.blocks.Tee) feeds both."""
         d = self.config.delay
         scale = float(1 << d.frac_bits)
-        self._json(
+        self._load(
             self._reg_channels["delay"][path],
             n,
             {
@@ -320,36 +400,37 @@ class Recorder:
     def load_coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
         """Record a coefficient load (after the emulator accepted it): the emulator's call, `path` the index."""
         scale = float(1 << self.config.coeff.reg_frac)
-        self._json(
+        self._load(
             self._reg_channels["coeff"][path],
             n,
             {**self._path_fields(path, n), "a0": a0, "a1": a1, "b0": b0, "b1": b1, "a": a0 / scale, "b": b0 / scale},
         )
+        self._summarizer.load_coeff(path, n, (a0, a1, b0, b1))
 
     # -- sample traffic -----------------------------------------------------------------------
-    def _rows(self, stage: str, arr: Any, first: int, n: int, rate: int) -> None:
-        raw, size = host_bytes(arr)
+    def _rows(self, stage: str, raw: memoryview, size: int, first: int, n: int, rate: int) -> None:
         fmt = stage_requant(self.config, stage)[0]
         row_bytes = 2 * n * size
-        t = time_ns(first, rate)
+        t = self._time(first, rate)
         for index, (ident, cid) in self._channels[stage].items():
             data = encode_block(
                 ident, fmt.signed, fmt.bits, fmt.frac, first, n, raw[index * row_bytes : (index + 1) * row_bytes], size
             )
-            self._w.add_message(cid, t, data, t, self._next_seq(cid))
+            self._push(cid, t, data)
 
     def input_block(self, first_sample: int, samples: Any) -> None:
         """Record the input block (n_streams, n, 2) that starts at input sample `first_sample`."""
         n = samples.shape[1]
         if n and "adc" in self.stages:
-            self._rows("adc", samples, first_sample, n, self.config.rates.fs_in_hz)
+            self._rows("adc", *host_bytes(samples), first_sample, n, self.config.rates.fs_in_hz)
         self.input_samples += n
+        self._next_input_sample = first_sample + n
 
     def output_block(self, result: BlockResult) -> None:
-        """Record the recorded stages of one BlockResult; completes a block."""
+        """Record the recorded stages and the summaries of one BlockResult; completes a block."""
         n, first = result.n_samples, result.first_sample
+        fs = self.config.rates.fs_out_hz
         if n:
-            fs = self.config.rates.fs_out_hz
             for stage in self.stages:
                 if stage in ("fir", "coeff", "product"):
                     if stage not in result.taps:
@@ -357,12 +438,32 @@ class Recorder:
                             f"recorder: stage {stage} is recorded but the block has no taps "
                             "(call process(..., taps=True))"
                         )
-                    self._rows(stage, result.taps[stage], first, n, fs)
+                    self._rows(stage, *host_bytes(result.taps[stage]), first, n, fs)
                 elif stage == "beam":
-                    self._rows(stage, result.beams, first, n, fs)
+                    raw, size = host_bytes(result.beams)
+                    self._rows(stage, raw, size, first, n, fs)
+                    if self.summaries:
+                        self._summaries(result, raw, size)
         self.blocks += 1
         self.output_samples += n
         self.next_output_sample = first + n
+        # Nothing recorded later is earlier than the next output (or, recording it, input) sample.
+        bound = self._time(self.next_output_sample, fs)
+        if "adc" in self.stages:
+            bound = min(bound, self._time(self._next_input_sample, self.config.rates.fs_in_hz))
+        self._write_until(bound)
+
+    def _summaries(self, result: BlockResult, raw: memoryview, size: int) -> None:
+        n, first = result.n_samples, result.first_sample
+        t = self._time(first, self.config.rates.fs_out_hz)
+        row = 2 * n * size
+        summ = self._summarizer
+        for beam, cid in enumerate(self._beam_summary):
+            self._push(
+                cid, t, summ.beam_message(beam, first, n, raw[beam * row : (beam + 1) * row], size, result.saturation)
+            )
+        for path, cid in enumerate(self._path_summary):
+            self._push(cid, t, summ.path_message(path, first, n, result.saturation))
 
     def finish(
         self, stop_reason: str = "complete", saturation: dict | None = None, coverage: dict | None = None
@@ -392,6 +493,13 @@ class Recorder:
             self._set.commit()
 
     def _end(self, stop_reason: str, saturation: dict | None, coverage: dict | None) -> None:
+        # Loads queued for output samples the run did not produce never acted: marked, then written.
+        beyond = 0
+        for _, _, _, payload, load_n in self._queue:
+            if load_n is not None and load_n >= self.next_output_sample:
+                payload["beyond_run"] = True
+                beyond += 1
+        self._write_until(None)
         if coverage is not None:
             self._w.add_metadata(COVERAGE_RECORD, {"version": "1", "coverage": json.dumps(coverage, sort_keys=True)})
         self._w.add_metadata(
@@ -403,6 +511,8 @@ class Recorder:
                 "input_samples_per_stream": str(self.input_samples),
                 "output_samples": str(self.output_samples),
                 "next_output_sample": str(self.next_output_sample),
+                "register_loads_beyond_run": str(beyond),
+                "log_time_origin_ns": str(self._origin_ns),
                 "saturation": json.dumps(saturation or {}, sort_keys=True),
             },
         )

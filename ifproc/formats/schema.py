@@ -1,10 +1,12 @@
-"""The golden-vector file format ("ifproc-golden 1"): MCAP topics, the binary sample-block layout,
-the JSON schemas of the register loads, and emulated time.  docs/mcap.md is the prose form.
+"""The golden-vector file format ("ifproc-golden 2", and the version 1 it still reads): MCAP topics,
+the sample blocks, the JSON schemas of the register loads, and time.  docs/mcap.md is the prose form.
 
-Every sample message starts with a 32-byte little-endian header (BLOCK_HEADER) that makes it
-self-describing: stage, path or beam identity, fixed-point format, first sample index and count.
-The payload follows: n (I, Q) pairs (a, b for stage 'coeff'), interleaved, two's complement,
-little-endian, each component in the smallest of 1, 2 or 4 bytes that holds the format's bits.
+A sample message is one block of one channel: in version 2 a protobuf message
+``ifproc.SampleBlock`` (:data:`BLOCK_FIELDS`; the MCAP schema record holds its FileDescriptorSet,
+so that Foxglove, Lichtblick or any protobuf decoder reads it from the file alone), in version 1 a
+binary layout of encoding ``ifproc-block`` (:data:`BLOCK_HEADER`, read only).  Both are
+self-describing (stage, identity, fixed-point format, first sample index and count) and carry the
+exact integer codes: I and Q (a, b for stage 'coeff') as two's complement, little-endian.
 Nothing here imports numpy: payloads are packed and unpacked with the standard `array` module.
 """
 
@@ -18,23 +20,29 @@ from dataclasses import dataclass
 
 from ..datapath.config import STAGES
 from ..errors import IfprocError
+from . import protobuf
+from .protobuf import Field
 from .tbdir import describe_channel
 
 FORMAT_NAME = "ifproc-golden"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # what the recorder writes
+READ_VERSIONS = (1, 2)  # what the reader reads: version 1's sample channels are ifproc-block
 PROFILE = FORMAT_NAME  # the MCAP header's profile field
-BLOCK_ENCODING = "ifproc-block"  # message encoding of the binary sample channels
-BLOCK_SCHEMA_NAME = "ifproc.SampleBlock"
-BLOCK_MAGIC = b"IFPB"
+BLOCK_ENCODING = "protobuf"  # message and schema encoding of the sample channels (version 2)
+BLOCK_PACKAGE = "ifproc"
+BLOCK_MESSAGE = "SampleBlock"
+BLOCK_SCHEMA_NAME = f"{BLOCK_PACKAGE}.{BLOCK_MESSAGE}"  # the fully qualified name protobuf readers look up
+LEGACY_BLOCK_ENCODING = "ifproc-block"  # version 1's binary sample blocks (read only)
+BLOCK_MAGIC = b"IFPB"  # version 1's first bytes; a SampleBlock starts with field 1's key 0x0a
 BLOCK_LAYOUT_VERSION = 1
 COVERAGE_RECORD = FORMAT_NAME + "-coverage"  # metadata: measured corner coverage (docs/mcap.md)
 
-# magic, layout version, stage code, signed, bits, frac, bytes per component, index, antenna,
+# Version 1 (read only): magic, layout version, stage code, signed, bits, frac, bytes per component, index, antenna,
 # pol, tuning, beam, 3 reserved, n samples, first sample index.
 BLOCK_HEADER = struct.Struct("<4sBBBBBBHHBBB3xIQ")
 assert BLOCK_HEADER.size == 32
 
-# Stage codes in the header; 'adc' is the input (indexed by input sample m), the rest by output n.
+# Stage codes in the version 1 header; 'adc' is the input (indexed by input sample m), the rest by output n.
 # The stages are the datapath's (TAP_STAGES: per path); the codes are the file format's, never renumbered.
 SAMPLE_STAGES = ("adc", *STAGES)
 STAGE_CODES = {"adc": 0, "fir": 1, "coeff": 2, "product": 3, "beam": 4}
@@ -149,6 +157,56 @@ def narrow(raw: bytes, wide: int, width: int, where: str) -> bytes:
     return bytes(out)
 
 
+def widen(raw: bytes, narrow_bytes: int, wide: int) -> bytes:
+    """Native-order signed integers of `narrow_bytes` bytes widened to `wide` bytes by byte slices
+    (the sign byte repeated), every value kept."""
+    n = len(raw) // narrow_bytes
+    out = bytearray(n * wide)
+    if sys.byteorder == "little":
+        for k in range(narrow_bytes):
+            out[k::wide] = raw[k::narrow_bytes]
+        sign = raw[narrow_bytes - 1 :: narrow_bytes].translate(_SIGN_FILL)
+        for k in range(narrow_bytes, wide):
+            out[k::wide] = sign
+    else:
+        sign = raw[::narrow_bytes].translate(_SIGN_FILL)
+        for k in range(wide - narrow_bytes):
+            out[k::wide] = sign
+        for k in range(narrow_bytes):
+            out[wide - narrow_bytes + k :: wide] = raw[k::narrow_bytes]
+    return bytes(out)
+
+
+BLOCK_FIELDS = (
+    Field("stage", 1, "string", "adc (the input, indexed by input sample m), fir, coeff, product or beam"),
+    Field("index", 2, "uint32", "emulator row: stream (adc), path (fir, coeff, product) or beam"),
+    Field("antenna", 3, "int32", "antenna index; -1 for a beam"),
+    Field("pol", 4, "string", "polarization name"),
+    Field("tuning", 5, "uint32", "tuning index"),
+    Field("beam", 6, "int32", "beam within the tuning; -1 for adc"),
+    Field("signed", 7, "bool", "two's complement (true) or unsigned codes"),
+    Field("bits", 8, "uint32", "B of the format sB.F"),
+    Field("frac", 9, "uint32", "F of the format sB.F: value = code * 2^-F"),
+    Field("first_sample", 10, "uint64", "sample index of i[0]: input m (adc) or output n"),
+    Field("n_samples", 11, "uint32", "samples in this block"),
+    Field("i", 12, "repeated sfixed32", "I codes (a for stage coeff), one per sample"),
+    Field("q", 13, "repeated sfixed32", "Q codes (b for stage coeff), one per sample"),
+)
+BLOCK_DESCRIPTOR = protobuf.file_descriptor_set(
+    "ifproc/sample_block.proto", BLOCK_PACKAGE, {BLOCK_MESSAGE: BLOCK_FIELDS}
+)
+BLOCK_PROTO = protobuf.proto_source(BLOCK_PACKAGE, {BLOCK_MESSAGE: BLOCK_FIELDS})  # the same, as .proto text
+
+
+def _int32_le(values: bytes) -> bytes:
+    """Native int32s as little-endian bytes (protobuf's sfixed32), on any host."""
+    if sys.byteorder == "little":
+        return values
+    swapped = array.array("i", values)
+    swapped.byteswap()
+    return swapped.tobytes()
+
+
 def encode_block(
     ident: Identity,
     signed: bool,
@@ -159,45 +217,85 @@ def encode_block(
     components: bytes | memoryview,
     component_bytes: int,
 ) -> bytes:
-    """Header + payload.  `components` holds 2 * n_samples little-endian integers of
-    `component_bytes` bytes each (the emulator's int32 or the stimulus' int16); they are narrowed
-    to the container of `bits` here (values are in range by construction of the datapath)."""
-    width = container_bytes(bits)
-    raw = memoryview(components).cast("B")
-    if len(raw) != 2 * n_samples * component_bytes:
-        raise ValueError(f"{ident.topic}: {len(raw) // component_bytes} components for {n_samples} samples")
-    if width == component_bytes:
-        payload = raw.tobytes()
-    elif width < component_bytes:
-        payload = narrow(raw.tobytes(), component_bytes, width, ident.topic)
-    else:  # a narrower input type (int8 samples of a 12-bit ADC): widen, every value fits
-        payload = array.array(_TYPECODES[width], raw.cast(_TYPECODES[component_bytes])).tobytes()
-    if sys.byteorder == "big" and width > 1:
-        swapped = array.array(_TYPECODES[width], payload)
-        swapped.byteswap()
-        payload = swapped.tobytes()
-    head = BLOCK_HEADER.pack(
-        BLOCK_MAGIC,
-        BLOCK_LAYOUT_VERSION,
-        STAGE_CODES[ident.stage],
-        int(signed),
-        bits,
-        frac,
-        width,
-        ident.index,
-        NONE_U16 if ident.antenna is None else ident.antenna,
-        ident.pol_index,
-        ident.tuning,
-        NONE_U8 if ident.beam is None else ident.beam,
-        n_samples,
-        first_sample,
+    """One SampleBlock message.  `components` holds 2 * n_samples native-order integers of
+    `component_bytes` bytes each (the emulator's int32, the stimulus' int8 or int16), I and Q
+    interleaved; they become the int32 fields i and q (an int64 input is narrowed, and refused
+    with ValueError if a value does not fit)."""
+    raw = memoryview(components).cast("B").tobytes()
+    w = component_bytes
+    if len(raw) != 2 * n_samples * w:
+        raise ValueError(f"{ident.topic}: {len(raw) // w} components for {n_samples} samples")
+    halves = []
+    for first in (0, w):  # I, then Q: split at the input's width (byte slices), then to int32
+        half = bytearray(n_samples * w)
+        for k in range(w):
+            half[k::w] = raw[first + k :: 2 * w]
+        if w < 4:
+            half = widen(half, w, 4)
+        elif w > 4:
+            half = narrow(half, w, 4, ident.topic)
+        halves.append(_int32_le(bytes(half)))
+    return protobuf.encode(
+        BLOCK_FIELDS,
+        {
+            "stage": ident.stage,
+            "index": ident.index,
+            "antenna": -1 if ident.antenna is None else ident.antenna,
+            "pol": ident.pol,
+            "tuning": ident.tuning,
+            "beam": -1 if ident.beam is None else ident.beam,
+            "signed": signed,
+            "bits": bits,
+            "frac": frac,
+            "first_sample": first_sample,
+            "n_samples": n_samples,
+            "i": halves[0],
+            "q": halves[1],
+        },
     )
-    return head + payload
 
 
 def decode_block(data: bytes, ident: Identity, where: str) -> Block:
-    """Check the header against the channel it came from and unpack the payload; `where` names
-    the file and message in errors."""
+    """Check a sample message (a SampleBlock, or a version 1 block: it starts with
+    :data:`BLOCK_MAGIC`) against the channel it came from and unpack its codes; `where` names the
+    file and message in errors."""
+    if bytes(data[:4]) == BLOCK_MAGIC:
+        return _decode_legacy_block(data, ident, where)
+    try:
+        d = protobuf.decode(BLOCK_FIELDS, data, where)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise IfprocError(f"{where}: not an {BLOCK_SCHEMA_NAME} message ({e})") from None
+    want = (
+        ident.stage,
+        ident.index,
+        -1 if ident.antenna is None else ident.antenna,
+        ident.pol,
+        ident.tuning,
+        -1 if ident.beam is None else ident.beam,
+    )
+    got = tuple(d[k] for k in ("stage", "index", "antenna", "pol", "tuning", "beam"))
+    if got != want:
+        raise IfprocError(
+            f"{where}: block (stage, index, antenna, pol, tuning, beam) = {got} does not match its channel's {want}"
+        )
+    n = d["n_samples"]
+    if len(d["i"]) != 4 * n or len(d["q"]) != 4 * n or not 0 < d["bits"] <= 32:
+        raise IfprocError(
+            f"{where}: block of {n} samples holds {len(d['i']) // 4} I and {len(d['q']) // 4} Q codes of "
+            f"{d['bits']} bits"
+        )
+    inter = bytearray(8 * n)  # I0, Q0, I1, Q1, ...: byte k of every word
+    for k in range(4):
+        inter[k::8] = d["i"][k::4]
+        inter[4 + k :: 8] = d["q"][k::4]
+    values = array.array("i", bytes(inter))
+    if sys.byteorder == "big":
+        values.byteswap()
+    return Block(ident, d["signed"], d["bits"], d["frac"], d["first_sample"], n, values)
+
+
+def _decode_legacy_block(data: bytes, ident: Identity, where: str) -> Block:
+    """A version 1 block (encoding ifproc-block, :data:`BLOCK_LAYOUT_TEXT`)."""
     if len(data) < BLOCK_HEADER.size:
         raise IfprocError(
             f"{where}: sample message of {len(data)} bytes is shorter than its {BLOCK_HEADER.size}-byte header"
@@ -235,7 +333,8 @@ def decode_block(data: bytes, ident: Identity, where: str) -> Block:
 
 def time_ns(sample: int, rate_hz: int) -> int:
     """Emulated time of `sample` at `rate_hz` in integer ns: floor(sample * 1e9 / rate), exact
-    integer arithmetic (monotonic, no float rounding at any index < 2**53)."""
+    integer arithmetic (monotonic, no float rounding at any index < 2**53).  A message's log_time
+    is this plus the file's time origin (``GoldenFile.time_origin_ns``)."""
     return sample * 1_000_000_000 // rate_hz
 
 
@@ -254,6 +353,11 @@ _IDENTITY_FIELDS = {
     "tuning": _int("tuning index"),
     "beam": _int("beam index within the tuning"),
     "n": _int("output sample index at which the load takes effect"),
+    "beyond_run": {
+        "type": "boolean",
+        "description": "present (true) only for a load at or after the first output sample the run did not "
+        "produce: it never took effect",
+    },
 }
 
 DELAY_SCHEMA = {
@@ -287,7 +391,7 @@ COEFF_SCHEMA = {
     "required": ["path", "n", "a0", "a1", "b0", "b1"],
 }
 
-BLOCK_LAYOUT_TEXT = """ifproc.SampleBlock layout 1 (all little-endian)
+BLOCK_LAYOUT_TEXT = """ifproc.SampleBlock layout 1 (all little-endian; format version 1, read only)
 offset size field
 0      4    magic "IFPB"
 4      1    layout version (1)

@@ -157,8 +157,10 @@ def print_info_tables(g, corners_missed: list[str] | None) -> None:
     `corners_missed`: the coverage's unreached corners (None: no verdict, host is missing)."""
     times = [c for c in g.channels.values() if c.first_time_ns is not None]
     if times:
-        t0, t1 = min(c.first_time_ns for c in times), max(c.last_time_ns for c in times)
-        print(f"  emulated time {t0} ns .. {t1} ns (log_time of first and last message)")
+        origin = g.time_origin_ns
+        t0, t1 = min(c.first_time_ns for c in times) - origin, max(c.last_time_ns for c in times) - origin
+        utc = f"; log_time = UTC {g.time_origin_utc} + emulated time" if origin else ""
+        print(f"  emulated time {t0} ns .. {t1} ns (first and last message{utc})")
     print(f"  {'channel':<28} {'kind':<8} {'format':<8} {'messages':>8} {'samples':>9} {'first':>7}")
     for c in g.channels.values():
         fmt = f"s{c.bits}.{c.frac}" if c.ident is not None else "json"

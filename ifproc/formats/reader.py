@@ -35,6 +35,7 @@ from .schema import (
     Samples,
     decode_block,
     stage_identities,
+    utc_text,
 )
 
 MAGIC_BYTES = 8
@@ -452,6 +453,12 @@ class GoldenFile:
         if not text.isdigit():
             raise IfprocError(f"{self.path}: metadata log_time_origin_ns = {text!r} is not a non-negative integer")
         return int(text)
+
+    @property
+    def time_origin_utc(self) -> str | None:
+        """:attr:`time_origin_ns` as RFC 3339 UTC (``2026-12-22T12:00:00.000000Z``); None when it is 0."""
+        origin = self.time_origin_ns
+        return utc_text(origin) if origin else None
 
     def load_registers(self, emu) -> None:
         """Queue every recorded register load on an emulator: the delays first, then the coefficients.

@@ -13,6 +13,7 @@ Nothing here imports numpy: payloads are packed and unpacked with the standard `
 from __future__ import annotations
 
 import array
+import datetime
 import json
 import struct
 import sys
@@ -336,6 +337,13 @@ def time_ns(sample: int, rate_hz: int) -> int:
     integer arithmetic (monotonic, no float rounding at any index < 2**53).  A message's log_time
     is this plus the file's time origin (``GoldenFile.time_origin_ns``)."""
     return sample * 1_000_000_000 // rate_hz
+
+
+def utc_text(ns: int) -> str:
+    """A time in ns since the Unix epoch as RFC 3339 UTC to the microsecond (floored), as SigMF's
+    core:datetime: ``2026-12-22T12:00:00.000000Z``."""
+    t = datetime.datetime(1970, 1, 1, tzinfo=datetime.UTC) + datetime.timedelta(microseconds=ns // 1000)
+    return t.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 def _int(description: str) -> dict:

@@ -13,7 +13,6 @@ is the SigMF archive: an uncompressed POSIX (pax) tar holding ``STEM/STEM.sigmf-
 from __future__ import annotations
 
 import array
-import datetime
 import io
 import json
 import os
@@ -25,7 +24,7 @@ from .._version import __version__
 from ..errors import IfprocError
 from ..files import OutputSet, member_of
 from .reader import GoldenFile
-from .schema import Identity, container_bytes, time_ns
+from .schema import Identity, container_bytes, time_ns, utc_text
 
 SIGMF_VERSION = "1.2.6"  # core:version
 SIGMF_TYPES = {1: "ci8", 2: "ci16_le", 4: "ci32_le"}
@@ -41,10 +40,7 @@ def sigmf_meta(golden: GoldenFile, ident: Identity) -> dict:
     capture = {"core:sample_start": 0, "core:global_index": first}
     origin = golden.time_origin_ns
     if origin:  # a UTC time origin (LEO scenarios): the first sample's UTC, to the microsecond
-        t = datetime.datetime(1970, 1, 1, tzinfo=datetime.UTC) + datetime.timedelta(
-            microseconds=(origin + time_ns(first, rate)) // 1000
-        )
-        capture["core:datetime"] = t.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+        capture["core:datetime"] = utc_text(origin + time_ns(first, rate))
     meta = {
         "global": {
             "core:datatype": SIGMF_TYPES[container_bytes(bits)],

@@ -170,7 +170,7 @@ def test_exports_coe_csv_sigmf(ci_mcap, tmp_path):
 def test_info_lists_channels_and_configuration(ci_mcap, capsys):
     assert main(["info", ci_mcap]) == 0
     out = capsys.readouterr().out
-    assert "format version 1" in out and "  complete; scenario seed" in out
+    assert "format version 2" in out and "  complete; scenario seed" in out
     assert "/beam/X/t0/b0" in out and "/regs/coeff/a0/X/t0/b0" in out and "[beam]" in out
 
 

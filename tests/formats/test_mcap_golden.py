@@ -95,23 +95,36 @@ def test_saturation_is_exercised_by_the_modes_fixture(golden_files):
     assert g.config.beam.overflow.name == "WRAP"
 
 
-def test_block_header_layout_is_as_documented():
+def test_version_1_block_layout_is_read_as_documented():
+    """Files of format version 1 (encoding ifproc-block) stay readable: the header as documented."""
     ident = Identity("fir", 5, 3, 1, "Y", 0, 1)
-    data = encode_block(ident, True, 18, 16, 2**40 + 7, 2, struct.pack("<4i", 1, -1, 131071, -131072), 4)
-    assert BLOCK_HEADER.size == 32 and len(data) == 32 + 16
-    assert data[:4] == b"IFPB" and data[4] == 1 and data[5] == 1  # magic, layout version, stage fir
-    assert tuple(data[6:10]) == (1, 18, 16, 4)  # signed, bits, frac, bytes per component
-    assert struct.unpack_from("<HHBBB", data, 10) == (5, 3, 1, 0, 1)  # index, antenna, pol, tuning, beam
-    assert data[17:20] == b"\0\0\0"
-    assert struct.unpack_from("<IQ", data, 20) == (2, 2**40 + 7)
-    assert struct.unpack_from("<4i", data, 32) == (1, -1, 131071, -131072)
+    head = struct.pack("<4sBBBBBBHHBBB3xIQ", b"IFPB", 1, 1, 1, 18, 16, 4, 5, 3, 1, 0, 1, 2, 2**40 + 7)
+    data = head + struct.pack("<4i", 1, -1, 131071, -131072)
+    assert BLOCK_HEADER.size == 32 == len(head)
     blk = decode_block(data, ident, "test")
     assert list(blk.values) == [1, -1, 131071, -131072] and blk.format == "s18.16"
+    assert (blk.first_sample, blk.n_samples) == (2**40 + 7, 2)
     beam = Identity("beam", 0, None, 0, "X", 0, 0)
-    small = encode_block(beam, True, 16, 8, 0, 1, struct.pack("<2i", -2, 3), 4)
-    assert small[9] == 2 and struct.unpack_from("<HH", small, 10) == (0, 0xFFFF) and small[32:] == b"\xfe\xff\x03\x00"
+    small = (
+        struct.pack("<4sBBBBBBHHBBB3xIQ", b"IFPB", 1, 4, 1, 16, 8, 2, 0, 0xFFFF, 0, 0, 0, 1, 0) + b"\xfe\xff\x03\x00"
+    )
+    assert list(decode_block(small, beam, "test").values) == [-2, 3]
     with pytest.raises(IfprocError, match="does not match its channel"):
         decode_block(data, Identity("fir", 4, 3, 1, "Y", 0, 1), "f.mcap: /fir message 1")
+
+
+def test_sample_block_round_trips_every_input_width():
+    ident = Identity("fir", 5, 3, 1, "Y", 0, 1)
+    vals = [1, -1, 131071, -131072, 0, 7]
+    for code, width in (("b", 1), ("h", 2), ("i", 4), ("q", 8)):
+        small = [max(-128, min(127, v)) for v in vals] if width == 1 else vals if width > 2 else [v // 8 for v in vals]
+        data = encode_block(ident, True, 18, 16, 2**40 + 7, 3, array.array(code, small).tobytes(), width)
+        blk = decode_block(data, ident, "test")
+        assert list(blk.values) == small and blk.format == "s18.16" and blk.first_sample == 2**40 + 7
+    with pytest.raises(IfprocError, match="does not match its channel"):
+        decode_block(data, Identity("fir", 4, 3, 1, "Y", 0, 1), "f.mcap: /fir message 1")
+    with pytest.raises(IfprocError, match=r"f.mcap: /fir message 1: not an ifproc.SampleBlock message"):
+        decode_block(data[:-3], ident, "f.mcap: /fir message 1")
 
 
 def test_log_time_is_floor_of_emulated_ns(golden_files):
@@ -127,10 +140,12 @@ def test_log_time_is_floor_of_emulated_ns(golden_files):
 def test_other_format_version_is_refused(tmp_path, monkeypatch):
     import ifproc.formats.recorder
 
-    monkeypatch.setattr(ifproc.formats.recorder, "FORMAT_VERSION", 2)
-    path = str(tmp_path / "v2.mcap")
+    monkeypatch.setattr(ifproc.formats.recorder, "FORMAT_VERSION", 3)
+    path = str(tmp_path / "v3.mcap")
     run_golden(path, load_scenario("ci").with_duration_ms(0.005))
-    with pytest.raises(IfprocError, match=r"v2.mcap: ifproc-golden format version '2'; this ifproc reads version 1"):
+    with pytest.raises(
+        IfprocError, match=r"v3.mcap: ifproc-golden format version '3'; this ifproc reads versions 1 and 2"
+    ):
         GoldenFile(path)
 
 

@@ -188,10 +188,9 @@ BLOCK_FIELDS = (
     Field("signed", 7, "bool", "two's complement (true) or unsigned codes"),
     Field("bits", 8, "uint32", "B of the format sB.F"),
     Field("frac", 9, "uint32", "F of the format sB.F: value = code * 2^-F"),
-    Field("first_sample", 10, "uint64", "sample index of i[0]: input m (adc) or output n"),
+    Field("first_sample", 10, "uint64", "sample index of the first sample (iq[0], iq[1]): input m (adc) or output n"),
     Field("n_samples", 11, "uint32", "samples in this block"),
-    Field("i", 12, "repeated sfixed32", "I codes (a for stage coeff), one per sample"),
-    Field("q", 13, "repeated sfixed32", "Q codes (b for stage coeff), one per sample"),
+    Field("iq", 12, "repeated sfixed32", "I0, Q0, I1, Q1, ... codes (a, b for stage coeff), interleaved"),
 )
 BLOCK_DESCRIPTOR = protobuf.file_descriptor_set(
     "ifproc/sample_block.proto", BLOCK_PACKAGE, {BLOCK_MESSAGE: BLOCK_FIELDS}
@@ -220,22 +219,16 @@ def encode_block(
 ) -> bytes:
     """One SampleBlock message.  `components` holds 2 * n_samples native-order integers of
     `component_bytes` bytes each (the emulator's int32, the stimulus' int8 or int16), I and Q
-    interleaved; they become the int32 fields i and q (an int64 input is narrowed, and refused
+    interleaved; they become the int32s of field iq (an int64 input is narrowed, and refused
     with ValueError if a value does not fit)."""
     raw = memoryview(components).cast("B").tobytes()
     w = component_bytes
     if len(raw) != 2 * n_samples * w:
         raise ValueError(f"{ident.topic}: {len(raw) // w} components for {n_samples} samples")
-    halves = []
-    for first in (0, w):  # I, then Q: split at the input's width (byte slices), then to int32
-        half = bytearray(n_samples * w)
-        for k in range(w):
-            half[k::w] = raw[first + k :: 2 * w]
-        if w < 4:
-            half = widen(half, w, 4)
-        elif w > 4:
-            half = narrow(half, w, 4, ident.topic)
-        halves.append(_int32_le(bytes(half)))
+    if w < 4:
+        raw = widen(raw, w, 4)
+    elif w > 4:
+        raw = narrow(raw, w, 4, ident.topic)
     return protobuf.encode(
         BLOCK_FIELDS,
         {
@@ -250,8 +243,7 @@ def encode_block(
             "frac": frac,
             "first_sample": first_sample,
             "n_samples": n_samples,
-            "i": halves[0],
-            "q": halves[1],
+            "iq": _int32_le(raw),
         },
     )
 
@@ -280,16 +272,11 @@ def decode_block(data: bytes, ident: Identity, where: str) -> Block:
             f"{where}: block (stage, index, antenna, pol, tuning, beam) = {got} does not match its channel's {want}"
         )
     n = d["n_samples"]
-    if len(d["i"]) != 4 * n or len(d["q"]) != 4 * n or not 0 < d["bits"] <= 32:
+    if len(d["iq"]) != 8 * n or not 0 < d["bits"] <= 32:
         raise IfprocError(
-            f"{where}: block of {n} samples holds {len(d['i']) // 4} I and {len(d['q']) // 4} Q codes of "
-            f"{d['bits']} bits"
+            f"{where}: block of {n} samples holds {len(d['iq']) // 4} codes of {d['bits']} bits (expected {2 * n})"
         )
-    inter = bytearray(8 * n)  # I0, Q0, I1, Q1, ...: byte k of every word
-    for k in range(4):
-        inter[k::8] = d["i"][k::4]
-        inter[4 + k :: 8] = d["q"][k::4]
-    values = array.array("i", bytes(inter))
+    values = array.array("i", d["iq"])
     if sys.byteorder == "big":
         values.byteswap()
     return Block(ident, d["signed"], d["bits"], d["frac"], d["first_sample"], n, values)

@@ -75,14 +75,14 @@ def test_every_channel_of_a_run_decodes_with_its_standard_decoder(run_mcap):
     bits = g.config.beam.format.bits
     for ident in g.select("beam"):
         blocks = decoded[ident.topic]
-        iq = np.concatenate([np.stack([m.i, m.q], axis=1) for m in blocks])
+        iq = np.concatenate([np.array(m.iq).reshape(-1, 2) for m in blocks])
         want = np.array([(i, q) for _, i, q in g.samples(ident)])
         np.testing.assert_array_equal(iq, want)  # bit-exact through google.protobuf
         # The beam power summary plots (one number per block) and is the power of those samples.
         power = [m["power_dbfs"] for m in decoded["/summary" + ident.topic]]
         assert len(power) == len(blocks) and all(math.isfinite(p) for p in power)
         for m, p in zip(blocks, power):
-            x = np.stack([m.i, m.q], axis=1).astype(np.float64)
+            x = np.array(m.iq, np.float64).reshape(-1, 2)
             assert p == pytest.approx(10 * np.log10(np.mean(np.sum(x * x, axis=1)) / 4.0 ** (bits - 1)), abs=1e-9)
     path = decoded["/summary/path/a0/X/t0/b0"]
     assert len(path) == len(blocks) and path[0]["coeff_magnitude"] > 0
@@ -96,7 +96,7 @@ def test_the_sample_schema_is_the_documented_one():
     assert f"{fd.package}.{msg.name}" == BLOCK_SCHEMA_NAME and fd.syntax == "proto3"
     assert [(f.name, f.number) for f in msg.field] == [(f.name, f.number) for f in BLOCK_FIELDS]
     assert msg.field[-1].type == descriptor_pb2.FieldDescriptorProto.TYPE_SFIXED32
-    assert "repeated sfixed32 i = 12;" in BLOCK_PROTO
+    assert "repeated sfixed32 iq = 12;" in BLOCK_PROTO
 
 
 def _log_times(path: str) -> list[int]:

@@ -217,7 +217,13 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=host_commands.cmd_optimize)
 
     p = add("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
-    p.add_argument("--out", required=True, metavar="FILE.mcap")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--out", metavar="FILE.mcap")
+    where.add_argument(
+        "--suite",
+        metavar="DIR",
+        help="write the golden suite instead: corners and every mode at every point (docs/mcap.md)",
+    )
     _add_scenario(p, "rtl")
     p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
     p.add_argument("--taps", default="none", metavar="all|none|STAGE,...", help=_taps_help)
@@ -274,8 +280,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--junit", metavar="FILE", help="also write the outcome as JUnit XML (one test case per channel)")
     p.set_defaults(func=commands.cmd_verify)
 
-    p = add("info", help="channels, message counts, time span, configuration of a golden file")
-    p.add_argument("file", metavar="FILE.mcap")
+    p = add("info", help="channels, message counts, time span, configuration of a golden file (or a suite)")
+    p.add_argument("file", metavar="FILE.mcap|SUITE_DIR")
     p.set_defaults(func=commands.cmd_info)
     return ap
 

@@ -161,6 +161,8 @@ def cmd_verify(args) -> int:
 def cmd_info(args) -> int:
     from .formats.reader import GoldenFile
 
+    if os.path.isdir(args.file):  # a golden suite (`ifproc golden --suite DIR`)
+        return host_commands.cmd_suite_info(args.file)
     g = GoldenFile(args.file)
     presentation.print_info_header(args.file, g)
     host_commands.warn_run_set(args.file)

@@ -15,6 +15,7 @@ import os
 import signal
 import sys
 
+from . import presentation
 from .errors import EXIT_NEGATIVE, EXIT_OK, EXIT_SIGINT, EXIT_SIGTERM, IfprocError, Terminated
 from .files import check_output_dir, check_output_file, signal_handlers, write_text_atomic
 
@@ -272,6 +273,8 @@ def cmd_golden(args) -> int:
     from .datapath.config import TAP_STAGES
     from .formats.recorder import DEFAULT_COMPRESSION
 
+    if args.suite is not None:
+        return _golden_suite(args)
     sc = _scenario(args, "golden")
     from host.vectors.golden import run_golden
 
@@ -323,6 +326,39 @@ def cmd_golden(args) -> int:
             file=sys.stderr,
         )
         return EXIT_SIGINT if run.stop_reason == "SIGINT" else EXIT_SIGTERM
+    return EXIT_OK
+
+
+def _golden_suite(args) -> int:
+    """`golden --suite DIR`: every suite file with every tap, then suite.json; the scenario flags do not apply."""
+    given = [f for f in ("scenario", "config", "ms", "seed") if getattr(args, f, None) is not None]
+    if given or args.taps != "none":
+        flag = f"--{given[0]}" if given else "--taps"
+        raise IfprocError(f"{flag}: not with --suite (the suite fixes its scenarios, configurations and taps)")
+    _host("golden")
+    from host.vectors.suite import write_suite
+
+    def progress(name, run) -> None:
+        print(
+            f"  {name}.mcap: {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB, {run.seconds:.2f} s"
+        )
+
+    data = write_suite(args.suite, progress=progress)
+    total = sum(f["bytes"] for f in data["files"])
+    gaps = data["not_reached"]
+    print(
+        f"wrote {args.suite}: {len(data['files'])} files, {total / 1e6:.2f} MB in {data['seconds']:.1f} s; "
+        + ("every mode reached at every point" if not gaps else f"not reached: {', '.join(gaps)}")
+    )
+    return EXIT_OK
+
+
+def cmd_suite_info(path: str) -> int:
+    """`info SUITE_DIR`: the suite's files and its union coverage (suite.json)."""
+    _host("info")
+    from host.vectors.suite import read_suite
+
+    presentation.print_suite(path, read_suite(path))
     return EXIT_OK
 
 

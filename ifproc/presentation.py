@@ -193,13 +193,56 @@ def print_coverage(cov: dict | None, corners_missed: list[str] | None) -> None:
         f"    delay: {d['loads']} loads; integer crossings ramp up {d['ramp_up']}, ramp down {d['ramp_down']}, "
         f"step up {d['step_up']}, step down {d['step_down']}; {d['rate_reversals']} rate reversals"
     )
+    if "round_visible" in d:  # files recorded before ifproc 0.2 do not count them
+        print(
+            f"    delay accumulator bugs visible at: {d['round_visible']} samples (rounded), {d['shift_visible']} "
+            f"(rate_shift - 1), {d['sign_visible']} (rate sign lost)"
+        )
     print(
         f"    coefficients: {co['loads']} loads ({co['loads_zero_slope']} with a zero slope), {co['epochs']} epochs "
         f"({co['epochs_distinct']} with pairwise distinct loads), {co['path_epochs_skipped']} path-epochs skipped"
     )
+    loads = (
+        f" ({t['reset_delay_loads']} delay, {t['reset_coeff_loads']} coefficient loads on it)"
+        if "reset_delay_loads" in t
+        else ""
+    )
     print(
-        f"    topology: {t['tunings']} tunings, {t['beam_subsets']} beam subsets, start_sample {t['start_sample']}; "
-        f"outputs [{o['first']}, {o['end']}) of {o['paths']} paths, {o['beams']} beams"
+        f"    topology: {t['tunings']} tunings, {t['beam_subsets']} beam subsets, start_sample {t['start_sample']}"
+        f"{loads}; outputs [{o['first']}, {o['end']}) of {o['paths']} paths, {o['beams']} beams"
     )
     if corners_missed is not None:
         print("    every corner is reached" if not corners_missed else f"    not reached: {', '.join(corners_missed)}")
+
+
+def print_suite(path: str, suite: dict) -> None:
+    """`info SUITE_DIR`: the files of a golden suite (suite.json) and its union coverage: per point,
+    the tie kinds and saturations reached under each quantization and overflow mode."""
+    from .datapath.config import STAGES
+
+    files = suite["files"]
+    total = sum(f["bytes"] for f in files)
+    print(f"{path}: ifproc golden suite, {len(files)} files, {total / 1e6:.2f} MB (docs/mcap.md, The golden suite)")
+    print(f"  {'file':<14} {'outputs':>7} {'paths':>5} {'n0':>5}  modes fir / coeff / product / beam")
+    for f in files:
+        modes = " / ".join(f"{q}/{o}" for q, o in (f["modes"][s] for s in STAGES))
+        print(f"  {f['file']:<14} {f['output_samples']:>7} {f['paths']:>5} {f['start_sample']:>5}  {modes}")
+    cov = suite["coverage"]
+    print("  coverage over the suite (measured by the reference model; ties t+even t+odd t-even t-odd, sat_lo sat_hi):")
+    for s in STAGES:
+        for kind, keys in (("quantization", TIE_KEYS), ("overflow", ("sat_low", "sat_high"))):
+            cells = ", ".join(
+                f"{mode} {' '.join(str(c[k]) for k in keys)}" for mode, c in sorted(cov["modes"][s][kind].items())
+            )
+            print(f"    {s:<8} {kind:<12} {cells}")
+    d, r = cov["delay"], cov["reset"]
+    print(
+        f"    delay accumulator bugs visible at: {d['round_visible']} samples (rounded), {d['shift_visible']} "
+        f"(rate_shift - 1), {d['sign_visible']} (rate sign lost)"
+    )
+    print(f"    reset: {r['off_zero']} files off n0 = 0, {r['loads_at_reset']} with delay and coefficient loads on n0")
+    gaps = suite["not_reached"]
+    print("    every mode reached at every point" if not gaps else f"    not reached: {', '.join(gaps)}")
+
+
+TIE_KEYS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")

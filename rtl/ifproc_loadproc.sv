@@ -52,11 +52,25 @@ module ifproc_loadproc import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
     .done(div_done), .quotient(div_q), .remainder(div_r)
   );
 
+  // The rate as the stepping state uses it (the mutants get its alignment or its sign wrong).
+  logic signed [63:0] tau1_eff;
+`ifdef IFPROC_INJECT_RATE_SHIFT_OFF_BY_ONE
+  assign tau1_eff = 64'(tau1) <<< 1;  // mutant: tau1 aligned with rate_shift - 1
+`elsif IFPROC_INJECT_RATE_SIGN_LOST
+  assign tau1_eff = tau1[TAU1_BITS-1] ? -64'(tau1) : 64'(tau1);  // mutant: |tau1|
+`else
+  assign tau1_eff = 64'(tau1);
+`endif
+
   // The values the states divide (combinational from the registers of the states before).
   logic signed [63:0] e, num, tau1_hi, d_c;
   logic signed [63:0] div_r64;
   assign e = (r <<< DELAY_FRAC_BITS) - RDEN * tau0_reg;
+`ifdef IFPROC_INJECT_POSITION_TIES_DOWN
+  assign num = ((e * NPH) <<< 1) + S - 64'sd1;  // mutant: position ties rounded down
+`else
   assign num = ((e * NPH) <<< 1) + S;
+`endif
   assign tau1_hi = tau1_reg >>> DELAY_RATE_SHIFT;
   assign d_c = (((RNUM <<< DELAY_FRAC_BITS) - RDEN * (tau1_hi + ((st == S_D1) ? 64'sd1 : 64'sd0))) * NPH) <<< 1;
   assign div_r64 = {{(64 - DW){1'b0}}, div_r};
@@ -85,9 +99,9 @@ module ifproc_loadproc import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       if (start) begin
         n_reg <= n_eff;
         tau0_reg <= {{(64 - TAU0_BITS){1'b0}}, tau0};
-        tau1_reg <= 64'(tau1);
+        tau1_reg <= tau1_eff;
         is_init <= init;
-        tau1_lo <= RS_W'(64'(tau1) & RS_MASK);
+        tau1_lo <= RS_W'(tau1_eff & RS_MASK);
         st <= S_Q;
       end
     end else if (st == S_DONE) begin

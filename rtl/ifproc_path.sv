@@ -48,6 +48,12 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   localparam logic [REM_W:0] TWO_S_W = (REM_W + 1)'(TWO_S);
   localparam logic [PH_W:0] NPH_W = (PH_W + 1)'(FIR_N_PHASES);
   localparam logic [RS_W:0] ONE_RS = (RS_W + 1)'(64'd1 << DELAY_RATE_SHIFT);
+  // tacc where a delay segment starts: 0 (tau = tau0 + floor(tau1 * (n - n_eff) / 2**rate_shift))
+`ifdef IFPROC_INJECT_DELAY_ROUNDED
+  localparam logic [RS_W-1:0] TACC0 = RS_W'(ONE_RS >> 1);  // mutant: the delay rounded, not floored
+`else
+  localparam logic [RS_W-1:0] TACC0 = '0;
+`endif
 
   // -- delay registers and position: active state for n_next, pending slot ---------------------
   logic signed [IDX_W-1:0] cur_m, pd_m, pd_dm0, pd_dm1, cur_dm0, cur_dm1;
@@ -66,7 +72,11 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   assign e_m = use_pd ? pd_m : cur_m;
   assign e_ph = use_pd ? pd_ph : cur_ph;
   assign e_rem = use_pd ? pd_rem : cur_rem;
-  assign e_tacc = use_pd ? '0 : cur_tacc;
+`ifdef IFPROC_INJECT_DELAY_TACC_CARRIED
+  assign e_tacc = cur_tacc;  // mutant: the accumulator's low part carried across delay loads
+`else
+  assign e_tacc = use_pd ? TACC0 : cur_tacc;
+`endif
   assign e_t1lo = use_pd ? pd_t1lo : cur_t1lo;
   assign e_dm0 = use_pd ? pd_dm0 : cur_dm0;
   assign e_dm1 = use_pd ? pd_dm1 : cur_dm1;
@@ -115,8 +125,27 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   assign e_b0 = use_pc ? pc_b0 : cb0;
   assign e_b1 = use_pc ? pc_b1 : cb1;
   // A = a0 * 2**slope_shift at the start of an epoch (t = 0), then A += a1 (section 6)
-  assign e_acc_a = (t_next == 0) ? COEFF_ACC_W'(e_a0) <<< COEFF_SLOPE_SHIFT : acc_a;
-  assign e_acc_b = (t_next == 0) ? COEFF_ACC_W'(e_b0) <<< COEFF_SLOPE_SHIFT : acc_b;
+`ifdef IFPROC_INJECT_EPOCH_NO_RESTART
+  logic restart;
+  assign restart = t_next == 0 && use_pc;  // mutant: an epoch without a load keeps accumulating
+`else
+  logic restart;
+  assign restart = t_next == 0;
+`endif
+  assign e_acc_a = restart ? COEFF_ACC_W'(e_a0) <<< COEFF_SLOPE_SHIFT : acc_a;
+  assign e_acc_b = restart ? COEFF_ACC_W'(e_b0) <<< COEFF_SLOPE_SHIFT : acc_b;
+  // the slopes added after this sample
+  logic signed [COEFF_SLOPE_BITS-1:0] step_a, step_b;
+`ifdef IFPROC_INJECT_COEFF_SLOPE_LATE
+  assign step_a = restart ? '0 : e_a1;  // mutant: the slope starts one sample late
+  assign step_b = restart ? '0 : e_b1;
+`elsif IFPROC_INJECT_COEFF_SLOPES_SWAPPED
+  assign step_a = e_b1;  // mutant: a accumulates b1 and b a1
+  assign step_b = e_a1;
+`else
+  assign step_a = e_a1;
+  assign step_b = e_b1;
+`endif
 
   assign delay_slot_busy = pd_valid;
   assign coeff_slot_busy = pc_valid;
@@ -142,7 +171,7 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         cur_m <= ld_m;
         cur_ph <= ld_phase;
         cur_rem <= ld_rem;
-        cur_tacc <= '0;
+        cur_tacc <= TACC0;
         cur_t1lo <= ld_tau1_lo;
         cur_dm0 <= ld_dm0;
         cur_dm1 <= ld_dm1;
@@ -171,8 +200,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         cur_drem0 <= e_drem0;
         cur_drem1 <= e_drem1;
         {ca0, ca1, cb0, cb1} <= {e_a0, e_a1, e_b0, e_b1};
-        acc_a <= e_acc_a + COEFF_ACC_W'(e_a1);
-        acc_b <= e_acc_b + COEFF_ACC_W'(e_b1);
+        acc_a <= e_acc_a + COEFF_ACC_W'(step_a);
+        acc_b <= e_acc_b + COEFF_ACC_W'(step_b);
         if (use_pd) pd_valid <= 1'b0;
         if (use_pc) pc_valid <= 1'b0;
       end
@@ -210,12 +239,28 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
     end
   endgenerate
   logic signed [FIR_ACC_W-1:0] sum_i, sum_q;
+  // the table row and the tap of window sample k; the I and Q lanes of a window word
+`ifdef IFPROC_INJECT_PHASE_MIRRORED
+  wire [PH_W-1:0] row = PH_W'(FIR_N_PHASES - 1) - w_ph;  // mutant: row n_phases - 1 - phase
+`else
+  wire [PH_W-1:0] row = w_ph;
+`endif
+`ifdef IFPROC_INJECT_TAPS_REVERSED
+  function automatic int tap_of(input int k); return 7 - k; endfunction  // mutant: taps reversed
+`else
+  function automatic int tap_of(input int k); return k; endfunction
+`endif
+`ifdef IFPROC_INJECT_ADC_IQ_SWAPPED
+  localparam int LANE_I = 0, LANE_Q = ADC_BITS;  // mutant: I and Q of the input swapped
+`else
+  localparam int LANE_I = ADC_BITS, LANE_Q = 0;
+`endif
   always @* begin
     sum_i = '0;
     sum_q = '0;
     for (int k = 0; k < 8; k++) begin
-      sum_i = sum_i + FIR_ACC_W'(taps[w_ph * 8 + k]) * FIR_ACC_W'($signed(window[k * 2 * ADC_BITS + ADC_BITS +: ADC_BITS]));
-      sum_q = sum_q + FIR_ACC_W'(taps[w_ph * 8 + k]) * FIR_ACC_W'($signed(window[k * 2 * ADC_BITS +: ADC_BITS]));
+      sum_i = sum_i + FIR_ACC_W'(taps[row * 8 + tap_of(k)]) * FIR_ACC_W'($signed(window[k * 2 * ADC_BITS + LANE_I +: ADC_BITS]));
+      sum_q = sum_q + FIR_ACC_W'(taps[row * 8 + tap_of(k)]) * FIR_ACC_W'($signed(window[k * 2 * ADC_BITS + LANE_Q +: ADC_BITS]));
     end
   end
   always @(posedge clk) begin
@@ -265,17 +310,33 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic signed [PRODUCT_ACC_W-1:0] p_re, p_im;
   logic signed [PRODUCT_BITS-1:0] pr, pi;
   logic [1:0] p_sat;
+`ifdef IFPROC_INJECT_CMUL_CONJUGATE
+  // mutant: y times the conjugate coefficient
+  assign p_re = PRODUCT_ACC_W'(fir_i) * PRODUCT_ACC_W'(coeff_a) + PRODUCT_ACC_W'(fir_q) * PRODUCT_ACC_W'(coeff_b);
+  assign p_im = PRODUCT_ACC_W'(fir_q) * PRODUCT_ACC_W'(coeff_a) - PRODUCT_ACC_W'(fir_i) * PRODUCT_ACC_W'(coeff_b);
+`else
   assign p_re = PRODUCT_ACC_W'(fir_i) * PRODUCT_ACC_W'(coeff_a) - PRODUCT_ACC_W'(fir_q) * PRODUCT_ACC_W'(coeff_b);
   assign p_im = PRODUCT_ACC_W'(fir_i) * PRODUCT_ACC_W'(coeff_b) + PRODUCT_ACC_W'(fir_q) * PRODUCT_ACC_W'(coeff_a);
+`endif
+`ifdef IFPROC_INJECT_PRODUCT_WRAP
+  localparam int PRODUCT_O = (PRODUCT_OVF == O_SAT) ? O_WRAP : PRODUCT_OVF;  // mutant: WRAP where SAT
+`else
+  localparam int PRODUCT_O = PRODUCT_OVF;
+`endif
   ifproc_requant #(.IN_W(PRODUCT_ACC_W), .SHIFT(PRODUCT_FRAC_IN - PRODUCT_FRAC), .OUT_W(PRODUCT_BITS),
-                   .QUANT(PRODUCT_QUANT), .OVF(PRODUCT_OVF)) u_prod_i (.v(p_re), .y(pr), .sat(p_sat[1]));
+                   .QUANT(PRODUCT_QUANT), .OVF(PRODUCT_O)) u_prod_i (.v(p_re), .y(pr), .sat(p_sat[1]));
   ifproc_requant #(.IN_W(PRODUCT_ACC_W), .SHIFT(PRODUCT_FRAC_IN - PRODUCT_FRAC), .OUT_W(PRODUCT_BITS),
-                   .QUANT(PRODUCT_QUANT), .OVF(PRODUCT_OVF)) u_prod_q (.v(p_im), .y(pi), .sat(p_sat[0]));
+                   .QUANT(PRODUCT_QUANT), .OVF(PRODUCT_O)) u_prod_q (.v(p_im), .y(pi), .sat(p_sat[0]));
   always @(posedge clk) begin
     if (s2_valid) begin
+`ifdef IFPROC_INJECT_CMUL_IQ_SWAPPED
+      {prod_i, prod_q} <= {pi, pr};  // mutant: the product's I and Q swapped
+      prod_sat <= {p_sat[0], p_sat[1]};
+`else
       prod_i <= pr;
       prod_q <= pi;
       prod_sat <= p_sat;
+`endif
     end
   end
 endmodule : ifproc_path

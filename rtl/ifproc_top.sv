@@ -89,7 +89,11 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   always @* begin
     wr_delay = '0;
     wr_coeff = '0;
+`ifdef IFPROC_INJECT_LOAD_AT_RESET_DROPPED
+    if (seq == SLOT && !slot_busy && ld_n_eff != n0) begin  // mutant: the reset state wins over a load at n0
+`else
     if (seq == SLOT && !slot_busy) begin
+`endif
       if (ld_kind) wr_coeff[ld_path] = 1'b1;
       else wr_delay[ld_path] = 1'b1;
     end
@@ -116,7 +120,11 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
           n_next <= n0;
           q_next <= q_init;
           r_next <= r_init;
+`ifdef IFPROC_INJECT_PARTIAL_EPOCH_T0
+          t_next <= '0;  // mutant: t(n0) = 0, the first epoch taken to start at the reset
+`else
           t_next <= t_init;
+`endif
           m_in <= q_init;  // m0 = q(n0): the first input sample supplied
           m0 <= q_init;
           seq <= IDLE;
@@ -182,12 +190,21 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   genvar gp, gk;
   generate
     for (gp = 0; gp < N_PATHS; gp++) begin : g_path
+`ifdef IFPROC_INJECT_TUNING_SWAPPED
+      // mutant: the path reads the other tuning's stream (of two)
+      localparam int STREAM = PATH_STREAM[gp * PATH_STREAM_W +: PATH_STREAM_W] ^ (N_TUNINGS == 2 ? 1 : 0);
+`else
       localparam int STREAM = PATH_STREAM[gp * PATH_STREAM_W +: PATH_STREAM_W];
+`endif
       logic signed [IDX_W-1:0] win_m;
       logic [8*2*ADC_BITS-1:0] window;
       for (gk = 0; gk < 8; gk++) begin : g_tap
         logic signed [IDX_W-1:0] mk;
+`ifdef IFPROC_INJECT_TAP_OFFSET_LATE
+        assign mk = win_m - IDX_W'(FIR_TAP_OFFSET) + IDX_W'(gk) + 1'b1;  // mutant: window one sample late
+`else
         assign mk = win_m - IDX_W'(FIR_TAP_OFFSET) + IDX_W'(gk);
+`endif
         // a registered read, as of a block RAM; samples before the first one supplied are the
         // reset zeros (section 2)
         always @(posedge clk) begin
@@ -217,7 +234,12 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   generate
     for (gb = 0; gb < N_BEAMS; gb++) begin : g_beam
       localparam int FIRST = BEAM_FIRST_PATH[gb * BEAM_FIRST_PATH_W +: BEAM_FIRST_PATH_W];
+`ifdef IFPROC_INJECT_BEAM_SUBSET_OVERRUN
+      // mutant: the beam sums one path past its subset
+      localparam int LAST = BEAM_FIRST_PATH[(gb + 1) * BEAM_FIRST_PATH_W +: BEAM_FIRST_PATH_W] + 1;
+`else
       localparam int LAST = BEAM_FIRST_PATH[(gb + 1) * BEAM_FIRST_PATH_W +: BEAM_FIRST_PATH_W];
+`endif
       logic signed [BEAM_ACC_W-1:0] sum_i, sum_q;
       logic signed [BEAM_BITS-1:0] bi, bq;
       logic [1:0] bsat;
@@ -280,8 +302,14 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
     end else begin
       for (int p = 0; p < N_PATHS; p++) begin
         if (v[3]) begin
+`ifdef IFPROC_INJECT_SAT_COUNT_PER_SAMPLE
+          cnt_fir[p] <= cnt_fir[p] + SAT_W'(|fir_sat[p]);  // mutant: one event per sample, not per component
+`else
           cnt_fir[p] <= cnt_fir[p] + SAT_W'(fir_sat[p][1]) + SAT_W'(fir_sat[p][0]);
+`endif
+`ifndef IFPROC_INJECT_COEFF_SAT_UNCOUNTED  // the mutant never counts the coefficient's events
           cnt_coeff[p] <= cnt_coeff[p] + SAT_W'(coeff_sat[p][1]) + SAT_W'(coeff_sat[p][0]);
+`endif
         end
         if (v[4]) cnt_prod[p] <= cnt_prod[p] + SAT_W'(prod_sat[p][1]) + SAT_W'(prod_sat[p][0]);
       end

@@ -5,8 +5,9 @@ reference model (``ReferenceEmulator(observer=...)``) and counts, per requantiza
 exact ties by parity of q and sign of v, the other roundings by direction and sign (only where
 the rounding decides an in-range code), the saturations at each end and the most negative code;
 position ties; delay crossings of integer samples up and down, by a rate or by a load, and rate
-reversals; coefficient loads, epochs with pairwise distinct loads, skipped path-epochs;
-tunings, beam subsets and the reset sample.  `ifproc golden` stores it in the file
+reversals, and the samples where a wrong delay accumulator (rounded, misaligned rate, rate sign
+lost) moves the position; coefficient loads, epochs with pairwise distinct loads, skipped
+path-epochs; tunings, beam subsets, the reset sample and the loads on it.  `ifproc golden` stores it in the file
 (``ifproc-golden-coverage``) and `ifproc info` prints it.
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 
 from ifproc.datapath.config import STAGES, TAP_STAGES, Config
 from ifproc.datapath.fixed import Overflow, Requant, overflow, quantize
+from ifproc.datapath.resampler import position as resampler_position
 from ifproc.errors import IfprocError
 
 from ..blocks import Tee
@@ -28,6 +30,10 @@ ROUND_KINDS = ("up_pos", "up_neg", "down_pos", "down_neg")  # r > h / 0 < r < h,
 SAT_KINDS = ("sat_low", "sat_high", "min_code")  # quantized value below / above the format, = its minimum
 POINT_KINDS = (*TIE_KINDS, *ROUND_KINDS, *SAT_KINDS)
 DELAY_KINDS = ("ramp_up", "ramp_down", "step_up", "step_down", "rate_reversals")
+# Output samples at which a wrong delay accumulator moves the resampler position: the delay
+# rounded instead of floored, tau1 aligned with rate_shift - 1, tau1's sign lost (counted, and
+# required of the suite, not of one file: host.vectors.suite).
+DELAY_VISIBLE = ("round_visible", "shift_visible", "sign_visible")
 _TIE = {
     (False, False): TIE_KINDS[0],
     (True, False): TIE_KINDS[1],
@@ -116,16 +122,17 @@ class Coverage:
                 self.points[name],
             )
         self.position_ties = 0
-        self.delay = dict.fromkeys(DELAY_KINDS[:4], 0)
+        self.delay = dict.fromkeys((*DELAY_KINDS[:4], *DELAY_VISIBLE), 0)
         self._last: dict[int, tuple[int, int]] = {}  # path -> (n, tau) of its previous output
-        self._delay_loads: dict[int, list[tuple[int, int]]] = defaultdict(list)  # path -> [(n, tau1)]
+        self._delay_loads: dict[int, list[tuple[int, int, int]]] = defaultdict(list)  # path -> [(n, tau0, tau1)]
+        self._active: dict[int, int] = defaultdict(int)  # path -> index of its delay load in force
         self._coeff_loads: dict[int, dict[int, tuple]] = defaultdict(dict)  # n -> {path: regs}
         self.n_lo: int | None = None
         self.n_hi = 0
 
     # -- register loads, forwarded by Tee ---------------------------------------------------------
     def load_delay(self, path: int, n: int, tau0: int, tau1: int = 0) -> None:
-        self._delay_loads[path].append((n, tau1))
+        self._delay_loads[path].append((n, tau0, tau1))
 
     def load_coeff(self, path: int, n: int, a0: int, a1: int, b0: int, b1: int) -> None:
         self._coeff_loads[n][path] = (a0, a1, b0, b1)
@@ -172,14 +179,34 @@ class Coverage:
         if self.n_lo is None or n < self.n_lo:
             self.n_lo = n
         self.n_hi = max(self.n_hi, n + 1)
+        self._count_visible(path, n, (m, phase))
         prev = self._last.get(path)
         self._last[path] = (n, tau)
         if prev is None or prev[0] != n - 1:
             return
         up, down = (tau >> fb) > (prev[1] >> fb), (tau >> fb) < (prev[1] >> fb)
         if up or down:
-            by_load = any(ld == n for ld, _ in self._delay_loads[path])
+            by_load = any(ld[0] == n for ld in self._delay_loads[path])
             self.delay[("step_" if by_load else "ramp_") + ("up" if up else "down")] += 1
+
+    def _count_visible(self, path: int, n: int, pos: tuple[int, int]) -> None:
+        """Count the delay-accumulator bugs (DELAY_VISIBLE) that would move output n's position."""
+        loads, i = self._delay_loads[path], self._active[path]
+        while i + 1 < len(loads) and loads[i + 1][0] <= n:
+            i += 1
+        self._active[path] = i
+        if not loads or loads[i][0] > n:
+            return  # the reset registers: tau = 0 whatever the accumulator
+        n_eff, tau0, tau1 = loads[i]
+        k, rs = n - n_eff, self.cfg.delay.rate_shift
+        wrong = {
+            "round_visible": tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs),
+            "shift_visible": tau0 + ((tau1 * k) >> max(0, rs - 1)),
+            "sign_visible": tau0 + ((abs(tau1) * k) >> rs),
+        }
+        for name, tau in wrong.items():
+            if resampler_position(n, tau, self.cfg) != pos:
+                self.delay[name] += 1
 
     # -- the result ----------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -194,7 +221,7 @@ class Coverage:
         regs = [r for by_path in self._coeff_loads.values() for r in by_path.values()]
         reversals = 0
         for loads in self._delay_loads.values():
-            signs = [1 if t1 > 0 else -1 for _, t1 in sorted(loads) if t1]
+            signs = [1 if t1 > 0 else -1 for _, _, t1 in sorted(loads) if t1]
             reversals += sum(a != b for a, b in itertools.pairwise(signs))
         return {
             "measured_by": "ifproc.ReferenceEmulator observer (host.vectors.coverage.Coverage)",
@@ -223,6 +250,8 @@ class Coverage:
                     for b in range(topo.beams_per_tuning)
                 ),
                 "start_sample": n_lo,
+                "reset_delay_loads": sum(any(ld[0] == n_lo for ld in v) for v in self._delay_loads.values()),
+                "reset_coeff_loads": len(self._coeff_loads.get(n_lo, {})),
             },
         }
 

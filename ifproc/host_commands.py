@@ -340,7 +340,8 @@ def _golden_suite(args) -> int:
 
     def progress(name, run) -> None:
         print(
-            f"  {name}.mcap: {run.output_samples} output samples, {os.path.getsize(run.path) / 1e6:.2f} MB, {run.seconds:.2f} s"
+            f"  {name}.mcap: {run.output_samples} output samples, "
+            f"{os.path.getsize(run.path) / 1e6:.2f} MB, {run.seconds:.2f} s"
         )
 
     data = write_suite(args.suite, progress=progress)

@@ -34,10 +34,11 @@ import numpy as np
 from ifproc.datapath.config import Config
 from ifproc.datapath.fixed import Overflow, Requant, requantize
 from ifproc.datapath.resampler import delay_register, input_floor, position
+from ifproc.formats.diagnose import classify
 
 from ..model.streams import endpoint_registers
 from ..scenario import ToneScenario
-from .coverage import classify, rounding_shift
+from .coverage import rounding_shift
 
 COEFF_DESIGNS = ("rotate", "ties", "sat", "unit", "rotate")  # cycled over (epoch + path)
 SKIP_EVERY = 6  # a path skips the epoch where (epoch + path) % SKIP_EVERY == SKIP_EVERY - 1 (not the first)

@@ -19,72 +19,25 @@ from collections import defaultdict
 import numpy as np
 
 from ifproc.datapath.config import STAGES, TAP_STAGES, Config
-from ifproc.datapath.fixed import Overflow, Requant, overflow, quantize
+from ifproc.datapath.fixed import Overflow, overflow, quantize
 from ifproc.datapath.resampler import position as resampler_position
 from ifproc.errors import IfprocError
+from ifproc.formats.diagnose import ROUND as _ROUND
+from ifproc.formats.diagnose import ROUND_KINDS, SAT_KINDS, TIE_KINDS
+from ifproc.formats.diagnose import TIE as _TIE
 
 from ..blocks import Tee
 
-TIE_KINDS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")  # r = h, by q's parity and v's sign
-ROUND_KINDS = ("up_pos", "up_neg", "down_pos", "down_neg")  # r > h / 0 < r < h, by v's sign
-SAT_KINDS = ("sat_low", "sat_high", "min_code")  # quantized value below / above the format, = its minimum
 POINT_KINDS = (*TIE_KINDS, *ROUND_KINDS, *SAT_KINDS)
 DELAY_KINDS = ("ramp_up", "ramp_down", "step_up", "step_down", "rate_reversals")
 # Output samples at which a wrong delay accumulator moves the resampler position: the delay
 # rounded instead of floored, tau1 aligned with rate_shift - 1, tau1's sign lost (counted, and
 # required of the suite, not of one file: host.vectors.suite).
 DELAY_VISIBLE = ("round_visible", "shift_visible", "sign_visible")
-_TIE = {
-    (False, False): TIE_KINDS[0],
-    (True, False): TIE_KINDS[1],
-    (False, True): TIE_KINDS[2],
-    (True, True): TIE_KINDS[3],
-}
-_ROUND = {(True, False): "up_pos", (True, True): "up_neg", (False, False): "down_pos", (False, True): "down_neg"}
 
 
 class CoverageError(IfprocError):
     """The observed reference model contradicts itself or the emulator (a bug, named precisely)."""
-
-
-def classify(v: int, frac_in: int, rq: Requant) -> tuple[str | None, str | None]:
-    """The corner kinds one requantization of `v` reaches.
-
-    Parameters
-    ----------
-    v : int
-        The exact value in front of the point, with `frac_in` fractional bits.
-    frac_in : int
-        Its fractional bits.
-    rq : Requant
-        The point's format and modes.
-
-    Returns
-    -------
-    tuple of (str or None, str or None)
-        The rounding kind (one of :data:`TIE_KINDS` or :data:`ROUND_KINDS`; None where no bits
-        are dropped, r = 0, or q or q + 1 lies outside the range the overflow mode keeps, i.e.
-        where the rounding does not decide the code) and the saturation kind (``'sat_low'``,
-        ``'sat_high'``, ``'min_code'`` for a quantized value equal to a signed format's minimum,
-        or None).
-    """
-    fmt = rq.format
-    s = frac_in - fmt.frac
-    x = quantize(v, s, rq.quantization)
-    hi = fmt.max_int
-    lo = -hi if rq.overflow == Overflow.SAT_SYM and fmt.signed else fmt.min_int
-    rounding = None
-    if s > 0:
-        q = v >> s
-        r = v - (q << s)
-        if r and lo <= q and q < hi:
-            h = 1 << (s - 1)
-            rounding = _TIE[(bool(q & 1), v < 0)] if r == h else _ROUND[(r > h, v < 0)]
-    if x < fmt.min_int:
-        return rounding, "sat_low"
-    if x > hi:
-        return rounding, "sat_high"
-    return rounding, ("min_code" if fmt.signed and x == fmt.min_int else None)
 
 
 def rounding_shift(cfg: Config, point: str) -> int:

@@ -114,6 +114,9 @@ class SaturationCheck:
         Where the result's counters come from.
     error : str or None
         Why they could not be compared (another number of counters).
+    note : str
+        For the first counter that differs: the golden's events and a guess of the bug's class
+        (:meth:`ifproc.formats.diagnose.Diagnosis.explain_counter`), or empty.
     """
 
     stage: str
@@ -121,6 +124,7 @@ class SaturationCheck:
     differ: list[tuple[str, int, int]]
     result: str
     error: str | None = None
+    note: str = ""
 
     @property
     def status(self) -> str:
@@ -132,7 +136,8 @@ class SaturationCheck:
         if not self.differ:
             return f"{self.counters} counters equal"
         sel, want, got = self.differ[0]
-        return f"{len(self.differ)} of {self.counters} counters differ, first {sel}: expected {want}, got {got}"
+        note = f"; {self.note}" if self.note else ""
+        return f"{len(self.differ)} of {self.counters} counters differ, first {sel}: expected {want}, got {got}{note}"
 
 
 @dataclass

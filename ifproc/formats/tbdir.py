@@ -348,6 +348,9 @@ class Mismatch:
         Width of each component, for the hex rendering.
     where : str
         Where the result's sample is (``'FILE:LINE'``, an MCAP topic), or empty.
+    note : str
+        What the golden side knows about the sample and a guess of the bug's class
+        (:meth:`ifproc.formats.diagnose.Diagnosis.explain`), or empty.
     """
 
     stage: str
@@ -357,6 +360,7 @@ class Mismatch:
     got: tuple[int, int]
     bits: int
     where: str = ""
+    note: str = ""
 
     def describe(self) -> str:
         """One line for a person: stage, channel, sample, place, and both values in hex and decimal.
@@ -373,9 +377,10 @@ class Mismatch:
             return " ".join(f"{nm}=0x{hex_word(v, self.bits)} ({v})" for nm, v in zip(names, pair))
 
         where = f" ({self.where})" if self.where else ""
+        note = f"; {self.note}" if self.note else ""
         return (
             f"stage {self.stage}, {self.channel}, sample {self.sample}{where}: "
-            f"expected {fmt(self.expected)}, got {fmt(self.got)}"
+            f"expected {fmt(self.expected)}, got {fmt(self.got)}{note}"
         )
 
 

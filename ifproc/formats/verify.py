@@ -32,15 +32,16 @@ import json
 import os
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..datapath.config import STAGES, Config
 from ..errors import IfprocError, need_int
+from .diagnose import Diagnosis, golden_loads, tbdir_loads
 from .export import file_stem
 from .reader import GoldenFile
 from .report import ChannelResult, Report, SaturationCheck, shift_note
 from .schema import SAMPLE_STAGES, Identity, decode_block, stage_identities
-from .tbdir import MANIFEST, SATURATION_FILE, Mismatch, TestbenchDir, read_hex, read_saturation_json
+from .tbdir import MANIFEST, SATURATION_FILE, Mismatch, TestbenchDir, read_hex, read_saturation_json, unpack_word
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 MAX_FIND_LATENCY = 1 << 20  # words searched by find_latency at most
@@ -174,7 +175,7 @@ def _compare(ident: Identity, bits: int, exp: _Side, got: _Side, opt: _Options, 
             ei, eq, gi, gq = e[2 * (off + k)], e[2 * (off + k) + 1], g[2 * (skip + k)], g[2 * (skip + k) + 1]
             if ei != gi or eq != gq:
                 res.mismatches += 1
-                if len(res.first) < budget:
+                if len(res.first) < budget or not res.first:  # every failing channel's first sample
                     res.first.append(
                         Mismatch(
                             ident.stage, ident.describe(), start + k, (ei, eq), (gi, gq), bits, got.where(skip + k)
@@ -403,10 +404,12 @@ def verify(
         )
     golden = _TestbenchGolden(golden_path) if os.path.isdir(golden_path) else GoldenFile(golden_path)
     report = Report(golden_path, result_path)
+    sides: dict[tuple[str, int], _Side] = {}
     if os.path.isdir(result_path):
-        _verify_directory(report, golden, result_path, stage, selector, opt)
+        _verify_directory(report, golden, result_path, stage, selector, opt, sides)
     else:
-        _verify_file(report, golden, result_path, stage, selector, opt)
+        _verify_file(report, golden, result_path, stage, selector, opt, sides)
+    _diagnose(report, golden, sides)
     report.seconds = time.perf_counter() - t0
     return report
 
@@ -437,7 +440,7 @@ def _output_stages(stages, stage: str | None) -> list[str]:
     return [stage] if stage is not None else [s for s in stages if s != "adc"]
 
 
-def _verify_file(report: Report, golden: GoldenFile, result_path: str, stage, selector, opt: _Options) -> None:
+def _verify_file(report: Report, golden: GoldenFile, result_path: str, stage, selector, opt: _Options, sides) -> None:
     if _is_mcap(result_path):
         if opt.skip_words or opt.first_sample is not None or opt.find_latency is not None:
             raise IfprocError(
@@ -459,6 +462,7 @@ def _verify_file(report: Report, golden: GoldenFile, result_path: str, stage, se
         for ident in idents:
             got[ident.topic].name = f"{result_path}: {ident.topic}"
             bits, budget = golden.channels[ident.topic].bits, max(0, opt.max_report - len(report.first))
+            sides[(ident.stage, ident.index)] = exp[ident.topic]
             report.results.append(_compare(ident, bits, exp[ident.topic], got[ident.topic], opt, budget, True))
         want, have = _golden_saturation(golden), _golden_saturation(result)
         report.saturation = _check_saturation(golden.config, want, have, result_path)
@@ -477,11 +481,11 @@ def _verify_file(report: Report, golden: GoldenFile, result_path: str, stage, se
         )
     ident = idents[0]
     bits = golden.channels[ident.topic].bits
-    exp = _golden_sides(golden, idents)[ident.topic]
+    exp = sides[(ident.stage, ident.index)] = _golden_sides(golden, idents)[ident.topic]
     report.results.append(_compare(ident, bits, exp, _hex_side(result_path, bits), opt, opt.max_report, False))
 
 
-def _verify_directory(report: Report, golden, result_dir: str, stage, selector, opt: _Options) -> None:
+def _verify_directory(report: Report, golden, result_dir: str, stage, selector, opt: _Options, sides) -> None:
     """Every channel file of the result directory's output stages; one channel's error is its row."""
     if isinstance(golden, _TestbenchGolden):
         idents = golden.select(stage, selector)
@@ -513,6 +517,7 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
             bits, exp = golden.side(ident)
         else:
             bits, exp = golden.channels[ident.topic].bits, expected[ident.topic]
+        sides[(ident.stage, ident.index)] = exp
         try:
             if path is None:
                 raise IfprocError(f"missing: no {file_stem(ident)}.hex in {result_dir}")
@@ -530,6 +535,69 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
             report.saturation = [SaturationCheck("all", 0, [], sat_path, error=str(e))]
     else:
         report.notes.append(f"saturation: no {SATURATION_FILE} in {result_dir} (counters not checked)")
+
+
+# The stages whose output a stage's sample is computed from (of the same path; of its paths for beam).
+UPSTREAM = {"fir": (), "coeff": (), "product": ("fir", "coeff"), "beam": ("fir", "coeff", "product")}
+
+
+# -- what the golden knows about the differing samples ----------------------------------------------
+def _diagnose(report: Report, golden, sides: dict) -> None:
+    """Note on the first mismatch of every failing channel and on the first differing counter of
+    every point what the golden run is there and a guess of the bug's class (ifproc.formats.diagnose)."""
+    firsts = [(r.ident, r.first[0]) for r in report.results if r.first]  # Mismatch is frozen: replaced below
+    counters = [c for c in report.saturation if c.differ and not c.error]
+    if not firsts and not counters:
+        return
+    cfg = golden.config
+    if isinstance(golden, _TestbenchGolden):
+        tb = golden.tb
+        if not tb.channels("adc"):
+            report.notes.append(f"diagnosis: {golden.path} holds no ADC input (not replayed)")
+            return
+        diag = Diagnosis(cfg, tb.manifest["start_sample"], tbdir_loads(tb), lambda: _tb_input(tb))
+    else:
+        if "adc" not in golden.stages:
+            report.notes.append(f"diagnosis: {golden.path} holds no ADC input (not replayed)")
+            return
+        diag = Diagnosis(cfg, golden.start_sample, golden_loads(golden), golden.input_blocks)
+    rows = {
+        s: {i.selector: i.index for i in stage_identities(cfg, "beam" if s == "beam" else "fir")}
+        for s in {c.stage for c in counters}
+    }
+    diag.replay([(i.stage, i.index, m.sample) for i, m in firsts], whole=bool(counters))
+
+    def neighbours(stage: str, row: int, n: int):
+        side = sides.get((stage, row))
+        k = n - side.first if side is not None else -1
+        return (side.values[2 * k], side.values[2 * k + 1]) if side is not None and 0 <= k < side.n else None
+
+    first_at = {(i.stage, i.index): m.sample for i, m in firsts}
+    for r in report.results:
+        if r.first:
+            m, stage, row = r.first[0], r.ident.stage, r.ident.index
+            upstream = [
+                (s, p, first_at[(s, p)])
+                for s in UPSTREAM[stage]
+                for p in diag.paths_of(stage, row)
+                if first_at.get((s, p), m.sample + 1) <= m.sample
+            ]
+            if upstream:
+                s, p, n = min(upstream, key=lambda u: u[2])
+                note = f"downstream of stage {s}'s first mismatch (path {p}, sample {n}): look there first"
+            else:
+                note = diag.explain(stage, row, m.sample, m.expected, m.got, neighbours)
+            r.first[0] = replace(m, note=note)
+    for c in counters:
+        sel, want, got = c.differ[0]
+        c.note = diag.explain_counter(c.stage, rows[c.stage][sel], want, got)
+
+
+def _tb_input(tb: TestbenchDir):
+    """A testbench directory's ADC input as one block, ``(first input sample, rows)``, streams in row order."""
+    entries = tb.channels("adc")
+    bits = entries[0]["bits"]
+    yield entries[0]["first_sample"], [[unpack_word(w, bits) for w in tb.words(e)] for e in entries]
 
 
 def _stages_of(golden) -> list[str]:

@@ -14,12 +14,13 @@ import pytest
 
 from host.blocks import Tee
 from host.scenario import load_scenario, replace
-from host.vectors.coverage import POINT_KINDS, Coverage, classify, measure, missing
+from host.vectors.coverage import POINT_KINDS, Coverage, measure, missing
 from host.vectors.golden import run_golden
 from ifproc import ReferenceEmulator
 from ifproc.cli import main
 from ifproc.datapath.config import STAGES, Config
 from ifproc.datapath.fixed import Format, Overflow, Quantization, Requant, requantize
+from ifproc.formats.diagnose import classify
 from ifproc.formats.reader import GoldenFile
 from ifproc.formats.recorder import Recorder
 from ifproc.formats.schema import Samples

@@ -1,0 +1,384 @@
+"""What the golden side knows about a sample where a result differs, and a guess of the bug's class.
+
+`ifproc verify` hands every failing channel's first mismatch (and every saturation counter that
+differs) to :class:`Diagnosis`, which replays the golden run on the pure-Python reference
+(:class:`ifproc.ReferenceEmulator` with an observer, as host.vectors.coverage counts the corners)
+up to the last sample asked about, and says:
+
+* the corner the sample is: per component a rounding tie (by q's parity and v's sign) or a
+  saturation (which end, the most negative code), under which modes; a resampler position tie;
+  the reset sample n0; a delay or coefficient load taking effect; the start of a coefficient
+  epoch; and the delay and coefficient registers in force;
+* a guess of the class where the data allow it: the result is what another quantization or
+  overflow mode gives (a DUT that swaps SAT_ZERO and SAT_SYM, numbered as docs/fixed-point.md's
+  table once listed them, is named as such), exactly negated, conjugated, I and Q swapped, off by
+  one LSB, halved or doubled, the golden value of a neighbouring sample (a time shift) or another
+  channel's (another path or tuning);
+* for a saturation counter: the golden's count, its first event (sample, component, kind) and
+  what the DUT's count equals (events counted per sample instead of per component, WRAP's events
+  or the most negative code of SAT_SYM left out, none counted).
+
+The replay costs ~40 us per path and output sample: above :data:`MAX_REPLAY` path-samples it is
+not run, and the note says so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from ..datapath.config import STAGES, Config
+from ..datapath.fixed import Overflow, Quantization, Requant, quantize, requantize
+from ..datapath.reference import ReferenceEmulator
+
+TIE_KINDS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")  # r = h, by q's parity and v's sign
+ROUND_KINDS = ("up_pos", "up_neg", "down_pos", "down_neg")  # r > h / 0 < r < h, by v's sign
+SAT_KINDS = ("sat_low", "sat_high", "min_code")  # quantized value below / above the format, = its minimum
+TIE = {
+    (False, False): TIE_KINDS[0],
+    (True, False): TIE_KINDS[1],
+    (False, True): TIE_KINDS[2],
+    (True, True): TIE_KINDS[3],
+}
+ROUND = {(True, False): "up_pos", (True, True): "up_neg", (False, False): "down_pos", (False, True): "down_neg"}
+MAX_REPLAY = 400_000  # path-samples replayed at most (~16 s)
+MODE_CODES = ", ".join(f"{m.name}={int(m)}" for m in Overflow)
+
+
+def classify(v: int, frac_in: int, rq: Requant) -> tuple[str | None, str | None]:
+    """The corner kinds one requantization of `v` reaches.
+
+    Parameters
+    ----------
+    v : int
+        The exact value in front of the point, with `frac_in` fractional bits.
+    frac_in : int
+        Its fractional bits.
+    rq : Requant
+        The point's format and modes.
+
+    Returns
+    -------
+    tuple of (str or None, str or None)
+        The rounding kind (one of :data:`TIE_KINDS` or :data:`ROUND_KINDS`; None where no bits
+        are dropped, r = 0, or q or q + 1 lies outside the range the overflow mode keeps, i.e.
+        where the rounding does not decide the code) and the saturation kind (``'sat_low'``,
+        ``'sat_high'``, ``'min_code'`` for a quantized value equal to a signed format's minimum,
+        or None).
+    """
+    fmt = rq.format
+    s = frac_in - fmt.frac
+    x = quantize(v, s, rq.quantization)
+    hi = fmt.max_int
+    lo = -hi if rq.overflow == Overflow.SAT_SYM and fmt.signed else fmt.min_int
+    rounding = None
+    if s > 0:
+        q = v >> s
+        r = v - (q << s)
+        if r and lo <= q and q < hi:
+            h = 1 << (s - 1)
+            rounding = TIE[(bool(q & 1), v < 0)] if r == h else ROUND[(r > h, v < 0)]
+    if x < fmt.min_int:
+        return rounding, "sat_low"
+    if x > hi:
+        return rounding, "sat_high"
+    return rounding, ("min_code" if fmt.signed and x == fmt.min_int else None)
+
+
+_KIND_WORDS = {
+    "tie_even_pos": "a tie (r = h, q even, v > 0)",
+    "tie_odd_pos": "a tie (r = h, q odd, v > 0)",
+    "tie_even_neg": "a tie (r = h, q even, v < 0)",
+    "tie_odd_neg": "a tie (r = h, q odd, v < 0)",
+    "sat_low": "saturating low",
+    "sat_high": "saturating high",
+    "min_code": "the most negative code",
+}
+
+
+@dataclass
+class _Seen:
+    """What the replay observed of one (point, row, n): the exact values and codes of both components."""
+
+    values: list[int] = field(default_factory=list)
+    codes: list[int] = field(default_factory=list)
+
+
+@dataclass
+class _Counter:
+    """One saturation counter's events in the golden run (the replay's count)."""
+
+    events: int = 0
+    samples: int = 0  # output samples with at least one event
+    min_code: int = 0  # events that are SAT_SYM's most negative code
+    first: tuple[int, str, str] | None = None  # (sample, component, kind)
+    _last_n: int = -1
+
+
+class _Observer:
+    """The replay's observer: keeps what the wanted samples are, and every counter's events."""
+
+    def __init__(self, cfg: Config, wanted: set[tuple[str, int, int]]):
+        self.cfg = cfg
+        self.wanted = wanted
+        self.seen: dict[tuple[str, int, int], _Seen] = {}
+        self.positions: dict[tuple[int, int], tuple[int, int, int, bool]] = {}  # (path, n) -> tau, m, phase, tie
+        self.counters: dict[tuple[str, int], _Counter] = {}
+        self._points = dict(zip(STAGES, cfg.requant_points))
+        self._last = None  # the previous call's (point, row, n): the two components come in order
+
+    def requant(self, point: str, row: int, n: int, v: int, code: int) -> None:
+        key = (point, row, n)
+        comp = int(key == self._last)
+        self._last = key
+        if key in self.wanted:
+            seen = self.seen.setdefault(key, _Seen())
+            seen.values.append(v)
+            seen.codes.append(code)
+        pt = self._points[point]
+        _, sat = classify(v, pt.frac_in, pt.requant)
+        fmt = pt.requant.format
+        if sat and (sat != "min_code" or (pt.requant.overflow == Overflow.SAT_SYM and fmt.signed)):
+            c = self.counters.setdefault((point, row), _Counter())
+            c.events += 1
+            c.min_code += sat == "min_code"
+            if c._last_n != n:
+                c.samples += 1
+                c._last_n = n
+            if c.first is None:
+                names = ("a", "b") if point == "coeff" else ("I", "Q")
+                c.first = (n, names[comp], sat)
+
+    def position(self, path: int, n: int, tau: int, m: int, phase: int) -> None:
+        if ("fir", path, n) in self.wanted:
+            cfg = self.cfg
+            r_num, r_den = cfg.rates.ratio
+            s = r_den << cfg.delay.frac_bits
+            e = ((n * r_num % r_den) << cfg.delay.frac_bits) - r_den * tau
+            self.positions[(path, n)] = (tau, m, phase, (2 * e * cfg.fir.n_phases + s) % (2 * s) == 0)
+
+
+class Diagnosis:
+    """The golden run replayed up to the samples asked about (see the module's docstring).
+
+    Parameters
+    ----------
+    cfg : Config
+        The golden run's configuration.
+    start_sample : int
+        Its reset sample n0.
+    loads : list of (str, int, int, tuple)
+        Every register load: (``'delay'`` or ``'coeff'``, path, n_eff, registers).
+    blocks : callable
+        Returns an iterator of the ADC input blocks, ``(first input sample, samples)``, as
+        :meth:`ifproc.formats.reader.GoldenFile.input_blocks` yields them.
+    """
+
+    def __init__(self, cfg: Config, start_sample: int, loads: list, blocks: Callable):
+        self.cfg, self.n0, self.loads, self._blocks = cfg, start_sample, loads, blocks
+        self.obs: _Observer | None = None
+        self.skipped: str | None = None
+
+    def replay(self, wanted: list[tuple[str, int, int]], whole: bool = False) -> None:
+        """Run the reference through the last wanted sample (`whole`: the whole run, for counters)."""
+        cfg = self.cfg
+        paths = len(cfg.topology.paths)
+        keys = set(wanted)
+        for point, row, n in wanted:  # the position of the path (of each path of a beam)
+            keys |= {("fir", p, n) for p in self.paths_of(point, row)}
+        self.obs = _Observer(cfg, keys)
+        last = max((n for _, _, n in wanted), default=self.n0)
+        ref = ReferenceEmulator(cfg, self.n0, observer=self.obs)
+        for kind, path, n, regs in self.loads:
+            (ref.load_delay if kind == "delay" else ref.load_coeff)(path, n, *regs)
+        done = self.n0
+        for _, x in self._blocks():
+            if not whole and done > last:
+                break
+            if (done - self.n0) * paths > MAX_REPLAY:
+                self.skipped = (
+                    f"not diagnosed past sample {done} (replaying more than {MAX_REPLAY} path-samples on the "
+                    "reference is too slow; a shorter golden run, e.g. the suite's, is diagnosed whole)"
+                )
+                return
+            r = ref.process(x)
+            done = r.first_sample + r.n_samples
+
+    # -- one differing sample ---------------------------------------------------------------------
+    def explain(self, stage: str, row: int, n: int, expected, got, neighbours: Callable | None = None) -> str:
+        """A few words on sample `n` of `stage`'s row `row`: its corner, then a guess of the class.
+
+        Parameters
+        ----------
+        stage : str
+            fir, coeff, product or beam.
+        row : int
+            The path (beam for ``'beam'``).
+        n : int
+            The output sample.
+        expected, got : tuple of (int, int)
+            The golden and the result's codes.
+        neighbours : callable, optional
+            ``neighbours(stage, row, n)`` -> the golden codes of that channel and sample, or None:
+            lets the guess name a time shift or another channel's value.
+
+        Returns
+        -------
+        str
+            ``"corner: ...; guess: ..."`` (either part may be absent), or ``""``.
+        """
+        facts = self._facts(stage, row, n)
+        guess = self._guess(stage, row, n, tuple(expected), tuple(got), neighbours)
+        parts = [f"corner: {', '.join(facts)}" if facts else "corner: none (an ordinary sample)"]
+        if guess:
+            parts.append(f"guess: {guess}")
+        if self.skipped:
+            parts.append(self.skipped)
+        return "; ".join(parts)
+
+    def paths_of(self, stage: str, row: int) -> list[int]:
+        """The paths of a stage's row: the path itself, or a beam's paths."""
+        if stage != "beam":
+            return [row]
+        topo = self.cfg.topology
+        return [p for p, (a, pol, t, b) in enumerate(topo.paths) if topo.beam_index(pol, t, b) == row]
+
+    def _facts(self, stage: str, row: int, n: int) -> list[str]:
+        cfg = self.cfg
+        out = []
+        seen = self.obs.seen.get((stage, row, n)) if self.obs else None
+        pt = getattr(cfg.requant_points, stage)
+        if seen is not None:
+            names = ("a", "b") if stage == "coeff" else ("I", "Q")
+            for nm, v in zip(names, seen.values):
+                rounding, sat = classify(v, pt.frac_in, pt.requant)
+                kinds = [k for k in (rounding, sat) if k in _KIND_WORDS]
+                if kinds:
+                    out.append(f"{nm} {' and '.join(_KIND_WORDS[k] for k in kinds)} at {pt.requant.describe()}")
+        paths = self.paths_of(stage, row)
+        if n == self.n0:
+            out.append(f"the reset sample n0 = {n}")
+        for kind, word in (("delay", "delay"), ("coeff", "coefficient")):
+            at = [p for k, p, ne, _ in self.loads if k == kind and ne == n and p in paths]
+            if at:
+                out.append(f"a {word} load takes effect here (path {', '.join(map(str, at))})")
+        period = cfg.rates.coeff_period_samples
+        if stage != "fir" and n % period == 0:
+            out.append(f"a coefficient epoch starts (t = 0 of {period})")
+        elif stage != "fir" and n - self.n0 < period - self.n0 % period and self.n0 % period:
+            out.append(f"the partial first epoch after the reset (t = {n % period}, zero registers)")
+        for p in paths if stage != "coeff" else ():
+            pos = self.obs.positions.get((p, n)) if self.obs else None
+            if pos is None:
+                continue
+            tau, m, phase, tie = pos
+            d = [ld for ld in self.loads if ld[0] == "delay" and ld[1] == p and ld[2] <= n]
+            load = f" under the delay load of n_eff {d[-1][2]} (tau0 {d[-1][3][0]}, tau1 {d[-1][3][1]})" if d else ""
+            tie_s = "a position tie, " if tie else ""
+            out.append(f"path {p}: {tie_s}tau {tau}, m {m}, phase {phase}{load}")
+            break  # one path's position says enough
+        return out
+
+    def _guess(self, stage, row, n, exp, got, neighbours) -> str:
+        seen = self.obs.seen.get((stage, row, n)) if self.obs else None
+        pt = getattr(self.cfg.requant_points, stage)
+        if seen is not None and len(seen.values) == 2 and tuple(seen.codes) == exp:
+            mode = _mode_guess(seen.values, pt.frac_in, pt.requant, got)
+            if mode:
+                return mode
+        (ei, eq), (gi, gq) = exp, got
+        names = ("a", "b") if stage == "coeff" else ("I", "Q")
+        relations = [
+            ((-ei, -eq), "exactly negated"),
+            ((ei, -eq), "conjugated"),
+            ((-ei, eq), f"{names[0]} negated"),
+            ((eq, ei), f"{names[0]} and {names[1]} swapped"),
+            ((-eq, ei), "rotated by +90 degrees (times j)"),
+            ((eq, -ei), "rotated by -90 degrees (times -j)"),
+            ((ei >> 1, eq >> 1), "halved"),
+            ((ei * 2, eq * 2), "doubled"),
+        ]
+        for value, words in relations:
+            if got == value and got != exp:
+                return f"the golden value {words}"
+        if max(abs(gi - ei), abs(gq - eq)) == 1:
+            return "off by one LSB" + (" at a rounding tie: the rounding mode" if _has_tie(seen, pt) else "")
+        if neighbours is not None:
+            for k in (1, -1, 2, -2):
+                if neighbours(stage, row, n + k) == got:
+                    return f"the golden value of sample {n + k} ({'late' if k < 0 else 'early'} by {abs(k)})"
+            rows = len(self.cfg.topology.paths) if stage != "beam" else self.cfg.topology.n_beams
+            for r in range(rows):
+                if r != row and neighbours(stage, r, n) == got:
+                    return f"the golden value of {'beam' if stage == 'beam' else 'path'} {r} at this sample"
+        return ""
+
+    # -- saturation counters ---------------------------------------------------------------------
+    def explain_counter(self, stage: str, row: int, expected: int, got: int) -> str:
+        """The golden's events of one counter and what the DUT's count equals (see the module docstring)."""
+        c = self.obs.counters.get((stage, row), _Counter()) if self.obs else _Counter()
+        if self.skipped:
+            return self.skipped
+        if c.first is None:
+            head = "the golden counts no event here"
+        else:
+            n, comp, kind = c.first
+            head = f"the golden's first event at sample {n} ({comp} {_KIND_WORDS[kind]})"
+        ovf = getattr(self.cfg.requant_points, stage).requant.overflow
+        guesses = [
+            (got == c.samples and c.samples != c.events, "counts samples with an event, not components"),
+            (got == 0 and c.events > 0 and ovf == Overflow.WRAP, "WRAP's events not counted"),
+            (got == 0 and c.events > 0 and ovf != Overflow.WRAP, "counts nothing"),
+            (got == c.events - c.min_code and c.min_code, "leaves out SAT_SYM's most negative code"),
+        ]
+        guess = next((words for ok, words in guesses if ok), "")
+        return head + (f"; guess: {guess}" if guess else "")
+
+
+def _has_tie(seen: _Seen | None, pt) -> bool:
+    return seen is not None and any(
+        (classify(v, pt.frac_in, pt.requant)[0] or "").startswith("tie") for v in seen.values
+    )
+
+
+def _mode_guess(values: list[int], frac_in: int, rq: Requant, got: tuple[int, int]) -> str:
+    """Which other modes reproduce `got` from the exact values: one mode changed first."""
+    fmt = rq.format
+
+    def gives(q: Quantization, o: Overflow) -> bool:
+        return tuple(requantize(v, frac_in, Requant(fmt, q, o))[0] for v in values) == tuple(got)
+
+    same_q = [o for o in Overflow if o != rq.overflow and gives(rq.quantization, o)]
+    same_o = [q for q in Quantization if q != rq.quantization and gives(q, rq.overflow)]
+    if same_q and not same_o:
+        names = " or ".join(o.name for o in same_q)
+        pair = {Overflow.SAT_ZERO, Overflow.SAT_SYM}
+        swap = rq.overflow in pair and any(o in pair for o in same_q)
+        note = (
+            f" (codes {MODE_CODES}: a DUT that numbers SAT_ZERO and SAT_SYM the other way round swaps them)"
+            if swap
+            else ""
+        )
+        return f"what overflow mode {names} gives where the configuration says {rq.overflow.name}{note}"
+    if same_o and not same_q:
+        return (
+            f"what quantization mode {' or '.join(q.name for q in same_o)} gives where the configuration says "
+            f"{rq.quantization.name}"
+        )
+    both = [f"{q.name}/{o.name}" for q in Quantization for o in Overflow if gives(q, o)]
+    if both and not same_q and not same_o:
+        return f"what {' or '.join(both[:3])} gives where the configuration says {rq.describe().split(' ')[1]}"
+    return ""
+
+
+def golden_loads(golden) -> list[tuple[str, int, int, tuple]]:
+    """Every register load of a GoldenFile as :class:`Diagnosis` takes them."""
+    out = [("delay", d["path"], d["n"], (d["tau0"], d["tau1"])) for d in golden.register_loads("delay")]
+    out += [("coeff", c["path"], c["n"], (c["a0"], c["a1"], c["b0"], c["b1"])) for c in golden.register_loads("coeff")]
+    return out
+
+
+def tbdir_loads(tb) -> list[tuple[str, int, int, tuple]]:
+    """Every register load of a TestbenchDir as :class:`Diagnosis` takes them."""
+    order = {"delay": ("tau0", "tau1"), "coeff": ("a0", "a1", "b0", "b1")}
+    return [(ld.kind, ld.path, ld.n_eff, tuple(ld.fields[f] for f in order[ld.kind])) for ld in tb.register_loads()]

@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run lint test test-fast bench clean simulators
+.PHONY: run lint test test-fast bench clean simulators mutants
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,11 @@ simulators:
 	  command -v iverilog >/dev/null 2>&1 || echo "make: without iverilog the RTL tests (tests/rtl) are skipped"; \
 	  command -v ghdl >/dev/null 2>&1 || echo "make: without ghdl the VHDL package test" \
 	    "(tests/formats/test_export_testbench.py) is skipped"; }
+
+# The mutation catalogue of the reference RTL (tests/rtl/mutants.py): every injected bug on every
+# golden-suite file under Icarus (~20 min); rewrites the table of docs/rtl.md.
+mutants: $(STAMP) simulators
+	$(BIN)/python tests/rtl/mutants.py --table docs/rtl.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --sweep --json out/bench.json

@@ -1,0 +1,59 @@
+"""Mutation testing of the reference RTL (tests/rtl/mutants.py, docs/rtl.md): the unmodified RTL is
+bit-exact on every file of the golden suite, and one injected bug of each class is caught by the
+suite file the catalogue names, with a first line that names stage, path, sample and corner."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from mutants import CATALOGUE, IN_MAKE_TEST, RTL_DIR, SUITE_ORDER, TABLE_BEGIN, TABLE_END, run_mutant, testbench_dir
+
+from ifproc.testbench.runner import run
+
+pytestmark = pytest.mark.slow
+BY_NAME = {m.name: m for m in CATALOGUE}
+DOCS = RTL_DIR.parent / "docs" / "rtl.md"
+
+
+@pytest.fixture(scope="session")
+def suite_tb(tmp_path_factory):
+    """suite_tb(name): the suite file exported as a testbench directory (once per session)."""
+    root = str(tmp_path_factory.mktemp("suite_tb"))
+    return lambda name: testbench_dir(name, root)
+
+
+@pytest.mark.parametrize("name", [f for f in SUITE_ORDER if f != "corners"])  # corners: test_reference_rtl.py
+def test_the_reference_rtl_is_bit_exact_on_every_suite_file(name, suite_tb, iverilog, tmp_path):
+    report = run(suite_tb(name), str(tmp_path), str(RTL_DIR))
+    assert report.ok, report.summary()
+    assert all(v["mismatches"] == 0 and v["compared"] == report.outputs_expected for v in report.stages.values())
+
+
+@pytest.mark.parametrize("name", IN_MAKE_TEST)
+def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path):
+    m = BY_NAME[name]
+    caught, line = run_mutant(m, suite_tb(m.caught_by), str(tmp_path))
+    assert caught, f"{m.define} passes {m.caught_by}"
+    if line.startswith("SATURATION"):  # a counter bug: the outputs are bit-exact
+        assert re.match(r"SATURATION \w+: \d+ of \d+ counters differ, first \S+: expected \d+, got \d+; ", line), line
+        assert "the golden's first event at sample" in line and "guess:" in line, line
+    else:
+        assert re.match(r"MISMATCH stage \w+, (path|beam) \(.*\), sample \d+ ", line), line
+        assert "; corner: " in line, line  # what the golden knows about the sample
+    if name == "OVF_CODES_DOCS":  # the docs' old numbering of the overflow modes: named as such
+        assert "a DUT that numbers SAT_ZERO and SAT_SYM the other way round swaps them" in line, line
+
+
+def test_the_catalogue_is_the_rtl_s_and_the_docs_table_lists_every_mutant_caught():
+    in_rtl = {n for p in RTL_DIR.glob("*.sv") for n in re.findall(r"IFPROC_INJECT_(\w+)", p.read_text())}
+    assert in_rtl == set(BY_NAME) and len(CATALOGUE) >= 30
+    assert set(IN_MAKE_TEST) <= set(BY_NAME) and all(m.caught_by in SUITE_ORDER for m in CATALOGUE)
+    doc = DOCS.read_text()
+    table = doc.split(TABLE_BEGIN, 1)[1].split(TABLE_END, 1)[0]
+    rows = {r.group(1): r.group(2) for r in re.finditer(r"^\| `(\w+)` \|[^|]*\|[^|]*\| ([^|]*) \|", table, re.M)}
+    assert set(rows) == set(BY_NAME), "run `make mutants` to rewrite the table of docs/rtl.md"
+    for name, caught in rows.items():
+        assert f"**{BY_NAME[name].caught_by}**" in caught, (
+            f"{name}: {caught} (the catalogue: {BY_NAME[name].caught_by})"
+        )

@@ -16,7 +16,7 @@ Layout and import rules (tests/test_layout.py reads the imports from the source 
   `emulator`); `fir_design` designs the default FIR table.  It imports only itself, `errors` and
   `_version`.
 * ``ifproc.formats``: the golden-vector files (MCAP `schema`, `recorder`, `reader`, `export`,
-  `verify` and its `report`) and the testbench directory exported from them (`testbench` writes
+  `verify`, its `report` and `diagnose`) and the testbench directory exported from them (`testbench` writes
   it, `hdl` its configuration packages, `tbdir` its format and reader).  They import
   `errors`, `_version`, `files` and the warp-free part of the datapath (`fixed`, `config`), never warp
   or a kernel module, and hand out plain buffers

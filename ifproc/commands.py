@@ -138,6 +138,7 @@ def _verify_args(args) -> dict:
 def cmd_verify(args) -> int:
     """Compare RTL output with a golden file; print mismatches, a table for several channels, a
     summary; exit 0 (bit-exact), 1 (samples or counters differ) or 2 (bad input)."""
+    from .datapath.reference import ReferenceEmulator
     from .formats.report import Report, write_junit
     from .formats.verify import verify
 
@@ -145,7 +146,7 @@ def cmd_verify(args) -> int:
         check_output_file(args.junit, "--junit")
     try:
         opts = _verify_args(args)
-        rep = verify(args.golden, args.result, args.stage, _selector(args), **opts)
+        rep = verify(args.golden, args.result, args.stage, _selector(args), **opts, reference=ReferenceEmulator)
     except Exception as e:  # an interrupt writes nothing more: the previous report stays
         if args.junit:  # CI reads the report even when the comparison could not run
             kind = "internal-error" if exit_code(e) == EXIT_INTERNAL else "bad-input"

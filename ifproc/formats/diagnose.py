@@ -1,9 +1,9 @@
 """What the golden side knows about a sample where a result differs, and a guess of the bug's class.
 
 `ifproc verify` hands every failing channel's first mismatch (and every saturation counter that
-differs) to :class:`Diagnosis`, which replays the golden run on the pure-Python reference
-(:class:`ifproc.ReferenceEmulator` with an observer, as host.vectors.coverage counts the corners)
-up to the last sample asked about, and says:
+differs) to :class:`Diagnosis`, which replays the golden run on the pure-Python reference model
+(:class:`ifproc.ReferenceEmulator`, given by the caller: the file formats load no emulator) with an
+observer, as host.vectors.coverage counts the corners, up to the last sample asked about, and says:
 
 * the corner the sample is: per component a rounding tie (by q's parity and v's sign) or a
   saturation (which end, the most negative code), under which modes; a resampler position tie;
@@ -18,8 +18,8 @@ up to the last sample asked about, and says:
   what the DUT's count equals (events counted per sample instead of per component, WRAP's events
   or the most negative code of SAT_SYM left out, none counted).
 
-The replay costs ~40 us per path and output sample: above :data:`MAX_REPLAY` path-samples it is
-not run, and the note says so.
+The replay costs ~50 us per path and output sample: above :data:`MAX_REPLAY` path-samples (every
+file of the golden suite is below) it is not run, and the note says so.
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 
 from ..datapath.config import STAGES, Config
 from ..datapath.fixed import Overflow, Quantization, Requant, quantize, requantize
-from ..datapath.reference import ReferenceEmulator
 
 TIE_KINDS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")  # r = h, by q's parity and v's sign
 ROUND_KINDS = ("up_pos", "up_neg", "down_pos", "down_neg")  # r > h / 0 < r < h, by v's sign
@@ -41,7 +40,7 @@ TIE = {
     (True, True): TIE_KINDS[3],
 }
 ROUND = {(True, False): "up_pos", (True, True): "up_neg", (False, False): "down_pos", (False, True): "down_neg"}
-MAX_REPLAY = 400_000  # path-samples replayed at most (~16 s)
+MAX_REPLAY = 40_000  # path-samples replayed at most (~2 s; corners is 32,912)
 MODE_CODES = ", ".join(f"{m.name}={int(m)}" for m in Overflow)
 
 
@@ -172,35 +171,46 @@ class Diagnosis:
     blocks : callable
         Returns an iterator of the ADC input blocks, ``(first input sample, samples)``, as
         :meth:`ifproc.formats.reader.GoldenFile.input_blocks` yields them.
+    reference : callable
+        The reference model's class, :class:`ifproc.ReferenceEmulator` (called as
+        ``reference(cfg, start_sample, observer=...)``).
     """
 
-    def __init__(self, cfg: Config, start_sample: int, loads: list, blocks: Callable):
+    def __init__(self, cfg: Config, start_sample: int, loads: list, blocks: Callable, reference: Callable):
         self.cfg, self.n0, self.loads, self._blocks = cfg, start_sample, loads, blocks
+        self._reference = reference
         self.obs: _Observer | None = None
         self.skipped: str | None = None
+        self._x: list[list[tuple[int, int]]] = []  # the replayed input, per stream, from m0 = q(n0)
 
-    def replay(self, wanted: list[tuple[str, int, int]], whole: bool = False) -> None:
-        """Run the reference through the last wanted sample (`whole`: the whole run, for counters)."""
+    def replay(self, wanted: list[tuple[str, int, int]], until: int) -> None:
+        """Run the reference model through output sample `until` (the last wanted one, or the run's
+        last for the counters), observing the `wanted` (point, row, n); not at all, and said so in
+        every note, when that is more than :data:`MAX_REPLAY` path-samples."""
         cfg = self.cfg
         paths = len(cfg.topology.paths)
+        if (until + 1 - self.n0) * paths > MAX_REPLAY:
+            self.skipped = (
+                f"not diagnosed (replaying the golden run to sample {until} on the reference model is more than "
+                f"{MAX_REPLAY} path-samples: a short golden run, e.g. the suite's, is diagnosed)"
+            )
+            return
         keys = set(wanted)
-        for point, row, n in wanted:  # the position of the path (of each path of a beam)
-            keys |= {("fir", p, n) for p in self.paths_of(point, row)}
+        for point, row, n in wanted:  # a path's three stages; a beam's: every path's
+            keys |= {
+                (s, p, n) for s in STAGES[:3] for p in (self.paths_of(point, row) if point != "beam" else range(paths))
+            }
         self.obs = _Observer(cfg, keys)
-        last = max((n for _, _, n in wanted), default=self.n0)
-        ref = ReferenceEmulator(cfg, self.n0, observer=self.obs)
+        ref = self._reference(cfg, self.n0, observer=self.obs)
         for kind, path, n, regs in self.loads:
             (ref.load_delay if kind == "delay" else ref.load_coeff)(path, n, *regs)
         done = self.n0
+        self._x = [[] for _ in range(cfg.topology.n_streams)]
         for _, x in self._blocks():
-            if not whole and done > last:
+            if done > until:
                 break
-            if (done - self.n0) * paths > MAX_REPLAY:
-                self.skipped = (
-                    f"not diagnosed past sample {done} (replaying more than {MAX_REPLAY} path-samples on the "
-                    "reference is too slow; a shorter golden run, e.g. the suite's, is diagnosed whole)"
-                )
-                return
+            for stream, row in zip(self._x, x.tolist() if hasattr(x, "tolist") else x):
+                stream.extend((int(i), int(q)) for i, q in row)
             r = ref.process(x)
             done = r.first_sample + r.n_samples
 
@@ -227,13 +237,13 @@ class Diagnosis:
         str
             ``"corner: ...; guess: ..."`` (either part may be absent), or ``""``.
         """
+        if self.skipped:
+            return self.skipped
         facts = self._facts(stage, row, n)
         guess = self._guess(stage, row, n, tuple(expected), tuple(got), neighbours)
         parts = [f"corner: {', '.join(facts)}" if facts else "corner: none (an ordinary sample)"]
         if guess:
             parts.append(f"guess: {guess}")
-        if self.skipped:
-            parts.append(self.skipped)
         return "; ".join(parts)
 
     def paths_of(self, stage: str, row: int) -> list[int]:
@@ -286,6 +296,11 @@ class Diagnosis:
             mode = _mode_guess(seen.values, pt.frac_in, pt.requant, got)
             if mode:
                 return mode
+        what_if = {"fir": self._fir_what_if, "coeff": self._coeff_what_if, "product": self._product_what_if}
+        if seen is not None or stage == "beam":
+            found = (what_if.get(stage) or self._beam_what_if)(row, n, got)
+            if found:
+                return f"what the {stage} gives with {found}"
         (ei, eq), (gi, gq) = exp, got
         names = ("a", "b") if stage == "coeff" else ("I", "Q")
         relations = [
@@ -311,6 +326,143 @@ class Diagnosis:
             for r in range(rows):
                 if r != row and neighbours(stage, r, n) == got:
                     return f"the golden value of {'beam' if stage == 'beam' else 'path'} {r} at this sample"
+        return ""
+
+    # -- what-if: the stage's formula (docs/fixed-point.md sections 4-8) with one thing wrong ----------
+    # Evaluated here for a few samples, from the replayed input, registers and codes (the datapath's
+    # stage modules load warp, which the file formats do not).
+    def _codes(self, stage: str, row: int, n: int) -> tuple[int, ...] | None:
+        seen = self.obs.seen.get((stage, row, n)) if self.obs else None
+        return tuple(seen.codes) if seen is not None and len(seen.codes) == 2 else None
+
+    def _load(self, kind: str, path: int, n: int, back: int = 0):
+        """The load of `kind` in force for `path` at `n` (`back` = 1: the one before it), or None."""
+        loads = [ld for ld in self.loads if ld[0] == kind and ld[1] == path and ld[2] <= n]
+        return loads[-1 - back] if len(loads) > back else None
+
+    def _position(self, n: int, tau: int) -> tuple[int, int]:
+        cfg = self.cfg
+        r_num, r_den = cfg.rates.ratio
+        fb, nph = cfg.delay.frac_bits, cfg.fir.n_phases
+        q, r = divmod(n * r_num, r_den)
+        s = r_den << fb
+        u = (2 * ((r << fb) - r_den * tau) * nph + s) // (2 * s)
+        return q + u // nph, u % nph
+
+    def _fir(self, stream: int, m: int, row: list[int]) -> tuple[int, int]:
+        pt = self.cfg.requant_points.fir
+        m0 = self.n0 * self.cfg.rates.ratio[0] // self.cfg.rates.ratio[1]
+        xs = self._x[stream]
+        window = [xs[j - m0] if 0 <= j - m0 < len(xs) else (0, 0) for j in range(m - 3, m + 5)]
+        return tuple(requantize(sum(h * w[c] for h, w in zip(row, window)), pt.frac_in, pt.requant)[0] for c in (0, 1))
+
+    def _fir_what_if(self, p: int, n: int, got) -> str:
+        cfg, topo = self.cfg, self.cfg.topology
+        pos = self.obs.positions.get((p, n)) if self.obs else None
+        if pos is None:
+            return ""
+        tau, m, phase, tie = pos
+        a, pol, t, _ = topo.paths[p]
+        stream, table, nph = topo.stream_index(a, pol, t), cfg.fir_table, cfg.fir.n_phases
+        cands = []
+        d, rs = self._load("delay", p, n), cfg.delay.rate_shift
+        if d is not None:
+            n_eff, (tau0, tau1), k = d[2], d[3], n - d[2]
+            prev = self._load("delay", p, n, back=1)
+            taus = [
+                ("the delay rounded instead of floored", tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs)),
+                ("tau1 aligned with rate_shift - 1 (the rate doubled)", tau0 + ((tau1 * k) >> max(0, rs - 1))),
+                ("tau1 aligned with rate_shift + 1 (the rate halved)", tau0 + ((tau1 * k) >> (rs + 1))),
+                ("tau1's sign lost", tau0 + ((abs(tau1) * k) >> rs)),
+                ("the delay load of n_eff " + f"{n_eff} not in force (tau = 0, the reset's register)", 0),
+            ]
+            if prev is not None:
+                taus.append(
+                    (
+                        f"the previous delay load (n_eff {prev[2]}) still in force",
+                        prev[3][0] + ((prev[3][1] * (n - prev[2])) >> rs),
+                    )
+                )
+            cands += [(w, self._position(n, v), table) for w, v in taus if v != tau]
+        if tie:
+            u = m * nph + phase - 1
+            cands.append(("the position tie rounded down", (u // nph, u % nph), table))
+        cands += [
+            ("the FIR window one input sample late", (m + 1, phase), table),
+            ("the FIR window one input sample early", (m - 1, phase), table),
+            ("the table row mirrored (n_phases - 1 - phase)", (m, nph - 1 - phase), table),
+            ("the taps reversed", (m, phase), [row[::-1] for row in table]),
+        ]
+        hits = [
+            f"{words} (m {m_}, phase {ph} instead of m {m}, phase {phase})"
+            for words, (m_, ph), tab in cands
+            if self._fir(stream, m_, tab[ph]) == tuple(got)
+        ]
+        if hits:  # several wrong delays can give the same position at the first sample that differs
+            return " or ".join(hits[:3])
+        if topo.n_tunings == 2 and self._fir(topo.stream_index(a, pol, 1 - t), m, table[phase]) == tuple(got):
+            return f"the input of the other tuning (stream {topo.stream_index(a, pol, 1 - t)}, not {stream})"
+        return ""
+
+    def _coeff_what_if(self, p: int, n: int, got) -> str:
+        cfg = self.cfg
+        period, ss = cfg.rates.coeff_period_samples, cfg.coeff.slope_shift
+        pt = cfg.requant_points.coeff
+        ld = self._load("coeff", p, n)
+        regs, t = (ld[3] if ld is not None else (0, 0, 0, 0)), n % period
+        a0, a1, b0, b1 = regs
+        prev = self._load("coeff", p, n, back=1)
+        cands = [
+            ("the slope one sample late", regs, max(0, t - 1)),
+            ("the slope one sample early", regs, t + 1),
+            ("a1 and b1 swapped", (a0, b1, b0, a1), t),
+            ("the reset's zero registers", (0, 0, 0, 0), t),
+            ("t counted from the reset at n0", regs, (n - self.n0) % period),
+        ]
+        if ld is not None:
+            cands.append((f"the accumulator not restarted since the load at n_eff {ld[2]}", regs, n - ld[2]))
+        if prev is not None:
+            cands.append((f"the previous coefficient load (n_eff {prev[2]}) still in force", prev[3], t))
+        hits = [
+            words
+            for words, (r0a, r1a, r0b, r1b), tt in cands
+            if tuple(requantize((r0 << ss) + r1 * tt, pt.frac_in, pt.requant)[0] for r0, r1 in ((r0a, r1a), (r0b, r1b)))
+            == tuple(got)
+        ]
+        return " or ".join(hits[:3])
+
+    def _product_what_if(self, p: int, n: int, got) -> str:
+        x, c = self._codes("fir", p, n), self._codes("coeff", p, n)
+        if x is None or c is None:
+            return ""
+        pt = self.cfg.requant_points.product
+        (xi, xq), (a, b) = x, c
+        cands = [
+            ("y times the conjugate coefficient", (xi * a + xq * b, xq * a - xi * b)),
+            ("the coefficient's a and b swapped", (xi * b - xq * a, xi * a + xq * b)),
+            ("the FIR output's I and Q swapped", (xq * a - xi * b, xq * b + xi * a)),
+            ("the imaginary part's sign flipped", (xi * a - xq * b, -(xi * b + xq * a))),
+        ]
+        for words, (re, im) in cands:
+            if tuple(requantize(v, pt.frac_in, pt.requant)[0] for v in (re, im)) == tuple(got):
+                return words
+        return ""
+
+    def _beam_what_if(self, j: int, n: int, got) -> str:
+        pt = self.cfg.requant_points.beam
+        members = self.paths_of("beam", j)
+        products = {p: self._codes("product", p, n) for p in range(len(self.cfg.topology.paths))}
+        if any(v is None for v in products.values()):
+            return ""
+
+        def beam(paths) -> tuple[int, int]:
+            return tuple(requantize(sum(products[p][c] for p in paths), pt.frac_in, pt.requant)[0] for c in (0, 1))
+
+        for q in products:
+            if q not in members and beam([*members, q]) == tuple(got):
+                return f"path {q} summed too (the beam's subset is paths {members})"
+            if q in members and len(members) > 1 and beam([p for p in members if p != q]) == tuple(got):
+                return f"path {q} left out (the beam's subset is paths {members})"
         return ""
 
     # -- saturation counters ---------------------------------------------------------------------

@@ -343,6 +343,7 @@ def verify(
     allow_partial: bool = False,
     find_latency: int | None = None,
     allow_extra: bool = False,
+    reference=None,
 ) -> Report:
     """Compare an RTL simulation's output with a golden file, sample by sample (``ifproc verify``).
 
@@ -380,6 +381,11 @@ def verify(
         A directory result: channel files that the golden side has no channel for
         (:func:`extra_files`) are noted and ignored.  Default False: each is an error
         (:attr:`Report.extra`).
+    reference : class, optional
+        :class:`ifproc.ReferenceEmulator` (the command line passes it): the first mismatch of every
+        failing channel, and the first differing counter of each point, are then noted with what
+        the golden run is there and a guess of the bug's class (:mod:`ifproc.formats.diagnose`).
+        Default None: not diagnosed (this package loads no emulator).
 
     Returns
     -------
@@ -409,7 +415,8 @@ def verify(
         _verify_directory(report, golden, result_path, stage, selector, opt, sides)
     else:
         _verify_file(report, golden, result_path, stage, selector, opt, sides)
-    _diagnose(report, golden, sides)
+    if reference is not None:
+        _diagnose(report, golden, sides, reference)
     report.seconds = time.perf_counter() - t0
     return report
 
@@ -542,7 +549,7 @@ UPSTREAM = {"fir": (), "coeff": (), "product": ("fir", "coeff"), "beam": ("fir",
 
 
 # -- what the golden knows about the differing samples ----------------------------------------------
-def _diagnose(report: Report, golden, sides: dict) -> None:
+def _diagnose(report: Report, golden, sides: dict, reference) -> None:
     """Note on the first mismatch of every failing channel and on the first differing counter of
     every point what the golden run is there and a guess of the bug's class (ifproc.formats.diagnose)."""
     firsts = [(r.ident, r.first[0]) for r in report.results if r.first]  # Mismatch is frozen: replaced below
@@ -555,17 +562,20 @@ def _diagnose(report: Report, golden, sides: dict) -> None:
         if not tb.channels("adc"):
             report.notes.append(f"diagnosis: {golden.path} holds no ADC input (not replayed)")
             return
-        diag = Diagnosis(cfg, tb.manifest["start_sample"], tbdir_loads(tb), lambda: _tb_input(tb))
+        diag = Diagnosis(cfg, tb.manifest["start_sample"], tbdir_loads(tb), lambda: _tb_input(tb), reference)
     else:
         if "adc" not in golden.stages:
             report.notes.append(f"diagnosis: {golden.path} holds no ADC input (not replayed)")
             return
-        diag = Diagnosis(cfg, golden.start_sample, golden_loads(golden), golden.input_blocks)
+        diag = Diagnosis(cfg, golden.start_sample, golden_loads(golden), golden.input_blocks, reference)
     rows = {
         s: {i.selector: i.index for i in stage_identities(cfg, "beam" if s == "beam" else "fir")}
         for s in {c.stage for c in counters}
     }
-    diag.replay([(i.stage, i.index, m.sample) for i, m in firsts], whole=bool(counters))
+    end = max(side.first + side.n for side in sides.values()) - 1
+    diag.replay(
+        [(i.stage, i.index, m.sample) for i, m in firsts], end if counters else max(m.sample for _, m in firsts)
+    )
 
     def neighbours(stage: str, row: int, n: int):
         side = sides.get((stage, row))
@@ -593,11 +603,14 @@ def _diagnose(report: Report, golden, sides: dict) -> None:
         c.note = diag.explain_counter(c.stage, rows[c.stage][sel], want, got)
 
 
-def _tb_input(tb: TestbenchDir):
-    """A testbench directory's ADC input as one block, ``(first input sample, rows)``, streams in row order."""
+def _tb_input(tb: TestbenchDir, block: int = 512):
+    """A testbench directory's ADC input in blocks of `block` samples, ``(first input sample, rows)``,
+    streams in row order (the replay stops after the last sample it needs)."""
     entries = tb.channels("adc")
-    bits = entries[0]["bits"]
-    yield entries[0]["first_sample"], [[unpack_word(w, bits) for w in tb.words(e)] for e in entries]
+    bits, m0 = entries[0]["bits"], entries[0]["first_sample"]
+    rows = [[unpack_word(w, bits) for w in tb.words(e)] for e in entries]
+    for k in range(0, len(rows[0]), block):
+        yield m0 + k, [r[k : k + block] for r in rows]
 
 
 def _stages_of(golden) -> list[str]:

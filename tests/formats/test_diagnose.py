@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from ifproc import Config
+from ifproc import Config, ReferenceEmulator
 from ifproc.datapath.fixed import Format, Overflow, Quantization, Requant
 from ifproc.formats.diagnose import Diagnosis, _mode_guess, golden_loads
 from ifproc.formats.reader import GoldenFile
@@ -53,7 +53,7 @@ def _dut(tb_dir: str, tmp_path, edits: dict) -> str:
 def test_a_rounding_tie_off_by_one_names_the_tie_and_the_mode(corners_tb, tmp_path):
     """The coefficient bug of docs/rtl.md: b at sample 769 of path 1/X/0/0 rounded up at a tie."""
     dut = _dut(corners_tb, tmp_path, {("coeff_a1_X_t0_b0", 769): (-36044, 29491)})
-    rep = verify(corners_tb, dut)
+    rep = verify(corners_tb, dut, reference=ReferenceEmulator)
     assert rep.exit_code == 1 and len(rep.first) == 1
     line = rep.first[0].describe()
     assert "sample 769" in line and "b a tie (r = h, q even, v > 0) at s18.16 RND_CONV/SAT" in line, line
@@ -62,20 +62,27 @@ def test_a_rounding_tie_off_by_one_names_the_tie_and_the_mode(corners_tb, tmp_pa
 
 def test_a_sample_after_an_upstream_mismatch_points_there(modes_tb, tmp_path):
     dut = _dut(modes_tb, tmp_path, {("coeff_a1_X_t0_b0", 300): (5, 5), ("product_a1_X_t0_b0", 301): (0, 7)})
-    lines = [m.describe() for m in verify(modes_tb, dut).first]
+    lines = [m.describe() for m in verify(modes_tb, dut, reference=ReferenceEmulator).first]
     assert lines[1].startswith("stage product, path (antenna 1, pol X, tuning 0, beam 0), sample 301")
     assert lines[1].endswith("downstream of stage coeff's first mismatch (path 1, sample 300): look there first")
 
 
 def test_every_failing_channel_gets_its_first_sample_whatever_max_report(modes_tb, tmp_path):
     stems = ("fir_a0_X_t0_b0", "fir_a1_X_t0_b0", "fir_a1_X_t0_b1")
-    rep = verify(modes_tb, _dut(modes_tb, tmp_path, {(s, 500 + k): (1, 1) for k, s in enumerate(stems)}), max_report=1)
+    rep = verify(
+        modes_tb,
+        _dut(modes_tb, tmp_path, {(s, 500 + k): (1, 1) for k, s in enumerate(stems)}),
+        max_report=1,
+        reference=ReferenceEmulator,
+    )
     assert [m.sample for m in rep.first] == [500, 501, 502]
     assert all("; corner: " in m.describe() for m in rep.first)
 
 
 def test_value_relations_are_named():
-    d = Diagnosis(Config(), 0, [], lambda: iter(()))  # not replayed: the relations need only the values
+    d = Diagnosis(
+        Config(), 0, [], lambda: iter(()), ReferenceEmulator
+    )  # not replayed: the relations need only the values
     cases = [
         ((5, -7), (-5, 7), "the golden value exactly negated"),
         ((5, -7), (5, 7), "the golden value conjugated"),
@@ -103,8 +110,8 @@ def test_the_overflow_guess_names_the_sat_zero_sat_sym_swap():
 
 def test_a_counter_that_counts_samples_is_named(fixtures_dir):
     g = GoldenFile(str(fixtures_dir / "golden" / "suite" / "modes_0.mcap"))
-    d = Diagnosis(g.config, g.start_sample, golden_loads(g), g.input_blocks)
-    d.replay([], whole=True)
+    d = Diagnosis(g.config, g.start_sample, golden_loads(g), g.input_blocks, ReferenceEmulator)
+    d.replay([], g.start_sample + 1026)  # the whole run, for the counters
     want = dict(enumerate(json.loads(g.metadata["ifproc-golden-end"]["saturation"])["coeff"]))
     row = next(r for r, n in want.items() if n)
     c = d.obs.counters[("coeff", row)]

@@ -31,12 +31,14 @@ TABLE_END = "<!-- mutants: end -->"
 
 @dataclass(frozen=True)
 class Mutant:
-    """One injected bug: its define's NAME, its class, what it does, the suite file that catches it."""
+    """One injected bug: its define's NAME, its class, what it does, the suite file that catches it
+    and words that the first line of `ifproc verify`'s report on that file holds (what names the bug)."""
 
     name: str
     bug_class: str
     what: str
     caught_by: str
+    named: str
 
     @property
     def define(self) -> str:
@@ -44,41 +46,171 @@ class Mutant:
 
 
 CATALOGUE = (
-    Mutant("TRN_ROUNDS", "quantization mode", "TRN rounds half up", "modes_0"),
-    Mutant("TRN_ZERO_FLOORS", "quantization mode", "TRN_ZERO floors negative values", "modes_1"),
-    Mutant("RND_TIES_DOWN", "quantization mode", "RND's ties go down", "modes_0"),
-    Mutant("RND_ZERO_TIES_SIGN", "quantization mode", "RND_ZERO's ties away from zero", "modes_1"),
-    Mutant("RND_INF_TIES_SIGN", "quantization mode", "RND_INF's ties toward zero", "modes_0"),
-    Mutant("RND_MIN_INF_TIES_UP", "quantization mode", "RND_MIN_INF's ties go up", "modes_1"),
-    Mutant("RND_CONV_TIES_ODD", "quantization mode", "RND_CONV's ties to odd", "modes_0"),
-    Mutant("COEFF_RND", "quantization mode", "the coefficient rounds RND where RND_CONV", "modes_4"),
-    Mutant("SAT_SYM_LOW", "overflow mode", "SAT_SYM's low bound -2^(B-1), not -hi", "modes_0"),
-    Mutant("SAT_ZERO_CLAMPS", "overflow mode", "SAT_ZERO clamps as SAT", "modes_0"),
-    Mutant("WRAP_SATURATES", "overflow mode", "WRAP clamps as SAT", "modes_0"),
-    Mutant("OVF_CODES_DOCS", "overflow mode", "overflow codes numbered SAT, SAT_SYM, SAT_ZERO, WRAP", "modes_0"),
-    Mutant("PRODUCT_WRAP", "overflow mode", "the product wraps where SAT", "modes_2"),
-    Mutant("WRAP_UNCOUNTED", "saturation counter", "WRAP's events not counted", "modes_0"),
-    Mutant("SAT_SYM_MIN_UNCOUNTED", "saturation counter", "SAT_SYM's most negative code not counted", "modes_0"),
-    Mutant("SAT_COUNT_PER_SAMPLE", "saturation counter", "one event per sample, not per component", "modes_0"),
-    Mutant("COEFF_SAT_UNCOUNTED", "saturation counter", "the coefficient's events never counted", "modes_0"),
-    Mutant("DELAY_ROUNDED", "delay accumulator", "tau rounded, not floored", "modes_1"),
-    Mutant("RATE_SHIFT_OFF_BY_ONE", "delay accumulator", "tau1 aligned with rate_shift - 1", "modes_0"),
-    Mutant("RATE_SIGN_LOST", "delay accumulator", "|tau1| for tau1", "modes_0"),
-    Mutant("DELAY_TACC_CARRIED", "delay accumulator", "the accumulator's low part kept across loads", "modes_1"),
-    Mutant("POSITION_TIES_DOWN", "resampler position", "position ties rounded down", "corners"),
-    Mutant("PHASE_MIRRORED", "FIR table", "row n_phases - 1 - phase", "modes_0"),
-    Mutant("TAPS_REVERSED", "FIR table", "taps in reverse order", "modes_0"),
-    Mutant("TAP_OFFSET_LATE", "FIR window", "the window one input sample late", "modes_0"),
-    Mutant("ADC_IQ_SWAPPED", "FIR window", "I and Q of the input swapped", "modes_0"),
-    Mutant("EPOCH_NO_RESTART", "coefficient epoch", "an epoch without a load keeps accumulating", "modes_0"),
-    Mutant("COEFF_SLOPE_LATE", "coefficient slope", "the slope starts one sample late", "modes_0"),
-    Mutant("COEFF_SLOPES_SWAPPED", "coefficient slope", "a accumulates b1, b a1", "modes_0"),
-    Mutant("CMUL_CONJUGATE", "complex multiply", "y times the conjugate coefficient", "modes_0"),
-    Mutant("CMUL_IQ_SWAPPED", "complex multiply", "the product's I and Q swapped", "modes_0"),
-    Mutant("LOAD_AT_RESET_DROPPED", "reset", "a load on the reset sample n0 ignored", "modes_0"),
-    Mutant("PARTIAL_EPOCH_T0", "reset", "t(n0) = 0 after a reset off an epoch boundary", "modes_1"),
-    Mutant("BEAM_SUBSET_OVERRUN", "beam subset", "a beam sums one path past its subset", "modes_0"),
-    Mutant("TUNING_SWAPPED", "tuning selection", "a path reads the other tuning's stream", "modes_0"),
+    Mutant(
+        "TRN_ROUNDS", "quantization mode", "TRN rounds half up", "modes_0", "gives where the configuration says TRN"
+    ),
+    Mutant(
+        "TRN_ZERO_FLOORS",
+        "quantization mode",
+        "TRN_ZERO floors negative values",
+        "modes_1",
+        "gives where the configuration says TRN_ZERO",
+    ),
+    Mutant("RND_TIES_DOWN", "quantization mode", "RND's ties go down", "modes_0", "a tie"),
+    Mutant("RND_ZERO_TIES_SIGN", "quantization mode", "RND_ZERO's ties away from zero", "modes_1", "a tie"),
+    Mutant("RND_INF_TIES_SIGN", "quantization mode", "RND_INF's ties toward zero", "modes_0", "a tie"),
+    Mutant("RND_MIN_INF_TIES_UP", "quantization mode", "RND_MIN_INF's ties go up", "modes_1", "a tie"),
+    Mutant("RND_CONV_TIES_ODD", "quantization mode", "RND_CONV's ties to odd", "modes_0", "a tie"),
+    Mutant(
+        "COEFF_RND",
+        "quantization mode",
+        "the coefficient rounds RND where RND_CONV",
+        "modes_4",
+        "what quantization mode RND",
+    ),
+    Mutant(
+        "SAT_SYM_LOW", "overflow mode", "SAT_SYM's low bound -2^(B-1), not -hi", "modes_0", "the most negative code"
+    ),
+    Mutant(
+        "SAT_ZERO_CLAMPS",
+        "overflow mode",
+        "SAT_ZERO clamps as SAT",
+        "modes_0",
+        "what overflow mode SAT or SAT_SYM gives where the configuration says SAT_ZERO",
+    ),
+    Mutant(
+        "WRAP_SATURATES",
+        "overflow mode",
+        "WRAP clamps as SAT",
+        "modes_0",
+        "what overflow mode SAT gives where the configuration says WRAP",
+    ),
+    Mutant(
+        "OVF_CODES_DOCS",
+        "overflow mode",
+        "overflow codes numbered SAT, SAT_SYM, SAT_ZERO, WRAP",
+        "modes_0",
+        "a DUT that numbers SAT_ZERO and SAT_SYM the other way round swaps them",
+    ),
+    Mutant(
+        "PRODUCT_WRAP",
+        "overflow mode",
+        "the product wraps where SAT",
+        "modes_3",
+        "what overflow mode WRAP gives where the configuration says SAT",
+    ),
+    Mutant(
+        "WRAP_UNCOUNTED",
+        "saturation counter",
+        "WRAP's events not counted",
+        "modes_0",
+        "guess: WRAP's events not counted",
+    ),
+    Mutant(
+        "SAT_SYM_MIN_UNCOUNTED",
+        "saturation counter",
+        "SAT_SYM's most negative code not counted",
+        "modes_0",
+        "guess: leaves out SAT_SYM's most negative code",
+    ),
+    Mutant(
+        "SAT_COUNT_PER_SAMPLE",
+        "saturation counter",
+        "one event per sample, not per component",
+        "modes_0",
+        "guess: counts samples with an event, not components",
+    ),
+    Mutant(
+        "COEFF_SAT_UNCOUNTED",
+        "saturation counter",
+        "the coefficient's events never counted",
+        "modes_0",
+        "guess: counts nothing",
+    ),
+    Mutant(
+        "DELAY_ROUNDED",
+        "delay accumulator",
+        "tau rounded, not floored",
+        "modes_1",
+        "the delay rounded instead of floored",
+    ),
+    Mutant(
+        "RATE_SHIFT_OFF_BY_ONE",
+        "delay accumulator",
+        "tau1 aligned with rate_shift - 1",
+        "modes_1",
+        "tau1 aligned with rate_shift - 1",
+    ),
+    Mutant("RATE_SIGN_LOST", "delay accumulator", "|tau1| for tau1", "modes_1", "tau1's sign lost"),
+    Mutant(
+        "DELAY_TACC_CARRIED",
+        "delay accumulator",
+        "the accumulator's low part kept across loads",
+        "modes_1",
+        "under the delay load of n_eff",
+    ),
+    Mutant(
+        "POSITION_TIES_DOWN",
+        "resampler position",
+        "position ties rounded down",
+        "modes_0",
+        "the position tie rounded down",
+    ),
+    Mutant("PHASE_MIRRORED", "FIR table", "row n_phases - 1 - phase", "modes_0", "the table row mirrored"),
+    Mutant("TAPS_REVERSED", "FIR table", "taps in reverse order", "modes_0", "the taps reversed"),
+    Mutant(
+        "TAP_OFFSET_LATE",
+        "FIR window",
+        "the window one input sample late",
+        "modes_0",
+        "the FIR window one input sample late",
+    ),
+    Mutant("ADC_IQ_SWAPPED", "FIR window", "I and Q of the input swapped", "modes_0", "I and Q swapped"),
+    Mutant(
+        "EPOCH_NO_RESTART",
+        "coefficient epoch",
+        "an epoch without a load keeps accumulating",
+        "modes_0",
+        "the accumulator not restarted",
+    ),
+    Mutant(
+        "COEFF_SLOPE_LATE",
+        "coefficient slope",
+        "the slope starts one sample late",
+        "modes_0",
+        "the slope one sample late",
+    ),
+    Mutant("COEFF_SLOPES_SWAPPED", "coefficient slope", "a accumulates b1, b a1", "modes_0", "a1 and b1 swapped"),
+    Mutant(
+        "CMUL_CONJUGATE",
+        "complex multiply",
+        "y times the conjugate coefficient",
+        "modes_0",
+        "y times the conjugate coefficient",
+    ),
+    Mutant("CMUL_IQ_SWAPPED", "complex multiply", "the product's I and Q swapped", "modes_0", "I and Q swapped"),
+    Mutant(
+        "LOAD_AT_RESET_DROPPED",
+        "reset",
+        "a load on the reset sample n0 ignored",
+        "modes_0",
+        "not in force (tau = 0, the reset's register)",
+    ),
+    Mutant(
+        "PARTIAL_EPOCH_T0",
+        "reset",
+        "t(n0) = 0 after a reset off an epoch boundary",
+        "modes_1",
+        "a coefficient epoch starts",
+    ),
+    Mutant("BEAM_SUBSET_OVERRUN", "beam subset", "a beam sums one path past its subset", "modes_0", "summed too"),
+    Mutant(
+        "TUNING_SWAPPED",
+        "tuning selection",
+        "a path reads the other tuning's stream",
+        "modes_0",
+        "the input of the other tuning",
+    ),
 )
 # The mutants of `make test` (~4.5 s each under Icarus): one of each class but the FIR window's, two
 # overflow-mode bugs (SAT_SYM's low bound, caught by no golden before the suite, and the docs' old codes).
@@ -120,6 +252,7 @@ def run_mutant(m: Mutant, tb_dir: str, out_dir: str) -> tuple[bool, str]:
         Whether the suite file caught it, and the first line of `ifproc verify`'s report (the first
         mismatch, or the first differing saturation counter, or the kit's first error).
     """
+    from ifproc import ReferenceEmulator
     from ifproc.formats.verify import verify
     from ifproc.testbench.runner import run
 
@@ -128,7 +261,7 @@ def run_mutant(m: Mutant, tb_dir: str, out_dir: str) -> tuple[bool, str]:
         return False, ""
     if rep.errors and not any(v["mismatches"] for v in rep.stages.values()):
         return True, f"ERROR {rep.errors[0]}"
-    v = verify(tb_dir, out_dir, max_report=1)
+    v = verify(tb_dir, out_dir, max_report=1, reference=ReferenceEmulator)
     if v.first:
         return True, f"MISMATCH {v.first[0].describe()}"
     sat = next((c for c in v.saturation if c.status != "pass"), None)
@@ -164,6 +297,8 @@ def main(argv: list[str] | None = None) -> int:
                     first, first_file = _short(line, out), f
         if m.caught_by not in caught:
             wrong.append(f"{m.name}: the catalogue names {m.caught_by}, caught by {', '.join(caught) or 'none'}")
+        elif m.named not in first:
+            wrong.append(f"{m.name}: the first line on {m.caught_by} does not say {m.named!r}: {first}")
         rows.append((m, caught, first_file, first))
         print(f"{m.name}: caught by {', '.join(caught) or 'NONE'}", flush=True)
     table = [

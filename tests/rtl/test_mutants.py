@@ -41,8 +41,7 @@ def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path)
     else:
         assert re.match(r"MISMATCH stage \w+, (path|beam) \(.*\), sample \d+ ", line), line
         assert "; corner: " in line, line  # what the golden knows about the sample
-    if name == "OVF_CODES_DOCS":  # the docs' old numbering of the overflow modes: named as such
-        assert "a DUT that numbers SAT_ZERO and SAT_SYM the other way round swaps them" in line, line
+    assert m.named in line, line  # the corner or the guess that names the bug's class
 
 
 def test_the_catalogue_is_the_rtl_s_and_the_docs_table_lists_every_mutant_caught():

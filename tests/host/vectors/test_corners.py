@@ -71,7 +71,9 @@ def test_the_file_reaches_every_corner_and_stores_it(corners):
         counts = cov["points"][point]
         assert counts["rounding_bits"] > 0 and counts["values"] > 10_000
         assert min(counts[k] for k in POINT_KINDS if k != "min_code") >= 100, (point, counts)
-    assert cov["topology"] == {"tunings": 2, "beam_subsets": 3, "start_sample": 677}
+    # a delay load on every path at the reset, no coefficient load (677 is off an epoch boundary)
+    want = {"tunings": 2, "beam_subsets": 3, "start_sample": 677, "reset_delay_loads": 16, "reset_coeff_loads": 0}
+    assert cov["topology"] == want
     assert cov["outputs"] == {"first": 677, "end": 677 + 2057, "paths": 16, "beams": 8}
     assert cov["coeff"]["epochs_distinct"] == cov["coeff"]["epochs"] == 16
     assert corners.start_sample == 677 and corners.config.topology.n_tunings == 2

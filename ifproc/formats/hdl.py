@@ -132,11 +132,13 @@ def _constants(cfg: Config, start_sample: int) -> list[tuple[str, int, str]]:
     r_num, r_den = cfg.rates.ratio
     topo, d, fir, c = cfg.topology, cfg.delay, cfg.fir, cfg.coeff
     lay = register_layouts(cfg)
+    # The one numbering of the modes (ifproc.Quantization, ifproc.Overflow): an RTL compares the
+    # <POINT>_QUANT / _OVF constants with these names, never with literals.
     out = [
-        (f"Q_{m.name}", int(m), "" if m else "quantization mode codes (docs/fixed-point.md section 1)")
+        (f"Q_{m.name}", int(m), "" if m else "quantization mode codes (docs/fixed-point.md section 1): compare by name")
         for m in Quantization
     ]
-    out += [(f"O_{m.name}", int(m), "" if m else "overflow mode codes") for m in Overflow]
+    out += [(f"O_{m.name}", int(m), "" if m else "overflow mode codes: compare by name") for m in Overflow]
     out += [
         ("FS_IN_HZ", cfg.rates.fs_in_hz, "input (ADC) sample rate"),
         ("FS_OUT_HZ", cfg.rates.fs_out_hz, "output sample rate"),

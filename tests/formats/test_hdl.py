@@ -3,11 +3,14 @@ hold the configuration's values."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
+from ifproc.datapath.fixed import Overflow, Quantization
 from ifproc.formats import hdl
 from ifproc.formats.reader import GoldenFile
 
@@ -42,3 +45,22 @@ def test_the_vhdl_package_analyses(golden, tmp_path):
     pkg = tmp_path / f"{hdl.PACKAGE}.vhd"
     pkg.write_text(hdl.vhdl_package(golden.config, golden.start_sample, "the test"))
     subprocess.run(["ghdl", "-a", "--std=08", f"--workdir={tmp_path}", str(pkg)], check=True, cwd=tmp_path)
+
+
+def test_one_numbering_of_the_modes_in_the_docs_the_packages_and_config_json(golden):
+    """docs/fixed-point.md's mode tables, the packages' named constants and config.json number the
+    modes as ifproc.Quantization and ifproc.Overflow do (the docs once listed SAT_SYM before SAT_ZERO)."""
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "fixed-point.md").read_text()
+    in_docs = {name: int(code) for code, name in re.findall(r"^\| (\d) \| `([A-Z_]+)` \|", doc, re.M)}
+    want = {m.name: int(m) for m in (*Quantization, *Overflow)}
+    assert in_docs == want
+    sv = hdl.sv_package(golden.config, golden.start_sample, "the test")
+    vhd = hdl.vhdl_package(golden.config, golden.start_sample, "the test")
+    for m in (*Quantization, *Overflow):
+        name = f"{'Q' if isinstance(m, Quantization) else 'O'}_{m.name}"
+        assert f"localparam int {name} = {int(m)};" in sv and f"constant {name} : integer := {int(m)};" in vhd
+    cj = hdl.config_json(golden.config, golden.start_sample)
+    assert cj["modes"] == {
+        "quantization": {q.name: int(q) for q in Quantization},
+        "overflow": {o.name: int(o) for o in Overflow},
+    }

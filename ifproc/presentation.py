@@ -25,6 +25,7 @@ COVERAGE_COLUMNS = {
     "sat_high": "sat_hi",
     "min_code": "min",
 }
+TIE_KEYS = tuple(COVERAGE_COLUMNS)[:4]  # the suite's table: ties by parity of q and sign of v
 
 
 def print_fir_report(rep: dict) -> None:
@@ -243,6 +244,3 @@ def print_suite(path: str, suite: dict) -> None:
     print(f"    reset: {r['off_zero']} files off n0 = 0, {r['loads_at_reset']} with delay and coefficient loads on n0")
     gaps = suite["not_reached"]
     print("    every mode reached at every point" if not gaps else f"    not reached: {', '.join(gaps)}")
-
-
-TIE_KEYS = ("tie_even_pos", "tie_odd_pos", "tie_even_neg", "tie_odd_neg")

@@ -24,6 +24,7 @@ files and their union coverage (:func:`suite_coverage`), which `ifproc info DIR`
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -118,6 +119,9 @@ def suite_files() -> list[SuiteFile]:
 def write_suite(directory: str, progress=None) -> dict:
     """Record every suite file into `directory` (``NAME.mcap``, every tap) and ``suite.json``.
 
+    Each file is written under a temporary name and renamed when complete, ``suite.json`` last (an
+    earlier one is removed first): a directory with a ``suite.json`` holds a whole suite.
+
     Parameters
     ----------
     directory : str
@@ -134,6 +138,8 @@ def write_suite(directory: str, progress=None) -> dict:
     if not os.path.isdir(os.path.dirname(os.path.abspath(directory))):
         raise IfprocError(f"--suite {directory}: its parent directory does not exist")
     os.makedirs(directory, exist_ok=True)
+    with contextlib.suppress(FileNotFoundError):  # an interrupted rewrite must not look complete
+        os.remove(os.path.join(directory, SUITE_FILE))
     t0 = time.perf_counter()
     rows, coverages = [], []
     for f in suite_files():

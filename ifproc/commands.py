@@ -140,6 +140,7 @@ def _verify_args(args) -> dict:
 def cmd_verify(args) -> int:
     """Compare RTL output with a golden file; print mismatches, a table for several channels, a
     summary; exit 0 (bit-exact), 1 (samples or counters differ) or 2 (bad input)."""
+    from .datapath.reference import ReferenceEmulator
     from .formats.report import Report, write_junit
     from .formats.verify import verify
 
@@ -147,7 +148,7 @@ def cmd_verify(args) -> int:
         check_output_file(args.junit, "--junit")
     try:
         opts = _verify_args(args)
-        rep = verify(args.golden, args.result, args.stage, _selector(args), **opts)
+        rep = verify(args.golden, args.result, args.stage, _selector(args), **opts, reference=ReferenceEmulator)
     except Exception as e:  # an interrupt writes nothing more: the previous report stays
         if args.junit:  # CI reads the report even when the comparison could not run
             kind = "internal-error" if exit_code(e) == EXIT_INTERNAL else "bad-input"
@@ -163,6 +164,8 @@ def cmd_verify(args) -> int:
 def cmd_info(args) -> int:
     from .formats.reader import GoldenFile
 
+    if os.path.isdir(args.file):  # a golden suite (`ifproc golden --suite DIR`)
+        return host_commands.cmd_suite_info(args.file)
     g = GoldenFile(args.file)
     presentation.print_info_header(args.file, g)
     host_commands.warn_run_set(args.file)

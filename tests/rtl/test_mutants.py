@@ -4,12 +4,26 @@ suite file the catalogue names, with a first line that names stage, path, sample
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import sys
+from pathlib import Path
 
 import pytest
-from mutants import CATALOGUE, IN_MAKE_TEST, RTL_DIR, SUITE_ORDER, TABLE_BEGIN, TABLE_END, run_mutant, testbench_dir
 
 from ifproc.testbench.runner import run
+
+# mutants.py is `make mutants`' command and this file's catalogue; test folders are not on sys.path.
+_spec = importlib.util.spec_from_file_location("mutants", Path(__file__).with_name("mutants.py"))
+mutants = sys.modules["mutants"] = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(mutants)
+CATALOGUE, IN_MAKE_TEST, RTL_DIR, SUITE_ORDER = (
+    mutants.CATALOGUE,
+    mutants.IN_MAKE_TEST,
+    mutants.RTL_DIR,
+    mutants.SUITE_ORDER,
+)
+TABLE_BEGIN, TABLE_END = mutants.TABLE_BEGIN, mutants.TABLE_END
 
 pytestmark = pytest.mark.slow
 BY_NAME = {m.name: m for m in CATALOGUE}
@@ -20,7 +34,7 @@ DOCS = RTL_DIR.parent / "docs" / "rtl.md"
 def suite_tb(tmp_path_factory):
     """suite_tb(name): the suite file exported as a testbench directory (once per session)."""
     root = str(tmp_path_factory.mktemp("suite_tb"))
-    return lambda name: testbench_dir(name, root)
+    return lambda name: mutants.testbench_dir(name, root)
 
 
 @pytest.mark.parametrize("name", [f for f in SUITE_ORDER if f != "corners"])  # corners: test_reference_rtl.py
@@ -33,7 +47,7 @@ def test_the_reference_rtl_is_bit_exact_on_every_suite_file(name, suite_tb, iver
 @pytest.mark.parametrize("name", IN_MAKE_TEST)
 def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path):
     m = BY_NAME[name]
-    caught, line = run_mutant(m, suite_tb(m.caught_by), str(tmp_path))
+    caught, line = mutants.run_mutant(m, suite_tb(m.caught_by), str(tmp_path))
     assert caught, f"{m.define} passes {m.caught_by}"
     if line.startswith("SATURATION"):  # a counter bug: the outputs are bit-exact
         assert re.match(r"SATURATION \w+: \d+ of \d+ counters differ, first \S+: expected \d+, got \d+; ", line), line

@@ -17,6 +17,7 @@ one's.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import logging
 import os
@@ -301,13 +302,36 @@ def verilator_executable() -> tuple[str, str]:
     return exe, version
 
 
+def check_installed(tool: Simulator) -> tuple[str, str]:
+    """The simulator's executable and version line, or a one-line error saying how to install it.
+
+    Parameters
+    ----------
+    tool : Simulator
+        One of :data:`SIMULATORS`.
+
+    Returns
+    -------
+    exe, version : str
+        Its path and (Verilator only; else empty) its version line.
+
+    Raises
+    ------
+    TestbenchError
+        Not installed (or a Verilator older than cocotb 2 supports).
+    """
+    if tool.name == "verilator":
+        return verilator_executable()
+    exe = shutil.which(tool.executable)
+    if exe is None:
+        raise TestbenchError(f"{tool.executable}: not found on PATH ({tool.install})")
+    return exe, ""
+
+
 def _runner(tool: Simulator):
     """cocotb_tools' runner of `tool`, each command in a process group of its own
     (:func:`_run_group`), its log silent: what goes wrong is this module's one line."""
-    if tool.name == "verilator":
-        exe, version = verilator_executable()
-    elif shutil.which(tool.executable) is None:
-        raise TestbenchError(f"{tool.executable}: not found on PATH ({tool.install})")
+    exe, version = check_installed(tool)
     if tool.name == "ghdl" and "GHDL_BACKEND" not in os.environ and shutil.which("ghdl-llvm"):
         # Debian's `ghdl` runs mcode where it is installed; LLVM's native code simulates the
         # reference RTL about three times as fast
@@ -337,7 +361,7 @@ def _runner(tool: Simulator):
         def _execute_cmds(self, cmds, cwd, stdout=None):
             for cmd in cmds:
                 make = tool.name == "verilator" and cmd[0] == "make"
-                cache = _runtime_cache(version, self.waves) if make else None
+                cache = _runtime_cache(version, str(self.build_dir)) if make else None
                 if cache:
                     _copy_runtime(cache, str(self.build_dir))
                 rc = _run_group(cmd, cwd, self.env, stdout)
@@ -349,13 +373,20 @@ def _runner(tool: Simulator):
     return _Grouped()
 
 
-def _runtime_cache(version: str, waves: bool) -> str | None:
-    """Where Verilator's run-time library objects (``verilated*.o``: the same for every design,
-    two thirds of a build's time) are kept between builds, per version and trace setting; None
-    where no cache directory can be made (then every build compiles them)."""
+def _runtime_cache(version: str, build_dir: str) -> str | None:
+    """Where Verilator's run-time library objects (``verilated*.o``: the same for every design
+    built with the same options, two thirds of a build's time) are kept between builds: per
+    version and the model's ``VM_*`` options (trace, timing, threads, ... from
+    ``Vtop_classes.mk``); None where that cannot be read or the directory made (then every build
+    compiles them)."""
+    try:
+        with open(os.path.join(build_dir, "Vtop_classes.mk"), encoding="utf-8") as f:
+            options = sorted(ln.strip() for ln in f if re.match(r"VM_[A-Z_]+ = ", ln))
+    except OSError:
+        return None
+    key = hashlib.sha256("\n".join([version, *options]).encode()).hexdigest()[:16]
     home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    key = re.sub(r"[^A-Za-z0-9.]+", "_", version).strip("_")
-    path = os.path.join(home, "ifproc", f"verilator-runtime-{key}-trace{int(waves)}")
+    path = os.path.join(home, "ifproc", f"verilator-runtime-{key}")
     try:
         os.makedirs(path, exist_ok=True)
     except OSError:
@@ -364,13 +395,13 @@ def _runtime_cache(version: str, waves: bool) -> str | None:
 
 
 def _copy_runtime(src: str, dst: str) -> None:
-    """Copy the run-time objects from `src` to `dst` (into a build, or back to the cache), keeping
-    their times so that make finds them newer than their sources; one that cannot be copied is
-    compiled again (a cache, not a result)."""
+    """Copy the run-time objects from `src` to `dst` (into a build, or back to the cache), each
+    dated now: make rebuilds them when they are older than the model's makefile, which Verilator
+    has just written.  One that cannot be copied is compiled again (a cache, not a result)."""
     for name in os.listdir(src):
         if name.startswith("verilated") and name.endswith(".o"):
             with contextlib.suppress(OSError):
-                shutil.copy2(os.path.join(src, name), os.path.join(dst, name + ".part"))
+                shutil.copyfile(os.path.join(src, name), os.path.join(dst, name + ".part"))
                 os.replace(os.path.join(dst, name + ".part"), os.path.join(dst, name))
 
 

@@ -1,5 +1,6 @@
-"""The reference RTL under cocotb and Icarus on the golden fixtures: bit-exact on every channel and
-every saturation counter, and an injected bug caught with a report naming stage, path and sample."""
+"""The reference RTLs under cocotb on the golden fixtures, SystemVerilog under Icarus and Verilator,
+VHDL under GHDL: bit-exact on every channel and every saturation counter, and an injected bug
+caught with a report naming stage, path and sample."""
 
 from __future__ import annotations
 
@@ -16,10 +17,11 @@ pytestmark = pytest.mark.slow
 COEFF_RND_BUG = "IFPROC_INJECT_COEFF_RND"
 
 
+@pytest.mark.parametrize("sim", ["icarus", "verilator", "ghdl"])  # ghdl: the VHDL reference RTL, rtl/vhdl
 @pytest.mark.parametrize("name", ["ci", "ci_modes", "corners"])
-def test_bit_exact_on_every_channel_and_counter(name, testbench, rtl_dir, iverilog, fixtures_dir, tmp_path):
+def test_bit_exact_on_every_channel_and_counter(name, sim, testbench, simulator, fixtures_dir, tmp_path):
     tb_dir = testbench(name)
-    report = run(tb_dir, str(tmp_path), str(rtl_dir))
+    report = run(tb_dir, str(tmp_path), str(simulator(sim)), sim=sim)
     assert report.ok, report.summary()
     tb = TestbenchDir(tb_dir)
     assert report.outputs_seen == report.outputs_expected == tb.manifest["counts"]["output_samples"]

@@ -4,3 +4,4 @@ ifproc_floordiv.sv
 ifproc_loadproc.sv
 ifproc_path.sv
 ifproc_top.sv
+ifproc_axil_top.sv

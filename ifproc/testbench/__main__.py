@@ -27,6 +27,12 @@ def main(argv: list[str] | None = None) -> int:
             metavar="SIM",
             help="icarus, verilator or ghdl (default: $SIM, else icarus); ghdl builds VHDL-2008",
         )
+        ap.add_argument(
+            "--regs",
+            default="stream",
+            metavar="FRONT_END",
+            help="stream (ifproc_top's load port, default) or axil (ifproc_axil_top's register map)",
+        )
         ap.add_argument("--rtl", metavar="DIR", help="RTL directory with files.f (default rtl, for ghdl rtl/vhdl)")
         ap.add_argument("--out", default="out/rtl", metavar="DIR", help="build, log, DUT outputs, report.json")
         ap.add_argument(
@@ -49,7 +55,7 @@ def _run(args) -> int:
     from .runner import run
 
     defines = dict((d.split("=", 1) + ["1"])[:2] for d in args.define)
-    report = run(args.tb_dir, args.out, args.rtl, defines, waves=args.waves, sim=args.sim)
+    report = run(args.tb_dir, args.out, args.rtl, defines, waves=args.waves, sim=args.sim, regs=args.regs)
     print(report.summary())
     return EXIT_OK if report.ok else EXIT_NEGATIVE
 

@@ -7,7 +7,9 @@ The DUT interface (the reference RTL's ``ifproc_top``, or any RTL with the same 
 * ``s_adc_tvalid`` / ``s_adc_tready`` / ``s_adc_tdata``: one input sample of every stream per
   beat, stream s at ``[s * 2B +: 2B]`` as ``{I, Q}``;
 * ``s_reg_tvalid`` / ``s_reg_tready`` / ``s_reg_kind`` (0 delay, 1 coefficient) /
-  ``s_reg_path`` / ``s_reg_tdata`` (the load's word, as in the exported ``regs/*.hex``);
+  ``s_reg_path`` / ``s_reg_tdata`` (the load's word, as in the exported ``regs/*.hex``), or, for
+  ``ifproc_axil_top``, the register map on the AXI4-Lite slave ``s_axil_*``
+  (:mod:`ifproc.testbench.axil`);
 * ``m_out_tvalid``, ``m_out_n`` and ``m_beam_tdata`` (every beam), ``m_fir_tdata``,
   ``m_coeff_tdata``, ``m_product_tdata`` (every path), element i at ``[i * 2B +: 2B]``;
 * ``sat_fir``, ``sat_coeff``, ``sat_product`` (per path), ``sat_beam`` (per beam): the
@@ -103,6 +105,10 @@ class AdcDriver:
 class RegDriver:
     """Sends every register load on the register port, in n_eff order, as early as the DUT takes them.
 
+    The kit calls :meth:`start` after reset, then :meth:`sample` after each rising edge and
+    :meth:`drive` before the next (:class:`ifproc.testbench.axil.AxiLiteRegDriver` has the same
+    interface).
+
     Parameters
     ----------
     dut : cocotb handle
@@ -111,12 +117,23 @@ class RegDriver:
         The exported directory.
     """
 
+    PORTS = ("s_reg_tvalid", "s_reg_kind", "s_reg_path", "s_reg_tdata")  # zero in reset
+
     def __init__(self, dut, tb: TestbenchDir):
         self.dut = dut
         self.loads = tb.register_loads()
         self.sent = 0
         self.driven = -1  # the load on the data lines
         self.valid = False
+        self.errors: list[str] = []
+
+    async def start(self) -> None:
+        """Nothing to do before the first cycle: the port is driven cycle by cycle."""
+
+    def sample(self) -> None:
+        """Note a load taken at this edge."""
+        if self.valid and read(self.dut.s_reg_tready):
+            self.accepted()
 
     @property
     def first_pending(self) -> int:
@@ -224,22 +241,25 @@ class Kit:
         The DUT (ports as this module's docstring lists them).
     tb : TestbenchDir
         The exported directory.
+    regs : RegDriver or AxiLiteRegDriver, optional
+        The register-load driver (default: :class:`RegDriver` on the load stream).
     """
 
-    def __init__(self, dut, tb: TestbenchDir):
+    def __init__(self, dut, tb: TestbenchDir, regs=None):
         self.dut, self.tb = dut, tb
         self.adc = AdcDriver(dut, tb)
-        self.regs = RegDriver(dut, tb)
+        self.regs = RegDriver(dut, tb) if regs is None else regs
         self.board = Scoreboard(tb)
         self.ports = {s: getattr(dut, f"m_{s}_tdata") for s in self.board.stages}
         n_delay = tb.manifest["counts"]["delay_loads"]
         # inputs, the reset computation and each delay load's divisions, with a wide margin
-        self.max_cycles = 4 * len(self.adc.beats) + 2000 * (n_delay + 1) + len(self.regs.loads) + 10_000
+        # (and the register map's bus writes, a few cycles each)
+        self.max_cycles = 4 * len(self.adc.beats) + 2000 * (n_delay + 1) + 50 * len(self.regs.loads) + 10_000
         self.cycles = 0
 
     async def _reset(self) -> None:
         dut = self.dut
-        for name in ("s_adc_tvalid", "s_reg_tvalid", "s_reg_kind", "s_reg_path", "s_reg_tdata", "s_adc_tdata"):
+        for name in ("s_adc_tvalid", "s_adc_tdata", *self.regs.PORTS):
             getattr(dut, name).value = 0
         dut.start_sample.value = self.tb.manifest["start_sample"]
         dut.rst.value = 1
@@ -266,6 +286,7 @@ class Kit:
         Clock(dut.clk, CLOCK_PS, unit="ps", impl="gpi").start()
         try:
             await self._reset()
+            await regs.start()
         except TestbenchError as e:
             board.errors.append(str(e))
             return self._report()
@@ -275,8 +296,7 @@ class Kit:
             await RisingEdge(dut.clk)
             self.cycles += 1
             try:
-                if regs.valid and read(dut.s_reg_tready):
-                    regs.accepted()
+                regs.sample()
                 if adc.valid and read(dut.s_adc_tready):
                     adc.accepted()
                 if read(dut.m_out_tvalid):
@@ -326,7 +346,7 @@ class Kit:
 
     def _report(self) -> Report:
         board = self.board
-        errors = list(board.errors)
+        errors = list(board.errors) + self.regs.errors
         if board.seen < board.expected_count and not errors:
             errors.append(f"{board.seen} of {board.expected_count} output samples received")
         try:

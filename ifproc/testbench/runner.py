@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib.util
 import json
 import logging
 import os
@@ -32,6 +33,9 @@ from ..formats.tbdir import TestbenchDir, TestbenchError
 from .report import Report
 
 TOPLEVEL = "ifproc_top"
+# The register-load front ends: the load stream, or the register map on AXI4-Lite (docs/rtl.md)
+FRONT_ENDS = {"stream": TOPLEVEL, "axil": "ifproc_axil_top"}
+REGS_ENV = "IFPROC_TB_REGS"  # the front end, which the simulation's test reads
 TEST_MODULE = "ifproc.testbench.cocotb_test"
 FILE_LIST = "files.f"  # the RTL's sources in compile order, one per line, relative to its directory
 RUN_ENV = "IFPROC_TB_RUN"  # the run's id, which the simulation writes into report.json
@@ -155,6 +159,7 @@ def run(
     defines: dict[str, object] | None = None,
     waves: bool = False,
     sim: str | None = None,
+    regs: str = "stream",
 ) -> Report:
     """Build the RTL with the exported configuration package and run the cocotb kit on it.
 
@@ -175,6 +180,9 @@ def run(
         Dump a waveform into ``build/`` (FST, VCD or GHW, as the simulator writes it).
     sim : str, optional
         ``icarus``, ``verilator`` or ``ghdl`` (default: ``$SIM``, else ``icarus``).
+    regs : str, optional
+        How the loads reach the DUT: ``stream`` (the load port of ``ifproc_top``) or ``axil``
+        (the register map of ``ifproc_axil_top``, written with cocotbext-axi's AxiLiteMaster).
 
     Returns
     -------
@@ -193,6 +201,11 @@ def run(
         the compiler or simulator was stopped first.
     """
     tool = simulator(sim)
+    if regs not in FRONT_ENDS:
+        raise TestbenchError(f"is not a front end (one of {', '.join(FRONT_ENDS)})", field="--regs", value=regs)
+    if regs == "axil" and importlib.util.find_spec("cocotbext") is None:
+        raise TestbenchError("--regs axil: cocotbext-axi is not installed (pip install 'ifproc[rtl]')")
+    toplevel = FRONT_ENDS[regs]
     check_output_dir(out_dir, "--out")
     out_dir = os.path.abspath(out_dir)
     defines = dict(defines or {})
@@ -232,7 +245,7 @@ def run(
         sim_runner.build(
             **language,
             **build_options,
-            hdl_toplevel=TOPLEVEL,
+            hdl_toplevel=toplevel,
             build_dir=build_dir,
             always=True,
             waves=waves,
@@ -248,11 +261,16 @@ def run(
         with contextlib.suppress(SystemExit):
             sim_runner.test(
                 test_module=TEST_MODULE,
-                hdl_toplevel=TOPLEVEL,
+                hdl_toplevel=toplevel,
                 hdl_toplevel_lang=tool.language,
                 build_dir=build_dir,
                 results_xml=os.path.join(out_dir, "results.xml"),
-                extra_env={"IFPROC_TB_DIR": os.path.abspath(tb_dir), "IFPROC_TB_OUT": out_dir, RUN_ENV: run_id},
+                extra_env={
+                    "IFPROC_TB_DIR": os.path.abspath(tb_dir),
+                    "IFPROC_TB_OUT": out_dir,
+                    RUN_ENV: run_id,
+                    REGS_ENV: regs,
+                },
                 waves=waves,
                 log_file=log,
                 **test_options,

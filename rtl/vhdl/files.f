@@ -4,3 +4,4 @@ ifproc_floordiv.vhd
 ifproc_loadproc.vhd
 ifproc_path.vhd
 ifproc_top.vhd
+ifproc_axil_top.vhd

@@ -27,6 +27,7 @@ module ifproc_axil_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; #(
   input  logic [N_STREAMS*2*ADC_BITS-1:0]     s_adc_tdata,
   // AXI4-Lite slave
   input  logic [AXIL_AW-1:0]                  s_axil_awaddr,
+  /* verilator lint_off UNUSEDSIGNAL */  // protection and strobes: whole registers, any access
   input  logic [2:0]                          s_axil_awprot,
   input  logic                                s_axil_awvalid,
   output logic                                s_axil_awready,
@@ -39,6 +40,7 @@ module ifproc_axil_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; #(
   input  logic                                s_axil_bready,
   input  logic [AXIL_AW-1:0]                  s_axil_araddr,
   input  logic [2:0]                          s_axil_arprot,
+  /* verilator lint_on UNUSEDSIGNAL */
   input  logic                                s_axil_arvalid,
   output logic                                s_axil_arready,
   output logic [31:0]                         s_axil_rdata,
@@ -76,11 +78,13 @@ module ifproc_axil_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; #(
     return a >= AXIL_AW'(PATH_BASE) && a < AXIL_AW'(PATH_BASE + N_PATHS * PATH_STRIDE);
   endfunction
   function automatic int path_of(input logic [AXIL_AW-1:0] a);
-    return int'((a - AXIL_AW'(PATH_BASE)) / PATH_STRIDE);
+    return (int'(a) - PATH_BASE) / PATH_STRIDE;
   endfunction
+  /* verilator lint_off UNUSEDSIGNAL */  // the field is the address's bits 5:2
   function automatic int field_of(input logic [AXIL_AW-1:0] a);
     return int'(a[5:2]);
   endfunction
+  /* verilator lint_on UNUSEDSIGNAL */
 
   // -- the load on its way to the datapath ------------------------------------------------------
   logic commit_valid, commit_kind, s_reg_tready;

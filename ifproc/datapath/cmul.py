@@ -10,7 +10,7 @@ import warp as wp
 
 from .config import Config
 from .fixed import requantize
-from .requant import RequantParams, vec8l, wp_requantize8_pair, wp_requantize_pair
+from .requant import RequantParams, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -25,11 +25,5 @@ def cmul(x: tuple[int, int], c: tuple[int, int], cfg: Config) -> tuple[tuple[int
 # -- kernel twins ---------------------------------------------------------------------------------
 @wp.func
 def wp_cmul(xi: wp.int64, xq: wp.int64, a: wp.int64, b: wp.int64, rq: RequantParams):
-    """(Re, Im, saturations) of x * c."""
+    """(Re, Im, saturations) of x * c (eight at a time: ifproc.datapath.fused_kernel.wp_product_lanes_run)."""
     return wp_requantize_pair(xi * a - xq * b, xi * b + xq * a, rq)
-
-
-@wp.func
-def wp_cmul8(xi: vec8l, xq: vec8l, a: vec8l, b: vec8l, rq: RequantParams):
-    """The same for eight outputs."""
-    return wp_requantize8_pair(wp.cw_mul(xi, a) - wp.cw_mul(xq, b), wp.cw_mul(xi, b) + wp.cw_mul(xq, a), rq)

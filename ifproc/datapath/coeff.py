@@ -14,7 +14,7 @@ import warp as wp
 
 from .config import Config
 from .fixed import requantize
-from .requant import wp_requantize8_pair, wp_requantize_pair
+from .requant import wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -55,6 +55,6 @@ def wp_coeff_start(r0: wp.int64, r1: wp.int64, t: wp.int64, scale: wp.int64) -> 
     return r0 * scale + r1 * t
 
 
-# (a, b, saturations) from the two accumulators requantized to coeff.out, one output or eight.
+# (a, b, saturations) from the two accumulators requantized to coeff.out (eight at a time:
+# ifproc.datapath.fused_kernel.wp_product_lanes_run).
 wp_coeff = wp_requantize_pair
-wp_coeff8 = wp_requantize8_pair

@@ -183,7 +183,7 @@ class Emulator(StreamCore):
         self._plan: FirPlan | None = None  # the last block's, reused while the FIR groups stay the same
         self._fir_groups: tuple[int, int] | None = None
         self._chunk = CHUNK_SAMPLES  # read once: the launch split and the kernel must agree
-        self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg), fir_lanes=self._is_cpu)
+        self._prm = prm = path_params(cfg, self._chunk, swar_ok(cfg), cpu=self._is_cpu)
         # Per launch part (one per host thread, see _run_parts): a parameter struct (its per-block
         # fields set at each launch) and status words [bad input samples, index error, saturations
         # (fir, coeff, product per path; beams)], all parts' words in one array read back once per block.
@@ -237,8 +237,10 @@ class Emulator(StreamCore):
             "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
             "fir_lanes": with swar on the CPU, the FIR sums of eight outputs at once in int32 SIMD
             lanes (ifproc.datapath.fir.wp_fir_lanes_run);
-            "lanes": stage 2 in SIMD lanes, every requantization point clamps
+            "lanes": the requantizations in SIMD lanes, every requantization point clamps
             (ifproc.datapath.requant.clamps);
+            "product_lanes": with lanes on the CPU, coefficient, complex multiply and beam of eight
+            outputs at once in int64 SIMD lanes (ifproc.datapath.fused_kernel.wp_product_lanes_run);
             "share_fir": one position/FIR computation per stream and delay timeline, where a
             block's paths allow it (the constructor's `share_fir`; :attr:`fir_groups`).
         """
@@ -246,6 +248,7 @@ class Emulator(StreamCore):
             "swar": bool(self._prm.swar),
             "fir_lanes": bool(self._prm.fir_lanes),
             "lanes": self._lanes,
+            "product_lanes": bool(self._prm.product_lanes),
             "share_fir": self.share_fir,
         }
 

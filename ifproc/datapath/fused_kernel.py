@@ -67,11 +67,11 @@ from __future__ import annotations
 import warp as wp
 
 from .beam import wp_beam, wp_beam8
-from .cmul import wp_cmul, wp_cmul8
-from .coeff import wp_coeff, wp_coeff8, wp_coeff_start
+from .cmul import wp_cmul
+from .coeff import wp_coeff, wp_coeff_start
 from .config import Config
 from .fir import wp_fir, wp_fir8, wp_fir_lanes_run, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
-from .requant import LANES, RequantParams, requant_params, vec8l
+from .requant import C_REQUANTIZE8, LANES, RequantParams, clamps, requant_params, vec8l
 from .resampler import wp_advance, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
@@ -142,6 +142,7 @@ class PathParams:
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.datapath.fir.swar_ok: one multiply per tap for I and Q
     fir_lanes: wp.int32  # 1: pass 1's sums in int32 SIMD lanes (swar on the CPU: fir.wp_fir_lanes_run)
+    product_lanes: wp.int32  # 1: pass 3 in SIMD lanes (every point clamps, on the CPU: wp_product_lanes_run)
     seg_off: wp.int32  # the timeline's delay records start at tl[seg_off] (layout above)
     upd_ptr_off: wp.int32  # its per-path coefficient record indices at tl[upd_ptr_off]
     upd_off: wp.int32  # its coefficient records at tl[upd_off]
@@ -154,7 +155,7 @@ class PathParams:
     rq_beam: RequantParams
 
 
-def path_params(cfg: Config, chunk: int, swar: bool, fir_lanes: bool = False) -> PathParams:
+def path_params(cfg: Config, chunk: int, swar: bool, cpu: bool = False) -> PathParams:
     """The fields of :class:`PathParams` that follow from the configuration, for a launch with
     `chunk` outputs per kernel thread; `swar` says whether the history's I and Q share one
     multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds).  The caller sets the
@@ -173,13 +174,14 @@ def path_params(cfg: Config, chunk: int, swar: bool, fir_lanes: bool = False) ->
     prm.period = cfg.rates.coeff_period_samples
     prm.slope_scale = 1 << cfg.coeff.slope_shift
     prm.swar = int(swar)
-    prm.fir_lanes = int(swar and fir_lanes)
+    prm.fir_lanes = int(swar and cpu)
     prm.n_paths = len(cfg.topology.paths)
     points = cfg.requant_points
     prm.rq_fir = requant_params(points.fir.frac_in, points.fir.requant)
     prm.rq_coeff = requant_params(points.coeff.frac_in, points.coeff.requant)
     prm.rq_product = requant_params(points.product.frac_in, points.product.requant)
     prm.rq_beam = requant_params(points.beam.frac_in, points.beam.requant)
+    prm.product_lanes = int(cpu and all(clamps(q) for q in (prm.rq_fir, prm.rq_coeff, prm.rq_product, prm.rq_beam)))
     return prm
 
 
@@ -203,13 +205,6 @@ def _unpack_pair(v: wp.int64):
 
 
 @wp.func
-def _unpack_pair8(v: vec8l):
-    """:func:`_unpack_pair` of eight words."""
-    re = ((v & vec8l(wp.int64(0xFFFFFFFF))) ^ vec8l(wp.int64(0x80000000))) - vec8l(wp.int64(0x80000000))
-    return re, v >> vec8l(wp.int64(32))
-
-
-@wp.func
 def _store8(pairs: wp.array(dtype=wp.int64), pairs8: wp.array(dtype=vec8l), o: int, re: vec8l, im: vec8l):
     """Eight (re, im) pairs from pair index o: one vector store where o is a multiple of LANES."""
     v = _pair8(re, im)
@@ -225,6 +220,91 @@ def _count_set(mask_sum: vec8l) -> wp.int64:
     """How many lane masks (-1 each) were added up in mask_sum."""
     v = mask_sum
     return -(v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7])
+
+
+# Pass 3 of a run of outputs in SIMD lanes (CPU), n_run of them (a multiple of LANES) inside one
+# coefficient epoch, where every requantization point clamps: eight int64 lanes per step (two AVX2
+# registers of four), in C++ with clang's vector extensions, since warp's int64 vector operations
+# leave the multiplies scalar and AVX2 has no 64-bit multiply.  Exact without a further bound: the
+# accumulators are the kernel's int64 values (A + k * a1 in lane k, then + 8 * a1 per step), every
+# stage output is a code of at most 32 bits (fixed.MAX_BITS), so each product is a 32 x 32 -> 64-bit
+# multiply (vpmuldq: the operands are sign-extended from their low words, which the compiler sees),
+# and Config validation bounds every sum below 2**62.  The requantizations are requant.C_REQUANTIZE8.
+# The saturation counts come back in 16-bit fields (coefficient, product << 16, beam << 32), as the
+# scalar form counts them.  On CUDA the kernel takes the scalar form (the body is empty there).
+_PRODUCT_LANES_SNIPPET = f"""
+#if !defined(__CUDA_ARCH__)
+    typedef int64_t v8di __attribute__((vector_size(64)));
+    typedef uint64_t v8du __attribute__((vector_size(64)));
+    typedef int64_t v8di_u __attribute__((vector_size(64), aligned(8)));
+    {C_REQUANTIZE8}
+    const int64_t* y = scr.data + r_y;
+    int64_t* s_re = scr.data + r_re;
+    int64_t* s_im = scr.data + r_re + row;
+    const v8di lane = {{0, 1, 2, 3, 4, 5, 6, 7}};
+    v8di acc_a8 = acc_a + lane * ra1, acc_b8 = acc_b + lane * rb1;
+    const int64_t step_a = {LANES} * ra1, step_b = {LANES} * rb1;
+    v8di c_coeff = {{}}, c_prod = {{}}, c_beam = {{}};
+    for (int r = 0; r < n_run; r += {LANES}) {{
+        v8di yw = *(const v8di_u*)(y + r);  // FIR output pairs: I in the low word, Q in the high
+        v8di yi = (v8di)((v8du)yw << 32) >> 32, yq = yw >> 32;
+        v8di a = rq8(acc_a8, rq_coeff, c_coeff), b = rq8(acc_b8, rq_coeff, c_coeff);
+        acc_a8 += step_a;
+        acc_b8 += step_b;
+        v8di a32 = (v8di)((v8du)a << 32) >> 32, b32 = (v8di)((v8du)b << 32) >> 32;  // = a, b: 32-bit codes
+        v8di re = rq8(yi * a32 - yq * b32, rq_product, c_prod), im = rq8(yi * b32 + yq * a32, rq_product, c_prod);
+        if (mode == {TO_BEAM}) {{
+            v8di bre = rq8(re, rq_beam, c_beam), bim = rq8(im, rq_beam, c_beam);
+            *(v8di_u*)(beams.data + o_beam + r) = (bre & 0xFFFFFFFF) + bim * 4294967296;
+        }} else if (mode == {SUM_FIRST}) {{
+            *(v8di_u*)(s_re + r) = re;
+            *(v8di_u*)(s_im + r) = im;
+        }} else {{
+            *(v8di_u*)(s_re + r) += re;
+            *(v8di_u*)(s_im + r) += im;
+        }}
+        if (store_taps) {{
+            *(v8di_u*)(fir_out.data + o_path + r) = yw;
+            *(v8di_u*)(coeff.data + o_path + r) = (a & 0xFFFFFFFF) + b * 4294967296;
+            *(v8di_u*)(product.data + o_path + r) = (re & 0xFFFFFFFF) + im * 4294967296;
+        }}
+    }}
+    int64_t n_coeff = 0, n_prod = 0, n_beam = 0;
+    for (int k = 0; k < {LANES}; k++) {{
+        n_coeff -= c_coeff[k];
+        n_prod -= c_prod[k];
+        n_beam -= c_beam[k];
+    }}
+    return n_coeff + (n_prod << 16) + (n_beam << 32);
+#else
+    return 0;
+#endif
+"""
+
+
+@wp.func_native(_PRODUCT_LANES_SNIPPET)
+def wp_product_lanes_run(
+    scr: wp.array(dtype=wp.int64),  # the FIR output pairs at [r_y + r], the beam's sums at [r_re + r], [r_re + row + r]
+    beams: wp.array(dtype=wp.int64),  # TO_BEAM: beam pairs from [o_beam]
+    fir_out: wp.array(dtype=wp.int64),  # store_taps: FIR, coefficient, product pairs from [o_path]
+    coeff: wp.array(dtype=wp.int64),
+    product: wp.array(dtype=wp.int64),
+    rq_coeff: RequantParams,
+    rq_product: RequantParams,
+    rq_beam: RequantParams,
+    r_y: int,
+    r_re: int,
+    row: int,
+    o_beam: int,
+    o_path: int,
+    mode: int,  # TO_BEAM, SUM_FIRST or SUM_ADD
+    store_taps: int,
+    n_run: int,  # a multiple of LANES, inside one coefficient epoch
+    acc_a: wp.int64,  # the accumulators at the run's first output, and their slopes
+    acc_b: wp.int64,
+    ra1: wp.int64,
+    rb1: wp.int64,
+) -> wp.int64: ...
 
 
 def _make_path_kernel(lanes: bool, store_taps: bool):
@@ -460,18 +540,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         acc_b = wp.int64(0)
         ra1 = wp.int64(0)
         rb1 = wp.int64(0)
-        ramp_a = vec8l()  # k * a1, k * b1 for lane k (set where an epoch starts: cw_mul of int64 is scalar)
-        ramp_b = vec8l()
-        # saturation counts of (coeff, product, beam): 16-bit fields of n_sat for single outputs (a
-        # run has at most MAX_CHUNK_SAMPLES outputs, two components each), lane masks
+        # saturation counts of (coeff, product, beam): 16-bit fields of n_sat (a run has at most
+        # MAX_CHUNK_SAMPLES outputs, two components each), the lanes' counts added in the same fields
         n_sat = wp.int64(0)
-        c_coeff = vec8l()
-        c_prod = vec8l()
-        c_beam = vec8l()
-        if wp.static(lanes):
-            lane = vec8l(
-                wp.int64(0), wp.int64(1), wp.int64(2), wp.int64(3), wp.int64(4), wp.int64(5), wp.int64(6), wp.int64(7)
-            )
+        product_lanes = prm.product_lanes
         o_beam = j * prm.n_out + i0  # pair indices
         o_path = int(0)
         if wp.static(store_taps):
@@ -489,40 +561,41 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 rb1 = tl[rec_c + REC_B1]
                 acc_a = wp_coeff_start(tl[rec_c + REC_A0], ra1, t, prm.slope_scale)
                 acc_b = wp_coeff_start(tl[rec_c + REC_B0], rb1, t, prm.slope_scale)
-                if wp.static(lanes):
-                    ramp_a = wp.cw_mul(vec8l(ra1), lane)
-                    ramp_b = wp.cw_mul(vec8l(rb1), lane)
-            group = False
-            if wp.static(lanes):
-                group = (r & (_L - 1)) == 0 and r + _L <= n_run and n + wp.int64(LANES) <= next_epoch
-            if group:
-                gr = (r_re + r) / _L
-                yi8, yq8 = _unpack_pair8(scr8[(r_y + r) / _L])
-                a8, b8, sc8 = wp_coeff8(vec8l(acc_a) + ramp_a, vec8l(acc_b) + ramp_b, rq_coeff)
-                re8, im8, sp8 = wp_cmul8(yi8, yq8, a8, b8, rq_product)
-                c_coeff = c_coeff + sc8
-                c_prod = c_prod + sp8
-                if mode == TO_BEAM:
-                    bre8, bim8, sb8 = wp_beam8(re8, im8, rq_beam)
-                    _store8(beams, beams8, o_beam, bre8, bim8)
-                    c_beam = c_beam + sb8
-                elif mode == SUM_FIRST:
-                    scr8[gr] = re8
-                    scr8[gr + row / _L] = im8
-                else:
-                    scr8[gr] = scr8[gr] + re8
-                    scr8[gr + row / _L] = scr8[gr + row / _L] + im8
-                if wp.static(store_taps):
-                    _store8(fir_out, fir_out8, o_path, yi8, yq8)
-                    _store8(coeff, coeff8, o_path, a8, b8)
-                    _store8(product, product8, o_path, re8, im8)
-                acc_a = acc_a + wp.int64(LANES) * ra1
-                acc_b = acc_b + wp.int64(LANES) * rb1
-                o_beam = o_beam + _L
-                o_path = o_path + _L
-                n = n + wp.int64(LANES)
-                r = r + _L
-            else:
+            n_lanes = int(0)  # outputs taken in lanes: whole steps of LANES up to the run's or the epoch's end
+            if wp.static(lanes):  # noqa: SIM102  (wp.static folds a condition of its own only)
+                if product_lanes != 0:
+                    n_lanes = int(wp.min(wp.int64(n_run - r), next_epoch - n))
+                    n_lanes = n_lanes - n_lanes % _L
+                    if n_lanes > 0:
+                        n_sat = n_sat + wp_product_lanes_run(
+                            scr,
+                            beams,
+                            fir_out,
+                            coeff,
+                            product,
+                            rq_coeff,
+                            rq_product,
+                            rq_beam,
+                            r_y + r,
+                            r_re + r,
+                            row,
+                            o_beam,
+                            o_path,
+                            mode,
+                            wp.static(int(store_taps)),
+                            n_lanes,
+                            acc_a,
+                            acc_b,
+                            ra1,
+                            rb1,
+                        )
+                        acc_a = acc_a + wp.int64(n_lanes) * ra1
+                        acc_b = acc_b + wp.int64(n_lanes) * rb1
+                        o_beam = o_beam + n_lanes
+                        o_path = o_path + n_lanes
+                        n = n + wp.int64(n_lanes)
+                        r = r + n_lanes
+            if n_lanes == 0:
                 yi, yq = _unpack_pair(scr[r_y + r])
                 a, b, sc = wp_coeff(acc_a, acc_b, rq_coeff)
                 re, im, sp = wp_cmul(yi, yq, a, b, rq_product)
@@ -551,9 +624,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         # only matter on CUDA, and no two host threads ever add to the same counter.
         field = wp.int64(0xFFFF)
         wp.atomic_add(sat, p, wp.int32(n_fir_sat))
-        wp.atomic_add(sat, prm.n_paths + p, wp.int32((n_sat & field) + _count_set(c_coeff)))
-        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32(((n_sat >> wp.int64(16)) & field) + _count_set(c_prod)))
-        n_beam = wp.int32(((n_sat >> wp.int64(32)) & field) + _count_set(c_beam))
+        wp.atomic_add(sat, prm.n_paths + p, wp.int32(n_sat & field))
+        wp.atomic_add(sat, 2 * prm.n_paths + p, wp.int32((n_sat >> wp.int64(16)) & field))
+        n_beam = wp.int32((n_sat >> wp.int64(32)) & field)
         if n_beam > 0:
             wp.atomic_add(sat, 3 * prm.n_paths + j, n_beam)
 

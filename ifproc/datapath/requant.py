@@ -102,6 +102,21 @@ def wp_requantize8(v: vec8l, p: RequantParams):
     return c, (d | (vec8l() - d)) >> vec8l(wp.int64(63))
 
 
+# The same lane-wise requantization for native snippets (C++ with clang's vector extensions, eight
+# int64 lanes, the snippet's types v8di and v8du): a lambda rq8(v, p, sat) that returns the codes
+# and adds -1 to sat in each lane that was clamped.  The parity bit is bit 0 of floor(v / 2**shift),
+# which a logical shift gives as well (AVX2 has no 64-bit arithmetic shift: one emulation less).
+C_REQUANTIZE8 = """
+    auto rq8 = [](v8di v, const auto& p, v8di& sat) -> v8di {
+        v8di x = (v + p.bias_pos + ((v < 0) & (p.bias_neg - p.bias_pos)) + ((v8di)((v8du)v >> p.shift) & p.parity))
+                 >> p.shift;
+        v8di c = __builtin_elementwise_max(__builtin_elementwise_min(x, v8di{} + p.hi), v8di{} + p.lo);
+        sat += c != x;
+        return c;
+    };
+"""
+
+
 @wp.func
 def wp_requantize_pair(a: wp.int64, b: wp.int64, p: RequantParams):
     """Both components of a complex value (or I and Q) at one requantization point:

@@ -39,8 +39,8 @@ def test_cuda_equals_cpu(chain, configs, name):
         delays, coeffs = chain.random_loads(cfg, 0, emu.outputs_ready(20_000), random.Random(4))
         chain.apply_loads(emu, delays, coeffs)
         results.append((emu.fast_paths, chain.run_blocks(emu, x, [7_777])))
-    # the same shortcuts, but the FIR's int32 lanes, which only the CPU has
-    assert {**results[0][0], "fir_lanes": False} == results[1][0]
+    # the same shortcuts, but the native SIMD lanes (FIR sums, pass 3), which only the CPU has
+    assert {**results[0][0], "fir_lanes": False, "product_lanes": False} == results[1][0]
     cpu, gpu = results[0][1], results[1][1]
     for k in ("beams", "fir", "coeff", "product"):
         assert np.array_equal(cpu[k], gpu[k]), k
@@ -52,6 +52,7 @@ def test_device_configs_cover_the_kernel_variants(configs):
     """Runs everywhere: the three configurations above take different code paths."""
     assert list(configs) == NAMES  # the CUDA test runs on each of them
     paths = {name: Emulator(cfg).fast_paths for name, cfg in configs.items()}
-    assert paths["default"] == {"swar": True, "fir_lanes": True, "lanes": True, "share_fir": True}
-    assert paths["wrap"] == {"swar": True, "fir_lanes": True, "lanes": False, "share_fir": True}
+    lanes_on = {"swar": True, "fir_lanes": True, "lanes": True, "product_lanes": True, "share_fir": True}
+    assert paths["default"] == lanes_on
+    assert paths["wrap"] == {**lanes_on, "lanes": False, "product_lanes": False}
     assert paths["wide"]["swar"] is False and not swar_ok(configs["wide"])

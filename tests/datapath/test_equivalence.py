@@ -195,26 +195,69 @@ def clamping_configs(draw):
     sharing=sharings,
 )
 def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps, sharing):
-    """The lane-wise stage 2, its scalar fall-back around epochs and run ends, with and without taps."""
+    """The requantizations in lanes and pass 3 in int64 lanes (fused_kernel.wp_product_lanes_run),
+    with their scalar fall-back around epochs and run ends (runs of every length: chunks of 1, 8,
+    13, 64 and 4096 outputs, epochs of 1 to 150, random block splits), with and without taps, into
+    beams of one path and into beam sums: == the reference, and == pass 3's scalar form (the GPU's)."""
     rng = random.Random(seed)
     saved = emulator_mod.CHUNK_SAMPLES
     emulator_mod.CHUNK_SAMPLES = chunk
     try:
         emu, ref = chain.both(cfg, 0)
+        scalar = Emulator(cfg)
     finally:
         emulator_mod.CHUNK_SAMPLES = saved
-    assert emu.fast_paths["lanes"]
+    for prm in scalar._part_params:  # pass 3 one output at a time on this CPU
+        prm.product_lanes = 0
+    assert emu.fast_paths["lanes"] and emu.fast_paths["product_lanes"]
     n_hi = emu.outputs_ready(n_in)
     delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng, saturating=rng.random() < 0.5, sharing=sharing)
-    for e in (emu, ref):
+    for e in (emu, scalar, ref):
         chain.apply_loads(e, delays, coeffs)
     x = chain.random_samples(cfg, n_in, rng)
-    got = chain.run_blocks(emu, x, sorted(rng.sample(range(n_in + 1), k=min(2, n_in + 1))), taps=taps)
+    splits = sorted(rng.sample(range(n_in + 1), k=min(2, n_in + 1)))
+    got = chain.run_blocks(emu, x, splits, taps=taps)
+    form = chain.run_blocks(scalar, x, splits, taps=taps)
     want = chain.run_blocks(ref, x, [], taps=taps)
     for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
+        assert np.array_equal(form[k], want[k]), k
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+        assert np.array_equal(form["saturation"][k], want["saturation"][k]), k
+
+
+def test_product_lanes_are_exact_at_the_widest_products(chain):
+    """The widest formats validation lets through (FIR output s32, coefficient s31: products up to
+    2**62), full-scale FIR outputs, coefficients saturating at both ends: pass 3 in lanes multiplies
+    32 x 32 -> 64 bits exactly and equals the reference (beams, taps, saturation counts)."""
+    cfg = _one_row_config((-(2**15 - 1), -(2**15), 0, 0, 0, 0, 0, 0)).replace(
+        coeff=CoeffConfig(
+            reg_bits=32,
+            reg_frac=30,
+            slope_bits=32,
+            slope_shift=0,
+            out=Requant(Format(True, 31, 29), Quantization.RND_CONV, Overflow.SAT_SYM),
+        ),
+        product=Requant(Format(True, 32, 28), Quantization.RND_INF, Overflow.SAT),
+        beam=Requant(Format(True, 32, 20), Quantization.TRN_ZERO, Overflow.SAT),
+        rates=Rates(coeff_period_samples=203),
+    )
+    rng = random.Random(11)
+    emu, ref = chain.both(cfg, 0)
+    assert emu.fast_paths["product_lanes"]
+    for e in (emu, ref):  # a0 swings over the whole range inside the epochs; b0 at the ends
+        for k, (a0, b0) in enumerate([(-(2**31), 2**31 - 1), (2**31 - 1, -(2**31)), (-(2**31), -(2**31))]):
+            e.load_coeff(0, 203 * k, a0, 2**24 + 12345, b0, -(2**23))
+    x = chain.random_samples(cfg, 1000, rng, full_scale=1.0)
+    got, want = chain.run_blocks(emu, x, [333]), chain.run_blocks(ref, x, [])
+    for k in ("fir", "coeff", "product", "beams"):
+        assert np.array_equal(got[k], want[k]), k
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+    y, c = want["fir"][0].astype(object), want["coeff"][0].astype(object)
+    re = y[:, 0] * c[:, 0] - y[:, 1] * c[:, 1]
+    assert max(abs(v) for v in re) > 2**61  # products near the 2**62 that validation allows
 
 
 @given(
@@ -254,12 +297,12 @@ def test_fir_lanes_equal_scalar_form_and_reference(chain, cfg, seed, n_in, n_thr
 def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
     assert Emulator(
         Config(topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1))
-    ).fast_paths == {"swar": True, "fir_lanes": True, "lanes": True, "share_fir": True}
+    ).fast_paths == {"swar": True, "fir_lanes": True, "lanes": True, "product_lanes": True, "share_fir": True}
     wrap = Config(
         topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
         beam=Requant(Format(True, 16, 8), Quantization.RND_CONV, Overflow.WRAP),
     )
-    assert Emulator(wrap).fast_paths["lanes"] is False
+    assert Emulator(wrap).fast_paths["lanes"] is Emulator(wrap).fast_paths["product_lanes"] is False
 
 
 def _one_row_config(row):

@@ -247,8 +247,18 @@ def failures_text(record: dict, thresholds: dict, exclude: str | None = None, hi
             continue
         others = [p for p in MOVED_BY.get(k, ()) if p != exclude] if hints else []
         hint = f"; moved also by {', '.join(others)}" if others else ""
-        parts.append(f"{k} ({m['metric']} {m['value']:.3g} against the limit {m['limit']:g}{hint})")
+        parts.append(f"{k} ({m['metric']} {_beside(m['value'], m['limit'])} against the limit {m['limit']:g}{hint})")
     return "; ".join(parts)
+
+
+def _beside(value: float, limit: float) -> str:
+    """`value` to three significant digits, or as many more (up to eight) as it takes not to read as
+    the limit it fails (39.99 against 40 reads 39.99, not 40)."""
+    for digits in range(3, 9):
+        text = f"{value:.{digits}g}"
+        if float(text) != limit:
+            return text
+    return text
 
 
 def _failing_text(record: dict, thresholds: dict, name: str) -> str:

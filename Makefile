@@ -35,6 +35,10 @@ test-fast: $(STAMP) simulators
 # installed above: Debian 12's 5.006 is too old for cocotb 2).  The missing ones are installed
 # here, with one apt-get update, when we are root and have apt-get (CI); otherwise their tests are
 # skipped, and this says which.
+# Node.js and npm (the npm MCAP reader of tests/formats/test_mcap_readers.py; that test installs its
+# packages with `npm ci` into .venv/npm) are not installed here: Debian 12's `apt-get install nodejs
+# npm` is 534 packages, 101 MB and 155 s on a minimal Debian 12 (docs/mcap.md).  Without them that
+# test is skipped, saying how to install them; this project's machines come with both.
 SIMULATORS := iverilog ghdl ghdl-llvm
 simulators:
 	@missing=; for tool in $(SIMULATORS); do command -v $$tool >/dev/null 2>&1 || missing="$$missing $$tool"; done; \

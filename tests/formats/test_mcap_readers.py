@@ -1,11 +1,18 @@
 """The files as other tools read them: every channel decoded by its encoding's standard decoder (what
 Lichtblick and Foxglove do: protobuf from the embedded FileDescriptorSet, JSON checked against
-its jsonschema), log_time in file order, loads beyond the run, the format-1 fixture, SigMF."""
+its jsonschema), in Python and with the npm reader those apps build on, log_time in file order,
+loads beyond the run, the format-1 fixture, SigMF."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import re
+import shutil
+import subprocess
+from collections import Counter
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -25,6 +32,13 @@ from ifproc.formats.schema import BLOCK_FIELDS, BLOCK_SCHEMA_NAME
 from ifproc.formats.verify import verify
 
 LEGACY = "legacy/ci_modes_v1.mcap"  # format version 1 (ifproc-block), as written before issue 26
+JS_DIR = Path(__file__).resolve().parent / "js"  # read_mcap.mjs, its package.json and lockfile
+NPM_DIR = JS_DIR.parents[2] / ".venv" / "npm"  # where read_mcap.mjs loads its packages from; `make clean` removes it
+# No install scripts (protobufjs's only checks its CLI); one retry: offline, npm's default two take
+# over a minute to give up.
+NPM_CI = ("npm", "ci", "--ignore-scripts", "--no-audit", "--no-fund", "--fetch-retries=1")
+NPM_TIMEOUT_S = 300  # a first install takes seconds; an unreachable registry, npm's retries
+NO_NODE = "{} is not installed: the npm MCAP reader test needs Node.js and npm (Debian: apt-get install nodejs npm)"
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +129,100 @@ def test_log_time_never_goes_back_in_file_order(run_mcap, leo_toml, golden_files
     origin = load_scenario("default").utc_start_ns
     assert GoldenFile(run_mcap).time_origin_ns == origin == _log_times(run_mcap)[0]
     assert GoldenFile(str(golden_files[0])).time_origin_ns == 0
+
+
+def _npm_error(stderr: str) -> str:
+    """npm's own words for a failure: its first error line that is not a code or a stack frame."""
+    prefix = re.compile(r"npm (error|ERR!)")  # current npm; npm 9 (Debian 12's) writes "npm ERR!"
+    said = [prefix.sub("", ln, count=1).strip() for ln in stderr.splitlines() if prefix.match(ln)]
+    return next((s for s in said if s.split(" ")[0] not in ("", "code", "syscall", "errno", "at")), stderr.strip())
+
+
+@pytest.fixture(scope="module")
+def read_mcap_js():
+    """read(path): js/read_mcap.mjs's JSON for an MCAP file (@mcap/core's indexed and streaming readers).
+
+    Its npm packages are installed into .venv/npm from the lockfile with ``npm ci`` once, and again
+    when the lockfile changes.  The test is skipped, saying why, where node or npm is missing or
+    the install fails (no registry); a read or decode error of the script fails it.
+    """
+    for tool in ("node", "npm"):
+        if shutil.which(tool) is None:
+            pytest.skip(NO_NODE.format(tool))
+    lock = (JS_DIR / "package-lock.json").read_bytes()
+    stamp = NPM_DIR / ".installed"  # the lockfile's hash, written once `npm ci` succeeded
+    digest = hashlib.sha256(lock).hexdigest()
+    if not stamp.exists() or stamp.read_text() != digest:
+        NPM_DIR.mkdir(parents=True, exist_ok=True)
+        for name in ("package.json", "package-lock.json"):
+            shutil.copyfile(JS_DIR / name, NPM_DIR / name)
+        try:
+            done = subprocess.run(
+                [*NPM_CI, "--prefix", str(NPM_DIR)], capture_output=True, text=True, timeout=NPM_TIMEOUT_S
+            )
+        except subprocess.TimeoutExpired:
+            pytest.skip(f"`npm ci` into {NPM_DIR} took over {NPM_TIMEOUT_S} s (no npm registry reachable?)")
+        if done.returncode != 0:
+            pytest.skip(f"`npm ci` into {NPM_DIR} failed: {_npm_error(done.stderr)}")
+        stamp.write_text(digest)
+
+    def read(path: str) -> dict:
+        done = subprocess.run(
+            ["node", str(JS_DIR / "read_mcap.mjs"), path], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr.strip()
+        return json.loads(done.stdout)
+
+    return read
+
+
+@pytest.fixture(scope="module")
+def lz4_mcap(leo_toml, tmp_path_factory) -> str:
+    """`ifproc golden` of the small LEO scenario in lz4 chunks (zstd is the default; Foxglove reads both)."""
+    path = str(tmp_path_factory.mktemp("lz4") / "leo_lz4.mcap")
+    assert main(["golden", "--scenario", leo_toml, "--ms", "0.2", "--compression", "lz4", "--out", path]) == 0
+    return path
+
+
+@pytest.mark.parametrize("name, compression", [("run", "zstd"), ("lz4", "lz4"), ("ci", "zstd"), ("corners", "zstd")])
+def test_the_npm_mcap_reader_decodes_every_message_to_the_same_codes(
+    name, compression, request, fixtures_dir, read_mcap_js
+):
+    """@mcap/core (indexed and streaming), protobufjs from the schema record, JSON.parse: every
+    message of every channel decodes, the counts are the Python reader's and each sample channel's
+    first block carries GoldenFile's integers."""
+    if name in ("run", "lz4"):
+        path = request.getfixturevalue(f"{name}_mcap")
+    else:
+        path = str(fixtures_dir / "golden" / f"{name}.mcap")
+    got = read_mcap_js(path)
+    with open(path, "rb") as f:
+        counts = Counter(channel.topic for _, channel, _ in make_reader(f).iter_messages(log_time_order=False))
+    g = GoldenFile(path)
+    first = {}
+    for topic, info in g.channels.items():
+        if info.ident is not None:
+            b = next(g.blocks(info.ident))
+            first[topic] = {
+                "stage": b.ident.stage,
+                "index": b.ident.index,
+                "antenna": -1 if b.ident.antenna is None else b.ident.antenna,
+                "pol": b.ident.pol,
+                "tuning": b.ident.tuning,
+                "beam": -1 if b.ident.beam is None else b.ident.beam,
+                "signed": b.signed,
+                "bits": b.bits,
+                "frac": b.frac,
+                "first_sample": str(b.first_sample),  # uint64: a decimal string from the script
+                "n_samples": b.n_samples,
+                "iq": list(b.values),
+            }
+    assert first and set(counts) == set(g.channels)
+    for reader in ("indexed", "stream"):
+        assert got[reader]["topics"] == counts, reader
+        assert got[reader]["compression"] == [compression], reader
+        assert got[reader]["first"] == first, reader
+    assert got["stream"]["log_time_non_decreasing"] is True
 
 
 def test_loads_beyond_the_run_are_marked(run_mcap):

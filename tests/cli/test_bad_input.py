@@ -557,7 +557,11 @@ VERIFY_TESTBENCH = [
 ]
 
 INFO = [
-    case("a-dir", ["info", "{tmp}/a_dir"], "a_dir: cannot read"),
+    case(
+        "a-dir",
+        ["info", "{tmp}/a_dir"],
+        "a_dir/suite.json: cannot read (No such file or directory); `ifproc golden --suite DIR` writes it",
+    ),
     case("not-mcap", ["info", "{tmp}/a_file"], "a_file: not an MCAP file"),
     case("empty-file", ["info", "{tmp}/e.mcap"], "e.mcap: not an MCAP file (no MCAP magic", {"e.mcap": ""}),
     case("missing", ["info", "{tmp}/missing.mcap"], "missing.mcap: cannot read"),

@@ -72,7 +72,7 @@ def test_a_cuda_device_without_the_driver_says_so(device, tmp_path, capfd):
     assert not out
 
 
-ADC12 = "[adc]\nbits = 12\nfrac = 11\n"  # refused on a LEO scenario, after warp has loaded
+ADC17 = "[adc]\nbits = 17\nfrac = 16\n"  # refused on a LEO scenario (wider than its int16 codes), after warp has loaded
 
 
 @pytest.mark.parametrize(
@@ -88,7 +88,7 @@ def test_an_error_after_warp_loads_is_one_line(argv, said, tmp_path):
     """In a fresh process, where warp initializes (and, without the driver, its native library
     warns): the error is the only line on stderr, no warp line before it.  (golden refuses every
     other bad input before it loads warp.)"""
-    (tmp_path / "c.toml").write_text(ADC12)
+    (tmp_path / "c.toml").write_text(ADC17)
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     code = f"import sys; from ifproc.cli import main; rc = main({argv!r}); print('warp' in sys.modules); sys.exit(rc)"
     env = {k: v for k, v in os.environ.items() if k != "IFPROC_DEBUG"}

@@ -141,7 +141,7 @@ CATALOGUE = (
         "modes_1",
         "tau1 aligned with rate_shift - 1",
     ),
-    Mutant("RATE_SIGN_LOST", "delay accumulator", "|tau1| for tau1", "modes_1", "tau1's sign lost"),
+    Mutant("RATE_SIGN_LOST", "delay accumulator", "abs(tau1) for tau1", "modes_1", "tau1's sign lost"),
     Mutant(
         "DELAY_TACC_CARRIED",
         "delay accumulator",
@@ -307,7 +307,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for m, caught, first_file, first in rows:
         files_s = ", ".join(f"**{f}**" if f == first_file else f for f in caught) or "**none**"
-        table.append(f"| `{m.name}` | {m.bug_class} | {m.what} | {files_s} | `{first.replace('|', '/')}` |")
+        table.append(
+            f"| `{m.name}` | {m.bug_class} | {m.what.replace('|', '/')} | {files_s} | `{first.replace('|', '/')}` |"
+        )
     seconds = time.perf_counter() - t0
     table.append("")
     table.append(

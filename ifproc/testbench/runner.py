@@ -229,7 +229,6 @@ def run(
     build_log = os.path.join(out_dir, "build.log")
     log = os.path.join(out_dir, "sim.log")
     run_id = new_run_id()
-    language = {"vhdl_sources" if tool.language == "vhdl" else "verilog_sources": sources}
     # GHDL: VHDL-2008 in analysis and run, the defines as top-level generics, ps resolution
     # (mcode); the others: Verilog defines, a 1 ps timescale.
     vhdl = tool.language == "vhdl"
@@ -247,7 +246,7 @@ def run(
         test_options = {"test_dir": out_dir}
     try:
         sim_runner.build(
-            **language,
+            sources=sources,  # cocotb tells VHDL from Verilog by the file extension
             **build_options,
             hdl_toplevel=toplevel,
             build_dir=build_dir,

@@ -2,8 +2,8 @@
 
 Every bug is a compile-time define ``IFPROC_INJECT_<NAME>`` in rtl/*.sv.  :data:`CATALOGUE` names
 its class and the golden-suite file (fixtures/golden/suite, ``ifproc golden --suite``) that
-catches it; tests/rtl/test_mutants.py proves in ``make test`` that each mutant of
-:data:`IN_MAKE_TEST` is caught there with a first line naming stage, path, sample and corner, and
+catches it; tests/rtl/test_mutants.py proves in ``make test`` that every mutant is caught there
+with a first line naming stage, path, sample and corner (~2 s each under Icarus), and
 ``make mutants`` (this file as a command) runs every mutant on every suite file and writes the
 table into docs/rtl.md:
 
@@ -211,23 +211,6 @@ CATALOGUE = (
         "modes_0",
         "the input of the other tuning",
     ),
-)
-# The mutants of `make test` (~4.5 s each under Icarus): one of each class but the FIR window's, two
-# overflow-mode bugs (SAT_SYM's low bound, caught by no golden before the suite, and the docs' old codes).
-IN_MAKE_TEST = (
-    "RND_CONV_TIES_ODD",
-    "OVF_CODES_DOCS",
-    "SAT_SYM_LOW",
-    "SAT_COUNT_PER_SAMPLE",
-    "DELAY_ROUNDED",
-    "POSITION_TIES_DOWN",
-    "PHASE_MIRRORED",
-    "EPOCH_NO_RESTART",
-    "COEFF_SLOPE_LATE",
-    "CMUL_CONJUGATE",
-    "LOAD_AT_RESET_DROPPED",
-    "BEAM_SUBSET_OVERRUN",
-    "TUNING_SWAPPED",
 )
 
 

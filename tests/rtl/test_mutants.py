@@ -17,12 +17,7 @@ from ifproc.testbench.runner import run
 _spec = importlib.util.spec_from_file_location("mutants", Path(__file__).with_name("mutants.py"))
 mutants = sys.modules["mutants"] = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(mutants)
-CATALOGUE, IN_MAKE_TEST, RTL_DIR, SUITE_ORDER = (
-    mutants.CATALOGUE,
-    mutants.IN_MAKE_TEST,
-    mutants.RTL_DIR,
-    mutants.SUITE_ORDER,
-)
+CATALOGUE, RTL_DIR, SUITE_ORDER = mutants.CATALOGUE, mutants.RTL_DIR, mutants.SUITE_ORDER
 TABLE_BEGIN, TABLE_END = mutants.TABLE_BEGIN, mutants.TABLE_END
 
 pytestmark = pytest.mark.slow
@@ -44,7 +39,7 @@ def test_the_reference_rtl_is_bit_exact_on_every_suite_file(name, suite_tb, iver
     assert all(v["mismatches"] == 0 and v["compared"] == report.outputs_expected for v in report.stages.values())
 
 
-@pytest.mark.parametrize("name", IN_MAKE_TEST)
+@pytest.mark.parametrize("name", [m.name for m in CATALOGUE])
 def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path):
     m = BY_NAME[name]
     caught, line = mutants.run_mutant(m, suite_tb(m.caught_by), str(tmp_path))
@@ -61,7 +56,7 @@ def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path)
 def test_the_catalogue_is_the_rtl_s_and_the_docs_table_lists_every_mutant_caught():
     in_rtl = {n for p in RTL_DIR.glob("*.sv") for n in re.findall(r"IFPROC_INJECT_(\w+)", p.read_text())}
     assert in_rtl == set(BY_NAME) and len(CATALOGUE) >= 30
-    assert set(IN_MAKE_TEST) <= set(BY_NAME) and all(m.caught_by in SUITE_ORDER for m in CATALOGUE)
+    assert all(m.caught_by in SUITE_ORDER for m in CATALOGUE)
     doc = DOCS.read_text()
     table = doc.split(TABLE_BEGIN, 1)[1].split(TABLE_END, 1)[0]
     rows = {r.group(1): r.group(2) for r in re.finditer(r"^\| `(\w+)` \|[^|]*\|[^|]*\| ([^|]*) \|", table, re.M)}

@@ -7,8 +7,12 @@ use ieee.numeric_std.all;
 use work.ifproc_cfg_pkg.all;
 use work.ifproc_math_pkg.all;
 use work.ifproc_rtl_pkg.all;
+use work.ifproc_inject_pkg.all;
 
 entity ifproc_loadproc is
+  generic (
+    INJECT : natural := 0  -- injected bugs (ifproc_inject_pkg), 0 in the reference RTL
+  );
   port (
     clk     : in  std_logic;
     rst     : in  std_logic;
@@ -39,6 +43,14 @@ architecture rtl of ifproc_loadproc is
   constant RNUM : signed(63 downto 0) := to_signed(R_NUM, 64);
   constant RDEN : signed(63 downto 0) := to_signed(R_DEN, 64);
   constant NPH : signed(63 downto 0) := to_signed(FIR_N_PHASES, 64);
+  function position_tie_offset return integer is
+  begin
+    if injected(INJECT, INJ_POSITION_TIES_DOWN) then
+      return 1;
+    end if;
+    return 0;
+  end function;
+  constant TIE_OFFSET : integer := position_tie_offset;
   constant S : signed(63 downto 0) := shift_left(RDEN, DELAY_FRAC_BITS);
   constant LOW_MASK : signed(63 downto 0) := shift_left(to_signed(1, 64), DELAY_FRAC_BITS + 1) - 1;
   constant RS_MASK : signed(63 downto 0) := shift_left(to_signed(1, 64), DELAY_RATE_SHIFT) - 1;
@@ -63,7 +75,7 @@ begin
     );
 
   e <= shift_left(r, DELAY_FRAC_BITS) - mul64(RDEN, tau0_reg);
-  num <= shift_left(mul64(e, NPH), 1) + S;
+  num <= shift_left(mul64(e, NPH), 1) + S - TIE_OFFSET;  -- the catalogue's POSITION_TIES_DOWN: ties rounded down
   tau1_hi <= shift_right(tau1_reg, DELAY_RATE_SHIFT);
   d_c <= shift_left(mul64(shift_left(RNUM, DELAY_FRAC_BITS) - mul64(RDEN, tau1_hi + 1), NPH), 1) when st = S_D1
     else shift_left(mul64(shift_left(RNUM, DELAY_FRAC_BITS) - mul64(RDEN, tau1_hi), NPH), 1);

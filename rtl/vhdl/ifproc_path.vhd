@@ -7,17 +7,20 @@
 --   stage 2:    FIR and coefficient requantized (fir_*, coeff_* and their saturation flags)
 --   stage 3:    complex product requantized (prod_*, its flags)
 -- The generic COEFF_Q is the coefficient point's quantization, the package's by default:
--- ifproc_top sets it for the injected bug of docs/rtl.md.
+-- ifproc_top sets it for the injected bug of docs/rtl.md; INJECT carries the other injected bugs
+-- (ifproc_inject_pkg) to the requantizations and the slope.
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
 use work.ifproc_cfg_pkg.all;
 use work.ifproc_math_pkg.all;
 use work.ifproc_rtl_pkg.all;
+use work.ifproc_inject_pkg.all;
 
 entity ifproc_path is
   generic (
-    COEFF_Q : integer := COEFF_QUANT  -- the coefficient's quantization (an injected bug changes it)
+    COEFF_Q : integer := COEFF_QUANT;  -- the coefficient's quantization (an injected bug changes it)
+    INJECT  : natural := 0  -- injected bugs (ifproc_inject_pkg), 0 in the reference RTL
   );
   port (
     clk             : in  std_logic;
@@ -91,7 +94,7 @@ architecture rtl of ifproc_path is
 
   -- -- coefficient registers: active for n_next, pending slot, accumulators --------------------
   signal ca0, cb0, pc_a0, pc_b0, e_a0, e_b0 : c0_t := (others => '0');
-  signal ca1, cb1, pc_a1, pc_b1, e_a1, e_b1 : c1_t := (others => '0');
+  signal ca1, cb1, pc_a1, pc_b1, e_a1, e_b1, step_a, step_b : c1_t := (others => '0');
   signal acc_a, acc_b, e_acc_a, e_acc_b : acc_t := (others => '0');
   signal pc_n : unsigned(IDX_W - 1 downto 0) := (others => '0');
   signal pc_valid : std_logic := '0';
@@ -178,6 +181,9 @@ begin
   -- A = a0 * 2**slope_shift at the start of an epoch (t = 0), then A += a1 (section 6)
   e_acc_a <= shift_left(resize(e_a0, COEFF_ACC_W), COEFF_SLOPE_SHIFT) when t_next = 0 else acc_a;
   e_acc_b <= shift_left(resize(e_b0, COEFF_ACC_W), COEFF_SLOPE_SHIFT) when t_next = 0 else acc_b;
+  -- the slopes added after this sample (the catalogue's COEFF_SLOPE_LATE: none at an epoch start)
+  step_a <= (others => '0') when injected(INJECT, INJ_COEFF_SLOPE_LATE) and t_next = 0 else e_a1;
+  step_b <= (others => '0') when injected(INJECT, INJ_COEFF_SLOPE_LATE) and t_next = 0 else e_b1;
 
   delay_slot_busy <= pd_valid;
   coeff_slot_busy <= pc_valid;
@@ -246,8 +252,8 @@ begin
           ca1 <= e_a1;
           cb0 <= e_b0;
           cb1 <= e_b1;
-          acc_a <= e_acc_a + resize(e_a1, COEFF_ACC_W);
-          acc_b <= e_acc_b + resize(e_b1, COEFF_ACC_W);
+          acc_a <= e_acc_a + resize(step_a, COEFF_ACC_W);
+          acc_b <= e_acc_b + resize(step_b, COEFF_ACC_W);
           if use_pd then
             pd_valid <= '0';
           end if;
@@ -319,19 +325,19 @@ begin
   -- -- stage 2: FIR and coefficient requantization (sections 5, 6) ------------------------------
   u_fir_i : entity work.ifproc_requant
     generic map (IN_W => FIR_ACC_W, SHIFT => FIR_FRAC_IN - FIR_FRAC, OUT_W => FIR_BITS, QUANT => FIR_QUANT,
-                 OVF => FIR_OVF)
+                 OVF => FIR_OVF, INJECT => INJECT)
     port map (v => s1_i, y => y_i, sat => y_sat(1));
   u_fir_q : entity work.ifproc_requant
     generic map (IN_W => FIR_ACC_W, SHIFT => FIR_FRAC_IN - FIR_FRAC, OUT_W => FIR_BITS, QUANT => FIR_QUANT,
-                 OVF => FIR_OVF)
+                 OVF => FIR_OVF, INJECT => INJECT)
     port map (v => s1_q, y => y_q, sat => y_sat(0));
   u_coeff_a : entity work.ifproc_requant
     generic map (IN_W => COEFF_ACC_W, SHIFT => COEFF_FRAC_IN - COEFF_FRAC, OUT_W => COEFF_BITS, QUANT => COEFF_Q,
-                 OVF => COEFF_OVF)
+                 OVF => COEFF_OVF, INJECT => INJECT)
     port map (v => s1_a, y => c_a, sat => c_sat(1));
   u_coeff_b : entity work.ifproc_requant
     generic map (IN_W => COEFF_ACC_W, SHIFT => COEFF_FRAC_IN - COEFF_FRAC, OUT_W => COEFF_BITS, QUANT => COEFF_Q,
-                 OVF => COEFF_OVF)
+                 OVF => COEFF_OVF, INJECT => INJECT)
     port map (v => s1_b, y => c_b, sat => c_sat(0));
   process (clk)
   begin
@@ -356,11 +362,11 @@ begin
   p_im <= resize(mul(fir_i_r, coeff_b_r), PRODUCT_ACC_W) + resize(mul(fir_q_r, coeff_a_r), PRODUCT_ACC_W);
   u_prod_i : entity work.ifproc_requant
     generic map (IN_W => PRODUCT_ACC_W, SHIFT => PRODUCT_FRAC_IN - PRODUCT_FRAC, OUT_W => PRODUCT_BITS,
-                 QUANT => PRODUCT_QUANT, OVF => PRODUCT_OVF)
+                 QUANT => PRODUCT_QUANT, OVF => PRODUCT_OVF, INJECT => INJECT)
     port map (v => p_re, y => pr, sat => p_sat(1));
   u_prod_q : entity work.ifproc_requant
     generic map (IN_W => PRODUCT_ACC_W, SHIFT => PRODUCT_FRAC_IN - PRODUCT_FRAC, OUT_W => PRODUCT_BITS,
-                 QUANT => PRODUCT_QUANT, OVF => PRODUCT_OVF)
+                 QUANT => PRODUCT_QUANT, OVF => PRODUCT_OVF, INJECT => INJECT)
     port map (v => p_im, y => pi, sat => p_sat(0));
   process (clk)
   begin

@@ -10,6 +10,7 @@ use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
 use work.ifproc_cfg_pkg.all;
 use work.ifproc_math_pkg.all;
+use work.ifproc_inject_pkg.all;
 
 entity ifproc_requant is
   generic (
@@ -17,7 +18,8 @@ entity ifproc_requant is
     SHIFT : integer := 0;
     OUT_W : integer := 16;
     QUANT : integer := 6;
-    OVF   : integer := 0
+    OVF   : integer := 0;
+    INJECT : natural := 0  -- injected bugs (ifproc_inject_pkg), 0 in the reference RTL
   );
   port (
     v   : in  signed(IN_W - 1 downto 0);
@@ -49,10 +51,13 @@ architecture rtl of ifproc_requant is
     return h;
   end function;
   constant HI : signed(CW - 1 downto 0) := hi_code;
+  -- the overflow mode as built: the catalogue's OVF_CODES_DOCS swaps codes 1 and 2
+  constant OVF_M : integer := pick(injected(INJECT, INJ_OVF_CODES_DOCS) and OVF = O_SAT_ZERO, O_SAT_SYM,
+                                   pick(injected(INJECT, INJ_OVF_CODES_DOCS) and OVF = O_SAT_SYM, O_SAT_ZERO, OVF));
   function lo_code return signed is  -- -(2**(OUT_W-1)), or -HI for SAT_SYM
     variable l : signed(CW - 1 downto 0) := (others => '1');
   begin
-    if OVF = O_SAT_SYM then
+    if OVF_M = O_SAT_SYM and not injected(INJECT, INJ_SAT_SYM_LOW) then
       return -HI;
     end if;
     l(OUT_W - 2 downto 0) := (others => '0');
@@ -91,7 +96,7 @@ begin
       elsif QUANT = Q_RND_MIN_INF then
         up := r_gt_h;
       else  -- Q_RND_CONV
-        up := r_gt_h or (r_eq_h and q(0) = '1');
+        up := r_gt_h or (r_eq_h and (q(0) = '1') /= injected(INJECT, INJ_RND_CONV_TIES_ODD));
       end if;
       if up then
         x <= resize(q, XW) + 1;
@@ -117,9 +122,9 @@ begin
     else
       sat <= '0';
     end if;
-    if not (over or under) or OVF = O_WRAP then
+    if not (over or under) or OVF_M = O_WRAP then
       y <= xc(OUT_W - 1 downto 0);  -- WRAP keeps the low OUT_W bits
-    elsif OVF = O_SAT_ZERO then
+    elsif OVF_M = O_SAT_ZERO then
       y <= (others => '0');
     elsif over then  -- SAT, SAT_SYM
       y <= HI(OUT_W - 1 downto 0);

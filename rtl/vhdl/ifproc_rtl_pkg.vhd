@@ -70,6 +70,28 @@ package body ifproc_math_pkg is
   end function;
 end package body ifproc_math_pkg;
 
+-- ifproc_inject_pkg: the injected bugs of the mutation catalogue (tests/rtl/mutants.py) that the
+-- VHDL twin carries: bits of the INJECT mask that ifproc_top builds from its IFPROC_INJECT_<NAME>
+-- generics (the kit's `--define` under GHDL) and hands down; 0, the default, is the reference RTL.
+library ieee;
+use ieee.std_logic_1164.all;
+
+package ifproc_inject_pkg is
+  constant INJ_OVF_CODES_DOCS : natural := 1;  -- overflow codes numbered SAT, SAT_SYM, SAT_ZERO, WRAP
+  constant INJ_SAT_SYM_LOW : natural := 2;  -- SAT_SYM's low bound -2**(B-1), not -hi
+  constant INJ_RND_CONV_TIES_ODD : natural := 4;  -- RND_CONV's ties to odd
+  constant INJ_COEFF_SLOPE_LATE : natural := 8;  -- the slope starts one sample late
+  constant INJ_POSITION_TIES_DOWN : natural := 16;  -- position ties rounded down
+  function injected(mask, bug : natural) return boolean;
+end package ifproc_inject_pkg;
+
+package body ifproc_inject_pkg is
+  function injected(mask, bug : natural) return boolean is
+  begin
+    return (mask / bug) mod 2 = 1;
+  end function;
+end package body ifproc_inject_pkg;
+
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;

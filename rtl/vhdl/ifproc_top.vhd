@@ -11,17 +11,25 @@
 -- path's pending slot.  Reset (rst high, synchronous) samples start_sample = n0; `ready` rises
 -- when the reset state is computed.
 --
--- The generic IFPROC_INJECT_COEFF_RND (the kit's `--define` under GHDL sets it) builds the
--- injected bug of docs/rtl.md: the coefficient rounded RND where the configuration says RND_CONV.
+-- The generics IFPROC_INJECT_<NAME> (the kit's `--define` under GHDL sets them) build injected bugs
+-- of the mutation catalogue (tests/rtl/mutants.py, docs/rtl.md): COEFF_RND (the coefficient rounded
+-- RND where the configuration says RND_CONV) and those of ifproc_inject_pkg, one bit each of the
+-- INJECT mask handed down.
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
 use work.ifproc_cfg_pkg.all;
 use work.ifproc_rtl_pkg.all;
+use work.ifproc_inject_pkg.all;
 
 entity ifproc_top is
   generic (
-    IFPROC_INJECT_COEFF_RND : integer := 0
+    IFPROC_INJECT_COEFF_RND : integer := 0;
+    IFPROC_INJECT_OVF_CODES_DOCS : integer := 0;
+    IFPROC_INJECT_SAT_SYM_LOW : integer := 0;
+    IFPROC_INJECT_RND_CONV_TIES_ODD : integer := 0;
+    IFPROC_INJECT_COEFF_SLOPE_LATE : integer := 0;
+    IFPROC_INJECT_POSITION_TIES_DOWN : integer := 0
   );
   port (
     clk             : in  std_logic;
@@ -67,6 +75,17 @@ architecture rtl of ifproc_top is
     return COEFF_QUANT;
   end function;
   constant COEFF_Q : integer := coeff_quantization;
+  function bit_if(flag : integer; bug : natural) return natural is
+  begin
+    if flag /= 0 then
+      return bug;
+    end if;
+    return 0;
+  end function;
+  constant INJECT : natural := bit_if(IFPROC_INJECT_OVF_CODES_DOCS, INJ_OVF_CODES_DOCS)
+    + bit_if(IFPROC_INJECT_SAT_SYM_LOW, INJ_SAT_SYM_LOW) + bit_if(IFPROC_INJECT_RND_CONV_TIES_ODD, INJ_RND_CONV_TIES_ODD)
+    + bit_if(IFPROC_INJECT_COEFF_SLOPE_LATE, INJ_COEFF_SLOPE_LATE)
+    + bit_if(IFPROC_INJECT_POSITION_TIES_DOWN, INJ_POSITION_TIES_DOWN);
 
   subtype idx_u is unsigned(IDX_W - 1 downto 0);
   subtype idx_s is signed(IDX_W - 1 downto 0);
@@ -146,6 +165,7 @@ architecture rtl of ifproc_top is
   end function;
 begin
   u_lp : entity work.ifproc_loadproc
+    generic map (INJECT => INJECT)
     port map (
       clk => clk, rst => rst, start => lp_start, init => lp_init, n_eff => lp_n, tau0 => lp_tau0, tau1 => lp_tau1,
       done => lp_done, m => ld_m, phase => ld_phase, rem_o => ld_rem, tau1_lo => ld_tau1_lo,
@@ -327,7 +347,7 @@ begin
       end if;
     end process;
     u_path : entity work.ifproc_path
-      generic map (COEFF_Q => COEFF_Q)
+      generic map (COEFF_Q => COEFF_Q, INJECT => INJECT)
       port map (
         clk => clk, rst => rst, fire => fire, n_next => n_next, t_next => t_next,
         init_load => init_load, wr_delay => wr_delay(gp), wr_coeff => wr_coeff(gp),
@@ -364,11 +384,11 @@ begin
     end process;
     u_bi : entity work.ifproc_requant
       generic map (IN_W => BEAM_ACC_W, SHIFT => BEAM_FRAC_IN - BEAM_FRAC, OUT_W => BEAM_BITS, QUANT => BEAM_QUANT,
-                   OVF => BEAM_OVF)
+                   OVF => BEAM_OVF, INJECT => INJECT)
       port map (v => sum_i, y => bi, sat => bsat(1));
     u_bq : entity work.ifproc_requant
       generic map (IN_W => BEAM_ACC_W, SHIFT => BEAM_FRAC_IN - BEAM_FRAC, OUT_W => BEAM_BITS, QUANT => BEAM_QUANT,
-                   OVF => BEAM_OVF)
+                   OVF => BEAM_OVF, INJECT => INJECT)
       port map (v => sum_q, y => bq, sat => bsat(0));
     process (clk)
     begin

@@ -214,6 +214,18 @@ CATALOGUE = (
 )
 
 
+# The mutants the VHDL twin carries too (generics of rtl/vhdl/ifproc_top.vhd): one of each kind the
+# RTL-kit issue names (rounding mode, overflow mode and its codes, slope timing, position tie).
+VHDL_MUTANTS = (
+    "COEFF_RND",
+    "RND_CONV_TIES_ODD",
+    "OVF_CODES_DOCS",
+    "SAT_SYM_LOW",
+    "COEFF_SLOPE_LATE",
+    "POSITION_TIES_DOWN",
+)
+
+
 def testbench_dir(name: str, root: str) -> str:
     """Suite file `name` exported as a testbench directory under `root` (once)."""
     from ifproc.formats.reader import GoldenFile
@@ -226,8 +238,11 @@ def testbench_dir(name: str, root: str) -> str:
     return out
 
 
-def run_mutant(m: Mutant, tb_dir: str, out_dir: str) -> tuple[bool, str]:
+def run_mutant(m: Mutant, tb_dir: str, out_dir: str, sim: str = "icarus") -> tuple[bool, str]:
     """Build the reference RTL with the mutant's define, run the kit on `tb_dir` and verify its output.
+
+    `sim` ``"ghdl"`` builds the VHDL twin (rtl/vhdl), where the define is a top-level generic; it
+    carries the mutants of :data:`VHDL_MUTANTS` only.
 
     Returns
     -------
@@ -239,7 +254,8 @@ def run_mutant(m: Mutant, tb_dir: str, out_dir: str) -> tuple[bool, str]:
     from ifproc.formats.verify import verify
     from ifproc.testbench.runner import run
 
-    rep = run(tb_dir, out_dir, str(RTL_DIR), defines={m.define: 1})
+    rtl = RTL_DIR / "vhdl" if sim == "ghdl" else RTL_DIR
+    rep = run(tb_dir, out_dir, str(rtl), defines={m.define: 1}, sim=sim)
     if rep.ok:
         return False, ""
     if rep.errors and not any(v["mismatches"] for v in rep.stages.values()):

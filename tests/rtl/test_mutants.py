@@ -39,10 +39,14 @@ def test_the_reference_rtl_is_bit_exact_on_every_suite_file(name, suite_tb, iver
     assert all(v["mismatches"] == 0 and v["compared"] == report.outputs_expected for v in report.stages.values())
 
 
-@pytest.mark.parametrize("name", [m.name for m in CATALOGUE])
-def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path):
+@pytest.mark.parametrize(
+    "name, sim", [(m.name, "icarus") for m in CATALOGUE] + [(n, "ghdl") for n in mutants.VHDL_MUTANTS]
+)
+def test_an_injected_bug_is_caught_and_named(name, sim, suite_tb, simulator, tmp_path):
+    """Under Icarus every mutant of the SystemVerilog RTL, under GHDL the VHDL twin's."""
+    simulator(sim)  # skipped, saying why, without it
     m = BY_NAME[name]
-    caught, line = mutants.run_mutant(m, suite_tb(m.caught_by), str(tmp_path))
+    caught, line = mutants.run_mutant(m, suite_tb(m.caught_by), str(tmp_path), sim=sim)
     assert caught, f"{m.define} passes {m.caught_by}"
     if line.startswith("SATURATION"):  # a counter bug: the outputs are bit-exact
         assert re.match(r"SATURATION \w+: \d+ of \d+ counters differ, first \S+: expected \d+, got \d+; ", line), line
@@ -56,6 +60,8 @@ def test_an_injected_bug_is_caught_and_named(name, suite_tb, iverilog, tmp_path)
 def test_the_catalogue_is_the_rtl_s_and_the_docs_table_lists_every_mutant_caught():
     in_rtl = {n for p in RTL_DIR.glob("*.sv") for n in re.findall(r"IFPROC_INJECT_(\w+)", p.read_text())}
     assert in_rtl == set(BY_NAME) and len(CATALOGUE) >= 30
+    vhdl = (RTL_DIR / "vhdl" / "ifproc_top.vhd").read_text()
+    assert set(re.findall(r"^    IFPROC_INJECT_(\w+) : integer", vhdl, re.M)) == set(mutants.VHDL_MUTANTS)
     assert all(m.caught_by in SUITE_ORDER for m in CATALOGUE)
     doc = DOCS.read_text()
     table = doc.split(TABLE_BEGIN, 1)[1].split(TABLE_END, 1)[0]

@@ -131,8 +131,7 @@ def _golden_identity(golden: GoldenFile) -> dict:
     meta = golden.metadata.get("ifproc-golden", {})
     end = golden.metadata.get("ifproc-golden-end", {})
     return {
-        "file": os.path.basename(golden.path),
-        "path": os.path.abspath(golden.path),
+        "file": os.path.basename(golden.path),  # no directory: nothing of the build machine's paths
         "bytes": os.path.getsize(golden.path),
         "sha256": _sha256(golden.path),
         "format_version": meta.get("format_version"),

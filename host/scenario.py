@@ -82,6 +82,15 @@ def _check(sc: Scenario, attr: str, need, *bounds, **kw) -> None:
     object.__setattr__(sc, attr, need(getattr(sc, attr), attr, *bounds, error=ScenarioError, **kw))
 
 
+def _overlay(base: dict, over: dict) -> dict:
+    """`base` with `over`'s keys set, table by table: a scenario's ``[coeff] slope_bits`` keeps the
+    ``--config`` file's other coefficient widths (replacing the whole table dropped them)."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _overlay(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
+    return out
+
+
 def _pols(v: Any) -> None:
     if not isinstance(v, tuple) or not v or len(set(v)) != len(v) or not all(p in ("X", "Y") for p in v):
         shown = list(v) if isinstance(v, tuple) else v
@@ -119,7 +128,7 @@ class Scenario:
         source = source or f"scenario {self.name}"
         if self.config:
             try:
-                base = Config.from_dict({**base.to_dict(), **self.config}, source=source)
+                base = Config.from_dict(_overlay(base.to_dict(), self.config), source=source)
             except ConfigError as e:
                 raise ScenarioError(str(e)) from None
         try:

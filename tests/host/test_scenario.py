@@ -16,7 +16,7 @@ from host.scenario import (
     replace,
 )
 from host.vectors.golden import recorded_scenario, run_golden
-from ifproc import Emulator, IfprocError
+from ifproc import Config, Emulator, IfprocError
 from ifproc.cli import main
 from ifproc.formats.reader import GoldenFile
 
@@ -151,6 +151,16 @@ def test_a_file_sets_widths_and_the_scenario_topology_and_rates(tmp_path):
     assert isinstance(sc, ToneScenario) and sc.name == "mine"
     cfg = sc.configure()
     assert cfg.coeff.reg_bits == 14 and cfg.topology.n_antennas == 3 and cfg.rates.coeff_period_samples == 2060
+
+
+def test_a_file_s_table_overlays_the_base_key_by_key(tmp_path):
+    """The scenario's [coeff] slope_bits over a base with other coefficient widths: both kept."""
+    p = tmp_path / "mine.toml"
+    p.write_text("[scenario]\nkind = 'tone'\nantennas = ['2b', '3c']\n[coeff]\nslope_bits = 12\n[fir.out]\nbits = 17\n")
+    base = Config.from_dict({"coeff": {"reg_bits": 14, "reg_frac": 12}, "fir": {"tap_bits": 16}})
+    cfg = load_scenario(str(p)).configure(base)
+    assert (cfg.coeff.reg_bits, cfg.coeff.reg_frac, cfg.coeff.slope_bits) == (14, 12, 12)
+    assert cfg.fir.tap_bits == 16 and cfg.fir.out.format.bits == 17
 
 
 def test_nulls_the_array_cannot_form_are_a_scenario_error(tmp_path, capsys, small_leo_toml):

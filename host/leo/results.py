@@ -76,8 +76,9 @@ def plot_data(run: Run) -> dict:
     title = (
         f"{rs.name}: {rs.array.upper()} ({fig_d['antennas']} ant.), {rs.freq_hz / 1e6:g} MHz, "
         f"{rs.null_points or 'auto'}-point null over {rs.null_bandwidth_hz / 1e6:g} MHz, LEO at "
-        f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {fx['null_depth_db']:.1f} dB (float model "
-        f"{fl['null_depth_db']:.1f} dB), source gain {fx['source_gain_on_db']:.2f} dB"
+        f"{fig_d['leo_elevation_deg']:.1f} deg\nnull depth {_bound(fx)}{fx['null_depth_db']:.1f} dB re nulling off "
+        f"(float model {fl['null_depth_db']:.1f} dB{', fixed point at the resolution floor' if _bound(fx) else ''}), "
+        f"source gain {fx['source_gain_on_db']:.2f} dB re N antennas"
     )
     meta = (fig_d.get("run_id", ""), str(rs.seed), rs.name)
     return {
@@ -98,6 +99,11 @@ def write_plot(run: Run, path) -> None:
     else:
         with open_atomic(str(path), "wb") as f:
             f.write(png)
+
+
+def _bound(fixed: dict) -> str:
+    """``"<= "`` where the fixed-point null lies below the resolution floor (its figures are bounds)."""
+    return "<= " if fixed["null_depth_floor_limited"] else ""
 
 
 def print_table(run: Run) -> None:
@@ -130,8 +136,16 @@ def print_table(run: Run) -> None:
         ("source gain, nulling off (dB re N antennas)", "source_gain_off_db"),
         ("cost of the nulls to the source (dB)", "null_cost_db"),
     ]
+    # Below the resolution floor a nulling-on figure is not measured: it is printed as the floor's
+    # upper bound (in its own reference), and not compared with the float model.
+    floors = {"null_depth_db": fx["null_floor_db"], "inband_on_re_max_db": fx["null_re_max_floor_db"],
+              "worst_inband_on_re_max_db": fx["null_re_max_floor_db"]}  # fmt: skip
     for label, key in rows:
-        print(f"  {label:<50} {fx[key]:>12.2f} {fl[key]:>12.2f} {fx[key] - fl[key]:>+11.2f}")
+        if key in floors and _bound(fx):
+            bound = f"<= {max(fx[key], floors[key]):.2f}"
+            print(f"  {label:<50} {bound:>12} {fl[key]:>12.2f} {'-':>11}")
+        else:
+            print(f"  {label:<50} {fx[key]:>12.2f} {fl[key]:>12.2f} {fx[key] - fl[key]:>+11.2f}")
     print(f"  {'noise floor of one DFT bin (dB re beam max)':<50} {fx['noise_floor_re_max_db']:>12.2f}")
     print(f"  {'resolution floor of the null (dB re beam max)':<50} {fx['null_re_max_floor_db']:>12.2f}")
     tb = f["tone_measure"]
@@ -143,7 +157,8 @@ def print_table(run: Run) -> None:
         f"{FLOOR_SIGMAS:g} standard deviations of the noise-subtracted sum"
     )
     if fx["null_depth_floor_limited"]:
-        print("  the nulled residual lies below the resolution floor: the null figures are the floor, upper bounds")
+        print("  the nulled residual lies below the resolution floor: the nulling-on figures marked <= are that floor,")
+        print("  upper bounds, not measurements (a longer window_ms lowers the floor)")
     if not tb["fringe_fits"]:
         print("  the fringe spread is wider than the guard bins: the tone powers are low (shorten window_ms)")
     if "files" in f:

@@ -123,3 +123,22 @@ def test_cli_run_refuses_bad_scenario(tmp_path, capsys):
     assert main(["run", str(p), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "bad.toml: unknown key scenario.frequency" in err and "Traceback" not in err
+
+
+def test_a_null_below_the_resolution_floor_prints_as_its_bound(tmp_path, capsys):
+    """12 antennas and a 0.32 ms window: the nulled residual is below the floor, so the nulling-on
+    rows print the floor as an upper bound, uncompared, and the plot's title says so."""
+    from host.leo.results import plot_data, print_table
+
+    toml = tmp_path / "leo12.toml"
+    toml.write_text('[scenario]\nkind = "leo"\nn_antennas = 12\npols = ["X"]\n')
+    run = run_scenario(load_scenario(str(toml)).with_duration_ms(0.824), out_dir=None)
+    assert run.figures["fixed"]["null_depth_floor_limited"]
+    print_table(run)
+    out = capsys.readouterr().out
+    for label in ("null depth in band (dB re nulling off)", "in-band RFI, nulling on (dB re beam max)"):
+        row = next(line for line in out.splitlines() if label in line)
+        assert row.split()[-4] == "<=" and row.split()[-1] == "-", row
+    assert "marked <= are that floor" in out
+    title = plot_data(run)["title"]
+    assert "null depth <= " in title and "re nulling off" in title and "re N antennas" in title

@@ -26,7 +26,10 @@ MAX_SAMPLE_INDEX = (1 << 53) - 1  # absolute sample indices (input and output) s
 # (docs/fixed-point.md sections 5-8).  These names key saturation counts and taps everywhere,
 # and the golden-vector files (ifproc.formats.schema) take their stage names from here.
 STAGES = ("fir", "coeff", "product", "beam")
-TAP_STAGES = STAGES[:3]  # one output per path (BlockResult.taps); "beam" has one per beam
+PATH_POINTS = STAGES[:3]  # the requantization points with one output per path; "beam" has one per beam
+# The stages recorded per path when taps are asked for (BlockResult.taps), in datapath order: the
+# resampler's state (docs/fixed-point.md section 4: u and tau per output) before the three points.
+TAP_STAGES = ("resampler", *PATH_POINTS)
 
 
 def _validate_requant(rq: Any, name: str) -> None:

@@ -21,7 +21,7 @@ import warp as wp
 
 from ..errors import InputError, need_int
 from ._warp import warp_device
-from .config import TAP_STAGES, Config
+from .config import PATH_POINTS, TAP_STAGES, Config
 from .fir import dup_taps, swar_ok, wp_pack_iq
 from .fused_kernel import (
     COEFF_FIELDS,
@@ -428,10 +428,13 @@ class Emulator(StreamCore):
 
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
         if taps:
-            fir_out, coeff, product = (wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(3))
+            fir_out, coeff, product, resampler = (
+                wp.empty((n_paths, n_out, 2), dtype=wp.int32, device=dev) for _ in range(4)
+            )
             tap_views = [v for t in (fir_out, coeff, product) for v in self._pair_views(t)]
+            tap_views.append(self._pair_views(resampler)[0])
         else:
-            tap_views = [self._no_pairs, self._no_pairs8] * 3
+            tap_views = [self._no_pairs, self._no_pairs8] * 3 + [self._no_pairs]
         # Scratch slots (ifproc.datapath.fused_kernel): one per launch part on the CPU, one per kernel thread on a GPU.
         slot_rows = plan.slot_rows if plan else FIR_ROWS
         n_slots = len(outs) if self._is_cpu or plan is None else plan.n_groups * max(count for _, count in outs)
@@ -510,12 +513,12 @@ class Emulator(StreamCore):
                 f"(block starting at output sample {n_lo}); please report this"
             )
         totals = [sum(counts[k * width + i] for k in range(self.n_threads)) for i in range(STATUS_SAT, width)]
-        sat_by_stage = {stage: totals[k * n_paths : (k + 1) * n_paths] for k, stage in enumerate(TAP_STAGES)}
+        sat_by_stage = {stage: totals[k * n_paths : (k + 1) * n_paths] for k, stage in enumerate(PATH_POINTS)}
         sat_by_stage["beam"] = totals[3 * n_paths :]
         self._x, self._x_base, self._x_len = x, new_base, n_cols
         if plan is not None:
             self._fir_groups = (plan.n_firs, n_paths)
-        tap_data = dict(zip(TAP_STAGES, (fir_out, coeff, product))) if taps else {}
+        tap_data = dict(zip(TAP_STAGES, (resampler, fir_out, coeff, product))) if taps else {}
         return BlockResult(n_lo, n_out, beams, tap_data, sat_by_stage)
 
     def _pair_views(self, arr: wp.array) -> tuple[wp.array, wp.array]:

@@ -72,7 +72,7 @@ from .coeff import wp_coeff, wp_coeff_start
 from .config import Config
 from .fir import wp_fir, wp_fir8, wp_fir_lanes_run, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
 from .requant import C_REQUANTIZE8, LANES, RequantParams, clamps, requant_params, vec8l
-from .resampler import wp_advance, wp_segment_start
+from .resampler import wp_advance, wp_delay_register, wp_segment_start
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
@@ -325,10 +325,13 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         prm: PathParams,  # the launch's parameters
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums
         index_error: wp.array(dtype=wp.int32),  # [0]: set if a window fell outside x (a bug, never data)
+        resampler: wp.array(dtype=wp.int64),  # store_taps: (u, tau) pairs of path p from [p * n_out + i0]
     ):
         """Pass 1 over outputs [i0, i1) of path p, for every path of its FIR group: b1 delay register
         and resampler position (advanced by additions, closed form where a delay segment starts),
-        b2 FIR window and exact sums, stored in the slot's FIR rows."""
+        b2 FIR window and exact sums, stored in the slot's FIR rows.  With store_taps, also the
+        resampler tap of path p: u = (m - q(n)) * n_phases + phase and the delay tau(n), the state
+        this pass steps (tau by its whole part and the accumulator's carry)."""
         n_first = prm.n_lo + wp.int64(i0)
         n_run = i1 - i0
         row = prm.row_len
@@ -361,6 +364,11 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         drem1 = wp.int64(0)
         reload = int(1)  # the window must be loaded whole (start, new segment, or m moved by 0 or > 2)
         m_prev = wp.int64(0)
+        tau = wp.int64(0)  # store_taps: the delay tau(n) in force, and tau1's whole part
+        t1_hi = wp.int64(0)
+        o_res = int(0)
+        if wp.static(store_taps):
+            o_res = p * prm.n_out + i0
         # the window as eight scalars: a vector local would live on the stack
         w0 = wp.int64(0)
         w1 = wp.int64(0)
@@ -392,6 +400,11 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     n_ph,
                     prm.rate_shift,
                 )
+                if wp.static(store_taps):
+                    t1_hi = tl[rec_d + REC_TAU1] >> prm.rate_shift
+                    tau = wp_delay_register(
+                        n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.rate_shift
+                    )
                 reload = 1
 
             # every window index is checked, though validation makes a miss impossible
@@ -436,9 +449,14 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 scr[r_si + r] = s_i
                 if swar == 0:
                     scr[r_sq + r] = s_q
+            tacc_next = tacc + t1_lo
+            if wp.static(store_taps):
+                resampler[o_res + r] = _pair((m - (n * prm.r_num) / prm.r_den) * n_ph + ph, tau)
             m, ph, rem, tacc = wp_advance(
                 m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
             )
+            if wp.static(store_taps):
+                tau = tau + t1_hi + wp.where(tacc == tacc_next, wp.int64(0), wp.int64(1))  # the carry
             n = n + wp.int64(1)
             r = r + 1
         if fir_lanes != 0:
@@ -693,6 +711,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         coeff8: wp.array(dtype=vec8l),
         product: wp.array(dtype=wp.int64),
         product8: wp.array(dtype=vec8l),
+        resampler: wp.array(dtype=wp.int64),  # [path * n_out + i]: (u, tau) pairs, written only if store_taps
         sat: wp.array(dtype=wp.int32),  # [(fir, coeff, product) * n_paths + path], then [3 * n_paths + beam]
         index_error: wp.array(dtype=wp.int32),  # [1]: set if a window fell outside x (a bug, never data)
     ):
@@ -708,8 +727,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         while f < f_end:
             e = plan[fir_off + f]
             e_end = plan[fir_off + f + 1]
+            p0 = plan[ent_off + ENTRY * e + ENT_PATH]
             _fir_run(
-                plan[ent_off + ENTRY * e + ENT_PATH],
+                p0,
                 i0,
                 i1,
                 slot,
@@ -721,7 +741,19 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 prm,
                 scr,
                 index_error,
+                resampler,
             )
+            if wp.static(store_taps):
+                # the FIR group's other paths share the delay records, so the position: copy it
+                e2 = e + 1
+                while e2 < e_end:
+                    o_to = plan[ent_off + ENTRY * e2 + ENT_PATH] * prm.n_out + i0
+                    o_from = p0 * prm.n_out + i0
+                    r = int(0)
+                    while r < i1 - i0:
+                        resampler[o_to + r] = resampler[o_from + r]
+                        r = r + 1
+                    e2 = e2 + 1
             n_fir_sat = _fir_out(i0, i1, slot, prm, scr, scr8)
             while e < e_end:
                 ent = ent_off + ENTRY * e

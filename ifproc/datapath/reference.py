@@ -16,7 +16,7 @@ from .cmul import cmul
 from .coeff import coeff_value
 from .config import N_TAPS, STAGES, TAP_OFFSET, TAP_STAGES, Config
 from .fir import fir_output
-from .resampler import delay_register, position
+from .resampler import delay_register, input_floor, position
 from .stream import BlockResult, StreamCore
 
 
@@ -91,6 +91,7 @@ class ReferenceEmulator(StreamCore):
         fir_out = [[] for _ in range(n_paths)]
         coeffs = [[] for _ in range(n_paths)]
         products = [[] for _ in range(n_paths)]
+        positions = [[] for _ in range(n_paths)]  # the resampler tap: (u, tau) per output
         sat = {s: [0] * (topo.n_beams if s == "beam" else n_paths) for s in STAGES}
         for p, (a, pol, t, _b) in enumerate(topo.paths):
             stream = topo.stream_index(a, pol, t)
@@ -98,6 +99,7 @@ class ReferenceEmulator(StreamCore):
                 d = _active_load(self._delay[p], n)
                 tau = delay_register(n, d.n, d.tau0, d.tau1, cfg)
                 m, phase = position(n, tau, cfg)
+                positions[p].append(((m - input_floor(n, cfg)) * cfg.fir.n_phases + phase, tau))
                 window = [self._sample(stream, m - TAP_OFFSET + k) for k in range(N_TAPS)]
                 x, s_fir = fir_output(window, phase, cfg.fir_table, cfg)
                 c, s_c = coeff_value(n, _active_load(self._coeff[p], n).regs, cfg)
@@ -123,7 +125,7 @@ class ReferenceEmulator(StreamCore):
                     for k in (0, 1):
                         self._observer.requant("beam", j, n_lo + i, sum(products[p][i][k] for p in members), y[k])
             beams.append(out)
-        tap_data = dict(zip(TAP_STAGES, (fir_out, coeffs, products))) if taps else {}
+        tap_data = dict(zip(TAP_STAGES, (positions, fir_out, coeffs, products))) if taps else {}
         return BlockResult(n_lo, n_hi - n_lo, beams, tap_data, sat)
 
     def _observe_path(self, p, n, tau, m, phase, window, regs, x, c, y) -> None:

@@ -103,8 +103,10 @@ class BlockResult:
     beams : array
         Every beam, in beam index order (``Topology.beam_index``).
     taps : dict of str to array
-        Only if the call asked for taps: 'fir', 'coeff' and 'product' (config.TAP_STAGES), each
-        per path in path order (``Topology.paths``); empty otherwise.
+        Only if the call asked for taps: 'resampler', 'fir', 'coeff' and 'product'
+        (config.TAP_STAGES), each per path in path order (``Topology.paths``), pairs like the
+        others ('resampler': u = (m - q(n)) * n_phases + phase and tau(n), docs/fixed-point.md
+        section 4); empty otherwise.
     saturation : dict of str to list of int
         Saturated components in this block per requantization point (config.STAGES): per path
         for 'fir', 'coeff', 'product', per beam for 'beam'.

@@ -124,7 +124,7 @@ def apply_loads(emu, delays, coeffs) -> None:
 
 def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -> dict[str, np.ndarray]:
     """Feed `samples` cut at `splits`; return the concatenated beams and taps as int arrays."""
-    out: dict[str, list] = {"beams": [], "fir": [], "coeff": [], "product": []}
+    out: dict[str, list] = {"beams": [], "resampler": [], "fir": [], "coeff": [], "product": []}
     sat = None
     bounds = [0, *splits, samples.shape[1]]
     for a, b in itertools.pairwise(bounds):
@@ -134,7 +134,7 @@ def run_blocks(emu, samples: np.ndarray, splits: list[int], taps: bool = True) -
         else:
             conv = lambda v: np.asarray(v, dtype=np.int64).reshape(len(v), -1, 2)  # noqa: E731
         out["beams"].append(conv(r.beams))
-        for k in ("fir", "coeff", "product") if taps else ():
+        for k in ("resampler", "fir", "coeff", "product") if taps else ():
             out[k].append(conv(r.taps[k]))
         if sat:
             sat = {k: np.add(sat[k], v) for k, v in r.saturation.items()}

@@ -42,7 +42,7 @@ def test_cuda_equals_cpu(chain, configs, name):
     # the same shortcuts, but the native SIMD lanes (FIR sums, pass 3), which only the CPU has
     assert {**results[0][0], "fir_lanes": False, "product_lanes": False} == results[1][0]
     cpu, gpu = results[0][1], results[1][1]
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(cpu[k], gpu[k]), k
     for k in cpu["saturation"]:
         assert np.array_equal(cpu["saturation"][k], gpu["saturation"][k]), k

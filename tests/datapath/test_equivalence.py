@@ -127,7 +127,7 @@ def test_warp_equals_reference(chain, cfg, seed, start, n_in, saturating, taps, 
     got = chain.run_blocks(emu, x, splits, taps=taps)  # taps or not: different kernel variants
     want = chain.run_blocks(ref, x, [], taps=taps)
     assert got["beams"].shape[1] == n_hi - start
-    for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
+    for k in ("resampler", "fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
@@ -219,7 +219,7 @@ def test_simd_lanes_equal_reference(chain, cfg, seed, n_in, chunk, taps, sharing
     got = chain.run_blocks(emu, x, splits, taps=taps)
     form = chain.run_blocks(scalar, x, splits, taps=taps)
     want = chain.run_blocks(ref, x, [], taps=taps)
-    for k in ("fir", "coeff", "product", "beams") if taps else ("beams",):
+    for k in ("resampler", "fir", "coeff", "product", "beams") if taps else ("beams",):
         assert np.array_equal(got[k], want[k]), k
         assert np.array_equal(form[k], want[k]), k
     for k in want["saturation"]:
@@ -251,7 +251,7 @@ def test_product_lanes_are_exact_at_the_widest_products(chain):
             e.load_coeff(0, 203 * k, a0, 2**24 + 12345, b0, -(2**23))
     x = chain.random_samples(cfg, 1000, rng, full_scale=1.0)
     got, want = chain.run_blocks(emu, x, [333]), chain.run_blocks(ref, x, [])
-    for k in ("fir", "coeff", "product", "beams"):
+    for k in ("resampler", "fir", "coeff", "product", "beams"):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
@@ -398,7 +398,7 @@ def test_window_moves_of_zero_one_two_and_three_samples(chain, ratio):
         chain.apply_loads(e, delays, coeffs)
     x = chain.random_samples(cfg, n_in, rng)
     got, want = chain.run_blocks(emu, x, [700]), chain.run_blocks(ref, x, [])
-    for k in ("fir", "coeff", "product", "beams"):
+    for k in ("resampler", "fir", "coeff", "product", "beams"):
         assert np.array_equal(got[k], want[k]), k
 
 
@@ -429,14 +429,14 @@ def test_shared_fir_regroups_every_block(chain):
             e.load_delay(p, 2500, tau + one, 0)  # mid block 3, common to all again
             e.load_coeff(p, 0, *regs[p])
     groups = {id(e): [] for e in emus}
-    results = {id(e): {"beams": [], "fir": [], "coeff": [], "product": [], "sat": []} for e in (*emus, ref)}
+    results = {id(e): {"beams": [], "resampler": [], "fir": [], "coeff": [], "product": [], "sat": []} for e in (*emus, ref)}
     for a, b in zip([0, *splits], [*splits, x.shape[1]]):
         for e in (*emus, ref):
             r = e.process(x[:, a:b], taps=True)
             res = results[id(e)]
             conv = (lambda v: v.numpy()) if e is not ref else (lambda v: np.asarray(v, dtype=np.int64))
             res["beams"].append(conv(r.beams))
-            for k in ("fir", "coeff", "product"):
+            for k in ("resampler", "fir", "coeff", "product"):
                 res[k].append(conv(r.taps[k]))
             res["sat"].append(r.saturation)
             if e is not ref:
@@ -450,7 +450,44 @@ def test_shared_fir_regroups_every_block(chain):
     want = results[id(ref)]
     for e in emus:
         got = results[id(e)]
-        for k in ("beams", "fir", "coeff", "product"):
+        for k in ("beams", "resampler", "fir", "coeff", "product"):
             for g, w in zip(got[k], want[k]):
                 assert np.array_equal(g.astype(np.int64).reshape(w.shape), w), k
         assert got["sat"] == want["sat"]
+
+
+def test_resampler_tap_is_the_spec_position(chain):
+    """The resampler tap (u, tau) of both emulators decodes to docs/fixed-point.md section 4's m,
+    phase and tau(n), for delay loads that cross sample boundaries, at a reset that is not 0,
+    in blocks of random sizes and on two threads (the same bits as one block)."""
+    from ifproc.datapath.resampler import delay_register, input_floor, position
+
+    cfg = chain.cfg
+    rng = random.Random(28)
+    start = 1234
+    emu, ref = chain.both(cfg, start, n_threads=2)
+    n_in = 700
+    delays, coeffs = chain.random_loads(cfg, start, start + 400, rng, n_delay_loads=4, sharing="diverge")
+    for e in (emu, ref):
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng)
+    got = chain.run_blocks(emu, x, sorted(rng.sample(range(1, n_in), 5)))
+    want = chain.run_blocks(ref, x, [])
+    assert np.array_equal(got["resampler"], want["resampler"])
+    n_ph = cfg.fir.n_phases
+    by_path: dict[int, list] = {}
+    for p, n, tau0, tau1 in delays:
+        by_path.setdefault(p, []).append((n, tau0, tau1))
+    n_out = want["resampler"].shape[1]
+    assert n_out > 100
+    moved = set()
+    for p in range(len(cfg.topology.paths)):
+        for i in range(n_out):
+            n = start + i
+            n_eff, tau0, tau1 = [ld for ld in [(start, 0, 0), *sorted(by_path.get(p, []))] if ld[0] <= n][-1]
+            tau = delay_register(n, n_eff, tau0, tau1, cfg)
+            m, phase = position(n, tau, cfg)
+            u, got_tau = (int(v) for v in want["resampler"][p, i])
+            assert (got_tau, input_floor(n, cfg) + u // n_ph, u % n_ph) == (tau, m, phase), (p, n)
+            moved.add(u // n_ph)
+    assert len(moved) > 2  # the window sat at several offsets from q(n)

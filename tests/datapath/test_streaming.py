@@ -35,7 +35,7 @@ def test_block_size_invariance(chain, splits):
     cut = Emulator(chain.cfg)
     chain.apply_loads(cut, delays, coeffs)
     got = chain.run_blocks(cut, x, splits)
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k])
@@ -51,7 +51,7 @@ def test_chunk_size_does_not_change_bits(chain, monkeypatch):
         chain.apply_loads(emu, delays, coeffs)
         results.append(chain.run_blocks(emu, x, [N_IN // 3]))
     for r in results[1:]:
-        for k in ("beams", "fir", "coeff", "product"):
+        for k in ("beams", "resampler", "fir", "coeff", "product"):
             assert np.array_equal(r[k], results[0][k]), k
 
 
@@ -73,7 +73,7 @@ def test_thread_count_does_not_change_bits(chain, monkeypatch):
         emu.close()
     for r in results[2:]:
         want = results[0] if "fir" in r else results[1]
-        for k in ("beams", "fir", "coeff", "product") if "fir" in r else ("beams",):
+        for k in ("beams", "resampler", "fir", "coeff", "product") if "fir" in r else ("beams",):
             assert np.array_equal(r[k], want[k]), k
         for k in want["saturation"]:
             assert np.array_equal(r["saturation"][k], want["saturation"][k]), k
@@ -90,7 +90,7 @@ def test_default_widths_against_reference_at_large_index(chain):
     chain.apply_loads(ref, [d for d in delays if d[1] < n_hi], [c for c in coeffs if c[1] < n_hi])
     got = chain.run_blocks(emu, x, [700])
     want = chain.run_blocks(ref, x, [200, 1200])
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
     assert got["beams"].shape == (chain.cfg.topology.n_beams, n_hi - start, 2)
     assert np.any(got["beams"] != 0)
@@ -142,7 +142,7 @@ def test_stepping_equals_closed_form_over_long_runs_at_extreme_rates(chain, monk
             for n in range(0, 61_000, 7919):
                 emu.load_coeff(p, n, 20000, -5000, -3000, 7000)
         out.append(chain.run_blocks(emu, x, [40_000]))
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(out[0][k], out[1][k]), k
 
 
@@ -176,7 +176,7 @@ def test_failing_part_raises_without_hanging_and_keeps_state(chain, monkeypatch)
     ref = Emulator(chain.cfg, n_threads=1)
     chain.apply_loads(ref, delays, coeffs)
     want = chain.run_blocks(ref, x, [])
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
 
 
@@ -203,7 +203,7 @@ def test_process_after_close_and_from_two_threads(chain, monkeypatch):
     for e in (closed, one):
         chain.apply_loads(e, delays, coeffs)
     got, want = chain.run_blocks(closed, x, [N_IN // 3]), chain.run_blocks(one, x, [N_IN // 3])
-    for k in ("beams", "fir", "coeff", "product"):
+    for k in ("beams", "resampler", "fir", "coeff", "product"):
         assert np.array_equal(got[k], want[k]), k
 
     busy = Emulator(chain.cfg, n_threads=2)

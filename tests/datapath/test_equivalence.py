@@ -429,7 +429,9 @@ def test_shared_fir_regroups_every_block(chain):
             e.load_delay(p, 2500, tau + one, 0)  # mid block 3, common to all again
             e.load_coeff(p, 0, *regs[p])
     groups = {id(e): [] for e in emus}
-    results = {id(e): {"beams": [], "resampler": [], "fir": [], "coeff": [], "product": [], "sat": []} for e in (*emus, ref)}
+    results = {
+        id(e): {"beams": [], "resampler": [], "fir": [], "coeff": [], "product": [], "sat": []} for e in (*emus, ref)
+    }
     for a, b in zip([0, *splits], [*splits, x.shape[1]]):
         for e in (*emus, ref):
             r = e.process(x[:, a:b], taps=True)

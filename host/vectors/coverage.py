@@ -18,7 +18,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from ifproc.datapath.config import PATH_POINTS, STAGES, Config
+from ifproc.datapath.config import STAGES, TAP_STAGES, Config
 from ifproc.datapath.fixed import Overflow, overflow, quantize
 from ifproc.datapath.resampler import position as resampler_position
 from ifproc.errors import IfprocError
@@ -256,7 +256,7 @@ def check_same(got, want) -> None:
             f"[{want.first_sample}, +{want.n_samples})"
         )
     if got.n_samples:
-        for stage in (*PATH_POINTS, "beam"):
+        for stage in (*TAP_STAGES, "beam"):
             a = got.beams if stage == "beam" else got.taps.get(stage)
             if a is None:
                 continue

@@ -237,6 +237,8 @@ class Diagnosis:
         str
             ``"corner: ...; guess: ..."`` (either part may be absent), or ``""``.
         """
+        if stage == "resampler":  # from the loads alone: no replay needed
+            return self._resampler_note(row, n, tuple(expected), tuple(got))
         if self.skipped:
             return self.skipped
         facts = self._facts(stage, row, n)
@@ -245,6 +247,75 @@ class Diagnosis:
         if guess:
             parts.append(f"guess: {guess}")
         return "; ".join(parts)
+
+    def _resampler_note(self, p: int, n: int, exp, got) -> str:
+        """The resampler tap's first mismatch decoded (m, phase, tau), its corner and a guess: the
+        delay register's formula with one thing wrong (docs/fixed-point.md section 4), or the
+        position's, where tau agrees."""
+        cfg = self.cfg
+        nph, rs = cfg.fir.n_phases, cfg.delay.rate_shift
+        r_num, r_den = cfg.rates.ratio
+        q = n * r_num // r_den
+
+        def state(u_tau) -> tuple[int, int, int]:
+            u, tau = u_tau
+            return q + u // nph, u % nph, tau
+
+        (m, phase, tau), (gm, gph, gtau) = state(exp), state(got)
+        out = [f"expected m {m}, phase {phase}, tau {tau}; got m {gm}, phase {gph}, tau {gtau}"]
+        facts = []
+        if n == self.n0:
+            facts.append(f"the reset sample n0 = {n}")
+        d, prev = self._load("delay", p, n), self._load("delay", p, n, back=1)
+        if d is not None and d[2] == n:
+            facts.append(f"a delay load takes effect here (tau0 {d[3][0]}, tau1 {d[3][1]})")
+        elif d is not None:
+            facts.append(f"{n - d[2]} samples into the delay load of n_eff {d[2]} (tau0 {d[3][0]}, tau1 {d[3][1]})")
+        s2 = 2 * (r_den << cfg.delay.frac_bits)
+        e = ((n * r_num % r_den) << cfg.delay.frac_bits) - r_den * tau
+        if (2 * e * nph + s2 // 2) % s2 == 0:
+            facts.append("a position tie (U rounds up from exactly 1/2)")
+        out.append(f"corner: {', '.join(facts)}" if facts else "corner: none (an ordinary sample)")
+        guesses = []
+        if gtau != tau:
+            taus = []
+            if d is not None:
+                tau0, tau1, k = d[3][0], d[3][1], n - d[2]
+                taus = [
+                    ("the delay rounded instead of floored", tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs)),
+                    ("tau1 aligned with rate_shift - 1 (the rate doubled)", tau0 + ((tau1 * k) >> max(0, rs - 1))),
+                    ("tau1 aligned with rate_shift + 1 (the rate halved)", tau0 + ((tau1 * k) >> (rs + 1))),
+                    ("tau1's sign lost", tau0 + ((abs(tau1) * k) >> rs)),
+                    ("the accumulator one step ahead", tau0 + ((tau1 * (k + 1)) >> rs)),
+                    ("the accumulator one step behind", tau0 + ((tau1 * (k - 1)) >> rs)),
+                    (f"the delay load of n_eff {d[2]} not in force (tau = 0, the reset's register)", 0),
+                ]
+                if prev is not None:
+                    taus.append(
+                        (
+                            f"the previous delay load (n_eff {prev[2]}) still in force",
+                            prev[3][0] + ((prev[3][1] * (n - prev[2])) >> rs),
+                        )
+                    )
+            guesses = [w for w, v in taus if v == gtau and v != tau]
+            if not guesses:
+                fmt = cfg.delay.tau0_format.describe()
+                guesses.append(f"a delay register bug (tau off by {gtau - tau} LSB of {fmt})")
+        else:
+            u = (m - q) * nph + phase
+            pos = [
+                ("the position tie rounded down", divmod(u - 1, nph)),
+                ("m one input sample late", (m + 1 - q, phase)),
+                ("m one input sample early", (m - 1 - q, phase)),
+                ("the phase mirrored (n_phases - 1 - phase)", (m - q, nph - 1 - phase)),
+                ("the phase one step high", divmod(u + 1, nph)),
+                ("the phase one step low", divmod(u - 1, nph)),
+            ]
+            guesses = [w for w, (dm, ph) in pos if (q + dm, ph) == (gm, gph)][:2]
+            if not guesses:
+                guesses.append("a position bug: tau agrees, m or phase does not")
+        out.append("guess: " + " or ".join(guesses))
+        return "; ".join(out)
 
     def paths_of(self, stage: str, row: int) -> list[int]:
         """The paths of a stage's row: the path itself, or a beam's paths."""

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 from mcap.writer import CompressionType, Writer
 
 from .._version import __version__
-from ..datapath.config import Config
+from ..datapath.config import TAP_STAGES, Config
 from ..errors import IfprocError
 from ..files import OutputSet, WriteError, check_output_file
 from .schema import (
@@ -41,10 +41,13 @@ from .schema import (
     FORMAT_NAME,
     FORMAT_VERSION,
     PROFILE,
+    RESAMPLER_FORMAT,
     SAMPLE_STAGES,
     Identity,
+    check_resampler_tap,
     encode_block,
     register_topic,
+    resampler_description,
     schema_bytes,
     stage_identities,
     time_ns,
@@ -70,6 +73,8 @@ def stage_requant(config: Config, stage: str):
     """(Format, 'sB.F MODE/MODE' or 'sB.F') of a recorded stage."""
     if stage == "adc":
         return config.adc, config.adc.describe()
+    if stage == "resampler":
+        return RESAMPLER_FORMAT, resampler_description(config)
     rq = {"fir": config.fir.out, "coeff": config.coeff.out, "product": config.product, "beam": config.beam}[stage]
     return rq.format, rq.describe()
 
@@ -205,6 +210,8 @@ class Recorder:
         self.path = path
         self.config = config
         self.stages = tuple(s for s in SAMPLE_STAGES if s in set(stages) | {"beam"})
+        if "resampler" in self.stages:
+            check_resampler_tap(config)
         self.summaries = summaries
         check_output_file(path, "golden file")  # before the temporary exists: nothing left behind
         self._own_set = output_set is None
@@ -432,7 +439,7 @@ class Recorder:
         fs = self.config.rates.fs_out_hz
         if n:
             for stage in self.stages:
-                if stage in ("fir", "coeff", "product"):
+                if stage in TAP_STAGES:
                     if stage not in result.taps:
                         raise IfprocError(
                             f"recorder: stage {stage} is recorded but the block has no taps "

@@ -19,7 +19,8 @@ import struct
 import sys
 from dataclasses import dataclass
 
-from ..datapath.config import STAGES
+from ..datapath.config import STAGES, TAP_STAGES
+from ..datapath.fixed import Format
 from ..errors import IfprocError
 from . import protobuf
 from .protobuf import Field
@@ -43,11 +44,18 @@ COVERAGE_RECORD = FORMAT_NAME + "-coverage"  # metadata: measured corner coverag
 BLOCK_HEADER = struct.Struct("<4sBBBBBBHHBBB3xIQ")
 assert BLOCK_HEADER.size == 32
 
-# Stage codes in the version 1 header; 'adc' is the input (indexed by input sample m), the rest by output n.
-# The stages are the datapath's (TAP_STAGES: per path); the codes are the file format's, never renumbered.
-SAMPLE_STAGES = ("adc", *STAGES)
+# The sample stages in datapath order: 'adc' is the input (indexed by input sample m), the rest by
+# output n; 'resampler' (ifproc 0.3, format version 2 only) is the position tap, before the FIR.
+# The stages are the datapath's (TAP_STAGES: per path).  Stage codes are those of the version 1
+# header, the file format's, never renumbered; version 1 has no resampler stage.
+SAMPLE_STAGES = ("adc", TAP_STAGES[0], *STAGES)
 STAGE_CODES = {"adc": 0, "fir": 1, "coeff": 2, "product": 3, "beam": 4}
-assert tuple(STAGE_CODES) == SAMPLE_STAGES, "every datapath stage needs a stage code in the block header"
+assert set(STAGE_CODES) | {"resampler"} == set(SAMPLE_STAGES), "every datapath stage needs a stage code"
+assert TAP_STAGES[0] == "resampler" and set(TAP_STAGES) <= set(SAMPLE_STAGES)
+# The resampler tap's two components per output n (docs/fixed-point.md section 4, docs/mcap.md):
+# u = (m - q(n)) * n_phases + phase, q(n) = floor(n * R_num / R_den), and tau(n), the delay in force
+# as a code of delay.tau0_format.  Both are integers, recorded as s32.0.
+RESAMPLER_FORMAT = Format(True, 32, 0)
 NONE_U16, NONE_U8 = 0xFFFF, 0xFF  # identity fields a stage does not have (antenna of a beam, ...)
 _TYPECODES = {1: "b", 2: "h", 4: "i"}
 for _b, _t in _TYPECODES.items():  # the array module's sizes are platform C sizes: check them once
@@ -64,7 +72,7 @@ class Identity:
     """Which signal a channel carries: stage plus antenna/pol/tuning/beam (None where not applicable).
 
     `index` is the row in the emulator's arrays: the stream index for 'adc', the path index for
-    fir/coeff/product, the beam index for 'beam' (docs/fixed-point.md section 2)."""
+    resampler/fir/coeff/product, the beam index for 'beam' (docs/fixed-point.md section 2)."""
 
     stage: str
     index: int
@@ -118,6 +126,28 @@ def stage_identities(config, stage: str) -> list[Identity]:
 def register_topic(kind: str, ident: Identity) -> str:
     """/regs/delay/... or /regs/coeff/... for a path identity."""
     return f"/regs/{kind}/a{ident.antenna}/{ident.pol}/t{ident.tuning}/b{ident.beam}"
+
+
+def resampler_description(config) -> str:
+    """The resampler channels' format text: what the two components are."""
+    return f"u, tau: u = (m - q(n)) * {config.fir.n_phases} + phase; tau {config.delay.tau0_format.describe()}"
+
+
+def check_resampler_tap(config) -> None:
+    """Refuse a resampler tap whose tau would not fit its int32 component (delay.int_bits +
+    delay.frac_bits above 31); u always fits (|u| < 2**30 for every valid configuration)."""
+    bits = config.delay.int_bits + config.delay.frac_bits
+    if bits > 31:
+        raise IfprocError(
+            f"taps: the resampler tap records tau in 32-bit words; delay.int_bits + delay.frac_bits = {bits} > 31"
+        )
+
+
+def resampler_state(config, n: int, u: int, tau: int) -> tuple[int, int, int]:
+    """(m, phase, tau) of output `n` from its resampler tap (u, tau)."""
+    r_num, r_den = config.rates.ratio
+    whole, phase = divmod(u, config.fir.n_phases)
+    return n * r_num // r_den + whole, phase, tau
 
 
 @dataclass(frozen=True)
@@ -179,8 +209,8 @@ def widen(raw: bytes, narrow_bytes: int, wide: int) -> bytes:
 
 
 BLOCK_FIELDS = (
-    Field("stage", 1, "string", "adc (the input, indexed by input sample m), fir, coeff, product or beam"),
-    Field("index", 2, "uint32", "emulator row: stream (adc), path (fir, coeff, product) or beam"),
+    Field("stage", 1, "string", "adc (the input, indexed by input sample m), resampler, fir, coeff, product or beam"),
+    Field("index", 2, "uint32", "emulator row: stream (adc), path (resampler, fir, coeff, product) or beam"),
     Field("antenna", 3, "int32", "antenna index; -1 for a beam"),
     Field("pol", 4, "string", "polarization name"),
     Field("tuning", 5, "uint32", "tuning index"),
@@ -190,7 +220,12 @@ BLOCK_FIELDS = (
     Field("frac", 9, "uint32", "F of the format sB.F: value = code * 2^-F"),
     Field("first_sample", 10, "uint64", "sample index of the first sample (iq[0], iq[1]): input m (adc) or output n"),
     Field("n_samples", 11, "uint32", "samples in this block"),
-    Field("iq", 12, "repeated sfixed32", "I0, Q0, I1, Q1, ... codes (a, b for stage coeff), interleaved"),
+    Field(
+        "iq",
+        12,
+        "repeated sfixed32",
+        "I0, Q0, I1, Q1, ... codes (a, b for stage coeff; u, tau for stage resampler), interleaved",
+    ),
 )
 BLOCK_DESCRIPTOR = protobuf.file_descriptor_set(
     "ifproc/sample_block.proto", BLOCK_PACKAGE, {BLOCK_MESSAGE: BLOCK_FIELDS}

@@ -30,7 +30,7 @@ NEFF_BITS = 64  # the n_eff field of a register-load word: absolute output sampl
 REG_KIND_CODES = {"delay": 0, "coeff": 1}  # the DUT's s_reg_kind
 REG_KINDS = tuple(REG_KIND_CODES)
 # the config/config.json table that lists a stage's channels, in row order
-CHANNEL_TABLES = {"adc": "streams", **{s: "beams" if s == "beam" else "paths" for s in STAGES}}
+CHANNEL_TABLES = {"adc": "streams", "resampler": "paths", **{s: "beams" if s == "beam" else "paths" for s in STAGES}}
 
 
 class TestbenchError(IfprocError):
@@ -87,8 +87,9 @@ def hex_word(word: int, bits: int) -> str:
 
 
 def component_names(stage: str) -> tuple[str, str]:
-    """The names of a sample's two components: (a, b) for stage coeff, else (I, Q)."""
-    return ("a", "b") if stage == "coeff" else ("I", "Q")
+    """The names of a sample's two components: (a, b) for stage coeff, (u, tau) for stage resampler
+    (docs/mcap.md), else (I, Q)."""
+    return {"coeff": ("a", "b"), "resampler": ("u", "tau")}.get(stage, ("I", "Q"))
 
 
 def pack_word(i: int, q: int, bits: int) -> int:

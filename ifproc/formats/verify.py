@@ -516,7 +516,7 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
         report.extra = extra
     idents = [i for i in idents if i.stage in present]  # a stage the RTL does not dump is not compared
     skipped = sorted(set(_output_stages(_stages_of(golden), stage)) - present)
-    report.notes += [f"stage {s}: no file in {result_dir} (not compared)" for s in skipped]
+    report.notes += [f"stage {s}: no file in {result_dir} (not compared)" for s in skipped if s not in OPTIONAL_STAGES]
     expected = None if isinstance(golden, _TestbenchGolden) else _golden_sides(golden, idents)
     for ident in idents:
         path = files[ident.topic]
@@ -545,7 +545,14 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
 
 
 # The stages whose output a stage's sample is computed from (of the same path; of its paths for beam).
-UPSTREAM = {"fir": (), "coeff": (), "product": ("fir", "coeff"), "beam": ("fir", "coeff", "product")}
+UPSTREAM = {
+    "resampler": (),
+    "fir": ("resampler",),
+    "coeff": (),
+    "product": ("resampler", "fir", "coeff"),
+    "beam": ("resampler", "fir", "coeff", "product"),
+}
+OPTIONAL_STAGES = ("resampler",)  # a diagnostic tap: compared where the result has it, else silently not
 
 
 # -- what the golden knows about the differing samples ----------------------------------------------

@@ -45,7 +45,9 @@ def test_fixture_regenerates_bit_identical(fixtures_dir, stem, tmp_path):
     assert new.fir_table == old.fir_table
     for kind in ("delay", "coeff"):
         assert list(new.register_loads(kind)) == list(old.register_loads(kind)), kind
-    assert new.stages == old.stages == ("adc", "fir", "coeff", "product", "beam")
+    # ci_modes predates the resampler tap (regenerated with its recorded stages): a file without it
+    taps = ("fir", "coeff", "product") if stem == "ci_modes" else ("resampler", "fir", "coeff", "product")
+    assert new.stages == old.stages == ("adc", *taps, "beam")
     assert (new.start_sample, new.coverage) == (old.start_sample, old.coverage)
     for stage in old.stages:
         rep = verify(str(golden_file), new_path, stage, max_report=3)

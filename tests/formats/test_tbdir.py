@@ -46,7 +46,7 @@ def _coeff_hex(m: dict) -> list[dict]:
 
 def test_it_reads_what_the_export_wrote(exported):
     tb = tbdir.TestbenchDir(exported("corners"))
-    assert tb.output_stages == list(STAGES) and tb.stages == ["adc", *STAGES]
+    assert tb.output_stages == list(STAGES) and tb.stages == ["adc", "resampler", *STAGES]
     assert (
         [e["channel"]["index"] for e in tb.channels("fir")] == list(range(16)) == [r["index"] for r in tb.rows("fir")]
     )

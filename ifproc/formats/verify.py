@@ -505,10 +505,11 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
     present = {i.stage for i in idents if files[i.topic]}
     if not present:
         unknown = f"; {len(extra)} files are no golden channel's: {', '.join(extra[:3])}" if extra else ""
+        ex = next((i for i in idents if i.stage not in OPTIONAL_STAGES), idents[0])  # a stage every DUT has
         raise IfprocError(
             f"{result_dir}: no channel file of stage{'s' if stage is None else ''} "
             f"{stage or ', '.join(sorted({i.stage for i in idents}))} (expected samples/<stage>/<stem>.hex, "
-            f"e.g. samples/{idents[0].stage}/{file_stem(idents[0])}.hex, or {file_stem(idents[0])}.hex){unknown}"
+            f"e.g. samples/{ex.stage}/{file_stem(ex)}.hex, or {file_stem(ex)}.hex){unknown}"
         )
     if opt.allow_extra:
         report.notes += [f"{p}: no channel of {golden.path} (ignored: --allow-extra)" for p in extra]

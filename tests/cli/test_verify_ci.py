@@ -140,7 +140,8 @@ def test_latency_is_found_per_channel_file(ci_mcap, rtl, capsys):
 def test_an_mcap_result_is_compared_on_every_stage_and_its_counters(ci_mcap, capsys):
     rc, out, _ = _run(capsys, ci_mcap, ci_mcap)
     assert rc == 0
-    assert "stages fir, coeff, product, beam, 28 channels" in out and "saturation counters of 4 points equal" in out
+    assert "stages resampler, fir, coeff, product, beam, 36 channels" in out
+    assert "saturation counters of 4 points equal" in out
 
 
 def test_junit_is_written_when_the_comparison_cannot_run(ci_mcap, tmp_path, capsys):

@@ -505,10 +505,11 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
     present = {i.stage for i in idents if files[i.topic]}
     if not present:
         unknown = f"; {len(extra)} files are no golden channel's: {', '.join(extra[:3])}" if extra else ""
+        ex = next((i for i in idents if i.stage not in OPTIONAL_STAGES), idents[0])  # a stage every DUT has
         raise IfprocError(
             f"{result_dir}: no channel file of stage{'s' if stage is None else ''} "
             f"{stage or ', '.join(sorted({i.stage for i in idents}))} (expected samples/<stage>/<stem>.hex, "
-            f"e.g. samples/{idents[0].stage}/{file_stem(idents[0])}.hex, or {file_stem(idents[0])}.hex){unknown}"
+            f"e.g. samples/{ex.stage}/{file_stem(ex)}.hex, or {file_stem(ex)}.hex){unknown}"
         )
     if opt.allow_extra:
         report.notes += [f"{p}: no channel of {golden.path} (ignored: --allow-extra)" for p in extra]
@@ -516,7 +517,7 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
         report.extra = extra
     idents = [i for i in idents if i.stage in present]  # a stage the RTL does not dump is not compared
     skipped = sorted(set(_output_stages(_stages_of(golden), stage)) - present)
-    report.notes += [f"stage {s}: no file in {result_dir} (not compared)" for s in skipped]
+    report.notes += [f"stage {s}: no file in {result_dir} (not compared)" for s in skipped if s not in OPTIONAL_STAGES]
     expected = None if isinstance(golden, _TestbenchGolden) else _golden_sides(golden, idents)
     for ident in idents:
         path = files[ident.topic]
@@ -545,7 +546,14 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
 
 
 # The stages whose output a stage's sample is computed from (of the same path; of its paths for beam).
-UPSTREAM = {"fir": (), "coeff": (), "product": ("fir", "coeff"), "beam": ("fir", "coeff", "product")}
+UPSTREAM = {
+    "resampler": (),
+    "fir": ("resampler",),
+    "coeff": (),
+    "product": ("resampler", "fir", "coeff"),
+    "beam": ("resampler", "fir", "coeff", "product"),
+}
+OPTIONAL_STAGES = ("resampler",)  # a diagnostic tap: compared where the result has it, else silently not
 
 
 # -- what the golden knows about the differing samples ----------------------------------------------

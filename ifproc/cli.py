@@ -160,7 +160,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", default="out/run", metavar="DIR", help="results.json, rfi_response.png, run.mcap (default out/run)"
     )
-    p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
+    p.add_argument(
+        "--config",
+        metavar="TOML",
+        help="widths and modes, and [rates] coeff_period_samples if it sets it (optimize's design.toml does);"
+        " the topology is the scenario's",
+    )
     p.add_argument("--ms", type=float, help="emulated duration in ms (LEO: settle + measurement window)")
     p.add_argument("--seed", type=int, help="stimulus seed (default: the scenario's)")
     p.add_argument("--record-adc", action="store_true", help="also record the ADC input in the MCAP file (large)")
@@ -170,16 +175,20 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=host_commands.cmd_run)
 
     p = add("config", help="print a configuration (the default, or a file's, validated) as TOML")
-    p.add_argument("--config", metavar="TOML")
+    p.add_argument(
+        "--config", metavar="TOML", help="the configuration file to validate and print (default: the default)"
+    )
     p.set_defaults(func=commands.cmd_config)
 
     p = add("fir", help="report the FIR table's passband ripple, stopband rejection and delay error")
-    p.add_argument("--config", metavar="TOML")
+    p.add_argument(
+        "--config", metavar="TOML", help="the configuration whose FIR table is reported (default: the default)"
+    )
     p.add_argument("--csv", metavar="PATH", help="write the quantized table as CSV")
     p.set_defaults(func=commands.cmd_fir)
 
     p = add("paper", help="the paper's analysis from host/'s own simulations: PNG figures, CSV, JSON")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, metavar="DIR", help="where the figures, CSV and JSON go (created)")
     p.add_argument("--quick", action="store_true", help="shorter time series (a smoke run)")
     p.add_argument(
         "--sidereal", action="store_true", help="track the source sidereally (default: fixed at zenith, the paper's)"
@@ -228,14 +237,20 @@ def _parser() -> argparse.ArgumentParser:
 
     p = add("golden", help="record a golden-vector MCAP file (inputs, register traffic, stage outputs)")
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--out", metavar="FILE.mcap")
+    where.add_argument("--out", metavar="FILE.mcap", help="the golden file to write (replaced when complete)")
     where.add_argument(
         "--suite",
         metavar="DIR",
         help="write the golden suite instead: corners and every mode at every point (docs/mcap.md)",
     )
+    p.add_argument("--force", action="store_true", help="with --suite: replace an existing suite directory")
     _add_scenario(p, "rtl")
-    p.add_argument("--config", metavar="TOML", help="widths and modes (topology and rates are the scenario's)")
+    p.add_argument(
+        "--config",
+        metavar="TOML",
+        help="widths and modes, and [rates] coeff_period_samples if it sets it (optimize's design.toml does);"
+        " the topology is the scenario's",
+    )
     p.add_argument("--taps", default="none", metavar="all|none|STAGE,...", help=_taps_help)
     p.add_argument("--compression", choices=COMPRESSION_NAMES, metavar="METHOD", help=_compression_help)
     p.add_argument("--ms", type=float, help="emulated duration in ms (default: the scenario's)")
@@ -252,10 +267,17 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FORMAT",
         help="%(choices)s; testbench: everything an RTL testbench reads, with manifest.json (docs/rtl.md)",
     )
-    p.add_argument("--stage", choices=STAGE_NAMES, metavar="STAGE", help="%(choices)s (not for coe, testbench)")
+    p.add_argument(
+        "--stage",
+        choices=STAGE_NAMES,
+        metavar="STAGE",
+        help="%(choices)s; needed for hex, csv, sigmf (not for coe, testbench)",
+    )
     p.add_argument("--path", metavar="A/POL/T/B", help="one path (adc: A/POL/T); default all")
     p.add_argument("--beam", metavar="POL/T/B", help="one beam; default all")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="the directory to write (testbench: the directory itself)"
+    )
     p.add_argument("--force", action="store_true", help="testbench: replace a non-empty DIR")
     p.add_argument("--archive", action="store_true", help="sigmf: one .sigmf archive per channel (a tar of the pair)")
     p.set_defaults(func=commands.cmd_export)
@@ -270,8 +292,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--stage", choices=STAGE_NAMES, metavar="STAGE", help="%(choices)s; needed for hex; default every stage"
     )
-    p.add_argument("--path", metavar="A/POL/T/B")
-    p.add_argument("--beam", metavar="POL/T/B")
+    p.add_argument("--path", metavar="A/POL/T/B", help="compare one path only (adc: A/POL/T); default every one")
+    p.add_argument("--beam", metavar="POL/T/B", help="compare one beam only; default every one")
     p.add_argument("--max-report", metavar="N", help="mismatches listed (default 10)")
     p.add_argument("--skip-words", metavar="K", help="drop the first K words of each hex result (pipeline latency)")
     p.add_argument("--first-sample", metavar="N", help="golden sample index of a hex result's first kept word")
@@ -292,7 +314,9 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=commands.cmd_verify)
 
     p = add("info", help="channels, message counts, time span, configuration of a golden file (or a suite)")
-    p.add_argument("file", metavar="FILE.mcap|SUITE_DIR")
+    p.add_argument(
+        "file", metavar="FILE.mcap|SUITE_DIR", help="a golden or run MCAP file, or a suite directory (golden --suite)"
+    )
     p.set_defaults(func=commands.cmd_info)
     return ap
 

@@ -183,6 +183,8 @@ def cmd_sweep(args) -> int:
     params = dict(spec["params"])
     for name, vals in sw.parse_cli_params(args.param or []).items():
         params[name] = vals  # the command line overrides the file
+    if args.toml:  # the file's limits checked where an error can name the file
+        sw.parse_thresholds(spec["thresholds"], where=f"{args.toml}: sweep.thresholds.")
     th = {**spec["thresholds"], **sw.require_items(args.require or [])}  # --require overrides the file
 
     def pick(flag: str, key: str):
@@ -276,6 +278,8 @@ def cmd_golden(args) -> int:
 
     if args.suite is not None:
         return _golden_suite(args)
+    if args.force:
+        raise IfprocError("--force: only with --suite (--out replaces its file when the new one is complete)")
     sc = _scenario(args, "golden")
     from host.vectors.golden import run_golden
 
@@ -345,7 +349,7 @@ def _golden_suite(args) -> int:
             f"{os.path.getsize(run.path) / 1e6:.2f} MB, {run.seconds:.2f} s"
         )
 
-    data = write_suite(args.suite, progress=progress)
+    data = write_suite(args.suite, progress=progress, force=args.force)
     total = sum(f["bytes"] for f in data["files"])
     gaps = data["not_reached"]
     print(

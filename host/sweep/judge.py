@@ -114,8 +114,10 @@ def require_items(items: list[str]) -> dict[str, str]:
     return out
 
 
-def parse_thresholds(items: list[str] | dict | None) -> dict:
+def parse_thresholds(items: list[str] | dict | None, where: str = "--require ") -> dict:
     """Limits per requirement: the defaults of :data:`REQUIREMENTS`, then ``NAME=LIMIT`` items (``off`` drops one).
+
+    `where` starts each error's name (``"FILE: sweep.thresholds."`` for a sweep file's table).
 
     Raises
     ------
@@ -129,7 +131,7 @@ def parse_thresholds(items: list[str] | dict | None) -> dict:
     for k, v in pairs:
         k = k.strip()
         if k not in REQUIREMENTS:
-            raise SweepError(f"--require {k}: unknown requirement (known: {', '.join(REQUIREMENTS)})")
+            raise SweepError(f"{where}{k}: unknown requirement (known: {', '.join(REQUIREMENTS)})")
         if isinstance(v, str) and v.strip().lower() in ("none", "off"):
             th[k] = None
             continue
@@ -138,16 +140,16 @@ def parse_thresholds(items: list[str] | dict | None) -> dict:
                 raise ValueError
             th[k] = float(v)
         except (TypeError, ValueError):
-            raise SweepError(f"--require {k}={v}: not a number (or 'off')") from None
+            raise SweepError(f"{where}{k}={v}: not a number (or 'off')") from None
         if th[k] != th[k] or th[k] in (float("inf"), float("-inf")):
-            raise SweepError(f"--require {k}={v}: not a finite number (or 'off')")
+            raise SweepError(f"{where}{k}={v}: not a finite number (or 'off')")
         kind = figure_kind(REQUIREMENTS[k].metric)
         if kind == "count":
             if th[k] < 0 or not th[k].is_integer():
-                raise SweepError(f"--require {k}={v}: must be a whole number >= 0 (a count of events)")
+                raise SweepError(f"{where}{k}={v}: must be a whole number >= 0 (a count of events)")
             th[k] = int(th[k])
         elif kind == "magnitude" and th[k] < 0:
-            raise SweepError(f"--require {k}={v}: must be >= 0 (a limit of an error's magnitude)")
+            raise SweepError(f"{where}{k}={v}: must be >= 0 (a limit of an error's magnitude)")
     return th
 
 

@@ -24,16 +24,16 @@ files and their union coverage (:func:`suite_coverage`), which `ifproc info DIR`
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
+import shutil
 import time
 from dataclasses import dataclass
 
 from ifproc.datapath.config import STAGES, TAP_STAGES
 from ifproc.datapath.fixed import Overflow, Quantization
 from ifproc.errors import IfprocError
-from ifproc.files import write_atomic
+from ifproc.files import WriteError, replace_dir, temporary_name, write_atomic
 from ifproc.formats.reader import GoldenFile
 
 from ..scenario import from_dict, load_scenario
@@ -116,18 +116,46 @@ def suite_files() -> list[SuiteFile]:
     return [SuiteFile("corners", corners.to_dict(), dict(corners.config))] + [mode_file(k) for k in range(N_MODE_FILES)]
 
 
-def write_suite(directory: str, progress=None) -> dict:
-    """Record every suite file into `directory` (``NAME.mcap``, every tap) and ``suite.json``.
+def _check_suite_dir(directory: str, force: bool) -> None:
+    """Refuse a `directory` the suite may not create or replace: a file, a missing parent, a
+    non-empty one without `force`, and with it anything but a suite that holds only its own files."""
+    if os.path.lexists(directory) and (not os.path.isdir(directory) or os.path.islink(directory)):
+        raise IfprocError(f"--suite {directory}: exists and is not a directory")
+    if not os.path.isdir(os.path.dirname(os.path.abspath(directory))):
+        raise IfprocError(f"--suite {directory}: its parent directory does not exist")
+    held = sorted(os.listdir(directory)) if os.path.isdir(directory) else []
+    if not held:
+        return
+    if not force:
+        raise IfprocError(f"--suite {directory}: exists and is not empty (give --force to replace a suite)")
+    try:
+        own = {SUITE_FILE, *(r["file"] for r in read_suite(directory)["files"])}
+    except (IfprocError, KeyError, TypeError) as e:
+        raise IfprocError(f"--suite {directory}: not a golden suite ({e}); --force replaces only a suite") from None
+    foreign = [n for n in held if n not in own]
+    if foreign:
+        raise IfprocError(
+            f"--suite {directory}: holds what its {SUITE_FILE} does not list ({', '.join(foreign[:3])}"
+            f"{', ...' if len(foreign) > 3 else ''}); --force replaces only a suite's own files"
+        )
 
-    Each file is written under a temporary name and renamed when complete, ``suite.json`` last (an
-    earlier one is removed first): a directory with a ``suite.json`` holds a whole suite.
+
+def write_suite(directory: str, progress=None, force: bool = False) -> dict:
+    """Record every suite file (``NAME.mcap``, every tap) and ``suite.json`` into `directory`.
+
+    The suite is written into a temporary directory beside `directory` and renamed to it when
+    complete (:func:`ifproc.files.replace_dir`): an interrupt, a failure or a full disk leaves
+    `directory` as it was, and a directory under the final name holds a whole suite.
 
     Parameters
     ----------
     directory : str
-        The suite directory (created if missing; its parent must exist).
+        The suite directory (its parent must exist). An existing non-empty one is replaced only
+        with `force`, and only if it is a suite holding nothing its ``suite.json`` does not list.
     progress : callable, optional
         Called with each file's name and GoldenRun once written.
+    force : bool, optional
+        Replace an existing suite.
 
     Returns
     -------
@@ -135,11 +163,23 @@ def write_suite(directory: str, progress=None) -> dict:
         The ``suite.json`` data: files (name, size, seconds, modes, start sample, coverage gaps),
         the union coverage (:func:`suite_coverage`) and what no file reaches.
     """
-    if not os.path.isdir(os.path.dirname(os.path.abspath(directory))):
-        raise IfprocError(f"--suite {directory}: its parent directory does not exist")
-    os.makedirs(directory, exist_ok=True)
-    with contextlib.suppress(FileNotFoundError):  # an interrupted rewrite must not look complete
-        os.remove(os.path.join(directory, SUITE_FILE))
+    _check_suite_dir(directory, force)  # before any work
+    tmp = temporary_name(directory)
+    try:
+        os.mkdir(tmp)
+    except OSError as e:
+        raise WriteError(tmp, e.strerror) from None
+    try:
+        data = _write_files(tmp, progress)
+        replace_dir(tmp, directory, lambda: _check_suite_dir(directory, force))
+    except BaseException:  # an interrupt, a failure, a full disk: the previous directory stays
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return data
+
+
+def _write_files(directory: str, progress) -> dict:
+    """The suite's files and suite.json into the (new, empty) `directory`."""
     t0 = time.perf_counter()
     rows, coverages = [], []
     for f in suite_files():

@@ -688,12 +688,17 @@ SWEEP = [
             (
                 "threshold-nan",
                 "[sweep.thresholds]\nphase_deg = nan\n[sweep.params]\ncoeff.reg_bits = [18]\n",
-                "--require phase_deg=nan: not a finite number",
+                "sweep.thresholds.phase_deg=nan: not a finite number",
             ),
             (
                 "threshold-bool",
                 "[sweep.thresholds]\nphase_deg = true\n[sweep.params]\ncoeff.reg_bits = [18]\n",
-                "--require phase_deg=True: not a number",
+                "sweep.thresholds.phase_deg=True: not a number",
+            ),
+            (
+                "threshold-unknown",
+                "[sweep.thresholds]\nbogus = 1\n[sweep.params]\ncoeff.reg_bits = [18]\n",
+                "sweep.thresholds.bogus: unknown requirement",
             ),
             (
                 "scenario-nan",

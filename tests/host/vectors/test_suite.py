@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import filecmp
 import json
+import shutil
 
 import pytest
 
@@ -54,6 +55,33 @@ def test_the_suite_regenerates_bit_identical(suite_dir, tmp_path):
     _same, differ, missing = filecmp.cmpfiles(suite_dir, out, names, shallow=False)
     assert (differ, missing) == ([], []), "regenerate fixtures/golden/suite (docs/mcap.md) if intended"
     assert json.loads((out / SUITE_FILE).read_text())["coverage"] == data["coverage"]
+
+
+def test_a_suite_replaces_only_a_suite_and_only_when_whole(suite_dir, tmp_path):
+    """Without --force a non-empty directory is refused; with it only a suite holding nothing its
+    suite.json does not list is replaced; an interrupt mid-way leaves the previous suite whole."""
+    old = tmp_path / "suite"
+    shutil.copytree(suite_dir, old)  # the fixture's corners.mcap link becomes a file
+    names = sorted(p.name for p in old.iterdir())
+    with pytest.raises(IfprocError, match=r"exists and is not empty \(give --force"):
+        write_suite(str(old))
+
+    def interrupt(name, run):
+        if name == "modes_1":
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_suite(str(old), progress=interrupt, force=True)
+    _same, differ, missing = filecmp.cmpfiles(suite_dir, old, names, shallow=False)
+    assert (differ, missing) == ([], []) and sorted(p.name for p in tmp_path.iterdir()) == ["suite"]
+    (old / "notes.txt").write_text("mine")
+    with pytest.raises(IfprocError, match=r"holds what its suite\.json does not list \(notes\.txt\)"):
+        write_suite(str(old), force=True)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(IfprocError, match="not a golden suite"):
+        write_suite(str(other), force=True)
 
 
 def test_info_prints_the_suite_and_golden_refuses_scenario_flags_with_suite(suite_dir, tmp_path, capsys):

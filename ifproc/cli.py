@@ -310,6 +310,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a directory RESULT: ignore (and note) channel files that the golden side has no channel for",
     )
+    p.add_argument(
+        "--complete",
+        action="store_true",
+        help="a directory RESULT must hold every stage the golden records and saturation.json: a missing"
+        " one fails (default: noted, not compared)",
+    )
     p.add_argument("--junit", metavar="FILE", help="also write the outcome as JUnit XML (one test case per channel)")
     p.set_defaults(func=commands.cmd_verify)
 

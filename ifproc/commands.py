@@ -124,6 +124,7 @@ def _verify_args(args) -> dict:
         "find_latency": _int_flag("--find-latency", args.find_latency, 0, MAX_FIND_LATENCY),
         "allow_partial": args.allow_partial,
         "allow_extra": args.allow_extra,
+        "complete": args.complete,
     }
     if opts["max_report"] is None:
         opts["max_report"] = 10

@@ -108,6 +108,7 @@ class _Options:
     find_latency: int | None = None
     max_report: int = 10
     allow_extra: bool = False
+    complete: bool = False
 
 
 def _equal(a: memoryview, b: memoryview) -> bool:
@@ -343,6 +344,7 @@ def verify(
     allow_partial: bool = False,
     find_latency: int | None = None,
     allow_extra: bool = False,
+    complete: bool = False,
     reference=None,
 ) -> Report:
     """Compare an RTL simulation's output with a golden file, sample by sample (``ifproc verify``).
@@ -381,6 +383,11 @@ def verify(
         A directory result: channel files that the golden side has no channel for
         (:func:`extra_files`) are noted and ignored.  Default False: each is an error
         (:attr:`Report.extra`).
+    complete : bool, optional
+        A directory result must hold every output stage the golden side records (the diagnostic
+        ``resampler`` tap aside) and ``saturation.json``: each missing channel file, and missing
+        counters, is an error row (a CI check that a DUT's dump did not silently stop).  Default
+        False: a stage with no file at all, and missing counters, are noted and not compared.
     reference : class, optional
         :class:`ifproc.ReferenceEmulator` (the command line passes it): the first mismatch of every
         failing channel, and the first differing counter of each point, are then noted with what
@@ -400,7 +407,7 @@ def verify(
         a directory result against a single golden channel file, or (single result files) a
         result of the wrong shape.
     """
-    opt = _Options(skip_words, first_sample, allow_partial, find_latency, max_report, allow_extra)
+    opt = _Options(skip_words, first_sample, allow_partial, find_latency, max_report, allow_extra, complete)
     _check_args(opt)
     t0 = time.perf_counter()
     if os.path.isdir(golden_path) and not os.path.isdir(result_path):
@@ -503,6 +510,8 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
     every = [i for s in _stages_of(golden) for i in golden.select(s, None)]
     extra = extra_files(result_dir, every)
     present = {i.stage for i in idents if files[i.topic]}
+    if opt.complete:  # every recorded stage is expected: its missing files become error rows below
+        present |= {i.stage for i in idents if i.stage not in OPTIONAL_STAGES}
     if not present:
         unknown = f"; {len(extra)} files are no golden channel's: {', '.join(extra[:3])}" if extra else ""
         ex = next((i for i in idents if i.stage not in OPTIONAL_STAGES), idents[0])  # a stage every DUT has
@@ -541,6 +550,10 @@ def _verify_directory(report: Report, golden, result_dir: str, stage, selector, 
             report.saturation = _check_saturation(golden.config, want, read_saturation_json(sat_path), sat_path)
         except IfprocError as e:  # its own row: the channels above still count
             report.saturation = [SaturationCheck("all", 0, [], sat_path, error=str(e))]
+    elif opt.complete:
+        report.saturation = [
+            SaturationCheck("all", 0, [], sat_path, error=f"missing: no {SATURATION_FILE} (--complete)")
+        ]
     else:
         report.notes.append(f"saturation: no {SATURATION_FILE} in {result_dir} (counters not checked)")
 

@@ -61,6 +61,17 @@ def test_a_directory_of_rtl_output_passes_with_one_table(ci_mcap, rtl, capsys):
     )
 
 
+def test_complete_fails_a_directory_without_a_recorded_stage_or_the_counters(ci_mcap, rtl, capsys):
+    """--complete: the coefficient and product stages the golden file records and the RTL did not
+    dump are error rows (exit 2), and so are missing counters."""
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--complete")
+    assert rc == 2 and "(not compared)" not in out
+    assert sum(" ERROR missing: no coeff_" in ln for ln in out.splitlines()) == 8
+    (rtl / "saturation.json").unlink()
+    rc, out, _ = _run(capsys, ci_mcap, str(rtl), "--complete", "--stage", "fir")
+    assert rc == 2 and "ERROR missing: no saturation.json (--complete)" in out
+
+
 @pytest.fixture(scope="module")
 def testbench(tmp_path_factory, ci_mcap) -> Path:
     """ci.mcap exported as a testbench directory (ifproc export --format testbench)."""

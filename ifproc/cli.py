@@ -330,10 +330,11 @@ def _parser() -> argparse.ArgumentParser:
 def _refuse_blank_paths(args) -> None:
     """An empty path option would mean the current directory (paper, sweep and export wrote
     there): refuse it, naming the flag."""
-    for dest in ("out", "json", "csv", "junit", "config", "toml", "scenario", "scenario_pos"):
+    names = {"scenario_pos": "SCENARIO", "file": "FILE", "golden": "GOLDEN", "result": "RESULT", "suite": "--suite"}
+    for dest in ("out", "json", "csv", "junit", "config", "toml", "scenario", *names):
         value = getattr(args, dest, None)
-        if value is not None and not value.strip():
-            flag = "SCENARIO" if dest == "scenario_pos" else f"--{dest}"
+        if isinstance(value, str) and not value.strip():
+            flag = names.get(dest, f"--{dest}")
             raise IfprocError(f"{flag} {value!r}: empty; give a {'name or ' if 'scenario' in dest else ''}path")
 
 

@@ -557,6 +557,7 @@ VERIFY_TESTBENCH = [
 ]
 
 INFO = [
+    case("empty-name", ["info", ""], "FILE '': empty; give a path"),
     case(
         "a-dir",
         ["info", "{tmp}/a_dir"],

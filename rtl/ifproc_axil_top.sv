@@ -53,6 +53,7 @@ module ifproc_axil_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; #(
   output logic [N_PATHS*2*FIR_BITS-1:0]       m_fir_tdata,
   output logic [N_PATHS*2*COEFF_BITS-1:0]     m_coeff_tdata,
   output logic [N_PATHS*2*PRODUCT_BITS-1:0]   m_product_tdata,
+  output logic [N_PATHS*64-1:0]               m_resampler_tdata,
   output logic [N_PATHS*SAT_W-1:0]            sat_fir,
   output logic [N_PATHS*SAT_W-1:0]            sat_coeff,
   output logic [N_PATHS*SAT_W-1:0]            sat_product,
@@ -166,6 +167,7 @@ module ifproc_axil_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; #(
     .s_reg_path(commit_path), .s_reg_tdata(commit_word),
     .m_out_tvalid(m_out_tvalid), .m_out_n(m_out_n), .m_beam_tdata(m_beam_tdata), .m_fir_tdata(m_fir_tdata),
     .m_coeff_tdata(m_coeff_tdata), .m_product_tdata(m_product_tdata),
+    .m_resampler_tdata(m_resampler_tdata),
     .sat_fir(sat_fir), .sat_coeff(sat_coeff), .sat_product(sat_product), .sat_beam(sat_beam),
     .err_late_load(err_late_load)
   );

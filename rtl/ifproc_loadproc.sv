@@ -10,7 +10,9 @@
 // into (dm_c * n_phases + dph_c) * 2S + drem_c.  A division by 2S = R_DEN * 2**(frac_bits + 1) is
 // an arithmetic shift and a division by R_DEN (floor(floor(x / a) / b) = floor(x / (a * b))).
 // With `init` it also gives q(n0), r(n0) and t(n0) = n0 mod COEFF_PERIOD for the reset at n0,
-// whose delay registers are zero.  7 divisions (8 with init), each one cycle per significant bit.
+// whose delay registers are zero.  For the resampler tap it also hands over tau0 (the delay
+// register at n_eff) and tau1's whole part tau1 >> rate_shift (the step of tau besides the carry
+// of tacc), each as 32 bits.  7 divisions (8 with init), each one cycle per significant bit.
 module ifproc_loadproc import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   input  logic                     clk,
   input  logic                     rst,
@@ -24,6 +26,8 @@ module ifproc_loadproc import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   output logic [PH_W-1:0]          phase,
   output logic [REM_W-1:0]         rem,
   output logic [RS_W-1:0]          tau1_lo,
+  output logic signed [31:0]       tau_0,
+  output logic signed [31:0]       tau1_whole,
   output logic signed [IDX_W-1:0]  dm0, dm1,
   output logic [PH_W-1:0]          dph0, dph1,
   output logic [REM_W-1:0]         drem0, drem1,
@@ -151,6 +155,8 @@ module ifproc_loadproc import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       endcase
     end
   end
+  assign tau_0 = tau0_reg[31:0];
+  assign tau1_whole = tau1_hi[31:0];
   assign q0 = q;
   assign r0 = r;
 endmodule : ifproc_loadproc

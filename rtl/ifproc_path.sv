@@ -8,7 +8,8 @@
 //   fire edge:  position (m, phase) and coefficient accumulators of n_next latched; state stepped
 //   window:     the top reads x[m - 3 .. m + 4] at `win_m` into `window` (a registered read)
 //   stage 1:    FIR sums over the window
-//   stage 2:    FIR and coefficient requantized (fir_*, coeff_* and their saturation flags)
+//   stage 2:    FIR and coefficient requantized (fir_*, coeff_* and their saturation flags), and
+//               the resampler tap of the same n (res_u, res_tau) alongside
 //   stage 3:    complex product requantized (prod_*, its flags)
 // A stage's registers load only when it holds a sample; the top, which has the same valid
 // chain, counts the flags of valid samples only.
@@ -18,6 +19,7 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   input  logic                       fire,
   input  logic [IDX_W-1:0]           n_next,
   input  logic [CT_W-1:0]            t_next,
+  input  logic [IDX_W-1:0]           q_next,  // q(n_next), for the resampler tap's u
   // the reset state (all paths at once) and the processed loads (this path's write strobes)
   input  logic                       init_load,
   input  logic                       wr_delay,
@@ -27,6 +29,7 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   input  logic [PH_W-1:0]            ld_phase,
   input  logic [REM_W-1:0]           ld_rem,
   input  logic [RS_W-1:0]            ld_tau1_lo,
+  input  logic signed [31:0]         ld_tau0, ld_tau1_hi,  // tau at n_eff; tau1 >> rate_shift
   input  logic signed [IDX_W-1:0]    ld_dm0, ld_dm1,
   input  logic [PH_W-1:0]            ld_dph0, ld_dph1,
   input  logic [REM_W-1:0]           ld_drem0, ld_drem1,
@@ -42,6 +45,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   output logic signed [FIR_BITS-1:0]     fir_i, fir_q,
   output logic signed [COEFF_BITS-1:0]   coeff_a, coeff_b,
   output logic [1:0]                     fir_sat, coeff_sat,
+  // the resampler tap (docs/mcap.md): u = (m - q(n)) * n_phases + phase and tau(n), with fir_*
+  output logic signed [31:0]             res_u, res_tau,
   output logic signed [PRODUCT_BITS-1:0] prod_i, prod_q,
   output logic [1:0]                     prod_sat
 );
@@ -62,6 +67,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic [RS_W-1:0] cur_tacc, cur_t1lo, pd_t1lo;
   logic [IDX_W-1:0] pd_n;
   logic pd_valid, use_pd;
+  // the delay register tau(n) of the tap: tau0 at a segment start, then + tau1_hi + the carry
+  logic signed [31:0] cur_tau, pd_tau, cur_t1hi, pd_t1hi, e_tau, e_t1hi;
 
   assign use_pd = pd_valid && pd_n == n_next;
   // the load in force at n_next: a segment start has tacc = 0 (tau1 * (n - n_eff) = 0)
@@ -78,6 +85,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   assign e_tacc = use_pd ? TACC0 : cur_tacc;
 `endif
   assign e_t1lo = use_pd ? pd_t1lo : cur_t1lo;
+  assign e_tau = use_pd ? pd_tau : cur_tau;
+  assign e_t1hi = use_pd ? pd_t1hi : cur_t1hi;
   assign e_dm0 = use_pd ? pd_dm0 : cur_dm0;
   assign e_dm1 = use_pd ? pd_dm1 : cur_dm1;
   assign e_dph0 = use_pd ? pd_dph0 : cur_dph0;
@@ -94,6 +103,7 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic [PH_W-1:0] nx_ph;
   logic [REM_W-1:0] nx_rem;
   logic [RS_W-1:0] nx_tacc;
+  logic signed [31:0] nx_tau, e_u;
   always @* begin
     tsum = {1'b0, e_tacc} + {1'b0, e_t1lo};
     carry = tsum >= ONE_RS;
@@ -111,7 +121,9 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       nx_m = nx_m + 1'b1;
     end
     nx_ph = psum[PH_W-1:0];
+    nx_tau = e_tau + e_t1hi + 32'(carry);
   end
+  assign e_u = 32'((e_m - $signed(q_next)) * $signed(IDX_W'(FIR_N_PHASES))) + 32'(e_ph);
 
   // -- coefficient registers: active for n_next, pending slot, accumulators ----------------------
   logic signed [COEFF_REG_BITS-1:0] ca0, cb0, pc_a0, pc_b0, e_a0, e_b0;
@@ -154,6 +166,7 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   // -- pipeline registers ------------------------------------------------------------------------
   logic s0_valid, w_valid, s1_valid, s2_valid;  // the stages' registers hold output n_next - k
   logic [PH_W-1:0] s0_ph, w_ph;
+  logic signed [31:0] s0_u, s0_tau, w_u, w_tau, s1_u, s1_tau;
   logic signed [COEFF_ACC_W-1:0] s0_a, s0_b, w_a, w_b, s1_a, s1_b;
   logic signed [FIR_ACC_W-1:0] s1_i, s1_q;
 
@@ -173,6 +186,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         cur_rem <= ld_rem;
         cur_tacc <= TACC0;
         cur_t1lo <= ld_tau1_lo;
+        cur_tau <= ld_tau0;  // zero: the reset state's delay registers
+        cur_t1hi <= ld_tau1_hi;
         cur_dm0 <= ld_dm0;
         cur_dm1 <= ld_dm1;
         cur_dph0 <= ld_dph0;
@@ -186,6 +201,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       if (fire) begin
         win_m <= e_m;
         s0_ph <= e_ph;
+        s0_u <= e_u;
+        s0_tau <= e_tau;
         s0_a <= e_acc_a;
         s0_b <= e_acc_b;
         cur_m <= nx_m;
@@ -193,6 +210,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         cur_rem <= nx_rem;
         cur_tacc <= nx_tacc;
         cur_t1lo <= e_t1lo;
+        cur_tau <= nx_tau;
+        cur_t1hi <= e_t1hi;
         cur_dm0 <= e_dm0;
         cur_dm1 <= e_dm1;
         cur_dph0 <= e_dph0;
@@ -213,6 +232,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         pd_ph <= ld_phase;
         pd_rem <= ld_rem;
         pd_t1lo <= ld_tau1_lo;
+        pd_tau <= ld_tau0;
+        pd_t1hi <= ld_tau1_hi;
         pd_dm0 <= ld_dm0;
         pd_dm1 <= ld_dm1;
         pd_dph0 <= ld_dph0;
@@ -266,6 +287,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   always @(posedge clk) begin
     if (s0_valid) begin  // while the top reads the window
       w_ph <= s0_ph;
+      w_u <= s0_u;
+      w_tau <= s0_tau;
       w_a <= s0_a;
       w_b <= s0_b;
     end
@@ -274,6 +297,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       s1_q <= sum_q;
       s1_a <= w_a;
       s1_b <= w_b;
+      s1_u <= w_u;
+      s1_tau <= w_tau;
     end
   end
 
@@ -303,6 +328,8 @@ module ifproc_path import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       coeff_b <= c_b;
       fir_sat <= y_sat;
       coeff_sat <= c_sat;
+      res_u <= s1_u;
+      res_tau <= s1_tau;
     end
   end
 

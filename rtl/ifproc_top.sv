@@ -32,6 +32,9 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   output logic [N_PATHS*2*FIR_BITS-1:0]       m_fir_tdata,
   output logic [N_PATHS*2*COEFF_BITS-1:0]     m_coeff_tdata,
   output logic [N_PATHS*2*PRODUCT_BITS-1:0]   m_product_tdata,
+  // the resampler tap (docs/mcap.md), {u[31:0], tau[31:0]} per path: the position
+  // u = (m - q(n)) * n_phases + phase and the delay register tau(n) of the FIR's sample n
+  output logic [N_PATHS*64-1:0]               m_resampler_tdata,
   // saturation counters (section 8): events so far, each saturated component one event
   output logic [N_PATHS*SAT_W-1:0]            sat_fir,
   output logic [N_PATHS*SAT_W-1:0]            sat_coeff,
@@ -55,11 +58,13 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic [PH_W-1:0] ld_phase, ld_dph0, ld_dph1;
   logic [REM_W-1:0] ld_rem, ld_drem0, ld_drem1;
   logic [RS_W-1:0] ld_tau1_lo;
+  logic signed [31:0] ld_tau0, ld_tau1_hi;
   logic [IDX_W-1:0] q_init, r_init;
   logic [CT_W-1:0] t_init;
   ifproc_loadproc u_lp (
     .clk(clk), .rst(rst), .start(lp_start), .init(lp_init), .n_eff(lp_n), .tau0(lp_tau0), .tau1(lp_tau1),
     .done(lp_done), .m(ld_m), .phase(ld_phase), .rem(ld_rem), .tau1_lo(ld_tau1_lo),
+    .tau_0(ld_tau0), .tau1_whole(ld_tau1_hi),
     .dm0(ld_dm0), .dm1(ld_dm1), .dph0(ld_dph0), .dph1(ld_dph1), .drem0(ld_drem0), .drem1(ld_drem1),
     .q0(q_init), .r0(r_init), .t0(t_init)
   );
@@ -186,6 +191,7 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic signed [COEFF_BITS-1:0] coeff_a [0:N_PATHS-1], coeff_b [0:N_PATHS-1];
   logic signed [PRODUCT_BITS-1:0] prod_i [0:N_PATHS-1], prod_q [0:N_PATHS-1];
   logic [1:0] fir_sat [0:N_PATHS-1], coeff_sat [0:N_PATHS-1], prod_sat [0:N_PATHS-1];
+  logic signed [31:0] res_u [0:N_PATHS-1], res_tau [0:N_PATHS-1];
 
   genvar gp, gk;
   generate
@@ -213,15 +219,16 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         end
       end
       ifproc_path u_path (
-        .clk(clk), .rst(rst), .fire(fire), .n_next(n_next), .t_next(t_next),
+        .clk(clk), .rst(rst), .fire(fire), .n_next(n_next), .t_next(t_next), .q_next(q_next),
         .init_load(init_load), .wr_delay(wr_delay[gp]), .wr_coeff(wr_coeff[gp]),
         .ld_n_eff(ld_n_eff), .ld_m(ld_m), .ld_phase(ld_phase), .ld_rem(ld_rem),
-        .ld_tau1_lo(ld_tau1_lo), .ld_dm0(ld_dm0), .ld_dm1(ld_dm1), .ld_dph0(ld_dph0), .ld_dph1(ld_dph1),
+        .ld_tau1_lo(ld_tau1_lo), .ld_tau0(ld_tau0), .ld_tau1_hi(ld_tau1_hi), .ld_dm0(ld_dm0), .ld_dm1(ld_dm1), .ld_dph0(ld_dph0), .ld_dph1(ld_dph1),
         .ld_drem0(ld_drem0), .ld_drem1(ld_drem1), .ld_a0(ld_a0), .ld_b0(ld_b0), .ld_a1(ld_a1), .ld_b1(ld_b1),
         .delay_slot_busy(delay_busy[gp]), .coeff_slot_busy(coeff_busy[gp]), .late(late[gp]),
         .win_m(win_m), .window(window),
         .fir_i(fir_i[gp]), .fir_q(fir_q[gp]), .coeff_a(coeff_a[gp]), .coeff_b(coeff_b[gp]),
         .fir_sat(fir_sat[gp]), .coeff_sat(coeff_sat[gp]),
+        .res_u(res_u[gp]), .res_tau(res_tau[gp]),
         .prod_i(prod_i[gp]), .prod_q(prod_q[gp]), .prod_sat(prod_sat[gp])
       );
     end
@@ -272,6 +279,7 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
   logic signed [FIR_BITS-1:0] fir_i_d [0:1][0:N_PATHS-1], fir_q_d [0:1][0:N_PATHS-1];
   logic signed [COEFF_BITS-1:0] coeff_a_d [0:1][0:N_PATHS-1], coeff_b_d [0:1][0:N_PATHS-1];
   logic signed [PRODUCT_BITS-1:0] prod_i_d [0:N_PATHS-1], prod_q_d [0:N_PATHS-1];
+  logic signed [31:0] res_u_d [0:1][0:N_PATHS-1], res_tau_d [0:1][0:N_PATHS-1];
   logic [SAT_W-1:0] cnt_fir [0:N_PATHS-1], cnt_coeff [0:N_PATHS-1], cnt_prod [0:N_PATHS-1];
   logic [SAT_W-1:0] cnt_beam [0:N_BEAMS-1];
   // v[3]: fir and coeff registers valid, v[4]: product, v[5]: beam
@@ -282,12 +290,16 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
         fir_q_d[0][p] <= fir_q[p];
         coeff_a_d[0][p] <= coeff_a[p];
         coeff_b_d[0][p] <= coeff_b[p];
+        res_u_d[0][p] <= res_u[p];
+        res_tau_d[0][p] <= res_tau[p];
       end
       if (v[4]) begin
         fir_i_d[1][p] <= fir_i_d[0][p];
         fir_q_d[1][p] <= fir_q_d[0][p];
         coeff_a_d[1][p] <= coeff_a_d[0][p];
         coeff_b_d[1][p] <= coeff_b_d[0][p];
+        res_u_d[1][p] <= res_u_d[0][p];
+        res_tau_d[1][p] <= res_tau_d[0][p];
         prod_i_d[p] <= prod_i[p];
         prod_q_d[p] <= prod_q[p];
       end
@@ -321,6 +333,7 @@ module ifproc_top import ifproc_cfg_pkg::*, ifproc_rtl_pkg::*; (
       assign m_fir_tdata[gp * 2 * FIR_BITS +: 2 * FIR_BITS] = {fir_i_d[1][gp], fir_q_d[1][gp]};
       assign m_coeff_tdata[gp * 2 * COEFF_BITS +: 2 * COEFF_BITS] = {coeff_a_d[1][gp], coeff_b_d[1][gp]};
       assign m_product_tdata[gp * 2 * PRODUCT_BITS +: 2 * PRODUCT_BITS] = {prod_i_d[gp], prod_q_d[gp]};
+      assign m_resampler_tdata[gp * 64 +: 64] = {res_u_d[1][gp], res_tau_d[1][gp]};
       assign sat_fir[gp * SAT_W +: SAT_W] = cnt_fir[gp];
       assign sat_coeff[gp * SAT_W +: SAT_W] = cnt_coeff[gp];
       assign sat_product[gp * SAT_W +: SAT_W] = cnt_prod[gp];

@@ -12,6 +12,9 @@ The DUT interface (the reference RTL's ``ifproc_top``, or any RTL with the same 
   (:mod:`ifproc.testbench.axil`);
 * ``m_out_tvalid``, ``m_out_n`` and ``m_beam_tdata`` (every beam), ``m_fir_tdata``,
   ``m_coeff_tdata``, ``m_product_tdata`` (every path), element i at ``[i * 2B +: 2B]``;
+* optionally ``m_resampler_tdata``: the resampler tap, ``{u[31:0], tau[31:0]}`` of path i at
+  ``[i * 64 +: 64]`` (docs/mcap.md), read and compared where the DUT has the port and the
+  testbench holds the stage (a DUT without it is checked as before);
 * ``sat_fir``, ``sat_coeff``, ``sat_product`` (per path), ``sat_beam`` (per beam): the
   saturation counters, equal-width fields; ``err_late_load`` (sticky).
 
@@ -52,6 +55,15 @@ def read(handle) -> int:
         return int(handle.value)
     except ValueError:
         raise TestbenchError(f"DUT signal {handle._path} = {handle.value}: X or Z bits") from None
+
+
+def has_port(dut, name: str) -> bool:
+    """Whether the DUT has a signal `name` (an optional port such as ``m_resampler_tdata``)."""
+    try:
+        getattr(dut, name)
+    except AttributeError:
+        return False
+    return True
 
 
 class AdcDriver:
@@ -169,12 +181,15 @@ class Scoreboard:
     tb : TestbenchDir
         The exported directory: ``samples/<stage>/*.hex`` for fir, coeff, product (when
         recorded) and beam.
+    taps : tuple of str
+        Diagnostic taps the DUT also outputs (``'resampler'``), compared first where the
+        testbench holds them.
     """
 
-    def __init__(self, tb: TestbenchDir):
+    def __init__(self, tb: TestbenchDir, taps: tuple[str, ...] = ()):
         self.first_sample = tb.manifest["start_sample"]
         self.expected_count = tb.manifest["counts"]["output_samples"]
-        self.stages = tb.output_stages
+        self.stages = [s for s in taps if tb.channels(s)] + tb.output_stages
         self.channels = {s: tb.channels(s) for s in self.stages}
         self.bits = {s: self.channels[s][0]["bits"] for s in self.stages}
         self.expected = {}
@@ -249,7 +264,7 @@ class Kit:
         self.dut, self.tb = dut, tb
         self.adc = AdcDriver(dut, tb)
         self.regs = RegDriver(dut, tb) if regs is None else regs
-        self.board = Scoreboard(tb)
+        self.board = Scoreboard(tb, ("resampler",) if has_port(dut, "m_resampler_tdata") else ())
         self.ports = {s: getattr(dut, f"m_{s}_tdata") for s in self.board.stages}
         n_delay = tb.manifest["counts"]["delay_loads"]
         # inputs, the reset computation and each delay load's divisions, with a wide margin

@@ -8,6 +8,7 @@ import pytest
 
 from ifproc.cli import main as cli_main
 from ifproc.formats.tbdir import TestbenchDir, read_words
+from ifproc.formats.verify import verify
 from ifproc.testbench.__main__ import main as kit_main
 from ifproc.testbench.runner import run
 
@@ -25,16 +26,22 @@ def test_bit_exact_on_every_channel_and_counter(name, sim, testbench, simulator,
     assert report.ok, report.summary()
     tb = TestbenchDir(tb_dir)
     assert report.outputs_seen == report.outputs_expected == tb.manifest["counts"]["output_samples"]
-    assert set(report.stages) == {"fir", "coeff", "product", "beam"}
+    # the resampler tap too: the reference RTLs have m_resampler_tdata
+    assert tb.channels("resampler"), "the golden file records no resampler tap"
+    assert list(report.stages) == ["resampler", "fir", "coeff", "product", "beam"]
     assert all(v["compared"] == report.outputs_seen and v["mismatches"] == 0 for v in report.stages.values())
     golden_sat = tb.saturation()
     assert {s: v["compared"] for s, v in report.saturation.items()} == {s: len(c) for s, c in golden_sat.items()}
     # the DUT's output, written in the testbench layout, is the golden one word for word
-    for stage in ("fir", "coeff", "product", "beam"):
+    for stage in ("resampler", "fir", "coeff", "product", "beam"):
         for entry in tb.channels(stage):
             assert read_words(str(tmp_path / entry["path"])) == tb.words(entry), entry["path"]
     # ... and so ifproc verify's directory mode finds it and its counters equal
     assert cli_main(["verify", str(fixtures_dir / "golden" / f"{name}.mcap"), str(tmp_path)]) == 0
+    v = verify(str(fixtures_dir / "golden" / f"{name}.mcap"), str(tmp_path))
+    compared = {r.ident.stage for r in v.results if r.compared}
+    assert compared == {"resampler", "fir", "coeff", "product", "beam"}, compared
+    assert v.exit_code == 0
 
 
 def test_coefficient_rounding_bug_is_caught_on_corners(testbench, rtl_dir, iverilog, tmp_path, capsys):

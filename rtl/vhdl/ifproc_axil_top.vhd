@@ -46,6 +46,7 @@ entity ifproc_axil_top is
     m_fir_tdata     : out std_logic_vector(N_PATHS * 2 * FIR_BITS - 1 downto 0);
     m_coeff_tdata   : out std_logic_vector(N_PATHS * 2 * COEFF_BITS - 1 downto 0);
     m_product_tdata : out std_logic_vector(N_PATHS * 2 * PRODUCT_BITS - 1 downto 0);
+    m_resampler_tdata : out std_logic_vector(N_PATHS * 64 - 1 downto 0);
     sat_fir         : out std_logic_vector(N_PATHS * SAT_W - 1 downto 0);
     sat_coeff       : out std_logic_vector(N_PATHS * SAT_W - 1 downto 0);
     sat_product     : out std_logic_vector(N_PATHS * SAT_W - 1 downto 0);
@@ -206,6 +207,7 @@ begin
       s_reg_path => commit_path, s_reg_tdata => commit_word,
       m_out_tvalid => m_out_tvalid, m_out_n => m_out_n, m_beam_tdata => m_beam_tdata, m_fir_tdata => m_fir_tdata,
       m_coeff_tdata => m_coeff_tdata, m_product_tdata => m_product_tdata,
+      m_resampler_tdata => m_resampler_tdata,
       sat_fir => sat_fir, sat_coeff => sat_coeff, sat_product => sat_product, sat_beam => sat_beam,
       err_late_load => late_i
     );

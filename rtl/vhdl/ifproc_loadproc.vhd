@@ -26,6 +26,9 @@ entity ifproc_loadproc is
     phase   : out unsigned(PH_W - 1 downto 0) := (others => '0');
     rem_o   : out unsigned(REM_W - 1 downto 0) := (others => '0');
     tau1_lo : out unsigned(RS_W - 1 downto 0) := (others => '0');
+    -- for the resampler tap: tau0 (the delay register at n_eff) and tau1 >> rate_shift, 32 bits
+    tau_0      : out signed(31 downto 0);
+    tau1_whole : out signed(31 downto 0);
     dm0     : out signed(IDX_W - 1 downto 0) := (others => '0');
     dm1     : out signed(IDX_W - 1 downto 0) := (others => '0');
     dph0    : out unsigned(PH_W - 1 downto 0) := (others => '0');
@@ -166,6 +169,8 @@ begin
       end if;
     end if;
   end process;
+  tau_0 <= tau0_reg(31 downto 0);
+  tau1_whole <= tau1_hi(31 downto 0);
   q0 <= unsigned(q);
   r0 <= unsigned(r);
 end architecture rtl;

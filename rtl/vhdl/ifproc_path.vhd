@@ -4,7 +4,8 @@
 --   fire edge:  position (m, phase) and coefficient accumulators of n_next latched; state stepped
 --   window:     the top reads x[m - 3 .. m + 4] at `win_m` into `window` (a registered read)
 --   stage 1:    FIR sums over the window
---   stage 2:    FIR and coefficient requantized (fir_*, coeff_* and their saturation flags)
+--   stage 2:    FIR and coefficient requantized (fir_*, coeff_* and their saturation flags), and
+--               the resampler tap of the same n (res_u, res_tau) alongside
 --   stage 3:    complex product requantized (prod_*, its flags)
 -- The generic COEFF_Q is the coefficient point's quantization, the package's by default:
 -- ifproc_top sets it for the injected bug of docs/rtl.md; INJECT carries the other injected bugs
@@ -28,6 +29,7 @@ entity ifproc_path is
     fire            : in  std_logic;
     n_next          : in  unsigned(IDX_W - 1 downto 0);
     t_next          : in  unsigned(CT_W - 1 downto 0);
+    q_next          : in  unsigned(IDX_W - 1 downto 0);  -- q(n_next), for the resampler tap's u
     -- the reset state (all paths at once) and the processed loads (this path's write strobes)
     init_load       : in  std_logic;
     wr_delay        : in  std_logic;
@@ -37,6 +39,7 @@ entity ifproc_path is
     ld_phase        : in  unsigned(PH_W - 1 downto 0);
     ld_rem          : in  unsigned(REM_W - 1 downto 0);
     ld_tau1_lo      : in  unsigned(RS_W - 1 downto 0);
+    ld_tau0, ld_tau1_hi : in signed(31 downto 0);  -- tau at n_eff; tau1 >> rate_shift
     ld_dm0, ld_dm1  : in  signed(IDX_W - 1 downto 0);
     ld_dph0, ld_dph1 : in unsigned(PH_W - 1 downto 0);
     ld_drem0, ld_drem1 : in unsigned(REM_W - 1 downto 0);
@@ -52,6 +55,8 @@ entity ifproc_path is
     fir_i, fir_q    : out signed(FIR_BITS - 1 downto 0) := (others => '0');
     coeff_a, coeff_b : out signed(COEFF_BITS - 1 downto 0) := (others => '0');
     fir_sat, coeff_sat : out std_logic_vector(1 downto 0) := "00";
+    -- the resampler tap (docs/mcap.md): u = (m - q(n)) * n_phases + phase and tau(n), with fir_*
+    res_u, res_tau  : out signed(31 downto 0) := (others => '0');
     prod_i, prod_q  : out signed(PRODUCT_BITS - 1 downto 0) := (others => '0');
     prod_sat        : out std_logic_vector(1 downto 0) := "00"
   );
@@ -79,6 +84,10 @@ architecture rtl of ifproc_path is
   signal pd_n : unsigned(IDX_W - 1 downto 0) := (others => '0');
   signal pd_valid : std_logic := '0';
   signal use_pd : boolean;
+  -- the delay register tau(n) of the tap: tau0 at a segment start, then + tau1_hi + the carry
+  subtype tau_t is signed(31 downto 0);
+  signal cur_tau, pd_tau, cur_t1hi, pd_t1hi : tau_t := (others => '0');
+  signal e_tau, e_t1hi, nx_tau, e_u : tau_t;
 
   -- the load in force at n_next: a segment start has tacc = 0 (tau1 * (n - n_eff) = 0)
   signal e_m, e_dm0, e_dm1 : idx_t;
@@ -103,6 +112,7 @@ architecture rtl of ifproc_path is
   -- -- pipeline registers ------------------------------------------------------------------------
   signal s0_valid, w_valid, s1_valid, s2_valid : std_logic := '0';  -- registers hold output n_next - k
   signal s0_ph, w_ph : ph_t := (others => '0');
+  signal s0_u, s0_tau, w_u, w_tau, s1_u, s1_tau : tau_t := (others => '0');
   signal s0_a, s0_b, w_a, w_b, s1_a, s1_b : acc_t := (others => '0');
   signal s1_i, s1_q, sum_i, sum_q : fir_acc_t := (others => '0');
 
@@ -132,6 +142,8 @@ begin
   e_rem <= pd_rem when use_pd else cur_rem;
   e_tacc <= (others => '0') when use_pd else cur_tacc;
   e_t1lo <= pd_t1lo when use_pd else cur_t1lo;
+  e_tau <= pd_tau when use_pd else cur_tau;
+  e_t1hi <= pd_t1hi when use_pd else cur_t1hi;
   e_dm0 <= pd_dm0 when use_pd else cur_dm0;
   e_dm1 <= pd_dm1 when use_pd else cur_dm1;
   e_dph0 <= pd_dph0 when use_pd else cur_dph0;
@@ -150,11 +162,13 @@ begin
     tsum := ('0' & e_tacc) + ('0' & e_t1lo);
     carry := tsum >= ONE_RS;
     if carry then
+      nx_tau <= e_tau + e_t1hi + 1;
       nx_tacc <= resize(tsum - ONE_RS, RS_W);
       rsum := ('0' & e_rem) + ('0' & e_drem1);
       psum := ('0' & e_ph) + ('0' & e_dph1);
       m := e_m + e_dm1;
     else
+      nx_tau <= e_tau + e_t1hi;
       nx_tacc <= resize(tsum, RS_W);
       rsum := ('0' & e_rem) + ('0' & e_drem0);
       psum := ('0' & e_ph) + ('0' & e_dph0);
@@ -171,6 +185,13 @@ begin
     end if;
     nx_m <= m;
     nx_ph <= psum(PH_W - 1 downto 0);
+  end process;
+
+  e_u_p : process (all)
+    variable d : signed(2 * IDX_W - 1 downto 0);
+  begin
+    d := mul(e_m - signed(q_next), to_signed(FIR_N_PHASES, IDX_W));
+    e_u <= d(31 downto 0) + signed(resize(e_ph, 32));
   end process;
 
   use_pc <= pc_valid = '1' and pc_n = n_next;
@@ -219,6 +240,8 @@ begin
           cur_rem <= ld_rem;
           cur_tacc <= (others => '0');
           cur_t1lo <= ld_tau1_lo;
+          cur_tau <= ld_tau0;  -- zero: the reset state's delay registers
+          cur_t1hi <= ld_tau1_hi;
           cur_dm0 <= ld_dm0;
           cur_dm1 <= ld_dm1;
           cur_dph0 <= ld_dph0;
@@ -235,6 +258,8 @@ begin
         if fire = '1' then
           win_m <= e_m;
           s0_ph <= e_ph;
+          s0_u <= e_u;
+          s0_tau <= e_tau;
           s0_a <= e_acc_a;
           s0_b <= e_acc_b;
           cur_m <= nx_m;
@@ -242,6 +267,8 @@ begin
           cur_rem <= nx_rem;
           cur_tacc <= nx_tacc;
           cur_t1lo <= e_t1lo;
+          cur_tau <= nx_tau;
+          cur_t1hi <= e_t1hi;
           cur_dm0 <= e_dm0;
           cur_dm1 <= e_dm1;
           cur_dph0 <= e_dph0;
@@ -269,6 +296,8 @@ begin
           pd_ph <= ld_phase;
           pd_rem <= ld_rem;
           pd_t1lo <= ld_tau1_lo;
+          pd_tau <= ld_tau0;
+          pd_t1hi <= ld_tau1_hi;
           pd_dm0 <= ld_dm0;
           pd_dm1 <= ld_dm1;
           pd_dph0 <= ld_dph0;
@@ -310,6 +339,8 @@ begin
     if rising_edge(clk) then
       if s0_valid = '1' then  -- while the top reads the window
         w_ph <= s0_ph;
+        w_u <= s0_u;
+        w_tau <= s0_tau;
         w_a <= s0_a;
         w_b <= s0_b;
       end if;
@@ -318,6 +349,8 @@ begin
         s1_q <= sum_q;
         s1_a <= w_a;
         s1_b <= w_b;
+        s1_u <= w_u;
+        s1_tau <= w_tau;
       end if;
     end if;
   end process;
@@ -349,6 +382,8 @@ begin
         coeff_b_r <= c_b;
         fir_sat <= y_sat;
         coeff_sat <= c_sat;
+        res_u <= s1_u;
+        res_tau <= s1_tau;
       end if;
     end if;
   end process;

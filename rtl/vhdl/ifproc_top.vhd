@@ -53,6 +53,9 @@ entity ifproc_top is
     m_fir_tdata     : out std_logic_vector(N_PATHS * 2 * FIR_BITS - 1 downto 0);
     m_coeff_tdata   : out std_logic_vector(N_PATHS * 2 * COEFF_BITS - 1 downto 0);
     m_product_tdata : out std_logic_vector(N_PATHS * 2 * PRODUCT_BITS - 1 downto 0);
+    -- the resampler tap (docs/mcap.md), {u[31:0], tau[31:0]} per path: the position
+    -- u = (m - q(n)) * n_phases + phase and the delay register tau(n) of the FIR's sample n
+    m_resampler_tdata : out std_logic_vector(N_PATHS * 64 - 1 downto 0);
     -- saturation counters (section 8): events so far, each saturated component one event
     sat_fir         : out std_logic_vector(N_PATHS * SAT_W - 1 downto 0);
     sat_coeff       : out std_logic_vector(N_PATHS * SAT_W - 1 downto 0);
@@ -102,6 +105,7 @@ architecture rtl of ifproc_top is
   signal ld_phase, ld_dph0, ld_dph1 : unsigned(PH_W - 1 downto 0);
   signal ld_rem, ld_drem0, ld_drem1 : unsigned(REM_W - 1 downto 0);
   signal ld_tau1_lo : unsigned(RS_W - 1 downto 0);
+  signal ld_tau0, ld_tau1_hi : signed(31 downto 0);
   signal q_init, r_init : idx_u;
   signal t_init : unsigned(CT_W - 1 downto 0);
 
@@ -142,6 +146,8 @@ architecture rtl of ifproc_top is
     (others => (others => '0'));
   signal prod_i, prod_q, prod_i_d, prod_q_d : prod_arr_t := (others => (others => '0'));
   signal fir_sat, coeff_sat, prod_sat : flag_arr_t;
+  type res_arr_t is array (0 to N_PATHS - 1) of signed(31 downto 0);
+  signal res_u, res_tau, res_u_d0, res_tau_d0, res_u_d1, res_tau_d1 : res_arr_t := (others => (others => '0'));
 
   -- -- beams and counters ------------------------------------------------------------------------
   type beam_arr_t is array (0 to N_BEAMS - 1) of signed(BEAM_BITS - 1 downto 0);
@@ -169,6 +175,7 @@ begin
     port map (
       clk => clk, rst => rst, start => lp_start, init => lp_init, n_eff => lp_n, tau0 => lp_tau0, tau1 => lp_tau1,
       done => lp_done, m => ld_m, phase => ld_phase, rem_o => ld_rem, tau1_lo => ld_tau1_lo,
+      tau_0 => ld_tau0, tau1_whole => ld_tau1_hi,
       dm0 => ld_dm0, dm1 => ld_dm1, dph0 => ld_dph0, dph1 => ld_dph1, drem0 => ld_drem0, drem1 => ld_drem1,
       q0 => q_init, r0 => r_init, t0 => t_init
     );
@@ -349,15 +356,16 @@ begin
     u_path : entity work.ifproc_path
       generic map (COEFF_Q => COEFF_Q, INJECT => INJECT)
       port map (
-        clk => clk, rst => rst, fire => fire, n_next => n_next, t_next => t_next,
+        clk => clk, rst => rst, fire => fire, n_next => n_next, t_next => t_next, q_next => q_next,
         init_load => init_load, wr_delay => wr_delay(gp), wr_coeff => wr_coeff(gp),
         ld_n_eff => ld_n_eff, ld_m => ld_m, ld_phase => ld_phase, ld_rem => ld_rem,
-        ld_tau1_lo => ld_tau1_lo, ld_dm0 => ld_dm0, ld_dm1 => ld_dm1, ld_dph0 => ld_dph0, ld_dph1 => ld_dph1,
+        ld_tau1_lo => ld_tau1_lo, ld_tau0 => ld_tau0, ld_tau1_hi => ld_tau1_hi, ld_dm0 => ld_dm0, ld_dm1 => ld_dm1, ld_dph0 => ld_dph0, ld_dph1 => ld_dph1,
         ld_drem0 => ld_drem0, ld_drem1 => ld_drem1, ld_a0 => ld_a0, ld_b0 => ld_b0, ld_a1 => ld_a1, ld_b1 => ld_b1,
         delay_slot_busy => delay_busy(gp), coeff_slot_busy => coeff_busy(gp), late => late(gp),
         win_m => win_m, window => window,
         fir_i => fir_i(gp), fir_q => fir_q(gp), coeff_a => coeff_a(gp), coeff_b => coeff_b(gp),
         fir_sat => fir_sat(gp), coeff_sat => coeff_sat(gp),
+        res_u => res_u(gp), res_tau => res_tau(gp),
         prod_i => prod_i(gp), prod_q => prod_q(gp), prod_sat => prod_sat(gp)
       );
   end generate;
@@ -414,12 +422,16 @@ begin
         fir_q_d0 <= fir_q;
         coeff_a_d0 <= coeff_a;
         coeff_b_d0 <= coeff_b;
+        res_u_d0 <= res_u;
+        res_tau_d0 <= res_tau;
       end if;
       if v(4) = '1' then
         fir_i_d1 <= fir_i_d0;
         fir_q_d1 <= fir_q_d0;
         coeff_a_d1 <= coeff_a_d0;
         coeff_b_d1 <= coeff_b_d0;
+        res_u_d1 <= res_u_d0;
+        res_tau_d1 <= res_tau_d0;
         prod_i_d <= prod_i;
         prod_q_d <= prod_q;
       end if;
@@ -454,6 +466,8 @@ begin
       std_logic_vector(coeff_a_d1(gp)) & std_logic_vector(coeff_b_d1(gp));
     m_product_tdata((gp + 1) * 2 * PRODUCT_BITS - 1 downto gp * 2 * PRODUCT_BITS) <=
       std_logic_vector(prod_i_d(gp)) & std_logic_vector(prod_q_d(gp));
+    m_resampler_tdata((gp + 1) * 64 - 1 downto gp * 64) <=
+      std_logic_vector(res_u_d1(gp)) & std_logic_vector(res_tau_d1(gp));
     sat_fir((gp + 1) * SAT_W - 1 downto gp * SAT_W) <= std_logic_vector(cnt_fir(gp));
     sat_coeff((gp + 1) * SAT_W - 1 downto gp * SAT_W) <= std_logic_vector(cnt_coeff(gp));
     sat_product((gp + 1) * SAT_W - 1 downto gp * SAT_W) <= std_logic_vector(cnt_prod(gp));

@@ -253,7 +253,7 @@ class Diagnosis:
         delay register's formula with one thing wrong (docs/fixed-point.md section 4), or the
         position's, where tau agrees."""
         cfg = self.cfg
-        nph, rs = cfg.fir.n_phases, cfg.delay.rate_shift
+        nph = cfg.fir.n_phases
         r_num, r_den = cfg.rates.ratio
         q = n * r_num // r_den
 
@@ -266,7 +266,7 @@ class Diagnosis:
         facts = []
         if n == self.n0:
             facts.append(f"the reset sample n0 = {n}")
-        d, prev = self._load("delay", p, n), self._load("delay", p, n, back=1)
+        d = self._load("delay", p, n)
         if d is not None and d[2] == n:
             facts.append(f"a delay load takes effect here (tau0 {d[3][0]}, tau1 {d[3][1]})")
         elif d is not None:
@@ -278,26 +278,7 @@ class Diagnosis:
         out.append(f"corner: {', '.join(facts)}" if facts else "corner: none (an ordinary sample)")
         guesses = []
         if gtau != tau:
-            taus = []
-            if d is not None:
-                tau0, tau1, k = d[3][0], d[3][1], n - d[2]
-                taus = [
-                    ("the delay rounded instead of floored", tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs)),
-                    ("tau1 aligned with rate_shift - 1 (the rate doubled)", tau0 + ((tau1 * k) >> max(0, rs - 1))),
-                    ("tau1 aligned with rate_shift + 1 (the rate halved)", tau0 + ((tau1 * k) >> (rs + 1))),
-                    ("tau1's sign lost", tau0 + ((abs(tau1) * k) >> rs)),
-                    ("the accumulator one step ahead", tau0 + ((tau1 * (k + 1)) >> rs)),
-                    ("the accumulator one step behind", tau0 + ((tau1 * (k - 1)) >> rs)),
-                    (f"the delay load of n_eff {d[2]} not in force (tau = 0, the reset's register)", 0),
-                ]
-                if prev is not None:
-                    taus.append(
-                        (
-                            f"the previous delay load (n_eff {prev[2]}) still in force",
-                            prev[3][0] + ((prev[3][1] * (n - prev[2])) >> rs),
-                        )
-                    )
-            guesses = [w for w, v in taus if v == gtau and v != tau]
+            guesses = [w for w, v in self._tau_guesses(p, n) if v == gtau and v != tau]
             if not guesses:
                 fmt = cfg.delay.tau0_format.describe()
                 guesses.append(f"a delay register bug (tau off by {gtau - tau} LSB of {fmt})")
@@ -411,6 +392,31 @@ class Diagnosis:
         loads = [ld for ld in self.loads if ld[0] == kind and ld[1] == path and ld[2] <= n]
         return loads[-1 - back] if len(loads) > back else None
 
+    def _tau_guesses(self, p: int, n: int) -> list[tuple[str, int]]:
+        """The delay tau(n) of path `p` that each delay-register bug would give (docs/fixed-point.md
+        section 4: tau = tau0 + floor(tau1 (n - n_eff) / 2**rate_shift)), with its words."""
+        d, rs = self._load("delay", p, n), self.cfg.delay.rate_shift
+        if d is None:
+            return []
+        n_eff, (tau0, tau1), k = d[2], d[3], n - d[2]
+        out = [
+            ("the delay rounded instead of floored", tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs)),
+            ("tau1 aligned with rate_shift - 1 (the rate doubled)", tau0 + ((tau1 * k) >> max(0, rs - 1))),
+            ("tau1 aligned with rate_shift + 1 (the rate halved)", tau0 + ((tau1 * k) >> (rs + 1))),
+            ("tau1's sign lost", tau0 + ((abs(tau1) * k) >> rs)),
+            ("the accumulator one step ahead", tau0 + ((tau1 * (k + 1)) >> rs)),
+            ("the accumulator one step behind", tau0 + ((tau1 * (k - 1)) >> rs)),
+            (f"the delay load of n_eff {n_eff} not in force (tau = 0, the reset's register)", 0),
+        ]
+        prev = self._load("delay", p, n, back=1)
+        if prev is not None:
+            k_prev = n_eff - prev[2]  # the previous segment's length: its accumulator's low part at n_eff
+            carried = (prev[3][1] * k_prev) & ((1 << rs) - 1)
+            still = prev[3][0] + ((prev[3][1] * (n - prev[2])) >> rs)
+            out.append((f"the previous delay load (n_eff {prev[2]}) still in force", still))
+            out.append(("the accumulator's low part carried across the load", tau0 + ((carried + tau1 * k) >> rs)))
+        return out
+
     def _position(self, n: int, tau: int) -> tuple[int, int]:
         cfg = self.cfg
         r_num, r_den = cfg.rates.ratio
@@ -436,25 +442,7 @@ class Diagnosis:
         a, pol, t, _ = topo.paths[p]
         stream, table, nph = topo.stream_index(a, pol, t), cfg.fir_table, cfg.fir.n_phases
         cands = []
-        d, rs = self._load("delay", p, n), cfg.delay.rate_shift
-        if d is not None:
-            n_eff, (tau0, tau1), k = d[2], d[3], n - d[2]
-            prev = self._load("delay", p, n, back=1)
-            taus = [
-                ("the delay rounded instead of floored", tau0 + ((tau1 * k + (1 << rs >> 1)) >> rs)),
-                ("tau1 aligned with rate_shift - 1 (the rate doubled)", tau0 + ((tau1 * k) >> max(0, rs - 1))),
-                ("tau1 aligned with rate_shift + 1 (the rate halved)", tau0 + ((tau1 * k) >> (rs + 1))),
-                ("tau1's sign lost", tau0 + ((abs(tau1) * k) >> rs)),
-                ("the delay load of n_eff " + f"{n_eff} not in force (tau = 0, the reset's register)", 0),
-            ]
-            if prev is not None:
-                taus.append(
-                    (
-                        f"the previous delay load (n_eff {prev[2]}) still in force",
-                        prev[3][0] + ((prev[3][1] * (n - prev[2])) >> rs),
-                    )
-                )
-            cands += [(w, self._position(n, v), table) for w, v in taus if v != tau]
+        cands += [(w, self._position(n, v), table) for w, v in self._tau_guesses(p, n) if v != tau]
         if tie:
             u = m * nph + phase - 1
             cands.append(("the position tie rounded down", (u // nph, u % nph), table))

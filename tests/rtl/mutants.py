@@ -147,7 +147,7 @@ CATALOGUE = (
         "delay accumulator",
         "the accumulator's low part kept across loads",
         "modes_1",
-        "samples into the delay load of n_eff",  # stage resampler: tau differs soon after a load
+        "the accumulator's low part carried across the load",  # stage resampler: tau differs after a load
     ),
     Mutant(
         "POSITION_TIES_DOWN",

@@ -187,10 +187,14 @@ begin
     nx_ph <= psum(PH_W - 1 downto 0);
   end process;
 
+  -- u keeps its low 32 bits, as the SystemVerilog twin does: (m - q) mod 2**32 times n_phases is
+  -- enough, and mul is fast (integer chunk products) only with a narrow first factor
   e_u_p : process (all)
-    variable d : signed(2 * IDX_W - 1 downto 0);
+    variable dm : signed(IDX_W - 1 downto 0);
+    variable d : signed(14 + 32 - 1 downto 0);
   begin
-    d := mul(e_m - signed(q_next), to_signed(FIR_N_PHASES, IDX_W));
+    dm := e_m - signed(q_next);
+    d := mul(to_signed(FIR_N_PHASES, 14), dm(31 downto 0));  -- the low bits, not resize's sign + low
     e_u <= d(31 downto 0) + signed(resize(e_ph, 32));
   end process;
 

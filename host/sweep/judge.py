@@ -288,6 +288,13 @@ def rate_hz(name: str, value: int, fs_out_hz: int) -> float:
     return float(value) if name == "rates.coeff_rate_hz" else fs_out_hz / value
 
 
+def _gap(name: str, coarse, fine) -> bool:
+    """Whether `name` has valid values strictly between two swept ones (an integer field two or more
+    apart, any two different numbers; a name has no order)."""
+    kind = PARAMS[name].domain.kind
+    return kind == "number" or (kind == "int" and abs(fine - coarse) > 1)
+
+
 def minimum(
     records: list[dict], params: dict[str, list[int]], thresholds: dict, plan_flags: dict, fs_out_hz: int
 ) -> dict:
@@ -299,7 +306,8 @@ def minimum(
         name -> {"value": int or None, "statuses": {value: status}, "flags": [{"flag", "text"}],
         "knee": rate value or None}, and for update rates "rate_hz", "knee_hz".  Flags: ``edge``
         (the minimum is the coarsest value swept: the true one may be coarser), ``finest_only`` (only
-        the finest value passes: the minimum lies between it and the next coarser), ``none`` (no value
+        the finest value passes: the minimum lies between it and the next coarser), ``step`` (the next
+        coarser value swept fails, and unswept values lie between them), ``none`` (no value
         passes), ``not_monotone`` (a coarser value passes again below a failing one), ``unresolved_finer`` (finer values
         unresolved), ``not_improving`` (a figure gets worse with a finer value), ``unexercised``
         (no figure changes over the swept values, or the plan's window rule).
@@ -342,6 +350,14 @@ def minimum(
                         "flag": "finest_only",
                         "text": f"only the finest value swept passes: the minimum lies in ({vals[best - 1]}, "
                         f"{vals[best]}]; sweep between them to narrow it",
+                    }
+                )
+            if 0 < best < len(vals) - 1 and st[best - 1] == "fail" and _gap(name, vals[best - 1], vals[best]):
+                flags.append(
+                    {
+                        "flag": "step",
+                        "text": f"{vals[best - 1]} fails and {vals[best]} passes, and the values between were not "
+                        f"swept: the minimum lies in ({vals[best - 1]}, {vals[best]}]; sweep between them to narrow it",
                     }
                 )
             again = [vals[i] for i in range(best) if st[i] == "pass"]

@@ -86,7 +86,10 @@ def line(values, per_value, name="coeff.reg_bits"):
 def test_minimum_is_the_coarsest_value_with_no_finer_failure():
     fail = {"amp_max_pct": 2.0}
     m = judge.minimum(line([8, 10, 12, 14], {8: fail}), {"coeff.reg_bits": [8, 10, 12, 14]}, TH, {}, FS_OUT)
-    assert m["coeff.reg_bits"]["value"] == 10 and m["coeff.reg_bits"]["flags"] == []
+    assert m["coeff.reg_bits"]["value"] == 10 and [f["flag"] for f in m["coeff.reg_bits"]["flags"]] == ["step"]
+    assert "8 fails and 10 passes" in m["coeff.reg_bits"]["flags"][0]["text"]  # 9 was not swept
+    m = judge.minimum(line([8, 9, 10], {8: fail}), {"coeff.reg_bits": [8, 9, 10]}, TH, {}, FS_OUT)
+    assert m["coeff.reg_bits"]["value"] == 9 and m["coeff.reg_bits"]["flags"] == []  # no value between
     # the widest value fails: no minimum, although narrower ones pass ... and the flags say why
     m = judge.minimum(line([8, 10, 12], {12: fail}), {"coeff.reg_bits": [8, 10, 12]}, TH, {}, FS_OUT)["coeff.reg_bits"]
     assert m["value"] is None and m["flags"][0]["flag"] == "none"
@@ -126,7 +129,8 @@ def test_rate_minimum_and_knee_in_hz():
     null = {250: -35.0, 500: -41.5, 1000: -50.1, 2000: -50.2, 4000: -52.0}
     recs = [rec({name: v}, {"null_re_max_db": null[v], "phase_max_deg": 2.0 if v <= 1000 else 0.5}) for v in vals]
     m = judge.minimum(recs, {name: vals}, TH, {}, FS_OUT)[name]
-    assert m["value"] == 2000 and m["rate_hz"] == 2000.0 and not m["flags"]
+    assert m["value"] == 2000 and m["rate_hz"] == 2000.0 and [f["flag"] for f in m["flags"]] == ["step"]
+    assert "the minimum lies in (1000, 2000]" in m["flags"][0]["text"]
     assert m["knee"] == 1000 and m["knee_hz"] == 1000.0  # -50.1 is within 3 dB of -52.0; -41.5 is not
     per = "rates.coeff_period_samples"
     recs = [rec({per: FS_OUT // v}, {"null_re_max_db": null[v]}) for v in vals]

@@ -115,9 +115,11 @@ class Topology:
             not isinstance(self.pols, tuple)
             or not 1 <= len(self.pols) <= 2
             or len(set(self.pols)) != len(self.pols)
-            or not all(isinstance(p, str) and p for p in self.pols)
-        ):
-            raise ConfigError(f"topology.pols: {self.pols!r} must be one or two distinct names, e.g. ['X', 'Y']")
+            or not all(isinstance(p, str) and p.isascii() and p.isalnum() for p in self.pols)
+        ):  # a pol names channels and files (/beam/X/t0/b0, beam_X_t0_b0.hex): letters and digits only
+            raise ConfigError(
+                f"topology.pols: {self.pols!r} must be one or two distinct names of letters and digits, e.g. ['X', 'Y']"
+            )
         _set_int(self, "n_tunings", "topology.n_tunings", 1, 16)
         _set_int(self, "beams_per_tuning", "topology.beams_per_tuning", 1, 64)
         if self.subsets is not None:

@@ -247,6 +247,11 @@ CONFIG = [
     cfg("bits-float", "[adc]\nbits = 1.5\n", "c.toml: adc.bits: 1.5 must be an integer in [2, 32]"),
     cfg("bits-bool", "[fir.out]\nbits = true\n", "c.toml: fir.out.format.bits: True must be an integer"),
     cfg("pols-string", "[topology]\npols = 'X'\n", "c.toml: topology.pols: 'X' must be one or two distinct names"),
+    cfg(
+        "pols-slash",
+        "[topology]\npols = ['X/1']\n",
+        "c.toml: topology.pols: ('X/1',) must be one or two distinct names of",
+    ),
     cfg("pols-ints", "[topology]\npols = [1, 2]\n", "c.toml: topology.pols: (1, 2) must be one or two"),
     cfg("subsets-count", "[topology]\nsubsets = [[0]]\n", "c.toml: topology.subsets: 1 subsets given, need one per"),
     cfg("subsets-int", "[topology]\nsubsets = 3\n", "c.toml: topology.subsets must be a list of lists, got 3"),

@@ -42,6 +42,14 @@ def small_leo_toml() -> str:
 
 
 @pytest.fixture(scope="session")
+def tiny_leo(small_leo_toml, tmp_path_factory) -> str:
+    """The small LEO scenario written as a TOML file (its path)."""
+    p = tmp_path_factory.mktemp("scenario") / "tiny.toml"
+    p.write_text(small_leo_toml)
+    return str(p)
+
+
+@pytest.fixture(scope="session")
 def fixtures_dir() -> Path:
     """The repository's fixtures/ folder (regression data the bits are checked against)."""
     return FIXTURES_DIR

@@ -11,14 +11,6 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def tiny_leo(small_leo_toml, tmp_path_factory) -> str:
-    """A TOML file of the small LEO scenario (tests/conftest.py)."""
-    p = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    p.write_text(small_leo_toml)
-    return str(p)
-
-
-@pytest.fixture(scope="session")
 def previous_run(tiny_leo, tmp_path_factory) -> Path:
     """A directory with one complete `ifproc run` of the tiny scenario (seed 1): copy it, do not
     change it."""

@@ -42,18 +42,10 @@ NO_NODE = "{} is not installed: the npm MCAP reader test needs Node.js and npm (
 
 
 @pytest.fixture(scope="module")
-def leo_toml(small_leo_toml, tmp_path_factory) -> str:
-    """The small LEO scenario as a file."""
-    p = tmp_path_factory.mktemp("leo") / "small.toml"
-    p.write_text(small_leo_toml)
-    return str(p)
-
-
-@pytest.fixture(scope="module")
-def run_mcap(leo_toml, tmp_path_factory) -> str:
+def run_mcap(tiny_leo, tmp_path_factory) -> str:
     """`ifproc run` (`make run`'s command) on the small LEO scenario: its run.mcap."""
     out = tmp_path_factory.mktemp("run")
-    assert main(["run", "--scenario", leo_toml, "--out", str(out)]) == 0
+    assert main(["run", "--scenario", tiny_leo, "--out", str(out)]) == 0
     return str(out / "run.mcap")
 
 
@@ -118,10 +110,10 @@ def _log_times(path: str) -> list[int]:
         return [r.log_time for r in StreamReader(f).records if isinstance(r, Message)]
 
 
-def test_log_time_never_goes_back_in_file_order(run_mcap, leo_toml, golden_files, tmp_path):
+def test_log_time_never_goes_back_in_file_order(run_mcap, tiny_leo, golden_files, tmp_path):
     """What `mcap doctor --strict-message-order` checks, on every kind of file the project writes."""
     leo = str(tmp_path / "leo.mcap")
-    assert main(["golden", "--scenario", leo_toml, "--ms", "0.2", "--taps", "all", "--out", leo]) == 0
+    assert main(["golden", "--scenario", tiny_leo, "--ms", "0.2", "--taps", "all", "--out", leo]) == 0
     for path in [run_mcap, leo, *map(str, golden_files)]:
         t = _log_times(path)
         assert t and t == sorted(t), path
@@ -177,10 +169,10 @@ def read_mcap_js():
 
 
 @pytest.fixture(scope="module")
-def lz4_mcap(leo_toml, tmp_path_factory) -> str:
+def lz4_mcap(tiny_leo, tmp_path_factory) -> str:
     """`ifproc golden` of the small LEO scenario in lz4 chunks (zstd is the default; Foxglove reads both)."""
     path = str(tmp_path_factory.mktemp("lz4") / "leo_lz4.mcap")
-    assert main(["golden", "--scenario", leo_toml, "--ms", "0.2", "--compression", "lz4", "--out", path]) == 0
+    assert main(["golden", "--scenario", tiny_leo, "--ms", "0.2", "--compression", "lz4", "--out", path]) == 0
     return path
 
 

@@ -181,12 +181,10 @@ def test_cli_run_and_golden_share_names(tmp_path, capsys):
     assert "needs a 'leo' scenario" in capsys.readouterr().err
 
 
-def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path, small_leo_toml):
+def test_golden_of_a_leo_scenario_replays_bit_exact(tmp_path, tiny_leo):
     """A LEO scenario recorded as golden vectors: its ADC input and register loads, fed back
     through the emulator, give the recorded beams again, bit for bit."""
-    p = tmp_path / "small.toml"
-    p.write_text(small_leo_toml)
-    sc = load_scenario(str(p))
+    sc = load_scenario(tiny_leo)
     assert isinstance(sc, LeoScenario)
     path = str(tmp_path / "leo.mcap")
     run = run_golden(path, sc, taps=("coeff",))

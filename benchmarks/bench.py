@@ -1166,14 +1166,19 @@ def main(argv: list[str] | None = None) -> int:
         f"\nbenchmark wall time {report['benchmark_wall_s']:.1f} s; load average at end "
         f"{report['machine']['load_average_at_end'][0]:.2f}"
     )
-    if args.json:
-        path = Path(args.json)
+    return finish(report, args.json, "bench")
+
+
+def finish(report: dict, json_path: str | None, tool: str) -> int:
+    """Write `report` as JSON to `json_path` (if given); the exit status: 1 if a check failed."""
+    if json_path:
+        path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(report, indent=2) + "\n")
         print(f"wrote {path}")
     failed = [k for k, ok in report["checks"].items() if not ok]
     if failed:
-        print(f"bench: FAILED checks: {', '.join(failed)}", file=sys.stderr)
+        print(f"{tool}: FAILED checks: {', '.join(failed)}", file=sys.stderr)
     return 1 if failed else 0
 
 

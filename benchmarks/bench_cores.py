@@ -323,14 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rep = run(QUICK if args.quick else FULL)
     print_report(rep)
-    if args.json:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(rep, indent=2) + "\n")
-    failed = [k for k, ok in rep["checks"].items() if not ok]
-    if failed:
-        print(f"bench_cores: FAILED checks: {', '.join(failed)}", file=sys.stderr)
-    return 1 if failed else 0
+    return bench.finish(rep, args.json, "bench_cores")
 
 
 if __name__ == "__main__":

@@ -235,8 +235,10 @@ class Emulator(StreamCore):
         -------
         dict of str to bool
             "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
-            "fir_lanes": with swar on the CPU, the FIR sums of eight outputs at once in int32 SIMD
-            lanes (ifproc.datapath.fir.wp_fir_lanes_run);
+            "fir_lanes": on the CPU where ifproc.datapath.fir.fir_lanes_ok holds (swar, and the FIR
+            point clamps inside int32), the positions of eight outputs at once in int64 SIMD lanes
+            (ifproc.datapath.resampler.wp_positions_run), their FIR sums and FIR requantization in
+            int32 lanes (ifproc.datapath.fir.wp_fir_lanes_run);
             "lanes": the requantizations in SIMD lanes, every requantization point clamps
             (ifproc.datapath.requant.clamps);
             "product_lanes": with lanes on the CPU, coefficient, complex multiply and beam of eight

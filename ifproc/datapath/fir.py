@@ -11,7 +11,7 @@ import warp as wp
 
 from .config import N_TAPS, TAP_OFFSET, Config
 from .fixed import requantize
-from .requant import vec8l, wp_requantize8_pair, wp_requantize_pair
+from .requant import RequantParams, clamps, requant_params, vec8l, wp_requantize8_pair, wp_requantize_pair
 
 
 # -- reference ------------------------------------------------------------------------------------
@@ -36,10 +36,15 @@ def fir_output(window: list[tuple[int, int]], phase: int, table, cfg: Config) ->
 PACK_SHIFT = 32
 
 
+def sum_bound(cfg: Config) -> int:
+    """The largest |sum_k h[k] * x[k]| over every tap row and every ADC window."""
+    x_max = 1 << (cfg.adc.bits - 1)  # |min_int|, the largest ADC magnitude
+    return max(sum(abs(h) for h in row) for row in cfg.fir_table) * x_max
+
+
 def swar_ok(cfg: Config) -> bool:
     """True when |sum_k h[k] * x[k]| < 2**31 for every tap row and every ADC window."""
-    x_max = 1 << (cfg.adc.bits - 1)  # |min_int|, the largest ADC magnitude
-    return max(sum(abs(h) for h in row) for row in cfg.fir_table) * x_max < 1 << 31
+    return sum_bound(cfg) < 1 << 31
 
 
 @wp.func
@@ -108,18 +113,21 @@ def wp_unpack_iq8(v: vec8l):
     return i, (v - i) >> vec8l(wp.int64(PACK_SHIFT))
 
 
-# The FIR sums of a run in int32 SIMD lanes (CPU): where swar_ok holds, every partial sum of I and
-# of Q fits an int32 lane, and AVX2 multiplies eight of them at once (int64 multiplies stay scalar).
-# The history word x = I + Q * 2**32 is, as two int32 words, (I, Q - [I < 0]): the high word is
-# corrected by the low word's sign, then a window of 8 samples is 16 words, two 256-bit loads,
-# multiplied by the tap row with each tap twice (dup_taps).  The eight products of an output
-# hold 4 partial (I, Q) pairs; eight outputs' partials are summed by a transposition (64-bit
-# unpacks, then 128-bit halves), which leaves the eight (S_I, S_Q) pairs in order; the high words
-# get the low words' borrow back, giving S_I + S_Q * 2**32, the word wp_fir_packed_sum makes.  A
-# run's outputs that do not fill eight lanes take the same sum one at a time.  Positions come from
-# the scalar stepping (ifproc.datapath.fused_kernel) as pos = jj + phase * 2**32, jj the history
-# index of x[m - 3].  Clang's vector extensions (no header, no intrinsics): on CUDA there is no
-# such pass (the kernel takes the scalar form there), so the body is left empty.
+# The FIR of a run in int32 SIMD lanes (CPU), sums and requantization: where swar_ok holds, every
+# partial sum of I and of Q fits an int32 lane, and AVX2 multiplies eight of them at once (int64
+# multiplies stay scalar); where also the FIR point clamps and no sum plus its rounding bias
+# reaches 2**31 (fir_lanes_ok), its requantization fits the same lanes.  The history word x = I + Q * 2**32 is,
+# as two int32 words, (I, Q - [I < 0]): the high word is corrected by the low word's sign, then a
+# window of 8 samples is 16 words, two 256-bit loads, multiplied by the tap row with each tap
+# twice (dup_taps).  The eight products of an output hold 4 partial (I, Q) pairs; four outputs'
+# partials are summed by a transposition (64-bit unpacks, then 128-bit halves), which leaves their
+# (S_I, S_Q) pairs in order, requantized in place by rq32 (requant.wp_requantize8's arithmetic on
+# int32 lanes): the (I, Q) int32 pairs of the FIR output, the layout of fused_kernel's _pair.  A
+# run's last outputs that do not fill eight lanes take the same steps with the first position
+# repeated, and only theirs are stored and counted.  Positions come from the stepping
+# (ifproc.datapath.fused_kernel) as pos = jj + phase * 2**32, jj the history index of x[m - 3].
+# Returns the saturated components.  Clang's vector extensions (no header, no intrinsics): on CUDA
+# there is no such pass (the kernel takes the scalar form there), so the body is left empty.
 _FIR_LANES_SNIPPET = """
 #if !defined(__CUDA_ARCH__)
     typedef int v8si __attribute__((vector_size(32)));
@@ -129,40 +137,56 @@ _FIR_LANES_SNIPPET = """
     const int32_t* xw = (const int32_t*)x.data;
     const int32_t* h2 = taps2.data;
     int64_t* s = scr.data;
+    const int shift = (int)rq.shift, parity = (int)rq.parity;
+    const int bias_pos = (int)rq.bias_pos, bias_d = (int)(rq.bias_neg - rq.bias_pos);
+    const v8si lo = v8si{} + (int)rq.lo, hi = v8si{} + (int)rq.hi;
+    v8si sat = {};
+    auto pair_sums = [&](int64_t pos0, int64_t pos1) -> v4du {  // two outputs' four partial pairs
+        v4du q[2];
+        const int64_t pos[2] = {pos0, pos1};
+        for (int e = 0; e < 2; e++) {
+            const int32_t* w = xw + 2 * (int64_t)(uint32_t)pos[e];
+            const int32_t* h = h2 + 16 * (pos[e] >> 32);
+            v8si a = *(const v8si_u*)w;
+            v8si b = *(const v8si_u*)(w + 8);
+            a -= (v8si)(((v4du)(a >> 31)) << 32);
+            b -= (v8si)(((v4du)(b >> 31)) << 32);
+            q[e] = (v4du)(a * *(const v8si_u*)h + b * *(const v8si_u*)(h + 8));
+        }
+        return (v4du)((v8si)__builtin_shufflevector(q[0], q[1], 0, 4, 2, 6)
+                      + (v8si)__builtin_shufflevector(q[0], q[1], 1, 5, 3, 7));
+    };
+    auto four = [&](const int64_t* pos, v8si keep) {  // four outputs' FIR output pairs; keep: lanes counted
+        v4du a = pair_sums(pos[0], pos[1]), b = pair_sums(pos[2], pos[3]);
+        v8si v = (v8si)__builtin_shufflevector(a, b, 0, 1, 4, 5) + (v8si)__builtin_shufflevector(a, b, 2, 3, 6, 7);
+        v8si y = (v + bias_pos + ((v < 0) & bias_d) + ((v >> shift) & parity)) >> shift;
+        v8si c = __builtin_elementwise_max(__builtin_elementwise_min(y, hi), lo);
+        sat += (c != y) & keep;
+        return c;
+    };
+    const v8si all = v8si{} - 1;
     int r = 0;
     for (; r + 8 <= n_run; r += 8) {
-        v4du u[4];
-        for (int p = 0; p < 4; p++) {
-            v4du q[2];
-            for (int e = 0; e < 2; e++) {
-                int64_t pos = s[r_pos + r + 2 * p + e];
-                const int32_t* w = xw + 2 * (int64_t)(uint32_t)pos;
-                const int32_t* h = h2 + 16 * (pos >> 32);
-                v8si a = *(const v8si_u*)w;
-                v8si b = *(const v8si_u*)(w + 8);
-                a -= (v8si)(((v4du)(a >> 31)) << 32);
-                b -= (v8si)(((v4du)(b >> 31)) << 32);
-                q[e] = (v4du)(a * *(const v8si_u*)h + b * *(const v8si_u*)(h + 8));
-            }
-            u[p] = (v4du)((v8si)__builtin_shufflevector(q[0], q[1], 0, 4, 2, 6)
-                          + (v8si)__builtin_shufflevector(q[0], q[1], 1, 5, 3, 7));
-        }
-        for (int half = 0; half < 2; half++) {
-            v4du a = u[2 * half], b = u[2 * half + 1];
-            v8si t = (v8si)__builtin_shufflevector(a, b, 0, 1, 4, 5) + (v8si)__builtin_shufflevector(a, b, 2, 3, 6, 7);
-            t += (v8si)(((v4du)(t >> 31)) << 32);
-            *(v4di_u*)(s + r_out + r + 4 * half) = (v4di_u)t;
-        }
+        *(v8si_u*)(s + r_out + r) = four(s + r_pos + r, all);
+        *(v8si_u*)(s + r_out + r + 4) = four(s + r_pos + r + 4, all);
     }
-    for (; r < n_run; r++) {
-        int64_t pos = s[r_pos + r];
-        const int64_t* w = x.data + (int64_t)(uint32_t)pos;
-        const int32_t* h = h2 + 16 * (pos >> 32);
-        int64_t acc = 0;
+    if (r < n_run) {
+        int64_t pos[8];
         for (int k = 0; k < 8; k++)
-            acc += (int64_t)h[2 * k] * w[k];
-        s[r_out + r] = acc;
+            pos[k] = s[r_pos + (r + k < n_run ? r + k : r)];
+        const v8si lane = {0, 0, 1, 1, 2, 2, 3, 3};
+        v8si y[2];
+        for (int half = 0; half < 2; half++)
+            y[half] = four(pos + 4 * half, lane + 4 * half < n_run - r);
+        for (int k = r; k < n_run; k++)
+            s[r_out + k] = ((const int64_t*)y)[k - r];
     }
+    int n_sat = 0;
+    for (int k = 0; k < 8; k++)
+        n_sat -= sat[k];
+    return n_sat;
+#else
+    return 0;
 #endif
 """
 
@@ -171,11 +195,21 @@ _FIR_LANES_SNIPPET = """
 def wp_fir_lanes_run(
     x: wp.array(dtype=wp.int64),  # the packed history (wp_pack_iq)
     taps2: wp.array(dtype=wp.int32),  # [phase * 16 + 2 * k + iq]: tap k (dup_taps)
-    scr: wp.array(dtype=wp.int64),  # positions at [r_pos + r], the packed sums go to [r_out + r]
+    scr: wp.array(dtype=wp.int64),  # positions at [r_pos + r], the FIR output pairs go to [r_out + r]
     r_pos: int,
     r_out: int,
     n_run: int,
-): ...
+    rq: RequantParams,  # the FIR point (fir_lanes_ok)
+) -> int: ...
+
+
+def fir_lanes_ok(cfg: Config) -> bool:
+    """True when :func:`wp_fir_lanes_run` computes the FIR output: swar_ok, the FIR point clamps, and
+    the largest sum plus the largest bias added before the shift stays below 2**31 (a negative sum
+    only moves towards zero: the biases are >= 0)."""
+    pt = cfg.requant_points.fir
+    rq = requant_params(pt.frac_in, pt.requant)
+    return swar_ok(cfg) and clamps(rq) and sum_bound(cfg) + rq.bias_pos + rq.parity < 1 << 31
 
 
 def dup_taps(cfg: Config) -> list[int]:

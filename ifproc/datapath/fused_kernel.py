@@ -70,9 +70,18 @@ from .beam import wp_beam, wp_beam8
 from .cmul import wp_cmul
 from .coeff import wp_coeff, wp_coeff_start
 from .config import Config
-from .fir import wp_fir, wp_fir8, wp_fir_lanes_run, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq, wp_unpack_iq8
+from .fir import (
+    fir_lanes_ok,
+    wp_fir,
+    wp_fir8,
+    wp_fir_lanes_run,
+    wp_fir_packed_sum,
+    wp_fir_sums,
+    wp_unpack_iq,
+    wp_unpack_iq8,
+)
 from .requant import C_REQUANTIZE8, LANES, RequantParams, clamps, requant_params, vec8l
-from .resampler import wp_advance, wp_delay_register, wp_segment_start
+from .resampler import wp_advance, wp_delay_register, wp_positions_run, wp_segment_start, wp_state_at
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
@@ -83,6 +92,9 @@ MAX_CHUNK_SAMPLES = 8192
 FIR_ROWS = 2
 SUM_ROWS = 2
 _L = wp.constant(wp.int32(LANES))
+# Outputs per lane at least for the positions in lanes (fewer: one at a time): each further lane
+# starts from a closed form (three divisions).
+POSITION_LANE_MIN = wp.constant(wp.int32(16))
 
 # What a path's run does with its products (per thread, so the branch is uniform and predictable).
 TO_BEAM = 0  # the beam has this path only: requantize and store the beam
@@ -174,7 +186,7 @@ def path_params(cfg: Config, chunk: int, swar: bool, cpu: bool = False) -> PathP
     prm.period = cfg.rates.coeff_period_samples
     prm.slope_scale = 1 << cfg.coeff.slope_shift
     prm.swar = int(swar)
-    prm.fir_lanes = int(swar and cpu)
+    prm.fir_lanes = int(cpu and fir_lanes_ok(cfg))
     prm.n_paths = len(cfg.topology.paths)
     points = cfg.requant_points
     prm.rq_fir = requant_params(points.fir.frac_in, points.fir.requant)
@@ -350,19 +362,6 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         k_end = int(tl[p + 1])
         while k + 1 < k_end and tl[seg + DELAY_RECORD * (k + 1) + REC_N] <= n_first:
             k = k + 1
-        next_seg = n_first  # the first sample sets up the segment
-        m = wp.int64(0)
-        ph = wp.int64(0)
-        rem = wp.int64(0)
-        tacc = wp.int64(0)
-        t1_lo = wp.int64(0)
-        dm0 = wp.int64(0)
-        dph0 = wp.int64(0)
-        drem0 = wp.int64(0)
-        dm1 = wp.int64(0)
-        dph1 = wp.int64(0)
-        drem1 = wp.int64(0)
-        reload = int(1)  # the window must be loaded whole (start, new segment, or m moved by 0 or > 2)
         m_prev = wp.int64(0)
         tau = wp.int64(0)  # store_taps: the delay tau(n) in force, and tau1's whole part
         t1_hi = wp.int64(0)
@@ -378,89 +377,152 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         w5 = wp.int64(0)
         w6 = wp.int64(0)
         w7 = wp.int64(0)
-        n = n_first
         r = int(0)
-        # while loops: warp's range() loops carry a step-sign test and compile to more code
+        # one delay segment's piece of the run at a time (while loops: warp's range() loops carry a
+        # step-sign test and compile to more code)
         while r < n_run:
-            if n >= next_seg:
-                if n > n_first:
-                    k = k + 1
-                next_seg = wp.int64(NO_MORE)
-                if k + 1 < k_end:
-                    next_seg = tl[seg + DELAY_RECORD * (k + 1) + REC_N]
-                rec_d = seg + DELAY_RECORD * k
-                m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
-                    n,
-                    tl[rec_d + REC_N],
-                    tl[rec_d + REC_TAU0],
-                    tl[rec_d + REC_TAU1],
-                    prm.r_num,
-                    prm.r_den,
-                    prm.frac_bits,
+            n = n_first + wp.int64(r)
+            if r > 0:
+                k = k + 1
+            next_seg = wp.int64(NO_MORE)
+            if k + 1 < k_end:
+                next_seg = tl[seg + DELAY_RECORD * (k + 1) + REC_N]
+            r_end = int(wp.max(wp.int64(r + 1), wp.min(wp.int64(n_run), next_seg - n_first)))
+            rec_d = seg + DELAY_RECORD * k
+            m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
+                n,
+                tl[rec_d + REC_N],
+                tl[rec_d + REC_TAU0],
+                tl[rec_d + REC_TAU1],
+                prm.r_num,
+                prm.r_den,
+                prm.frac_bits,
+                n_ph,
+                prm.rate_shift,
+            )
+            if fir_lanes != 0 and not wp.static(store_taps):
+                # the positions only, in eight lanes of L outputs each from their closed forms, the
+                # rest one at a time; the sums follow in lanes, below
+                n_lane = (r_end - r) / _L
+                if n_lane < POSITION_LANE_MIN:
+                    n_lane = 0
+                lm = vec8l()
+                lph = vec8l()
+                lrem = vec8l()
+                ltacc = vec8l()
+                lm[0] = m
+                lph[0] = ph
+                lrem[0] = rem
+                ltacc[0] = tacc
+                lane = int(1)
+                while n_lane > 0 and lane < _L:
+                    m_k, ph_k, rem_k, tacc_k = wp_state_at(
+                        n + wp.int64(lane * n_lane),
+                        tl[rec_d + REC_N],
+                        tl[rec_d + REC_TAU0],
+                        tl[rec_d + REC_TAU1],
+                        prm.r_num,
+                        prm.r_den,
+                        prm.frac_bits,
+                        n_ph,
+                        prm.rate_shift,
+                    )
+                    lm[lane] = m_k
+                    lph[lane] = ph_k
+                    lrem[lane] = rem_k
+                    ltacc[lane] = tacc_k
+                    lane = lane + 1
+                bad = wp_positions_run(
+                    scr,
+                    r_sq,
+                    r,
+                    r_end,
+                    n_lane,
+                    lm,
+                    lph,
+                    lrem,
+                    ltacc,
+                    t1_lo,
+                    one_rs,
+                    two_s,
                     n_ph,
-                    prm.rate_shift,
+                    dm0,
+                    dph0,
+                    drem0,
+                    dm1,
+                    dph1,
+                    drem1,
+                    m_off,
+                    m_lo,
+                    m_hi,
                 )
+                if bad != 0:
+                    index_error[0] = 1
+                r = r_end
+            else:
                 if wp.static(store_taps):
                     t1_hi = tl[rec_d + REC_TAU1] >> prm.rate_shift
                     tau = wp_delay_register(
                         n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.rate_shift
                     )
-                reload = 1
-
-            # every window index is checked, though validation makes a miss impossible
-            s_i = wp.int64(0)  # the packed sum where swar
-            s_q = wp.int64(0)
-            if m < m_lo or m > m_hi:
-                index_error[0] = 1
-                reload = 1
-            elif fir_lanes != 0:
-                # the position only (s_i: jj + ph * 2**32); the sums follow in lanes, below
-                s_i = wp.int64(m - m_off) + ph * wp.int64(4294967296)
-            else:
-                jj = int(m - m_off)
-                dm = m - m_prev
-                if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
-                    w0 = x[jj]
-                    w1 = x[jj + 1]
-                    w2 = x[jj + 2]
-                    w3 = x[jj + 3]
-                    w4 = x[jj + 4]
-                    w5 = x[jj + 5]
-                    reload = 0
-                else:
-                    # slide by one or two samples without a branch on which
-                    two = dm == wp.int64(2)
-                    w0 = wp.where(two, w2, w1)
-                    w1 = wp.where(two, w3, w2)
-                    w2 = wp.where(two, w4, w3)
-                    w3 = wp.where(two, w5, w4)
-                    w4 = wp.where(two, w6, w5)
-                    w5 = wp.where(two, w7, w6)
-                w6 = x[jj + 6]
-                w7 = x[jj + 7]
-                if swar != 0:
-                    s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
-                else:
-                    s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
-            m_prev = m
-            if fir_lanes != 0:
-                scr[r_sq + r] = s_i  # out of range: position 0, read in range (the block is refused)
-            else:
-                scr[r_si + r] = s_i
-                if swar == 0:
-                    scr[r_sq + r] = s_q
-            tacc_next = tacc + t1_lo
-            if wp.static(store_taps):
-                resampler[o_res + r] = _pair((m - (n * prm.r_num) / prm.r_den) * n_ph + ph, tau)
-            m, ph, rem, tacc = wp_advance(
-                m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
-            )
-            if wp.static(store_taps):
-                tau = tau + t1_hi + wp.where(tacc == tacc_next, wp.int64(0), wp.int64(1))  # the carry
-            n = n + wp.int64(1)
-            r = r + 1
+                reload = int(1)  # the window must be loaded whole (segment start, or m moved by 0 or > 2)
+                while r < r_end:
+                    # every window index is checked, though validation makes a miss impossible
+                    s_i = wp.int64(0)  # the packed sum where swar
+                    s_q = wp.int64(0)
+                    if m < m_lo or m > m_hi:
+                        index_error[0] = 1
+                        reload = 1
+                    elif fir_lanes != 0:
+                        # the position only (s_i: jj + ph * 2**32); the sums follow in lanes, below
+                        s_i = wp.int64(m - m_off) + ph * wp.int64(4294967296)
+                    else:
+                        jj = int(m - m_off)
+                        dm = m - m_prev
+                        if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
+                            w0 = x[jj]
+                            w1 = x[jj + 1]
+                            w2 = x[jj + 2]
+                            w3 = x[jj + 3]
+                            w4 = x[jj + 4]
+                            w5 = x[jj + 5]
+                            reload = 0
+                        else:
+                            # slide by one or two samples without a branch on which
+                            two = dm == wp.int64(2)
+                            w0 = wp.where(two, w2, w1)
+                            w1 = wp.where(two, w3, w2)
+                            w2 = wp.where(two, w4, w3)
+                            w3 = wp.where(two, w5, w4)
+                            w4 = wp.where(two, w6, w5)
+                            w5 = wp.where(two, w7, w6)
+                        w6 = x[jj + 6]
+                        w7 = x[jj + 7]
+                        if swar != 0:
+                            s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                        else:
+                            s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                    m_prev = m
+                    if fir_lanes != 0:
+                        scr[r_sq + r] = s_i  # out of range: position 0, read in range (the block is refused)
+                    else:
+                        scr[r_si + r] = s_i
+                        if swar == 0:
+                            scr[r_sq + r] = s_q
+                    tacc_next = tacc + t1_lo
+                    if wp.static(store_taps):
+                        resampler[o_res + r] = _pair((m - (n * prm.r_num) / prm.r_den) * n_ph + ph, tau)
+                    m, ph, rem, tacc = wp_advance(
+                        m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
+                    )
+                    if wp.static(store_taps):
+                        tau = tau + t1_hi + wp.where(tacc == tacc_next, wp.int64(0), wp.int64(1))  # the carry
+                    n = n + wp.int64(1)
+                    r = r + 1
+        n_fir_sat = wp.int64(0)
         if fir_lanes != 0:
-            wp_fir_lanes_run(x, taps2, scr, r_sq, r_si, n_run)
+            n_fir_sat = wp.int64(wp_fir_lanes_run(x, taps2, scr, r_sq, r_si, n_run, prm.rq_fir))
+        return n_fir_sat
 
     @wp.func
     def _fir_out(
@@ -728,7 +790,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             e = plan[fir_off + f]
             e_end = plan[fir_off + f + 1]
             p0 = plan[ent_off + ENTRY * e + ENT_PATH]
-            _fir_run(
+            n_fir_sat = _fir_run(
                 p0,
                 i0,
                 i1,
@@ -754,7 +816,8 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                         resampler[o_to + r] = resampler[o_from + r]
                         r = r + 1
                     e2 = e2 + 1
-            n_fir_sat = _fir_out(i0, i1, slot, prm, scr, scr8)
+            if prm.fir_lanes == 0:
+                n_fir_sat = _fir_out(i0, i1, slot, prm, scr, scr8)
             while e < e_end:
                 ent = ent_off + ENTRY * e
                 _product_run(

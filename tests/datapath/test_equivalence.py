@@ -12,10 +12,11 @@ import random
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import ifproc.datapath.emulator as emulator_mod
+import ifproc.datapath.fused_kernel as fused_kernel_mod
 from ifproc import (
     CoeffConfig,
     Config,
@@ -30,7 +31,7 @@ from ifproc import (
     Requant,
     Topology,
 )
-from ifproc.datapath.fir import swar_ok
+from ifproc.datapath.fir import fir_lanes_ok, swar_ok
 
 modes_q = st.sampled_from(list(Quantization))
 modes_o = st.sampled_from(list(Overflow))
@@ -268,28 +269,72 @@ def test_product_lanes_are_exact_at_the_widest_products(chain):
     full_scale=st.booleans(),
 )
 def test_fir_lanes_equal_scalar_form_and_reference(chain, cfg, seed, n_in, n_threads, full_scale):
-    """Pass 1's FIR sums in int32 lanes (fir.wp_fir_lanes_run, eight outputs at a time and the rest
-    one at a time) == the scalar packed form (the GPU's) == the reference, on runs of every length
-    (random block splits), with full-scale inputs too."""
-    assume(swar_ok(cfg))
+    """Pass 1 on the CPU (positions stepped without a branch, fir.wp_fir_lanes_run's sums and FIR
+    requantization in int32 lanes, eight outputs at a time and the rest padded) == the scalar
+    packed form (the GPU's) == the reference, with and without taps (the taps take the scalar
+    stepping), on runs of every length (random block splits), with full-scale inputs too."""
+    assume(fir_lanes_ok(cfg))
     rng = random.Random(seed)
     emu, ref = chain.both(cfg, 0, n_threads=n_threads)
+    plain = Emulator(cfg, n_threads=n_threads)
     scalar = Emulator(cfg, n_threads=n_threads)
     for prm in scalar._part_params:  # the scalar packed form on this CPU
         prm.fir_lanes = 0
     assert emu.fast_paths["fir_lanes"] and emu.fast_paths["swar"]
     n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
     delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng)
-    for e in (emu, scalar, ref):
+    for e in (emu, plain, scalar, ref):
         chain.apply_loads(e, delays, coeffs)
     x = chain.random_samples(cfg, n_in, rng, full_scale=1.0 if full_scale else 0.5)
     splits = sorted(rng.sample(range(n_in + 1), k=min(3, n_in + 1)))
     got = chain.run_blocks(emu, x, splits, taps=True)
+    untapped = chain.run_blocks(plain, x, splits, taps=False)
     form = chain.run_blocks(scalar, x, splits, taps=True)
     want = chain.run_blocks(ref, x, [], taps=True)
     for k in ("fir", "beams"):
         assert np.array_equal(got[k], want[k]), k
         assert np.array_equal(form[k], want[k]), k
+    assert np.array_equal(untapped["beams"], want["beams"])
+    for k in want["saturation"]:
+        assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
+        assert np.array_equal(untapped["saturation"][k], want["saturation"][k]), k
+
+
+@settings(deadline=None)
+@given(
+    cfg=configs(),
+    seed=st.integers(0, 2**32 - 1),
+    start=st.sampled_from([0, 12345, 2**41 + 7]),
+    n_in=st.integers(1000, 12000),
+    n_delay_loads=st.integers(1, 8),
+    chunk=st.sampled_from([4096, 97, 128, 1000]),
+    n_threads=st.integers(1, 2),
+)
+def test_position_lanes_equal_scalar_stepping(chain, cfg, seed, start, n_in, n_delay_loads, chunk, n_threads):
+    """The positions in eight lanes of L outputs (resampler.wp_positions_run: each lane from its
+    closed form, the rest one at a time; runs long enough for lanes of 16 outputs and more, delay
+    segments of every length, runs of 97 to 4096 outputs, far sample indices) == the scalar stepping
+    of the kernel (the GPU's form, which the other tests prove equal to the reference): beams and
+    saturation counts."""
+    assume(fir_lanes_ok(cfg))
+    rng = random.Random(seed)
+    saved = emulator_mod.CHUNK_SAMPLES
+    emulator_mod.CHUNK_SAMPLES = chunk
+    try:
+        emu = Emulator(cfg, start, n_threads=n_threads)
+        scalar = Emulator(cfg, start, n_threads=n_threads)
+    finally:
+        emulator_mod.CHUNK_SAMPLES = saved
+    for prm in scalar._part_params:
+        prm.fir_lanes = 0
+    n_hi = emu.outputs_ready(emu.next_input_sample + n_in)
+    delays, coeffs = chain.random_loads(cfg, start, n_hi, rng, n_delay_loads=n_delay_loads)
+    for e in (emu, scalar):
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, n_in, rng)
+    splits = sorted(rng.sample(range(n_in + 1), k=2))
+    got, want = chain.run_blocks(emu, x, splits, taps=False), chain.run_blocks(scalar, x, splits, taps=False)
+    assert np.array_equal(got["beams"], want["beams"])
     for k in want["saturation"]:
         assert np.array_equal(got["saturation"][k], want["saturation"][k]), k
 
@@ -305,7 +350,10 @@ def test_default_config_takes_both_shortcuts_and_wrap_takes_neither_lane():
     assert Emulator(wrap).fast_paths["lanes"] is Emulator(wrap).fast_paths["product_lanes"] is False
 
 
-def _one_row_config(row):
+WIDE_FIR_OUT = Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT)  # shift 0 from frac 30
+
+
+def _one_row_config(row, out=WIDE_FIR_OUT):
     return Config(
         topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
         adc=Format(True, 16, 15),
@@ -314,7 +362,7 @@ def _one_row_config(row):
             tap_bits=17,
             tap_frac=15,
             taps=(tuple(row),),
-            out=Requant(Format(True, 32, 30), Quantization.RND_CONV, Overflow.SAT),
+            out=out,
         ),
     )
 
@@ -336,6 +384,42 @@ def test_swar_bound_is_exact_at_the_edge(chain):
         for k in ("fir", "beams"):
             assert np.array_equal(got[k], want[k]), k
         assert np.abs(got["fir"]).max() > 2**29  # the sums came near the edge (FIR output has 15 frac bits less)
+
+
+def test_fir_lanes_requantization_bound_is_exact_at_the_edge(chain):
+    """The FIR's requantization in int32 lanes: shift 17 with RND adds 2**16 before the shift, so
+    sum |h| * 2**15 + 2**16 = 2**31 - 2**15 takes the lanes and 2**31 does not (the scalar form
+    instead; forcing the lanes there wraps).  Full-scale inputs reach the largest sum: FIR output
+    and beams equal the reference, with taps and without."""
+    out = Requant(Format(True, 19, 13), Quantization.RND, Overflow.SAT)  # frac 30 in: shift 17
+    fits = _one_row_config((-(2**15 - 3), -(2**15), 0, 0, 0, 0, 0, 0), out)
+    over = _one_row_config((-(2**15 - 2), -(2**15), 0, 0, 0, 0, 0, 0), out)
+    assert fir_lanes_ok(fits) and swar_ok(over) and not fir_lanes_ok(over)
+    x = np.concatenate(
+        [np.full((1, 500, 2), -(2**15), np.int16), chain.random_samples(fits, 2000, random.Random(3))], 1
+    )
+
+    def run(emu, splits, taps):
+        emu.load_coeff(0, 0, 1 << (emu.config.coeff.reg_frac - 1), 0, 0, 0)  # 1/2: the beams follow the FIR
+        return chain.run_blocks(emu, x, splits, taps=taps)
+
+    for cfg in (fits, over):
+        want = run(chain.both(cfg, 0)[1], [], True)
+        assert want["fir"].max() == (2**31 - 2**15 * (3 if cfg is fits else 2) + 2**16) >> 17  # the largest sum
+        for taps in (True, False):
+            emu = Emulator(cfg)
+            assert emu.fast_paths["fir_lanes"] == fir_lanes_ok(cfg)
+            got = run(emu, [777], taps)
+            for k in ("fir", "beams") if taps else ("beams",):
+                assert np.array_equal(got[k], want[k]), k
+    saved = fused_kernel_mod.fir_lanes_ok
+    fused_kernel_mod.fir_lanes_ok = lambda cfg: True
+    try:
+        forced = Emulator(over)
+    finally:
+        fused_kernel_mod.fir_lanes_ok = saved
+    assert forced.fast_paths["fir_lanes"]
+    assert not np.array_equal(run(forced, [777], True)["fir"], want["fir"])
 
 
 def _swar_forced_on_the_over_table_differs(chain, over):

@@ -48,6 +48,49 @@ NO_BAD = 2**62  # first_bad when every sample is in range
 _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
 
 
+# The conversion of fresh samples into packed history words on the CPU, where warp's loop
+# stays scalar: the element type comes as its size (one snippet for the four input types, over a
+# byte view of the caller's block), so clang vectorizes each width.  Returns the samples outside
+# [lo, hi] where `check` is set; on CUDA it returns -1 and does nothing (the kernel's loop runs).
+_PACK_SNIPPET = """
+#if !defined(__CUDA_ARCH__)
+    int64_t* dst = out.data + o;
+    int n_bad = 0;
+    auto pack = [&](const auto* src) {
+        for (int j = j_lo; j < j_hi; j++) {
+            int64_t vi = src[f + 2 * (int64_t)j], vq = src[f + 2 * (int64_t)j + 1];
+            n_bad += check & ((vi < lo) | (vi > hi) | (vq < lo) | (vq > hi));
+            dst[j] = vi + vq * 4294967296LL;
+        }
+    };
+    switch (elem_bytes) {
+        case 1: pack((const int8_t*)fresh.data); break;
+        case 2: pack((const int16_t*)fresh.data); break;
+        case 4: pack((const int32_t*)fresh.data); break;
+        default: pack((const int64_t*)fresh.data); break;
+    }
+    return n_bad;
+#else
+    return -1;
+#endif
+"""
+
+
+@wp.func_native(_PACK_SNIPPET)
+def wp_pack_run(
+    fresh: wp.array(dtype=wp.uint8),  # the caller's block as bytes: element i at bytes [i * elem_bytes, ...)
+    elem_bytes: int,  # 1, 2, 4 or 8: int8 .. int64
+    f: wp.int64,  # element index of column 0's I (column j: f + 2 * j, its Q next)
+    j_lo: int,  # the columns [j_lo, j_hi)
+    j_hi: int,
+    check: int,  # 0 or 1: count the samples outside [lo, hi]
+    lo: wp.int64,
+    hi: wp.int64,
+    out: wp.array(dtype=wp.int64),  # column j goes to out[o + j] (wp_pack_iq)
+    o: int,
+) -> int: ...
+
+
 @wp.kernel(enable_backward=False)
 def append_kernel(
     old: wp.array(dtype=wp.int64),  # the previous history, rows of old_pitch samples
@@ -55,6 +98,8 @@ def append_kernel(
     old_offset: wp.int32,  # old row column old_offset becomes column 0 of the new row
     n_keep: wp.int32,  # columns taken from old; the rest come from fresh
     fresh: wp.array(dtype=Any),  # the caller's block, flat [stream * fresh_stride + j * 2 + iq]
+    fresh_bytes: wp.array(dtype=wp.uint8),  # the same memory as bytes (wp_pack_run)
+    elem_bytes: wp.int32,  # bytes per element of fresh
     fresh_stride: wp.int32,  # elements from one stream's row to the next (2 * n_new if contiguous)
     n_new: wp.int32,
     check: wp.int32,  # 0 when the input type cannot hold values outside [lo, hi]
@@ -84,6 +129,8 @@ def append_kernel(
     first = wp.int64(NO_BAD)
     f = s * fresh_stride - n_keep * 2
     j = wp.max(j0, n_keep)
+    if wp_pack_run(fresh_bytes, elem_bytes, wp.int64(f), j, j1, check, lo, hi, out, o) == 0:
+        j = j1  # converted, and every sample in range; else the loop below converts or finds them
     while j < j1:
         vi = wp.int64(fresh[f + 2 * j])  # compare before narrowing: int64 input must not wrap
         vq = wp.int64(fresh[f + 2 * j + 1])
@@ -417,13 +464,15 @@ class Emulator(StreamCore):
             plan = self._fir_plan(owner)
         self._check_index_range(n_in, n_cols, n_out, taps, plan)
         new, new_stride, _new_owner = self._as_device_rows(samples)  # new_owner: alive until the kernels ran
+        elem_bytes = wp.types.type_size_in_bytes(new.dtype)
+        new_bytes = wp.array(ptr=new.ptr, dtype=wp.uint8, shape=(new.shape[0] * elem_bytes,), device=dev, copy=False)
         x = self._buffer("x", topo.n_streams * n_cols, wp.int64, exclude=self._x)
         width = self._status_width
         status, first_bad = self._status, self._first_bad
         status.zero_()
         first_bad.fill_(NO_BAD)
         i32 = wp.int32  # the overloads of append_kernel need typed scalars
-        type_bits = 8 * wp.types.type_size_in_bytes(new.dtype)
+        type_bits = 8 * elem_bytes
         check = i32(-(1 << (type_bits - 1)) < cfg.adc.min_int or (1 << (type_bits - 1)) - 1 > cfg.adc.max_int)
         cols = self._split(n_cols, self._chunk)  # append_kernel's parts
         outs = self._split(n_out, self._chunk)  # the path kernel's parts
@@ -468,6 +517,8 @@ class Emulator(StreamCore):
                         i32(offset),
                         i32(n_keep),
                         new,
+                        new_bytes,
+                        i32(elem_bytes),
                         i32(new_stride),
                         i32(n_in),
                         check,

@@ -3,7 +3,9 @@
 Per block: one launch appends the input to the packed history, and the fused kernel
 (:mod:`ifproc.datapath.fused_kernel`) runs stages b1-e, from the history to the beams.  Kernel
 threads each produce a run of CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split
-over `n_threads` host threads (warp CPU launches are serial but release the GIL).  No result depends on either number.
+over `n_threads` host threads (warp CPU launches are serial but release the GIL), each of which
+appends the input its runs read and then runs them, without waiting for the others.  No result
+depends on either number.
 Input history, the register timelines and the saturation totals persist between calls; arrays stay
 on the device.  Results are warp arrays [beam or path][sample][I/Q] of int32 (``.numpy()`` for a
 NumPy view, ``.list()`` for a flat list).
@@ -12,7 +14,6 @@ NumPy view, ``.list()`` for a flat list).
 from __future__ import annotations
 
 import os
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from operator import attrgetter
 from typing import Any, NamedTuple
@@ -40,7 +41,7 @@ from .fused_kernel import (
 )
 from .requant import LANES, clamps, vec8l
 from .resampler import input_floor
-from .stream import INPUT_DTYPES, BlockResult, StreamCore
+from .stream import INPUT_DTYPES, LOOKAHEAD_SAMPLES, BlockResult, StreamCore
 
 CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
 NO_BAD = 2**62  # first_bad when every sample is in range
@@ -108,15 +109,16 @@ def append_kernel(
     out: wp.array(dtype=wp.int64),  # packed history, rows of n_cols samples
     n_cols: wp.int32,
     chunk: wp.int32,  # columns per kernel thread
-    chunk_offset: wp.int32,  # first chunk of this launch
+    j_first: wp.int32,  # the launch's columns [j_first, j_last) of every stream
+    j_last: wp.int32,
     n_chunks: wp.int32,  # chunks in this launch: thread t serves stream t / n_chunks
     n_bad: wp.array(dtype=wp.int32),
     first_bad: wp.array(dtype=wp.int64),  # flat index stream * n_new + j of the earliest bad sample
 ):
     tid = wp.tid()
     s = tid / n_chunks
-    j0 = (tid - s * n_chunks + chunk_offset) * chunk
-    j1 = wp.min(j0 + chunk, n_cols)
+    j0 = j_first + (tid - s * n_chunks) * chunk
+    j1 = wp.min(j0 + chunk, j_last)
     # while loops: warp's range() loops carry a step sign test and compile to about twice the code
     o = s * n_cols
     d = s * old_pitch + old_offset
@@ -474,8 +476,9 @@ class Emulator(StreamCore):
         i32 = wp.int32  # the overloads of append_kernel need typed scalars
         type_bits = 8 * elem_bytes
         check = i32(-(1 << (type_bits - 1)) < cfg.adc.min_int or (1 << (type_bits - 1)) - 1 > cfg.adc.max_int)
-        cols = self._split(n_cols, self._chunk)  # append_kernel's parts
-        outs = self._split(n_out, self._chunk)  # the path kernel's parts
+        chunk = self._block_chunk(n_out)
+        outs = self._split(n_out, chunk)  # per launch part: its chunks of outputs
+        cols = self._part_columns(outs, chunk, n_lo, n_out, new_base, n_cols)  # and the columns they read
 
         beams = wp.empty((topo.n_beams, n_out, 2), dtype=wp.int32, device=dev)
         if taps:
@@ -498,18 +501,15 @@ class Emulator(StreamCore):
             path_arrays = [scr, self._scr8, *self._pair_views(beams), *tap_views]
             kernel = PATH_KERNELS[self._lanes, bool(taps)]
 
-        def input_ok() -> bool:
-            """Between the kernels: no path work on input that will be refused."""
-            counts = status.list()
-            return not any(counts[k * width + STATUS_BAD] for k in range(self.n_threads))
-
-        def work(part: int, stage: int) -> None:
-            """Part `part` of append_kernel (stage 0) or of the path kernel (stage 1)."""
-            if stage == 0 and part < len(cols) and n_cols > 0:
-                first, count = cols[part]
+        def work(part: int) -> None:
+            """Part `part`: append_kernel for the columns its outputs read, then the path kernel
+            unless those columns hold a sample outside the ADC format."""
+            j_first, j_last = cols[part]
+            if j_last > j_first:
+                n_chunks = -(-(j_last - j_first) // self._chunk)
                 wp.launch(
                     _APPEND[new.dtype],
-                    dim=topo.n_streams * count,
+                    dim=topo.n_streams * n_chunks,
                     device=dev,
                     inputs=[
                         self._x,
@@ -527,17 +527,19 @@ class Emulator(StreamCore):
                         x,
                         i32(n_cols),
                         i32(self._chunk),
-                        i32(first),
-                        i32(count),
+                        i32(j_first),
+                        i32(j_last),
+                        i32(n_chunks),
                         self._status_views[part][STATUS_BAD],
                         self._first_bad_views[part],
                     ],
                 )
-            if stage == 1 and part < len(outs) and n_out > 0:
+            # no path work on input this part found outside the format (the block will be refused)
+            if n_out > 0 and not (check and self._status_views[part][STATUS_BAD].numpy()[0]):
                 first, count = outs[part]
                 prm = self._part_params[part]
                 prm.n_lo, prm.n_out, prm.x_base, prm.x_len = n_lo, n_out, new_base, n_cols
-                prm.chunk_offset, prm.n_chunks = first, count
+                prm.chunk, prm.chunk_offset, prm.n_chunks = chunk, first, count
                 prm.seg_off, prm.upd_ptr_off, prm.upd_off = seg_off, upd_ptr_off, upd_off
                 prm.plan_fir_off, prm.plan_entry_off = plan.fir_off, plan.entry_off
                 prm.slot_rows = slot_rows
@@ -555,7 +557,7 @@ class Emulator(StreamCore):
                     ],
                 )
 
-        self._run_parts(work, max(len(cols), len(outs)), input_ok)
+        self._run_parts(work, len(outs))
         counts = status.list()
         if any(counts[k * width + STATUS_BAD] for k in range(self.n_threads)):
             s, j = divmod(min(first_bad.list()), n_in)
@@ -595,40 +597,16 @@ class Emulator(StreamCore):
             return buf[:size]
         raise AssertionError("unreachable: one of two buffers is always free")
 
-    def _run_parts(self, fn, n_parts: int, between) -> None:
-        """fn(part, 0) for every part, then, if between() is true, fn(part, 1) for every part.  With
-        host threads each part runs on its own thread (this one runs part 0) and the two stages meet
-        at a barrier: one hand-off to the pool per block instead of two."""
-        if n_parts == 1 or self._pool is None:  # one thread (or after close()): stage by stage
+    def _run_parts(self, fn, n_parts: int) -> None:
+        """fn(part) for every part; with host threads each part on its own thread (this one runs
+        part 0).  The parts are independent (see _part_columns): none waits for another."""
+        if n_parts == 1 or self._pool is None:  # one thread (or after close())
             for part in range(n_parts):
-                fn(part, 0)
-            if between():
-                for part in range(n_parts):
-                    fn(part, 1)
+                fn(part)
             return
-        go = [False]
-        barrier = threading.Barrier(n_parts, action=lambda: go.__setitem__(0, between()))
-
-        def call(part: int) -> None:
-            try:
-                fn(part, 0)
-                barrier.wait()
-                if go[0]:
-                    fn(part, 1)
-            except threading.BrokenBarrierError:
-                return  # another part failed (possibly just after the barrier): its error is raised
-            except BaseException:
-                barrier.abort()  # release the parts waiting at the barrier
-                raise
-
-        futures = []
+        futures = [self._pool.submit(fn, part) for part in range(1, n_parts)]
         try:
-            for part in range(1, n_parts):
-                futures.append(self._pool.submit(call, part))
-            call(0)
-        except BaseException:
-            barrier.abort()  # a failed submit (or an interrupt) must not leave parts waiting
-            raise
+            fn(0)
         finally:
             # Every launch has ended before process() returns or raises: none writes buffers later.
             # A Ctrl-C during this wait is held until the parts are done.
@@ -645,6 +623,39 @@ class Emulator(StreamCore):
         for f in futures:
             if f.exception() is not None:
                 raise f.exception()
+
+    def _block_chunk(self, n_out: int) -> int:
+        """Outputs per kernel thread in a block of n_out: CHUNK_SAMPLES, or fewer (a multiple of
+        LANES) so that every host thread gets as many chunks as every other (one chunk more or
+        less is 1/13 of the work in a 0.5 ms block of the ATA)."""
+        n_chunks = -(-n_out // self._chunk)
+        if self.n_threads == 1 or n_chunks == 0:
+            return self._chunk
+        n_chunks = -(-n_chunks // self.n_threads) * self.n_threads
+        per_chunk = -(-n_out // n_chunks)
+        return min(self._chunk, -(-per_chunk // LANES) * LANES)
+
+    def _part_columns(
+        self, outs: list[tuple[int, int]], chunk: int, n_lo: int, n_out: int, x_base: int, n_cols: int
+    ) -> list[tuple[int, int]]:
+        """Per launch part, the history columns [first, last) that its append_kernel writes: those
+        its outputs can read (from _history_base of its first output to its last output's
+        lookahead), the first part from column 0 and the last to the end (the history the next
+        block keeps).  The ranges of neighbouring parts overlap where their outputs read the same
+        input; both write the same words there, so a part never waits for another."""
+        if n_out == 0:
+            return [(0, n_cols)]
+        cols = []
+        for k, (first, count) in enumerate(outs):
+            i_lo, i_hi = first * chunk, min(n_out, (first + count) * chunk)
+            j_first = 0 if k == 0 else self._history_base(n_lo + i_lo) - x_base
+            j_last = (
+                n_cols
+                if k == len(outs) - 1
+                else input_floor(n_lo + i_hi - 1, self.config) + LOOKAHEAD_SAMPLES + 1 - x_base
+            )
+            cols.append((max(0, j_first), min(n_cols, j_last)))
+        return cols
 
     def _split(self, n_items: int, unit: int) -> list[tuple[int, int]]:
         """Contiguous (first, count) ranges in units of `unit` items, at most one per part."""

@@ -225,14 +225,16 @@ def test_process_after_close_and_from_two_threads(chain, monkeypatch):
     assert busy.next_input_sample == 1000  # the first call went through
 
 
-def test_bad_input_skips_the_path_kernel(chain, monkeypatch):
-    """Input outside the ADC format is found between the kernels: the path kernel does not run on it,
-    the error names the sample, and nothing changes."""
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_bad_input_skips_the_path_kernel(chain, monkeypatch, n_threads):
+    """Input outside the ADC format is found as it is appended: the launch part that appended it
+    runs no path work on it (one thread: no path kernel at all), the error names the sample, and
+    nothing changes."""
     import warp as wp
 
     from ifproc import InputError
 
-    emu = Emulator(chain.cfg, n_threads=2)
+    emu = Emulator(chain.cfg, n_threads=n_threads)
     launched = []
     real_launch = wp.launch
 
@@ -245,7 +247,8 @@ def test_bad_input_skips_the_path_kernel(chain, monkeypatch):
     x[1, 12_345, 0] = 200  # the ADC is 8 bits
     with pytest.raises(InputError, match=r"stream 1 .*block offset 12345"):
         emu.process(x)
-    assert launched and all(k == "append_kernel" for k in launched)
+    assert launched.count("append_kernel") == n_threads
+    assert len(launched) - n_threads == n_threads - 1  # the part with the bad sample launched no path kernel
     assert emu.next_input_sample == 0
 
 

@@ -313,16 +313,16 @@ def test_fir_lanes_equal_scalar_form_and_reference(chain, cfg, seed, n_in, n_thr
 def test_position_lanes_equal_scalar_stepping(chain, cfg, seed, start, n_in, n_delay_loads, chunk, n_threads):
     """The positions in eight lanes of L outputs (resampler.wp_positions_run: each lane from its
     closed form, the rest one at a time; runs long enough for lanes of 16 outputs and more, delay
-    segments of every length, runs of 97 to 4096 outputs, far sample indices) == the scalar stepping
-    of the kernel (the GPU's form, which the other tests prove equal to the reference): beams and
-    saturation counts."""
+    segments of every length, runs of 97 to 4096 outputs, far sample indices, launch parts that
+    append overlapping columns) == the scalar stepping of the kernel on one thread (the GPU's form,
+    which the other tests prove equal to the reference): beams and saturation counts."""
     assume(fir_lanes_ok(cfg))
     rng = random.Random(seed)
     saved = emulator_mod.CHUNK_SAMPLES
     emulator_mod.CHUNK_SAMPLES = chunk
     try:
         emu = Emulator(cfg, start, n_threads=n_threads)
-        scalar = Emulator(cfg, start, n_threads=n_threads)
+        scalar = Emulator(cfg, start, n_threads=1)  # one launch part: no column ranges to split
     finally:
         emulator_mod.CHUNK_SAMPLES = saved
     for prm in scalar._part_params:

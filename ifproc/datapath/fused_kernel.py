@@ -7,13 +7,20 @@ steered by their coefficients alone, share their delay loads); a group is the se
 by FIR groups, one beam where nothing is shared.  For each FIR group of its group (in path order,
 so each stream's input is read sequentially) the thread makes three passes over the run:
 
-1. position and FIR sums, scalar, once: the resampler position and the delay accumulator advance by
-   additions (:func:`ifproc.datapath.resampler.wp_advance`), the FIR window slides through registers and
+1. position and FIR sums, once, one delay segment's piece of the run at a time (the closed form
+   where the piece starts): the resampler position and the delay accumulator advance by additions
+   (:func:`ifproc.datapath.resampler.wp_advance`), the FIR window slides through registers and
    loads only the new samples, and one multiply-accumulate per tap gives the I and Q sums in one
-   packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the FIR rows
-   of the thread's slot;
+   packed word where ifproc.datapath.fir.swar_ok holds (two words otherwise); they go to the FIR
+   rows of the thread's slot.  On the CPU where ifproc.datapath.fir.fir_lanes_ok holds and no
+   taps are recorded, the positions are stepped in eight lanes
+   (:func:`ifproc.datapath.resampler.wp_positions_run`, each lane from its closed form
+   :func:`ifproc.datapath.resampler.wp_state_at`), and the sums and the FIR requantization are
+   computed in int32 lanes (:func:`ifproc.datapath.fir.wp_fir_lanes_run`, with taps too), which
+   then does pass 2's work;
 2. FIR requantization, once, in SIMD lanes where every requantization point clamps (see
-   :func:`ifproc.datapath.requant.clamps`), one output at a time otherwise: the sums become output pairs;
+   :func:`ifproc.datapath.requant.clamps`), one output at a time otherwise: the sums become output
+   pairs (not run where pass 1 requantized in lanes);
 3. for each path of the FIR group, everything after, eight outputs per step in SIMD lanes where
    every point clamps, one at a time otherwise and around coefficient epochs: the path's own
    coefficient accumulators (the hardware form of :mod:`ifproc.datapath.coeff`), the complex
@@ -59,6 +66,8 @@ slot, r_si .. r_im   the thread's scratch slot; offsets of its rows (FIR sums I,
                      a beam's sums re, im at its sum_row)
 o_beam, o_path       (I, Q) pair index of the next beam output, of the next tap output
 jj, m_off            history index of x[m - 3], and m - jj
+r_end, n_lane        the end of a delay segment's piece of the run; outputs per lane of its positions
+lm, lph, lrem, ltacc the stepping state (m, ph, rem, tacc) of each lane's first output
 ===================  ==============================================================================
 """
 
@@ -153,7 +162,7 @@ class PathParams:
     period: wp.int64  # coeff_period_samples
     slope_scale: wp.int64  # 2**slope_shift
     swar: wp.int32  # 1 where ifproc.datapath.fir.swar_ok: one multiply per tap for I and Q
-    fir_lanes: wp.int32  # 1: pass 1's sums in int32 SIMD lanes (swar on the CPU: fir.wp_fir_lanes_run)
+    fir_lanes: wp.int32  # 1: pass 1 in SIMD lanes, the FIR requantized there (fir.fir_lanes_ok, on the CPU)
     product_lanes: wp.int32  # 1: pass 3 in SIMD lanes (every point clamps, on the CPU: wp_product_lanes_run)
     seg_off: wp.int32  # the timeline's delay records start at tl[seg_off] (layout above)
     upd_ptr_off: wp.int32  # its per-path coefficient record indices at tl[upd_ptr_off]
@@ -341,9 +350,11 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
     ):
         """Pass 1 over outputs [i0, i1) of path p, for every path of its FIR group: b1 delay register
         and resampler position (advanced by additions, closed form where a delay segment starts),
-        b2 FIR window and exact sums, stored in the slot's FIR rows.  With store_taps, also the
-        resampler tap of path p: u = (m - q(n)) * n_phases + phase and the delay tau(n), the state
-        this pass steps (tau by its whole part and the accumulator's carry)."""
+        b2 FIR window and exact sums, stored in the slot's FIR rows; where fir_lanes, the FIR
+        output pairs instead (pass 2 in the same lanes), and its saturated components are returned
+        (0 otherwise).  With store_taps, also the resampler tap of path p: u = (m - q(n)) *
+        n_phases + phase and the delay tau(n), the state this pass steps (tau by its whole part and
+        the accumulator's carry)."""
         n_first = prm.n_lo + wp.int64(i0)
         n_run = i1 - i0
         row = prm.row_len

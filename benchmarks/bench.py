@@ -120,7 +120,7 @@ from ifproc.datapath.config import TAP_STAGES
 from ifproc.datapath.emulator import CHUNK_SAMPLES
 from ifproc.datapath.fir import swar_ok, vec8l, wp_fir, wp_fir_packed_sum, wp_fir_sums, wp_unpack_iq
 from ifproc.datapath.fused_kernel import PATH_KERNELS, PathParams, path_params
-from ifproc.datapath.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_start
+from ifproc.datapath.resampler import wp_advance, wp_delay_register, wp_position, wp_segment_steps, wp_state_at
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from numpy_chain import path_chain
@@ -444,8 +444,15 @@ def position_closed_kernel(
 
 @wp.func
 def run_start(prm: PathParams, n: wp.int64, n_eff: wp.int64, tau0: wp.int64, tau1: wp.int64):
-    """The fused kernel's stepping state at the first output n of a run (ifproc.datapath.resampler.wp_segment_start)."""
-    return wp_segment_start(n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift)
+    """The fused kernel's stepping state at the first output n of a run and its steps
+    (ifproc.datapath.resampler.wp_state_at, wp_segment_steps)."""
+    m, ph, rem, tacc = wp_state_at(
+        n, n_eff, tau0, tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift
+    )
+    t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_steps(
+        tau1, prm.r_num, prm.r_den, prm.frac_bits, prm.n_phases, prm.rate_shift
+    )
+    return m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1
 
 
 @wp.kernel(enable_backward=False)

@@ -90,7 +90,7 @@ from .fir import (
     wp_unpack_iq8,
 )
 from .requant import C_REQUANTIZE8, LANES, RequantParams, clamps, requant_params, vec8l
-from .resampler import wp_advance, wp_delay_register, wp_positions_run, wp_segment_start, wp_state_at
+from .resampler import wp_advance, wp_delay_register, wp_positions_run, wp_segment_steps, wp_state_at
 
 NO_MORE = 2**62  # "no next load" sentinel, beyond every valid sample index
 # Outputs per kernel thread at most: the saturation counts of a run (two per output and stage at
@@ -328,6 +328,22 @@ def wp_product_lanes_run(
 ) -> wp.int64: ...
 
 
+@wp.func
+def _state_at(n: wp.int64, tl: wp.array(dtype=wp.int64), rec_d: int, prm: PathParams):
+    """The stepping state at output n of the delay record at tl[rec_d] (resampler.wp_state_at)."""
+    return wp_state_at(
+        n,
+        tl[rec_d + REC_N],
+        tl[rec_d + REC_TAU0],
+        tl[rec_d + REC_TAU1],
+        prm.r_num,
+        prm.r_den,
+        prm.frac_bits,
+        prm.n_phases,
+        prm.rate_shift,
+    )
+
+
 def _make_path_kernel(lanes: bool, store_taps: bool):
     """The kernel for one combination of compile-time choices: `lanes` (stage 2 in SIMD lanes, every
     requantization point clamps) and `store_taps` (also write the FIR, coefficient and product)."""
@@ -400,16 +416,9 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 next_seg = tl[seg + DELAY_RECORD * (k + 1) + REC_N]
             r_end = int(wp.max(wp.int64(r + 1), wp.min(wp.int64(n_run), next_seg - n_first)))
             rec_d = seg + DELAY_RECORD * k
-            m, ph, rem, tacc, t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_start(
-                n,
-                tl[rec_d + REC_N],
-                tl[rec_d + REC_TAU0],
-                tl[rec_d + REC_TAU1],
-                prm.r_num,
-                prm.r_den,
-                prm.frac_bits,
-                n_ph,
-                prm.rate_shift,
+            m, ph, rem, tacc = _state_at(n, tl, rec_d, prm)
+            t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_steps(
+                tl[rec_d + REC_TAU1], prm.r_num, prm.r_den, prm.frac_bits, n_ph, prm.rate_shift
             )
             if fir_lanes != 0 and not wp.static(store_taps):
                 # the positions only, in eight lanes of L outputs each from their closed forms, the
@@ -427,17 +436,7 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 ltacc[0] = tacc
                 lane = int(1)
                 while n_lane > 0 and lane < _L:
-                    m_k, ph_k, rem_k, tacc_k = wp_state_at(
-                        n + wp.int64(lane * n_lane),
-                        tl[rec_d + REC_N],
-                        tl[rec_d + REC_TAU0],
-                        tl[rec_d + REC_TAU1],
-                        prm.r_num,
-                        prm.r_den,
-                        prm.frac_bits,
-                        n_ph,
-                        prm.rate_shift,
-                    )
+                    m_k, ph_k, rem_k, tacc_k = _state_at(n + wp.int64(lane * n_lane), tl, rec_d, prm)
                     lm[lane] = m_k
                     lph[lane] = ph_k
                     lrem[lane] = rem_k

@@ -129,10 +129,7 @@ def wp_state_at(
 
 
 @wp.func
-def wp_segment_start(
-    n: wp.int64,
-    n_eff: wp.int64,
-    tau0: wp.int64,
+def wp_segment_steps(
     tau1: wp.int64,
     r_num: wp.int64,
     r_den: wp.int64,
@@ -140,26 +137,12 @@ def wp_segment_start(
     n_phases: wp.int64,
     rate_shift: wp.int64,
 ):
-    """Stepping state at output n of the delay segment loaded at n_eff (:func:`wp_state_at`), the
-    low part of tau1 (below 2**rate_shift), and the step constants without and with the delay
-    accumulator's carry."""
-    one_rs = wp.int64(1) << rate_shift
-    m, ph, rem, tacc = wp_state_at(n, n_eff, tau0, tau1, r_num, r_den, frac_bits, n_phases, rate_shift)
+    """What a delay segment of rate tau1 steps by, for :func:`wp_advance`: the low part of tau1
+    (below 2**rate_shift), and the step constants without and with the delay accumulator's
+    carry (the state where it starts: :func:`wp_state_at`)."""
     dm0, dph0, drem0 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(0))
     dm1, dph1, drem1 = wp_step_constants(tau1, r_num, r_den, frac_bits, n_phases, rate_shift, wp.int64(1))
-    return (
-        m,
-        ph,
-        rem,
-        tacc,
-        tau1 - (tau1 >> rate_shift) * one_rs,
-        dm0,
-        dph0,
-        drem0,
-        dm1,
-        dph1,
-        drem1,
-    )
+    return tau1 - (tau1 >> rate_shift) * (wp.int64(1) << rate_shift), dm0, dph0, drem0, dm1, dph1, drem1
 
 
 @wp.func
@@ -276,7 +259,7 @@ def wp_positions_run(
     lph: vec8l,
     lrem: vec8l,
     ltacc: vec8l,
-    t1_lo: wp.int64,  # the segment's steps (wp_segment_start)
+    t1_lo: wp.int64,  # the segment's steps (wp_segment_steps)
     one_rs: wp.int64,
     two_s: wp.int64,
     n_phases: wp.int64,

@@ -367,6 +367,16 @@ def _one_row_config(row, out=WIDE_FIR_OUT):
     )
 
 
+def _forced_emulator(cfg, module, check: str) -> Emulator:
+    """An Emulator of cfg built while module.<check> (a shortcut's bound) answers True."""
+    saved = getattr(module, check)
+    setattr(module, check, lambda cfg: True)
+    try:
+        return Emulator(cfg)
+    finally:
+        setattr(module, check, saved)
+
+
 def test_swar_bound_is_exact_at_the_edge(chain):
     """sum |h| * 2**(adc.bits - 1) = 2**31 - 2**15 still packs I and Q in one word; 2**31 does not
     (and packing there anyway is wrong).  Full-scale inputs reach the largest sums: both equal the
@@ -412,24 +422,14 @@ def test_fir_lanes_requantization_bound_is_exact_at_the_edge(chain):
             got = run(emu, [777], taps)
             for k in ("fir", "beams") if taps else ("beams",):
                 assert np.array_equal(got[k], want[k]), k
-    saved = fused_kernel_mod.fir_lanes_ok
-    fused_kernel_mod.fir_lanes_ok = lambda cfg: True
-    try:
-        forced = Emulator(over)
-    finally:
-        fused_kernel_mod.fir_lanes_ok = saved
+    forced = _forced_emulator(over, fused_kernel_mod, "fir_lanes_ok")
     assert forced.fast_paths["fir_lanes"]
     assert not np.array_equal(run(forced, [777], True)["fir"], want["fir"])
 
 
 def _swar_forced_on_the_over_table_differs(chain, over):
     """The bound is needed: packing anyway past it gives wrong bits."""
-    saved = emulator_mod.swar_ok
-    emulator_mod.swar_ok = lambda cfg: True
-    try:
-        forced = Emulator(over)
-    finally:
-        emulator_mod.swar_ok = saved
+    forced = _forced_emulator(over, emulator_mod, "swar_ok")
     assert forced.fast_paths["swar"]
     x = chain.random_samples(over, 3000, random.Random(5), full_scale=1.0)
     ref = chain.run_blocks(chain.both(over, 0)[1], x, [])

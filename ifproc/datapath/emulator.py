@@ -1,8 +1,8 @@
 """The product: the IF processor datapath as warp kernels.
 
-Per block: one launch appends the input to the packed history, and the fused kernel
+Per block: append_kernel appends the input to the packed history, and the fused kernel
 (:mod:`ifproc.datapath.fused_kernel`) runs stages b1-e, from the history to the beams.  Kernel
-threads each produce a run of CHUNK_SAMPLES consecutive outputs; on the CPU the runs are split
+threads each produce a run of consecutive outputs (CHUNK_SAMPLES at most); on the CPU the runs are split
 over `n_threads` host threads (warp CPU launches are serial but release the GIL), each of which
 appends the input its runs read and then runs them, without waiting for the others.  No result
 depends on either number.
@@ -43,7 +43,7 @@ from .requant import LANES, clamps, vec8l
 from .resampler import input_floor
 from .stream import INPUT_DTYPES, LOOKAHEAD_SAMPLES, BlockResult, StreamCore
 
-CHUNK_SAMPLES = 4096  # outputs per kernel thread; results do not depend on it
+CHUNK_SAMPLES = 4096  # outputs per kernel thread at most (Emulator._block_chunk); results do not depend on it
 NO_BAD = 2**62  # first_bad when every sample is in range
 
 _WP_INPUT_TYPES = {name: getattr(wp, name) for name in INPUT_DTYPES.values()}
@@ -285,9 +285,9 @@ class Emulator(StreamCore):
         dict of str to bool
             "swar": one multiply per FIR tap for I and Q (ifproc.datapath.fir.swar_ok);
             "fir_lanes": on the CPU where ifproc.datapath.fir.fir_lanes_ok holds (swar, and the FIR
-            point clamps inside int32), the positions of eight outputs at once in int64 SIMD lanes
-            (ifproc.datapath.resampler.wp_positions_run), their FIR sums and FIR requantization in
-            int32 lanes (ifproc.datapath.fir.wp_fir_lanes_run);
+            point clamps inside int32), the FIR sums and FIR requantization of eight outputs at
+            once in int32 SIMD lanes (ifproc.datapath.fir.wp_fir_lanes_run), and without taps their
+            positions in int64 lanes (ifproc.datapath.resampler.wp_positions_run);
             "lanes": the requantizations in SIMD lanes, every requantization point clamps
             (ifproc.datapath.requant.clamps);
             "product_lanes": with lanes on the CPU, coefficient, complex multiply and beam of eight
@@ -640,9 +640,10 @@ class Emulator(StreamCore):
     ) -> list[tuple[int, int]]:
         """Per launch part, the history columns [first, last) that its append_kernel writes: those
         its outputs can read (from _history_base of its first output to its last output's
-        lookahead), the first part from column 0 and the last to the end (the history the next
-        block keeps).  The ranges of neighbouring parts overlap where their outputs read the same
-        input; both write the same words there, so a part never waits for another."""
+        lookahead, and no later than where the part before ends), the first part from column 0
+        and the last to the end (the history the next block keeps): together every column.  The
+        ranges of neighbouring parts overlap where their outputs read the same input; both write
+        the same words there, so a part never waits for another."""
         if n_out == 0:
             return [(0, n_cols)]
         cols = []
@@ -654,6 +655,8 @@ class Emulator(StreamCore):
                 if k == len(outs) - 1
                 else input_floor(n_lo + i_hi - 1, self.config) + LOOKAHEAD_SAMPLES + 1 - x_base
             )
+            if cols:  # no gap: at a high rate ratio no output reads it, but its input is checked
+                j_first = min(j_first, cols[-1][1])
             cols.append((max(0, j_first), min(n_cols, j_last)))
         return cols
 

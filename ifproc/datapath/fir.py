@@ -115,19 +115,20 @@ def wp_unpack_iq8(v: vec8l):
 
 # The FIR of a run in int32 SIMD lanes (CPU), sums and requantization: where swar_ok holds, every
 # partial sum of I and of Q fits an int32 lane, and AVX2 multiplies eight of them at once (int64
-# multiplies stay scalar); where also the FIR point clamps and no sum plus its rounding bias
-# reaches 2**31 (fir_lanes_ok), its requantization fits the same lanes.  The history word x = I + Q * 2**32 is,
-# as two int32 words, (I, Q - [I < 0]): the high word is corrected by the low word's sign, then a
-# window of 8 samples is 16 words, two 256-bit loads, multiplied by the tap row with each tap
-# twice (dup_taps).  The eight products of an output hold 4 partial (I, Q) pairs; four outputs'
-# partials are summed by a transposition (64-bit unpacks, then 128-bit halves), which leaves their
-# (S_I, S_Q) pairs in order, requantized in place by rq32 (requant.wp_requantize8's arithmetic on
-# int32 lanes): the (I, Q) int32 pairs of the FIR output, the layout of fused_kernel's _pair.  A
-# run's last outputs that do not fill eight lanes take the same steps with the first position
-# repeated, and only theirs are stored and counted.  Positions come from the stepping
-# (ifproc.datapath.fused_kernel) as pos = jj + phase * 2**32, jj the history index of x[m - 3].
-# Returns the saturated components.  Clang's vector extensions (no header, no intrinsics): on CUDA
-# there is no such pass (the kernel takes the scalar form there), so the body is left empty.
+# multiplies stay scalar); where also the FIR point clamps, its shift is below 32 and no sum plus
+# its rounding bias reaches 2**31 (fir_lanes_ok), its requantization fits the same lanes.  The
+# history word x = I + Q * 2**32 is, as two int32 words, (I, Q - [I < 0]): the high word is
+# corrected by the low word's sign, then a window of 8 samples is 16 words, two 256-bit loads,
+# multiplied by the tap row with each tap twice (dup_taps).  The eight products of an output hold 4
+# partial (I, Q) pairs; four outputs' partials are summed by a transposition (64-bit unpacks, then
+# 128-bit halves), which leaves their (S_I, S_Q) pairs in order, requantized in place
+# (requant.wp_requantize8's arithmetic on int32 lanes, in the lambda `four`): the (I, Q) int32 pairs
+# of the FIR output, the layout of fused_kernel's _pair.  A run's last outputs that do not fill
+# eight lanes take the same steps with the first position repeated, and only theirs are stored and
+# counted.  Positions come from the stepping (ifproc.datapath.fused_kernel) as pos = jj + phase *
+# 2**32, jj the history index of x[m - 3]. Returns the saturated components.  Clang's vector
+# extensions (no header, no intrinsics): on CUDA there is no such pass (the kernel takes the scalar
+# form there), so the body is left empty.
 _FIR_LANES_SNIPPET = """
 #if !defined(__CUDA_ARCH__)
     typedef int v8si __attribute__((vector_size(32)));
@@ -204,12 +205,14 @@ def wp_fir_lanes_run(
 
 
 def fir_lanes_ok(cfg: Config) -> bool:
-    """True when :func:`wp_fir_lanes_run` computes the FIR output: swar_ok, the FIR point clamps, and
-    the largest sum plus the largest bias added before the shift stays below 2**31 (a negative sum
-    only moves towards zero: the biases are >= 0)."""
+    """True when :func:`wp_fir_lanes_run` computes the FIR output: swar_ok, the FIR point clamps, its
+    shift is below 32 (an int32 shift by 32 or more is undefined, and its biases, below 2**shift,
+    must fit an int32), and the largest sum plus the largest bias added before the shift stays
+    below 2**31 (a negative sum plus its bias, 0 to 2**shift - 1, stays above -2**31 and below
+    2**31)."""
     pt = cfg.requant_points.fir
     rq = requant_params(pt.frac_in, pt.requant)
-    return swar_ok(cfg) and clamps(rq) and sum_bound(cfg) + rq.bias_pos + rq.parity < 1 << 31
+    return swar_ok(cfg) and clamps(rq) and rq.shift < 32 and sum_bound(cfg) + rq.bias_pos + rq.parity < 1 << 31
 
 
 def dup_taps(cfg: Config) -> list[int]:

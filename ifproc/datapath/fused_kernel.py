@@ -148,7 +148,7 @@ class PathParams:
     chunk: wp.int32  # outputs per kernel thread
     chunk_offset: wp.int32  # first chunk of this launch (a block is split into parts, one launch each)
     n_chunks: wp.int32  # chunks in this launch: thread t is group t / n_chunks (see the plan above)
-    row_len: wp.int32  # scratch row length: chunk rounded up to a multiple of LANES
+    row_len: wp.int32  # scratch row length: the largest chunk (path_params' chunk) rounded up to LANES
     slot_rows: wp.int32  # rows per slot: FIR_ROWS + SUM_ROWS * (most beams of several paths in a group)
     slot_base: wp.int32  # thread t uses scratch slot slot_base + t * slot_step
     slot_step: wp.int32
@@ -179,8 +179,9 @@ class PathParams:
 def path_params(cfg: Config, chunk: int, swar: bool, cpu: bool = False) -> PathParams:
     """The fields of :class:`PathParams` that follow from the configuration, for a launch with
     `chunk` outputs per kernel thread; `swar` says whether the history's I and Q share one
-    multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds).  The caller sets the
-    per-launch fields (n_lo, n_out, chunk_offset, n_chunks, slot_rows, slot_base, slot_step, x_base,
+    multiply per tap (where :func:`ifproc.datapath.fir.swar_ok` holds); `chunk` sizes the scratch
+    rows and is the most a launch may take.  The caller sets the per-launch fields (n_lo, n_out,
+    chunk (at most the given one), chunk_offset, n_chunks, slot_rows, slot_base, slot_step, x_base,
     x_len, the timeline offsets seg_off, upd_ptr_off, upd_off and the plan offsets plan_fir_off,
     plan_entry_off)."""
     if not 1 <= chunk <= MAX_CHUNK_SAMPLES:
@@ -589,10 +590,10 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
         j: int,  # its beam
         mode: int,  # what to do with the products: TO_BEAM, SUM_FIRST or SUM_ADD
         sum_row: int,  # SUM_*: the slot row of the beam's re sums (im in the next)
-        n_fir_sat: wp.int64,  # the run's FIR saturations (_fir_out)
+        n_fir_sat: wp.int64,  # the run's FIR saturations (_fir_out, or _fir_run where fir_lanes)
         i0: int,  # the run: outputs [i0, i1) of the block, block-relative (prm.n_lo is element 0)
         i1: int,
-        slot: int,  # this thread's scratch slot in scr, its first row holding the FIR output (_fir_out)
+        slot: int,  # this thread's scratch slot in scr, its first row holding the FIR output (pass 2)
         tl: wp.array(dtype=wp.int64),  # the register timeline (layout: DELAY_RECORD, COEFF_RECORD above)
         prm: PathParams,  # the launch's parameters
         scr: wp.array(dtype=wp.int64),  # [(slot * slot_rows + row) * row_len + r]: FIR sums, beam sums

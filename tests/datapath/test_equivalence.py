@@ -367,6 +367,34 @@ def _one_row_config(row, out=WIDE_FIR_OUT):
     )
 
 
+@pytest.mark.parametrize("mode", [Quantization.TRN, Quantization.TRN_ZERO])
+def test_fir_lanes_refuse_a_shift_of_32(chain, mode):
+    """A FIR shift of 32 (ADC s8.7, taps of 25 fraction bits, output s18.0) takes the scalar form:
+    an int32 shift by 32 is undefined and TRN_ZERO's bias 2**32 - 1 does not fit an int32 (forced,
+    the lanes round negative sums to -1).  Equal to the reference with taps and without."""
+    cfg = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        adc=Format(True, 8, 7),
+        fir=FirConfig(tap_bits=18, tap_frac=25, out=Requant(Format(True, 18, 0), mode, Overflow.SAT)),
+    )
+    assert swar_ok(cfg) and not fir_lanes_ok(cfg)
+    rng = random.Random(1)
+    emu, ref = chain.both(cfg, 0)
+    untapped, forced = Emulator(cfg), _forced_emulator(cfg, fused_kernel_mod, "fir_lanes_ok")
+    n_hi = emu.outputs_ready(3000)
+    delays, coeffs = chain.random_loads(cfg, 0, n_hi, rng)
+    for e in (emu, ref, untapped, forced):
+        chain.apply_loads(e, delays, coeffs)
+    x = chain.random_samples(cfg, 3000, rng)
+    want = chain.run_blocks(ref, x, [])
+    got = chain.run_blocks(emu, x, [1000])
+    for k in ("fir", "beams"):
+        assert np.array_equal(got[k], want[k]), k
+    assert np.array_equal(chain.run_blocks(untapped, x, [1000], taps=False)["beams"], want["beams"])
+    if mode == Quantization.TRN_ZERO:
+        assert not np.array_equal(chain.run_blocks(forced, x, [1000])["fir"], want["fir"])
+
+
 def _forced_emulator(cfg, module, check: str) -> Emulator:
     """An Emulator of cfg built while module.<check> (a shortcut's bound) answers True."""
     saved = getattr(module, check)
@@ -396,12 +424,13 @@ def test_swar_bound_is_exact_at_the_edge(chain):
         assert np.abs(got["fir"]).max() > 2**29  # the sums came near the edge (FIR output has 15 frac bits less)
 
 
-def test_fir_lanes_requantization_bound_is_exact_at_the_edge(chain):
-    """The FIR's requantization in int32 lanes: shift 17 with RND adds 2**16 before the shift, so
-    sum |h| * 2**15 + 2**16 = 2**31 - 2**15 takes the lanes and 2**31 does not (the scalar form
-    instead; forcing the lanes there wraps).  Full-scale inputs reach the largest sum: FIR output
-    and beams equal the reference, with taps and without."""
-    out = Requant(Format(True, 19, 13), Quantization.RND, Overflow.SAT)  # frac 30 in: shift 17
+@pytest.mark.parametrize("mode", [Quantization.RND, Quantization.RND_CONV])
+def test_fir_lanes_requantization_bound_is_exact_at_the_edge(chain, mode):
+    """The FIR's requantization in int32 lanes: shift 17 with RND adds 2**16 before the shift
+    (RND_CONV: 2**16 - 1 and the parity bit), so sum |h| * 2**15 + 2**16 = 2**31 - 2**15 takes the
+    lanes and 2**31 does not (the scalar form instead; forcing the lanes there wraps).  Full-scale
+    inputs reach the largest sum: FIR output and beams equal the reference, with taps and without."""
+    out = Requant(Format(True, 19, 13), mode, Overflow.SAT)  # frac 30 in: shift 17
     fits = _one_row_config((-(2**15 - 3), -(2**15), 0, 0, 0, 0, 0, 0), out)
     over = _one_row_config((-(2**15 - 2), -(2**15), 0, 0, 0, 0, 0, 0), out)
     assert fir_lanes_ok(fits) and swar_ok(over) and not fir_lanes_ok(over)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import random
 import time
 
@@ -249,6 +250,52 @@ def test_bad_input_skips_the_path_kernel(chain, monkeypatch, n_threads):
         emu.process(x)
     assert launched.count("append_kernel") == n_threads
     assert len(launched) - n_threads == n_threads - 1  # the part with the bad sample launched no path kernel
+    assert emu.next_input_sample == 0
+
+
+@given(
+    ratio=st.sampled_from([(155, 103), (2, 1), (40, 1), (511, 1)]),
+    int_bits=st.integers(1, 11),
+    n_threads=st.integers(2, 5),
+    n_in=st.integers(0, 300_000),
+    n_lo=st.integers(0, 10**6),
+)
+def test_launch_parts_append_every_column(ratio, int_bits, n_threads, n_in, n_lo):
+    """The parts' column ranges (Emulator._part_columns) start at column 0, end at the last and
+    leave no gap, also where the rate ratio leaves input that no output reads between two parts."""
+    cfg = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        rates=Rates(fs_in_hz=ratio[0] * 10**6, fs_out_hz=ratio[1] * 10**6, coeff_period_samples=1000),
+        delay=DelayConfig(int_bits=int_bits),
+    )
+    emu = Emulator(cfg, n_threads=n_threads)
+    x_base = emu._history_base(n_lo)
+    n_out = max(0, emu.outputs_ready(x_base + n_in) - n_lo)
+    chunk = emu._block_chunk(n_out)
+    cols = emu._part_columns(emu._split(n_out, chunk), chunk, n_lo, n_out, x_base, n_in)
+    assert cols[0][0] == 0 and cols[-1][1] == n_in
+    assert all(b[0] <= a[1] for a, b in itertools.pairwise(cols))
+
+
+def test_input_no_output_reads_is_still_checked(chain):
+    """At 40 input samples per output and 1 integer delay bit, the input between two launch parts'
+    outputs is read by none of them: a sample outside the format there still refuses the block."""
+    from ifproc import InputError
+
+    cfg = Config(
+        topology=Topology(n_antennas=1, pols=("X",), n_tunings=1, beams_per_tuning=1),
+        rates=Rates(fs_in_hz=40 * 10**6, fs_out_hz=10**6, coeff_period_samples=1000),
+        delay=DelayConfig(int_bits=1),
+    )
+    emu = Emulator(cfg, n_threads=2)
+    n_in = 800_000
+    n_out = emu.outputs_ready(n_in)
+    chunk = emu._block_chunk(n_out)
+    (_, count), _ = emu._split(n_out, chunk)  # the first part's outputs end at chunk * count
+    x = np.zeros((1, n_in, 2), np.int16)
+    x[0, 40 * (chunk * count - 1) + 20, 0] = 200  # past the last output's lookahead (+5), before the next's reach
+    with pytest.raises(InputError, match=r"block offset"):
+        emu.process(x)
     assert emu.next_input_sample == 0
 
 

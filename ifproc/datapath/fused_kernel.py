@@ -421,22 +421,18 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
             t1_lo, dm0, dph0, drem0, dm1, dph1, drem1 = wp_segment_steps(
                 tl[rec_d + REC_TAU1], prm.r_num, prm.r_den, prm.frac_bits, n_ph, prm.rate_shift
             )
+            n_lane = int(0)  # outputs per lane of the positions in lanes (none: one at a time below)
             if fir_lanes != 0 and not wp.static(store_taps):
-                # the positions only, in eight lanes of L outputs each from their closed forms, the
-                # rest one at a time; the sums follow in lanes, below
                 n_lane = (r_end - r) / _L
-                if n_lane < POSITION_LANE_MIN:
-                    n_lane = 0
+            if n_lane >= POSITION_LANE_MIN:
+                # the positions only, in eight lanes of n_lane outputs each from their closed forms;
+                # the rest of the piece one at a time below, the sums in lanes after the pass
                 lm = vec8l()
                 lph = vec8l()
                 lrem = vec8l()
                 ltacc = vec8l()
-                lm[0] = m
-                lph[0] = ph
-                lrem[0] = rem
-                ltacc[0] = tacc
-                lane = int(1)
-                while n_lane > 0 and lane < _L:
+                lane = int(0)
+                while lane < _L:
                     m_k, ph_k, rem_k, tacc_k = _state_at(n + wp.int64(lane * n_lane), tl, rec_d, prm)
                     lm[lane] = m_k
                     lph[lane] = ph_k
@@ -447,7 +443,6 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                     scr,
                     r_sq,
                     r,
-                    r_end,
                     n_lane,
                     lm,
                     lph,
@@ -469,67 +464,68 @@ def _make_path_kernel(lanes: bool, store_taps: bool):
                 )
                 if bad != 0:
                     index_error[0] = 1
-                r = r_end
-            else:
+                r = r + _L * n_lane
+                n = n_first + wp.int64(r)
+                m, ph, rem, tacc = _state_at(n, tl, rec_d, prm)
+            if wp.static(store_taps):
+                t1_hi = tl[rec_d + REC_TAU1] >> prm.rate_shift
+                tau = wp_delay_register(
+                    n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.rate_shift
+                )
+            reload = int(1)  # the window must be loaded whole (segment start, or m moved by 0 or > 2)
+            while r < r_end:
+                # every window index is checked, though validation makes a miss impossible
+                s_i = wp.int64(0)  # the packed sum where swar
+                s_q = wp.int64(0)
+                if m < m_lo or m > m_hi:
+                    index_error[0] = 1
+                    reload = 1
+                elif fir_lanes != 0:
+                    # the position only (s_i: jj + ph * 2**32); the sums follow in lanes, below
+                    s_i = wp.int64(m - m_off) + ph * wp.int64(4294967296)
+                else:
+                    jj = int(m - m_off)
+                    dm = m - m_prev
+                    if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
+                        w0 = x[jj]
+                        w1 = x[jj + 1]
+                        w2 = x[jj + 2]
+                        w3 = x[jj + 3]
+                        w4 = x[jj + 4]
+                        w5 = x[jj + 5]
+                        reload = 0
+                    else:
+                        # slide by one or two samples without a branch on which
+                        two = dm == wp.int64(2)
+                        w0 = wp.where(two, w2, w1)
+                        w1 = wp.where(two, w3, w2)
+                        w2 = wp.where(two, w4, w3)
+                        w3 = wp.where(two, w5, w4)
+                        w4 = wp.where(two, w6, w5)
+                        w5 = wp.where(two, w7, w6)
+                    w6 = x[jj + 6]
+                    w7 = x[jj + 7]
+                    if swar != 0:
+                        s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                    else:
+                        s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
+                m_prev = m
+                if fir_lanes != 0:
+                    scr[r_sq + r] = s_i  # out of range: position 0, read in range (the block is refused)
+                else:
+                    scr[r_si + r] = s_i
+                    if swar == 0:
+                        scr[r_sq + r] = s_q
+                tacc_next = tacc + t1_lo
                 if wp.static(store_taps):
-                    t1_hi = tl[rec_d + REC_TAU1] >> prm.rate_shift
-                    tau = wp_delay_register(
-                        n, tl[rec_d + REC_N], tl[rec_d + REC_TAU0], tl[rec_d + REC_TAU1], prm.rate_shift
-                    )
-                reload = int(1)  # the window must be loaded whole (segment start, or m moved by 0 or > 2)
-                while r < r_end:
-                    # every window index is checked, though validation makes a miss impossible
-                    s_i = wp.int64(0)  # the packed sum where swar
-                    s_q = wp.int64(0)
-                    if m < m_lo or m > m_hi:
-                        index_error[0] = 1
-                        reload = 1
-                    elif fir_lanes != 0:
-                        # the position only (s_i: jj + ph * 2**32); the sums follow in lanes, below
-                        s_i = wp.int64(m - m_off) + ph * wp.int64(4294967296)
-                    else:
-                        jj = int(m - m_off)
-                        dm = m - m_prev
-                        if reload == 1 or dm < wp.int64(1) or dm > wp.int64(2):
-                            w0 = x[jj]
-                            w1 = x[jj + 1]
-                            w2 = x[jj + 2]
-                            w3 = x[jj + 3]
-                            w4 = x[jj + 4]
-                            w5 = x[jj + 5]
-                            reload = 0
-                        else:
-                            # slide by one or two samples without a branch on which
-                            two = dm == wp.int64(2)
-                            w0 = wp.where(two, w2, w1)
-                            w1 = wp.where(two, w3, w2)
-                            w2 = wp.where(two, w4, w3)
-                            w3 = wp.where(two, w5, w4)
-                            w4 = wp.where(two, w6, w5)
-                            w5 = wp.where(two, w7, w6)
-                        w6 = x[jj + 6]
-                        w7 = x[jj + 7]
-                        if swar != 0:
-                            s_i = wp_fir_packed_sum(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
-                        else:
-                            s_i, s_q = wp_fir_sums(taps[int(ph)], w0, w1, w2, w3, w4, w5, w6, w7)
-                    m_prev = m
-                    if fir_lanes != 0:
-                        scr[r_sq + r] = s_i  # out of range: position 0, read in range (the block is refused)
-                    else:
-                        scr[r_si + r] = s_i
-                        if swar == 0:
-                            scr[r_sq + r] = s_q
-                    tacc_next = tacc + t1_lo
-                    if wp.static(store_taps):
-                        resampler[o_res + r] = _pair((m - (n * prm.r_num) / prm.r_den) * n_ph + ph, tau)
-                    m, ph, rem, tacc = wp_advance(
-                        m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
-                    )
-                    if wp.static(store_taps):
-                        tau = tau + t1_hi + wp.where(tacc == tacc_next, wp.int64(0), wp.int64(1))  # the carry
-                    n = n + wp.int64(1)
-                    r = r + 1
+                    resampler[o_res + r] = _pair((m - (n * prm.r_num) / prm.r_den) * n_ph + ph, tau)
+                m, ph, rem, tacc = wp_advance(
+                    m, ph, rem, tacc, t1_lo, one_rs, two_s, n_ph, dm0, dph0, drem0, dm1, dph1, drem1
+                )
+                if wp.static(store_taps):
+                    tau = tau + t1_hi + wp.where(tacc == tacc_next, wp.int64(0), wp.int64(1))  # the carry
+                n = n + wp.int64(1)
+                r = r + 1
         n_fir_sat = wp.int64(0)
         if fir_lanes != 0:
             n_fir_sat = wp.int64(wp_fir_lanes_run(x, taps2, scr, r_sq, r_si, n_run, prm.rq_fir))

@@ -175,73 +175,48 @@ def wp_advance(
 # steps of wp_advance without a branch (the carries of the delay accumulator, the remainder and the
 # phase are pseudo-random: a branch on them mispredicts about once per output), in eight int64
 # lanes: lane k steps outputs r0 + k * L .. r0 + (k + 1) * L - 1 from its state at the first of them
-# (the closed form, wp_state_at, given by the caller), and the outputs after 8 * L continue one at
-# a time from lane 7's last state.  L = 0: all one at a time from lane 0's state.  Output r's
-# position goes to pos[r] as jj + phase * 2**32, jj = m - m_off the history index of x[m - 3]; a
-# window outside [m_lo, m_hi] (a bug, never data: validation makes it impossible) stores 0, a window
-# in range, and is reported by the return value.  Its own function (noinline): inlined into the
-# kernel, the state would live on the stack.  On CUDA the kernel steps in its own loop (the body is
-# empty there).
+# (the closed form, wp_state_at, given by the caller; the caller steps what is left of the segment
+# after 8 * L).  Output r's position goes to pos[r] as jj + phase * 2**32, jj = m - m_off the
+# history index of x[m - 3]; a window outside [m_lo, m_hi] (a bug, never data: validation makes it
+# impossible) stores 0, a window in range, and is reported by the return value.  Its own function
+# (noinline): inlined into the kernel, the state would live on the stack.  On CUDA the kernel steps
+# in its own loop (the body is empty there).
 _POSITIONS_SNIPPET = """
 #if !defined(__CUDA_ARCH__)
     typedef int64_t v8di __attribute__((vector_size(64)));
     auto run = [=](int64_t* pos) __attribute__((noinline)) -> int {
-        int64_t bad = 0;
-        int r = r0;
-        int64_t m = lm.c[0], ph = lph.c[0], rem = lrem.c[0], tacc = ltacc.c[0];
-        if (L > 0) {
-            v8di vm, vph, vrem, vtacc, vbad = {};
-            for (int k = 0; k < 8; k++) {
-                vm[k] = lm.c[k];
-                vph[k] = lph.c[k];
-                vrem[k] = lrem.c[k];
-                vtacc[k] = ltacc.c[k];
-            }
-            int64_t* p = pos + r0;
-            for (int i = 0; i < L; i++) {
-                v8di in = (vm >= m_lo) & (vm <= m_hi);  // -1 in range, 0 outside
-                vbad |= ~in;
-                v8di v = ((vm - m_off) + (vph << 32)) & in;
-                for (int k = 0; k < 8; k++)
-                    p[k * L + i] = v[k];
-                vtacc += t1_lo;
-                v8di c = vtacc >= one_rs;  // -1 where the accumulator carries
-                vtacc -= c & one_rs;
-                vrem += drem0 + (c & (drem1 - drem0));
-                vph += dph0 + (c & (dph1 - dph0));
-                vm += dm0 + (c & (dm1 - dm0));
-                v8di cr = vrem >= two_s;
-                vrem -= cr & two_s;
-                vph -= cr;
-                v8di cp = vph >= n_phases;
-                vph -= cp & n_phases;
-                vm -= cp;
-            }
+        v8di vm, vph, vrem, vtacc, vbad = {};
+        for (int k = 0; k < 8; k++) {
+            vm[k] = lm.c[k];
+            vph[k] = lph.c[k];
+            vrem[k] = lrem.c[k];
+            vtacc[k] = ltacc.c[k];
+        }
+        for (int i = 0; i < L; i++) {
+            v8di in = (vm >= m_lo) & (vm <= m_hi);  // -1 in range, 0 outside
+            vbad |= ~in;
+            v8di v = ((vm - m_off) + (vph << 32)) & in;
             for (int k = 0; k < 8; k++)
-                bad |= vbad[k];
-            m = vm[7], ph = vph[7], rem = vrem[7], tacc = vtacc[7];
-            r = r0 + 8 * L;
+                pos[k * L + i] = v[k];
+            vtacc += t1_lo;
+            v8di c = vtacc >= one_rs;  // -1 where the accumulator carries
+            vtacc -= c & one_rs;
+            vrem += drem0 + (c & (drem1 - drem0));
+            vph += dph0 + (c & (dph1 - dph0));
+            vm += dm0 + (c & (dm1 - dm0));
+            v8di cr = vrem >= two_s;
+            vrem -= cr & two_s;
+            vph -= cr;
+            v8di cp = vph >= n_phases;
+            vph -= cp & n_phases;
+            vm -= cp;
         }
-        for (; r < r1; r++) {
-            int64_t in = (m >= m_lo) & (m <= m_hi);
-            bad |= in ^ 1;
-            pos[r] = ((m - m_off) + (ph << 32)) & -in;
-            tacc += t1_lo;
-            int64_t c = tacc >= one_rs;
-            tacc -= one_rs & -c;
-            rem += c ? drem1 : drem0;
-            ph += c ? dph1 : dph0;
-            m += c ? dm1 : dm0;
-            int64_t cr = rem >= two_s;
-            rem -= two_s & -cr;
-            ph += cr;
-            int64_t cp = ph >= n_phases;
-            ph -= n_phases & -cp;
-            m += cp;
-        }
+        int64_t bad = 0;
+        for (int k = 0; k < 8; k++)
+            bad |= vbad[k];
         return bad != 0;
     };
-    return run(scr.data + r_pos);
+    return run(scr.data + r_pos + r0);
 #else
     return 0;
 #endif
@@ -250,12 +225,11 @@ _POSITIONS_SNIPPET = """
 
 @wp.func_native(_POSITIONS_SNIPPET)
 def wp_positions_run(
-    scr: wp.array(dtype=wp.int64),  # positions go to [r_pos + r], r in [r0, r1)
+    scr: wp.array(dtype=wp.int64),  # positions go to [r_pos + r], r in [r0, r0 + 8 * L)
     r_pos: int,
     r0: int,
-    r1: int,
-    L: int,  # outputs per lane: 0, or at most (r1 - r0) / 8
-    lm: vec8l,  # lane k's state (m, phase, rem, tacc) at output r0 + k * L (wp_state_at); lane 0 only where L = 0
+    L: int,  # outputs per lane, >= 1
+    lm: vec8l,  # lane k's state (m, phase, rem, tacc) at output r0 + k * L (wp_state_at)
     lph: vec8l,
     lrem: vec8l,
     ltacc: vec8l,
